@@ -1,0 +1,54 @@
+//! Outputs appear whole or not at all: everything is written to a temporary file beside the target
+//! and renamed over it only after the writer succeeded.
+
+use crate::error::{Error, Result};
+use std::fs::File;
+use std::io::{BufWriter, Write};
+use std::path::{Path, PathBuf};
+
+/// A temporary path in the same folder as `target` (so that the final rename is atomic).
+pub fn temp_path_for(target: &Path) -> PathBuf {
+    let name = target.file_name().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
+    let tmp = format!(".{name}.partial-{}", std::process::id());
+    target.with_file_name(tmp)
+}
+
+/// Run `f` on a temporary path, then rename it to `target`; on failure the temporary is removed.
+/// For libraries that open files by path themselves (HDF5).
+pub fn with_temp_path<T>(target: &Path, f: impl FnOnce(&Path) -> Result<T>) -> Result<T> {
+    if let Some(dir) = target.parent().filter(|d| !d.as_os_str().is_empty()) {
+        if !dir.is_dir() {
+            return Err(Error::new(target, format!("output folder {} does not exist", dir.display())));
+        }
+    }
+    let tmp = temp_path_for(target);
+    match f(&tmp) {
+        Ok(v) => {
+            std::fs::rename(&tmp, target).map_err(|e| {
+                let _ = std::fs::remove_file(&tmp);
+                Error::io(target, e)
+            })?;
+            Ok(v)
+        }
+        Err(e) => {
+            let _ = std::fs::remove_file(&tmp);
+            Err(e.at(target))
+        }
+    }
+}
+
+/// Write `target` through a buffered writer on a temporary file, renamed on success.
+pub fn write_file<T>(target: &Path, f: impl FnOnce(&mut BufWriter<File>) -> Result<T>) -> Result<T> {
+    with_temp_path(target, |tmp| {
+        let file = File::create(tmp).map_err(|e| Error::io(target, e))?;
+        let mut w = BufWriter::with_capacity(1 << 20, file);
+        let v = f(&mut w)?;
+        w.flush().map_err(|e| Error::io(target, e))?;
+        Ok(v)
+    })
+}
+
+/// Write bytes atomically.
+pub fn write_bytes(target: &Path, bytes: &[u8]) -> Result<()> {
+    write_file(target, |w| w.write_all(bytes).map_err(|e| Error::io(target, e)))
+}

@@ -1,0 +1,143 @@
+//! HDF5 volumes: one 3-D dataset at a path the user chooses (default `/volume`), `[z][y][x]`.
+//!
+//! Writes are chunked (64³ or smaller) and deflate-compressed. Attributes on the dataset:
+//! `voxel_size` (f64 ×3, x y z), `voxel_unit` (string: um, mm, …), `origin` (f64 ×3), `legend`
+//! (JSON object of label → phase name) and `rockvox_meta` (the whole metadata as JSON). Readers take
+//! `voxel_size`/`voxel_unit`/`legend` when `rockvox_meta` is absent, so files from h5py need only
+//! those three.
+
+use crate::error::{Error, Result};
+use crate::memory;
+use crate::units::LengthUnit;
+use crate::volume::{Legend, Metadata, Volume, VoxelData, VoxelSize};
+use hdf5::types::{FloatSize, IntSize, TypeDescriptor, VarLenUnicode};
+use ndarray::Ix3;
+use std::path::Path;
+
+pub const DEFAULT_DATASET: &str = "volume";
+
+fn herr<'a>(path: &'a Path, what: &str) -> impl Fn(hdf5::Error) -> Error + 'a {
+    let what = what.to_string();
+    move |e| Error::new(path, format!("{what}: {e}"))
+}
+
+fn string_attr(ds: &hdf5::Dataset, name: &str) -> Option<String> {
+    let a = ds.attr(name).ok()?;
+    if let Ok(s) = a.read_scalar::<VarLenUnicode>() {
+        return Some(s.as_str().to_string());
+    }
+    if let Ok(s) = a.read_scalar::<hdf5::types::VarLenAscii>() {
+        return Some(s.as_str().to_string());
+    }
+    match a.dtype().ok()?.to_descriptor().ok()? {
+        TypeDescriptor::FixedAscii(n) | TypeDescriptor::FixedUnicode(n) => {
+            let raw: Vec<u8> = a.read_raw::<u8>().ok().filter(|v| v.len() == n)?;
+            Some(String::from_utf8_lossy(&raw).trim_end_matches('\0').to_string())
+        }
+        _ => None,
+    }
+}
+
+fn f64x3_attr(ds: &hdf5::Dataset, name: &str) -> Option<[f64; 3]> {
+    let v: Vec<f64> = ds.attr(name).ok()?.read_raw::<f64>().ok()?;
+    (v.len() == 3).then(|| [v[0], v[1], v[2]])
+}
+
+/// Read the 3-D dataset `dataset` of an HDF5 file.
+pub fn read_hdf5(path: &Path, dataset: Option<&str>) -> Result<Volume> {
+    let name = dataset.unwrap_or(DEFAULT_DATASET);
+    let file = hdf5::File::open(path).map_err(herr(path, "cannot open as HDF5"))?;
+    let ds = file.dataset(name).map_err(|_| {
+        let members = file.member_names().unwrap_or_default().join(", ");
+        Error::new(path, format!("has no dataset '{name}' (top-level members: {members}); choose one with --dataset"))
+    })?;
+    let shape = ds.shape();
+    if shape.len() != 3 {
+        return Err(Error::new(path, format!("dataset '{name}' has shape {shape:?}; a volume needs 3 axes")));
+    }
+    let desc = ds.dtype().and_then(|t| t.to_descriptor()).map_err(herr(path, "dataset type"))?;
+    let elem = match desc {
+        TypeDescriptor::Unsigned(IntSize::U1) | TypeDescriptor::Boolean => 1,
+        TypeDescriptor::Unsigned(IntSize::U2) => 2,
+        TypeDescriptor::Float(FloatSize::U4) => 4,
+        other => {
+            return Err(Error::new(path, format!("dataset '{name}' has type {other:?}; store it as uint8, uint16 or float32")))
+        }
+    };
+    memory::check_shape(&shape, elem, &format!("HDF5 dataset '{name}'")).map_err(|e| e.at(path))?;
+    let data = match elem {
+        1 => VoxelData::U8(ds.read::<u8, Ix3>().map_err(herr(path, "reading dataset"))?),
+        2 => VoxelData::U16(ds.read::<u16, Ix3>().map_err(herr(path, "reading dataset"))?),
+        _ => VoxelData::F32(ds.read::<f32, Ix3>().map_err(herr(path, "reading dataset"))?),
+    };
+    let mut meta = match string_attr(&ds, "rockvox_meta").and_then(|j| serde_json::from_str::<Metadata>(&j).ok()) {
+        Some(m) => m,
+        None => {
+            let mut m = Metadata::default();
+            if let Some(v) = f64x3_attr(&ds, "voxel_size") {
+                let unit = match string_attr(&ds, "voxel_unit") {
+                    Some(u) => u.parse::<LengthUnit>().map_err(|e| Error::new(path, format!("attribute voxel_unit: {e}")))?,
+                    None => LengthUnit::Voxel,
+                };
+                m.voxel_size = VoxelSize { x: v[0], y: v[1], z: v[2], unit };
+            }
+            if let Some(o) = f64x3_attr(&ds, "origin") {
+                m.origin = o;
+            }
+            if let Some(l) = string_attr(&ds, "legend") {
+                let legend: Legend =
+                    serde_json::from_str(&l).map_err(|e| Error::new(path, format!("attribute legend is not a JSON label map: {e}")))?;
+                m.legend = Some(legend);
+            }
+            m
+        }
+    };
+    meta.provenance.source = Some(format!("{}:{name}", path.display()));
+    Ok(Volume::new(data, meta))
+}
+
+/// Write a volume to `dataset` of a new HDF5 file (atomically), chunked and deflate-compressed.
+pub fn write_hdf5(path: &Path, vol: &Volume, dataset: Option<&str>) -> Result<()> {
+    let name = dataset.unwrap_or(DEFAULT_DATASET);
+    crate::atomic::with_temp_path(path, |tmp| {
+        let file = hdf5::File::create(tmp).map_err(herr(path, "cannot create HDF5 file"))?;
+        let [nz, ny, nx] = vol.shape();
+        let chunk = [nz.clamp(1, 64), ny.clamp(1, 64), nx.clamp(1, 64)];
+        // Intermediate groups of a path such as /scan/labels are created as needed.
+        let builder = file.new_dataset_builder();
+        let builder = if hdf5::filters::deflate_available() { builder.deflate(4) } else { builder };
+        let ds = match &vol.data {
+            VoxelData::U8(a) => builder.with_data(a).chunk(chunk).create(name),
+            VoxelData::U16(a) => builder.with_data(a).chunk(chunk).create(name),
+            VoxelData::F32(a) => builder.with_data(a).chunk(chunk).create(name),
+        }
+        .map_err(herr(path, "writing dataset"))?;
+        let vs = vol.meta.voxel_size;
+        let w3 = |n: &str, v: [f64; 3]| -> Result<()> {
+            ds.new_attr::<f64>().shape(3).create(n).and_then(|a| a.write_raw(&v)).map_err(herr(path, "writing attribute"))
+        };
+        w3("voxel_size", [vs.x, vs.y, vs.z])?;
+        w3("origin", vol.meta.origin)?;
+        let ws = |n: &str, s: &str| -> Result<()> {
+            let v: VarLenUnicode = s.parse().map_err(|_| Error::new(path, "string attribute has a NUL byte"))?;
+            ds.new_attr::<VarLenUnicode>().create(n).and_then(|a| a.write_scalar(&v)).map_err(herr(path, "writing attribute"))
+        };
+        ws("voxel_unit", unit_code(vs.unit))?;
+        if let Some(l) = &vol.meta.legend {
+            ws("legend", &serde_json::to_string(l).unwrap())?;
+        }
+        ws("rockvox_meta", &serde_json::to_string(&vol.meta).unwrap())?;
+        Ok(())
+    })
+}
+
+fn unit_code(u: LengthUnit) -> &'static str {
+    match u {
+        LengthUnit::Nm => "nm",
+        LengthUnit::Um => "um",
+        LengthUnit::Mm => "mm",
+        LengthUnit::Cm => "cm",
+        LengthUnit::M => "m",
+        LengthUnit::Voxel => "voxel",
+    }
+}
