@@ -1,1 +1,33 @@
+//! # rockvox
+//!
+//! Digital rock physics from voxel volumes: read and segment CT stacks, generate synthetic media,
+//! measure porosity and pore sizes, and (in coming stages) simulate flow. The CLI `rockvox` is a thin
+//! layer over this library.
+//!
+//! The API is grouped by purpose:
+//! - [`io`] (the `rockvox-io` crate): the volume model and its file formats;
+//! - [`morphology`] (the `rockvox-morphology` crate): algorithms on plain arrays;
+//! - [`generate`]: synthetic geometries with known answers, and synthetic CT images;
+//! - [`metrics`]: histograms and porosities;
+//! - [`scene`]: a whole run described in TOML, its stages, and the [`report`] they write;
+//! - [`units`]: physical units at the boundaries.
+//!
+//! ```
+//! use rockvox::generate::GeneratorSpec;
+//! use rockvox::io::{VoxelSize, LengthUnit};
+//! let spec = GeneratorSpec::Tube { radius: 6.0, length: 4, wall: 1 };
+//! let (vol, info) = spec.generate(VoxelSize::isotropic(2.0, LengthUnit::Um)).unwrap();
+//! let phi = vol.porosity().unwrap();
+//! assert!((phi - info.analytic_porosity.unwrap()).abs() < 0.03);
+//! ```
 
+pub use rockvox_io as io;
+pub use rockvox_morphology as morphology;
+
+pub mod generate;
+pub mod metrics;
+pub mod plots;
+pub mod progress;
+pub mod report;
+pub mod scene;
+pub mod units;

@@ -1,0 +1,533 @@
+//! Argument parsing and command dispatch for the `rockvox` binary.
+
+use anyhow::{anyhow, bail, Context, Result};
+use clap::{Args, Parser, Subcommand};
+use rockvox::generate::random_pack::Diameters;
+use rockvox::generate::sphere_array::Lattice;
+use rockvox::generate::synthetic_ct::{synthetic_ct, CtParams};
+use rockvox::generate::GeneratorSpec;
+use rockvox::io::{
+    parse_length, read_volume, Axis, Colormap, CropBox, Endian, LabelMap, RawSpec, ReadOptions, SampleType, TiffCompression,
+    Volume, VoxelSize, WriteOptions,
+};
+use std::path::{Path, PathBuf};
+
+#[derive(Parser)]
+#[command(name = "rockvox", version, about = "Digital rock physics from voxel volumes", propagate_version = true)]
+struct Cli {
+    #[command(subcommand)]
+    cmd: Cmd,
+}
+
+#[derive(Subcommand)]
+enum Cmd {
+    /// Shape, type, voxel size, legend, histogram and (for labels) porosity of a volume file.
+    Info {
+        file: PathBuf,
+        #[command(flatten)]
+        read: ReadArgs,
+        #[arg(long)]
+        json: bool,
+    },
+    /// Convert between formats (by extension), keeping metadata; optionally crop and relabel.
+    Convert {
+        input: PathBuf,
+        output: PathBuf,
+        #[command(flatten)]
+        read: ReadArgs,
+        /// Crop box x0:x1,y0:y1,z0:z1 (voxels, half-open).
+        #[arg(long)]
+        crop: Option<String>,
+        /// TIFF compression: none, lzw, deflate, packbits.
+        #[arg(long, default_value = "none")]
+        compression: TiffCompression,
+        /// PNG output: the slice to draw, AXIS:INDEX (default: middle z).
+        #[arg(long)]
+        slice: Option<String>,
+        /// PNG output: gray, viridis or labels.
+        #[arg(long, default_value = "gray")]
+        colormap: Colormap,
+        /// HDF5 output dataset path.
+        #[arg(long)]
+        out_dataset: Option<String>,
+    },
+    /// Generate a synthetic geometry (or a synthetic CT image of a label volume).
+    Generate {
+        #[command(subcommand)]
+        kind: GenKind,
+        /// Output volume file (format by extension).
+        #[arg(short, long, global = true)]
+        output: Option<PathBuf>,
+        /// Voxel size with unit, e.g. 5um (default: lengths in voxels).
+        #[arg(long, global = true)]
+        voxel_size: Option<String>,
+        #[arg(long, global = true)]
+        json: bool,
+    },
+    /// Segment a gray CT stack into labels (arrives with the segmentation issue).
+    Segment {
+        #[arg(trailing_var_arg = true, allow_hyphen_values = true)]
+        args: Vec<String>,
+    },
+    /// Simulate flow: `sim perm` (arrives with the single-phase LBM issue).
+    Sim {
+        #[arg(trailing_var_arg = true, allow_hyphen_values = true)]
+        args: Vec<String>,
+    },
+    /// Pore-space analyses.
+    Analyze {
+        #[command(subcommand)]
+        what: AnalyzeCmd,
+    },
+    /// Run a scene file (TOML); with no file, the embedded default scene.
+    Run {
+        scene: Option<PathBuf>,
+        /// Output folder (overrides the scene's).
+        #[arg(short, long)]
+        output: Option<PathBuf>,
+        /// Print the default scene and exit.
+        #[arg(long)]
+        print_default: bool,
+        #[arg(long)]
+        json: bool,
+    },
+}
+
+#[derive(Subcommand)]
+enum AnalyzeCmd {
+    /// Total, connected and per-phase porosity of a label volume.
+    Porosity {
+        file: PathBuf,
+        #[command(flatten)]
+        read: ReadArgs,
+        #[arg(long)]
+        json: bool,
+    },
+    /// Later analyses (psd, thickness, drainage, skeleton, rev, srev) arrive with the morphology issue.
+    #[command(external_subcommand)]
+    Other(Vec<String>),
+}
+
+#[derive(Args, Clone, Default)]
+struct ReadArgs {
+    /// Map file values to labels, e.g. 0=pore,255=solid.
+    #[arg(long)]
+    labels: Option<String>,
+    /// HDF5 dataset path (default /volume).
+    #[arg(long)]
+    dataset: Option<String>,
+    /// Headerless raw: shape NX,NY,NZ.
+    #[arg(long)]
+    shape: Option<String>,
+    /// Headerless raw: sample type u8, u16 or f32.
+    #[arg(long)]
+    dtype: Option<SampleType>,
+    /// Headerless raw: big-endian samples.
+    #[arg(long)]
+    big_endian: bool,
+    /// Headerless raw: bytes to skip before the data.
+    #[arg(long, default_value_t = 0)]
+    header_bytes: u64,
+    /// Voxel size with unit (e.g. 5.345um), overriding the file's.
+    #[arg(long)]
+    voxel_size: Option<String>,
+}
+
+#[derive(Subcommand)]
+enum GenKind {
+    /// Plane slit normal to z: APERTURE pore voxels between walls, flow along x.
+    Slit {
+        #[arg(long)]
+        aperture: usize,
+        #[arg(long, default_value_t = 8)]
+        length: usize,
+        #[arg(long, default_value_t = 8)]
+        width: usize,
+    },
+    /// Square duct along x.
+    Duct {
+        #[arg(long)]
+        side: usize,
+        #[arg(long, default_value_t = 8)]
+        length: usize,
+    },
+    /// Circular tube along x.
+    Tube {
+        /// Radius in voxels, or with a unit (needs --voxel-size).
+        #[arg(long)]
+        radius: String,
+        #[arg(long, default_value_t = 8)]
+        length: usize,
+    },
+    /// Periodic SC/BCC/FCC sphere array.
+    SphereArray {
+        #[arg(long, default_value = "sc")]
+        lattice: Lattice,
+        /// Unit cell size in voxels.
+        #[arg(long)]
+        cell: usize,
+        /// Cells per axis: N or NX,NY,NZ.
+        #[arg(long, default_value = "1")]
+        cells: String,
+        /// Sphere radius in voxels (or with a unit).
+        #[arg(long, conflicts_with = "solid_fraction")]
+        radius: Option<String>,
+        #[arg(long)]
+        solid_fraction: Option<f64>,
+    },
+    /// Random pack of non-overlapping polydisperse spheres (RSA).
+    RandomPack {
+        /// NX,NY,NZ voxels.
+        #[arg(long)]
+        size: String,
+        #[arg(long)]
+        porosity: f64,
+        /// constant:D, uniform:MIN:MAX, normal:MEAN:SD or lognormal:MEAN:SD (voxels, or with units).
+        #[arg(long)]
+        diameters: String,
+        /// Walls instead of periodic boundaries.
+        #[arg(long)]
+        walled: bool,
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+    },
+    /// Overlapping spheres at a target porosity (periodic).
+    OverlappingSpheres {
+        #[arg(long)]
+        size: String,
+        #[arg(long)]
+        radius: String,
+        #[arg(long)]
+        porosity: f64,
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+    },
+    /// Gaussian blobs at a target porosity.
+    Blobs {
+        #[arg(long)]
+        size: String,
+        #[arg(long)]
+        porosity: f64,
+        #[arg(long, default_value_t = 1.0)]
+        blobiness: f64,
+        #[arg(long)]
+        non_periodic: bool,
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+    },
+    /// A synthetic CT-like gray image of a label volume.
+    Ct {
+        labels_file: PathBuf,
+        #[command(flatten)]
+        read: ReadArgs,
+        /// Signal-to-noise ratio (contrast / noise σ); 'inf' for none.
+        #[arg(long, default_value_t = 10.0)]
+        snr: f64,
+        /// Partial-volume blur σ in voxels.
+        #[arg(long, default_value_t = 0.8)]
+        blur: f64,
+        /// Ring-artefact amplitude (fraction of contrast).
+        #[arg(long, default_value_t = 0.0)]
+        rings: f64,
+        /// Beam-hardening cupping strength (fraction).
+        #[arg(long, default_value_t = 0.0)]
+        beam_hardening: f64,
+        /// Gray level per label: LABEL=LEVEL,... (default 0=15000,1=40000,2=25000,3=8000).
+        #[arg(long)]
+        levels: Option<String>,
+        #[arg(long, default_value = "u16")]
+        dtype: SampleType,
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+    },
+}
+
+fn parse_xyz(s: &str, what: &str) -> Result<[usize; 3]> {
+    let v: Vec<usize> = s
+        .split(',')
+        .map(|t| t.trim().parse::<usize>())
+        .collect::<std::result::Result<_, _>>()
+        .map_err(|_| anyhow!("{what} '{s}' must be N or NX,NY,NZ (voxels)"))?;
+    match v.as_slice() {
+        [n] => Ok([*n; 3]),
+        [x, y, z] => Ok([*x, *y, *z]),
+        _ => bail!("{what} '{s}' must be N or NX,NY,NZ"),
+    }
+}
+
+fn voxel_size_arg(s: &Option<String>) -> Result<Option<VoxelSize>> {
+    match s {
+        None => Ok(None),
+        Some(s) => {
+            let (v, u) = parse_length(s).map_err(|e| anyhow!("--voxel-size: {e}"))?;
+            Ok(Some(VoxelSize::isotropic(v, u)))
+        }
+    }
+}
+
+/// A length in voxels: a bare number is voxels; a number with a unit is converted by the voxel size.
+fn voxels(s: &str, vs: Option<VoxelSize>) -> Result<f64> {
+    if let Ok(v) = s.trim().parse::<f64>() {
+        return Ok(v);
+    }
+    let (v, u) = parse_length(s).map_err(|e| anyhow!(e))?;
+    let vs = vs.ok_or_else(|| anyhow!("'{s}' has a physical unit; give --voxel-size to convert it to voxels"))?;
+    let m = u.metres().ok_or_else(|| anyhow!("'{s}': unknown physical size"))?;
+    let vm = vs.metres().ok_or_else(|| anyhow!("--voxel-size has no physical unit"))?[0];
+    Ok(v * m / vm)
+}
+
+fn parse_diameters(s: &str, vs: Option<VoxelSize>) -> Result<Diameters> {
+    let parts: Vec<&str> = s.split(':').collect();
+    let num = |i: usize| -> Result<f64> { voxels(parts.get(i).ok_or_else(|| anyhow!("--diameters '{s}': missing value"))?, vs) };
+    Ok(match parts[0] {
+        "constant" => Diameters::Constant { d: num(1)? },
+        "uniform" => Diameters::Uniform { min: num(1)?, max: num(2)? },
+        "normal" => Diameters::Normal { mean: num(1)?, sd: num(2)? },
+        "lognormal" => Diameters::Lognormal { mean: num(1)?, sd: num(2)? },
+        o => bail!("--diameters '{o}': use constant:D, uniform:MIN:MAX, normal:MEAN:SD or lognormal:MEAN:SD"),
+    })
+}
+
+impl ReadArgs {
+    fn options(&self) -> Result<ReadOptions> {
+        let labels = match &self.labels {
+            Some(m) => Some(m.parse::<LabelMap>().map_err(|e| anyhow!("--labels: {e}"))?),
+            None => None,
+        };
+        let raw = match (&self.shape, self.dtype) {
+            (Some(s), Some(t)) => {
+                let [nx, ny, nz] = parse_xyz(s, "--shape")?;
+                Some(RawSpec { nx, ny, nz, sample: t, endian: if self.big_endian { Endian::Big } else { Endian::Little }, header_bytes: self.header_bytes })
+            }
+            (None, None) => None,
+            _ => bail!("a headerless raw file needs both --shape and --dtype"),
+        };
+        Ok(ReadOptions { labels, dataset: self.dataset.clone(), raw })
+    }
+    fn read(&self, path: &Path) -> Result<Volume> {
+        let mut v = rockvox::progress::step("reading", || read_volume(path, &self.options()?).map_err(anyhow::Error::from))?;
+        if let Some(vs) = voxel_size_arg(&self.voxel_size)? {
+            v.meta.voxel_size = vs;
+        }
+        Ok(v)
+    }
+}
+
+pub fn main() -> Result<()> {
+    let cli = Cli::parse();
+    match cli.cmd {
+        Cmd::Info { file, read, json } => info(&file, &read, json),
+        Cmd::Convert { input, output, read, crop, compression, slice, colormap, out_dataset } => {
+            let mut vol = read.read(&input)?;
+            if let Some(c) = crop {
+                let b: CropBox = c.parse().map_err(|e: String| anyhow!("--crop: {e}"))?;
+                vol = vol.crop(&b).map_err(|e| anyhow!("--crop: {e}"))?;
+            }
+            let png_slice = match slice {
+                Some(s) => {
+                    let (a, i) = s.split_once(':').ok_or_else(|| anyhow!("--slice '{s}' must be AXIS:INDEX, e.g. z:40"))?;
+                    Some((a.parse::<Axis>().map_err(|e| anyhow!(e))?, i.parse::<usize>().map_err(|_| anyhow!("--slice index '{i}'"))?))
+                }
+                None => None,
+            };
+            vol.record(format!("convert {} -> {}", input.display(), output.display()));
+            let opts = WriteOptions { tiff_compression: compression, dataset: out_dataset, png_slice, colormap };
+            rockvox::progress::step("writing", || rockvox::io::write_volume(&output, &vol, &opts))?;
+            Ok(())
+        }
+        Cmd::Generate { kind, output, voxel_size, json } => generate(kind, output, voxel_size, json),
+        Cmd::Segment { .. } => bail!("`rockvox segment` is not implemented yet (it arrives with the segmentation issue); use `rockvox convert --labels` for already segmented images"),
+        Cmd::Sim { .. } => bail!("`rockvox sim` is not implemented yet (single-phase LBM arrives with its issue)"),
+        Cmd::Analyze { what } => match what {
+            AnalyzeCmd::Porosity { file, read, json } => {
+                let vol = read.read(&file)?;
+                let mask = rockvox::metrics::pore_mask(&vol).with_context(|| file.display().to_string())?;
+                let comps = rockvox::metrics::pore_components(&mask);
+                let p = rockvox::metrics::porosity(&vol, &comps)?;
+                if json {
+                    println!("{}", serde_json::to_string_pretty(&p)?);
+                } else {
+                    println!("total porosity      {:.5}", p.total);
+                    println!("connected x, y, z   {:.5}, {:.5}, {:.5}", p.connected[0], p.connected[1], p.connected[2]);
+                    println!("face-connected      {:.5}", p.face_connected);
+                    println!("pore clusters       {}", p.clusters);
+                }
+                Ok(())
+            }
+            AnalyzeCmd::Other(args) => bail!(
+                "`rockvox analyze {}` is not implemented yet (pore-size analyses arrive with the morphology issue); available: porosity",
+                args.first().map(String::as_str).unwrap_or("")
+            ),
+        },
+        Cmd::Run { scene, output, print_default, json } => {
+            if print_default {
+                print!("{}", rockvox::scene::DEFAULT_SCENE);
+                return Ok(());
+            }
+            let (text, origin, base) = match &scene {
+                Some(p) => (
+                    std::fs::read_to_string(p).map_err(|e| anyhow!("{}: {e}", p.display()))?,
+                    p.display().to_string(),
+                    p.parent().map(Path::to_path_buf).unwrap_or_default(),
+                ),
+                None => (rockvox::scene::DEFAULT_SCENE.to_string(), "default scene".to_string(), PathBuf::from(".")),
+            };
+            let sc = rockvox::scene::Scene::parse(&text, &origin)?;
+            let t = std::time::Instant::now();
+            let (report, folder) = rockvox::scene::run_scene(&sc, &base, output.as_deref())?;
+            if json {
+                println!("{}", serde_json::to_string_pretty(&serde_json::Value::Object(report.json.clone()))?);
+            } else {
+                println!("{}: report written to {} in {:.1} s", report.title, folder.join("report.html").display(), t.elapsed().as_secs_f64());
+                if let Some(p) = report.json.get("porosity") {
+                    println!("porosity {:.4} (connected along x {:.4})", p["total"].as_f64().unwrap_or(f64::NAN), p["connected"][0].as_f64().unwrap_or(f64::NAN));
+                }
+            }
+            Ok(())
+        }
+    }
+}
+
+fn info(file: &Path, read: &ReadArgs, json: bool) -> Result<()> {
+    let vol = read.read(file)?;
+    let [nz, ny, nx] = vol.shape();
+    let hist = rockvox::metrics::histogram(&vol.data, 64);
+    let (lo, hi) = vol.data.min_max();
+    let mut out = serde_json::json!({
+        "file": file.display().to_string(),
+        "shape_xyz": [nx, ny, nz],
+        "sample_type": vol.data.sample_type(),
+        "bytes": vol.data.len() * vol.data.sample_type().bytes(),
+        "min": lo, "max": hi,
+        "metadata": vol.meta,
+        "histogram": hist,
+    });
+    let porosity = if vol.is_labels() {
+        let mask = rockvox::metrics::pore_mask(&vol)?;
+        let comps = rockvox::metrics::pore_components(&mask);
+        let p = rockvox::metrics::porosity(&vol, &comps)?;
+        out["porosity"] = serde_json::to_value(&p)?;
+        Some(p)
+    } else {
+        None
+    };
+    if json {
+        println!("{}", serde_json::to_string_pretty(&out)?);
+        return Ok(());
+    }
+    println!("file         {}", file.display());
+    println!("shape        {nx} × {ny} × {nz} (x × y × z), {}", vol.data.sample_type());
+    println!("voxel size   {}", vol.meta.voxel_size);
+    println!("origin       {:?} {}", vol.meta.origin, vol.meta.voxel_size.unit);
+    println!("range        {lo} – {hi}");
+    if hist.non_finite > 0 {
+        println!("non-finite   {} samples (NaN/Inf)", hist.non_finite);
+    }
+    match &vol.meta.legend {
+        Some(l) => {
+            let s: Vec<String> = l.0.iter().map(|(k, p)| format!("{k}={}", p.name())).collect();
+            println!("legend       {}", s.join(", "));
+        }
+        None => println!("legend       none (gray volume{})", if matches!(vol.data, rockvox::io::VoxelData::U8(_)) { "; give --labels to read it as labels" } else { "" }),
+    }
+    if let Some(src) = &vol.meta.provenance.source {
+        println!("source       {src}");
+    }
+    for op in &vol.meta.provenance.operations {
+        println!("operation    {op}");
+    }
+    // A compact histogram: the most populated values for u8, else 8 coarse bins.
+    if let rockvox::io::VoxelData::U8(_) = vol.data {
+        let mut v: Vec<(usize, u64)> = hist.counts.iter().copied().enumerate().filter(|(_, c)| *c > 0).collect();
+        v.sort_by(|a, b| b.1.cmp(&a.1));
+        let s: Vec<String> = v.iter().take(8).map(|(k, c)| format!("{k}: {c}")).collect();
+        println!("values       {}{}", s.join(", "), if v.len() > 8 { format!(" (+{} more)", v.len() - 8) } else { String::new() });
+    } else {
+        let w = hist.counts.len() / 8;
+        let s: Vec<String> = (0..8).map(|i| hist.counts[i * w..(i + 1) * w].iter().sum::<u64>().to_string()).collect();
+        println!("histogram    8 bins over the range: {}", s.join(" "));
+    }
+    if let Some(p) = porosity {
+        println!("porosity     {:.5} total; connected along x, y, z: {:.5}, {:.5}, {:.5}", p.total, p.connected[0], p.connected[1], p.connected[2]);
+    }
+    Ok(())
+}
+
+fn generate(kind: GenKind, output: Option<PathBuf>, voxel_size: Option<String>, json: bool) -> Result<()> {
+    let vs = voxel_size_arg(&voxel_size)?;
+    let output = output.ok_or_else(|| anyhow!("give the output file with -o FILE (e.g. -o pack.tif)"))?;
+    let (vol, info) = match kind {
+        GenKind::Ct { labels_file, read, snr, blur, rings, beam_hardening, levels, dtype, seed } => {
+            let lv = read.read(&labels_file)?;
+            let labels = lv.label_data().with_context(|| labels_file.display().to_string())?;
+            let mut p = CtParams { snr, blur_sigma: blur, ring_amplitude: rings, beam_hardening, output: dtype, seed, ..Default::default() };
+            if let Some(l) = levels {
+                p.levels = l
+                    .split(',')
+                    .map(|kv| {
+                        let (k, v) = kv.split_once('=').ok_or_else(|| anyhow!("--levels item '{kv}' must be LABEL=LEVEL"))?;
+                        Ok((k.trim().parse::<u8>()?, v.trim().parse::<f32>()?))
+                    })
+                    .collect::<Result<_>>()?;
+            }
+            let g = rockvox::progress::step("making CT image", || synthetic_ct(labels, &p)).map_err(|e| anyhow!(e))?;
+            let mut meta = lv.meta.clone();
+            meta.legend = None;
+            meta.provenance.operations.push(format!("synthetic-ct snr={snr} blur={blur} rings={rings} beam_hardening={beam_hardening} seed={seed}"));
+            if let Some(vs) = vs {
+                meta.voxel_size = vs;
+            }
+            (Volume::new(g, meta), None)
+        }
+        other => {
+            let spec = match other {
+                GenKind::Slit { aperture, length, width } => GeneratorSpec::Slit { aperture, length, width, wall: 1 },
+                GenKind::Duct { side, length } => GeneratorSpec::Duct { side, length, wall: 1 },
+                GenKind::Tube { radius, length } => GeneratorSpec::Tube { radius: voxels(&radius, vs)?, length, wall: 1 },
+                GenKind::SphereArray { lattice, cell, cells, radius, solid_fraction } => GeneratorSpec::SphereArray {
+                    lattice,
+                    cell,
+                    cells: parse_xyz(&cells, "--cells")?,
+                    radius: radius.map(|r| voxels(&r, vs)).transpose()?,
+                    solid_fraction,
+                },
+                GenKind::RandomPack { size, porosity, diameters, walled, seed } => GeneratorSpec::RandomPack {
+                    size: parse_xyz(&size, "--size")?,
+                    porosity,
+                    diameters: parse_diameters(&diameters, vs)?,
+                    periodic: !walled,
+                    seed,
+                    max_attempts: 20_000,
+                },
+                GenKind::OverlappingSpheres { size, radius, porosity, seed } => {
+                    GeneratorSpec::OverlappingSpheres { size: parse_xyz(&size, "--size")?, radius: voxels(&radius, vs)?, porosity, seed }
+                }
+                GenKind::Blobs { size, porosity, blobiness, non_periodic, seed } => {
+                    GeneratorSpec::Blobs { size: parse_xyz(&size, "--size")?, porosity, blobiness, periodic: !non_periodic, seed }
+                }
+                GenKind::Ct { .. } => unreachable!(),
+            };
+            let (v, i) = rockvox::progress::step("generating", || spec.generate(vs.unwrap_or_default())).map_err(|e| anyhow!("generate {}: {e}", spec.name()))?;
+            (v, Some(i))
+        }
+    };
+    rockvox::progress::step("writing", || rockvox::io::write_volume(&output, &vol, &WriteOptions::default()))?;
+    let [nz, ny, nx] = vol.shape();
+    let porosity = if vol.is_labels() { Some(vol.porosity()?) } else { None };
+    if json {
+        println!("{}", serde_json::to_string_pretty(&serde_json::json!({
+            "file": output.display().to_string(), "shape_xyz": [nx, ny, nz], "porosity": porosity, "generated": info,
+        }))?);
+    } else {
+        print!("wrote {} ({nx} × {ny} × {nz}, {})", output.display(), vol.data.sample_type());
+        if let Some(p) = porosity {
+            print!(", porosity {p:.5}");
+        }
+        if let Some(a) = info.as_ref().and_then(|i| i.analytic_porosity) {
+            print!(" (continuum {a:.5})");
+        }
+        println!();
+    }
+    Ok(())
+}

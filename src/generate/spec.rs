@@ -1,0 +1,173 @@
+//! One description of every geometry generator, shared by `rockvox generate` and by scenes, and the
+//! single function that turns it into a label volume with legend and provenance.
+
+use super::random_pack::{pack_labels, random_pack, Diameters, PackParams};
+use super::sphere_array::{sphere_array, Lattice, SphereSize};
+use super::{channels, porous_media};
+use rockvox_io::{Legend, Metadata, Provenance, Volume, VoxelData, VoxelSize};
+use serde::{Deserialize, Serialize};
+
+fn default_wall() -> usize {
+    1
+}
+fn default_cells() -> [usize; 3] {
+    [1, 1, 1]
+}
+fn default_true() -> bool {
+    true
+}
+fn default_blobiness() -> f64 {
+    1.0
+}
+fn default_attempts() -> usize {
+    20_000
+}
+
+/// A geometry to generate. All lengths are in voxels.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "kebab-case", deny_unknown_fields)]
+pub enum GeneratorSpec {
+    /// Plane slit normal to z: `aperture` pore voxels between walls; flow along x.
+    Slit { aperture: usize, length: usize, width: usize, #[serde(default = "default_wall")] wall: usize },
+    /// Square duct along x, `side` × `side` pore voxels.
+    Duct { side: usize, length: usize, #[serde(default = "default_wall")] wall: usize },
+    /// Circular tube along x of `radius` voxels.
+    Tube { radius: f64, length: usize, #[serde(default = "default_wall")] wall: usize },
+    /// Periodic SC/BCC/FCC sphere array, by `radius` or `solid_fraction`.
+    SphereArray {
+        lattice: Lattice,
+        cell: usize,
+        #[serde(default = "default_cells")]
+        cells: [usize; 3],
+        radius: Option<f64>,
+        solid_fraction: Option<f64>,
+    },
+    /// Non-overlapping polydisperse spheres by random sequential addition.
+    RandomPack {
+        size: [usize; 3],
+        porosity: f64,
+        diameters: Diameters,
+        #[serde(default = "default_true")]
+        periodic: bool,
+        #[serde(default)]
+        seed: u64,
+        #[serde(default = "default_attempts")]
+        max_attempts: usize,
+    },
+    /// Overlapping spheres of one radius at a target porosity (periodic).
+    OverlappingSpheres { size: [usize; 3], radius: f64, porosity: f64, #[serde(default)] seed: u64 },
+    /// Gaussian blobs at a target porosity.
+    Blobs {
+        size: [usize; 3],
+        porosity: f64,
+        #[serde(default = "default_blobiness")]
+        blobiness: f64,
+        #[serde(default = "default_true")]
+        periodic: bool,
+        #[serde(default)]
+        seed: u64,
+    },
+}
+
+/// What generation produced besides the volume: facts with known answers.
+#[derive(Clone, Debug, Default, Serialize)]
+pub struct GeneratedInfo {
+    /// Continuum (analytic) porosity where one exists.
+    pub analytic_porosity: Option<f64>,
+    /// Sphere radius in voxels (sphere arrays).
+    pub radius: Option<f64>,
+    pub spheres: Option<usize>,
+}
+
+const MAX_VOXELS: usize = 1 << 34;
+
+fn check_size(size: &[usize]) -> Result<(), String> {
+    let mut n: usize = 1;
+    for &d in size {
+        if d == 0 {
+            return Err(format!("size {size:?} has a zero dimension"));
+        }
+        n = n.checked_mul(d).filter(|&n| n <= MAX_VOXELS).ok_or_else(|| format!("size {size:?} is absurdly large"))?;
+    }
+    rockvox_io::memory::ensure_fits(n as u64 * 2, "generating this volume").map_err(|e| e.to_string())
+}
+
+impl GeneratorSpec {
+    pub fn name(&self) -> &'static str {
+        match self {
+            GeneratorSpec::Slit { .. } => "slit",
+            GeneratorSpec::Duct { .. } => "duct",
+            GeneratorSpec::Tube { .. } => "tube",
+            GeneratorSpec::SphereArray { .. } => "sphere-array",
+            GeneratorSpec::RandomPack { .. } => "random-pack",
+            GeneratorSpec::OverlappingSpheres { .. } => "overlapping-spheres",
+            GeneratorSpec::Blobs { .. } => "blobs",
+        }
+    }
+
+    /// Generate the label volume (0 pore, 1 solid) with `voxel_size`.
+    pub fn generate(&self, voxel_size: VoxelSize) -> Result<(Volume, GeneratedInfo), String> {
+        let mut info = GeneratedInfo::default();
+        let labels = match *self {
+            GeneratorSpec::Slit { aperture, length, width, wall } => {
+                check_size(&[aperture + 2 * wall, width, length])?;
+                info.analytic_porosity = Some(aperture as f64 / (aperture + 2 * wall) as f64);
+                channels::slit(aperture, length, width, wall)
+            }
+            GeneratorSpec::Duct { side, length, wall } => {
+                check_size(&[side + 2 * wall, side + 2 * wall, length])?;
+                info.analytic_porosity = Some((side * side) as f64 / ((side + 2 * wall).pow(2)) as f64);
+                channels::square_duct(side, length, wall)
+            }
+            GeneratorSpec::Tube { radius, length, wall } => {
+                if !(radius > 0.0 && radius < 1e5) {
+                    return Err(format!("tube radius {radius} must be positive"));
+                }
+                let n = 2 * radius.ceil() as usize + 2 * wall;
+                check_size(&[n, n, length])?;
+                info.analytic_porosity = Some(channels::tube_continuum_porosity(radius, wall));
+                channels::circular_tube(radius, length, wall)
+            }
+            GeneratorSpec::SphereArray { lattice, cell, cells, radius, solid_fraction } => {
+                check_size(&[cell * cells[0], cell * cells[1], cell * cells[2]])?;
+                let size = match (radius, solid_fraction) {
+                    (Some(r), None) => SphereSize::Radius(r),
+                    (None, Some(c)) => SphereSize::SolidFraction(c),
+                    _ => return Err("a sphere array needs exactly one of radius or solid_fraction".into()),
+                };
+                let (l, r) = sphere_array(lattice, cell, cells, size)?;
+                info.radius = Some(r);
+                info.analytic_porosity = Some(1.0 - lattice.solid_fraction(r, cell as f64));
+                l
+            }
+            GeneratorSpec::RandomPack { size, porosity, diameters, periodic, seed, max_attempts } => {
+                check_size(&size)?;
+                let p = PackParams { size, diameters, solid_fraction: 1.0 - porosity, periodic, seed, max_attempts };
+                let pack = random_pack(&p)?;
+                info.analytic_porosity = Some(1.0 - pack.solid_fraction);
+                info.spheres = Some(pack.spheres.len());
+                pack_labels(&p, &pack)
+            }
+            GeneratorSpec::OverlappingSpheres { size, radius, porosity, seed } => {
+                check_size(&size)?;
+                let (l, s) = porous_media::overlapping_spheres(size, radius, porosity, seed)?;
+                info.spheres = Some(s.len());
+                l
+            }
+            GeneratorSpec::Blobs { size, porosity, blobiness, periodic, seed } => {
+                check_size(&size)?;
+                porous_media::blobs(size, porosity, blobiness, periodic, seed)?
+            }
+        };
+        let meta = Metadata {
+            voxel_size,
+            origin: [0.0; 3],
+            legend: Some(Legend::default()),
+            provenance: Provenance {
+                source: Some(format!("rockvox generate {}", self.name())),
+                operations: vec![format!("generate {}", serde_json::to_string(self).unwrap())],
+            },
+        };
+        Ok((Volume::new(VoxelData::U8(labels), meta), info))
+    }
+}

@@ -1,0 +1,116 @@
+//! Basic measurements of a volume: gray-level histogram, porosity (total and connected), phase
+//! fractions. Heavier analysis (pore sizes, REV) lives in `analysis`.
+
+use rockvox_io::{Volume, VoxelData};
+use rockvox_morphology::connectivity::{label, spanning_labels, Components, Connectivity};
+use ndarray::Array3;
+use serde::Serialize;
+
+/// A histogram with equal-width bins over `[lo, hi]`.
+#[derive(Clone, Debug, Serialize)]
+pub struct Histogram {
+    pub lo: f64,
+    pub hi: f64,
+    pub counts: Vec<u64>,
+    /// Samples that are NaN or infinite (float volumes only).
+    pub non_finite: u64,
+}
+
+impl Histogram {
+    pub fn bin_width(&self) -> f64 {
+        (self.hi - self.lo) / self.counts.len() as f64
+    }
+    pub fn centres(&self) -> Vec<f64> {
+        (0..self.counts.len()).map(|i| self.lo + (i as f64 + 0.5) * self.bin_width()).collect()
+    }
+}
+
+/// Histogram of all samples. For u8 volumes, one bin per value 0–255; else `bins` bins over the
+/// data range.
+pub fn histogram(data: &VoxelData, bins: usize) -> Histogram {
+    if let VoxelData::U8(a) = data {
+        let mut counts = vec![0u64; 256];
+        a.iter().for_each(|&v| counts[v as usize] += 1);
+        return Histogram { lo: -0.5, hi: 255.5, counts, non_finite: 0 };
+    }
+    let (lo, hi) = data.min_max();
+    let (lo, hi) = if lo.is_finite() { (lo, if hi > lo { hi } else { lo + 1.0 }) } else { (0.0, 1.0) };
+    let bins = bins.max(1);
+    let mut counts = vec![0u64; bins];
+    let mut non_finite = 0;
+    let scale = bins as f64 / (hi - lo);
+    rockvox_io::with_data!(data, a => for &v in a.iter() {
+        let v = v as f64;
+        if !v.is_finite() {
+            non_finite += 1;
+            continue;
+        }
+        let b = (((v - lo) * scale) as usize).min(bins - 1);
+        counts[b] += 1;
+    });
+    Histogram { lo, hi, counts, non_finite }
+}
+
+/// The pore mask of a label volume: `true` where the label is pore space.
+pub fn pore_mask(vol: &Volume) -> rockvox_io::Result<Array3<bool>> {
+    let a = vol.label_data()?;
+    let t = vol.legend()?.void_table();
+    Ok(a.mapv(|v| t[v as usize]))
+}
+
+/// Porosities of a label volume.
+#[derive(Clone, Debug, Serialize)]
+pub struct Porosity {
+    /// Pore voxels over all voxels.
+    pub total: f64,
+    /// Pore voxels in clusters that span the volume along x, y, z (6-connected), over all voxels.
+    pub connected: [f64; 3],
+    /// Pore voxels connected to any face, over all voxels (the complement holds isolated pores).
+    pub face_connected: f64,
+    /// Number of pore clusters (6-connected).
+    pub clusters: usize,
+    /// Fraction of voxels per label.
+    pub phase_fractions: Vec<(u8, String, f64)>,
+}
+
+/// Total and connected porosity from a pore mask and its components (computed once, reused).
+pub fn porosity(vol: &Volume, comps: &Components) -> rockvox_io::Result<Porosity> {
+    let a = vol.label_data()?;
+    let legend = vol.legend()?;
+    let n = a.len().max(1) as f64;
+    let total_pore: u64 = comps.sizes.iter().sum();
+    let mut connected = [0.0; 3];
+    for (axis, c) in connected.iter_mut().enumerate() {
+        let s: u64 = spanning_labels(comps, axis).iter().map(|&k| comps.sizes[k as usize - 1]).sum();
+        *c = s as f64 / n;
+    }
+    let (nz, ny, nx) = comps.labels.dim();
+    let mut touches = vec![false; comps.count + 1];
+    for ((z, y, x), &l) in comps.labels.indexed_iter() {
+        if z == 0 || y == 0 || x == 0 || z == nz - 1 || y == ny - 1 || x == nx - 1 {
+            touches[l as usize] = true;
+        }
+    }
+    let face: u64 = (1..=comps.count).filter(|&k| touches[k]).map(|k| comps.sizes[k - 1]).sum();
+    let mut counts = [0u64; 256];
+    a.iter().for_each(|&v| counts[v as usize] += 1);
+    let phase_fractions = (0..256)
+        .filter(|&l| counts[l] > 0)
+        .map(|l| {
+            let name = legend.0.get(&(l as u8)).map(|p| p.name().to_string()).unwrap_or_else(|| "unlabelled".into());
+            (l as u8, name, counts[l] as f64 / n)
+        })
+        .collect();
+    Ok(Porosity {
+        total: total_pore as f64 / n,
+        connected,
+        face_connected: face as f64 / n,
+        clusters: comps.count,
+        phase_fractions,
+    })
+}
+
+/// Pore components with 6-connectivity, non-periodic: the clusters used by [`porosity`].
+pub fn pore_components(mask: &Array3<bool>) -> Components {
+    label(mask.view(), Connectivity::Six, [false; 3])
+}

@@ -1,0 +1,201 @@
+//! Scenes: a whole run in one TOML file — the input (a file or a generator), its voxel size, the
+//! stages to run with their parameters, and the output folder. See `docs/scene.md`.
+//!
+//! The runner runs only the stages a scene names, in dependency order (the order of [`STAGES`]),
+//! and shares results between them through [`Context`]: the pore mask and its connected components
+//! are computed once, by whichever stage first needs them. Each stage adds a section to the
+//! [`Report`] and its numbers to `report.json`. Output appears whole: everything is written into a
+//! temporary folder beside the target, which is renamed into place at the end.
+
+mod stages;
+
+use crate::generate::{GeneratedInfo, GeneratorSpec};
+use crate::report::Report;
+use anyhow::{anyhow, bail, Context as _, Result};
+use ndarray::Array3;
+use rockvox_io::{parse_length, read_volume, CropBox, LabelMap, ReadOptions, Volume, VoxelData, VoxelSize};
+use rockvox_morphology::Components;
+use serde::Deserialize;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+pub use stages::STAGES;
+
+/// The scene run by `rockvox run` with no argument.
+pub const DEFAULT_SCENE: &str = include_str!("default.toml");
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Scene {
+    pub title: Option<String>,
+    pub input: Input,
+    #[serde(default)]
+    pub output: Output,
+    /// Stage name → parameters.
+    #[serde(default)]
+    pub stages: toml::Table,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Input {
+    /// A volume file (relative paths are relative to the scene file).
+    pub path: Option<PathBuf>,
+    /// Or a generator.
+    pub generate: Option<GeneratorSpec>,
+    /// Voxel size with unit, e.g. "5.345um"; overrides the file's.
+    pub voxel_size: Option<String>,
+    /// Label map for files with other conventions, e.g. "0=pore,255=solid".
+    pub labels: Option<String>,
+    /// HDF5 dataset path.
+    pub dataset: Option<String>,
+    /// Crop box "x0:x1,y0:y1,z0:z1".
+    pub crop: Option<String>,
+}
+
+#[derive(Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Output {
+    pub folder: Option<PathBuf>,
+}
+
+impl Scene {
+    pub fn parse(text: &str, origin: &str) -> Result<Scene> {
+        let s: Scene = toml::from_str(text).map_err(|e| anyhow!("{origin}: {e}"))?;
+        if s.input.path.is_some() == s.input.generate.is_some() {
+            bail!("{origin}: [input] needs exactly one of `path` or `generate`");
+        }
+        for name in s.stages.keys() {
+            if !STAGES.iter().any(|st| st.name == name) {
+                let known: Vec<&str> = STAGES.iter().map(|s| s.name).collect();
+                bail!("{origin}: unknown stage '{name}' (known stages: {})", known.join(", "));
+            }
+        }
+        Ok(s)
+    }
+}
+
+/// Results shared between stages. Cached items are computed on first use.
+pub struct Context {
+    pub volume: Volume,
+    pub generated: Option<GeneratedInfo>,
+    /// A gray image derived by a stage (the synthetic CT), for later stages.
+    pub gray: Option<VoxelData>,
+    /// Where stages write their files (the temporary output folder).
+    pub out: PathBuf,
+    pore_mask: Option<Array3<bool>>,
+    components: Option<Components>,
+}
+
+impl Context {
+    pub fn new(volume: Volume, out: PathBuf) -> Self {
+        Context { volume, generated: None, gray: None, out, pore_mask: None, components: None }
+    }
+    pub fn pore_mask(&mut self) -> Result<&Array3<bool>> {
+        if self.pore_mask.is_none() {
+            self.pore_mask = Some(crate::metrics::pore_mask(&self.volume)?);
+        }
+        Ok(self.pore_mask.as_ref().unwrap())
+    }
+    /// 6-connected pore clusters (non-periodic), computed once.
+    pub fn components(&mut self) -> Result<&Components> {
+        if self.components.is_none() {
+            let c = crate::progress::step("labelling pore clusters", || -> Result<Components> {
+                Ok(crate::metrics::pore_components(self.pore_mask()?))
+            })?;
+            self.components = Some(c);
+        }
+        Ok(self.components.as_ref().unwrap())
+    }
+}
+
+/// Load or generate the scene's input volume.
+pub fn load_input(input: &Input, base: &Path) -> Result<(Volume, Option<GeneratedInfo>)> {
+    let vs = match &input.voxel_size {
+        Some(s) => {
+            let (v, u) = parse_length(s).map_err(|e| anyhow!("[input] voxel_size: {e}"))?;
+            Some(VoxelSize::isotropic(v, u))
+        }
+        None => None,
+    };
+    let (mut vol, info) = if let Some(spec) = &input.generate {
+        let (v, i) = crate::progress::step("generating", || spec.generate(vs.unwrap_or_default()))
+            .map_err(|e| anyhow!("[input.generate] {}: {e}", spec.name()))?;
+        (v, Some(i))
+    } else {
+        let p = input.path.as_ref().unwrap();
+        let p = if p.is_absolute() { p.clone() } else { base.join(p) };
+        let labels = match &input.labels {
+            Some(m) => Some(m.parse::<LabelMap>().map_err(|e| anyhow!("[input] labels: {e}"))?),
+            None => None,
+        };
+        let opts = ReadOptions { labels, dataset: input.dataset.clone(), raw: None };
+        let mut v = crate::progress::step("reading", || read_volume(&p, &opts))?;
+        if let Some(vs) = vs {
+            v.meta.voxel_size = vs;
+        }
+        (v, None)
+    };
+    if let Some(c) = &input.crop {
+        let b: CropBox = c.parse().map_err(|e: String| anyhow!("[input] crop: {e}"))?;
+        vol = vol.crop(&b)?;
+    }
+    Ok((vol, info))
+}
+
+/// Make `folder` ready to be replaced by a new run's output: refuse to clobber anything that is not
+/// an earlier rockvox report.
+fn check_output_folder(folder: &Path) -> Result<()> {
+    if folder.exists() {
+        let is_ours = folder.join("report.json").is_file();
+        let empty = folder.read_dir().map(|mut d| d.next().is_none()).unwrap_or(false);
+        if !is_ours && !empty {
+            bail!("{}: exists and is not a rockvox output folder; choose another output folder", folder.display());
+        }
+    }
+    Ok(())
+}
+
+/// Run a scene. `base` resolves relative input paths; `out` overrides the scene's output folder.
+/// Returns the report and the folder it was written to.
+pub fn run_scene(scene: &Scene, base: &Path, out: Option<&Path>) -> Result<(Report, PathBuf)> {
+    let folder = out.map(Path::to_path_buf).or_else(|| scene.output.folder.clone()).unwrap_or_else(|| PathBuf::from("rockvox-out"));
+    check_output_folder(&folder)?;
+    let parent = folder.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
+    std::fs::create_dir_all(parent).with_context(|| format!("{}: cannot create the output's parent folder", parent.display()))?;
+    let tmp = parent.join(format!(".{}.partial-{}", folder.file_name().unwrap_or_default().to_string_lossy(), std::process::id()));
+    let _ = std::fs::remove_dir_all(&tmp);
+    std::fs::create_dir_all(&tmp).with_context(|| format!("{}: cannot create", tmp.display()))?;
+    let result = (|| -> Result<Report> {
+        let t0 = Instant::now();
+        let (vol, info) = load_input(&scene.input, base)?;
+        let mut report = Report::new(scene.title.clone().unwrap_or_else(|| "rockvox report".into()));
+        let mut ctx = Context::new(vol, tmp.clone());
+        ctx.generated = info;
+        let mut timings = serde_json::Map::new();
+        timings.insert("input".into(), serde_json::json!(t0.elapsed().as_secs_f64()));
+        stages::input_section(&ctx, &mut report);
+        for st in STAGES.iter().filter(|s| scene.stages.contains_key(s.name)) {
+            let t = Instant::now();
+            let params = scene.stages.get(st.name).cloned().unwrap_or(toml::Value::Table(Default::default()));
+            crate::progress::step(st.name, || (st.run)(&mut ctx, &params, &mut report)).with_context(|| format!("stage '{}'", st.name))?;
+            timings.insert(st.name.into(), serde_json::json!(t.elapsed().as_secs_f64()));
+        }
+        report.json.insert("timings_s".into(), serde_json::Value::Object(timings));
+        report.write(&tmp)?;
+        Ok(report)
+    })();
+    match result {
+        Ok(report) => {
+            if folder.exists() {
+                std::fs::remove_dir_all(&folder).with_context(|| format!("{}: cannot replace", folder.display()))?;
+            }
+            std::fs::rename(&tmp, &folder).with_context(|| format!("{}: cannot move the output into place", folder.display()))?;
+            Ok((report, folder))
+        }
+        Err(e) => {
+            let _ = std::fs::remove_dir_all(&tmp);
+            Err(e)
+        }
+    }
+}

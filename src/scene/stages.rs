@@ -1,0 +1,250 @@
+//! The stages a scene can run, in dependency order. Each parses its own parameters (unknown keys
+//! are errors), reads what it needs from the [`Context`] and adds a section to the report.
+
+use super::Context;
+use crate::generate::synthetic_ct::{synthetic_ct, CtParams};
+use crate::report::{Figure, Report, Section, Table};
+use anyhow::{anyhow, Result};
+use rockvox_io::{Axis, Colormap, SampleType, Volume, WriteOptions};
+use serde::Deserialize;
+
+/// A stage: its name in scene files, what it does, and how it runs.
+pub struct StageDef {
+    pub name: &'static str,
+    pub about: &'static str,
+    pub run: fn(&mut Context, &toml::Value, &mut Report) -> Result<()>,
+}
+
+/// All stages, in the order they run.
+pub const STAGES: &[StageDef] = &[
+    StageDef { name: "porosity", about: "total, connected and per-phase porosity", run: porosity },
+    StageDef { name: "synthetic-ct", about: "a CT-like gray image of the labels (blur, noise, artefacts)", run: synthetic_ct_stage },
+    StageDef { name: "histogram", about: "gray-level or label histogram", run: histogram },
+    StageDef { name: "slices", about: "PNG pictures of middle slices", run: slices },
+    StageDef { name: "export", about: "write the volume (and gray image) to files", run: export },
+];
+
+fn params<T: for<'de> Deserialize<'de>>(v: &toml::Value) -> Result<T> {
+    v.clone().try_into::<T>().map_err(|e| anyhow!("parameters: {e}"))
+}
+
+/// The opening section: what the input is.
+pub(super) fn input_section(ctx: &Context, report: &mut Report) {
+    let v = &ctx.volume;
+    let [nz, ny, nx] = v.shape();
+    let mut s = Section::new("Input");
+    let mut t = Table::new(&["property", "value"]);
+    t.row(vec!["shape (x × y × z)".into(), format!("{nx} × {ny} × {nz}")]);
+    t.row(vec!["sample type".into(), v.data.sample_type().to_string()]);
+    t.row(vec!["voxel size".into(), v.meta.voxel_size.to_string()]);
+    t.row(vec!["source".into(), v.meta.provenance.source.clone().unwrap_or_default()]);
+    for op in &v.meta.provenance.operations {
+        t.row(vec!["operation".into(), op.clone()]);
+    }
+    if let Some(i) = &ctx.generated {
+        if let Some(p) = i.analytic_porosity {
+            t.row(vec!["porosity of the generated geometry (continuum)".into(), format!("{p:.5}")]);
+        }
+        if let Some(n) = i.spheres {
+            t.row(vec!["spheres".into(), n.to_string()]);
+        }
+    }
+    s.tables.push(t);
+    report.sections.push(s);
+    report.json.insert(
+        "input".into(),
+        serde_json::json!({
+            "shape_xyz": [nx, ny, nz],
+            "sample_type": v.data.sample_type(),
+            "metadata": v.meta,
+            "generated": ctx.generated,
+        }),
+    );
+}
+
+#[derive(Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+struct NoParams {}
+
+fn porosity(ctx: &mut Context, p: &toml::Value, report: &mut Report) -> Result<()> {
+    let _: NoParams = params(p)?;
+    ctx.components()?;
+    let comps = ctx.components.as_ref().unwrap();
+    let r = crate::metrics::porosity(&ctx.volume, comps)?;
+    let mut s = Section::new("Porosity");
+    let mut t = Table::new(&["quantity", "value"]);
+    t.row(vec!["total porosity".into(), format!("{:.5}", r.total)]);
+    for (i, ax) in ["x", "y", "z"].iter().enumerate() {
+        t.row(vec![format!("connected porosity, spanning along {ax} (6-connected)"), format!("{:.5}", r.connected[i])]);
+    }
+    t.row(vec!["porosity connected to any face".into(), format!("{:.5}", r.face_connected)]);
+    t.row(vec!["pore clusters (6-connected)".into(), r.clusters.to_string()]);
+    s.tables.push(t);
+    let mut f = Table::new(&["label", "phase", "volume fraction"]);
+    for (l, name, frac) in &r.phase_fractions {
+        f.row(vec![l.to_string(), name.clone(), format!("{frac:.5}")]);
+    }
+    s.tables.push(f);
+    report.sections.push(s);
+    report.json.insert("porosity".into(), serde_json::to_value(&r)?);
+    Ok(())
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct CtStage {
+    #[serde(default = "d_snr")]
+    snr: f64,
+    #[serde(default = "d_blur")]
+    blur: f64,
+    #[serde(default)]
+    rings: f64,
+    #[serde(default)]
+    beam_hardening: f64,
+    #[serde(default)]
+    seed: u64,
+}
+fn d_snr() -> f64 {
+    10.0
+}
+fn d_blur() -> f64 {
+    0.8
+}
+
+fn synthetic_ct_stage(ctx: &mut Context, p: &toml::Value, report: &mut Report) -> Result<()> {
+    let c: CtStage = params(p)?;
+    let labels = ctx.volume.label_data()?;
+    let cp = CtParams { blur_sigma: c.blur, snr: c.snr, ring_amplitude: c.rings, beam_hardening: c.beam_hardening, seed: c.seed, output: SampleType::U16, ..Default::default() };
+    let g = synthetic_ct(labels, &cp).map_err(|e| anyhow!(e))?;
+    let mut s = Section::new("Synthetic CT image");
+    s.paragraphs.push(format!(
+        "Gray levels per phase {:?}, partial-volume blur σ = {} voxels, SNR = {}, ring amplitude {}, beam hardening {} (u16).",
+        cp.levels, c.blur, c.snr, c.rings, c.beam_hardening
+    ));
+    report.sections.push(s);
+    report.json.insert("synthetic-ct".into(), serde_json::json!({"snr": c.snr, "blur_sigma_voxels": c.blur, "rings": c.rings, "beam_hardening": c.beam_hardening, "seed": c.seed}));
+    ctx.gray = Some(g);
+    Ok(())
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct HistStage {
+    /// "input" or "ct".
+    #[serde(default = "d_of")]
+    of: String,
+    #[serde(default = "d_bins")]
+    bins: usize,
+}
+fn d_of() -> String {
+    "input".into()
+}
+fn d_bins() -> usize {
+    128
+}
+
+fn histogram(ctx: &mut Context, p: &toml::Value, report: &mut Report) -> Result<()> {
+    let h: HistStage = params(p)?;
+    let data = match h.of.as_str() {
+        "input" => &ctx.volume.data,
+        "ct" => ctx.gray.as_ref().ok_or_else(|| anyhow!("of = \"ct\" needs the synthetic-ct stage in the scene"))?,
+        o => return Err(anyhow!("of = \"{o}\": use \"input\" or \"ct\"")),
+    };
+    let hist = crate::metrics::histogram(data, h.bins);
+    let (centres, counts): (Vec<f64>, Vec<u64>) = if let rockvox_io::VoxelData::U8(_) = data {
+        // Labels: only the values present.
+        hist.centres().into_iter().zip(hist.counts.iter().copied()).filter(|(_, n)| *n > 0).unzip()
+    } else {
+        (hist.centres(), hist.counts.clone())
+    };
+    let mut s = Section::new(format!("Histogram ({})", h.of));
+    s.figures.push(Figure::Svg {
+        caption: format!("Histogram of the {} volume, {} bins", h.of, hist.counts.len()),
+        svg: crate::plots::histogram_svg(&centres, &counts, "gray-level histogram", "gray value", false),
+    });
+    report.sections.push(s);
+    report.json.insert("histogram".into(), serde_json::to_value(&hist)?);
+    Ok(())
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct SliceStage {
+    #[serde(default = "d_axes")]
+    axes: Vec<String>,
+}
+fn d_axes() -> Vec<String> {
+    vec!["z".into()]
+}
+
+fn slices(ctx: &mut Context, p: &toml::Value, report: &mut Report) -> Result<()> {
+    let sp: SliceStage = params(p)?;
+    let mut s = Section::new("Slices");
+    let mut files = Vec::new();
+    for a in &sp.axes {
+        let axis: Axis = a.parse().map_err(|e: String| anyhow!(e))?;
+        let [nz, ny, nx] = ctx.volume.shape();
+        let mid = match axis { Axis::X => nx / 2, Axis::Y => ny / 2, Axis::Z => nz / 2 };
+        let mut pics = vec![("labels", &ctx.volume, Colormap::Gray)];
+        let gray_vol;
+        if let Some(g) = &ctx.gray {
+            gray_vol = Volume::new(g.clone(), rockvox_io::Metadata { voxel_size: ctx.volume.meta.voxel_size, ..Default::default() });
+            pics.push(("ct", &gray_vol, Colormap::Gray));
+        }
+        for (what, vol, cmap) in pics {
+            let img = rockvox_io::png_slice::render_slice(vol, axis, mid, cmap)?;
+            let png = rockvox_io::png_slice::png_bytes(&img);
+            let name = format!("slice_{what}_{a}{mid}.png");
+            rockvox_io::atomic::write_bytes(&ctx.out.join(&name), &png)?;
+            files.push(name.clone());
+            s.figures.push(Figure::Png { caption: format!("{what}, {a} = {mid}"), png });
+        }
+    }
+    report.sections.push(s);
+    report.json.insert("slices".into(), serde_json::json!({ "files": files }));
+    Ok(())
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct ExportStage {
+    files: Vec<String>,
+    #[serde(default)]
+    ct_files: Vec<String>,
+}
+
+fn export(ctx: &mut Context, p: &toml::Value, report: &mut Report) -> Result<()> {
+    let e: ExportStage = params(p)?;
+    let mut s = Section::new("Files");
+    let mut t = Table::new(&["file", "content"]);
+    for f in &e.files {
+        check_plain_name(f)?;
+        rockvox_io::write_volume(&ctx.out.join(f), &ctx.volume, &WriteOptions::default())?;
+        t.row(vec![f.clone(), "volume".into()]);
+    }
+    if !e.ct_files.is_empty() {
+        let g = ctx.gray.clone().ok_or_else(|| anyhow!("ct_files needs the synthetic-ct stage"))?;
+        let mut meta = ctx.volume.meta.clone();
+        meta.legend = None;
+        meta.provenance.operations.push("synthetic-ct".into());
+        let gv = Volume::new(g, meta);
+        for f in &e.ct_files {
+            check_plain_name(f)?;
+            rockvox_io::write_volume(&ctx.out.join(f), &gv, &WriteOptions::default())?;
+            t.row(vec![f.clone(), "synthetic CT".into()]);
+        }
+    }
+    s.tables.push(t);
+    report.sections.push(s);
+    report.json.insert("export".into(), serde_json::json!({ "files": e.files, "ct_files": e.ct_files }));
+    Ok(())
+}
+
+/// Exported files go inside the output folder, never elsewhere.
+fn check_plain_name(f: &str) -> Result<()> {
+    let p = std::path::Path::new(f);
+    if p.components().count() != 1 || p.is_absolute() {
+        return Err(anyhow!("export file '{f}' must be a plain file name inside the output folder"));
+    }
+    Ok(())
+}

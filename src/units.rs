@@ -1,0 +1,68 @@
+//! Physical quantities at rockvox's boundaries. Every length, pressure or permeability a user types
+//! carries its unit (`5.345um`, `0.05mm`, `3000psi`, `2lb/ft2`); conversion to SI happens here and
+//! nowhere else. Lattice-unit conversion for the simulators lives with them, built on these.
+
+pub use rockvox_io::units::{parse_length, LengthUnit};
+
+/// One darcy in m².
+pub const DARCY_M2: f64 = 9.869_233e-13;
+
+/// Split `"3000psi"` into `(3000.0, "psi")`.
+fn split_number(s: &str) -> Result<(f64, String), String> {
+    let t = s.trim();
+    let mut end = 0;
+    for (i, c) in t.char_indices() {
+        let prev_e = i > 0 && matches!(t.as_bytes()[i - 1], b'e' | b'E');
+        if c.is_ascii_digit() || c == '.' || ((c == '-' || c == '+') && (i == 0 || prev_e)) {
+            end = i + c.len_utf8();
+        } else if (c == 'e' || c == 'E') && t[i + 1..].starts_with(|d: char| d.is_ascii_digit() || d == '-' || d == '+') {
+            end = i + 1;
+        } else {
+            break;
+        }
+    }
+    let v: f64 = t[..end].parse().map_err(|_| format!("'{s}' does not start with a number"))?;
+    Ok((v, t[end..].trim().to_string()))
+}
+
+/// Parse a pressure with its unit (Pa, kPa, MPa, bar, atm, psi, lb/ft2), in pascal.
+pub fn parse_pressure(s: &str) -> Result<f64, String> {
+    let (v, u) = split_number(s)?;
+    let f = match u.to_ascii_lowercase().as_str() {
+        "pa" => 1.0,
+        "kpa" => 1e3,
+        "mpa" => 1e6,
+        "bar" => 1e5,
+        "atm" => 101_325.0,
+        "psi" => 6_894.757_293_168,
+        "lb/ft2" | "lb/ft²" | "psf" | "lbf/ft2" => 47.880_258_980_34,
+        "" => return Err(format!("pressure '{s}' has no unit: write e.g. {s}psi or {s}MPa")),
+        o => return Err(format!("unknown pressure unit '{o}' (Pa, kPa, MPa, bar, atm, psi, lb/ft2)")),
+    };
+    Ok(v * f)
+}
+
+/// Parse a length with its unit, in metres.
+pub fn parse_length_m(s: &str) -> Result<f64, String> {
+    let (v, u) = parse_length(s)?;
+    u.metres().map(|m| v * m).ok_or_else(|| format!("'{s}' is in voxels, but a physical length is needed here"))
+}
+
+/// Permeability in m² to millidarcy.
+pub fn m2_to_md(k: f64) -> f64 {
+    k / DARCY_M2 * 1e3
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    #[test]
+    fn pressures() {
+        assert!((parse_pressure("3000psi").unwrap() - 2.068_427e7).abs() < 1e2);
+        assert!((parse_pressure("2lb/ft2").unwrap() - 95.76).abs() < 0.01);
+        assert!((parse_pressure("1.5MPa").unwrap() - 1.5e6).abs() < 1e-6);
+        assert!(parse_pressure("3000").is_err());
+        assert!((parse_length_m("0.05mm").unwrap() - 5e-5).abs() < 1e-18);
+        assert!((m2_to_md(DARCY_M2) - 1000.0).abs() < 1e-9);
+    }
+}
