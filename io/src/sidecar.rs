@@ -16,13 +16,12 @@ struct Sidecar {
     /// (nx, ny, nz), for a person reading the file and for headerless raw.
     shape_xyz: [usize; 3],
     sample_type: crate::volume::SampleType,
-    #[serde(flatten)]
-    meta: Metadata,
+    metadata: Metadata,
 }
 
 pub fn write(file: &Path, vol: &Volume) -> Result<()> {
     let [nz, ny, nx] = vol.shape();
-    let s = Sidecar { shape_xyz: [nx, ny, nz], sample_type: vol.data.sample_type(), meta: vol.meta.clone() };
+    let s = Sidecar { shape_xyz: [nx, ny, nz], sample_type: vol.data.sample_type(), metadata: vol.meta.clone() };
     let text = serde_json::to_string_pretty(&s).unwrap();
     crate::atomic::write_bytes(&path_for(file), text.as_bytes())
 }
@@ -35,7 +34,7 @@ pub fn read(file: &Path) -> Result<Option<Metadata>> {
     }
     let text = std::fs::read_to_string(&p).map_err(|e| Error::io(&p, e))?;
     let s: Sidecar = serde_json::from_str(&text).map_err(|e| Error::new(&p, format!("bad metadata sidecar: {e}")))?;
-    Ok(Some(s.meta))
+    Ok(Some(s.metadata))
 }
 
 /// Shape and type from a raw file's sidecar, so that `rockvox info vol.raw` needs no flags.
