@@ -218,8 +218,12 @@ enum GenKind {
     /// A synthetic CT-like gray image of a label volume.
     Ct {
         labels_file: PathBuf,
-        #[command(flatten)]
-        read: ReadArgs,
+        /// Map file values to labels, e.g. 0=pore,255=solid.
+        #[arg(long)]
+        labels: Option<String>,
+        /// HDF5 dataset path.
+        #[arg(long)]
+        dataset: Option<String>,
         /// Signal-to-noise ratio (contrast / noise σ); 'inf' for none.
         #[arg(long, default_value_t = 10.0)]
         snr: f64,
@@ -235,8 +239,9 @@ enum GenKind {
         /// Gray level per label: LABEL=LEVEL,... (default 0=15000,1=40000,2=25000,3=8000).
         #[arg(long)]
         levels: Option<String>,
+        /// Output sample type: u8, u16 or f32.
         #[arg(long, default_value = "u16")]
-        dtype: SampleType,
+        out_dtype: SampleType,
         #[arg(long, default_value_t = 0)]
         seed: u64,
     },
@@ -458,7 +463,8 @@ fn generate(kind: GenKind, output: Option<PathBuf>, voxel_size: Option<String>, 
     let vs = voxel_size_arg(&voxel_size)?;
     let output = output.ok_or_else(|| anyhow!("give the output file with -o FILE (e.g. -o pack.tif)"))?;
     let (vol, info) = match kind {
-        GenKind::Ct { labels_file, read, snr, blur, rings, beam_hardening, levels, dtype, seed } => {
+        GenKind::Ct { labels_file, labels, dataset, snr, blur, rings, beam_hardening, levels, out_dtype: dtype, seed } => {
+            let read = ReadArgs { labels, dataset, ..Default::default() };
             let lv = read.read(&labels_file)?;
             let labels = lv.label_data().with_context(|| labels_file.display().to_string())?;
             let mut p = CtParams { snr, blur_sigma: blur, ring_amplitude: rings, beam_hardening, output: dtype, seed, ..Default::default() };

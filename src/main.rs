@@ -7,7 +7,9 @@ fn main() -> std::process::ExitCode {
     match cli::main() {
         Ok(()) => std::process::ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("rockvox: error: {e:#}");
+            // One line, whatever the underlying messages contain.
+            let msg = format!("{e:#}").split_whitespace().collect::<Vec<_>>().join(" ");
+            eprintln!("rockvox: error: {msg}");
             std::process::ExitCode::from(1)
         }
     }

@@ -1,0 +1,119 @@
+//! The command line as a user meets it: the default scene, the tour commands, and errors that are
+//! one clear line with a non-zero exit and no partial output.
+
+use std::path::Path;
+use std::process::{Command, Output};
+
+fn rockvox(dir: &Path, args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_rockvox")).current_dir(dir).args(args).output().unwrap()
+}
+
+fn ok(dir: &Path, args: &[&str]) -> String {
+    let o = rockvox(dir, args);
+    assert!(o.status.success(), "rockvox {args:?} failed: {}", String::from_utf8_lossy(&o.stderr));
+    String::from_utf8(o.stdout).unwrap()
+}
+
+/// Fails with one line naming `needle`, exit code 1.
+fn fails(dir: &Path, args: &[&str], needle: &str) {
+    let o = rockvox(dir, args);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "rockvox {args:?}: {err}");
+    assert_eq!(err.trim_end().lines().count(), 1, "rockvox {args:?}: not one line: {err}");
+    assert!(err.contains(needle), "rockvox {args:?}: '{needle}' not in: {err}");
+}
+
+#[test]
+fn default_scene_writes_its_report() {
+    let d = tempfile::tempdir().unwrap();
+    let t = std::time::Instant::now();
+    let out = ok(d.path(), &["run"]);
+    assert!(out.contains("report written"), "{out}");
+    let dir = d.path().join("rockvox-out");
+    let html = std::fs::read_to_string(dir.join("report.html")).unwrap();
+    for s in ["Porosity", "Histogram", "Slices", "<svg", "data:image/png;base64"] {
+        assert!(html.contains(s), "report lacks {s}");
+    }
+    let j: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.join("report.json")).unwrap()).unwrap();
+    let phi = j["stages"]["porosity"]["total"].as_f64().unwrap();
+    let continuum = j["stages"]["input"]["generated"]["analytic_porosity"].as_f64().unwrap();
+    // The voxelized pack agrees with its spheres' continuum porosity to the shell bound (< 1 %).
+    assert!((phi - continuum).abs() < 0.01, "{phi} vs {continuum}");
+    assert!(dir.join("pack.tif").is_file());
+    // The exported stack reads back as the same labels.
+    let info = ok(d.path(), &["info", "rockvox-out/pack.tif", "--json"]);
+    let i: serde_json::Value = serde_json::from_str(&info).unwrap();
+    assert!((i["porosity"]["total"].as_f64().unwrap() - phi).abs() < 1e-12);
+    assert_eq!(i["metadata"]["voxel_size"]["x"].as_f64(), Some(5.0));
+    assert!(t.elapsed().as_secs() < 60);
+    // Running again replaces the earlier output; deterministic numbers.
+    ok(d.path(), &["run"]);
+    let j2: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.join("report.json")).unwrap()).unwrap();
+    assert_eq!(j["stages"]["porosity"], j2["stages"]["porosity"]);
+}
+
+#[test]
+fn tour_generate_info_convert() {
+    let d = tempfile::tempdir().unwrap();
+    let out = ok(d.path(), &["generate", "sphere-array", "--lattice", "fcc", "--cell", "32", "--solid-fraction", "0.5", "-o", "fcc.h5", "--voxel-size", "2um"]);
+    assert!(out.contains("porosity 0.5"), "{out}");
+    ok(d.path(), &["convert", "fcc.h5", "crop.tif", "--crop", "0:16,0:16,0:8", "--compression", "lzw"]);
+    let j: serde_json::Value = serde_json::from_str(&ok(d.path(), &["info", "crop.tif", "--json"])).unwrap();
+    assert_eq!(j["shape_xyz"], serde_json::json!([16, 16, 8]));
+    assert!(j["metadata"]["provenance"]["operations"].as_array().unwrap().iter().any(|o| o.as_str().unwrap().starts_with("crop")));
+    ok(d.path(), &["convert", "crop.tif", "crop.vti"]);
+    ok(d.path(), &["convert", "crop.tif", "crop.png", "--slice", "z:3"]);
+    // A 0/255 image read with a label map.
+    ok(d.path(), &["generate", "blobs", "--size", "24", "--porosity", "0.4", "-o", "b.npy"]);
+    let p: serde_json::Value = serde_json::from_str(&ok(d.path(), &["analyze", "porosity", "b.npy", "--json"])).unwrap();
+    assert!((p["total"].as_f64().unwrap() - 0.4).abs() < 1e-4);
+    ok(d.path(), &["generate", "ct", "b.npy", "--snr", "6", "-o", "ct.tif"]);
+    let g: serde_json::Value = serde_json::from_str(&ok(d.path(), &["info", "ct.tif", "--json"])).unwrap();
+    assert_eq!(g["sample_type"], "u16");
+    assert!(g.get("porosity").is_none());
+}
+
+#[test]
+fn bad_input_is_one_line_and_writes_nothing() {
+    let d = tempfile::tempdir().unwrap();
+    let p = d.path();
+    std::fs::write(p.join("short.raw"), vec![0u8; 10]).unwrap();
+    fails(p, &["convert", "short.raw", "out.tif", "--shape", "4,4,4", "--dtype", "u8"], "short.raw");
+    fails(p, &["info", "missing.tif"], "missing.tif");
+    ok(p, &["generate", "duct", "--side", "6", "-o", "duct.tif"]);
+    fails(p, &["convert", "duct.tif", "out.tif", "--crop", "0:100,0:2,0:2"], "outside the volume");
+    fails(p, &["convert", "duct.tif", "out.tif", "--labels", "0=pore"], "unknown label 1");
+    fails(p, &["generate", "tube", "--radius", "5um", "-o", "t.tif"], "--voxel-size");
+    fails(p, &["generate", "sphere-array", "--cell", "10", "--radius", "6", "-o", "s.tif"], "overlap");
+    fails(p, &["generate", "duct", "--side", "6", "-o", "nowhere/duct.tif"], "does not exist");
+    assert!(!p.join("out.tif").exists() && !p.join("t.tif").exists() && !p.join("s.tif").exists());
+    let leftovers: Vec<_> = std::fs::read_dir(p).unwrap().filter_map(|e| e.ok()).filter(|e| e.file_name().to_string_lossy().contains("partial")).collect();
+    assert!(leftovers.is_empty(), "temporary files left: {leftovers:?}");
+}
+
+#[test]
+fn scene_errors() {
+    let d = tempfile::tempdir().unwrap();
+    let p = d.path();
+    let write = |name: &str, text: &str| std::fs::write(p.join(name), text).unwrap();
+    write("bad_stage.toml", "[input]\ngenerate = { kind = \"duct\", side = 4, length = 4 }\n[stages.permeabilty]\n");
+    fails(p, &["run", "bad_stage.toml"], "unknown stage 'permeabilty'");
+    write("bad_param.toml", "[input]\ngenerate = { kind = \"duct\", side = 4, length = 4 }\n[stages.histogram]\nbins = \"many\"\n");
+    fails(p, &["run", "bad_param.toml", "-o", "o1"], "histogram");
+    assert!(!p.join("o1").exists(), "a failed run left its output folder");
+    // A stage that fails late (needs a CT that was not made) leaves nothing either.
+    write("late.toml", "[input]\ngenerate = { kind = \"duct\", side = 4, length = 4 }\n[stages.porosity]\n[stages.histogram]\nof = \"ct\"\n");
+    fails(p, &["run", "late.toml", "-o", "o2"], "synthetic-ct");
+    assert!(!p.join("o2").exists());
+    // Never clobber a folder that is not a rockvox output.
+    std::fs::create_dir(p.join("precious")).unwrap();
+    std::fs::write(p.join("precious/thesis.tex"), "x").unwrap();
+    write("ok.toml", "[input]\ngenerate = { kind = \"duct\", side = 4, length = 4 }\n[stages.porosity]\n");
+    fails(p, &["run", "ok.toml", "-o", "precious"], "not a rockvox output folder");
+    assert!(p.join("precious/thesis.tex").exists());
+    // Input from a file, relative to the scene.
+    ok(p, &["generate", "slit", "--aperture", "6", "-o", "slit.tif", "--voxel-size", "1um"]);
+    write("file.toml", "[input]\npath = \"slit.tif\"\n[stages.porosity]\n");
+    let j: serde_json::Value = serde_json::from_str(&ok(p, &["run", "file.toml", "-o", "o3", "--json"])).unwrap();
+    assert!((j["porosity"]["total"].as_f64().unwrap() - 0.75).abs() < 1e-12);
+}
