@@ -58,7 +58,7 @@ fn every_fixture_matches_expected() {
         }
         checked += 1;
     }
-    assert!(checked >= 8, "only {checked} fixtures checked");
+    assert!(checked >= 9, "only {checked} fixtures checked");
 }
 
 #[test]

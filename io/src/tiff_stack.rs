@@ -167,6 +167,7 @@ fn read_pages(
     meta: &mut Option<Metadata>,
     expected_total: Option<usize>,
     done_before: usize,
+    inverted: &mut bool,
 ) -> Result<usize> {
     let file = File::open(path).map_err(|e| Error::io(path, e))?;
     let mut limits = Limits::default();
@@ -209,9 +210,20 @@ fn read_pages(
                     .map_err(|e| e.at(path))?;
             }
         }
+        let white_is_zero = dec.find_tag_unsigned::<u16>(Tag::PhotometricInterpretation).ok().flatten() == Some(0);
         let img = dec.read_image().map_err(|e| {
             Error::new(path, format!("page {page}: cannot decode ({e}); the file may be truncated or corrupt"))
         })?;
+        // WhiteIsZero pages store inverted gray values; TIFF readers that display them (ImageJ)
+        // invert, so we do too, and the values mean what a user sees.
+        let img = match img {
+            DecodingResult::U8(v) if white_is_zero => DecodingResult::U8(v.into_iter().map(|s| u8::MAX - s).collect()),
+            DecodingResult::U16(v) if white_is_zero => DecodingResult::U16(v.into_iter().map(|s| u16::MAX - s).collect()),
+            other => other,
+        };
+        if white_is_zero && page == 0 {
+            *inverted = true;
+        }
         let want = info.width * info.height;
         let got_len = match &img {
             DecodingResult::U8(v) => v.len(),
@@ -297,19 +309,23 @@ pub fn read_tiff(path: &Path) -> Result<Volume> {
     let mut first = None;
     let mut pages = None;
     let mut meta = None;
+    let mut inverted = false;
     let nz = if path.is_dir() {
         let files = list_slices(path)?;
         let mut nz = 0;
         for f in &files {
-            nz += read_pages(f, &mut first, &mut pages, &mut meta, Some(files.len()), nz)?;
+            nz += read_pages(f, &mut first, &mut pages, &mut meta, Some(files.len()), nz, &mut inverted)?;
         }
         nz
     } else {
-        read_pages(path, &mut first, &mut pages, &mut meta, None, 0)?
+        read_pages(path, &mut first, &mut pages, &mut meta, None, 0, &mut inverted)?
     };
     let (first, pages, mut meta) = (first.unwrap(), pages.unwrap(), meta.unwrap());
     debug_assert_eq!(pages.sample_type(), first.sample);
     meta.provenance.source = Some(path.display().to_string());
+    if inverted {
+        meta.provenance.operations.push("inverted WhiteIsZero samples (v -> max - v), as TIFF viewers display them".into());
+    }
     Ok(Volume::new(pages.into_data((nz, first.height, first.width)), meta))
 }
 
