@@ -214,11 +214,13 @@ fn read_pages(
         let img = dec.read_image().map_err(|e| {
             Error::new(path, format!("page {page}: cannot decode ({e}); the file may be truncated or corrupt"))
         })?;
-        // WhiteIsZero pages store inverted gray values; TIFF readers that display them (ImageJ)
-        // invert, so we do too, and the values mean what a user sees.
+        // The `tiff` crate inverts WhiteIsZero pages for display (max − v, or 1 − v for floats).
+        // Segmented stacks such as the ICL Berea sample are WhiteIsZero with labels that mean the
+        // stored numbers (as ImageJ's pixel values and tifffile give them), so we undo it.
         let img = match img {
             DecodingResult::U8(v) if white_is_zero => DecodingResult::U8(v.into_iter().map(|s| u8::MAX - s).collect()),
             DecodingResult::U16(v) if white_is_zero => DecodingResult::U16(v.into_iter().map(|s| u16::MAX - s).collect()),
+            DecodingResult::F32(v) if white_is_zero => DecodingResult::F32(v.into_iter().map(|s| 1.0 - s).collect()),
             other => other,
         };
         if white_is_zero && page == 0 {
@@ -324,7 +326,7 @@ pub fn read_tiff(path: &Path) -> Result<Volume> {
     debug_assert_eq!(pages.sample_type(), first.sample);
     meta.provenance.source = Some(path.display().to_string());
     if inverted {
-        meta.provenance.operations.push("inverted WhiteIsZero samples (v -> max - v), as TIFF viewers display them".into());
+        meta.provenance.operations.push("WhiteIsZero (MinIsWhite) pages: samples kept as stored".into());
     }
     Ok(Volume::new(pages.into_data((nz, first.height, first.width)), meta))
 }
