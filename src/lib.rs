@@ -25,6 +25,7 @@ pub use rockvox_io as io;
 pub use rockvox_morphology as morphology;
 
 pub mod generate;
+pub mod lbm;
 pub mod metrics;
 pub mod plots;
 pub mod progress;

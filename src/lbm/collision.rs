@@ -1,0 +1,328 @@
+//! Collision operators with Guo forcing, on zero-centred populations g_i = f_i − w_i.
+//!
+//! Storing the deviation from the rest state keeps f32 accurate in slow (Stokes) flow: the
+//! populations' large constant part w_i carries no information and would otherwise eat 7 of f32's
+//! 24 bits.
+//!
+//! With ρ = 1 + Σg_i and ρu = Σ g_i e_i + F/2 (Guo's half-force velocity), the equilibrium is
+//! g_i^eq = w_i[(ρ − 1) + ρ(3 e_i·u + 9/2 (e_i·u)² − 3/2 u²)] and the forcing term
+//! F_i = w_i[3 e_i·F + 9 (e_i·u)(e_i·F) − 3 u·F].
+//!
+//! - **BGK:** g* = g − (g − g^eq)/τ + (1 − 1/(2τ)) F_i; ν = (2τ − 1)/6.
+//! - **TRT:** symmetric and antisymmetric parts relax with ω⁺ = 1/τ and ω⁻ = 1/τ⁻, where
+//!   Λ = (τ − ½)(τ⁻ − ½) (default 3/16: halfway bounce-back walls exactly in place, k independent
+//!   of τ). The forcing splits likewise, with factors (1 − ω±/2).
+//! - **MRT:** d'Humières et al. (2002) orthogonal moment set; the stress moments relax with 1/τ,
+//!   the others with their published rates (s_e 1.19, s_ε 1.4, s_π 1.4, s_m 1.98), and the heat-flux
+//!   moments with s_q = 8(2 − s_ν)/(8 − s_ν), which puts bounce-back walls halfway as TRT's 3/16
+//!   does. Forcing enters in moment space as (I − S/2) M F.
+
+use super::d3q19::{E, OPP, Q, W};
+use num_traits::Float;
+
+/// The floating-point type of the populations.
+pub trait Real: Float + Send + Sync + std::fmt::Debug + 'static {
+    fn c(v: f64) -> Self;
+    fn f64(self) -> f64;
+}
+impl Real for f32 {
+    #[inline(always)]
+    fn c(v: f64) -> Self {
+        v as f32
+    }
+    #[inline(always)]
+    fn f64(self) -> f64 {
+        self as f64
+    }
+}
+impl Real for f64 {
+    #[inline(always)]
+    fn c(v: f64) -> Self {
+        v
+    }
+    #[inline(always)]
+    fn f64(self) -> f64 {
+        self
+    }
+}
+
+/// Which collision operator, with its parameters.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(tag = "operator", rename_all = "lowercase")]
+pub enum Operator {
+    Bgk { tau: f64 },
+    Trt { tau: f64, magic: f64 },
+    Mrt { tau: f64 },
+}
+
+impl Operator {
+    pub fn tau(&self) -> f64 {
+        match *self {
+            Operator::Bgk { tau } | Operator::Trt { tau, .. } | Operator::Mrt { tau } => tau,
+        }
+    }
+    pub fn name(&self) -> &'static str {
+        match self {
+            Operator::Bgk { .. } => "bgk",
+            Operator::Trt { .. } => "trt",
+            Operator::Mrt { .. } => "mrt",
+        }
+    }
+}
+
+/// Moments a collision returns for monitoring: ρ and ρu (the physical, half-force velocity).
+pub type Moments<T> = (T, [T; 3]);
+
+/// A collision operator ready to run: constants precomputed in the population type.
+pub trait Collide<T: Real>: Sync {
+    fn collide(&self, g: &mut [T; Q], force: &[T; 3]) -> Moments<T>;
+}
+
+#[inline(always)]
+fn moments<T: Real>(g: &[T; Q], force: &[T; 3]) -> (T, [T; 3], [T; 3]) {
+    let mut rho = T::one();
+    let mut j = [T::zero(); 3];
+    for i in 0..Q {
+        rho = rho + g[i];
+        for a in 0..3 {
+            if E[i][a] != 0 {
+                j[a] = if E[i][a] > 0 { j[a] + g[i] } else { j[a] - g[i] };
+            }
+        }
+    }
+    let half = T::c(0.5);
+    let ju = [j[0] + half * force[0], j[1] + half * force[1], j[2] + half * force[2]];
+    let inv = T::one() / rho;
+    (rho, ju, [ju[0] * inv, ju[1] * inv, ju[2] * inv])
+}
+
+#[inline(always)]
+fn dot<T: Real>(i: usize, v: &[T; 3]) -> T {
+    let mut s = T::zero();
+    for a in 0..3 {
+        match E[i][a] {
+            1 => s = s + v[a],
+            -1 => s = s - v[a],
+            _ => {}
+        }
+    }
+    s
+}
+
+pub struct Bgk<T> {
+    omega: T,
+    force_factor: T,
+    w: [T; Q],
+}
+
+impl<T: Real> Bgk<T> {
+    pub fn new(tau: f64) -> Self {
+        Bgk { omega: T::c(1.0 / tau), force_factor: T::c(1.0 - 0.5 / tau), w: W.map(T::c) }
+    }
+}
+
+impl<T: Real> Collide<T> for Bgk<T> {
+    #[inline(always)]
+    fn collide(&self, g: &mut [T; Q], force: &[T; 3]) -> Moments<T> {
+        let (rho, ju, u) = moments(g, force);
+        let uu = u[0] * u[0] + u[1] * u[1] + u[2] * u[2];
+        let uf = u[0] * force[0] + u[1] * force[1] + u[2] * force[2];
+        let (c3, c45, c15, c9) = (T::c(3.0), T::c(4.5), T::c(1.5), T::c(9.0));
+        let drho = rho - T::one();
+        for i in 0..Q {
+            let eu = dot(i, &u);
+            let ef = dot(i, force);
+            let geq = self.w[i] * (drho + rho * (c3 * eu + c45 * eu * eu - c15 * uu));
+            let fi = self.w[i] * (c3 * ef + c9 * eu * ef - c3 * uf);
+            g[i] = g[i] - self.omega * (g[i] - geq) + self.force_factor * fi;
+        }
+        (rho, ju)
+    }
+}
+
+pub struct Trt<T> {
+    wp: T,
+    wm: T,
+    fp: T,
+    fm: T,
+    w: [T; Q],
+}
+
+impl<T: Real> Trt<T> {
+    pub fn new(tau: f64, magic: f64) -> Self {
+        let tau_m = 0.5 + magic / (tau - 0.5);
+        Trt { wp: T::c(1.0 / tau), wm: T::c(1.0 / tau_m), fp: T::c(1.0 - 0.5 / tau), fm: T::c(1.0 - 0.5 / tau_m), w: W.map(T::c) }
+    }
+}
+
+impl<T: Real> Collide<T> for Trt<T> {
+    #[inline(always)]
+    fn collide(&self, g: &mut [T; Q], force: &[T; 3]) -> Moments<T> {
+        let (rho, ju, u) = moments(g, force);
+        let uu = u[0] * u[0] + u[1] * u[1] + u[2] * u[2];
+        let uf = u[0] * force[0] + u[1] * force[1] + u[2] * force[2];
+        let (c3, c45, c15, c9, half) = (T::c(3.0), T::c(4.5), T::c(1.5), T::c(9.0), T::c(0.5));
+        let drho = rho - T::one();
+        // Rest population: symmetric only.
+        let geq0 = self.w[0] * (drho - rho * c15 * uu);
+        g[0] = g[0] - self.wp * (g[0] - geq0) - self.fp * self.w[0] * c3 * uf;
+        let mut i = 1;
+        while i < Q {
+            let o = i + 1;
+            debug_assert_eq!(OPP[i], o);
+            let eu = dot(i, &u);
+            let ef = dot(i, force);
+            let wi = self.w[i];
+            let eq_p = wi * (drho + rho * (c45 * eu * eu - c15 * uu));
+            let eq_m = wi * rho * c3 * eu;
+            let f_p = wi * (c9 * eu * ef - c3 * uf);
+            let f_m = wi * c3 * ef;
+            let gp = half * (g[i] + g[o]);
+            let gm = half * (g[i] - g[o]);
+            let dp = -self.wp * (gp - eq_p) + self.fp * f_p;
+            let dm = -self.wm * (gm - eq_m) + self.fm * f_m;
+            g[i] = g[i] + dp + dm;
+            g[o] = g[o] + dp - dm;
+            i += 2;
+        }
+        (rho, ju)
+    }
+}
+
+/// The d'Humières (2002) moment polynomials, row k evaluated at each velocity.
+pub fn mrt_matrix() -> [[f64; Q]; Q] {
+    let mut m = [[0.0; Q]; Q];
+    for i in 0..Q {
+        let (x, y, z) = (E[i][0] as f64, E[i][1] as f64, E[i][2] as f64);
+        let c2 = x * x + y * y + z * z;
+        let row = [
+            1.0,
+            19.0 * c2 - 30.0,
+            (21.0 * c2 * c2 - 53.0 * c2 + 24.0) / 2.0,
+            x,
+            (5.0 * c2 - 9.0) * x,
+            y,
+            (5.0 * c2 - 9.0) * y,
+            z,
+            (5.0 * c2 - 9.0) * z,
+            3.0 * x * x - c2,
+            (3.0 * c2 - 5.0) * (3.0 * x * x - c2),
+            y * y - z * z,
+            (3.0 * c2 - 5.0) * (y * y - z * z),
+            x * y,
+            y * z,
+            x * z,
+            x * (y * y - z * z),
+            y * (z * z - x * x),
+            z * (x * x - y * y),
+        ];
+        for k in 0..Q {
+            m[k][i] = row[k];
+        }
+    }
+    m
+}
+
+pub struct Mrt<T> {
+    m: [[T; Q]; Q],
+    /// M⁻¹ = Mᵀ D⁻¹ (the rows are orthogonal).
+    minv: [[T; Q]; Q],
+    s: [T; Q],
+    fs: [T; Q],
+    bgk: Bgk<T>,
+}
+
+impl<T: Real> Mrt<T> {
+    pub fn new(tau: f64) -> Self {
+        let m = mrt_matrix();
+        let mut minv = [[0.0; Q]; Q];
+        for k in 0..Q {
+            let norm: f64 = m[k].iter().map(|v| v * v).sum();
+            for i in 0..Q {
+                minv[i][k] = m[k][i] / norm;
+            }
+        }
+        let sv = 1.0 / tau;
+        let sq = 8.0 * (2.0 - sv) / (8.0 - sv);
+        let s = [0.0, 1.19, 1.4, 0.0, sq, 0.0, sq, 0.0, sq, sv, 1.4, sv, 1.4, sv, sv, sv, 1.98, 1.98, 1.98];
+        Mrt {
+            m: m.map(|r| r.map(T::c)),
+            minv: minv.map(|r| r.map(T::c)),
+            s: s.map(T::c),
+            fs: s.map(|v| T::c(1.0 - v / 2.0)),
+            bgk: Bgk::new(tau),
+        }
+    }
+}
+
+impl<T: Real> Collide<T> for Mrt<T> {
+    fn collide(&self, g: &mut [T; Q], force: &[T; 3]) -> Moments<T> {
+        let (rho, ju, u) = moments(g, force);
+        let uu = u[0] * u[0] + u[1] * u[1] + u[2] * u[2];
+        let uf = u[0] * force[0] + u[1] * force[1] + u[2] * force[2];
+        let (c3, c45, c15, c9) = (T::c(3.0), T::c(4.5), T::c(1.5), T::c(9.0));
+        let drho = rho - T::one();
+        let w = &self.bgk.w;
+        let mut d = [T::zero(); Q];
+        let mut fi = [T::zero(); Q];
+        for i in 0..Q {
+            let eu = dot(i, &u);
+            let ef = dot(i, force);
+            d[i] = g[i] - w[i] * (drho + rho * (c3 * eu + c45 * eu * eu - c15 * uu));
+            fi[i] = w[i] * (c3 * ef + c9 * eu * ef - c3 * uf);
+        }
+        let mut dm = [T::zero(); Q];
+        for k in 0..Q {
+            let (mut a, mut b) = (T::zero(), T::zero());
+            for i in 0..Q {
+                a = a + self.m[k][i] * d[i];
+                b = b + self.m[k][i] * fi[i];
+            }
+            dm[k] = -self.s[k] * a + self.fs[k] * b;
+        }
+        for i in 0..Q {
+            let mut acc = T::zero();
+            for k in 0..Q {
+                acc = acc + self.minv[i][k] * dm[k];
+            }
+            g[i] = g[i] + acc;
+        }
+        (rho, ju)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    #[test]
+    fn mrt_rows_are_orthogonal() {
+        let m = mrt_matrix();
+        for a in 0..Q {
+            for b in 0..a {
+                let d: f64 = (0..Q).map(|i| m[a][i] * m[b][i]).sum();
+                assert!(d.abs() < 1e-12, "rows {a} {b}");
+            }
+        }
+    }
+    /// All three operators conserve mass, and add exactly F of momentum per step.
+    #[test]
+    fn conserve_mass_and_add_force() {
+        let mut g0 = [0.0f64; Q];
+        for (i, v) in g0.iter_mut().enumerate() {
+            *v = 1e-3 * ((i * 7 % 5) as f64 - 2.0) * W[i];
+        }
+        let f = [1e-4, -2e-4, 3e-5];
+        let ops: Vec<Box<dyn Collide<f64>>> = vec![Box::new(Bgk::new(0.8)), Box::new(Trt::new(1.3, 3.0 / 16.0)), Box::new(Mrt::new(0.7))];
+        for op in ops {
+            let mut g = g0;
+            let (rho, ju) = op.collide(&mut g, &f);
+            let rho2: f64 = 1.0 + g.iter().sum::<f64>();
+            assert!((rho - rho2).abs() < 1e-15);
+            for a in 0..3 {
+                let j2: f64 = (0..Q).map(|i| g[i] * E[i][a] as f64).sum();
+                // Post-collision momentum = pre + F, and ju (half-force) sits halfway.
+                assert!((j2 - (ju[a] + f[a] / 2.0)).abs() < 1e-15, "axis {a}");
+            }
+        }
+    }
+}

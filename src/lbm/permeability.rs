@@ -1,0 +1,370 @@
+//! The permeability protocol: drive a body force along an axis through the percolating pore space,
+//! run to steady state, and read Darcy's law, k_ij = μ v_i / F_j, with v the mean of u over the
+//! whole domain (superficial velocity) and μ = ρν.
+//!
+//! Boundaries: periodic on every axis by default; optionally the sample mirrored along the flow
+//! axis (so that a non-periodic sample meets itself at matching faces), and optionally solid walls
+//! on the four lateral faces (halfway bounce-back at the domain edge). Only the pore voxels of the
+//! clusters that connect the two faces normal to the flow axis (18-connected, the D3Q19 links) are
+//! stored; a sample with none is refused before any step is run.
+
+use super::aa_solver::AaSolver;
+use super::collision::{Bgk, Collide, Mrt, Operator, Real, Trt};
+use super::d3q19::viscosity;
+use super::lattice_units::{permeability, PermeabilityUnits};
+use super::sparse_lattice::SparseLattice;
+use anyhow::{anyhow, bail, Result};
+use ndarray::{concatenate, Array3, Axis as NdAxis};
+use rockvox_morphology::connectivity::{percolating_mask, Connectivity};
+use serde::Serialize;
+use std::time::Instant;
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Precision {
+    F32,
+    F64,
+}
+
+impl std::str::FromStr for Precision {
+    type Err = String;
+    fn from_str(s: &str) -> std::result::Result<Self, String> {
+        match s {
+            "f32" => Ok(Precision::F32),
+            "f64" => Ok(Precision::F64),
+            o => Err(format!("precision '{o}' must be f32 or f64")),
+        }
+    }
+}
+
+/// Accuracy/cost presets, drawn from the trade table in docs/lbm.md.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Fidelity {
+    Draft,
+    Standard,
+    High,
+}
+
+impl std::str::FromStr for Fidelity {
+    type Err = String;
+    fn from_str(s: &str) -> std::result::Result<Self, String> {
+        match s {
+            "draft" => Ok(Fidelity::Draft),
+            "standard" => Ok(Fidelity::Standard),
+            "high" => Ok(Fidelity::High),
+            o => Err(format!("fidelity '{o}' must be draft, standard or high")),
+        }
+    }
+}
+
+impl Fidelity {
+    /// (tolerance, precision) of the preset.
+    pub fn settings(self) -> (f64, Precision) {
+        match self {
+            Fidelity::Draft => (1e-3, Precision::F32),
+            Fidelity::Standard => (1e-5, Precision::F32),
+            Fidelity::High => (1e-7, Precision::F64),
+        }
+    }
+    /// Convergence error expected of the preset (relative, on k), from docs/lbm.md.
+    pub fn expected_convergence_error(self) -> f64 {
+        match self {
+            Fidelity::Draft => 3e-2,
+            Fidelity::Standard => 1e-3,
+            Fidelity::High => 1e-5,
+        }
+    }
+}
+
+/// The default relaxation time: with TRT (Λ = 3/16) k does not depend on τ, and a larger τ
+/// (larger ν) diffuses momentum faster, so steady state comes in fewer steps (docs/lbm.md).
+pub const DEFAULT_TAU: f64 = 1.5;
+
+#[derive(Clone, Debug, Serialize)]
+pub struct PermeabilityConfig {
+    pub operator: Operator,
+    pub precision: Precision,
+    /// Stop when the relative change of the Darcy velocity over one check interval is below this.
+    pub tol: f64,
+    pub max_steps: u64,
+    /// Steps between convergence checks (even).
+    pub check_interval: u64,
+    /// Body-force density in lattice units.
+    pub force: f64,
+    pub mirror: bool,
+    /// Solid walls on the four lateral faces.
+    pub walls: bool,
+    /// Stop as diverged above this Mach number.
+    pub mach_limit: f64,
+}
+
+impl Default for PermeabilityConfig {
+    fn default() -> Self {
+        PermeabilityConfig {
+            operator: Operator::Trt { tau: DEFAULT_TAU, magic: 3.0 / 16.0 },
+            precision: Precision::F32,
+            tol: 1e-5,
+            max_steps: 200_000,
+            check_interval: 100,
+            force: 1e-5,
+            mirror: false,
+            walls: false,
+            mach_limit: 0.3,
+        }
+    }
+}
+
+/// One driven axis.
+#[derive(Clone, Debug, Serialize)]
+pub struct AxisRun {
+    /// 0 = x, 1 = y, 2 = z.
+    pub axis: usize,
+    /// Column j of the tensor: k_ij for i = x, y, z, lattice units (voxels²).
+    pub k_column: [f64; 3],
+    pub k: PermeabilityUnits,
+    pub steps: u64,
+    pub residual: f64,
+    pub converged: bool,
+    pub wall_time_s: f64,
+    /// Million fluid-node updates per second.
+    pub mlups: f64,
+    pub max_mach: f64,
+    /// Re = |v| D_e / ν with the superficial velocity and the equivalent diameter (lattice units).
+    pub reynolds: f64,
+    /// Superficial (Darcy) velocity, lattice units.
+    pub darcy_velocity: [f64; 3],
+    pub fluid_nodes: usize,
+    pub memory_bytes: u64,
+    /// Relative mass change from the start (round-off drift).
+    pub mass_drift: f64,
+}
+
+/// Dense fields of the last driven axis (solid = 0).
+pub struct Fields {
+    pub velocity: Array3<[f32; 3]>,
+    pub pressure: Array3<f32>,
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct PermeabilityResult {
+    pub axes: Vec<AxisRun>,
+    /// Full tensor (lattice units) when all three axes ran; k[i][j] = k_ij.
+    pub tensor: Option<[[f64; 3]; 3]>,
+    pub porosity_total: f64,
+    /// Per driven axis, the porosity of the percolating clusters kept.
+    pub porosity_connected: Vec<f64>,
+    /// D_e = 6(1 − φ)V/S, S by face counting, lattice units (voxels).
+    pub equivalent_diameter: f64,
+    pub k_over_de2: Vec<f64>,
+    pub bytes_per_node: usize,
+    pub viscosity: f64,
+    pub config: PermeabilityConfig,
+    pub shape_xyz: [usize; 3],
+}
+
+/// The solid–pore interface area, by counting faces (voxel² units). Periodic faces included.
+pub fn interface_faces(pore: &Array3<bool>) -> usize {
+    let (nz, ny, nx) = pore.dim();
+    let mut n = 0;
+    for ((z, y, x), &p) in pore.indexed_iter() {
+        if !p {
+            continue;
+        }
+        for (dz, dy, dx) in [(1, 0, 0), (nz - 1, 0, 0), (0, 1, 0), (0, ny - 1, 0), (0, 0, 1), (0, 0, nx - 1)] {
+            if !pore[[(z + dz) % nz, (y + dy) % ny, (x + dx) % nx]] {
+                n += 1;
+            }
+        }
+    }
+    n
+}
+
+/// Mirror `a` along array axis `ax` (0 = z, 1 = y, 2 = x): the sample followed by its reflection.
+fn mirrored(a: &Array3<bool>, ax: usize) -> Array3<bool> {
+    let mut r = a.clone();
+    r.invert_axis(NdAxis(ax));
+    concatenate(NdAxis(ax), &[a.view(), r.view()]).unwrap()
+}
+
+fn run_axis<T: Real, C: Collide<T>>(
+    op: &C,
+    lattice: SparseLattice,
+    axis: usize,
+    cfg: &PermeabilityConfig,
+    nu: f64,
+    total_voxels: usize,
+    de: f64,
+    want_fields: bool,
+) -> Result<(AxisRun, Option<(SparseLattice, Vec<f32>, Vec<[f32; 3]>)>)> {
+    let n = lattice.len();
+    let memory_bytes = (lattice.table.len() * 4 + lattice.nodes.len() * 4 + n * 19 * std::mem::size_of::<T>()) as u64;
+    let mut s = AaSolver::<T>::new(lattice);
+    let mut fvec = [0.0f64; 3];
+    fvec[axis] = cfg.force;
+    let force = fvec.map(T::c);
+    let mass0 = s.mass();
+    let t0 = Instant::now();
+    let mut prev: Option<f64> = None;
+    let mut residual = f64::INFINITY;
+    let mut converged = false;
+    let mut last = Default::default();
+    let interval = cfg.check_interval.max(2) & !1;
+    while s.step < cfg.max_steps {
+        let mut sums = None;
+        for k in 0..interval / 2 {
+            sums = s.step_pair(op, force, k + 1 == interval / 2);
+        }
+        let sm: super::aa_solver::StepSums = sums.unwrap();
+        let mach = sm.max_u2.sqrt() * 3f64.sqrt();
+        if !sm.finite {
+            bail!(
+                "the simulation diverged (NaN) by step {}; lower the body force (now {:.2e}) or use a τ further from 0.5 (now {})",
+                s.step, cfg.force, cfg.operator.tau()
+            );
+        }
+        if mach > cfg.mach_limit {
+            bail!(
+                "the flow reached Mach {mach:.3} (limit {}) by step {}: too fast for a Darcy measurement; lower the body force (now {:.2e}) by at least {:.0}×",
+                cfg.mach_limit, s.step, cfg.force, (mach / (0.1 * cfg.mach_limit)).ceil()
+            );
+        }
+        let v = sm.momentum[axis] / total_voxels as f64;
+        if let Some(p) = prev {
+            residual = ((v - p) / v).abs();
+            if residual < cfg.tol {
+                converged = true;
+                last = sm;
+                break;
+            }
+        }
+        prev = Some(v);
+        last = sm;
+    }
+    let wall = t0.elapsed().as_secs_f64();
+    let v: [f64; 3] = last.momentum.map(|m| m / total_voxels as f64);
+    // Darcy: μ v_i = k_ij F_j with μ = ρ̄ν and F_j the force density.
+    let rho_mean = last.mass / n as f64;
+    let k_column = v.map(|vi| rho_mean * nu * vi / cfg.force);
+    let mass_drift = (s.mass() - mass0) / mass0;
+    let run = AxisRun {
+        axis,
+        k_column,
+        k: permeability(k_column[axis], None),
+        steps: s.step,
+        residual,
+        converged,
+        wall_time_s: wall,
+        mlups: n as f64 * s.step as f64 / wall / 1e6,
+        max_mach: last.max_u2.sqrt() * 3f64.sqrt(),
+        reynolds: v[axis].abs() * de / nu,
+        darcy_velocity: v,
+        fluid_nodes: n,
+        memory_bytes,
+        mass_drift,
+    };
+    let fields = if want_fields {
+        let (rho, u) = s.fields(fvec);
+        Some((s.lattice, rho, u))
+    } else {
+        None
+    };
+    Ok((run, fields))
+}
+
+/// Compute permeability along each of `axes` (0 = x, 1 = y, 2 = z) of a pore mask (`[z][y][x]`,
+/// true = pore). `voxel_m` converts to physical units. Returns the fields of the last axis when
+/// `want_fields`.
+pub fn permeability_tensor(
+    pore: &Array3<bool>,
+    axes: &[usize],
+    voxel_m: Option<f64>,
+    cfg: &PermeabilityConfig,
+    want_fields: bool,
+) -> Result<(PermeabilityResult, Option<Fields>)> {
+    if !(cfg.force > 0.0 && cfg.force.is_finite()) {
+        bail!("body force {} must be positive", cfg.force);
+    }
+    let tau = cfg.operator.tau();
+    if !(tau > 0.5) {
+        bail!("τ = {tau} is unstable: it must exceed 0.5 (ν = (2τ − 1)/6 > 0); use e.g. τ = 1");
+    }
+    let nu = viscosity(tau);
+    let (nz, ny, nx) = pore.dim();
+    let total_voxels = pore.len();
+    let phi = pore.iter().filter(|&&p| p).count() as f64 / total_voxels as f64;
+    let faces = interface_faces(pore);
+    let de = if faces > 0 { 6.0 * (1.0 - phi) * total_voxels as f64 / faces as f64 } else { f64::NAN };
+    let mut runs = Vec::new();
+    let mut phic = Vec::new();
+    let mut fields = None;
+    for (idx, &axis) in axes.iter().enumerate() {
+        let ax_nd = 2 - axis;
+        let domain = if cfg.mirror { mirrored(pore, ax_nd) } else { pore.clone() };
+        let mut periodic = [true; 3];
+        if cfg.walls {
+            periodic = [false; 3];
+            periodic[axis] = true;
+        }
+        let fluid = percolating_mask(domain.view(), axis, Connectivity::Eighteen, periodic);
+        let nf = fluid.iter().filter(|&&p| p).count();
+        if nf == 0 {
+            bail!(
+                "no pore path connects the two faces normal to {}: permeability along {} is zero; check the segmentation, or drive another axis",
+                ["x", "y", "z"][axis], ["x", "y", "z"][axis]
+            );
+        }
+        phic.push(nf as f64 / domain.len() as f64);
+        let lattice = SparseLattice::new(fluid.view(), periodic).map_err(|e| anyhow!(e))?;
+        let last = want_fields && idx + 1 == axes.len();
+        let tv = domain.len();
+        let (mut run, f) = match (cfg.precision, cfg.operator) {
+            (Precision::F32, Operator::Trt { tau, magic }) => run_axis::<f32, _>(&Trt::new(tau, magic), lattice, axis, cfg, nu, tv, de, last)?,
+            (Precision::F64, Operator::Trt { tau, magic }) => run_axis::<f64, _>(&Trt::new(tau, magic), lattice, axis, cfg, nu, tv, de, last)?,
+            (Precision::F32, Operator::Bgk { tau }) => run_axis::<f32, _>(&Bgk::new(tau), lattice, axis, cfg, nu, tv, de, last)?,
+            (Precision::F64, Operator::Bgk { tau }) => run_axis::<f64, _>(&Bgk::new(tau), lattice, axis, cfg, nu, tv, de, last)?,
+            (Precision::F32, Operator::Mrt { tau }) => run_axis::<f32, _>(&Mrt::new(tau), lattice, axis, cfg, nu, tv, de, last)?,
+            (Precision::F64, Operator::Mrt { tau }) => run_axis::<f64, _>(&Mrt::new(tau), lattice, axis, cfg, nu, tv, de, last)?,
+        };
+        run.k = permeability(run.k_column[axis], voxel_m);
+        if let Some((lat, rho, u)) = f {
+            let mut vel = lat.to_dense(&u, [0.0f32; 3]);
+            let mut p = lat.to_dense(&rho.iter().map(|r| r / 3.0).collect::<Vec<_>>(), 0.0f32);
+            if cfg.mirror {
+                // Report the fields of the original sample, not its mirror image.
+                let n = [nz, ny, nx][ax_nd];
+                vel = vel.slice_axis(NdAxis(ax_nd), (0..n).into()).to_owned();
+                p = p.slice_axis(NdAxis(ax_nd), (0..n).into()).to_owned();
+            }
+            fields = Some(Fields { velocity: vel, pressure: p });
+        }
+        runs.push(run);
+    }
+    let tensor = if axes.len() == 3 && (0..3).all(|a| axes.contains(&a)) {
+        let mut t = [[0.0; 3]; 3];
+        for r in &runs {
+            for i in 0..3 {
+                t[i][r.axis] = r.k_column[i];
+            }
+        }
+        Some(t)
+    } else {
+        None
+    };
+    let k_over_de2 = runs.iter().map(|r| r.k_column[r.axis] / (de * de)).collect();
+    Ok((
+        PermeabilityResult {
+            axes: runs,
+            tensor,
+            porosity_total: phi,
+            porosity_connected: phic,
+            equivalent_diameter: de,
+            k_over_de2,
+            bytes_per_node: SparseLattice::bytes_per_node(match cfg.precision { Precision::F32 => 4, Precision::F64 => 8 }),
+            viscosity: nu,
+            config: cfg.clone(),
+            shape_xyz: [nx, ny, nz],
+        },
+        fields,
+    ))
+}

@@ -1,0 +1,124 @@
+//! The sparse lattice: only fluid nodes are stored, in raster order, with a neighbour table built
+//! for in-place AA streaming in which solid neighbours encode halfway bounce-back.
+//!
+//! **Table.** Populations live in one flat array `f[j·N + n]` (structure of arrays, N nodes). For
+//! each moving direction j and node n, `table[(j−1)·N + n]` is the flat slot that the odd AA step
+//! both reads f_{opp(j)} from and writes f*_j to:
+//! - `j·N + m` when the neighbour m = n + e_j is fluid (streaming), or
+//! - `opp(j)·N + n` when it is solid or outside a non-periodic face (bounce-back: the population
+//!   leaving towards the wall comes back reversed to the same node one step later).
+//!
+//! So one u32 per direction and node: 72 B per node, plus 19 populations (76 B in f32, 152 B in
+//! f64). Slots are flat u32 indices, which bounds N·19 below 2³² (about 226 M fluid nodes).
+
+use super::d3q19::{E, OPP, Q};
+use ndarray::{Array3, ArrayView3};
+use rayon::prelude::*;
+
+pub struct SparseLattice {
+    /// `(nz, ny, nx)` of the voxel grid.
+    pub shape: [usize; 3],
+    /// Periodic per axis `[x, y, z]`.
+    pub periodic: [bool; 3],
+    /// Linear voxel index `(z·ny + y)·nx + x` of each fluid node, increasing.
+    pub nodes: Vec<u32>,
+    /// `(Q − 1) × N` flat slots, see the module docs.
+    pub table: Vec<u32>,
+}
+
+impl SparseLattice {
+    /// Build from a fluid mask (`[z][y][x]`, true = fluid node).
+    pub fn new(fluid: ArrayView3<bool>, periodic: [bool; 3]) -> Result<Self, String> {
+        let (nz, ny, nx) = fluid.dim();
+        let total = nz.checked_mul(ny).and_then(|v| v.checked_mul(nx)).ok_or("domain too large")?;
+        if total >= u32::MAX as usize {
+            return Err(format!("domain of {total} voxels is too large for 32-bit voxel indices"));
+        }
+        let fluid = fluid.as_standard_layout();
+        let m = fluid.as_slice().unwrap();
+        let nodes: Vec<u32> = (0..total).filter(|&i| m[i]).map(|i| i as u32).collect();
+        let n = nodes.len();
+        if n == 0 {
+            return Err("no fluid nodes".into());
+        }
+        if (n as u64) * (Q as u64) >= u32::MAX as u64 {
+            return Err(format!("{n} fluid nodes exceed the 32-bit slot index (at most {})", u32::MAX as usize / Q));
+        }
+        // Voxel index -> node index, only where needed: a dense u32 map (4 B per voxel) while
+        // building, dropped afterwards.
+        let mut node_of = vec![u32::MAX; total];
+        for (k, &v) in nodes.iter().enumerate() {
+            node_of[v as usize] = k as u32;
+        }
+        let dims = [nx, ny, nz];
+        let mut table = vec![0u32; (Q - 1) * n];
+        table.par_chunks_mut(n).enumerate().for_each(|(jm1, col)| {
+            let j = jm1 + 1;
+            let e = E[j];
+            for (k, slot) in col.iter_mut().enumerate() {
+                let v = nodes[k] as usize;
+                let (x, y, z) = (v % nx, (v / nx) % ny, v / (nx * ny));
+                let mut c = [x as isize + e[0] as isize, y as isize + e[1] as isize, z as isize + e[2] as isize];
+                let mut inside = true;
+                for a in 0..3 {
+                    let d = dims[a] as isize;
+                    if c[a] < 0 || c[a] >= d {
+                        if periodic[a] {
+                            c[a] = c[a].rem_euclid(d);
+                        } else {
+                            inside = false;
+                        }
+                    }
+                }
+                let nb = if inside { node_of[(c[2] as usize * ny + c[1] as usize) * nx + c[0] as usize] } else { u32::MAX };
+                *slot = if nb != u32::MAX { (j * n) as u32 + nb } else { (OPP[j] * n + k) as u32 };
+            }
+        });
+        Ok(SparseLattice { shape: [nz, ny, nx], periodic, nodes, table })
+    }
+
+    pub fn len(&self) -> usize {
+        self.nodes.len()
+    }
+    pub fn is_empty(&self) -> bool {
+        self.nodes.is_empty()
+    }
+    /// Bytes per fluid node for populations of `real_bytes` each, the neighbour table included.
+    pub fn bytes_per_node(real_bytes: usize) -> usize {
+        Q * real_bytes + (Q - 1) * 4 + 4
+    }
+    /// Scatter per-node values into a dense grid (solid = `fill`).
+    pub fn to_dense<T: Copy + Send + Sync>(&self, values: &[T], fill: T) -> Array3<T> {
+        let [nz, ny, nx] = self.shape;
+        let mut out = Array3::from_elem((nz, ny, nx), fill);
+        let s = out.as_slice_mut().unwrap();
+        for (k, &v) in self.nodes.iter().enumerate() {
+            s[v as usize] = values[k];
+        }
+        out
+    }
+    /// Fluid–solid link count per axis: how many lattice links cross a wall (diagnostics).
+    pub fn wall_links(&self) -> usize {
+        let n = self.len();
+        (1..Q).map(|j| self.table[(j - 1) * n..j * n].iter().enumerate().filter(|(k, &s)| s as usize == OPP[j] * n + k).count()).sum()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    #[test]
+    fn periodic_box_streams_to_neighbours_and_walls_bounce() {
+        let fluid = Array3::from_elem((3, 4, 5), true);
+        let l = SparseLattice::new(fluid.view(), [true, true, false]).unwrap();
+        let n = l.len();
+        assert_eq!(n, 60);
+        // +x from (x=4,y=0,z=0) wraps to x=0.
+        let k = 4;
+        assert_eq!(l.table[0 * n + k] as usize, 1 * n + 0);
+        // +z from the top layer bounces (z is walled).
+        let top = 2 * 20;
+        assert_eq!(l.table[(5 - 1) * n + top] as usize, 6 * n + top);
+        assert_eq!(l.wall_links(), 2 * 20 * 5);
+    }
+}
