@@ -10,7 +10,7 @@
 //! After an odd step the populations are in natural order (slot (i, n) holds f_i at n), which is
 //! when fields are read and checkpoints written.
 
-use super::collision::{Collide, Real};
+use super::collision::{Batch, Collide, Real, LANES};
 use super::d3q19::{E, OPP, Q};
 use super::sparse_lattice::SparseLattice;
 use rayon::prelude::*;
@@ -53,62 +53,21 @@ impl<T: Real> AaSolver<T> {
         let n = self.lattice.len();
         let p = SharedMut(self.f.as_mut_ptr());
         let nchunks = n.div_ceil(CHUNK);
+        let isa = Isa::detect();
         // Even step: local.
         (0..nchunks).into_par_iter().for_each(|c| {
             let p = p;
             let (lo, hi) = (c * CHUNK, ((c + 1) * CHUNK).min(n));
-            let mut g = [T::zero(); Q];
-            for k in lo..hi {
-                // SAFETY: node k reads and writes only slots (i, k); chunks are disjoint.
-                unsafe {
-                    for i in 0..Q {
-                        g[i] = *p.0.add(i * n + k);
-                    }
-                    op.collide(&mut g, &force);
-                    for i in 0..Q {
-                        *p.0.add(OPP[i] * n + k) = g[i];
-                    }
-                }
-            }
+            // SAFETY: chunks are disjoint and node k touches only slots (i, k).
+            unsafe { isa.even(p.0, n, lo, hi, op, &force) }
         });
         // Odd step: through the table.
         let table = &self.lattice.table;
         let run_odd = |c: usize| -> StepSums {
             let p = p;
             let (lo, hi) = (c * CHUNK, ((c + 1) * CHUNK).min(n));
-            let mut g = [T::zero(); Q];
-            let mut s = StepSums { finite: true, ..Default::default() };
-            for k in lo..hi {
-                // SAFETY: the slots node k touches (its own rest slot and table[(j−1)·N + k]) are
-                // touched by no other node in this step (each slot has one reader-writer).
-                let (rho, ju) = unsafe {
-                    g[0] = *p.0.add(k);
-                    for i in 1..Q {
-                        g[i] = *p.0.add(*table.get_unchecked((OPP[i] - 1) * n + k) as usize);
-                    }
-                    let m = op.collide(&mut g, &force);
-                    *p.0.add(k) = g[0];
-                    for i in 1..Q {
-                        *p.0.add(*table.get_unchecked((i - 1) * n + k) as usize) = g[i];
-                    }
-                    m
-                };
-                if measure {
-                    let r = rho.f64();
-                    let j = [ju[0].f64(), ju[1].f64(), ju[2].f64()];
-                    s.mass += r;
-                    for a in 0..3 {
-                        s.momentum[a] += j[a];
-                    }
-                    let u2 = (j[0] * j[0] + j[1] * j[1] + j[2] * j[2]) / (r * r);
-                    if !u2.is_finite() || !r.is_finite() {
-                        s.finite = false;
-                    } else if u2 > s.max_u2 {
-                        s.max_u2 = u2;
-                    }
-                }
-            }
-            s
+            // SAFETY: each slot node k touches is touched by no other node in this step.
+            unsafe { isa.odd(p.0, table, n, lo, hi, op, &force, measure) }
         };
         self.step += 2;
         if measure {
@@ -156,5 +115,176 @@ impl<T: Real> AaSolver<T> {
     /// Total mass Σρ (natural layout, any step: mass per slot is order-free).
     pub fn mass(&self) -> f64 {
         self.lattice.len() as f64 + self.f.par_iter().map(|v| v.f64()).sum::<f64>()
+    }
+}
+
+#[inline(always)]
+fn accumulate<T: Real>(s: &mut StepSums, rho: T, ju: [T; 3]) {
+    let r = rho.f64();
+    let j = [ju[0].f64(), ju[1].f64(), ju[2].f64()];
+    s.mass += r;
+    for a in 0..3 {
+        s.momentum[a] += j[a];
+    }
+    let u2 = (j[0] * j[0] + j[1] * j[1] + j[2] * j[2]) / (r * r);
+    if !u2.is_finite() || !r.is_finite() {
+        s.finite = false;
+    } else if u2 > s.max_u2 {
+        s.max_u2 = u2;
+    }
+}
+
+/// Even step over nodes `lo..hi`: batches of LANES nodes with contiguous loads and stores.
+#[inline(always)]
+unsafe fn even_chunk<T: Real, C: Collide<T>>(p: *mut T, n: usize, lo: usize, hi: usize, op: &C, force: &[T; 3]) {
+    let mut g: Batch<T> = [[T::zero(); LANES]; Q];
+    let mut rho = [T::zero(); LANES];
+    let mut ju = [[T::zero(); LANES]; 3];
+    let mut k = lo;
+    while k + LANES <= hi {
+        for i in 0..Q {
+            for l in 0..LANES {
+                g[i][l] = *p.add(i * n + k + l);
+            }
+        }
+        op.collide_batch(&mut g, force, &mut rho, &mut ju);
+        for i in 0..Q {
+            for l in 0..LANES {
+                *p.add(OPP[i] * n + k + l) = g[i][l];
+            }
+        }
+        k += LANES;
+    }
+    let mut one = [T::zero(); Q];
+    for k in k..hi {
+        for i in 0..Q {
+            one[i] = *p.add(i * n + k);
+        }
+        op.collide(&mut one, force);
+        for i in 0..Q {
+            *p.add(OPP[i] * n + k) = one[i];
+        }
+    }
+}
+
+/// Odd step over nodes `lo..hi`: gather through the table, collide in batches, scatter back.
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+unsafe fn odd_chunk<T: Real, C: Collide<T>>(p: *mut T, table: &[u32], n: usize, lo: usize, hi: usize, op: &C, force: &[T; 3], measure: bool) -> StepSums {
+    let mut s = StepSums { finite: true, ..Default::default() };
+    let mut g: Batch<T> = [[T::zero(); LANES]; Q];
+    let mut rho = [T::zero(); LANES];
+    let mut ju = [[T::zero(); LANES]; 3];
+    let mut k = lo;
+    while k + LANES <= hi {
+        for l in 0..LANES {
+            g[0][l] = *p.add(k + l);
+        }
+        for i in 1..Q {
+            let t = table.as_ptr().add((OPP[i] - 1) * n + k);
+            for l in 0..LANES {
+                g[i][l] = *p.add(*t.add(l) as usize);
+            }
+        }
+        op.collide_batch(&mut g, force, &mut rho, &mut ju);
+        for l in 0..LANES {
+            *p.add(k + l) = g[0][l];
+        }
+        for i in 1..Q {
+            let t = table.as_ptr().add((i - 1) * n + k);
+            for l in 0..LANES {
+                *p.add(*t.add(l) as usize) = g[i][l];
+            }
+        }
+        if measure {
+            for l in 0..LANES {
+                accumulate(&mut s, rho[l], [ju[0][l], ju[1][l], ju[2][l]]);
+            }
+        }
+        k += LANES;
+    }
+    let mut one = [T::zero(); Q];
+    for k in k..hi {
+        one[0] = *p.add(k);
+        for i in 1..Q {
+            one[i] = *p.add(*table.get_unchecked((OPP[i] - 1) * n + k) as usize);
+        }
+        let (r, j) = op.collide(&mut one, force);
+        *p.add(k) = one[0];
+        for i in 1..Q {
+            *p.add(*table.get_unchecked((i - 1) * n + k) as usize) = one[i];
+        }
+        if measure {
+            accumulate(&mut s, r, j);
+        }
+    }
+    s
+}
+
+/// The instruction set the kernels are compiled for, chosen at run time: the same source is
+/// compiled three times, and the widest the processor has runs.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Isa {
+    Generic,
+    #[cfg(target_arch = "x86_64")]
+    Avx2,
+    #[cfg(target_arch = "x86_64")]
+    Avx512,
+}
+
+macro_rules! isa_variant {
+    ($even:ident, $odd:ident, $feat:literal) => {
+        #[cfg(target_arch = "x86_64")]
+        #[target_feature(enable = $feat)]
+        unsafe fn $even<T: Real, C: Collide<T>>(p: *mut T, n: usize, lo: usize, hi: usize, op: &C, force: &[T; 3]) {
+            even_chunk(p, n, lo, hi, op, force)
+        }
+        #[cfg(target_arch = "x86_64")]
+        #[target_feature(enable = $feat)]
+        #[allow(clippy::too_many_arguments)]
+        unsafe fn $odd<T: Real, C: Collide<T>>(p: *mut T, table: &[u32], n: usize, lo: usize, hi: usize, op: &C, force: &[T; 3], measure: bool) -> StepSums {
+            odd_chunk(p, table, n, lo, hi, op, force, measure)
+        }
+    };
+}
+isa_variant!(even_avx2, odd_avx2, "avx2,fma");
+isa_variant!(even_avx512, odd_avx512, "avx512f,avx2,fma");
+
+impl Isa {
+    pub fn detect() -> Isa {
+        #[cfg(target_arch = "x86_64")]
+        {
+            if std::env::var("ROCKVOX_ISA").as_deref() == Ok("generic") {
+                return Isa::Generic;
+            }
+            if std::arch::is_x86_feature_detected!("avx512f") && std::arch::is_x86_feature_detected!("fma") {
+                return Isa::Avx512;
+            }
+            if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma") {
+                return Isa::Avx2;
+            }
+        }
+        Isa::Generic
+    }
+    #[inline(always)]
+    unsafe fn even<T: Real, C: Collide<T>>(self, p: *mut T, n: usize, lo: usize, hi: usize, op: &C, force: &[T; 3]) {
+        match self {
+            Isa::Generic => even_chunk(p, n, lo, hi, op, force),
+            #[cfg(target_arch = "x86_64")]
+            Isa::Avx2 => even_avx2(p, n, lo, hi, op, force),
+            #[cfg(target_arch = "x86_64")]
+            Isa::Avx512 => even_avx512(p, n, lo, hi, op, force),
+        }
+    }
+    #[inline(always)]
+    #[allow(clippy::too_many_arguments)]
+    unsafe fn odd<T: Real, C: Collide<T>>(self, p: *mut T, table: &[u32], n: usize, lo: usize, hi: usize, op: &C, force: &[T; 3], measure: bool) -> StepSums {
+        match self {
+            Isa::Generic => odd_chunk(p, table, n, lo, hi, op, force, measure),
+            #[cfg(target_arch = "x86_64")]
+            Isa::Avx2 => odd_avx2(p, table, n, lo, hi, op, force, measure),
+            #[cfg(target_arch = "x86_64")]
+            Isa::Avx512 => odd_avx512(p, table, n, lo, hi, op, force, measure),
+        }
     }
 }

@@ -17,7 +17,7 @@
 //!   moments with s_q = 8(2 − s_ν)/(8 − s_ν), which puts bounce-back walls halfway as TRT's 3/16
 //!   does. Forcing enters in moment space as (I − S/2) M F.
 
-use super::d3q19::{E, OPP, Q, W};
+use super::d3q19::{E, Q, W};
 use num_traits::Float;
 
 /// The floating-point type of the populations.
@@ -73,27 +73,82 @@ impl Operator {
 /// Moments a collision returns for monitoring: ρ and ρu (the physical, half-force velocity).
 pub type Moments<T> = (T, [T; 3]);
 
+/// Nodes collided together in one batch: wide enough for AVX-512 in f32.
+pub const LANES: usize = 16;
+
+/// A batch of nodes' populations, `g[i][lane]`.
+pub type Batch<T> = [[T; LANES]; Q];
+
 /// A collision operator ready to run: constants precomputed in the population type.
 pub trait Collide<T: Real>: Sync {
     fn collide(&self, g: &mut [T; Q], force: &[T; 3]) -> Moments<T>;
-}
-
-#[inline(always)]
-fn moments<T: Real>(g: &[T; Q], force: &[T; 3]) -> (T, [T; 3], [T; 3]) {
-    let mut rho = T::one();
-    let mut j = [T::zero(); 3];
-    for i in 0..Q {
-        rho = rho + g[i];
-        for a in 0..3 {
-            if E[i][a] != 0 {
-                j[a] = if E[i][a] > 0 { j[a] + g[i] } else { j[a] - g[i] };
+    /// Collide `LANES` nodes at once, writing their ρ and ρu. The default loops over lanes;
+    /// operators on the hot path write it lane-parallel so that the compiler vectorizes it.
+    #[inline(always)]
+    fn collide_batch(&self, g: &mut Batch<T>, force: &[T; 3], rho: &mut [T; LANES], ju: &mut [[T; LANES]; 3]) {
+        for l in 0..LANES {
+            let mut one = [T::zero(); Q];
+            for i in 0..Q {
+                one[i] = g[i][l];
+            }
+            let (r, j) = self.collide(&mut one, force);
+            for i in 0..Q {
+                g[i][l] = one[i];
+            }
+            rho[l] = r;
+            for a in 0..3 {
+                ju[a][l] = j[a];
             }
         }
     }
+}
+
+/// Lane-parallel ρ, ρu and u of a batch.
+#[inline(always)]
+fn batch_moments<T: Real>(g: &Batch<T>, force: &[T; 3], rho: &mut [T; LANES], ju: &mut [[T; LANES]; 3]) -> [[T; LANES]; 3] {
     let half = T::c(0.5);
-    let ju = [j[0] + half * force[0], j[1] + half * force[1], j[2] + half * force[2]];
+    let mut u = [[T::zero(); LANES]; 3];
+    for l in 0..LANES {
+        let mut r = T::one();
+        for i in 0..Q {
+            r = r + g[i][l];
+        }
+        let jx = g[1][l] - g[2][l] + g[7][l] - g[8][l] + g[9][l] - g[10][l] + g[11][l] - g[12][l] + g[13][l] - g[14][l];
+        let jy = g[3][l] - g[4][l] + g[7][l] - g[8][l] - g[9][l] + g[10][l] + g[15][l] - g[16][l] + g[17][l] - g[18][l];
+        let jz = g[5][l] - g[6][l] + g[11][l] - g[12][l] - g[13][l] + g[14][l] + g[15][l] - g[16][l] - g[17][l] + g[18][l];
+        let j = [jx + half * force[0], jy + half * force[1], jz + half * force[2]];
+        let inv = T::one() / r;
+        rho[l] = r;
+        for a in 0..3 {
+            ju[a][l] = j[a];
+            u[a][l] = j[a] * inv;
+        }
+    }
+    u
+}
+
+/// ρ, ρu (half-force) and u, with the sums written out (the compiler will not unroll a loop over
+/// the stencil table reliably, and this is the hot path).
+#[inline(always)]
+fn moments<T: Real>(g: &[T; Q], force: &[T; 3]) -> (T, [T; 3], [T; 3]) {
+    let mut rho = T::one();
+    for v in g.iter() {
+        rho = rho + *v;
+    }
+    let jx = g[1] - g[2] + g[7] - g[8] + g[9] - g[10] + g[11] - g[12] + g[13] - g[14];
+    let jy = g[3] - g[4] + g[7] - g[8] - g[9] + g[10] + g[15] - g[16] + g[17] - g[18];
+    let jz = g[5] - g[6] + g[11] - g[12] - g[13] + g[14] + g[15] - g[16] - g[17] + g[18];
+    let half = T::c(0.5);
+    let ju = [jx + half * force[0], jy + half * force[1], jz + half * force[2]];
     let inv = T::one() / rho;
     (rho, ju, [ju[0] * inv, ju[1] * inv, ju[2] * inv])
+}
+
+/// e_i·v for the first direction i = 2p + 1 of each opposite pair p (the second is its negative).
+#[inline(always)]
+fn pair_dots<T: Real>(v: &[T; 3]) -> [T; 9] {
+    let [x, y, z] = *v;
+    [x, y, z, x + y, x - y, x + z, x - z, y + z, y - z]
 }
 
 #[inline(always)]
@@ -129,12 +184,20 @@ impl<T: Real> Collide<T> for Bgk<T> {
         let uf = u[0] * force[0] + u[1] * force[1] + u[2] * force[2];
         let (c3, c45, c15, c9) = (T::c(3.0), T::c(4.5), T::c(1.5), T::c(9.0));
         let drho = rho - T::one();
-        for i in 0..Q {
-            let eu = dot(i, &u);
-            let ef = dot(i, force);
-            let geq = self.w[i] * (drho + rho * (c3 * eu + c45 * eu * eu - c15 * uu));
-            let fi = self.w[i] * (c3 * ef + c9 * eu * ef - c3 * uf);
-            g[i] = g[i] - self.omega * (g[i] - geq) + self.force_factor * fi;
+        let (om, ff) = (self.omega, self.force_factor);
+        let geq0 = self.w[0] * (drho - rho * c15 * uu);
+        g[0] = g[0] - om * (g[0] - geq0) - ff * self.w[0] * c3 * uf;
+        let du = pair_dots(&u);
+        let df = pair_dots(force);
+        for p in 0..9 {
+            let (i, o) = (2 * p + 1, 2 * p + 2);
+            let (eu, ef, w) = (du[p], df[p], self.w[i]);
+            let sym = w * (drho + rho * (c45 * eu * eu - c15 * uu));
+            let anti = w * rho * c3 * eu;
+            let fs = w * (c9 * eu * ef - c3 * uf);
+            let fa = w * c3 * ef;
+            g[i] = g[i] - om * (g[i] - (sym + anti)) + ff * (fs + fa);
+            g[o] = g[o] - om * (g[o] - (sym - anti)) + ff * (fs - fa);
         }
         (rho, ju)
     }
@@ -166,13 +229,11 @@ impl<T: Real> Collide<T> for Trt<T> {
         // Rest population: symmetric only.
         let geq0 = self.w[0] * (drho - rho * c15 * uu);
         g[0] = g[0] - self.wp * (g[0] - geq0) - self.fp * self.w[0] * c3 * uf;
-        let mut i = 1;
-        while i < Q {
-            let o = i + 1;
-            debug_assert_eq!(OPP[i], o);
-            let eu = dot(i, &u);
-            let ef = dot(i, force);
-            let wi = self.w[i];
+        let du = pair_dots(&u);
+        let df = pair_dots(force);
+        for p in 0..9 {
+            let (i, o) = (2 * p + 1, 2 * p + 2);
+            let (eu, ef, wi) = (du[p], df[p], self.w[i]);
             let eq_p = wi * (drho + rho * (c45 * eu * eu - c15 * uu));
             let eq_m = wi * rho * c3 * eu;
             let f_p = wi * (c9 * eu * ef - c3 * uf);
@@ -183,9 +244,53 @@ impl<T: Real> Collide<T> for Trt<T> {
             let dm = -self.wm * (gm - eq_m) + self.fm * f_m;
             g[i] = g[i] + dp + dm;
             g[o] = g[o] + dp - dm;
-            i += 2;
         }
         (rho, ju)
+    }
+
+    #[inline(always)]
+    fn collide_batch(&self, g: &mut Batch<T>, force: &[T; 3], rho: &mut [T; LANES], ju: &mut [[T; LANES]; 3]) {
+        let u = batch_moments(g, force, rho, ju);
+        let (c3, c45, c15, c9, half) = (T::c(3.0), T::c(4.5), T::c(1.5), T::c(9.0), T::c(0.5));
+        let df = pair_dots(force);
+        let mut uu = [T::zero(); LANES];
+        let mut uf = [T::zero(); LANES];
+        let mut drho = [T::zero(); LANES];
+        for l in 0..LANES {
+            uu[l] = u[0][l] * u[0][l] + u[1][l] * u[1][l] + u[2][l] * u[2][l];
+            uf[l] = u[0][l] * force[0] + u[1][l] * force[1] + u[2][l] * force[2];
+            drho[l] = rho[l] - T::one();
+            let geq0 = self.w[0] * (drho[l] - rho[l] * c15 * uu[l]);
+            g[0][l] = g[0][l] - self.wp * (g[0][l] - geq0) - self.fp * self.w[0] * c3 * uf[l];
+        }
+        for p in 0..9 {
+            let (i, o) = (2 * p + 1, 2 * p + 2);
+            let wi = self.w[i];
+            let f_m = wi * c3 * df[p];
+            for l in 0..LANES {
+                let (x, y, z) = (u[0][l], u[1][l], u[2][l]);
+                let eu = match p {
+                    0 => x,
+                    1 => y,
+                    2 => z,
+                    3 => x + y,
+                    4 => x - y,
+                    5 => x + z,
+                    6 => x - z,
+                    7 => y + z,
+                    _ => y - z,
+                };
+                let eq_p = wi * (drho[l] + rho[l] * (c45 * eu * eu - c15 * uu[l]));
+                let eq_m = wi * rho[l] * c3 * eu;
+                let f_p = wi * (c9 * eu * df[p] - c3 * uf[l]);
+                let gp = half * (g[i][l] + g[o][l]);
+                let gm = half * (g[i][l] - g[o][l]);
+                let dp = -self.wp * (gp - eq_p) + self.fp * f_p;
+                let dm = -self.wm * (gm - eq_m) + self.fm * f_m;
+                g[i][l] = g[i][l] + dp + dm;
+                g[o][l] = g[o][l] + dp - dm;
+            }
+        }
     }
 }
 

@@ -141,6 +141,7 @@ pub struct AxisRun {
 }
 
 /// Dense fields of the last driven axis (solid = 0).
+#[derive(Debug)]
 pub struct Fields {
     pub velocity: Array3<[f32; 3]>,
     pub pressure: Array3<f32>,

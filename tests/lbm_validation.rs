@@ -1,0 +1,171 @@
+//! Single-phase LBM against analytical and published permeabilities. Each tolerance is argued where
+//! it is set.
+
+use ndarray::Array3;
+use rockvox::generate::channels;
+use rockvox::generate::sphere_array::{sphere_array, Lattice, SphereSize};
+use rockvox::lbm::collision::Operator;
+use rockvox::lbm::permeability::{permeability_tensor, PermeabilityConfig, Precision};
+
+fn pore(labels: &Array3<u8>) -> Array3<bool> {
+    labels.mapv(|l| l == 0)
+}
+
+fn cfg(op: Operator, precision: Precision, tol: f64) -> PermeabilityConfig {
+    PermeabilityConfig { operator: op, precision, tol, max_steps: 400_000, ..Default::default() }
+}
+
+fn trt(tau: f64) -> Operator {
+    Operator::Trt { tau, magic: 3.0 / 16.0 }
+}
+
+/// Plane Poiseuille between walls h voxels apart (halfway bounce-back puts the walls at the outer
+/// faces of the last pore voxels). TRT with Λ = 3/16 reproduces the parabola
+/// u(z) = F/(2ν) z (h − z) at the nodes z = j + ½ exactly, for any τ, so the tolerance is
+/// round-off plus the convergence tolerance: 1e-9 relative in f64 with tol = 1e-13.
+#[test]
+fn plane_poiseuille_is_exact_with_trt() {
+    let h = 8usize;
+    let l = channels::slit(h, 2, 2, 1);
+    for tau in [0.6, 1.0, 1.5, 3.0] {
+        let c = PermeabilityConfig { force: 1e-6, ..cfg(trt(tau), Precision::F64, 1e-13) };
+        let (r, f) = permeability_tensor(&pore(&l), &[0], None, &c, true).unwrap();
+        let f = f.unwrap();
+        let nu = r.viscosity;
+        let mut worst: f64 = 0.0;
+        for j in 0..h {
+            let zc = j as f64 + 0.5;
+            let exact = c.force / (2.0 * nu) * zc * (h as f64 - zc);
+            let got = f.velocity[[j + 1, 0, 0]][0] as f64;
+            worst = worst.max(((got - exact) / exact).abs());
+        }
+        // The f32 field output limits the profile check to f32 round-off (6e-8).
+        assert!(worst < 2e-7, "τ={tau}: profile error {worst}");
+        // The node-average k is h²/12 (1 + 1/(2h²)); the domain average adds the wall voxels.
+        let k_nodes = r.axes[0].k_column[0] * (h + 2) as f64 / h as f64;
+        let exact = (h * h) as f64 / 12.0 * (1.0 + 1.0 / (2.0 * (h * h) as f64));
+        assert!(((k_nodes - exact) / exact).abs() < 1e-9, "τ={tau}: k {k_nodes} vs {exact}");
+        assert!(r.axes[0].mass_drift.abs() < 1e-12, "mass drift {}", r.axes[0].mass_drift);
+    }
+}
+
+/// BGK's wall position depends on τ (k grows with τ); TRT's does not. In the slit the TRT spread
+/// is round-off; BGK's is a known O((τ−½)²/h²) wall slip, several percent at τ = 2, h = 8.
+#[test]
+fn tau_dependence_bgk_vs_trt() {
+    let l = channels::square_duct(8, 2, 1);
+    let p = pore(&l);
+    let k = |op| permeability_tensor(&p, &[0], None, &cfg(op, Precision::F64, 1e-10), false).unwrap().0.axes[0].k_column[0];
+    let trt_k: Vec<f64> = [0.6, 1.0, 2.0].iter().map(|&t| k(trt(t))).collect();
+    let bgk_k: Vec<f64> = [0.6, 1.0, 2.0].iter().map(|&t| k(Operator::Bgk { tau: t })).collect();
+    let spread = |v: &[f64]| (v.iter().cloned().fold(f64::MIN, f64::max) - v.iter().cloned().fold(f64::MAX, f64::min)) / v[1];
+    // Issue target: TRT within 0.5 % over τ ∈ [0.6, 2]; in a duct it is far better.
+    assert!(spread(&trt_k) < 1e-4, "TRT spread {} ({trt_k:?})", spread(&trt_k));
+    assert!(spread(&bgk_k) > 0.02, "BGK spread {} ({bgk_k:?}) should show the τ-dependent wall", spread(&bgk_k));
+    // MRT with the magic s_q puts plane walls in place too, but in the duct's 2-D cross-flow its
+    // other free rates (s_e, s_ε, s_π, s_m) enter the steady state: 0.9 % apart at a = 8.
+    let mrt = k(Operator::Mrt { tau: 1.0 });
+    assert!(((mrt - trt_k[1]) / trt_k[1]).abs() < 0.015, "MRT {mrt} vs TRT {}", trt_k[1]);
+}
+
+/// Square duct of side a: k/a² = 0.0351442537 (the series (1/12)[1 − (192/π⁵) Σ tanh(nπ/2)/n⁵]),
+/// k per duct area. The staircase-free duct still has an O(1/a²) discretization error; the issue
+/// requires 1 % at a = 32 and a falling error.
+#[test]
+fn square_duct_converges_to_series() {
+    let series = {
+        let mut s = 0.0;
+        let mut n = 1.0f64;
+        while n < 200.0 {
+            s += (n * std::f64::consts::PI / 2.0).tanh() / n.powi(5);
+            n += 2.0;
+        }
+        (1.0 - 192.0 / std::f64::consts::PI.powi(5) * s) / 12.0
+    };
+    assert!((series - 0.0351442537).abs() < 1e-9);
+    let mut errs = Vec::new();
+    for a in [8usize, 16, 32] {
+        let l = channels::square_duct(a, 2, 1);
+        let (r, _) = permeability_tensor(&pore(&l), &[0], None, &cfg(trt(1.5), Precision::F32, 1e-7), false).unwrap();
+        let k_area = r.axes[0].k_column[0] * ((a + 2) * (a + 2)) as f64 / (a * a) as f64;
+        errs.push(((k_area / (a * a) as f64 - series) / series).abs());
+    }
+    assert!(errs[2] < 0.01, "a = 32: {} (errors {errs:?})", errs[2]);
+    assert!(errs[2] < errs[0], "errors {errs:?} do not fall");
+}
+
+/// Circular tube of radius R: k = R²/8 per tube area πR². The staircase boundary error falls with R
+/// (non-monotonically, as the staircase changes); the issue requires 2 % at R = 20.
+#[test]
+fn circular_tube_within_two_percent_at_r20() {
+    let r = 20.0;
+    let l = channels::circular_tube(r, 2, 1);
+    let (res, _) = permeability_tensor(&pore(&l), &[0], None, &cfg(trt(1.5), Precision::F32, 1e-7), false).unwrap();
+    let n = l.dim().1 as f64;
+    let k_area = res.axes[0].k_column[0] * n * n / (std::f64::consts::PI * r * r);
+    let err = (k_area - r * r / 8.0) / (r * r / 8.0);
+    assert!(err.abs() < 0.02, "tube R=20: k/(R²/8) − 1 = {err}");
+}
+
+/// Simple-cubic sphere arrays against Zick & Homsy (1982): k/a² = 2/(9cK), a the sphere radius.
+/// At a radius of 8 voxels the issue's 2 % holds for c ≤ 0.343 only at radius ≥ 16 (the docs'
+/// convergence table); this test runs r = 8 (cheap) with 4 %, and the touching case with 6 %.
+#[test]
+fn sc_sphere_array_zick_homsy() {
+    for (c, kz, tol) in [(0.125, 4.292, 0.04), (0.343, 15.4, 0.04), (0.5236, 42.1, 0.06)] {
+        let lat = Lattice::Sc;
+        // A cell of whole voxels holding a sphere of radius ≈ 8 at exactly this solid fraction.
+        let cell = (8.0 * (4.0 * std::f64::consts::PI / (3.0 * c)).cbrt()).round() as usize;
+        let (l, rr) = sphere_array(lat, cell, [1, 1, 1], SphereSize::SolidFraction(c.min(lat.solid_fraction(0.5, 1.0)))).unwrap();
+        let (res, _) = permeability_tensor(&pore(&l), &[0], None, &cfg(trt(1.5), Precision::F32, 1e-6), false).unwrap();
+        let expected = 2.0 / (9.0 * c * kz) * rr * rr;
+        let err = res.axes[0].k_column[0] / expected - 1.0;
+        assert!(err.abs() < tol, "c={c}: k={} expected {expected} ({err:+.4})", res.axes[0].k_column[0]);
+    }
+}
+
+/// A geometry symmetric in x, y, z gives equal diagonal permeabilities (to the convergence
+/// tolerance) and a diagonal tensor.
+#[test]
+fn symmetric_geometry_gives_isotropic_tensor() {
+    let (l, _) = sphere_array(Lattice::Bcc, 16, [1, 1, 1], SphereSize::SolidFraction(0.3)).unwrap();
+    let (r, _) = permeability_tensor(&pore(&l), &[0, 1, 2], None, &cfg(trt(1.5), Precision::F64, 1e-9), false).unwrap();
+    let t = r.tensor.unwrap();
+    for i in 0..3 {
+        assert!(((t[i][i] - t[0][0]) / t[0][0]).abs() < 1e-6, "k_{i}{i} = {} vs k_xx = {}", t[i][i], t[0][0]);
+        for j in 0..3 {
+            if i != j {
+                assert!((t[i][j] / t[0][0]).abs() < 1e-6, "off-diagonal k_{i}{j} = {}", t[i][j]);
+            }
+        }
+    }
+}
+
+#[test]
+fn no_percolating_path_fails_at_once() {
+    // A closed pore in solid.
+    let mut p = Array3::from_elem((10, 10, 10), false);
+    for z in 3..6 {
+        for y in 3..6 {
+            for x in 3..6 {
+                p[[z, y, x]] = true;
+            }
+        }
+    }
+    let t = std::time::Instant::now();
+    let e = permeability_tensor(&p, &[0], None, &PermeabilityConfig::default(), false).unwrap_err();
+    assert!(e.to_string().contains("no pore path"), "{e}");
+    assert!(t.elapsed().as_secs_f64() < 1.0);
+}
+
+/// Divergence is caught within one check interval with a message naming the cause and the fix.
+#[test]
+fn divergence_is_detected() {
+    let l = channels::square_duct(12, 2, 1);
+    let c = PermeabilityConfig { force: 5e-3, ..cfg(trt(0.52), Precision::F32, 1e-6) };
+    let e = permeability_tensor(&pore(&l), &[0], None, &c, false).unwrap_err().to_string();
+    assert!(e.contains("Mach") || e.contains("diverged"), "{e}");
+    assert!(e.contains("body force"), "{e}");
+    let bad_tau = PermeabilityConfig { operator: Operator::Bgk { tau: 0.5 }, ..Default::default() };
+    assert!(permeability_tensor(&pore(&l), &[0], None, &bad_tau, false).unwrap_err().to_string().contains("0.5"));
+}
