@@ -69,10 +69,10 @@ enum Cmd {
         #[arg(trailing_var_arg = true, allow_hyphen_values = true)]
         args: Vec<String>,
     },
-    /// Simulate flow: `sim perm` (arrives with the single-phase LBM issue).
+    /// Simulate flow.
     Sim {
-        #[arg(trailing_var_arg = true, allow_hyphen_values = true)]
-        args: Vec<String>,
+        #[command(subcommand)]
+        what: SimCmd,
     },
     /// Pore-space analyses.
     Analyze {
@@ -88,6 +88,61 @@ enum Cmd {
         /// Print the default scene and exit.
         #[arg(long)]
         print_default: bool,
+        #[arg(long)]
+        json: bool,
+    },
+}
+
+#[derive(Subcommand)]
+enum SimCmd {
+    /// Single-phase permeability (D3Q19 LBM, body force, periodic).
+    Perm {
+        file: PathBuf,
+        #[command(flatten)]
+        read: ReadArgs,
+        /// x, y, z or all (the full tensor).
+        #[arg(long, default_value = "x")]
+        axis: String,
+        /// trt, bgk or mrt.
+        #[arg(long, default_value = "trt")]
+        collision: String,
+        /// Relaxation time (default 1.5: fastest convergence for TRT's τ-independent k).
+        #[arg(long)]
+        tau: Option<f64>,
+        /// TRT magic parameter Λ (default 3/16).
+        #[arg(long)]
+        magic: Option<f64>,
+        /// Convergence tolerance on the Darcy velocity per check interval.
+        #[arg(long)]
+        tol: Option<f64>,
+        #[arg(long)]
+        precision: Option<rockvox::lbm::permeability::Precision>,
+        /// draft, standard or high: tolerance and precision presets (see docs/lbm.md).
+        #[arg(long)]
+        fidelity: Option<rockvox::lbm::permeability::Fidelity>,
+        /// Body-force density, lattice units (default 1e-5).
+        #[arg(long)]
+        force: Option<f64>,
+        /// Mirror the sample along the flow axis.
+        #[arg(long)]
+        mirror: bool,
+        /// Solid walls on the four lateral faces.
+        #[arg(long)]
+        walls: bool,
+        #[arg(long)]
+        max_steps: Option<u64>,
+        /// Field outputs, comma-separated: vti, h5, png.
+        #[arg(long, value_delimiter = ',')]
+        fields: Vec<String>,
+        /// Checkpoint interval in minutes (0: none).
+        #[arg(long, default_value_t = 10.0)]
+        checkpoint_minutes: f64,
+        /// Continue from the checkpoint in the output folder.
+        #[arg(long)]
+        resume: bool,
+        /// Output folder.
+        #[arg(short, long)]
+        output: PathBuf,
         #[arg(long)]
         json: bool,
     },
@@ -343,7 +398,14 @@ pub fn main() -> Result<()> {
         }
         Cmd::Generate { kind, output, voxel_size, json } => generate(kind, output, voxel_size, json),
         Cmd::Segment { .. } => bail!("`rockvox segment` is not implemented yet (it arrives with the segmentation issue); use `rockvox convert --labels` for already segmented images"),
-        Cmd::Sim { .. } => bail!("`rockvox sim` is not implemented yet (single-phase LBM arrives with its issue)"),
+        Cmd::Sim { what } => match what {
+            SimCmd::Perm { file, read, axis, collision, tau, magic, tol, precision, fidelity, force, mirror, walls, max_steps, fields, checkpoint_minutes, resume, output, json } => {
+                let opts = rockvox::lbm::permeability::PermOptions {
+                    axis: Some(axis), collision: Some(collision), tau, magic, tol, precision, fidelity, force, mirror, walls, max_steps, check_interval: None, fields,
+                };
+                sim_perm(&file, &read, &opts, checkpoint_minutes, resume, &output, json)
+            }
+        },
         Cmd::Analyze { what } => match what {
             AnalyzeCmd::Porosity { file, read, json } => {
                 let vol = read.read(&file)?;
@@ -535,5 +597,51 @@ fn generate(kind: GenKind, output: Option<PathBuf>, voxel_size: Option<String>, 
         }
         println!();
     }
+    Ok(())
+}
+
+fn sim_perm(
+    file: &Path,
+    read: &ReadArgs,
+    opts: &rockvox::lbm::permeability::PermOptions,
+    checkpoint_minutes: f64,
+    resume: bool,
+    output: &Path,
+    json: bool,
+) -> Result<()> {
+    use rockvox::lbm::permeability::{permeability_tensor, CheckpointConfig};
+    let axes = opts.axes()?;
+    let mut cfg = opts.config()?;
+    let vol = read.read(file)?;
+    let mask = rockvox::metrics::pore_mask(&vol).with_context(|| file.display().to_string())?;
+    let voxel_m = rockvox::flow_output::voxel_metres(&vol.meta)?;
+    std::fs::create_dir_all(output).with_context(|| format!("{}: cannot create the output folder", output.display()))?;
+    if checkpoint_minutes > 0.0 || resume {
+        cfg.checkpoint = Some(CheckpointConfig { path: output.join("checkpoint"), every_s: checkpoint_minutes.max(0.01) * 60.0, every_steps: None, resume });
+    }
+    let want_fields = !opts.fields.is_empty();
+    let (res, fields) = rockvox::progress::step("simulating flow", || permeability_tensor(&mask, &axes, voxel_m, &cfg, want_fields))?;
+    let mut written = Vec::new();
+    if let Some(f) = &fields {
+        written = rockvox::flow_output::write_fields(output, f, &vol.meta, &opts.fields, None)?;
+    }
+    let doc = serde_json::json!({ "input": file.display().to_string(), "voxel_size": vol.meta.voxel_size, "permeability": res, "field_files": written });
+    rockvox::io::atomic::write_bytes(&output.join("permeability.json"), serde_json::to_string_pretty(&doc)?.as_bytes())?;
+    // A finished run needs no checkpoint.
+    for a in ["x", "y", "z"] {
+        let _ = std::fs::remove_file(output.join(format!("checkpoint-{a}")));
+    }
+    if json {
+        println!("{}", serde_json::to_string_pretty(&doc)?);
+        return Ok(());
+    }
+    for a in &res.axes {
+        let ax = ["x", "y", "z"][a.axis];
+        match voxel_m {
+            Some(_) => println!("k_{ax}{ax} = {:.4e} m² = {:.2} mD ({} steps, residual {:.1e}{}, {:.1} s, {:.0} MLUPS)", a.k.m2, a.k.millidarcy, a.steps, a.residual, if a.converged { "" } else { ", NOT converged" }, a.wall_time_s, a.mlups),
+            None => println!("k_{ax}{ax} = {:.5e} voxel² (no voxel size: give --voxel-size for physical units; {} steps)", a.k.lattice, a.steps),
+        }
+    }
+    println!("porosity {:.4}, D_e {:.2} voxels; report in {}", res.porosity_total, res.equivalent_diameter, output.join("permeability.json").display());
     Ok(())
 }

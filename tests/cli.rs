@@ -117,3 +117,27 @@ fn scene_errors() {
     let j: serde_json::Value = serde_json::from_str(&ok(p, &["run", "file.toml", "-o", "o3", "--json"])).unwrap();
     assert!((j["porosity"]["total"].as_f64().unwrap() - 0.75).abs() < 1e-12);
 }
+
+#[test]
+fn sim_perm_reports_physical_units_and_fields() {
+    let d = tempfile::tempdir().unwrap();
+    let p = d.path();
+    ok(p, &["generate", "duct", "--side", "12", "--length", "4", "-o", "duct.tif", "--voxel-size", "10um"]);
+    let out = ok(p, &["sim", "perm", "duct.tif", "--axis", "x", "--fields", "vti,png", "-o", "perm", "--tol", "1e-7"]);
+    assert!(out.contains("mD"), "{out}");
+    let j: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(p.join("perm/permeability.json")).unwrap()).unwrap();
+    let a = &j["permeability"]["axes"][0];
+    // Duct k per domain area, in m²: (k_lattice) · (10 µm)²; the lattice value is checked by the
+    // validation tests, here the conversion: m² = lattice × 1e-10, mD = m² / 9.869233e-16.
+    let kl = a["k"]["lattice"].as_f64().unwrap();
+    assert!((a["k"]["m2"].as_f64().unwrap() - kl * 1e-10).abs() < 1e-22);
+    assert!((a["k"]["millidarcy"].as_f64().unwrap() - kl * 1e-10 / 9.869233e-16).abs() < 1e-6);
+    for f in ["ux.vti", "uy.vti", "uz.vti", "pressure.vti"] {
+        assert!(p.join("perm").join(f).is_file(), "{f}");
+    }
+    assert!(!p.join("perm/checkpoint-x").exists(), "finished run left its checkpoint");
+    // No percolating path: a clear error, at once.
+    ok(p, &["generate", "sphere-array", "--cell", "10", "--radius", "4", "-o", "closed.tif"]);
+    ok(p, &["convert", "closed.tif", "inv.tif", "--labels", "0=solid,1=pore"]);
+    fails(p, &["sim", "perm", "inv.tif", "-o", "perm2"], "no pore path");
+}

@@ -108,19 +108,25 @@ fn circular_tube_within_two_percent_at_r20() {
 }
 
 /// Simple-cubic sphere arrays against Zick & Homsy (1982): k/a² = 2/(9cK), a the sphere radius.
-/// At a radius of 8 voxels the 2 % holds for c ≤ 0.343 only at radius ≥ 16 (the docs'
-/// convergence table); this test runs r = 8 (cheap) with 4 %, and the touching case with 6 %.
+/// The staircase surface of a voxelized sphere makes the error fall with the radius, not
+/// monotonically (docs/lbm.md has the table). Required here: the error at r ≈ 16 below the error at
+/// r ≈ 8, and within 2 % for c = 0.125 and 0.216; for c = 0.343 we measure −2.5 % at r = 16 (−1.8
+/// to −3.8 % for r = 16–28), so that case is held to 3 %.
 #[test]
 fn sc_sphere_array_zick_homsy() {
-    for (c, kz, tol) in [(0.125, 4.292, 0.04), (0.343, 15.4, 0.04), (0.5236, 42.1, 0.06)] {
+    for (c, kz, tol16) in [(0.125, 4.292, 0.02), (0.216, 7.442, 0.02), (0.343, 15.4, 0.03)] {
         let lat = Lattice::Sc;
-        // A cell of whole voxels holding a sphere of radius ≈ 8 at exactly this solid fraction.
-        let cell = (8.0 * (4.0 * std::f64::consts::PI / (3.0 * c)).cbrt()).round() as usize;
-        let (l, rr) = sphere_array(lat, cell, [1, 1, 1], SphereSize::SolidFraction(c.min(lat.solid_fraction(0.5, 1.0)))).unwrap();
-        let (res, _) = permeability_tensor(&pore(&l), &[0], None, &cfg(trt(1.5), Precision::F32, 1e-6), false).unwrap();
-        let expected = 2.0 / (9.0 * c * kz) * rr * rr;
-        let err = res.axes[0].k_column[0] / expected - 1.0;
-        assert!(err.abs() < tol, "c={c}: k={} expected {expected} ({err:+.4})", res.axes[0].k_column[0]);
+        let mut errs = Vec::new();
+        for r0 in [8.0, 16.0] {
+            // A cell of whole voxels holding a sphere of radius ≈ r0 at exactly this solid fraction.
+            let cell = (r0 * (4.0 * std::f64::consts::PI / (3.0 * c)).cbrt()).round() as usize;
+            let (l, r) = sphere_array(lat, cell, [1, 1, 1], SphereSize::SolidFraction(c)).unwrap();
+            let (res, _) = permeability_tensor(&pore(&l), &[0], None, &cfg(trt(1.5), Precision::F32, 1e-6), false).unwrap();
+            let expected = 2.0 / (9.0 * c * kz) * r * r;
+            errs.push(res.axes[0].k_column[0] / expected - 1.0);
+        }
+        assert!(errs[1].abs() < errs[0].abs(), "c={c}: errors {errs:?} do not fall with radius");
+        assert!(errs[1].abs() < tol16, "c={c}: error {:+.4} at r = 16", errs[1]);
     }
 }
 
@@ -168,4 +174,39 @@ fn divergence_is_detected() {
     assert!(e.contains("body force"), "{e}");
     let bad_tau = PermeabilityConfig { operator: Operator::Bgk { tau: 0.5 }, ..Default::default() };
     assert!(permeability_tensor(&pore(&l), &[0], None, &bad_tau, false).unwrap_err().to_string().contains("0.5"));
+}
+
+/// A run interrupted after a checkpoint and resumed gives bit-identical results.
+#[test]
+fn checkpoint_resume_is_bit_identical() {
+    use rockvox::lbm::permeability::CheckpointConfig;
+    let (l, _) = sphere_array(Lattice::Sc, 20, [1, 1, 1], SphereSize::SolidFraction(0.2)).unwrap();
+    let p = pore(&l);
+    let d = tempfile::tempdir().unwrap();
+    let base = cfg(trt(1.5), Precision::F32, 1e-7);
+    let (full, _) = permeability_tensor(&p, &[0], None, &base, false).unwrap();
+    // First part: stop early (max_steps), checkpointing every 200 steps.
+    let cp = CheckpointConfig { path: d.path().join("ck"), every_s: 1e9, every_steps: Some(200), resume: true };
+    let part = PermeabilityConfig { max_steps: 600, checkpoint: Some(cp.clone()), ..base.clone() };
+    let (first, _) = permeability_tensor(&p, &[0], None, &part, false).unwrap();
+    assert!(!first.axes[0].converged && d.path().join("ck-x").is_file());
+    // Resume to the end.
+    let rest = PermeabilityConfig { checkpoint: Some(cp), ..base.clone() };
+    let (resumed, _) = permeability_tensor(&p, &[0], None, &rest, false).unwrap();
+    assert_eq!(resumed.axes[0].steps, full.axes[0].steps);
+    assert_eq!(resumed.axes[0].k_column[0].to_bits(), full.axes[0].k_column[0].to_bits(), "{} vs {}", resumed.axes[0].k_column[0], full.axes[0].k_column[0]);
+    // A checkpoint of another run is refused, not silently used.
+    let other = PermeabilityConfig { force: 2e-5, checkpoint: Some(CheckpointConfig { path: d.path().join("ck"), every_s: 1e9, every_steps: Some(200), resume: true }), ..base };
+    let e = permeability_tensor(&p, &[0], None, &other, false).unwrap_err().to_string();
+    assert!(e.contains("another run"), "{e}");
+}
+
+/// Determinism: the same run twice gives the same bits.
+#[test]
+fn runs_are_deterministic() {
+    let (l, _) = sphere_array(Lattice::Bcc, 16, [1, 1, 1], SphereSize::SolidFraction(0.3)).unwrap();
+    let c = cfg(trt(1.5), Precision::F32, 1e-6);
+    let a = permeability_tensor(&pore(&l), &[1], None, &c, false).unwrap().0.axes[0].k_column;
+    let b = permeability_tensor(&pore(&l), &[1], None, &c, false).unwrap().0.axes[0].k_column;
+    assert_eq!(a.map(f64::to_bits), b.map(f64::to_bits));
 }

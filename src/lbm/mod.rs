@@ -20,6 +20,7 @@
 //! ```
 
 pub mod aa_solver;
+pub mod checkpoint;
 pub mod collision;
 pub mod d3q19;
 pub mod lattice_units;

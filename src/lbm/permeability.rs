@@ -97,6 +97,19 @@ pub struct PermeabilityConfig {
     pub walls: bool,
     /// Stop as diverged above this Mach number.
     pub mach_limit: f64,
+    /// Where and how often to checkpoint; `None`: never.
+    pub checkpoint: Option<CheckpointConfig>,
+}
+
+/// Checkpoints are written atomically at convergence checks, when `every_s` seconds have passed
+/// since the last one (or every `every_steps` steps, for tests). With `resume`, a matching
+/// checkpoint is loaded and the run continues bit-identically.
+#[derive(Clone, Debug, Serialize)]
+pub struct CheckpointConfig {
+    pub path: std::path::PathBuf,
+    pub every_s: f64,
+    pub every_steps: Option<u64>,
+    pub resume: bool,
 }
 
 impl Default for PermeabilityConfig {
@@ -111,6 +124,7 @@ impl Default for PermeabilityConfig {
             mirror: false,
             walls: false,
             mach_limit: 0.3,
+            checkpoint: None,
         }
     }
 }
@@ -140,7 +154,8 @@ pub struct AxisRun {
     pub mass_drift: f64,
 }
 
-/// Dense fields of the last driven axis (solid = 0).
+/// Dense fields of the last driven axis: velocity (solid 0) and pressure deviation p − p̄ (solid NaN),
+/// lattice units.
 #[derive(Debug)]
 pub struct Fields {
     pub velocity: Array3<[f32; 3]>,
@@ -207,6 +222,22 @@ fn run_axis<T: Real, C: Collide<T>>(
     let mass0 = s.mass();
     let t0 = Instant::now();
     let mut prev: Option<f64> = None;
+    let key = format!("{axis}:{n}:{}:{:?}:{}:{}", std::mem::size_of::<T>(), cfg.operator, cfg.force, cfg.mirror);
+    // One checkpoint file per driven axis.
+    let cp_path = cfg.checkpoint.as_ref().map(|c| {
+        let name = c.path.file_name().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "checkpoint".into());
+        c.path.with_file_name(format!("{name}-{}", ["x", "y", "z"][axis]))
+    });
+    if let (Some(cp), Some(path)) = (cfg.checkpoint.as_ref().filter(|c| c.resume), cp_path.as_ref()) {
+        let _ = cp;
+        if let Some((step, p, f)) = super::checkpoint::load::<T>(path, &key, s.f.len())? {
+            s.step = step;
+            prev = p;
+            s.f = f;
+        }
+    }
+    let mut last_cp = Instant::now();
+    let mut last_cp_step = s.step;
     let mut residual = f64::INFINITY;
     let mut converged = false;
     let mut last = Default::default();
@@ -241,6 +272,17 @@ fn run_axis<T: Real, C: Collide<T>>(
         }
         prev = Some(v);
         last = sm;
+        if let Some(cp) = &cfg.checkpoint {
+            let due = match cp.every_steps {
+                Some(k) => s.step - last_cp_step >= k,
+                None => last_cp.elapsed().as_secs_f64() >= cp.every_s,
+            };
+            if due {
+                super::checkpoint::save(cp_path.as_ref().unwrap(), &key, s.step, prev, &s.f)?;
+                last_cp = Instant::now();
+                last_cp_step = s.step;
+            }
+        }
     }
     let wall = t0.elapsed().as_secs_f64();
     let v: [f64; 3] = last.momentum.map(|m| m / total_voxels as f64);
@@ -330,7 +372,10 @@ pub fn permeability_tensor(
         run.k = permeability(run.k_column[axis], voxel_m);
         if let Some((lat, rho, u)) = f {
             let mut vel = lat.to_dense(&u, [0.0f32; 3]);
-            let mut p = lat.to_dense(&rho.iter().map(|r| r / 3.0).collect::<Vec<_>>(), 0.0f32);
+            // Pressure as the deviation p − p̄ = (ρ − ρ̄)/3 (its mean carries no information in a
+            // body-force run), NaN in solid so that plots scale over the fluid.
+            let rho_mean = rho.iter().map(|&r| r as f64).sum::<f64>() / rho.len() as f64;
+            let mut p = lat.to_dense(&rho.iter().map(|&r| ((r as f64 - rho_mean) / 3.0) as f32).collect::<Vec<_>>(), f32::NAN);
             if cfg.mirror {
                 // Report the fields of the original sample, not its mirror image.
                 let n = [nz, ny, nx][ax_nd];
@@ -368,4 +413,79 @@ pub fn permeability_tensor(
         },
         fields,
     ))
+}
+
+/// The user-facing options of a permeability run, shared by `rockvox sim perm` and the scene stage
+/// `permeability`. Unset values take the preset's (fidelity) or the defaults.
+#[derive(Clone, Debug, Default, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PermOptions {
+    /// x, y, z or all.
+    pub axis: Option<String>,
+    /// trt, bgk or mrt.
+    pub collision: Option<String>,
+    pub tau: Option<f64>,
+    /// TRT's Λ.
+    pub magic: Option<f64>,
+    pub tol: Option<f64>,
+    pub precision: Option<Precision>,
+    pub fidelity: Option<Fidelity>,
+    pub force: Option<f64>,
+    #[serde(default)]
+    pub mirror: bool,
+    #[serde(default)]
+    pub walls: bool,
+    pub max_steps: Option<u64>,
+    pub check_interval: Option<u64>,
+    /// Field outputs: vti, h5, png.
+    #[serde(default)]
+    pub fields: Vec<String>,
+}
+
+impl PermOptions {
+    pub fn axes(&self) -> Result<Vec<usize>> {
+        Ok(match self.axis.as_deref().unwrap_or("x") {
+            "x" => vec![0],
+            "y" => vec![1],
+            "z" => vec![2],
+            "all" | "xyz" => vec![0, 1, 2],
+            o => bail!("axis '{o}' must be x, y, z or all"),
+        })
+    }
+    pub fn config(&self) -> Result<PermeabilityConfig> {
+        let mut c = PermeabilityConfig::default();
+        if let Some(f) = self.fidelity {
+            let (tol, prec) = f.settings();
+            c.tol = tol;
+            c.precision = prec;
+        }
+        if let Some(t) = self.tol {
+            if !(t > 0.0) {
+                bail!("tolerance {t} must be positive");
+            }
+            c.tol = t;
+        }
+        if let Some(p) = self.precision {
+            c.precision = p;
+        }
+        let tau = self.tau.unwrap_or(DEFAULT_TAU);
+        c.operator = match self.collision.as_deref().unwrap_or("trt") {
+            "trt" => Operator::Trt { tau, magic: self.magic.unwrap_or(3.0 / 16.0) },
+            "bgk" => Operator::Bgk { tau },
+            "mrt" => Operator::Mrt { tau },
+            o => bail!("collision '{o}' must be trt, bgk or mrt"),
+        };
+        if let Some(f) = self.force {
+            c.force = f;
+        }
+        c.mirror = self.mirror;
+        c.walls = self.walls;
+        if let Some(m) = self.max_steps {
+            c.max_steps = m;
+        }
+        if let Some(k) = self.check_interval {
+            c.check_interval = k.max(2);
+        }
+        Ok(c)
+    }
 }

@@ -20,6 +20,7 @@ pub const STAGES: &[StageDef] = &[
     StageDef { name: "porosity", about: "total, connected and per-phase porosity", run: porosity },
     StageDef { name: "synthetic-ct", about: "a CT-like gray image of the labels (blur, noise, artefacts)", run: synthetic_ct_stage },
     StageDef { name: "histogram", about: "gray-level or label histogram", run: histogram },
+    StageDef { name: "permeability", about: "single-phase LBM permeability (axis or full tensor)", run: permeability },
     StageDef { name: "slices", about: "PNG pictures of middle slices", run: slices },
     StageDef { name: "export", about: "write the volume (and gray image) to files", run: export },
 ];
@@ -246,5 +247,25 @@ fn check_plain_name(f: &str) -> Result<()> {
     if p.components().count() != 1 || p.is_absolute() {
         return Err(anyhow!("export file '{f}' must be a plain file name inside the output folder"));
     }
+    Ok(())
+}
+
+fn permeability(ctx: &mut Context, p: &toml::Value, report: &mut Report) -> Result<()> {
+    use crate::lbm::permeability::{permeability_tensor, PermOptions};
+    let o: PermOptions = params(p)?;
+    let axes = o.axes()?;
+    let cfg = o.config()?;
+    let voxel_m = crate::flow_output::voxel_metres(&ctx.volume.meta)?;
+    let meta = ctx.volume.meta.clone();
+    let out = ctx.out.clone();
+    let mask = ctx.pore_mask()?;
+    let (res, fields) = permeability_tensor(mask, &axes, voxel_m, &cfg, true)?;
+    let mut s = crate::flow_output::permeability_section(&res, voxel_m);
+    let mut files = Vec::new();
+    if let Some(f) = &fields {
+        files = crate::flow_output::write_fields(&out, f, &meta, &o.fields, Some(&mut s))?;
+    }
+    report.sections.push(s);
+    report.json.insert("permeability".into(), serde_json::json!({ "result": res, "field_files": files }));
     Ok(())
 }

@@ -1,0 +1,66 @@
+//! Checkpoints of a running solver: a small JSON header line (what run it belongs to, the step,
+//! the last convergence value) followed by the raw little-endian populations. Written atomically
+//! (temporary file, then rename), so a crash mid-write leaves the previous checkpoint.
+
+use super::collision::Real;
+use anyhow::{bail, Context, Result};
+use std::io::{BufRead, Read, Write};
+use std::path::Path;
+
+#[derive(serde::Serialize, serde::Deserialize)]
+struct Header {
+    key: String,
+    step: u64,
+    prev: Option<f64>,
+    len: usize,
+    bytes_per_value: usize,
+}
+
+pub fn save<T: Real>(path: &Path, key: &str, step: u64, prev: Option<f64>, f: &[T]) -> Result<()> {
+    let h = Header { key: key.into(), step, prev, len: f.len(), bytes_per_value: std::mem::size_of::<T>() };
+    rockvox_io::atomic::write_file(path, |w| {
+        let mut line = serde_json::to_string(&h).unwrap();
+        line.push('\n');
+        (|| -> std::io::Result<()> {
+            w.write_all(line.as_bytes())?;
+            let mut buf = Vec::with_capacity(1 << 20);
+            for chunk in f.chunks(1 << 18) {
+                buf.clear();
+                for v in chunk {
+                    if std::mem::size_of::<T>() == 4 {
+                        buf.extend_from_slice(&(v.f64() as f32).to_le_bytes());
+                    } else {
+                        buf.extend_from_slice(&v.f64().to_le_bytes());
+                    }
+                }
+                w.write_all(&buf)?;
+            }
+            Ok(())
+        })()
+        .map_err(|e| rockvox_io::Error::io(path, e))
+    })?;
+    Ok(())
+}
+
+/// Load a checkpoint made by the same run (same key and size); `None` if there is none.
+pub fn load<T: Real>(path: &Path, key: &str, len: usize) -> Result<Option<(u64, Option<f64>, Vec<T>)>> {
+    if !path.is_file() {
+        return Ok(None);
+    }
+    let file = std::fs::File::open(path).with_context(|| format!("{}: cannot open checkpoint", path.display()))?;
+    let mut r = std::io::BufReader::new(file);
+    let mut line = String::new();
+    r.read_line(&mut line)?;
+    let h: Header = serde_json::from_str(line.trim()).with_context(|| format!("{}: not a rockvox checkpoint", path.display()))?;
+    if h.key != key || h.len != len || h.bytes_per_value != std::mem::size_of::<T>() {
+        bail!("{}: this checkpoint belongs to another run (geometry, axis, precision or settings differ); remove it or drop --resume", path.display());
+    }
+    let mut bytes = vec![0u8; len * h.bytes_per_value];
+    r.read_exact(&mut bytes).with_context(|| format!("{}: checkpoint is truncated", path.display()))?;
+    let f = if h.bytes_per_value == 4 {
+        bytes.chunks_exact(4).map(|c| T::c(f32::from_le_bytes([c[0], c[1], c[2], c[3]]) as f64)).collect()
+    } else {
+        bytes.chunks_exact(8).map(|c| T::c(f64::from_le_bytes(c.try_into().unwrap()))).collect()
+    };
+    Ok(Some((h.step, h.prev, f)))
+}
