@@ -79,6 +79,11 @@ enum Cmd {
         #[command(subcommand)]
         what: AnalyzeCmd,
     },
+    /// Benchmarks (see docs/benchmarks.md).
+    Bench {
+        #[command(subcommand)]
+        what: BenchCmd,
+    },
     /// Run a scene file (TOML); with no file, the embedded default scene.
     Run {
         scene: Option<PathBuf>,
@@ -88,6 +93,30 @@ enum Cmd {
         /// Print the default scene and exit.
         #[arg(long)]
         print_default: bool,
+        #[arg(long)]
+        json: bool,
+    },
+}
+
+#[derive(Subcommand)]
+enum BenchCmd {
+    /// LBM speed: MLUPS on an empty periodic box and on a rock, against the memory roofline.
+    Lbm {
+        /// Edge of the empty periodic box.
+        #[arg(long, default_value_t = 256)]
+        box_size: usize,
+        /// Steps per timing.
+        #[arg(long, default_value_t = 20)]
+        steps: u64,
+        /// A segmented rock (e.g. the Berea 400³ TIFF); default: a generated pack of similar porosity.
+        #[arg(long)]
+        rock: Option<PathBuf>,
+        /// Label map of the rock file.
+        #[arg(long, default_value = "0=pore,255=solid")]
+        rock_labels: String,
+        /// Also time a converged permeability of the rock (tolerance 1e-5, x axis).
+        #[arg(long)]
+        converge: bool,
         #[arg(long)]
         json: bool,
     },
@@ -229,6 +258,9 @@ enum GenKind {
         radius: Option<String>,
         #[arg(long)]
         solid_fraction: Option<f64>,
+        /// Output the solid fraction per voxel from K³ sub-samples (f32 partial-volume gray).
+        #[arg(long)]
+        supersample: Option<usize>,
     },
     /// Random pack of non-overlapping polydisperse spheres (RSA).
     RandomPack {
@@ -245,6 +277,9 @@ enum GenKind {
         walled: bool,
         #[arg(long, default_value_t = 0)]
         seed: u64,
+        /// Output the solid fraction per voxel from K³ sub-samples (f32 partial-volume gray).
+        #[arg(long)]
+        supersample: Option<usize>,
     },
     /// Overlapping spheres at a target porosity (periodic).
     OverlappingSpheres {
@@ -427,6 +462,7 @@ pub fn main() -> Result<()> {
                 args.first().map(String::as_str).unwrap_or("")
             ),
         },
+        Cmd::Bench { what: BenchCmd::Lbm { box_size, steps, rock, rock_labels, converge, json } } => bench_lbm(box_size, steps, rock, &rock_labels, converge, json),
         Cmd::Run { scene, output, print_default, json } => {
             if print_default {
                 print!("{}", rockvox::scene::DEFAULT_SCENE);
@@ -553,20 +589,22 @@ fn generate(kind: GenKind, output: Option<PathBuf>, voxel_size: Option<String>, 
                 GenKind::Slit { aperture, length, width } => GeneratorSpec::Slit { aperture, length, width, wall: 1 },
                 GenKind::Duct { side, length } => GeneratorSpec::Duct { side, length, wall: 1 },
                 GenKind::Tube { radius, length } => GeneratorSpec::Tube { radius: voxels(&radius, vs)?, length, wall: 1 },
-                GenKind::SphereArray { lattice, cell, cells, radius, solid_fraction } => GeneratorSpec::SphereArray {
+                GenKind::SphereArray { lattice, cell, cells, radius, solid_fraction, supersample } => GeneratorSpec::SphereArray {
                     lattice,
                     cell,
                     cells: parse_xyz(&cells, "--cells")?,
                     radius: radius.map(|r| voxels(&r, vs)).transpose()?,
                     solid_fraction,
+                    supersample,
                 },
-                GenKind::RandomPack { size, porosity, diameters, walled, seed } => GeneratorSpec::RandomPack {
+                GenKind::RandomPack { size, porosity, diameters, walled, seed, supersample } => GeneratorSpec::RandomPack {
                     size: parse_xyz(&size, "--size")?,
                     porosity,
                     diameters: parse_diameters(&diameters, vs)?,
                     periodic: !walled,
                     seed,
                     max_attempts: 20_000,
+                    supersample,
                 },
                 GenKind::OverlappingSpheres { size, radius, porosity, seed } => {
                     GeneratorSpec::OverlappingSpheres { size: parse_xyz(&size, "--size")?, radius: voxels(&radius, vs)?, porosity, seed }
@@ -643,5 +681,56 @@ fn sim_perm(
         }
     }
     println!("porosity {:.4}, D_e {:.2} voxels; report in {}", res.porosity_total, res.equivalent_diameter, output.join("permeability.json").display());
+    Ok(())
+}
+
+fn bench_lbm(box_size: usize, steps: u64, rock: Option<PathBuf>, rock_labels: &str, converge: bool, json: bool) -> Result<()> {
+    use rockvox::bench::{lbm_mlups, stream_triad};
+    let threads = rayon::current_num_threads();
+    let bw = stream_triad(1 << 26, 5);
+    eprintln!("STREAM-like triad: {bw:.1} GB/s ({threads} threads)");
+    let mut rows = Vec::new();
+    let boxm = ndarray::Array3::from_elem((box_size, box_size, box_size), true);
+    rows.push(lbm_mlups::<f32>(&format!("empty box {box_size}³"), &boxm, steps));
+    rows.push(lbm_mlups::<f64>(&format!("empty box {box_size}³"), &boxm, steps));
+    drop(boxm);
+    let (name, mask) = match &rock {
+        Some(p) => {
+            let map: LabelMap = rock_labels.parse().map_err(|e| anyhow!("--rock-labels: {e}"))?;
+            let v = read_volume(p, &ReadOptions { labels: Some(map), ..Default::default() })?;
+            (p.file_name().unwrap().to_string_lossy().into_owned(), rockvox::metrics::pore_mask(&v)?)
+        }
+        None => {
+            let spec = GeneratorSpec::OverlappingSpheres { size: [200, 200, 200], radius: 8.0, porosity: 0.2, seed: 1 };
+            let (v, _) = spec.generate(VoxelSize::default()).map_err(|e| anyhow!(e))?;
+            ("overlapping spheres 200³, φ 0.2".to_string(), rockvox::metrics::pore_mask(&v)?)
+        }
+    };
+    // Time only the percolating pore space, as a permeability run stores it.
+    let fluid = rockvox::morphology::percolating_mask(mask.view(), 0, rockvox::morphology::Connectivity::Eighteen, [true; 3]);
+    rows.push(lbm_mlups::<f32>(&name, &fluid, steps));
+    rows.push(lbm_mlups::<f64>(&name, &fluid, steps));
+    let mut conv = None;
+    if converge {
+        let cfg = rockvox::lbm::permeability::PermeabilityConfig::default();
+        let t = std::time::Instant::now();
+        let (r, _) = rockvox::lbm::permeability::permeability_tensor(&mask, &[0], None, &cfg, false)?;
+        conv = Some(serde_json::json!({"case": name, "seconds_total": t.elapsed().as_secs_f64(), "run": r.axes[0]}));
+    }
+    let isa = format!("{:?}", rockvox::lbm::aa_solver::Isa::detect());
+    if json {
+        println!("{}", serde_json::to_string_pretty(&serde_json::json!({"threads": threads, "isa": isa, "triad_gbs": bw, "timings": rows, "converged_run": conv}))?);
+        return Ok(());
+    }
+    println!("threads {threads}, kernel ISA {isa}, triad bandwidth {bw:.1} GB/s");
+    println!("| case | precision | fluid nodes | MLUPS | B/update | GB/s | roofline MLUPS | fraction of roofline |");
+    println!("|---|---|---|---|---|---|---|---|");
+    for r in &rows {
+        let roof = bw * 1e9 / r.bytes_per_update / 1e6;
+        println!("| {} | {} | {} | {:.1} | {:.0} | {:.1} | {:.0} | {:.0} % |", r.case, r.precision, r.fluid_nodes, r.mlups, r.bytes_per_update, r.bandwidth_gbs, roof, 100.0 * r.mlups / roof);
+    }
+    if let Some(c) = conv {
+        println!("converged permeability of {}: {:.1} s total, {} steps, {:.1} MLUPS", c["case"], c["seconds_total"].as_f64().unwrap_or(0.0), c["run"]["steps"], c["run"]["mlups"].as_f64().unwrap_or(0.0));
+    }
     Ok(())
 }

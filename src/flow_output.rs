@@ -28,7 +28,7 @@ pub fn permeability_section(r: &PermeabilityResult, voxel_m: Option<f64>) -> Sec
         c.operator.name(),
         c.operator.tau(),
         match c.precision { crate::lbm::permeability::Precision::F32 => "f32", _ => "f64" },
-        c.force,
+        c.force.unwrap_or(f64::NAN),
         c.tol,
         c.check_interval,
         r.shape_xyz[0],

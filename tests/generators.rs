@@ -166,3 +166,19 @@ fn gaussian_impulse_response_has_variance_sigma_squared() {
     // Truncating the kernel at ±4σ removes 0.11 % of a normal's variance; allow 0.2 %.
     assert!((var - 6.25).abs() < 0.002 * 6.25, "{var}");
 }
+
+#[test]
+fn supersampled_sphere_array_is_a_partial_volume_gray() {
+    let spec = GeneratorSpec::SphereArray { lattice: Lattice::Sc, cell: 12, cells: [1, 1, 1], radius: None, solid_fraction: Some(0.3), supersample: Some(4) };
+    let (v, _) = spec.generate(VoxelSize::default()).unwrap();
+    let VoxelData::F32(f) = &v.data else { panic!("not f32") };
+    assert!(!v.is_labels());
+    assert!(f.iter().all(|&x| (0.0..=1.0).contains(&x)));
+    assert!(f.iter().any(|&x| x > 0.0 && x < 1.0), "no partial voxels");
+    // Mean solid fraction approaches c = 0.3 better than the 1-sample voxelization at this
+    // coarse cell (12 voxels): 64 samples per voxel.
+    let mean = f.iter().map(|&x| x as f64).sum::<f64>() / f.len() as f64;
+    let (l, _) = sphere_array(Lattice::Sc, 12, [1, 1, 1], SphereSize::SolidFraction(0.3)).unwrap();
+    let coarse = 1.0 - porosity(&l);
+    assert!((mean - 0.3).abs() < (coarse - 0.3).abs().max(1e-3), "supersampled {mean} vs plain {coarse}");
+}

@@ -28,14 +28,14 @@ fn plane_poiseuille_is_exact_with_trt() {
     let h = 8usize;
     let l = channels::slit(h, 2, 2, 1);
     for tau in [0.6, 1.0, 1.5, 3.0] {
-        let c = PermeabilityConfig { force: 1e-6, ..cfg(trt(tau), Precision::F64, 1e-13) };
+        let c = PermeabilityConfig { force: Some(1e-6), ..cfg(trt(tau), Precision::F64, 1e-13) };
         let (r, f) = permeability_tensor(&pore(&l), &[0], None, &c, true).unwrap();
         let f = f.unwrap();
         let nu = r.viscosity;
         let mut worst: f64 = 0.0;
         for j in 0..h {
             let zc = j as f64 + 0.5;
-            let exact = c.force / (2.0 * nu) * zc * (h as f64 - zc);
+            let exact = 1e-6 / (2.0 * nu) * zc * (h as f64 - zc);
             let got = f.velocity[[j + 1, 0, 0]][0] as f64;
             worst = worst.max(((got - exact) / exact).abs());
         }
@@ -168,7 +168,7 @@ fn no_percolating_path_fails_at_once() {
 #[test]
 fn divergence_is_detected() {
     let l = channels::square_duct(12, 2, 1);
-    let c = PermeabilityConfig { force: 5e-3, ..cfg(trt(0.52), Precision::F32, 1e-6) };
+    let c = PermeabilityConfig { force: Some(5e-3), ..cfg(trt(0.52), Precision::F32, 1e-6) };
     let e = permeability_tensor(&pore(&l), &[0], None, &c, false).unwrap_err().to_string();
     assert!(e.contains("Mach") || e.contains("diverged"), "{e}");
     assert!(e.contains("body force"), "{e}");
@@ -196,7 +196,7 @@ fn checkpoint_resume_is_bit_identical() {
     assert_eq!(resumed.axes[0].steps, full.axes[0].steps);
     assert_eq!(resumed.axes[0].k_column[0].to_bits(), full.axes[0].k_column[0].to_bits(), "{} vs {}", resumed.axes[0].k_column[0], full.axes[0].k_column[0]);
     // A checkpoint of another run is refused, not silently used.
-    let other = PermeabilityConfig { force: 2e-5, checkpoint: Some(CheckpointConfig { path: d.path().join("ck"), every_s: 1e9, every_steps: Some(200), resume: true }), ..base };
+    let other = PermeabilityConfig { force: Some(2e-5), checkpoint: Some(CheckpointConfig { path: d.path().join("ck"), every_s: 1e9, every_steps: Some(200), resume: true }), ..base };
     let e = permeability_tensor(&p, &[0], None, &other, false).unwrap_err().to_string();
     assert!(e.contains("another run"), "{e}");
 }
@@ -209,4 +209,33 @@ fn runs_are_deterministic() {
     let a = permeability_tensor(&pore(&l), &[1], None, &c, false).unwrap().0.axes[0].k_column;
     let b = permeability_tensor(&pore(&l), &[1], None, &c, false).unwrap().0.axes[0].k_column;
     assert_eq!(a.map(f64::to_bits), b.map(f64::to_bits));
+}
+
+/// The MRT machinery (moment matrix, inverse, forcing in moment space) with TRT's rates is TRT:
+/// same k to round-off on a sphere array, where every moment matters.
+#[test]
+fn mrt_with_trt_rates_equals_trt() {
+    use rockvox::lbm::aa_solver::AaSolver;
+    use rockvox::lbm::collision::{Mrt, Trt};
+    use rockvox::lbm::sparse_lattice::SparseLattice;
+    let (l, _) = sphere_array(Lattice::Sc, 12, [1, 1, 1], SphereSize::SolidFraction(0.3)).unwrap();
+    let p = pore(&l);
+    let run = |mrt: bool| -> Vec<f64> {
+        let lat = SparseLattice::new(p.view(), [true; 3]).unwrap();
+        let mut s = AaSolver::<f64>::new(lat);
+        let f = [1e-5, 2e-6, 0.0];
+        for _ in 0..150 {
+            if mrt {
+                s.step_pair(&Mrt::<f64>::trt_equivalent(1.3, 3.0 / 16.0), f, false);
+            } else {
+                s.step_pair(&Trt::<f64>::new(1.3, 3.0 / 16.0), f, false);
+            }
+        }
+        s.f.clone()
+    };
+    let (a, b) = (run(false), run(true));
+    let worst = a.iter().zip(&b).map(|(x, y)| (x - y).abs()).fold(0.0, f64::max);
+    let scale = a.iter().map(|x| x.abs()).fold(0.0, f64::max);
+    // 300 steps of different round-off paths (19×19 matrix products vs the TRT formulas).
+    assert!(worst <= 1e-10 * scale, "MRT-as-TRT differs by {worst} (scale {scale})");
 }

@@ -13,13 +13,22 @@ Setup (outside the repo, not needed by rockvox itself):
     python3 -m venv /tmp/lbmpyvenv && /tmp/lbmpyvenv/bin/pip install -q lbmpy
 (on Python 3.11 pip picks lbmpy 2.0 / pystencils 2.0; lbmpy >= 2.1 needs Python >= 3.12.)
 
-The periodic ghost-layer exchange (lbmpy.advanced_streaming.LBMPeriodicityHandling, numpy slice
-copies) runs between every two kernel calls and is included in the headline MLUPS; the kernel-only
-figure is printed on a second line. Correctness: the box starts from a shear wave
-u_x = U0 sin(2 pi y / N) (plus a small density wave along z); after the run the script prints the
-relative change of total mass and the measured vs. analytic decay of the shear wave.
---check (only for N <= 64) also runs a plain numpy float64 D3Q19 reference (np.roll streaming,
-same equilibrium and relaxation) and prints the largest deviation of density and velocity.
+Output: a few indented detail lines, then the headline as the last line
+    lbmpy <version> D3Q19 <method> f32 aa N=<N> threads=<T> steps=<S>: <MLUPS> MLUPS
+with MLUPS = N^3 * steps / seconds / 1e6 over the timed loop (after --warmup untimed steps).
+
+The periodic ghost-layer exchange (lbmpy.advanced_streaming.LBMPeriodicityHandling: numpy slice
+copies, single-threaded) runs before every kernel call and is included in the headline MLUPS; a
+detail line gives the kernel-only figure and the share of the copies. Correctness: the box starts
+from a shear wave u_x = U0 sin(2 pi y / N) plus a small density wave along z; the script prints
+the relative change of total mass and the measured vs. analytic decay of the shear wave (the
+measured decay is ~1% slower at 12 steps because the run starts from pure equilibrium).
+--check (only for N <= 64) also runs an independent numpy float64 D3Q19 collide-and-stream
+reference (np.roll streaming) and prints the largest deviation of density and velocity; expect
+~1e-7 (float32 rounding), while a missing periodic exchange gives ~1e-2.
+
+Not the same workload as examples/lbm_box.rs: lbmpy runs a dense array without a body force,
+rockvox a sparse (indirectly addressed) lattice with a force of 1e-6.
 """
 import argparse
 import os
@@ -124,9 +133,9 @@ def main():
     vel0 = dh.cpu_arrays["vel"]
     x = np.arange(n, dtype=np.float64)
     u0, drho0 = 0.01, 1e-3
-    X, Y, Z = np.meshgrid(x, x, x, indexing="ij")
-    ux_init = u0 * np.sin(2 * np.pi * Y / n)
-    rho_init = 1.0 + drho0 * np.sin(2 * np.pi * Z / n)
+    # arrays are indexed [x, y, z] (x fastest in memory); broadcastable profiles, no full meshes
+    ux_init = u0 * np.sin(2 * np.pi * x / n)[None, :, None]
+    rho_init = 1.0 + drho0 * np.sin(2 * np.pi * x / n)[None, None, :]
     rho0[1:-1, 1:-1, 1:-1] = rho_init
     vel0[1:-1, 1:-1, 1:-1, :] = 0.0
     vel0[1:-1, 1:-1, 1:-1, 0] = ux_init
@@ -190,21 +199,22 @@ def main():
 
     mlups = n ** 3 * steps / seconds / 1e6
     mlups_kernel = n ** 3 * steps / kernel_s[0] / 1e6
-    print(f"lbmpy {lbmpy.__version__} D3Q19 {a.method} f32 {PATTERN} N={n} threads={threads} steps={steps}: "
-          f"{mlups:.1f} MLUPS")
-    print(f"  kernel only (without the numpy periodic ghost copies): {mlups_kernel:.1f} MLUPS; "
-          f"periodicity {100 * (1 - kernel_s[0] / seconds):.1f}% of the loop; "
-          f"pystencils {ps.__version__}; simd={a.simd} intrinsics={','.join(simd_seen) or 'none'}"
-          f"{' (code has double!)' if uses_double else ''}; codegen+compile {t_gen:.1f} s")
+    print(f"  pystencils {ps.__version__}, simd={a.simd} (intrinsics in code: {','.join(simd_seen) or 'none'}"
+          f"{'; code has double!' if uses_double else ''}), tau={a.tau}, codegen+compile {t_gen:.1f} s")
+    print(f"  kernel calls only (no numpy periodic ghost copies): {mlups_kernel:.1f} MLUPS; "
+          f"the periodic copies took {100 * (1 - kernel_s[0] / seconds):.1f}% of the timed loop")
     print(f"  relative mass change over {total_steps} steps: {(mass1 - mass0) / mass0:+.3e}; "
           f"shear-wave decay {amp1 / amp0:.6f} vs analytic {decay_theory:.6f} "
           f"(rel. diff {(amp1 / amp0) / decay_theory - 1:+.2e}); init error {init_err:.1e}; "
           f"all finite: {finite}")
-
     if a.check:
-        rho_r, vel_r = numpy_reference(method, stencil, rho_init, ux_init, total_steps)
+        rho_r, vel_r = numpy_reference(stencil, np.broadcast_to(rho_init, (n, n, n)),
+                                       np.broadcast_to(ux_init, (n, n, n)), total_steps)
         print(f"  numpy f64 reference after {total_steps} steps: max|drho| {np.abs(rho_b - rho_r).max():.2e}, "
               f"max|du| {np.abs(vel_b - vel_r).max():.2e} (u0 = {u0}, drho0 = {drho0})")
+    # the headline comes last, so `tail -1` or `grep ^lbmpy` picks it
+    print(f"lbmpy {lbmpy.__version__} D3Q19 {a.method} f32 {PATTERN} N={n} threads={threads} steps={steps}: "
+          f"{mlups:.1f} MLUPS")
     return 0 if finite else 1
 
 
@@ -214,12 +224,12 @@ def wave_amplitude(ux, n):
     return 2.0 * (ux.mean(axis=(0, 2)) * s).sum() / n
 
 
-def numpy_reference(method, stencil, rho_init, ux_init, steps):
-    """Plain float64 D3Q19 stream-collide with np.roll, using lbmpy's own method definition
-    (same stencil, equilibrium and relaxation rates), to check the AA kernels + periodic handling."""
+def numpy_reference(stencil, rho_init, ux_init, steps):
+    """Plain float64 D3Q19 collide-then-stream with np.roll (lbmpy's stencil ordering, textbook
+    incompressible equilibrium and TRT/SRT relaxation), to check the AA kernels + periodic handling."""
     c = np.array(stencil, dtype=int)                    # (Q, 3)
     q = stencil.Q
-    w = np.array([float(v) for v in method.weights])
+    w = np.array([1 / 3 if not any(d) else 1 / 18 if sum(map(abs, d)) == 1 else 1 / 36 for d in stencil])
     inv = np.array([stencil.index(tuple(-e for e in d)) for d in stencil])
     u = np.zeros(rho_init.shape + (3,))
     u[..., 0] = ux_init

@@ -41,6 +41,9 @@ pub enum GeneratorSpec {
         cells: [usize; 3],
         radius: Option<f64>,
         solid_fraction: Option<f64>,
+        /// Sub-samples per axis: output the solid fraction per voxel (f32) for partial-volume gray.
+        #[serde(default)]
+        supersample: Option<usize>,
     },
     /// Non-overlapping polydisperse spheres by random sequential addition.
     RandomPack {
@@ -53,6 +56,9 @@ pub enum GeneratorSpec {
         seed: u64,
         #[serde(default = "default_attempts")]
         max_attempts: usize,
+        /// Sub-samples per axis: output the solid fraction per voxel (f32) for partial-volume gray.
+        #[serde(default)]
+        supersample: Option<usize>,
     },
     /// Overlapping spheres of one radius at a target porosity (periodic).
     OverlappingSpheres { size: [usize; 3], radius: f64, porosity: f64, #[serde(default)] seed: u64 },
@@ -108,6 +114,7 @@ impl GeneratorSpec {
     /// Generate the label volume (0 pore, 1 solid) with `voxel_size`.
     pub fn generate(&self, voxel_size: VoxelSize) -> Result<(Volume, GeneratedInfo), String> {
         let mut info = GeneratedInfo::default();
+        let mut fraction: Option<ndarray::Array3<f32>> = None;
         let labels = match *self {
             GeneratorSpec::Slit { aperture, length, width, wall } => {
                 check_size(&[aperture + 2 * wall, width, length])?;
@@ -128,7 +135,7 @@ impl GeneratorSpec {
                 info.analytic_porosity = Some(channels::tube_continuum_porosity(radius, wall));
                 channels::circular_tube(radius, length, wall)
             }
-            GeneratorSpec::SphereArray { lattice, cell, cells, radius, solid_fraction } => {
+            GeneratorSpec::SphereArray { lattice, cell, cells, radius, solid_fraction, supersample } => {
                 check_size(&[cell * cells[0], cell * cells[1], cell * cells[2]])?;
                 let size = match (radius, solid_fraction) {
                     (Some(r), None) => SphereSize::Radius(r),
@@ -136,16 +143,23 @@ impl GeneratorSpec {
                     _ => return Err("a sphere array needs exactly one of radius or solid_fraction".into()),
                 };
                 let (l, r) = sphere_array(lattice, cell, cells, size)?;
+                if let Some(k) = supersample.filter(|&k| k > 1) {
+                    let sp = super::sphere_array::lattice_spheres(lattice, cell, cells, r);
+                    fraction = Some(super::voxelize::spheres_fraction([cell * cells[2], cell * cells[1], cell * cells[0]], &sp, [true; 3], k));
+                }
                 info.radius = Some(r);
                 info.analytic_porosity = Some(1.0 - lattice.solid_fraction(r, cell as f64));
                 l
             }
-            GeneratorSpec::RandomPack { size, porosity, diameters, periodic, seed, max_attempts } => {
+            GeneratorSpec::RandomPack { size, porosity, diameters, periodic, seed, max_attempts, supersample } => {
                 check_size(&size)?;
                 let p = PackParams { size, diameters, solid_fraction: 1.0 - porosity, periodic, seed, max_attempts };
                 let pack = random_pack(&p)?;
                 info.analytic_porosity = Some(1.0 - pack.solid_fraction);
                 info.spheres = Some(pack.spheres.len());
+                if let Some(k) = supersample.filter(|&k| k > 1) {
+                    fraction = Some(super::voxelize::spheres_fraction([size[2], size[1], size[0]], &pack.spheres, [periodic; 3], k));
+                }
                 pack_labels(&p, &pack)
             }
             GeneratorSpec::OverlappingSpheres { size, radius, porosity, seed } => {
@@ -168,6 +182,10 @@ impl GeneratorSpec {
                 operations: vec![format!("generate {}", serde_json::to_string(self).unwrap())],
             },
         };
-        Ok((Volume::new(VoxelData::U8(labels), meta), info))
+        match fraction {
+            // Partial-volume output: the solid fraction of each voxel, a gray volume.
+            Some(f) => Ok((Volume::new(VoxelData::F32(f), Metadata { legend: None, ..meta }), info)),
+            None => Ok((Volume::new(VoxelData::U8(labels), meta), info)),
+        }
     }
 }

@@ -87,6 +87,15 @@ pub fn sphere_array(lattice: Lattice, cell: usize, cells: [usize; 3], size: Sphe
             lattice.solid_fraction(rmax, a)
         ));
     }
+    let spheres = lattice_spheres(lattice, cell, cells, r);
+    let shape = [cells[2] * cell, cells[1] * cell, cells[0] * cell];
+    let mask = spheres_mask(shape, &spheres, [true; 3]);
+    Ok((mask.mapv(u8::from), r))
+}
+
+/// The spheres of `cells` unit cells of `cell` voxels, radius `r`, in voxel coordinates.
+pub fn lattice_spheres(lattice: Lattice, cell: usize, cells: [usize; 3], r: f64) -> Vec<Sphere> {
+    let a = cell as f64;
     let mut spheres = Vec::new();
     for cz in 0..cells[2] {
         for cy in 0..cells[1] {
@@ -100,7 +109,5 @@ pub fn sphere_array(lattice: Lattice, cell: usize, cells: [usize; 3], size: Sphe
             }
         }
     }
-    let shape = [cells[2] * cell, cells[1] * cell, cells[0] * cell];
-    let mask = spheres_mask(shape, &spheres, [true; 3]);
-    Ok((mask.mapv(u8::from), r))
+    spheres
 }

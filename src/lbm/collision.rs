@@ -338,6 +338,21 @@ pub struct Mrt<T> {
 }
 
 impl<T: Real> Mrt<T> {
+    /// MRT with every even (symmetric) moment relaxed at 1/τ and every odd one at 1/τ⁻, τ⁻ from
+    /// Λ: algebraically TRT. Used to validate the moment machinery against the TRT kernel.
+    pub fn trt_equivalent(tau: f64, magic: f64) -> Self {
+        let mut m = Self::new(tau);
+        let sp = 1.0 / tau;
+        let sm = 1.0 / (0.5 + magic / (tau - 0.5));
+        let odd = [3usize, 4, 5, 6, 7, 8, 16, 17, 18];
+        for k in 0..Q {
+            let v = if odd.contains(&k) { sm } else { sp };
+            m.s[k] = T::c(v);
+            m.fs[k] = T::c(1.0 - v / 2.0);
+        }
+        m
+    }
+
     pub fn new(tau: f64) -> Self {
         let m = mrt_matrix();
         let mut minv = [[0.0; Q]; Q];

@@ -90,8 +90,12 @@ pub struct PermeabilityConfig {
     pub max_steps: u64,
     /// Steps between convergence checks (even).
     pub check_interval: u64,
-    /// Body-force density in lattice units.
-    pub force: f64,
+    /// Body-force density in lattice units; `None`: chosen for `reynolds_target`.
+    pub force: Option<f64>,
+    /// With no force given, F = 32 ν² Re / D_h³ (Hagen–Poiseuille in the pore hydraulic diameter
+    /// D_h = 4φV/S), so that the pore Reynolds number is about this: creeping flow at any τ and
+    /// pore size.
+    pub reynolds_target: f64,
     pub mirror: bool,
     /// Solid walls on the four lateral faces.
     pub walls: bool,
@@ -120,7 +124,8 @@ impl Default for PermeabilityConfig {
             tol: 1e-5,
             max_steps: 200_000,
             check_interval: 100,
-            force: 1e-5,
+            force: None,
+            reynolds_target: 0.01,
             mirror: false,
             walls: false,
             mach_limit: 0.3,
@@ -144,7 +149,7 @@ pub struct AxisRun {
     /// Million fluid-node updates per second.
     pub mlups: f64,
     pub max_mach: f64,
-    /// Re = |v| D_e / ν with the superficial velocity and the equivalent diameter (lattice units).
+    /// Pore Reynolds number Re = (|v|/φ) D_h / ν: interstitial velocity, hydraulic diameter.
     pub reynolds: f64,
     /// Superficial (Darcy) velocity, lattice units.
     pub darcy_velocity: [f64; 3],
@@ -210,19 +215,21 @@ fn run_axis<T: Real, C: Collide<T>>(
     cfg: &PermeabilityConfig,
     nu: f64,
     total_voxels: usize,
-    de: f64,
+    dh: f64,
+    porosity: f64,
     want_fields: bool,
 ) -> Result<(AxisRun, Option<(SparseLattice, Vec<f32>, Vec<[f32; 3]>)>)> {
     let n = lattice.len();
     let memory_bytes = (lattice.table.len() * 4 + lattice.nodes.len() * 4 + n * 19 * std::mem::size_of::<T>()) as u64;
     let mut s = AaSolver::<T>::new(lattice);
     let mut fvec = [0.0f64; 3];
-    fvec[axis] = cfg.force;
+    let force_value = cfg.force.expect("force resolved by permeability_tensor");
+    fvec[axis] = force_value;
     let force = fvec.map(T::c);
     let mass0 = s.mass();
     let t0 = Instant::now();
     let mut prev: Option<f64> = None;
-    let key = format!("{axis}:{n}:{}:{:?}:{}:{}", std::mem::size_of::<T>(), cfg.operator, cfg.force, cfg.mirror);
+    let key = format!("{axis}:{n}:{}:{:?}:{}:{}", std::mem::size_of::<T>(), cfg.operator, force_value, cfg.mirror);
     // One checkpoint file per driven axis.
     let cp_path = cfg.checkpoint.as_ref().map(|c| {
         let name = c.path.file_name().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "checkpoint".into());
@@ -252,13 +259,13 @@ fn run_axis<T: Real, C: Collide<T>>(
         if !sm.finite {
             bail!(
                 "the simulation diverged (NaN) by step {}; lower the body force (now {:.2e}) or use a τ further from 0.5 (now {})",
-                s.step, cfg.force, cfg.operator.tau()
+                s.step, force_value, cfg.operator.tau()
             );
         }
         if mach > cfg.mach_limit {
             bail!(
                 "the flow reached Mach {mach:.3} (limit {}) by step {}: too fast for a Darcy measurement; lower the body force (now {:.2e}) by at least {:.0}×",
-                cfg.mach_limit, s.step, cfg.force, (mach / (0.1 * cfg.mach_limit)).ceil()
+                cfg.mach_limit, s.step, force_value, (mach / (0.1 * cfg.mach_limit)).ceil()
             );
         }
         let v = sm.momentum[axis] / total_voxels as f64;
@@ -288,7 +295,7 @@ fn run_axis<T: Real, C: Collide<T>>(
     let v: [f64; 3] = last.momentum.map(|m| m / total_voxels as f64);
     // Darcy: μ v_i = k_ij F_j with μ = ρ̄ν and F_j the force density.
     let rho_mean = last.mass / n as f64;
-    let k_column = v.map(|vi| rho_mean * nu * vi / cfg.force);
+    let k_column = v.map(|vi| rho_mean * nu * vi / force_value);
     let mass_drift = (s.mass() - mass0) / mass0;
     let run = AxisRun {
         axis,
@@ -300,7 +307,7 @@ fn run_axis<T: Real, C: Collide<T>>(
         wall_time_s: wall,
         mlups: n as f64 * s.step as f64 / wall / 1e6,
         max_mach: last.max_u2.sqrt() * 3f64.sqrt(),
-        reynolds: v[axis].abs() * de / nu,
+        reynolds: v[axis].abs() / porosity * dh / nu,
         darcy_velocity: v,
         fluid_nodes: n,
         memory_bytes,
@@ -325,9 +332,6 @@ pub fn permeability_tensor(
     cfg: &PermeabilityConfig,
     want_fields: bool,
 ) -> Result<(PermeabilityResult, Option<Fields>)> {
-    if !(cfg.force > 0.0 && cfg.force.is_finite()) {
-        bail!("body force {} must be positive", cfg.force);
-    }
     let tau = cfg.operator.tau();
     if !(tau > 0.5) {
         bail!("τ = {tau} is unstable: it must exceed 0.5 (ν = (2τ − 1)/6 > 0); use e.g. τ = 1");
@@ -338,6 +342,12 @@ pub fn permeability_tensor(
     let phi = pore.iter().filter(|&&p| p).count() as f64 / total_voxels as f64;
     let faces = interface_faces(pore);
     let de = if faces > 0 { 6.0 * (1.0 - phi) * total_voxels as f64 / faces as f64 } else { f64::NAN };
+    let dh = if faces > 0 { 4.0 * phi * total_voxels as f64 / faces as f64 } else { pore.dim().0.min(pore.dim().1).min(pore.dim().2) as f64 };
+    let force = cfg.force.unwrap_or(32.0 * nu * nu * cfg.reynolds_target / dh.powi(3));
+    if !(force > 0.0 && force.is_finite()) {
+        bail!("body force {force} must be positive and finite");
+    }
+    let cfg = &PermeabilityConfig { force: Some(force), ..cfg.clone() };
     let mut runs = Vec::new();
     let mut phic = Vec::new();
     let mut fields = None;
@@ -362,12 +372,12 @@ pub fn permeability_tensor(
         let last = want_fields && idx + 1 == axes.len();
         let tv = domain.len();
         let (mut run, f) = match (cfg.precision, cfg.operator) {
-            (Precision::F32, Operator::Trt { tau, magic }) => run_axis::<f32, _>(&Trt::new(tau, magic), lattice, axis, cfg, nu, tv, de, last)?,
-            (Precision::F64, Operator::Trt { tau, magic }) => run_axis::<f64, _>(&Trt::new(tau, magic), lattice, axis, cfg, nu, tv, de, last)?,
-            (Precision::F32, Operator::Bgk { tau }) => run_axis::<f32, _>(&Bgk::new(tau), lattice, axis, cfg, nu, tv, de, last)?,
-            (Precision::F64, Operator::Bgk { tau }) => run_axis::<f64, _>(&Bgk::new(tau), lattice, axis, cfg, nu, tv, de, last)?,
-            (Precision::F32, Operator::Mrt { tau }) => run_axis::<f32, _>(&Mrt::new(tau), lattice, axis, cfg, nu, tv, de, last)?,
-            (Precision::F64, Operator::Mrt { tau }) => run_axis::<f64, _>(&Mrt::new(tau), lattice, axis, cfg, nu, tv, de, last)?,
+            (Precision::F32, Operator::Trt { tau, magic }) => run_axis::<f32, _>(&Trt::new(tau, magic), lattice, axis, cfg, nu, tv, dh, phi, last)?,
+            (Precision::F64, Operator::Trt { tau, magic }) => run_axis::<f64, _>(&Trt::new(tau, magic), lattice, axis, cfg, nu, tv, dh, phi, last)?,
+            (Precision::F32, Operator::Bgk { tau }) => run_axis::<f32, _>(&Bgk::new(tau), lattice, axis, cfg, nu, tv, dh, phi, last)?,
+            (Precision::F64, Operator::Bgk { tau }) => run_axis::<f64, _>(&Bgk::new(tau), lattice, axis, cfg, nu, tv, dh, phi, last)?,
+            (Precision::F32, Operator::Mrt { tau }) => run_axis::<f32, _>(&Mrt::new(tau), lattice, axis, cfg, nu, tv, dh, phi, last)?,
+            (Precision::F64, Operator::Mrt { tau }) => run_axis::<f64, _>(&Mrt::new(tau), lattice, axis, cfg, nu, tv, dh, phi, last)?,
         };
         run.k = permeability(run.k_column[axis], voxel_m);
         if let Some((lat, rho, u)) = f {
@@ -476,7 +486,7 @@ impl PermOptions {
             o => bail!("collision '{o}' must be trt, bgk or mrt"),
         };
         if let Some(f) = self.force {
-            c.force = f;
+            c.force = Some(f);
         }
         c.mirror = self.mirror;
         c.walls = self.walls;

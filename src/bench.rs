@@ -1,0 +1,81 @@
+//! Benchmarks run by `rockvox bench`: measured here, in one run, against this machine's memory
+//! bandwidth (a STREAM-like triad). Results and how to rerun them are in docs/benchmarks.md.
+
+use crate::lbm::aa_solver::AaSolver;
+use crate::lbm::collision::{Real, Trt};
+use crate::lbm::sparse_lattice::SparseLattice;
+use ndarray::Array3;
+use rayon::prelude::*;
+use std::time::Instant;
+
+/// Best-of-`reps` bandwidth of a[i] = b[i] + s·c[i] over `n` f64 (STREAM counts 24 B per
+/// element), in GB/s, using all rayon threads.
+pub fn stream_triad(n: usize, reps: usize) -> f64 {
+    let b = vec![1.0f64; n];
+    let c = vec![2.0f64; n];
+    let mut a = vec![0.0f64; n];
+    let mut best = f64::INFINITY;
+    for _ in 0..reps {
+        let t = Instant::now();
+        a.par_chunks_mut(1 << 16).zip(b.par_chunks(1 << 16)).zip(c.par_chunks(1 << 16)).for_each(|((a, b), c)| {
+            for i in 0..a.len() {
+                a[i] = b[i] + 3.0 * c[i];
+            }
+        });
+        best = best.min(t.elapsed().as_secs_f64());
+    }
+    std::hint::black_box(&a);
+    24.0 * n as f64 / best / 1e9
+}
+
+/// Bytes moved per fluid-node update by the AA scheme, averaged over an even and an odd step:
+/// both read and write 19 populations; the odd step also reads 18 table entries.
+pub fn bytes_per_update(real_bytes: usize) -> f64 {
+    let pops = 2.0 * 19.0 * real_bytes as f64;
+    (pops + pops + 18.0 * 4.0) / 2.0
+}
+
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct LbmTiming {
+    pub case: String,
+    pub fluid_nodes: usize,
+    pub precision: &'static str,
+    pub steps: u64,
+    pub seconds: f64,
+    pub mlups: f64,
+    pub build_seconds: f64,
+    pub bytes_per_update: f64,
+    /// Achieved bandwidth at `bytes_per_update`, GB/s.
+    pub bandwidth_gbs: f64,
+}
+
+/// MLUPS of TRT stepping (no measurement steps) on a fluid mask, periodic.
+pub fn lbm_mlups<T: Real>(case: &str, fluid: &Array3<bool>, steps: u64) -> LbmTiming {
+    let t = Instant::now();
+    let lat = SparseLattice::new(fluid.view(), [true; 3]).expect("lattice");
+    let build = t.elapsed().as_secs_f64();
+    let n = lat.len();
+    let mut s = AaSolver::<T>::new(lat);
+    let op = Trt::<T>::new(1.5, 3.0 / 16.0);
+    let f = [T::c(1e-6), T::zero(), T::zero()];
+    // Warm up (first touch of the pages, caches).
+    s.step_pair(&op, f, false);
+    let t = Instant::now();
+    for _ in 0..steps / 2 {
+        s.step_pair(&op, f, false);
+    }
+    let secs = t.elapsed().as_secs_f64();
+    let mlups = n as f64 * (steps / 2 * 2) as f64 / secs / 1e6;
+    let bpu = bytes_per_update(std::mem::size_of::<T>());
+    LbmTiming {
+        case: case.into(),
+        fluid_nodes: n,
+        precision: if std::mem::size_of::<T>() == 4 { "f32" } else { "f64" },
+        steps: steps / 2 * 2,
+        seconds: secs,
+        mlups,
+        build_seconds: build,
+        bytes_per_update: bpu,
+        bandwidth_gbs: mlups * 1e6 * bpu / 1e9,
+    }
+}
