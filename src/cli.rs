@@ -187,7 +187,60 @@ enum AnalyzeCmd {
         #[arg(long)]
         json: bool,
     },
-    /// Later analyses (psd, thickness, drainage, skeleton, rev, srev) arrive with the morphology issue.
+    /// Local thickness (maximal inscribed sphere radius covering each pore voxel), as a volume.
+    Thickness {
+        file: PathBuf,
+        #[command(flatten)]
+        read: ReadArgs,
+        /// Sub-voxel radii instead of whole voxels.
+        #[arg(long)]
+        exact: bool,
+        /// Output volume (f32 radii in voxels).
+        #[arg(short, long)]
+        output: PathBuf,
+    },
+    /// Pore-size distribution (volume-weighted, from local thickness).
+    Psd {
+        file: PathBuf,
+        #[command(flatten)]
+        read: ReadArgs,
+        #[arg(long)]
+        exact: bool,
+        /// CSV output (radius, fraction).
+        #[arg(short, long)]
+        output: Option<PathBuf>,
+        #[arg(long)]
+        json: bool,
+    },
+    /// Morphological drainage (and imbibition): S_w against P_c = 2σcosθ/r.
+    Drainage {
+        file: PathBuf,
+        #[command(flatten)]
+        read: ReadArgs,
+        /// Inlet faces (x-, x+, y-, y+, z-, z+), comma-separated.
+        #[arg(long, default_value = "x-", value_delimiter = ',')]
+        inlet: Vec<String>,
+        /// No access restriction: the pure opening (saturation initialization).
+        #[arg(long)]
+        free: bool,
+        /// Interfacial tension, e.g. 30mN/m.
+        #[arg(long, default_value = "72mN/m")]
+        sigma: String,
+        /// Contact angle through the wetting phase, e.g. 0deg.
+        #[arg(long, default_value = "0deg")]
+        theta: String,
+        /// CSV output of the curve.
+        #[arg(short, long)]
+        output: Option<PathBuf>,
+        /// Also write a two-phase label volume at this wetting saturation (needs --labels-out).
+        #[arg(long)]
+        at_sw: Option<f64>,
+        #[arg(long)]
+        labels_out: Option<PathBuf>,
+        #[arg(long)]
+        json: bool,
+    },
+    /// Later analyses (skeleton, rev, srev) arrive with the rest of the morphology issue.
     #[command(external_subcommand)]
     Other(Vec<String>),
 }
@@ -457,8 +510,85 @@ pub fn main() -> Result<()> {
                 }
                 Ok(())
             }
+            AnalyzeCmd::Thickness { file, read, exact, output } => {
+                let vol = read.read(&file)?;
+                let pore = rockvox::metrics::pore_mask(&vol).with_context(|| file.display().to_string())?;
+                let d2 = rockvox::analysis::pore_size::solid_distance2(&pore);
+                let radii = if exact { rockvox::morphology::thickness::Radii::Exact } else { rockvox::morphology::thickness::Radii::Integer };
+                let lt = rockvox::progress::step("local thickness", || rockvox::analysis::pore_size::thickness(&pore, &d2, radii));
+                let mut meta = vol.meta.clone();
+                meta.legend = None;
+                meta.provenance.operations.push(format!("local thickness ({} radii, voxels)", if exact { "exact" } else { "integer" }));
+                rockvox::io::write_volume(&output, &Volume::new(rockvox::io::VoxelData::F32(lt), meta), &WriteOptions::default())?;
+                println!("wrote {}", output.display());
+                Ok(())
+            }
+            AnalyzeCmd::Psd { file, read, exact, output, json } => {
+                let vol = read.read(&file)?;
+                let pore = rockvox::metrics::pore_mask(&vol).with_context(|| file.display().to_string())?;
+                let d2 = rockvox::analysis::pore_size::solid_distance2(&pore);
+                let radii = if exact { rockvox::morphology::thickness::Radii::Exact } else { rockvox::morphology::thickness::Radii::Integer };
+                let lt = rockvox::progress::step("local thickness", || rockvox::analysis::pore_size::thickness(&pore, &d2, radii));
+                let um = vol.meta.voxel_size.in_unit(rockvox::io::LengthUnit::Um).map(|v| v.x);
+                let psd = rockvox::analysis::pore_size::pore_size_distribution(&lt, &pore, um, radii);
+                if let Some(o) = &output {
+                    let mut csv = String::from("radius_voxels,radius_um,volume_fraction\n");
+                    for (i, r) in psd.radius_voxels.iter().enumerate() {
+                        let ru = psd.radius_um.as_ref().map(|v| v[i].to_string()).unwrap_or_default();
+                        csv += &format!("{r},{ru},{}\n", psd.volume_fraction[i]);
+                    }
+                    rockvox::io::atomic::write_bytes(o, csv.as_bytes())?;
+                }
+                if json {
+                    println!("{}", serde_json::to_string_pretty(&psd)?);
+                } else {
+                    println!("mean radius {:.2} voxels, median {:.2} voxels{}", psd.mean_radius_voxels, psd.median_radius_voxels, um.map(|u| format!(" ({:.2} µm mean)", psd.mean_radius_voxels * u)).unwrap_or_default());
+                }
+                Ok(())
+            }
+            AnalyzeCmd::Drainage { file, read, inlet, free, sigma, theta, output, at_sw, labels_out, json } => {
+                use rockvox::analysis::pore_size::{drainage_curve, labels_at_saturation};
+                let vol = read.read(&file)?;
+                let pore = rockvox::metrics::pore_mask(&vol).with_context(|| file.display().to_string())?;
+                let sigma = rockvox::units::parse_tension(&sigma).map_err(|e| anyhow!("--sigma: {e}"))?;
+                let theta = rockvox::units::parse_angle(&theta).map_err(|e| anyhow!("--theta: {e}"))?;
+                let faces: Vec<rockvox::morphology::drainage::Face> = if free { Vec::new() } else { inlet.iter().map(|f| f.parse().map_err(|e: String| anyhow!("--inlet: {e}"))).collect::<Result<_>>()? };
+                let voxel_m = vol.meta.voxel_size.metres().map(|m| m[0]);
+                let d2 = rockvox::analysis::pore_size::solid_distance2(&pore);
+                let (inv, curve) = rockvox::progress::step("drainage", || drainage_curve(&pore, &d2, &faces, voxel_m, sigma, theta))?;
+                if let Some(o) = &output {
+                    let mut csv = String::from("radius_voxels,radius_um,sw,pc_pa,pc_psi\n");
+                    for p in &curve.points {
+                        let f = |v: Option<f64>| v.map(|x| x.to_string()).unwrap_or_default();
+                        csv += &format!("{},{},{},{},{}\n", p.radius_voxels, f(p.radius_um), p.sw, f(p.pc_pa), f(p.pc_psi));
+                    }
+                    rockvox::io::atomic::write_bytes(o, csv.as_bytes())?;
+                }
+                if let Some(sw) = at_sw {
+                    let lo = labels_out.ok_or_else(|| anyhow!("--at-sw needs --labels-out FILE"))?;
+                    if !(0.0..=1.0).contains(&sw) {
+                        bail!("--at-sw {sw} must be between 0 and 1");
+                    }
+                    let (l, got) = labels_at_saturation(&pore, &inv, sw);
+                    let legend = rockvox::io::Legend(std::collections::BTreeMap::from([(1, rockvox::io::Phase::Solid), (2, rockvox::io::Phase::Wetting), (3, rockvox::io::Phase::NonWetting)]));
+                    let mut v = Volume::labels(l, legend, vol.meta.voxel_size);
+                    v.meta.provenance = vol.meta.provenance.clone();
+                    v.record(format!("morphological drainage to S_w = {got:.4} (target {sw})"));
+                    rockvox::io::write_volume(&lo, &v, &WriteOptions::default())?;
+                    eprintln!("wrote {} at S_w = {got:.4}", lo.display());
+                }
+                if json {
+                    println!("{}", serde_json::to_string_pretty(&curve)?);
+                } else {
+                    println!("| r (voxels) | r (µm) | S_w | P_c (kPa) | P_c (psi) |\n|---|---|---|---|---|");
+                    for p in &curve.points {
+                        println!("| {} | {} | {:.4} | {} | {} |", p.radius_voxels, p.radius_um.map(|v| format!("{v:.2}")).unwrap_or("—".into()), p.sw, p.pc_pa.map(|v| format!("{:.3}", v / 1e3)).unwrap_or("—".into()), p.pc_psi.map(|v| format!("{v:.4}")).unwrap_or("—".into()));
+                    }
+                }
+                Ok(())
+            }
             AnalyzeCmd::Other(args) => bail!(
-                "`rockvox analyze {}` is not implemented yet (pore-size analyses arrive with the morphology issue); available: porosity",
+                "`rockvox analyze {}` is not implemented yet (it arrives with the rest of the morphology issue); available: porosity, thickness, psd, drainage",
                 args.first().map(String::as_str).unwrap_or("")
             ),
         },

@@ -24,6 +24,7 @@
 pub use rockvox_io as io;
 pub use rockvox_morphology as morphology;
 
+pub mod analysis;
 pub mod bench;
 pub mod flow_output;
 pub mod generate;

@@ -66,3 +66,32 @@ mod tests {
         assert!((m2_to_md(DARCY_M2) - 1000.0).abs() < 1e-9);
     }
 }
+
+/// Parse an interfacial tension with its unit (N/m, mN/m, dyn/cm), in N/m.
+pub fn parse_tension(s: &str) -> Result<f64, String> {
+    let (v, u) = split_number(s)?;
+    let f = match u.to_ascii_lowercase().as_str() {
+        "n/m" => 1.0,
+        "mn/m" => 1e-3,
+        "dyn/cm" | "dyne/cm" => 1e-3,
+        "" => return Err(format!("interfacial tension '{s}' has no unit: write e.g. {s}mN/m")),
+        o => return Err(format!("unknown tension unit '{o}' (N/m, mN/m, dyn/cm)")),
+    };
+    Ok(v * f)
+}
+
+/// Parse an angle with its unit (deg, rad), in radians.
+pub fn parse_angle(s: &str) -> Result<f64, String> {
+    let (v, u) = split_number(s)?;
+    match u.to_ascii_lowercase().as_str() {
+        "deg" | "°" => Ok(v.to_radians()),
+        "rad" => Ok(v),
+        "" => Err(format!("angle '{s}' has no unit: write e.g. {s}deg")),
+        o => Err(format!("unknown angle unit '{o}' (deg, rad)")),
+    }
+}
+
+/// Pascal to psi.
+pub fn pa_to_psi(p: f64) -> f64 {
+    p / 6_894.757_293_168
+}

@@ -5,8 +5,16 @@
 //!
 //! - [`connectivity`]: connected components (6/18/26, periodic-aware), percolation along an axis.
 //! - [`filters`]: separable Gaussian filter (reflecting or periodic edges).
+//! - [`distance`]: exact Euclidean distance transform (anisotropic, periodic, parallel).
+//! - [`balls`]: erosion, dilation, opening, closing by balls through distance maps.
+//! - [`thickness`]: local thickness (maximal inscribed spheres), integer and exact radii.
+//! - [`drainage`]: morphological drainage (free or from an inlet) and imbibition curves.
 
 pub mod connectivity;
 
 pub use connectivity::{label, percolates, percolating_mask, Components, Connectivity};
 pub mod filters;
+pub mod balls;
+pub mod distance;
+pub mod drainage;
+pub mod thickness;

@@ -85,17 +85,36 @@ pub struct Context {
     pub out: PathBuf,
     pore_mask: Option<Array3<bool>>,
     components: Option<Components>,
+    solid_distance2: Option<Array3<f32>>,
+    local_thickness: Option<Array3<f32>>,
 }
 
 impl Context {
     pub fn new(volume: Volume, out: PathBuf) -> Self {
-        Context { volume, generated: None, gray: None, out, pore_mask: None, components: None }
+        Context { volume, generated: None, gray: None, out, pore_mask: None, components: None, solid_distance2: None, local_thickness: None }
     }
     pub fn pore_mask(&mut self) -> Result<&Array3<bool>> {
         if self.pore_mask.is_none() {
             self.pore_mask = Some(crate::metrics::pore_mask(&self.volume)?);
         }
         Ok(self.pore_mask.as_ref().unwrap())
+    }
+    /// Squared distance from pore voxels to solid, computed once for every stage that needs it.
+    pub fn solid_distance2(&mut self) -> Result<&Array3<f32>> {
+        if self.solid_distance2.is_none() {
+            let d = crate::analysis::pore_size::solid_distance2(self.pore_mask()?);
+            self.solid_distance2 = Some(d);
+        }
+        Ok(self.solid_distance2.as_ref().unwrap())
+    }
+    /// Integer-radius local thickness, computed once.
+    pub fn local_thickness(&mut self) -> Result<&Array3<f32>> {
+        if self.local_thickness.is_none() {
+            self.solid_distance2()?;
+            let lt = crate::analysis::pore_size::thickness(self.pore_mask.as_ref().unwrap(), self.solid_distance2.as_ref().unwrap(), rockvox_morphology::thickness::Radii::Integer);
+            self.local_thickness = Some(lt);
+        }
+        Ok(self.local_thickness.as_ref().unwrap())
     }
     /// 6-connected pore clusters (non-periodic), computed once.
     pub fn components(&mut self) -> Result<&Components> {

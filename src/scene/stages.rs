@@ -20,6 +20,8 @@ pub const STAGES: &[StageDef] = &[
     StageDef { name: "porosity", about: "total, connected and per-phase porosity", run: porosity },
     StageDef { name: "synthetic-ct", about: "a CT-like gray image of the labels (blur, noise, artefacts)", run: synthetic_ct_stage },
     StageDef { name: "histogram", about: "gray-level or label histogram", run: histogram },
+    StageDef { name: "pore-size", about: "pore-size distribution from local thickness", run: pore_size },
+    StageDef { name: "drainage", about: "morphological drainage and imbibition: S_w against P_c", run: drainage },
     StageDef { name: "permeability", about: "single-phase LBM permeability (axis or full tensor)", run: permeability },
     StageDef { name: "slices", about: "PNG pictures of middle slices", run: slices },
     StageDef { name: "export", about: "write the volume (and gray image) to files", run: export },
@@ -267,5 +269,85 @@ fn permeability(ctx: &mut Context, p: &toml::Value, report: &mut Report) -> Resu
     }
     report.sections.push(s);
     report.json.insert("permeability".into(), serde_json::json!({ "result": res, "field_files": files }));
+    Ok(())
+}
+
+fn pore_size(ctx: &mut Context, p: &toml::Value, report: &mut Report) -> Result<()> {
+    let _: NoParams = params(p)?;
+    let um = ctx.volume.meta.voxel_size.in_unit(rockvox_io::LengthUnit::Um).map(|v| v.x);
+    ctx.local_thickness()?;
+    let lt = ctx.local_thickness.as_ref().unwrap();
+    let pore = ctx.pore_mask.as_ref().unwrap();
+    let psd = crate::analysis::pore_size::pore_size_distribution(lt, pore, um, rockvox_morphology::thickness::Radii::Integer);
+    let mut s = Section::new("Pore-size distribution (local thickness)");
+    s.paragraphs.push(format!(
+        "Maximal inscribed sphere radius covering each pore voxel (integer radii, Hildebrand & Rüegsegger). Mean {:.2} voxels, median {:.2} voxels{}.",
+        psd.mean_radius_voxels,
+        psd.median_radius_voxels,
+        um.map(|u| format!(" (mean {:.2} µm)", psd.mean_radius_voxels * u)).unwrap_or_default()
+    ));
+    let (xs, unit): (Vec<f64>, &str) = match &psd.radius_um { Some(v) => (v.clone(), "radius (µm)"), None => (psd.radius_voxels.clone(), "radius (voxels)") };
+    let counts: Vec<u64> = psd.volume_fraction.iter().map(|f| (f * 1e6).round() as u64).collect();
+    s.figures.push(Figure::Svg { caption: "volume-weighted pore-size distribution (ppm of pore volume per radius)".into(), svg: crate::plots::histogram_svg(&xs, &counts, "pore-size distribution", unit, false) });
+    report.sections.push(s);
+    report.json.insert("pore-size".into(), serde_json::to_value(&psd)?);
+    Ok(())
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct DrainageStage {
+    #[serde(default = "d_inlet")]
+    inlet: Vec<String>,
+    #[serde(default)]
+    free: bool,
+    #[serde(default = "d_sigma")]
+    sigma: String,
+    #[serde(default = "d_theta")]
+    theta: String,
+}
+fn d_inlet() -> Vec<String> {
+    vec!["x-".into()]
+}
+fn d_sigma() -> String {
+    "72mN/m".into()
+}
+fn d_theta() -> String {
+    "0deg".into()
+}
+
+fn drainage(ctx: &mut Context, p: &toml::Value, report: &mut Report) -> Result<()> {
+    let d: DrainageStage = params(p)?;
+    let sigma = crate::units::parse_tension(&d.sigma).map_err(|e| anyhow!("sigma: {e}"))?;
+    let theta = crate::units::parse_angle(&d.theta).map_err(|e| anyhow!("theta: {e}"))?;
+    let faces: Vec<rockvox_morphology::drainage::Face> =
+        if d.free { Vec::new() } else { d.inlet.iter().map(|f| f.parse().map_err(|e: String| anyhow!("inlet: {e}"))).collect::<Result<_>>()? };
+    let voxel_m = ctx.volume.meta.voxel_size.metres().map(|m| m[0]);
+    ctx.local_thickness()?;
+    let (pore, d2, lt) = (ctx.pore_mask.as_ref().unwrap(), ctx.solid_distance2.as_ref().unwrap(), ctx.local_thickness.as_ref().unwrap());
+    let (_, dr) = crate::analysis::pore_size::drainage_curve(pore, d2, &faces, voxel_m, sigma, theta)?;
+    let im = crate::analysis::pore_size::imbibition_curve(pore, lt, voxel_m, sigma, theta);
+    let mut s = Section::new("Capillary pressure (morphological drainage and imbibition)");
+    s.paragraphs.push(format!(
+        "Drainage {}; imbibition without trapping from the local thickness. σ = {} N/m, θ = {:.1}°, P_c = 2σ cos θ / r.",
+        if faces.is_empty() { "without access restriction (pure opening)".to_string() } else { format!("from {:?}", faces) },
+        sigma,
+        theta.to_degrees()
+    ));
+    let pc_axis = voxel_m.is_some();
+    let pts = |c: &crate::analysis::pore_size::CapillaryCurve| -> Vec<(f64, f64)> {
+        c.points.iter().map(|p| (p.sw, if pc_axis { p.pc_pa.unwrap() / 1e3 } else { 1.0 / p.radius_voxels })).collect()
+    };
+    s.figures.push(Figure::Svg {
+        caption: "S_w against capillary pressure".into(),
+        svg: crate::plots::lines_svg(&[("drainage", pts(&dr)), ("imbibition", pts(&im))], "capillary pressure", "S_w", if pc_axis { "P_c (kPa)" } else { "1/r (1/voxel)" }),
+    });
+    let mut t = Table::new(&["r (voxels)", "S_w drainage", "S_w imbibition", "P_c (kPa)"]);
+    for (a, b) in dr.points.iter().zip(&im.points) {
+        t.row(vec![a.radius_voxels.to_string(), format!("{:.4}", a.sw), format!("{:.4}", b.sw), a.pc_pa.map(|v| format!("{:.3}", v / 1e3)).unwrap_or("—".into())]);
+    }
+    s.tables.push(t);
+    report.sections.push(s);
+    report.json.insert("drainage".into(), serde_json::json!({ "drainage": dr, "imbibition": im }));
     Ok(())
 }

@@ -1,0 +1,166 @@
+//! Exact Euclidean distance transform.
+//!
+//! **Algorithm.** Felzenszwalb & Huttenlocher (2012): the squared distance is separable, so a 1-D
+//! lower envelope of parabolas runs along x, then y, then z, each pass taking the previous one's
+//! squared distances as input. Each pass is O(n) per line and lines run in parallel. Anisotropic
+//! voxels enter as the squared spacing in each pass. A periodic axis is handled by running its
+//! lines on three copies (the minimal image is always within one period) and keeping the middle.
+//!
+//! Squared distances are exact for isotropic unit voxels (integers, held exactly in f32 up to
+//! 2²⁴, i.e. distances up to 4096 voxels).
+//!
+//! Convention (as `scipy.ndimage.distance_transform_edt`): the distance of a voxel centre to the
+//! nearest centre of a *background* voxel; background voxels get 0; outside a non-periodic image
+//! is not background. A volume without background gets +∞.
+//!
+//! ```
+//! use ndarray::Array3;
+//! use rockvox_morphology::distance::squared_distance;
+//! let mut solid = Array3::from_elem((1, 1, 7), false);
+//! solid[[0, 0, 0]] = true;
+//! let d2 = squared_distance(solid.view(), [1.0; 3], [false; 3]);
+//! assert_eq!(d2[[0, 0, 6]], 36.0);
+//! ```
+
+use ndarray::{Array3, ArrayView3, Axis, Zip};
+
+/// Lower envelope of parabolas w2·(q − v)² + f[v] sampled at q = 0..n (in place into `out`).
+fn dt1d(f: &[f32], out: &mut [f32], w2: f64, v: &mut Vec<usize>, z: &mut Vec<f64>) {
+    let n = f.len();
+    v.clear();
+    z.clear();
+    let first = match f.iter().position(|x| x.is_finite()) {
+        Some(q) => q,
+        None => {
+            out.iter_mut().for_each(|o| *o = f32::INFINITY);
+            return;
+        }
+    };
+    v.push(first);
+    z.push(f64::NEG_INFINITY);
+    z.push(f64::INFINITY);
+    let val = |q: usize| f[q] as f64 + w2 * (q * q) as f64;
+    for q in first + 1..n {
+        if !f[q].is_finite() {
+            continue;
+        }
+        let mut k = v.len() - 1;
+        let mut s;
+        loop {
+            let p = v[k];
+            s = (val(q) - val(p)) / (2.0 * w2 * (q - p) as f64);
+            if s <= z[k] && k > 0 {
+                v.pop();
+                z.pop();
+                k -= 1;
+            } else {
+                break;
+            }
+        }
+        if s <= z[k] {
+            // k == 0 and the new parabola dominates the whole line.
+            v[0] = q;
+            z[1] = f64::INFINITY;
+            continue;
+        }
+        v.push(q);
+        z[k + 1] = s;
+        z.push(f64::INFINITY);
+    }
+    let mut k = 0;
+    for (q, o) in out.iter_mut().enumerate() {
+        while z[k + 1] < q as f64 {
+            k += 1;
+        }
+        let d = q as f64 - v[k] as f64;
+        *o = (w2 * d * d + f[v[k]] as f64) as f32;
+    }
+}
+
+fn pass(a: &mut Array3<f32>, axis_nd: usize, w2: f64, periodic: bool) {
+    let n = a.len_of(Axis(axis_nd));
+    Zip::from(a.lanes_mut(Axis(axis_nd))).par_for_each(|mut lane| {
+        let (mut v, mut z) = (Vec::new(), Vec::new());
+        if periodic && n > 1 {
+            let ext: Vec<f32> = (0..3 * n).map(|i| lane[i % n]).collect();
+            let mut out = vec![0.0f32; 3 * n];
+            dt1d(&ext, &mut out, w2, &mut v, &mut z);
+            for q in 0..n {
+                lane[q] = out[q + n];
+            }
+        } else {
+            let src: Vec<f32> = lane.iter().copied().collect();
+            let mut out = vec![0.0f32; n];
+            dt1d(&src, &mut out, w2, &mut v, &mut z);
+            for q in 0..n {
+                lane[q] = out[q];
+            }
+        }
+    });
+}
+
+/// Squared distance from every voxel to the nearest `background` voxel. `spacing` and `periodic`
+/// are `[x, y, z]`; the result is in squared spacing units.
+pub fn squared_distance(background: ArrayView3<bool>, spacing: [f64; 3], periodic: [bool; 3]) -> Array3<f32> {
+    let mut a = background.mapv(|b| if b { 0.0f32 } else { f32::INFINITY });
+    // Array axes are (z, y, x).
+    pass(&mut a, 2, spacing[0] * spacing[0], periodic[0]);
+    pass(&mut a, 1, spacing[1] * spacing[1], periodic[1]);
+    pass(&mut a, 0, spacing[2] * spacing[2], periodic[2]);
+    a
+}
+
+/// Distance (not squared) from each `true` voxel of `mask` to the nearest `false` voxel.
+pub fn distance_to_complement(mask: ArrayView3<bool>, spacing: [f64; 3], periodic: [bool; 3]) -> Array3<f32> {
+    let bg = mask.mapv(|m| !m);
+    squared_distance(bg.view(), spacing, periodic).mapv(f32::sqrt)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn brute(bg: &Array3<bool>, sp: [f64; 3], per: [bool; 3]) -> Array3<f32> {
+        let (nz, ny, nx) = bg.dim();
+        let pts: Vec<(usize, usize, usize)> = bg.indexed_iter().filter(|(_, &b)| b).map(|(i, _)| i).collect();
+        Array3::from_shape_fn(bg.dim(), |(z, y, x)| {
+            let mut best = f64::INFINITY;
+            for &(a, b, c) in &pts {
+                let d = |i: usize, j: usize, n: usize, p: bool| {
+                    let d = (i as f64 - j as f64).abs();
+                    if p { d.min(n as f64 - d) } else { d }
+                };
+                let (dz, dy, dx) = (d(z, a, nz, per[2]), d(y, b, ny, per[1]), d(x, c, nx, per[0]));
+                best = best.min(dx * dx * sp[0] * sp[0] + dy * dy * sp[1] * sp[1] + dz * dz * sp[2] * sp[2]);
+            }
+            best as f32
+        })
+    }
+
+    #[test]
+    fn equals_brute_force() {
+        let mut s: u64 = 99;
+        for trial in 0..40 {
+            let dims = (2 + trial % 6, 3 + trial % 5, 4 + trial % 7);
+            let density = [2, 10, 40][trial % 3];
+            let bg = Array3::from_shape_fn(dims, |_| {
+                s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+                (s >> 33) % 100 < density
+            });
+            for (sp, per) in [([1.0, 1.0, 1.0], [false; 3]), ([0.5, 1.0, 2.5], [false; 3]), ([1.0; 3], [true, false, true]), ([1.3, 0.7, 1.0], [true; 3])] {
+                let got = squared_distance(bg.view(), sp, per);
+                let want = brute(&bg, sp, per);
+                for (g, w) in got.iter().zip(want.iter()) {
+                    if w.is_infinite() {
+                        assert!(g.is_infinite());
+                    } else {
+                        assert!((g - w).abs() <= 1e-5 * w.max(1.0), "trial {trial} {sp:?} {per:?}: {g} vs {w}");
+                    }
+                }
+                if sp == [1.0; 3] {
+                    assert_eq!(got, want, "isotropic squared distances must be exact");
+                }
+            }
+        }
+    }
+}

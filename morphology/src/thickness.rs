@@ -1,0 +1,152 @@
+//! Local thickness (maximal inscribed spheres), Hildebrand & Rüegsegger (1997): each pore voxel
+//! gets the radius of the largest ball that fits in the pore space and covers it.
+//!
+//! A ball centred at pore voxel c fits with radius r_c = dt(c), the distance to the nearest solid
+//! centre (from [`crate::distance`], passed in so that a caller reuses it). It covers the voxels x
+//! with |x − c| < r_c (strict, as PoreSpy 3.2). Variants:
+//! - [`Radii::Integer`]: r_c = ⌊dt(c)⌋, the radii PoreSpy's `local_thickness(sizes=[..., 2, 1])`
+//!   uses (its ball test is `edt(~(dt ≥ r)) < r`); results are whole voxels;
+//! - [`Radii::Exact`]: r_c = dt(c), sub-voxel.
+//!
+//! **Algorithm.** Only ridge voxels stamp: c is skipped when a face neighbour n has
+//! r_n ≥ r_c + |n − c|, because then c's ball lies inside n's (triangle inequality) and n's radius
+//! is at least as large. The remaining centres stamp their ball in parallel with an atomic max, so
+//! no sort and no per-radius passes are needed: the cost is the summed ball volume of ridge voxels.
+
+use ndarray::{Array3, ArrayView3};
+use rayon::prelude::*;
+use std::sync::atomic::{AtomicU32, Ordering};
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum Radii {
+    #[default]
+    Integer,
+    Exact,
+}
+
+/// Per-voxel ball radii of the centres: ⌊dt⌋ or dt (0 in solid).
+pub fn centre_radii(pore: ArrayView3<bool>, dist2: &Array3<f32>, radii: Radii) -> Array3<f32> {
+    ndarray::Zip::from(pore).and(dist2).par_map_collect(|&p, &d2| {
+        if !p || !d2.is_finite() {
+            0.0
+        } else {
+            let d = d2.sqrt();
+            match radii {
+                Radii::Integer => {
+                    // ⌊√d2⌋ exactly for integer d2 (guard f32 rounding of the root).
+                    let mut r = d.floor();
+                    if (r + 1.0) * (r + 1.0) <= d2 {
+                        r += 1.0;
+                    }
+                    if r * r > d2 {
+                        r -= 1.0;
+                    }
+                    r
+                }
+                Radii::Exact => d,
+            }
+        }
+    })
+}
+
+/// Stamp balls: `out[x] = max{ r_c : |x − c| < r_c }` over pore voxels c, restricted to pore voxels
+/// x. `r` holds each centre's radius (0: no ball). Isotropic voxels of size 1; periodic `[x, y, z]`.
+pub fn stamp_balls(pore: ArrayView3<bool>, r: &Array3<f32>, periodic: [bool; 3]) -> Array3<f32> {
+    let (nz, ny, nx) = r.dim();
+    let rs = r.as_standard_layout();
+    let rv = rs.as_slice().unwrap();
+    let pore = pore.as_standard_layout();
+    let pv = pore.as_slice().unwrap();
+    let idx = |z: usize, y: usize, x: usize| (z * ny + y) * nx + x;
+    // Ridge centres: not dominated by a face neighbour.
+    let centres: Vec<u32> = (0..rv.len())
+        .into_par_iter()
+        .filter(|&i| {
+            let rc = rv[i];
+            if rc <= 0.0 {
+                return false;
+            }
+            let (z, y, x) = (i / (nx * ny), (i / nx) % ny, i % nx);
+            let nb = |dz: isize, dy: isize, dx: isize| -> Option<usize> {
+                let w = |v: usize, d: isize, n: usize, p: bool| -> Option<usize> {
+                    let j = v as isize + d;
+                    if j >= 0 && (j as usize) < n { Some(j as usize) } else if p { Some(j.rem_euclid(n as isize) as usize) } else { None }
+                };
+                Some(idx(w(z, dz, nz, periodic[2])?, w(y, dy, ny, periodic[1])?, w(x, dx, nx, periodic[0])?))
+            };
+            for (dz, dy, dx) in [(1, 0, 0), (-1, 0, 0), (0, 1, 0), (0, -1, 0), (0, 0, 1), (0, 0, -1)] {
+                if let Some(j) = nb(dz, dy, dx) {
+                    if rv[j] >= rc + 1.0 {
+                        return false;
+                    }
+                }
+            }
+            true
+        })
+        .map(|i| i as u32)
+        .collect();
+    // f32 bits of non-negative floats order like the floats: fetch_max on u32 is a float max.
+    let out: Vec<AtomicU32> = (0..rv.len()).map(|_| AtomicU32::new(0)).collect();
+    centres.par_iter().for_each(|&c| {
+        let c = c as usize;
+        let rc = rv[c];
+        let bits = rc.to_bits();
+        let r2 = rc * rc;
+        let ri = rc.ceil() as isize;
+        let (z, y, x) = ((c / (nx * ny)) as isize, ((c / nx) % ny) as isize, (c % nx) as isize);
+        for dz in -ri..=ri {
+            let Some(zz) = wrap(z + dz, nz, periodic[2]) else { continue };
+            let rz = r2 - (dz * dz) as f32;
+            if rz <= 0.0 {
+                continue;
+            }
+            for dy in -ri..=ri {
+                let Some(yy) = wrap(y + dy, ny, periodic[1]) else { continue };
+                let ry = rz - (dy * dy) as f32;
+                if ry <= 0.0 {
+                    continue;
+                }
+                for dx in -ri..=ri {
+                    if ((dx * dx) as f32) >= ry {
+                        continue;
+                    }
+                    let Some(xx) = wrap(x + dx, nx, periodic[0]) else { continue };
+                    let j = idx(zz, yy, xx);
+                    if pv[j] && out[j].load(Ordering::Relaxed) < bits {
+                        out[j].fetch_max(bits, Ordering::Relaxed);
+                    }
+                }
+            }
+        }
+    });
+    let vals: Vec<f32> = out.into_iter().map(|a| f32::from_bits(a.into_inner())).collect();
+    Array3::from_shape_vec((nz, ny, nx), vals).unwrap()
+}
+
+#[inline]
+fn wrap(i: isize, n: usize, periodic: bool) -> Option<usize> {
+    if i >= 0 && (i as usize) < n {
+        Some(i as usize)
+    } else if periodic {
+        Some(i.rem_euclid(n as isize) as usize)
+    } else {
+        None
+    }
+}
+
+/// Local thickness of the pore space (radii in voxels; 0 in solid). `dist2` is the squared
+/// distance to solid, e.g. `squared_distance(solid)`.
+///
+/// ```
+/// use ndarray::Array3;
+/// use rockvox_morphology::{distance::squared_distance, thickness::{local_thickness, Radii}};
+/// // A slit 6 voxels wide: every pore voxel is covered by a ball of radius 3.
+/// let pore = Array3::from_shape_fn((8, 4, 4), |(z, _, _)| (1..7).contains(&z));
+/// let d2 = squared_distance(pore.mapv(|p| !p).view(), [1.0; 3], [true, true, false]);
+/// let lt = local_thickness(pore.view(), &d2, Radii::Integer, [true, true, false]);
+/// assert!(lt.indexed_iter().all(|((z, _, _), &v)| if (1..7).contains(&z) { v == 3.0 } else { v == 0.0 }));
+/// ```
+pub fn local_thickness(pore: ArrayView3<bool>, dist2: &Array3<f32>, radii: Radii, periodic: [bool; 3]) -> Array3<f32> {
+    let r = centre_radii(pore, dist2, radii);
+    stamp_balls(pore, &r, periodic)
+}

@@ -1,0 +1,121 @@
+//! Pore sizes and capillary pressure.
+//!
+//! - **PSD:** the volume-weighted distribution of local thickness (maximal inscribed sphere radius
+//!   covering each pore voxel), per radius bin, in voxels and physical units.
+//! - **Drainage / imbibition:** S_w against the capillary radius r and P_c = 2σ cos θ / r.
+
+use anyhow::{bail, Result};
+use ndarray::Array3;
+use rockvox_morphology::drainage::{drainage, saturation_curve, Face};
+use rockvox_morphology::thickness::{local_thickness, Radii};
+use serde::Serialize;
+
+/// Voxel squared distance to solid (isotropic unit voxels), non-periodic.
+pub fn solid_distance2(pore: &Array3<bool>) -> Array3<f32> {
+    let solid = pore.mapv(|p| !p);
+    rockvox_morphology::distance::squared_distance(solid.view(), [1.0; 3], [false; 3])
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct PoreSizeDistribution {
+    /// Radius bin edges' lower values, voxels (integer radii: each bin is one radius).
+    pub radius_voxels: Vec<f64>,
+    pub radius_um: Option<Vec<f64>>,
+    /// Fraction of pore volume in each bin.
+    pub volume_fraction: Vec<f64>,
+    pub mean_radius_voxels: f64,
+    pub median_radius_voxels: f64,
+    pub radii: &'static str,
+}
+
+/// Volume-weighted pore-size distribution from local thickness.
+pub fn pore_size_distribution(lt: &Array3<f32>, pore: &Array3<bool>, voxel_um: Option<f64>, radii: Radii) -> PoreSizeDistribution {
+    let vals: Vec<f32> = lt.iter().zip(pore.iter()).filter(|(_, &p)| p).map(|(&v, _)| v).collect();
+    let n = vals.len().max(1) as f64;
+    let rmax = vals.iter().cloned().fold(0.0f32, f32::max).ceil() as usize;
+    // Integer radii: one bin per radius. Exact radii: bins of half a voxel.
+    let w = if radii == Radii::Integer { 1.0 } else { 0.5 };
+    let nb = ((rmax as f64) / w).ceil() as usize + 1;
+    let mut counts = vec![0u64; nb];
+    for &v in &vals {
+        counts[((v as f64) / w).floor() as usize] += 1;
+    }
+    let radius_voxels: Vec<f64> = (0..nb).map(|i| i as f64 * w).collect();
+    let mut sorted = vals.clone();
+    sorted.sort_by(|a, b| a.partial_cmp(b).unwrap());
+    PoreSizeDistribution {
+        radius_um: voxel_um.map(|u| radius_voxels.iter().map(|r| r * u).collect()),
+        volume_fraction: counts.iter().map(|&c| c as f64 / n).collect(),
+        radius_voxels,
+        mean_radius_voxels: vals.iter().map(|&v| v as f64).sum::<f64>() / n,
+        median_radius_voxels: sorted.get(sorted.len() / 2).copied().unwrap_or(0.0) as f64,
+        radii: if radii == Radii::Integer { "integer" } else { "exact" },
+    }
+}
+
+pub fn thickness(pore: &Array3<bool>, dist2: &Array3<f32>, radii: Radii) -> Array3<f32> {
+    local_thickness(pore.view(), dist2, radii, [false; 3])
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct CapillaryCurve {
+    pub process: &'static str,
+    pub inlets: Vec<String>,
+    /// (radius in voxels, radius in µm, S_w, P_c in Pa, P_c in psi) for each radius.
+    pub points: Vec<CurvePoint>,
+    pub sigma_n_per_m: f64,
+    pub contact_angle_deg: f64,
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct CurvePoint {
+    pub radius_voxels: f64,
+    pub radius_um: Option<f64>,
+    pub sw: f64,
+    pub pc_pa: Option<f64>,
+    pub pc_psi: Option<f64>,
+}
+
+fn curve(process: &'static str, inlets: Vec<String>, pts: Vec<(f32, f64)>, voxel_m: Option<f64>, sigma: f64, theta: f64) -> CapillaryCurve {
+    CapillaryCurve {
+        process,
+        inlets,
+        points: pts
+            .into_iter()
+            .map(|(r, sw)| {
+                let rm = voxel_m.map(|d| r as f64 * d);
+                let pc = rm.map(|rm| 2.0 * sigma * theta.cos() / rm);
+                CurvePoint { radius_voxels: r as f64, radius_um: rm.map(|m| m * 1e6), sw, pc_pa: pc, pc_psi: pc.map(crate::units::pa_to_psi) }
+            })
+            .collect(),
+        sigma_n_per_m: sigma,
+        contact_angle_deg: theta.to_degrees(),
+    }
+}
+
+/// Drainage from `inlets` (none: free, the pure opening). Returns the invasion-radius map and the
+/// curve.
+pub fn drainage_curve(pore: &Array3<bool>, dist2: &Array3<f32>, inlets: &[Face], voxel_m: Option<f64>, sigma: f64, theta: f64) -> Result<(Array3<f32>, CapillaryCurve)> {
+    if !pore.iter().any(|&p| p) {
+        bail!("no pore space: nothing to drain");
+    }
+    let inv = drainage(pore.view(), dist2, inlets);
+    let pts = saturation_curve(&inv, pore.view());
+    Ok((inv, curve("drainage", inlets.iter().map(|f| format!("{f:?}")).collect(), pts, voxel_m, sigma, theta)))
+}
+
+/// Imbibition without trapping, from the local thickness.
+pub fn imbibition_curve(pore: &Array3<bool>, lt: &Array3<f32>, voxel_m: Option<f64>, sigma: f64, theta: f64) -> CapillaryCurve {
+    let pts = saturation_curve(lt, pore.view());
+    curve("imbibition", Vec::new(), pts, voxel_m, sigma, theta)
+}
+
+/// A label volume (1 solid, 2 wetting, 3 non-wetting) at a target wetting saturation: the
+/// largest radius r whose drainage S_w is at or below the target puts the non-wetting phase in the
+/// voxels invaded at ≥ r. Returns the labels and the S_w reached.
+pub fn labels_at_saturation(pore: &Array3<bool>, invasion: &Array3<f32>, target_sw: f64) -> (Array3<u8>, f64) {
+    let pts = saturation_curve(invasion, pore.view());
+    let (r, sw) = pts.iter().copied().find(|&(_, sw)| sw <= target_sw).unwrap_or((f32::INFINITY, 1.0));
+    let l = ndarray::Zip::from(pore).and(invasion).map_collect(|&p, &v| if !p { 1 } else if v >= r { 3 } else { 2 });
+    (l, sw)
+}

@@ -1,0 +1,155 @@
+//! Morphology against analytic shapes and against PoreSpy 3.2 / scipy on committed fixtures
+//! (tests/fixtures/porespy, made by make_porespy_fixtures.py).
+
+use ndarray::Array3;
+use rockvox::io::{read_volume, ReadOptions, VoxelData};
+use rockvox::morphology::connectivity::{label, Connectivity};
+use rockvox::morphology::distance::squared_distance;
+use rockvox::morphology::drainage::{drainage, Face};
+use rockvox::morphology::thickness::{local_thickness, Radii};
+use std::path::PathBuf;
+
+fn fixture(name: &str) -> Array3<u16> {
+    let p = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/porespy").join(name);
+    match read_volume(&p, &ReadOptions::default()).unwrap().data {
+        VoxelData::U8(a) => a.mapv(|v| v as u16),
+        VoxelData::U16(a) => a,
+        _ => panic!("{name}: unexpected type"),
+    }
+}
+
+fn blobs() -> Array3<bool> {
+    fixture("blobs.npy").mapv(|v| v == 1)
+}
+
+/// Squared EDT equals scipy's exactly (integers).
+#[test]
+fn edt_equals_scipy() {
+    let pore = blobs();
+    let d2 = squared_distance(pore.mapv(|p| !p).view(), [1.0; 3], [false; 3]);
+    let want = fixture("edt_squared.npy");
+    let bad = d2.iter().zip(want.iter()).filter(|(a, b)| **a != **b as f32).count();
+    assert_eq!(bad, 0, "{bad} voxels differ from scipy");
+}
+
+/// Integer local thickness equals PoreSpy's `local_thickness(sizes=[6..1])` voxel for voxel.
+#[test]
+fn local_thickness_equals_porespy() {
+    let pore = blobs();
+    let d2 = squared_distance(pore.mapv(|p| !p).view(), [1.0; 3], [false; 3]);
+    let lt = local_thickness(pore.view(), &d2, Radii::Integer, [false; 3]);
+    let want = fixture("local_thickness.npy");
+    let diff: Vec<_> = lt.iter().zip(want.iter()).filter(|(a, b)| **a != **b as f32).collect();
+    assert!(diff.is_empty(), "{} voxels differ, e.g. {:?}", diff.len(), &diff[..diff.len().min(5)]);
+}
+
+/// Drainage from x = 0 equals PoreSpy's `porosimetry(sizes=[6..1], inlets=x0 face)`.
+#[test]
+fn drainage_equals_porespy_porosimetry() {
+    let pore = blobs();
+    let d2 = squared_distance(pore.mapv(|p| !p).view(), [1.0; 3], [false; 3]);
+    let inv = drainage(pore.view(), &d2, &[Face::XMin]);
+    let want = fixture("porosimetry.npy");
+    let diff = inv.iter().zip(want.iter()).filter(|(a, b)| **a != **b as f32).count();
+    assert_eq!(diff, 0, "{diff} voxels differ from PoreSpy");
+}
+
+/// Component counts equal scipy.ndimage.label for 6, 18 and 26 connectivity, and so do the
+/// size histograms (numbering is first-voxel C order in both).
+#[test]
+fn components_equal_scipy_label() {
+    let sparse = fixture("sparse.npy").mapv(|v| v == 1);
+    for (conn, file) in [(Connectivity::Six, "labels_6.npy"), (Connectivity::Eighteen, "labels_18.npy"), (Connectivity::TwentySix, "labels_26.npy")] {
+        let c = label(sparse.view(), conn, [false; 3]);
+        let want = fixture(file);
+        let nmax = *want.iter().max().unwrap() as usize;
+        assert_eq!(c.count, nmax, "{file}");
+        assert!(c.labels.iter().zip(want.iter()).all(|(a, b)| *a == *b as u32), "{file}: labels differ");
+    }
+}
+
+fn thickness_of(pore: &Array3<bool>, radii: Radii, periodic: [bool; 3]) -> Array3<f32> {
+    let d2 = squared_distance(pore.mapv(|p| !p).view(), [1.0; 3], periodic);
+    local_thickness(pore.view(), &d2, radii, periodic)
+}
+
+/// A voxelized ball of radius R centred on a voxel: the exact local thickness inside is R ± 0.5
+/// (the voxelized surface is within half a voxel of the sphere); a cylinder of radius R likewise;
+/// a slit of width h gives h/2 ± 0.5. (Centred on a voxel corner, the largest inscribed ball is
+/// smaller, e.g. √19 = 4.36 for R = 5: the shape itself differs.)
+#[test]
+fn analytic_shapes() {
+    for r in [5.0f64, 8.5, 12.0] {
+        let n = 2 * (r.ceil() as usize) + 5; // odd: the centre is a voxel centre
+        let c = n as f64 / 2.0;
+        let ball = Array3::from_shape_fn((n, n, n), |(z, y, x)| {
+            let d2 = (x as f64 + 0.5 - c).powi(2) + (y as f64 + 0.5 - c).powi(2) + (z as f64 + 0.5 - c).powi(2);
+            d2 <= r * r
+        });
+        let lt = thickness_of(&ball, Radii::Exact, [false; 3]);
+        let vals: Vec<f32> = lt.iter().zip(ball.iter()).filter(|(_, &b)| b).map(|(&v, _)| v).collect();
+        let (lo, hi) = vals.iter().fold((f32::MAX, f32::MIN), |(a, b), &v| (a.min(v), b.max(v)));
+        assert!((lo as f64 - r).abs() <= 0.5 && (hi as f64 - r).abs() <= 0.5, "ball R={r}: {lo}..{hi}");
+        // Cylinder along x (periodic along its axis).
+        let cyl = Array3::from_shape_fn((n, n, 6), |(z, y, x)| {
+            let _ = x;
+            (y as f64 + 0.5 - c).powi(2) + (z as f64 + 0.5 - c).powi(2) <= r * r
+        });
+        let lt = thickness_of(&cyl, Radii::Exact, [true, false, false]);
+        let vals: Vec<f32> = lt.iter().zip(cyl.iter()).filter(|(_, &b)| b).map(|(&v, _)| v).collect();
+        let (lo, hi) = vals.iter().fold((f32::MAX, f32::MIN), |(a, b), &v| (a.min(v), b.max(v)));
+        assert!((lo as f64 - r).abs() <= 0.5 && (hi as f64 - r).abs() <= 0.5, "cylinder R={r}: {lo}..{hi}");
+    }
+    for h in [6usize, 9, 14] {
+        let slit = Array3::from_shape_fn((h + 2, 5, 5), |(z, _, _)| z >= 1 && z <= h);
+        let lt = thickness_of(&slit, Radii::Exact, [true, true, false]);
+        for z in 1..=h {
+            let v = lt[[z, 2, 2]] as f64;
+            assert!((v - h as f64 / 2.0).abs() <= 0.5, "slit h={h}: {v}");
+        }
+    }
+}
+
+/// A bundle of separate tubes of known radii, entered from x = 0: the drainage curve is a
+/// staircase. Each tube's bulk is invaded at one radius, its inscribed integer radius r_i (the
+/// voxels along its wall follow at smaller radii, as corners and edges keep wetting films), so the
+/// large steps of S_w sit at exactly r_i and P_c = 2σ cos θ / r_i there.
+#[test]
+fn tube_bundle_gives_staircase() {
+    let radii = [3.0f64, 5.0, 8.0];
+    let n = 20;
+    let nz = n * radii.len();
+    let pore = Array3::from_shape_fn((nz, n, 12), |(z, y, _)| {
+        let k = z / n;
+        let (cz, cy) = ((k * n) as f64 + n as f64 / 2.0, n as f64 / 2.0);
+        (z as f64 + 0.5 - cz).powi(2) + (y as f64 + 0.5 - cy).powi(2) <= radii[k] * radii[k]
+    });
+    let d2 = squared_distance(pore.mapv(|p| !p).view(), [1.0; 3], [false; 3]);
+    let inv = drainage(pore.view(), &d2, &[Face::XMin]);
+    let mut inscribed = Vec::new();
+    for (k, &r) in radii.iter().enumerate() {
+        let vals: Vec<f32> = inv.indexed_iter().filter(|(i, _)| i.0 / n == k && pore[*i]).map(|(_, &v)| v).collect();
+        let max_r = d2.indexed_iter().filter(|(i, _)| i.0 / n == k && pore[*i]).map(|(_, &d)| d.sqrt().floor()).fold(0.0f32, f32::max);
+        assert!((max_r as f64 - r).abs() <= 1.0, "tube {k}: inscribed {max_r} for R {r}");
+        let at_max = vals.iter().filter(|&&v| v == max_r).count() as f64 / vals.len() as f64;
+        assert_eq!(vals.iter().cloned().fold(0.0f32, f32::max), max_r);
+        assert!(at_max > 0.5, "tube {k}: only {at_max} of its voxels invaded at r = {max_r}");
+        inscribed.push(max_r as f64);
+    }
+    let sigma = 0.03;
+    let (_, curve) = rockvox::analysis::pore_size::drainage_curve(&pore, &d2, &[Face::XMin], Some(1e-6), sigma, 0.0).unwrap();
+    let total = pore.iter().filter(|&&p| p).count() as f64;
+    let sw_at = |r: f64| curve.points.iter().find(|p| p.radius_voxels == r).map(|p| p.sw).unwrap_or(1.0);
+    // Nothing enters above the largest inscribed radius.
+    let rmax = inscribed.iter().cloned().fold(0.0, f64::max);
+    assert_eq!(sw_at(rmax + 1.0), 1.0);
+    for (k, &ri) in inscribed.iter().enumerate() {
+        // The step at r_i takes at least half of tube k's volume.
+        let tube = pore.indexed_iter().filter(|(i, &p)| p && i.0 / n == k).count() as f64 / total;
+        let drop = sw_at(ri + 1.0) - sw_at(ri);
+        assert!(drop >= 0.5 * tube, "tube {k}: S_w falls by {drop} at r = {ri}, tube holds {tube}");
+        let p = curve.points.iter().find(|p| p.radius_voxels == ri).unwrap();
+        let pc = 2.0 * sigma / (ri * 1e-6);
+        assert!((p.pc_pa.unwrap() - pc).abs() < 1e-9 * pc, "P_c at r_i");
+    }
+}
