@@ -79,3 +79,38 @@ pub fn lbm_mlups<T: Real>(case: &str, fluid: &Array3<bool>, steps: u64) -> LbmTi
         bandwidth_gbs: mlups * 1e6 * bpu / 1e9,
     }
 }
+
+/// Reset the process's peak resident set (Linux `clear_refs` 5), so the next reading of
+/// [`peak_rss_bytes`] covers only what follows.
+pub fn reset_peak_rss() {
+    let _ = std::fs::write("/proc/self/clear_refs", "5");
+}
+
+/// Peak resident set size (VmHWM) in bytes, where the system tells it.
+pub fn peak_rss_bytes() -> Option<u64> {
+    let s = std::fs::read_to_string("/proc/self/status").ok()?;
+    let l = s.lines().find(|l| l.starts_with("VmHWM:"))?;
+    Some(l.split_whitespace().nth(1)?.parse::<u64>().ok()? * 1024)
+}
+
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct OpTiming {
+    pub op: String,
+    pub seconds: f64,
+    pub peak_rss_mib: Option<f64>,
+}
+
+/// Time `f` (best of `reps`) and the peak memory of its first run.
+pub fn time_op<T>(op: &str, reps: usize, mut f: impl FnMut() -> T) -> (OpTiming, T) {
+    reset_peak_rss();
+    let t = Instant::now();
+    let mut out = f();
+    let mut best = t.elapsed().as_secs_f64();
+    let peak = peak_rss_bytes().map(|b| b as f64 / 1048576.0);
+    for _ in 1..reps {
+        let t = Instant::now();
+        out = f();
+        best = best.min(t.elapsed().as_secs_f64());
+    }
+    (OpTiming { op: op.into(), seconds: best, peak_rss_mib: peak }, out)
+}

@@ -100,6 +100,24 @@ enum Cmd {
 
 #[derive(Subcommand)]
 enum BenchCmd {
+    /// Morphology speed: distance map, local thickness, drainage (docs/benchmarks.md).
+    Morphology {
+        /// Edge of the generated blobs volume (porosity 0.6, blobiness 1, seed 7).
+        #[arg(long, default_value_t = 200)]
+        size: usize,
+        /// A label volume instead of generated blobs.
+        #[arg(long)]
+        input: Option<PathBuf>,
+        #[arg(long)]
+        labels: Option<String>,
+        /// Also write the volume used as .npy (pore = 1), for the PoreSpy comparison script.
+        #[arg(long)]
+        save_npy: Option<PathBuf>,
+        #[arg(long, default_value_t = 3)]
+        reps: usize,
+        #[arg(long)]
+        json: bool,
+    },
     /// LBM speed: MLUPS on an empty periodic box and on a rock, against the memory roofline.
     Lbm {
         /// Edge of the empty periodic box.
@@ -593,6 +611,7 @@ pub fn main() -> Result<()> {
             ),
         },
         Cmd::Bench { what: BenchCmd::Lbm { box_size, steps, rock, rock_labels, converge, json } } => bench_lbm(box_size, steps, rock, &rock_labels, converge, json),
+        Cmd::Bench { what: BenchCmd::Morphology { size, input, labels, save_npy, reps, json } } => bench_morphology(size, input, labels, save_npy, reps, json),
         Cmd::Run { scene, output, print_default, json } => {
             if print_default {
                 print!("{}", rockvox::scene::DEFAULT_SCENE);
@@ -861,6 +880,55 @@ fn bench_lbm(box_size: usize, steps: u64, rock: Option<PathBuf>, rock_labels: &s
     }
     if let Some(c) = conv {
         println!("converged permeability of {}: {:.1} s total, {} steps, {:.1} MLUPS", c["case"], c["seconds_total"].as_f64().unwrap_or(0.0), c["run"]["steps"], c["run"]["mlups"].as_f64().unwrap_or(0.0));
+    }
+    Ok(())
+}
+
+fn bench_morphology(size: usize, input: Option<PathBuf>, labels: Option<String>, save_npy: Option<PathBuf>, reps: usize, json: bool) -> Result<()> {
+    use rockvox::bench::time_op;
+    use rockvox::morphology::{distance::squared_distance, drainage::{drainage, Face}, thickness::{local_thickness, Radii}};
+    let (name, pore) = match input {
+        Some(p) => {
+            let read = ReadArgs { labels, ..Default::default() };
+            let v = read.read(&p)?;
+            (p.display().to_string(), rockvox::metrics::pore_mask(&v)?)
+        }
+        None => {
+            let spec = GeneratorSpec::Blobs { size: [size; 3], porosity: 0.6, blobiness: 1.0, periodic: false, seed: 7 };
+            let (v, _) = spec.generate(VoxelSize::default()).map_err(|e| anyhow!(e))?;
+            (format!("blobs {size}³, porosity 0.6"), rockvox::metrics::pore_mask(&v)?)
+        }
+    };
+    if let Some(p) = save_npy {
+        let v = Volume::new(rockvox::io::VoxelData::U8(pore.mapv(u8::from)), Default::default());
+        rockvox::io::write_volume(&p, &v, &WriteOptions::default())?;
+    }
+    let solid = pore.mapv(|p| !p);
+    let mut rows = Vec::new();
+    let (t, d2) = time_op("edt (squared, exact)", reps, || squared_distance(solid.view(), [1.0; 3], [false; 3]));
+    rows.push(t);
+    let (t, _) = time_op("local thickness, integer radii (from the distance map)", reps, || local_thickness(pore.view(), &d2, Radii::Integer, [false; 3]));
+    rows.push(t);
+    let (t, _) = time_op("local thickness, integer radii (distance map included)", reps, || {
+        let d = squared_distance(solid.view(), [1.0; 3], [false; 3]);
+        local_thickness(pore.view(), &d, Radii::Integer, [false; 3])
+    });
+    rows.push(t);
+    let (t, _) = time_op("local thickness, exact radii (from the distance map)", reps, || local_thickness(pore.view(), &d2, Radii::Exact, [false; 3]));
+    rows.push(t);
+    let (t, _) = time_op("drainage from x-, integer radii (distance map included)", reps, || {
+        let d = squared_distance(solid.view(), [1.0; 3], [false; 3]);
+        drainage(pore.view(), &d, &[Face::XMin])
+    });
+    rows.push(t);
+    if json {
+        println!("{}", serde_json::to_string_pretty(&serde_json::json!({"case": name, "threads": rayon::current_num_threads(), "timings": rows}))?);
+        return Ok(());
+    }
+    println!("{name}, {} threads, best of {reps}", rayon::current_num_threads());
+    println!("| operation | time (s) | peak RSS (MiB) |\n|---|---|---|");
+    for r in rows {
+        println!("| {} | {:.3} | {} |", r.op, r.seconds, r.peak_rss_mib.map(|m| format!("{m:.0}")).unwrap_or("—".into()));
     }
     Ok(())
 }

@@ -8,10 +8,16 @@
 //!   uses (its ball test is `edt(~(dt ≥ r)) < r`); results are whole voxels;
 //! - [`Radii::Exact`]: r_c = dt(c), sub-voxel.
 //!
-//! **Algorithm.** Only ridge voxels stamp: c is skipped when a face neighbour n has
-//! r_n ≥ r_c + |n − c|, because then c's ball lies inside n's (triangle inequality) and n's radius
-//! is at least as large. The remaining centres stamp their ball in parallel with an atomic max, so
-//! no sort and no per-radius passes are needed: the cost is the summed ball volume of ridge voxels.
+//! **Algorithm.** Only ridge voxels stamp. A centre c is skipped when
+//! - a face neighbour n has r_n ≥ r_c + 1: c's ball lies inside n's (triangle inequality), or
+//! - every face neighbour n has r_n ≥ r_c: for x in c's ball, x ≠ c, step from c one voxel along
+//!   the largest component of x − c; then |x − n|² ≤ |x − c|² − 1 < r_c² ≤ r_n², so x lies in n's
+//!   ball, whose radius is at least r_c. (c itself keeps its own radius.)
+//!
+//! Either step raises the radius or shortens the distance to x, so following them ends at a
+//! stamped ball holding x with a radius at least r_c: the result is exact. In the plateaus of equal
+//! integer radii only the plateau's rim stamps. The remaining centres stamp their ball in parallel
+//! with an atomic max, so no sort and no per-radius passes are needed.
 
 use ndarray::{Array3, ArrayView3};
 use rayon::prelude::*;
@@ -74,14 +80,16 @@ pub fn stamp_balls(pore: ArrayView3<bool>, r: &Array3<f32>, periodic: [bool; 3])
                 };
                 Some(idx(w(z, dz, nz, periodic[2])?, w(y, dy, ny, periodic[1])?, w(x, dx, nx, periodic[0])?))
             };
+            let mut all_at_least = true;
             for (dz, dy, dx) in [(1, 0, 0), (-1, 0, 0), (0, 1, 0), (0, -1, 0), (0, 0, 1), (0, 0, -1)] {
                 if let Some(j) = nb(dz, dy, dx) {
                     if rv[j] >= rc + 1.0 {
                         return false;
                     }
+                    all_at_least &= rv[j] >= rc;
                 }
             }
-            true
+            !all_at_least
         })
         .map(|i| i as u32)
         .collect();
@@ -119,7 +127,13 @@ pub fn stamp_balls(pore: ArrayView3<bool>, r: &Array3<f32>, periodic: [bool; 3])
             }
         }
     });
-    let vals: Vec<f32> = out.into_iter().map(|a| f32::from_bits(a.into_inner())).collect();
+    let mut vals: Vec<f32> = out.into_iter().map(|a| f32::from_bits(a.into_inner())).collect();
+    // Skipped centres keep at least their own radius.
+    vals.par_iter_mut().zip(rv.par_iter()).for_each(|(v, &r)| {
+        if r > *v {
+            *v = r;
+        }
+    });
     Array3::from_shape_vec((nz, ny, nx), vals).unwrap()
 }
 
