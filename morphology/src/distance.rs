@@ -23,6 +23,7 @@
 //! ```
 
 use ndarray::{Array3, ArrayView3, Axis, Zip};
+use rayon::prelude::*;
 
 /// Lower envelope of parabolas w2·(q − v)² + f[v] sampled at q = 0..n (in place into `out`).
 fn dt1d(f: &[f32], out: &mut [f32], w2: f64, v: &mut Vec<usize>, z: &mut Vec<f64>) {
@@ -77,23 +78,78 @@ fn dt1d(f: &[f32], out: &mut [f32], w2: f64, v: &mut Vec<usize>, z: &mut Vec<f64
     }
 }
 
-fn pass(a: &mut Array3<f32>, axis_nd: usize, w2: f64, periodic: bool) {
-    let n = a.len_of(Axis(axis_nd));
-    Zip::from(a.lanes_mut(Axis(axis_nd))).par_for_each(|mut lane| {
-        let (mut v, mut z) = (Vec::new(), Vec::new());
-        if periodic && n > 1 {
-            let ext: Vec<f32> = (0..3 * n).map(|i| lane[i % n]).collect();
-            let mut out = vec![0.0f32; 3 * n];
-            dt1d(&ext, &mut out, w2, &mut v, &mut z);
-            for q in 0..n {
-                lane[q] = out[q + n];
+/// Run the 1-D transform on one line (periodic lines on three copies, keeping the middle).
+fn line(src: &[f32], out: &mut [f32], w2: f64, periodic: bool, v: &mut Vec<usize>, z: &mut Vec<f64>, ext: &mut Vec<f32>, eout: &mut Vec<f32>) {
+    let n = src.len();
+    if periodic && n > 1 {
+        ext.clear();
+        for k in 0..3 * n {
+            ext.push(src[k % n]);
+        }
+        eout.resize(3 * n, 0.0);
+        dt1d(ext, eout, w2, v, z);
+        out.copy_from_slice(&eout[n..2 * n]);
+    } else {
+        dt1d(src, out, w2, v, z);
+    }
+}
+
+/// The first pass, along x on the binary input: the distance to the nearest background voxel of
+/// the same row, by a forward and a backward scan.
+fn pass_x(background: &ArrayView3<bool>, a: &mut Array3<f32>, w2: f64, periodic: bool) {
+    let nx = a.dim().2;
+    Zip::from(a.lanes_mut(Axis(2))).and(background.lanes(Axis(2))).par_for_each(|mut out, bg| {
+        let reps = if periodic { 2 } else { 1 };
+        let mut d = vec![f64::INFINITY; nx];
+        let mut last: Option<isize> = None;
+        for r in 0..reps {
+            for x in 0..nx {
+                if bg[x] {
+                    last = Some((r * nx + x) as isize);
+                }
+                if let Some(l) = last {
+                    d[x] = d[x].min(((r * nx + x) as isize - l) as f64);
+                }
             }
-        } else {
-            let src: Vec<f32> = lane.iter().copied().collect();
-            let mut out = vec![0.0f32; n];
-            dt1d(&src, &mut out, w2, &mut v, &mut z);
-            for q in 0..n {
-                lane[q] = out[q];
+        }
+        last = None;
+        for r in 0..reps {
+            for x in (0..nx).rev() {
+                let pos = (reps * nx - 1 - (r * nx + (nx - 1 - x))) as isize;
+                if bg[x] {
+                    last = Some(pos);
+                }
+                if let Some(l) = last {
+                    d[x] = d[x].min((l - pos) as f64);
+                }
+            }
+        }
+        for x in 0..nx {
+            out[x] = if d[x].is_finite() { (w2 * d[x] * d[x]) as f32 } else { f32::INFINITY };
+        }
+    });
+}
+
+/// A pass along y or z: each 2-D slab holding whole lines is transposed into a buffer (lines
+/// contiguous), transformed, and written back, so strided lines never touch memory one float per
+/// cache line.
+fn pass_strided(a: &mut Array3<f32>, axis_nd: usize, w2: f64, periodic: bool) {
+    // For the y pass, slabs are z-slices (y, x); for the z pass, they are y-rows (z, x).
+    let slab_axis = if axis_nd == 1 { 0 } else { 1 };
+    a.axis_iter_mut(Axis(slab_axis)).into_par_iter().for_each(|mut slab| {
+        let (nl, nx) = slab.dim(); // nl: length of the lines (y or z), nx: number of lines
+        let mut buf = vec![0.0f32; nl * nx];
+        for l in 0..nl {
+            for x in 0..nx {
+                buf[x * nl + l] = slab[[l, x]];
+            }
+        }
+        let (mut v, mut z, mut ext, mut eout) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+        let mut out = vec![0.0f32; nl];
+        for x in 0..nx {
+            line(&buf[x * nl..(x + 1) * nl], &mut out, w2, periodic, &mut v, &mut z, &mut ext, &mut eout);
+            for l in 0..nl {
+                slab[[l, x]] = out[l];
             }
         }
     });
@@ -102,11 +158,11 @@ fn pass(a: &mut Array3<f32>, axis_nd: usize, w2: f64, periodic: bool) {
 /// Squared distance from every voxel to the nearest `background` voxel. `spacing` and `periodic`
 /// are `[x, y, z]`; the result is in squared spacing units.
 pub fn squared_distance(background: ArrayView3<bool>, spacing: [f64; 3], periodic: [bool; 3]) -> Array3<f32> {
-    let mut a = background.mapv(|b| if b { 0.0f32 } else { f32::INFINITY });
+    let mut a = Array3::<f32>::zeros(background.dim());
     // Array axes are (z, y, x).
-    pass(&mut a, 2, spacing[0] * spacing[0], periodic[0]);
-    pass(&mut a, 1, spacing[1] * spacing[1], periodic[1]);
-    pass(&mut a, 0, spacing[2] * spacing[2], periodic[2]);
+    pass_x(&background, &mut a, spacing[0] * spacing[0], periodic[0]);
+    pass_strided(&mut a, 1, spacing[1] * spacing[1], periodic[1]);
+    pass_strided(&mut a, 0, spacing[2] * spacing[2], periodic[2]);
     a
 }
 

@@ -16,12 +16,12 @@
 //!
 //! Either step raises the radius or shortens the distance to x, so following them ends at a
 //! stamped ball holding x with a radius at least r_c: the result is exact. In the plateaus of equal
-//! integer radii only the plateau's rim stamps. The remaining centres stamp their ball in parallel
-//! with an atomic max, so no sort and no per-radius passes are needed.
+//! integer radii only the plateau's rim stamps. Each output z-slice is then filled, in parallel, by
+//! the centres whose balls reach it (a max per voxel), so no sort and no per-radius passes are
+//! needed.
 
 use ndarray::{Array3, ArrayView3};
 use rayon::prelude::*;
-use std::sync::atomic::{AtomicU32, Ordering};
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
 pub enum Radii {
@@ -93,41 +93,64 @@ pub fn stamp_balls(pore: ArrayView3<bool>, r: &Array3<f32>, periodic: [bool; 3])
         })
         .map(|i| i as u32)
         .collect();
-    // f32 bits of non-negative floats order like the floats: fetch_max on u32 is a float max.
-    let out: Vec<AtomicU32> = (0..rv.len()).map(|_| AtomicU32::new(0)).collect();
-    centres.par_iter().for_each(|&c| {
-        let c = c as usize;
-        let rc = rv[c];
-        let bits = rc.to_bits();
-        let r2 = rc * rc;
-        let ri = rc.ceil() as isize;
-        let (z, y, x) = ((c / (nx * ny)) as isize, ((c / nx) % ny) as isize, (c % nx) as isize);
-        for dz in -ri..=ri {
-            let Some(zz) = wrap(z + dz, nz, periodic[2]) else { continue };
-            let rz = r2 - (dz * dz) as f32;
-            if rz <= 0.0 {
-                continue;
-            }
-            for dy in -ri..=ri {
-                let Some(yy) = wrap(y + dy, ny, periodic[1]) else { continue };
-                let ry = rz - (dy * dy) as f32;
-                if ry <= 0.0 {
+    // Each z-slice of the output is written by one task, from the centres whose balls reach it
+    // (centres are in raster order, so sorted by z): plain stores, no atomics.
+    let rmax = centres.iter().map(|&c| rv[c as usize]).fold(0.0f32, f32::max).ceil() as isize;
+    let mut start = vec![0usize; nz + 1];
+    for &c in &centres {
+        start[c as usize / (nx * ny) + 1] += 1;
+    }
+    for z in 0..nz {
+        start[z + 1] += start[z];
+    }
+    let mut vals = vec![0.0f32; rv.len()];
+    vals.par_chunks_mut(nx * ny).enumerate().for_each(|(z, slice)| {
+        let z = z as isize;
+        for cz in (z - rmax)..=(z + rmax) {
+            let Some(czw) = wrap(cz, nz, periodic[2]) else { continue };
+            let dz = z - cz;
+            for &c in &centres[start[czw]..start[czw + 1]] {
+                let c = c as usize;
+                let rc = rv[c];
+                let rz = rc * rc - (dz * dz) as f32;
+                if rz <= 0.0 {
                     continue;
                 }
-                for dx in -ri..=ri {
-                    if ((dx * dx) as f32) >= ry {
+                let (cy, cx) = (((c / nx) % ny) as isize, (c % nx) as isize);
+                let ri = rc.ceil() as isize;
+                for dy in -ri..=ri {
+                    let ry = rz - (dy * dy) as f32;
+                    if ry <= 0.0 {
                         continue;
                     }
-                    let Some(xx) = wrap(x + dx, nx, periodic[0]) else { continue };
-                    let j = idx(zz, yy, xx);
-                    if pv[j] && out[j].load(Ordering::Relaxed) < bits {
-                        out[j].fetch_max(bits, Ordering::Relaxed);
+                    let Some(yy) = wrap(cy + dy, ny, periodic[1]) else { continue };
+                    // Largest |dx| with dx² < ry.
+                    let mut m = ry.sqrt().ceil() as isize;
+                    while m > 0 && (m * m) as f32 >= ry {
+                        m -= 1;
+                    }
+                    let row = &mut slice[yy * nx..(yy + 1) * nx];
+                    let prow = &pv[(z as usize * ny + yy) * nx..(z as usize * ny + yy + 1) * nx];
+                    if periodic[0] {
+                        for dx in -m..=m {
+                            let xx = (cx + dx).rem_euclid(nx as isize) as usize;
+                            if prow[xx] && row[xx] < rc {
+                                row[xx] = rc;
+                            }
+                        }
+                    } else {
+                        let lo = (cx - m).max(0) as usize;
+                        let hi = (cx + m).min(nx as isize - 1) as usize;
+                        for xx in lo..=hi {
+                            if prow[xx] && row[xx] < rc {
+                                row[xx] = rc;
+                            }
+                        }
                     }
                 }
             }
         }
     });
-    let mut vals: Vec<f32> = out.into_iter().map(|a| f32::from_bits(a.into_inner())).collect();
     // Skipped centres keep at least their own radius.
     vals.par_iter_mut().zip(rv.par_iter()).for_each(|(v, &r)| {
         if r > *v {
