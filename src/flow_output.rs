@@ -68,6 +68,10 @@ pub fn permeability_section(r: &PermeabilityResult, voxel_m: Option<f64>) -> Sec
         s.tables.push(t);
     }
     let mut g = Table::new(&["quantity", "value"]);
+    g.row(vec![
+        format!("expected convergence error{}", r.config.fidelity.map(|f| format!(" (fidelity {f:?})")).unwrap_or_default()),
+        format!("{:.0e} relative (resolution error not included: see docs/lbm.md)", r.expected_convergence_error),
+    ]);
     g.row(vec!["porosity (total)".into(), format!("{:.5}", r.porosity_total)]);
     for (a, p) in r.axes.iter().zip(&r.porosity_connected) {
         g.row(vec![format!("porosity percolating along {}", AXES[a.axis]), format!("{p:.5}")]);

@@ -70,9 +70,9 @@ impl Fidelity {
     /// Convergence error expected of the preset (relative, on k), from docs/lbm.md.
     pub fn expected_convergence_error(self) -> f64 {
         match self {
-            Fidelity::Draft => 3e-2,
-            Fidelity::Standard => 1e-3,
-            Fidelity::High => 1e-5,
+            Fidelity::Draft => 1e-3,
+            Fidelity::Standard => 1e-4,
+            Fidelity::High => 1e-7,
         }
     }
 }
@@ -103,6 +103,8 @@ pub struct PermeabilityConfig {
     pub mach_limit: f64,
     /// Where and how often to checkpoint; `None`: never.
     pub checkpoint: Option<CheckpointConfig>,
+    /// The preset these settings came from, if any.
+    pub fidelity: Option<Fidelity>,
 }
 
 /// Checkpoints are written atomically at convergence checks, when `every_s` seconds have passed
@@ -130,6 +132,7 @@ impl Default for PermeabilityConfig {
             walls: false,
             mach_limit: 0.3,
             checkpoint: None,
+            fidelity: None,
         }
     }
 }
@@ -182,6 +185,9 @@ pub struct PermeabilityResult {
     pub viscosity: f64,
     pub config: PermeabilityConfig,
     pub shape_xyz: [usize; 3],
+    /// Relative convergence error expected of the settings (docs/lbm.md), by the tolerance and
+    /// precision: the resolution error comes on top.
+    pub expected_convergence_error: f64,
 }
 
 /// The solid–pore interface area, by counting faces (voxel² units). Periodic faces included.
@@ -418,6 +424,11 @@ pub fn permeability_tensor(
             k_over_de2,
             bytes_per_node: SparseLattice::bytes_per_node(match cfg.precision { Precision::F32 => 4, Precision::F64 => 8 }),
             viscosity: nu,
+            expected_convergence_error: match cfg.precision {
+                // f32 floors near 1e-4 at the default Reynolds number (docs/lbm.md, tolerance table).
+                Precision::F32 => cfg.tol.max(1e-4),
+                Precision::F64 => cfg.tol,
+            },
             config: cfg.clone(),
             shape_xyz: [nx, ny, nz],
         },
@@ -463,7 +474,7 @@ impl PermOptions {
         })
     }
     pub fn config(&self) -> Result<PermeabilityConfig> {
-        let mut c = PermeabilityConfig::default();
+        let mut c = PermeabilityConfig { fidelity: self.fidelity, ..Default::default() };
         if let Some(f) = self.fidelity {
             let (tol, prec) = f.settings();
             c.tol = tol;
