@@ -64,10 +64,47 @@ enum Cmd {
         #[arg(long, global = true)]
         json: bool,
     },
-    /// Segment a gray CT stack into labels (arrives with the segmentation issue).
+    /// Segment a gray CT volume into labels; score against ground truth with --truth.
     Segment {
-        #[arg(trailing_var_arg = true, allow_hyphen_values = true)]
-        args: Vec<String>,
+        input: PathBuf,
+        /// Output label volume.
+        #[arg(short, long)]
+        output: PathBuf,
+        /// HDF5 dataset of the input.
+        #[arg(long)]
+        dataset: Option<String>,
+        /// Crop box x0:x1,y0:y1,z0:z1 first.
+        #[arg(long)]
+        crop: Option<String>,
+        /// Denoisers in order: median1, median2, gaussian:SIGMA, diffusion:ITER[:KAPPA].
+        #[arg(long, value_delimiter = ',')]
+        denoise: Vec<String>,
+        /// otsu, multi-otsu:K, manual:T[:T2], hysteresis:LOW:HIGH.
+        #[arg(long, default_value = "otsu")]
+        method: String,
+        /// Pore clusters smaller than this many voxels become solid.
+        #[arg(long, default_value_t = 0)]
+        min_cluster: usize,
+        /// Pore to keep: all, percolating-x|y|z, faces.
+        #[arg(long, default_value = "all")]
+        keep: String,
+        /// Solid not connected to any face becomes pore.
+        #[arg(long)]
+        remove_floating_solid: bool,
+        /// Connectivity for the clean-up: 6, 18 or 26.
+        #[arg(long, default_value_t = 6)]
+        connectivity: u32,
+        /// Ground-truth labels: report accuracy, Dice per phase and porosity error.
+        #[arg(long)]
+        truth: Option<PathBuf>,
+        /// Label map of the truth file.
+        #[arg(long)]
+        truth_labels: Option<String>,
+        /// Write PNG previews (middle slices, segmentation outlined on the gray image) here.
+        #[arg(long)]
+        preview: Option<PathBuf>,
+        #[arg(long)]
+        json: bool,
     },
     /// Simulate flow.
     Sim {
@@ -503,7 +540,52 @@ pub fn main() -> Result<()> {
             Ok(())
         }
         Cmd::Generate { kind, output, voxel_size, json } => generate(kind, output, voxel_size, json),
-        Cmd::Segment { .. } => bail!("`rockvox segment` is not implemented yet (it arrives with the segmentation issue); use `rockvox convert --labels` for already segmented images"),
+        Cmd::Segment { input, output, dataset, crop, denoise, method, min_cluster, keep, remove_floating_solid, connectivity, truth, truth_labels, preview, json } => {
+            use rockvox::segment::{score, segment, SegmentParams};
+            let mut gray = ReadArgs { dataset, ..Default::default() }.read(&input)?;
+            if let Some(c) = crop {
+                let b: CropBox = c.parse().map_err(|e: String| anyhow!("--crop: {e}"))?;
+                gray = gray.crop(&b).map_err(|e| anyhow!("--crop: {e}"))?;
+            }
+            let params = SegmentParams {
+                denoise: denoise.iter().map(|d| d.parse().map_err(|e: String| anyhow!("--denoise: {e}"))).collect::<Result<_>>()?,
+                method: method.parse().map_err(|e: String| anyhow!("--method: {e}"))?,
+                min_pore_cluster: min_cluster,
+                keep: keep.parse().map_err(|e: String| anyhow!("--keep: {e}"))?,
+                remove_floating_solid,
+                connectivity: rockvox::morphology::Connectivity::from_count(connectivity).ok_or_else(|| anyhow!("--connectivity {connectivity}: use 6, 18 or 26"))?,
+                ..Default::default()
+            };
+            let (labels, rep) = rockvox::progress::step("segmenting", || segment(&gray, &params)).with_context(|| input.display().to_string())?;
+            let sc = match truth {
+                Some(t) => {
+                    let map = truth_labels.map(|m| m.parse::<LabelMap>()).transpose().map_err(|e| anyhow!("--truth-labels: {e}"))?;
+                    let tv = read_volume(&t, &ReadOptions { labels: map, ..Default::default() })?;
+                    Some(score(&labels, &tv).with_context(|| t.display().to_string())?)
+                }
+                None => None,
+            };
+            if let Some(dir) = &preview {
+                std::fs::create_dir_all(dir).with_context(|| format!("{}: cannot create", dir.display()))?;
+                for axis in [Axis::Z, Axis::X] {
+                    let img = rockvox::segment::preview(&gray, &labels, axis)?;
+                    let name = format!("preview_{}.png", format!("{axis:?}").to_lowercase());
+                    rockvox::io::atomic::write_bytes(&dir.join(name), &rockvox::io::png_slice::png_bytes(&img))?;
+                }
+            }
+            rockvox::io::write_volume(&output, &labels, &WriteOptions::default())?;
+            let doc = serde_json::json!({ "segmentation": rep, "score": sc, "output": output.display().to_string() });
+            if json {
+                println!("{}", serde_json::to_string_pretty(&doc)?);
+            } else {
+                println!("thresholds {:?}; porosity {:.5} (connected along x {:.5}){}", rep.thresholds, rep.porosity_total, rep.porosity_connected[0], rep.saturation.map(|(w, n)| format!("; S_w {w:.4}, S_nw {n:.4}")).unwrap_or_default());
+                if let Some(s) = sc {
+                    println!("against truth: accuracy {:.5}, porosity error {:+.5}, Dice {:?}", s.accuracy, s.porosity_error, s.dice);
+                }
+                println!("wrote {}", output.display());
+            }
+            Ok(())
+        }
         Cmd::Sim { what } => match what {
             SimCmd::Perm { file, read, axis, collision, tau, magic, tol, precision, fidelity, force, mirror, walls, max_steps, fields, checkpoint_minutes, resume, output, json } => {
                 let opts = rockvox::lbm::permeability::PermOptions {

@@ -34,4 +34,5 @@ pub mod plots;
 pub mod progress;
 pub mod report;
 pub mod scene;
+pub mod segment;
 pub mod units;

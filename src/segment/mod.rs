@@ -1,0 +1,377 @@
+//! Segmentation: gray CT volume → label volume, and its score against ground truth.
+//!
+//! Pipeline: validate → (optional) denoise → threshold (manual, Otsu, multi-Otsu with k classes,
+//! hysteresis) → clean-up (small pore clusters removed, only percolating or face-connected pore
+//! kept, floating solid removed) → labels with legend and provenance. Pore is the dark phase, as
+//! in X-ray CT of rock (lower density); with three classes the darkest is the non-wetting fluid,
+//! the middle the wetting fluid (brine is usually doped to be brighter), the brightest solid.
+
+pub mod denoise;
+pub mod threshold;
+
+use anyhow::{anyhow, bail, Result};
+use ndarray::Array3;
+use rockvox_io::{Legend, Phase, Volume, VoxelData};
+use rockvox_morphology::connectivity::{label, spanning_labels, Connectivity};
+use serde::Serialize;
+use std::collections::BTreeMap;
+use threshold::{multi_otsu, GrayHistogram};
+
+#[derive(Clone, Debug, PartialEq)]
+pub enum Denoise {
+    Median(usize),
+    Gaussian(f64),
+    Diffusion { iterations: usize, kappa: Option<f32> },
+}
+
+impl std::str::FromStr for Denoise {
+    type Err = String;
+    /// `median1`, `median2`, `gaussian:SIGMA`, `diffusion:ITER[:KAPPA]`.
+    fn from_str(s: &str) -> std::result::Result<Self, String> {
+        let parts: Vec<&str> = s.split(':').collect();
+        match parts.as_slice() {
+            ["median1"] => Ok(Denoise::Median(1)),
+            ["median2"] => Ok(Denoise::Median(2)),
+            ["gaussian", sg] => sg.parse().map(Denoise::Gaussian).map_err(|_| format!("gaussian σ '{sg}'")),
+            ["diffusion", it] => it.parse().map(|iterations| Denoise::Diffusion { iterations, kappa: None }).map_err(|_| format!("diffusion iterations '{it}'")),
+            ["diffusion", it, k] => Ok(Denoise::Diffusion {
+                iterations: it.parse().map_err(|_| format!("diffusion iterations '{it}'"))?,
+                kappa: Some(k.parse().map_err(|_| format!("diffusion κ '{k}'"))?),
+            }),
+            _ => Err(format!("denoiser '{s}': use median1, median2, gaussian:SIGMA or diffusion:ITER[:KAPPA]")),
+        }
+    }
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub enum Method {
+    Manual(Vec<f64>),
+    Otsu,
+    MultiOtsu(usize),
+    /// Pore where gray ≤ low, plus voxels ≤ high connected (26) to those.
+    Hysteresis { low: f64, high: f64 },
+}
+
+impl std::str::FromStr for Method {
+    type Err = String;
+    /// `otsu`, `multi-otsu:K`, `manual:T[:T2…]`, `hysteresis:LOW:HIGH`.
+    fn from_str(s: &str) -> std::result::Result<Self, String> {
+        let parts: Vec<&str> = s.split(':').collect();
+        let num = |t: &str| t.parse::<f64>().map_err(|_| format!("'{t}' is not a gray value"));
+        match parts.as_slice() {
+            ["otsu"] => Ok(Method::Otsu),
+            ["multi-otsu", k] => k.parse().map(Method::MultiOtsu).map_err(|_| format!("classes '{k}'")),
+            ["manual", rest @ ..] if !rest.is_empty() => Ok(Method::Manual(rest.iter().map(|t| num(t)).collect::<std::result::Result<_, _>>()?)),
+            ["hysteresis", lo, hi] => Ok(Method::Hysteresis { low: num(lo)?, high: num(hi)? }),
+            _ => Err(format!("method '{s}': use otsu, multi-otsu:K, manual:T or hysteresis:LOW:HIGH")),
+        }
+    }
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Keep {
+    All,
+    /// Pore that connects the two faces normal to this axis (0 x, 1 y, 2 z).
+    Percolating(usize),
+    /// Pore touching any face.
+    FaceConnected,
+}
+
+impl std::str::FromStr for Keep {
+    type Err = String;
+    fn from_str(s: &str) -> std::result::Result<Self, String> {
+        match s {
+            "all" => Ok(Keep::All),
+            "percolating-x" => Ok(Keep::Percolating(0)),
+            "percolating-y" => Ok(Keep::Percolating(1)),
+            "percolating-z" => Ok(Keep::Percolating(2)),
+            "faces" => Ok(Keep::FaceConnected),
+            o => Err(format!("keep '{o}': use all, percolating-x|y|z or faces")),
+        }
+    }
+}
+
+#[derive(Clone, Debug)]
+pub struct SegmentParams {
+    pub denoise: Vec<Denoise>,
+    pub method: Method,
+    /// Pore clusters smaller than this (voxels) become solid.
+    pub min_pore_cluster: usize,
+    pub keep: Keep,
+    pub remove_floating_solid: bool,
+    pub connectivity: Connectivity,
+    pub bins: usize,
+}
+
+impl Default for SegmentParams {
+    fn default() -> Self {
+        SegmentParams { denoise: vec![], method: Method::Otsu, min_pore_cluster: 0, keep: Keep::All, remove_floating_solid: false, connectivity: Connectivity::Six, bins: 256 }
+    }
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct SegmentReport {
+    /// Thresholds in gray units, ascending.
+    pub thresholds: Vec<f64>,
+    pub porosity_total: f64,
+    /// Pore clusters spanning x, y, z over all voxels.
+    pub porosity_connected: [f64; 3],
+    /// Three-phase images: wetting and non-wetting saturation of the pore space.
+    pub saturation: Option<(f64, f64)>,
+    pub removed_small_pore_voxels: usize,
+    pub removed_floating_solid_voxels: usize,
+    pub steps: Vec<String>,
+}
+
+fn as_f32(v: &Volume) -> Result<Array3<f32>> {
+    if v.is_labels() {
+        bail!("this is a label volume (it has a legend); segmentation needs a gray CT image");
+    }
+    let a = match &v.data {
+        VoxelData::U8(a) => a.mapv(|x| x as f32),
+        VoxelData::U16(a) => a.mapv(|x| x as f32),
+        VoxelData::F32(a) => {
+            if let Some(((z, y, x), val)) = a.indexed_iter().find(|(_, v)| !v.is_finite()) {
+                bail!("the image holds a non-finite value ({val}) at voxel (x={x}, y={y}, z={z}); replace NaN/Inf first (e.g. with the mean) or crop it away");
+            }
+            a.clone()
+        }
+    };
+    Ok(a)
+}
+
+pub fn histogram(a: &Array3<f32>, bins: usize) -> Result<GrayHistogram> {
+    let (lo, hi) = a.iter().fold((f32::INFINITY, f32::NEG_INFINITY), |(l, h), &v| (l.min(v), h.max(v)));
+    if !(hi > lo) {
+        bail!("the image is constant (every voxel is {lo}): no threshold exists; check the file or the crop");
+    }
+    let bins = bins.max(2);
+    let width = (hi - lo) as f64 / bins as f64;
+    let mut counts = vec![0u64; bins];
+    for &v in a.iter() {
+        counts[(((v - lo) as f64 / width) as usize).min(bins - 1)] += 1;
+    }
+    Ok(GrayHistogram { lo: lo as f64, width, counts })
+}
+
+/// Segment a gray volume.
+pub fn segment(gray: &Volume, p: &SegmentParams) -> Result<(Volume, SegmentReport)> {
+    let mut a = as_f32(gray)?;
+    let mut steps = Vec::new();
+    for d in &p.denoise {
+        a = match d {
+            Denoise::Median(r) => denoise::median(&a, *r),
+            Denoise::Gaussian(s) => rockvox_morphology::filters::gaussian(&a, [*s; 3], [false; 3]),
+            Denoise::Diffusion { iterations, kappa } => {
+                // κ defaults to a tenth of the gray range between the histogram's 1st and 99th percentile.
+                let k = kappa.unwrap_or_else(|| {
+                    let mut v: Vec<f32> = a.iter().step_by(7).copied().collect();
+                    v.sort_by(|x, y| x.partial_cmp(y).unwrap());
+                    (v[v.len() * 99 / 100] - v[v.len() / 100]).max(1e-6) / 10.0
+                });
+                denoise::anisotropic_diffusion(&a, *iterations, k)
+            }
+        };
+        steps.push(format!("denoise {d:?}"));
+    }
+    let h = histogram(&a, p.bins)?;
+    let thresholds: Vec<f64> = match &p.method {
+        Method::Manual(t) => {
+            let mut t = t.clone();
+            t.sort_by(|x, y| x.partial_cmp(y).unwrap());
+            t
+        }
+        Method::Otsu => vec![h.upper_edge(threshold::otsu(&h).ok_or_else(|| anyhow!("Otsu needs at least two distinct gray values"))?)],
+        Method::MultiOtsu(k) => {
+            if *k < 2 || *k > 5 {
+                bail!("multi-Otsu classes {k}: use 2 to 5");
+            }
+            let occupied = h.occupied_bins();
+            multi_otsu(&h, *k)
+                .ok_or_else(|| anyhow!("{k} classes asked for, but the image has only {occupied} distinct gray levels (in {} bins); ask for fewer classes", p.bins))?
+                .into_iter()
+                .map(|i| h.upper_edge(i))
+                .collect()
+        }
+        Method::Hysteresis { low, high } => {
+            if low > high {
+                bail!("hysteresis low {low} is above high {high}");
+            }
+            vec![*low, *high]
+        }
+    };
+    steps.push(format!("threshold {:?} at {:?}", p.method, thresholds));
+    // Classes by gray: 2 classes → pore 0 / solid 1; 3 → non-wetting 3 / wetting 2 / solid 1.
+    let nclass = if matches!(p.method, Method::Hysteresis { .. }) { 2 } else { thresholds.len() + 1 };
+    let mut labels = match (&p.method, nclass) {
+        (Method::Hysteresis { low, high }, _) => {
+            let strong = a.mapv(|v| (v as f64) <= *low);
+            let weak = a.mapv(|v| (v as f64) <= *high);
+            let c = label(weak.view(), Connectivity::TwentySix, [false; 3]);
+            let mut keep = vec![false; c.count + 1];
+            for (l, &s) in c.labels.iter().zip(strong.iter()) {
+                if s {
+                    keep[*l as usize] = true;
+                }
+            }
+            c.labels.mapv(|l| if l > 0 && keep[l as usize] { 0u8 } else { 1u8 })
+        }
+        (_, 2) => a.mapv(|v| if (v as f64) <= thresholds[0] { 0u8 } else { 1u8 }),
+        (_, 3) => a.mapv(|v| if (v as f64) <= thresholds[0] { 3u8 } else if (v as f64) <= thresholds[1] { 2u8 } else { 1u8 }),
+        (_, k) => {
+            // More classes: class i (by gray) → label 4 + i for the dark ones, the brightest solid.
+            a.mapv(|v| {
+                let i = thresholds.iter().filter(|&&t| (v as f64) > t).count();
+                if i == k - 1 { 1u8 } else { 4 + i as u8 }
+            })
+        }
+    };
+    let is_void = |l: u8| l == 0 || l == 2 || l == 3 || l >= 4;
+    let mut removed_small = 0;
+    let mut removed_float = 0;
+    if p.min_pore_cluster > 0 || p.keep != Keep::All {
+        let pore = labels.mapv(is_void);
+        let c = label(pore.view(), p.connectivity, [false; 3]);
+        let mut keep = vec![true; c.count + 1];
+        for k in 1..=c.count {
+            if (c.sizes[k - 1] as usize) < p.min_pore_cluster {
+                keep[k] = false;
+            }
+        }
+        match p.keep {
+            Keep::All => {}
+            Keep::Percolating(ax) => {
+                let span = spanning_labels(&c, ax);
+                let mut s = vec![false; c.count + 1];
+                span.iter().for_each(|&k| s[k as usize] = true);
+                for k in 1..=c.count {
+                    keep[k] &= s[k];
+                }
+            }
+            Keep::FaceConnected => {
+                let (nz, ny, nx) = c.labels.dim();
+                let mut t = vec![false; c.count + 1];
+                for ((z, y, x), &l) in c.labels.indexed_iter() {
+                    if z == 0 || y == 0 || x == 0 || z == nz - 1 || y == ny - 1 || x == nx - 1 {
+                        t[l as usize] = true;
+                    }
+                }
+                for k in 1..=c.count {
+                    keep[k] &= t[k];
+                }
+            }
+        }
+        ndarray::Zip::from(&mut labels).and(&c.labels).for_each(|l, &cl| {
+            if cl > 0 && !keep[cl as usize] {
+                *l = 1;
+                removed_small += 1;
+            }
+        });
+        steps.push(format!("pore clean-up: min cluster {} voxels, keep {:?} ({} voxels to solid)", p.min_pore_cluster, p.keep, removed_small));
+    }
+    if p.remove_floating_solid {
+        let solid = labels.mapv(|l| l == 1);
+        let c = label(solid.view(), p.connectivity, [false; 3]);
+        let (nz, ny, nx) = c.labels.dim();
+        let mut t = vec![false; c.count + 1];
+        for ((z, y, x), &l) in c.labels.indexed_iter() {
+            if z == 0 || y == 0 || x == 0 || z == nz - 1 || y == ny - 1 || x == nx - 1 {
+                t[l as usize] = true;
+            }
+        }
+        ndarray::Zip::from(&mut labels).and(&c.labels).for_each(|l, &cl| {
+            if cl > 0 && !t[cl as usize] {
+                *l = 0;
+                removed_float += 1;
+            }
+        });
+        steps.push(format!("removed floating solid: {removed_float} voxels to pore"));
+    }
+    let n = labels.len() as f64;
+    let pore = labels.mapv(is_void);
+    if !pore.iter().any(|&p| p) {
+        bail!("the segmentation left no pore voxel (thresholds {thresholds:?}); check the method or the clean-up settings");
+    }
+    let c = label(pore.view(), Connectivity::Six, [false; 3]);
+    let mut conn = [0.0; 3];
+    for (ax, cv) in conn.iter_mut().enumerate() {
+        *cv = spanning_labels(&c, ax).iter().map(|&k| c.sizes[k as usize - 1]).sum::<u64>() as f64 / n;
+    }
+    let npore = pore.iter().filter(|&&p| p).count() as f64;
+    let saturation = (nclass == 3).then(|| {
+        let w = labels.iter().filter(|&&l| l == 2).count() as f64 / npore;
+        (w, 1.0 - w)
+    });
+    let legend = match nclass {
+        2 => Legend::default(),
+        3 => Legend(BTreeMap::from([(1, Phase::Solid), (2, Phase::Wetting), (3, Phase::NonWetting)])),
+        k => {
+            let mut m = BTreeMap::from([(1, Phase::Solid)]);
+            for i in 0..k - 1 {
+                m.insert(4 + i as u8, Phase::Material(format!("pore class {}", i + 1)));
+            }
+            Legend(m)
+        }
+    };
+    let mut out = Volume::labels(labels, legend, gray.meta.voxel_size);
+    out.meta.origin = gray.meta.origin;
+    out.meta.provenance = gray.meta.provenance.clone();
+    for s in &steps {
+        out.record(format!("segment: {s}"));
+    }
+    Ok((out, SegmentReport { thresholds, porosity_total: npore / n, porosity_connected: conn, saturation, removed_small_pore_voxels: removed_small, removed_floating_solid_voxels: removed_float, steps }))
+}
+
+/// Agreement of a segmentation with ground truth labels.
+#[derive(Clone, Debug, Serialize)]
+pub struct Score {
+    pub accuracy: f64,
+    /// Dice per label present in either volume.
+    pub dice: Vec<(u8, f64)>,
+    pub porosity_error: f64,
+}
+
+pub fn score(seg: &Volume, truth: &Volume) -> Result<Score> {
+    let (a, b) = (seg.label_data()?, truth.label_data()?);
+    if a.dim() != b.dim() {
+        bail!("the truth is {:?} but the segmentation {:?} (z, y, x); they must match", b.dim(), a.dim());
+    }
+    let n = a.len() as f64;
+    let same = a.iter().zip(b.iter()).filter(|(x, y)| x == y).count() as f64;
+    let mut labels: Vec<u8> = a.iter().chain(b.iter()).copied().collect::<std::collections::BTreeSet<u8>>().into_iter().collect();
+    labels.sort();
+    let dice = labels
+        .iter()
+        .map(|&l| {
+            let (mut inter, mut sa, mut sb) = (0u64, 0u64, 0u64);
+            for (&x, &y) in a.iter().zip(b.iter()) {
+                let (p, q) = (x == l, y == l);
+                inter += (p && q) as u64;
+                sa += p as u64;
+                sb += q as u64;
+            }
+            (l, 2.0 * inter as f64 / (sa + sb).max(1) as f64)
+        })
+        .collect();
+    Ok(Score { accuracy: same / n, dice, porosity_error: seg.porosity()? - truth.porosity()? })
+}
+
+/// A preview of the middle slice normal to `axis`: the gray image with the phase boundaries of
+/// the segmentation drawn in colour.
+pub fn preview(gray: &Volume, labels: &Volume, axis: rockvox_io::Axis) -> Result<image::RgbImage> {
+    let [nz, ny, nx] = gray.shape();
+    let mid = match axis { rockvox_io::Axis::X => nx / 2, rockvox_io::Axis::Y => ny / 2, rockvox_io::Axis::Z => nz / 2 };
+    let mut img = rockvox_io::png_slice::render_slice(gray, axis, mid, rockvox_io::Colormap::Gray)?;
+    let lab = rockvox_io::png_slice::render_slice(labels, axis, mid, rockvox_io::Colormap::Labels)?;
+    let (w, h) = img.dimensions();
+    for v in 0..h {
+        for u in 0..w {
+            let c = lab.get_pixel(u, v);
+            let edge = (u + 1 < w && lab.get_pixel(u + 1, v) != c) || (v + 1 < h && lab.get_pixel(u, v + 1) != c);
+            if edge {
+                img.put_pixel(u, v, image::Rgb([255, 40, 40]));
+            }
+        }
+    }
+    Ok(img)
+}
