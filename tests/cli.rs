@@ -141,3 +141,17 @@ fn sim_perm_reports_physical_units_and_fields() {
     ok(p, &["convert", "closed.tif", "inv.tif", "--labels", "0=solid,1=pore"]);
     fails(p, &["sim", "perm", "inv.tif", "-o", "perm2"], "no pore path");
 }
+
+#[test]
+fn scene_segments_a_gray_input() {
+    let d = tempfile::tempdir().unwrap();
+    let p = d.path();
+    ok(p, &["generate", "random-pack", "--size", "48", "--porosity", "0.65", "--diameters", "uniform:10:16", "--seed", "2", "-o", "pack.tif", "--voxel-size", "4um"]);
+    ok(p, &["generate", "ct", "pack.tif", "--snr", "8", "-o", "ct.tif"]);
+    std::fs::write(p.join("s.toml"), "[input]\npath = \"ct.tif\"\n[stages.segment]\ndenoise = [\"median1\"]\n[stages.porosity]\n[stages.histogram]\nof = \"ct\"\n").unwrap();
+    let j: serde_json::Value = serde_json::from_str(&ok(p, &["run", "s.toml", "-o", "out", "--json"])).unwrap();
+    let truth: serde_json::Value = serde_json::from_str(&ok(p, &["info", "pack.tif", "--json"])).unwrap();
+    let (a, b) = (j["porosity"]["total"].as_f64().unwrap(), truth["porosity"]["total"].as_f64().unwrap());
+    // The stage plumbing; the accuracy bar is tested in tests/segmentation.rs on resolved media.
+    assert!((a - b).abs() < 0.02, "segmented porosity {a} vs truth {b}");
+}

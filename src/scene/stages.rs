@@ -17,6 +17,7 @@ pub struct StageDef {
 
 /// All stages, in the order they run.
 pub const STAGES: &[StageDef] = &[
+    StageDef { name: "segment", about: "segment a gray input into labels (runs first)", run: segment_stage },
     StageDef { name: "porosity", about: "total, connected and per-phase porosity", run: porosity },
     StageDef { name: "synthetic-ct", about: "a CT-like gray image of the labels (blur, noise, artefacts)", run: synthetic_ct_stage },
     StageDef { name: "histogram", about: "gray-level or label histogram", run: histogram },
@@ -349,5 +350,56 @@ fn drainage(ctx: &mut Context, p: &toml::Value, report: &mut Report) -> Result<(
     s.tables.push(t);
     report.sections.push(s);
     report.json.insert("drainage".into(), serde_json::json!({ "drainage": dr, "imbibition": im }));
+    Ok(())
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct SegmentStage {
+    #[serde(default)]
+    denoise: Vec<String>,
+    #[serde(default = "d_method")]
+    method: String,
+    #[serde(default)]
+    min_cluster: usize,
+    #[serde(default = "d_keep")]
+    keep: String,
+    #[serde(default)]
+    remove_floating_solid: bool,
+}
+fn d_method() -> String {
+    "otsu".into()
+}
+fn d_keep() -> String {
+    "all".into()
+}
+
+fn segment_stage(ctx: &mut Context, p: &toml::Value, report: &mut Report) -> Result<()> {
+    let sp: SegmentStage = params(p)?;
+    let params = crate::segment::SegmentParams {
+        denoise: sp.denoise.iter().map(|d| d.parse().map_err(|e: String| anyhow!("denoise: {e}"))).collect::<Result<_>>()?,
+        method: sp.method.parse().map_err(|e: String| anyhow!("method: {e}"))?,
+        min_pore_cluster: sp.min_cluster,
+        keep: sp.keep.parse().map_err(|e: String| anyhow!("keep: {e}"))?,
+        remove_floating_solid: sp.remove_floating_solid,
+        ..Default::default()
+    };
+    let (labels, rep) = crate::segment::segment(&ctx.volume, &params)?;
+    let mut s = Section::new("Segmentation");
+    let mut t = Table::new(&["quantity", "value"]);
+    t.row(vec!["method".into(), sp.method.clone()]);
+    t.row(vec!["thresholds (gray)".into(), format!("{:?}", rep.thresholds)]);
+    t.row(vec!["porosity".into(), format!("{:.5}", rep.porosity_total)]);
+    if let Some((w, nw)) = rep.saturation {
+        t.row(vec!["S_w, S_nw".into(), format!("{w:.4}, {nw:.4}")]);
+    }
+    for st in &rep.steps {
+        t.row(vec!["step".into(), st.clone()]);
+    }
+    s.tables.push(t);
+    report.sections.push(s);
+    report.json.insert("segment".into(), serde_json::to_value(&rep)?);
+    // The gray image stays available (as a CT picture) to later stages; the labels replace the input.
+    ctx.gray = Some(std::mem::replace(&mut ctx.volume, labels).data);
     Ok(())
 }
