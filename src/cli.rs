@@ -100,9 +100,13 @@ enum Cmd {
         /// Label map of the truth file.
         #[arg(long)]
         truth_labels: Option<String>,
-        /// Write PNG previews (middle slices, segmentation outlined on the gray image) here.
+        /// Write PNG previews (middle slices, segmentation outlined on the gray image, and the
+        /// histogram with the thresholds marked) here.
         #[arg(long)]
         preview: Option<PathBuf>,
+        /// Find a cylindrical core along z and crop to the largest box inside it.
+        #[arg(long)]
+        core_crop: bool,
         #[arg(long)]
         json: bool,
     },
@@ -540,12 +544,19 @@ pub fn main() -> Result<()> {
             Ok(())
         }
         Cmd::Generate { kind, output, voxel_size, json } => generate(kind, output, voxel_size, json),
-        Cmd::Segment { input, output, dataset, crop, denoise, method, min_cluster, keep, remove_floating_solid, connectivity, truth, truth_labels, preview, json } => {
+        Cmd::Segment { input, output, dataset, crop, denoise, method, min_cluster, keep, remove_floating_solid, connectivity, truth, truth_labels, preview, core_crop, json } => {
             use rockvox::segment::{score, segment, SegmentParams};
             let mut gray = ReadArgs { dataset, ..Default::default() }.read(&input)?;
             if let Some(c) = crop {
                 let b: CropBox = c.parse().map_err(|e: String| anyhow!("--crop: {e}"))?;
                 gray = gray.crop(&b).map_err(|e| anyhow!("--crop: {e}"))?;
+            }
+            let mut core = None;
+            if core_crop {
+                let c = rockvox::segment::detect_core(&gray).with_context(|| input.display().to_string())?;
+                let b = rockvox::segment::core_box(&c, gray.shape());
+                gray = gray.crop(&b).map_err(|e| anyhow!("core crop: {e}"))?;
+                core = Some(serde_json::json!({ "core": c, "box": [b.x0, b.x1, b.y0, b.y1, b.z0, b.z1] }));
             }
             let params = SegmentParams {
                 denoise: denoise.iter().map(|d| d.parse().map_err(|e: String| anyhow!("--denoise: {e}"))).collect::<Result<_>>()?,
@@ -572,9 +583,10 @@ pub fn main() -> Result<()> {
                     let name = format!("preview_{}.png", format!("{axis:?}").to_lowercase());
                     rockvox::io::atomic::write_bytes(&dir.join(name), &rockvox::io::png_slice::png_bytes(&img))?;
                 }
+                rockvox::io::atomic::write_bytes(&dir.join("histogram.png"), &rockvox::segment::histogram_png(&gray, &rep.thresholds)?)?;
             }
             rockvox::io::write_volume(&output, &labels, &WriteOptions::default())?;
-            let doc = serde_json::json!({ "segmentation": rep, "score": sc, "output": output.display().to_string() });
+            let doc = serde_json::json!({ "segmentation": rep, "score": sc, "core_crop": core, "output": output.display().to_string() });
             if json {
                 println!("{}", serde_json::to_string_pretty(&doc)?);
             } else {

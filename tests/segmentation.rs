@@ -147,3 +147,30 @@ fn thresholds_equal_scikit_image() {
     }
     assert!(checked >= 11, "{checked}");
 }
+
+/// A cylindrical core in a square field of view with dark air around it: the core is found and
+/// the crop box lies inside the cylinder, close to the largest inscribed square.
+#[test]
+fn finds_and_crops_a_cylindrical_core() {
+    let (n, r, cx, cy) = (80usize, 30.0f64, 42.0f64, 38.0f64);
+    let t = truth(GeneratorSpec::Blobs { size: [n, n, 16], porosity: 0.3, blobiness: 0.5, periodic: false, seed: 1 });
+    let g0 = ct(&t, 10.0, 3);
+    let VoxelData::U16(mut a) = g0.data.clone() else { panic!() };
+    for ((_, y, x), v) in a.indexed_iter_mut() {
+        if (x as f64 + 0.5 - cx).powi(2) + (y as f64 + 0.5 - cy).powi(2) > r * r {
+            *v = 3000; // air: darker than pore
+        }
+    }
+    let g = Volume::new(VoxelData::U16(a), g0.meta.clone());
+    let core = rockvox::segment::detect_core(&g).unwrap();
+    assert!((core.cx - cx).abs() < 1.0 && (core.cy - cy).abs() < 1.0 && (core.radius - r).abs() < 1.0, "{core:?}");
+    let b = rockvox::segment::core_box(&core, g.shape());
+    for (x, y) in [(b.x0, b.y0), (b.x1 - 1, b.y0), (b.x0, b.y1 - 1), (b.x1 - 1, b.y1 - 1)] {
+        let d2 = (x as f64 + 0.5 - cx).powi(2) + (y as f64 + 0.5 - cy).powi(2);
+        assert!(d2 <= r * r, "corner ({x}, {y}) outside the core");
+    }
+    let side = (b.x1 - b.x0) as f64;
+    assert!(side >= r * 2f64.sqrt() - 4.0, "box side {side} for r {r}");
+    let png = rockvox::segment::histogram_png(&g, &[20000.0]).unwrap();
+    assert!(png.len() > 100);
+}

@@ -375,3 +375,85 @@ pub fn preview(gray: &Volume, labels: &Volume, axis: rockvox_io::Axis) -> Result
     }
     Ok(img)
 }
+
+/// A cylindrical core standing along z in a square field of view: centre (x, y) and radius in
+/// voxels, found from the z-averaged image: Otsu splits the bright core from the dark outer air,
+/// the largest bright component is the core, and its area gives the radius (r = √(A/π)).
+#[derive(Clone, Copy, Debug, Serialize, PartialEq)]
+pub struct Core {
+    pub cx: f64,
+    pub cy: f64,
+    pub radius: f64,
+}
+
+pub fn detect_core(gray: &Volume) -> Result<Core> {
+    let a = as_f32(gray)?;
+    let (nz, ny, nx) = a.dim();
+    let mut proj = Array3::<f32>::zeros((1, ny, nx));
+    for z in 0..nz {
+        for y in 0..ny {
+            for x in 0..nx {
+                proj[[0, y, x]] += a[[z, y, x]] / nz as f32;
+            }
+        }
+    }
+    let h = histogram(&proj, 256)?;
+    let t = h.upper_edge(threshold::otsu(&h).ok_or_else(|| anyhow!("no core found: the z-averaged image has one gray level"))?);
+    let bright = proj.mapv(|v| v as f64 > t);
+    let c = label(bright.view(), Connectivity::Six, [false; 3]);
+    let (k, &size) = c.sizes.iter().enumerate().max_by_key(|(_, &s)| s).ok_or_else(|| anyhow!("no core found: nothing brighter than the outer air"))?;
+    let (mut sx, mut sy) = (0.0, 0.0);
+    for ((_, y, x), &l) in c.labels.indexed_iter() {
+        if l as usize == k + 1 {
+            sx += x as f64 + 0.5;
+            sy += y as f64 + 0.5;
+        }
+    }
+    let n = size as f64;
+    let core = Core { cx: sx / n, cy: sy / n, radius: (n / std::f64::consts::PI).sqrt() };
+    if core.radius < 2.0 {
+        bail!("no core found: the bright region is {n} pixels");
+    }
+    Ok(core)
+}
+
+/// The largest box inside the core cylinder (all of z): its square cross-section has half-side r/√2.
+pub fn core_box(core: &Core, shape: [usize; 3]) -> rockvox_io::CropBox {
+    let [nz, ny, nx] = shape;
+    // One voxel of margin against the blurred rim.
+    let h = core.radius / 2f64.sqrt() - 1.0;
+    let clamp = |v: f64, n: usize| v.max(0.0).min(n as f64) as usize;
+    rockvox_io::CropBox {
+        x0: clamp((core.cx - h).ceil(), nx),
+        x1: clamp((core.cx + h).floor(), nx),
+        y0: clamp((core.cy - h).ceil(), ny),
+        y1: clamp((core.cy + h).floor(), ny),
+        z0: 0,
+        z1: nz,
+    }
+}
+
+/// A histogram picture with the thresholds marked (bars in gray-blue, thresholds in red), PNG.
+pub fn histogram_png(gray: &Volume, thresholds: &[f64]) -> Result<Vec<u8>> {
+    let a = as_f32(gray)?;
+    let h = histogram(&a, 256)?;
+    let (w, ht) = (512u32, 256u32);
+    let mut img = image::RgbImage::from_pixel(w, ht, image::Rgb([255, 255, 255]));
+    // Log counts, so that a dominant phase does not flatten the other.
+    let lmax = h.counts.iter().map(|&c| ((c + 1) as f64).ln()).fold(0.0, f64::max).max(1e-9);
+    for (i, &c) in h.counts.iter().enumerate() {
+        let bar = (((c + 1) as f64).ln() / lmax * (ht as f64 - 8.0)) as u32;
+        for dx in 0..2 {
+            for y in 0..bar {
+                img.put_pixel(2 * i as u32 + dx, ht - 1 - y, image::Rgb([70, 110, 170]));
+            }
+        }
+    }
+    for &t in thresholds {
+        let x = (((t - h.lo) / h.width) * 2.0).round().clamp(0.0, w as f64 - 1.0) as u32;
+        for y in 0..ht {
+            img.put_pixel(x, y, image::Rgb([220, 30, 30]));
+        }
+    }
+    Ok(rockvox_io::png_slice::png_bytes(&img))
+}
