@@ -141,6 +141,17 @@ enum Cmd {
 
 #[derive(Subcommand)]
 enum BenchCmd {
+    /// Segmentation speed: median (r 1), Otsu, multi-Otsu (3), labelling (6, 26) on a u16 CT.
+    Segment {
+        /// Edge of the generated CT volume (blobs, porosity 0.3, blobiness 0.5, SNR 8).
+        #[arg(long, default_value_t = 512)]
+        size: usize,
+        /// Write the volume as .npy (u16) for docs/bench/skimage_segment.py.
+        #[arg(long)]
+        save_npy: Option<PathBuf>,
+        #[arg(long, default_value_t = 1)]
+        reps: usize,
+    },
     /// Morphology speed: distance map, local thickness, drainage (docs/benchmarks.md).
     Morphology {
         /// Edge of the generated blobs volume (porosity 0.6, blobiness 1, seed 7).
@@ -705,6 +716,7 @@ pub fn main() -> Result<()> {
             ),
         },
         Cmd::Bench { what: BenchCmd::Lbm { box_size, steps, rock, rock_labels, converge, json } } => bench_lbm(box_size, steps, rock, &rock_labels, converge, json),
+        Cmd::Bench { what: BenchCmd::Segment { size, save_npy, reps } } => bench_segment(size, save_npy, reps),
         Cmd::Bench { what: BenchCmd::Morphology { size, input, labels, save_npy, reps, json } } => bench_morphology(size, input, labels, save_npy, reps, json),
         Cmd::Run { scene, output, print_default, json } => {
             if print_default {
@@ -1020,6 +1032,46 @@ fn bench_morphology(size: usize, input: Option<PathBuf>, labels: Option<String>,
         return Ok(());
     }
     println!("{name}, {} threads, best of {reps}", rayon::current_num_threads());
+    println!("| operation | time (s) | peak RSS (MiB) |\n|---|---|---|");
+    for r in rows {
+        println!("| {} | {:.3} | {} |", r.op, r.seconds, r.peak_rss_mib.map(|m| format!("{m:.0}")).unwrap_or("—".into()));
+    }
+    Ok(())
+}
+
+fn bench_segment(size: usize, save_npy: Option<PathBuf>, reps: usize) -> Result<()> {
+    use rockvox::bench::time_op;
+    use rockvox::segment::{denoise::median, histogram, threshold::{multi_otsu, otsu}};
+    let spec = GeneratorSpec::Blobs { size: [size; 3], porosity: 0.3, blobiness: 0.5, periodic: false, seed: 7 };
+    let (t, _) = spec.generate(VoxelSize::default()).map_err(|e| anyhow!(e))?;
+    let p = CtParams { snr: 8.0, blur_sigma: 0.8, seed: 1, output: SampleType::U16, ..Default::default() };
+    let g = synthetic_ct(t.label_data()?, &p).map_err(|e| anyhow!(e))?;
+    drop(t);
+    let rockvox::io::VoxelData::U16(u) = g else { unreachable!() };
+    if let Some(path) = save_npy {
+        rockvox::io::write_volume(&path, &Volume::new(rockvox::io::VoxelData::U16(u.clone()), Default::default()), &WriteOptions::default())?;
+    }
+    let a = u.mapv(|v| v as f32);
+    let mut rows = Vec::new();
+    let (r, _) = time_op("median, 3×3×3 cube", reps, || median(&a, 1));
+    rows.push(r);
+    let (r, thr) = time_op("Otsu (histogram of 256 bins included)", reps, || {
+        let h = histogram(&a, 256).unwrap();
+        h.upper_edge(otsu(&h).unwrap())
+    });
+    rows.push(r);
+    let (r, _) = time_op("multi-Otsu, 3 classes (histogram included)", reps, || {
+        let h = histogram(&a, 256).unwrap();
+        multi_otsu(&h, 3).unwrap()
+    });
+    rows.push(r);
+    let pore = a.mapv(|v| (v as f64) <= thr);
+    for (name, conn) in [("labelling, 6-connected", rockvox::morphology::Connectivity::Six), ("labelling, 26-connected", rockvox::morphology::Connectivity::TwentySix)] {
+        let (r, c) = time_op(name, reps, || rockvox::morphology::label(pore.view(), conn, [false; 3]));
+        eprintln!("{name}: {} components", c.count);
+        rows.push(r);
+    }
+    println!("u16 CT {size}³ (blobs φ 0.3, SNR 8), {} threads", rayon::current_num_threads());
     println!("| operation | time (s) | peak RSS (MiB) |\n|---|---|---|");
     for r in rows {
         println!("| {} | {:.3} | {} |", r.op, r.seconds, r.peak_rss_mib.map(|m| format!("{m:.0}")).unwrap_or("—".into()));
