@@ -110,8 +110,12 @@ pub fn label(mask: ArrayView3<bool>, conn: Connectivity, periodic: [bool; 3]) ->
             None
         }
     };
+    // Backward neighbours as linear offsets, for voxels away from the low faces and the high x
+    // face (no wrap or bounds checks there).
+    let lin: Vec<isize> = offsets.iter().map(|&(dz, dy, dx)| (dz * ny as isize + dy) * nx as isize + dx).collect();
     for z in 0..nz {
         for y in 0..ny {
+            let row_interior = z > 0 && y > 0 && y + 1 < ny;
             for x in 0..nx {
                 let i = (z * ny + y) * nx + x;
                 if !m[i] {
@@ -119,6 +123,18 @@ pub fn label(mask: ArrayView3<bool>, conn: Connectivity, periodic: [bool; 3]) ->
                 }
                 if parent[i] == NONE {
                     parent[i] = i as u32;
+                }
+                if row_interior && x > 0 && x + 1 < nx {
+                    for &o in &lin {
+                        let j = (i as isize + o) as usize;
+                        if m[j] {
+                            if parent[j] == NONE {
+                                parent[j] = j as u32;
+                            }
+                            union(&mut parent, i as u32, j as u32);
+                        }
+                    }
+                    continue;
                 }
                 for &(dz, dy, dx) in &offsets {
                     let (Some(zz), Some(yy), Some(xx)) = (
@@ -130,7 +146,7 @@ pub fn label(mask: ArrayView3<bool>, conn: Connectivity, periodic: [bool; 3]) ->
                     };
                     let j = (zz * ny + yy) * nx + xx;
                     // A wrapped neighbour may lie later in raster order and not be visited yet;
-                    // it gets its own parent when visited, and unions then see this voxel.
+                    // it gets its own parent now, and unions then see this voxel.
                     if m[j] {
                         if parent[j] == NONE {
                             parent[j] = j as u32;
@@ -141,21 +157,22 @@ pub fn label(mask: ArrayView3<bool>, conn: Connectivity, periodic: [bool; 3]) ->
             }
         }
     }
+    // Roots are each component's first voxel in raster order (the union keeps the smaller index),
+    // so a single forward pass numbers components in order of first appearance: a root takes the
+    // next label, every other voxel its root's (already numbered) label.
     let mut labels = vec![0u32; n];
     let mut sizes: Vec<u64> = Vec::new();
-    // Map root index -> label, assigned in raster order of first voxel (= root, by union rule).
-    let mut next = 0u32;
-    let mut map = std::collections::HashMap::new();
     for i in 0..n {
         if parent[i] == NONE {
             continue;
         }
-        let r = find(&mut parent, i as u32);
-        let l = *map.entry(r).or_insert_with(|| {
-            next += 1;
+        let r = find(&mut parent, i as u32) as usize;
+        let l = if r == i {
             sizes.push(0);
-            next
-        });
+            sizes.len() as u32
+        } else {
+            labels[r]
+        };
         labels[i] = l;
         sizes[(l - 1) as usize] += 1;
     }
