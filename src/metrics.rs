@@ -84,13 +84,7 @@ pub fn porosity(vol: &Volume, comps: &Components) -> rockvox_io::Result<Porosity
         let s: u64 = spanning_labels(comps, axis).iter().map(|&k| comps.sizes[k as usize - 1]).sum();
         *c = s as f64 / n;
     }
-    let (nz, ny, nx) = comps.labels.dim();
-    let mut touches = vec![false; comps.count + 1];
-    for ((z, y, x), &l) in comps.labels.indexed_iter() {
-        if z == 0 || y == 0 || x == 0 || z == nz - 1 || y == ny - 1 || x == nx - 1 {
-            touches[l as usize] = true;
-        }
-    }
+    let touches = rockvox_morphology::connectivity::face_touching(comps);
     let face: u64 = (1..=comps.count).filter(|&k| touches[k]).map(|k| comps.sizes[k - 1]).sum();
     let mut counts = [0u64; 256];
     a.iter().for_each(|&v| counts[v as usize] += 1);

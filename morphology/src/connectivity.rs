@@ -218,6 +218,19 @@ pub fn spanning_labels(c: &Components, axis: usize) -> Vec<u32> {
     (1..=c.count as u32).filter(|&k| lo[k as usize] && hi[k as usize]).collect()
 }
 
+/// For each label (index = label, 0 unused), whether the component touches any face of the volume.
+pub fn face_touching(c: &Components) -> Vec<bool> {
+    let (nz, ny, nx) = c.labels.dim();
+    let mut t = vec![false; c.count + 1];
+    for ((z, y, x), &l) in c.labels.indexed_iter() {
+        if z == 0 || y == 0 || x == 0 || z == nz - 1 || y == ny - 1 || x == nx - 1 {
+            t[l as usize] = true;
+        }
+    }
+    t[0] = false;
+    t
+}
+
 /// The mask of voxels in components that span the volume along `axis` (0 = x, 1 = y, 2 = z).
 /// Periodicity applies across the other two axes only: along `axis` a path must run face to face.
 pub fn percolating_mask(mask: ArrayView3<bool>, axis: usize, conn: Connectivity, periodic: [bool; 3]) -> Array3<bool> {

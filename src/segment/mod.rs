@@ -249,13 +249,7 @@ pub fn segment(gray: &Volume, p: &SegmentParams) -> Result<(Volume, SegmentRepor
                 }
             }
             Keep::FaceConnected => {
-                let (nz, ny, nx) = c.labels.dim();
-                let mut t = vec![false; c.count + 1];
-                for ((z, y, x), &l) in c.labels.indexed_iter() {
-                    if z == 0 || y == 0 || x == 0 || z == nz - 1 || y == ny - 1 || x == nx - 1 {
-                        t[l as usize] = true;
-                    }
-                }
+                let t = rockvox_morphology::connectivity::face_touching(&c);
                 for k in 1..=c.count {
                     keep[k] &= t[k];
                 }
@@ -272,13 +266,7 @@ pub fn segment(gray: &Volume, p: &SegmentParams) -> Result<(Volume, SegmentRepor
     if p.remove_floating_solid {
         let solid = labels.mapv(|l| l == 1);
         let c = label(solid.view(), p.connectivity, [false; 3]);
-        let (nz, ny, nx) = c.labels.dim();
-        let mut t = vec![false; c.count + 1];
-        for ((z, y, x), &l) in c.labels.indexed_iter() {
-            if z == 0 || y == 0 || x == 0 || z == nz - 1 || y == ny - 1 || x == nx - 1 {
-                t[l as usize] = true;
-            }
-        }
+        let t = rockvox_morphology::connectivity::face_touching(&c);
         ndarray::Zip::from(&mut labels).and(&c.labels).for_each(|l, &cl| {
             if cl > 0 && !t[cl as usize] {
                 *l = 0;
