@@ -634,11 +634,7 @@ pub fn main() -> Result<()> {
                 Ok(())
             }
             AnalyzeCmd::Thickness { file, read, exact, output } => {
-                let vol = read.read(&file)?;
-                let pore = rockvox::metrics::pore_mask(&vol).with_context(|| file.display().to_string())?;
-                let d2 = rockvox::analysis::pore_size::solid_distance2(&pore);
-                let radii = if exact { rockvox::morphology::thickness::Radii::Exact } else { rockvox::morphology::thickness::Radii::Integer };
-                let lt = rockvox::progress::step("local thickness", || rockvox::analysis::pore_size::thickness(&pore, &d2, radii));
+                let (vol, _, lt, _) = thickness_of(&file, &read, exact)?;
                 let mut meta = vol.meta.clone();
                 meta.legend = None;
                 meta.provenance.operations.push(format!("local thickness ({} radii, voxels)", if exact { "exact" } else { "integer" }));
@@ -647,11 +643,7 @@ pub fn main() -> Result<()> {
                 Ok(())
             }
             AnalyzeCmd::Psd { file, read, exact, output, json } => {
-                let vol = read.read(&file)?;
-                let pore = rockvox::metrics::pore_mask(&vol).with_context(|| file.display().to_string())?;
-                let d2 = rockvox::analysis::pore_size::solid_distance2(&pore);
-                let radii = if exact { rockvox::morphology::thickness::Radii::Exact } else { rockvox::morphology::thickness::Radii::Integer };
-                let lt = rockvox::progress::step("local thickness", || rockvox::analysis::pore_size::thickness(&pore, &d2, radii));
+                let (vol, pore, lt, radii) = thickness_of(&file, &read, exact)?;
                 let um = vol.meta.voxel_size.in_unit(rockvox::io::LengthUnit::Um).map(|v| v.x);
                 let psd = rockvox::analysis::pore_size::pore_size_distribution(&lt, &pore, um, radii);
                 if let Some(o) = &output {
@@ -902,18 +894,43 @@ fn sim_perm(
     output: &Path,
     json: bool,
 ) -> Result<()> {
-    use rockvox::lbm::permeability::{permeability_tensor, CheckpointConfig};
     let axes = opts.axes()?;
-    let mut cfg = opts.config()?;
+    let cfg = opts.config()?;
     let vol = read.read(file)?;
     let mask = rockvox::metrics::pore_mask(&vol).with_context(|| file.display().to_string())?;
     let voxel_m = rockvox::flow_output::voxel_metres(&vol.meta)?;
+    let created = !output.exists();
     std::fs::create_dir_all(output).with_context(|| format!("{}: cannot create the output folder", output.display()))?;
+    let result = sim_perm_into(output, file, &vol, &mask, voxel_m, &axes, cfg, opts, checkpoint_minutes, resume, json);
+    if result.is_err() && created {
+        // Nothing partial: a folder this run made is removed when the run fails before writing.
+        if std::fs::read_dir(output).map(|mut d| d.next().is_none()).unwrap_or(false) {
+            let _ = std::fs::remove_dir(output);
+        }
+    }
+    result
+}
+
+#[allow(clippy::too_many_arguments)]
+fn sim_perm_into(
+    output: &Path,
+    file: &Path,
+    vol: &Volume,
+    mask: &ndarray::Array3<bool>,
+    voxel_m: Option<f64>,
+    axes: &[usize],
+    mut cfg: rockvox::lbm::permeability::PermeabilityConfig,
+    opts: &rockvox::lbm::permeability::PermOptions,
+    checkpoint_minutes: f64,
+    resume: bool,
+    json: bool,
+) -> Result<()> {
+    use rockvox::lbm::permeability::{permeability_tensor, CheckpointConfig};
     if checkpoint_minutes > 0.0 || resume {
         cfg.checkpoint = Some(CheckpointConfig { path: output.join("checkpoint"), every_s: checkpoint_minutes.max(0.01) * 60.0, every_steps: None, resume });
     }
     let want_fields = !opts.fields.is_empty();
-    let (res, fields) = rockvox::progress::step("simulating flow", || permeability_tensor(&mask, &axes, voxel_m, &cfg, want_fields))?;
+    let (res, fields) = rockvox::progress::step("simulating flow", || permeability_tensor(mask, axes, voxel_m, &cfg, want_fields))?;
     let mut written = Vec::new();
     if let Some(f) = &fields {
         written = rockvox::flow_output::write_fields(output, f, &vol.meta, &opts.fields, None)?;
@@ -1077,4 +1094,18 @@ fn bench_segment(size: usize, save_npy: Option<PathBuf>, reps: usize) -> Result<
         println!("| {} | {:.3} | {} |", r.op, r.seconds, r.peak_rss_mib.map(|m| format!("{m:.0}")).unwrap_or("—".into()));
     }
     Ok(())
+}
+
+/// Read a label volume and compute its local thickness (the shared part of `analyze thickness|psd`).
+fn thickness_of(
+    file: &Path,
+    read: &ReadArgs,
+    exact: bool,
+) -> Result<(Volume, ndarray::Array3<bool>, ndarray::Array3<f32>, rockvox::morphology::thickness::Radii)> {
+    let vol = read.read(file)?;
+    let pore = rockvox::metrics::pore_mask(&vol).with_context(|| file.display().to_string())?;
+    let d2 = rockvox::analysis::pore_size::solid_distance2(&pore);
+    let radii = if exact { rockvox::morphology::thickness::Radii::Exact } else { rockvox::morphology::thickness::Radii::Integer };
+    let lt = rockvox::progress::step("local thickness", || rockvox::analysis::pore_size::thickness(&pore, &d2, radii));
+    Ok((vol, pore, lt, radii))
 }

@@ -140,6 +140,7 @@ fn sim_perm_reports_physical_units_and_fields() {
     ok(p, &["generate", "sphere-array", "--cell", "10", "--radius", "4", "-o", "closed.tif"]);
     ok(p, &["convert", "closed.tif", "inv.tif", "--labels", "0=solid,1=pore"]);
     fails(p, &["sim", "perm", "inv.tif", "-o", "perm2"], "no pore path");
+    assert!(!p.join("perm2").exists(), "a failed run left its output folder");
 }
 
 #[test]

@@ -8,7 +8,7 @@
 //! g_i^eq = w_i[(ρ − 1) + ρ(3 e_i·u + 9/2 (e_i·u)² − 3/2 u²)] and the forcing term
 //! F_i = w_i[3 e_i·F + 9 (e_i·u)(e_i·F) − 3 u·F].
 //!
-//! - **BGK:** g* = g − (g − g^eq)/τ + (1 − 1/(2τ)) F_i; ν = (2τ − 1)/6.
+//! - **BGK:** g* = g − (g − g^eq)/τ + (1 − 1/(2τ)) F_i; ν = (2τ − 1)/6 (TRT with τ⁻ = τ).
 //! - **TRT:** symmetric and antisymmetric parts relax with ω⁺ = 1/τ and ω⁻ = 1/τ⁻, where
 //!   Λ = (τ − ½)(τ⁻ − ½) (default 3/16: halfway bounce-back walls exactly in place, k independent
 //!   of τ). The forcing splits likewise, with factors (1 − ω±/2).
@@ -164,42 +164,23 @@ fn dot<T: Real>(i: usize, v: &[T; 3]) -> T {
     s
 }
 
-pub struct Bgk<T> {
-    omega: T,
-    force_factor: T,
-    w: [T; Q],
-}
+/// BGK is TRT with both parts relaxed at 1/τ: one kernel serves both, vectorized path included.
+pub struct Bgk<T>(Trt<T>);
 
 impl<T: Real> Bgk<T> {
     pub fn new(tau: f64) -> Self {
-        Bgk { omega: T::c(1.0 / tau), force_factor: T::c(1.0 - 0.5 / tau), w: W.map(T::c) }
+        Bgk(Trt::with_times(tau, tau))
     }
 }
 
 impl<T: Real> Collide<T> for Bgk<T> {
     #[inline(always)]
     fn collide(&self, g: &mut [T; Q], force: &[T; 3]) -> Moments<T> {
-        let (rho, ju, u) = moments(g, force);
-        let uu = u[0] * u[0] + u[1] * u[1] + u[2] * u[2];
-        let uf = u[0] * force[0] + u[1] * force[1] + u[2] * force[2];
-        let (c3, c45, c15, c9) = (T::c(3.0), T::c(4.5), T::c(1.5), T::c(9.0));
-        let drho = rho - T::one();
-        let (om, ff) = (self.omega, self.force_factor);
-        let geq0 = self.w[0] * (drho - rho * c15 * uu);
-        g[0] = g[0] - om * (g[0] - geq0) - ff * self.w[0] * c3 * uf;
-        let du = pair_dots(&u);
-        let df = pair_dots(force);
-        for p in 0..9 {
-            let (i, o) = (2 * p + 1, 2 * p + 2);
-            let (eu, ef, w) = (du[p], df[p], self.w[i]);
-            let sym = w * (drho + rho * (c45 * eu * eu - c15 * uu));
-            let anti = w * rho * c3 * eu;
-            let fs = w * (c9 * eu * ef - c3 * uf);
-            let fa = w * c3 * ef;
-            g[i] = g[i] - om * (g[i] - (sym + anti)) + ff * (fs + fa);
-            g[o] = g[o] - om * (g[o] - (sym - anti)) + ff * (fs - fa);
-        }
-        (rho, ju)
+        self.0.collide(g, force)
+    }
+    #[inline(always)]
+    fn collide_batch(&self, g: &mut Batch<T>, force: &[T; 3], rho: &mut [T; LANES], ju: &mut [[T; LANES]; 3]) {
+        self.0.collide_batch(g, force, rho, ju)
     }
 }
 
@@ -213,7 +194,10 @@ pub struct Trt<T> {
 
 impl<T: Real> Trt<T> {
     pub fn new(tau: f64, magic: f64) -> Self {
-        let tau_m = 0.5 + magic / (tau - 0.5);
+        Self::with_times(tau, 0.5 + magic / (tau - 0.5))
+    }
+    /// Relaxation times of the symmetric (τ, the viscosity) and antisymmetric (τ⁻) parts.
+    pub fn with_times(tau: f64, tau_m: f64) -> Self {
         Trt { wp: T::c(1.0 / tau), wm: T::c(1.0 / tau_m), fp: T::c(1.0 - 0.5 / tau), fm: T::c(1.0 - 0.5 / tau_m), w: W.map(T::c) }
     }
 }
@@ -334,7 +318,7 @@ pub struct Mrt<T> {
     minv: [[T; Q]; Q],
     s: [T; Q],
     fs: [T; Q],
-    bgk: Bgk<T>,
+    w: [T; Q],
 }
 
 impl<T: Real> Mrt<T> {
@@ -370,7 +354,7 @@ impl<T: Real> Mrt<T> {
             minv: minv.map(|r| r.map(T::c)),
             s: s.map(T::c),
             fs: s.map(|v| T::c(1.0 - v / 2.0)),
-            bgk: Bgk::new(tau),
+            w: W.map(T::c),
         }
     }
 }
@@ -382,7 +366,7 @@ impl<T: Real> Collide<T> for Mrt<T> {
         let uf = u[0] * force[0] + u[1] * force[1] + u[2] * force[2];
         let (c3, c45, c15, c9) = (T::c(3.0), T::c(4.5), T::c(1.5), T::c(9.0));
         let drho = rho - T::one();
-        let w = &self.bgk.w;
+        let w = &self.w;
         let mut d = [T::zero(); Q];
         let mut fi = [T::zero(); Q];
         for i in 0..Q {
