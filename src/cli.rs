@@ -1068,9 +1068,10 @@ fn bench_segment(size: usize, save_npy: Option<PathBuf>, reps: usize) -> Result<
     if let Some(path) = save_npy {
         rockvox::io::write_volume(&path, &Volume::new(rockvox::io::VoxelData::U16(u.clone()), Default::default()), &WriteOptions::default())?;
     }
-    let a = u.mapv(|v| v as f32);
+    // The pipeline keeps a u16 scan as u16 through the median and the thresholds.
+    let a = u;
     let mut rows = Vec::new();
-    let (r, _) = time_op("median, 3×3×3 cube", reps, || median(&a, 1));
+    let (r, _) = time_op("median, 3×3×3 cube (u16)", reps, || median(&a, 1));
     rows.push(r);
     let (r, thr) = time_op("Otsu (histogram of 256 bins included)", reps, || {
         let h = histogram(&a, 256).unwrap();
@@ -1083,6 +1084,7 @@ fn bench_segment(size: usize, save_npy: Option<PathBuf>, reps: usize) -> Result<
     });
     rows.push(r);
     let pore = a.mapv(|v| (v as f64) <= thr);
+    drop(a);
     for (name, conn) in [("labelling, 6-connected", rockvox::morphology::Connectivity::Six), ("labelling, 26-connected", rockvox::morphology::Connectivity::TwentySix)] {
         let (r, c) = time_op(name, reps, || rockvox::morphology::label(pore.view(), conn, [false; 3]));
         eprintln!("{name}: {} components", c.count);

@@ -1,10 +1,15 @@
 //! Connected components of a binary voxel mask, and percolation along an axis.
 //!
-//! **Algorithm.** One raster pass of union–find (path halving, union by smaller root) over the
-//! backward half of the chosen neighbourhood, then a pass that gives each root a compact label in
-//! order of first appearance (so labels are numbered as `scipy.ndimage.label` numbers them). With a
-//! periodic axis, neighbours wrap around it, so a pore that leaves the right face and enters the left
-//! is one component. Memory: 4 bytes per voxel for the forest plus 4 for the labels.
+//! **Algorithm.** Each row (fixed z, y) is cut into runs of `true` voxels. Runs, not voxels, are
+//! the nodes of a union–find (union by smaller index, so each root is its component's first run
+//! in raster order): a run is joined to the runs it touches in the backward neighbour rows, found
+//! by merging the two sorted run lists (exact overlap for face neighbours, overlap widened by one
+//! voxel where edges or corners count). Slabs of z-planes are joined in parallel, then the slab
+//! seams and periodic wraps sequentially. One ordered pass numbers the roots, so components are
+//! numbered in order of first appearance, as `scipy.ndimage.label` numbers them, and the runs
+//! are written out in parallel. With a periodic axis, neighbours wrap around it, so a pore that
+//! leaves the right face and enters the left is one component. Memory: 4 bytes per voxel for the
+//! labels plus 12 bytes per run.
 //!
 //! ```
 //! use ndarray::Array3;
@@ -81,9 +86,103 @@ fn find(parent: &mut [u32], mut i: u32) -> u32 {
 fn union(parent: &mut [u32], a: u32, b: u32) {
     let (ra, rb) = (find(parent, a), find(parent, b));
     if ra != rb {
-        // The smaller index becomes the root, so the root is the component's first voxel.
+        // The smaller index becomes the root, so the root is the component's first run.
         let (lo, hi) = if ra < rb { (ra, rb) } else { (rb, ra) };
         parent[hi as usize] = lo;
+    }
+}
+
+/// Runs of `true` voxels, row by row: row `r = z·ny + y` holds runs `start[r]..start[r + 1]`,
+/// each `[x0, x1]` inclusive.
+struct Runs {
+    start: Vec<u32>,
+    x0: Vec<u32>,
+    x1: Vec<u32>,
+}
+
+fn runs_of(m: &[bool], nz: usize, ny: usize, nx: usize) -> Runs {
+    use rayon::prelude::*;
+    let planes: Vec<(Vec<u32>, Vec<u32>, Vec<u32>)> = (0..nz)
+        .into_par_iter()
+        .map(|z| {
+            let (mut cnt, mut a, mut b) = (Vec::with_capacity(ny), Vec::new(), Vec::new());
+            for y in 0..ny {
+                let row = &m[(z * ny + y) * nx..(z * ny + y + 1) * nx];
+                let before = a.len();
+                let mut x = 0;
+                while x < nx {
+                    if row[x] {
+                        let s = x;
+                        while x < nx && row[x] {
+                            x += 1;
+                        }
+                        a.push(s as u32);
+                        b.push(x as u32 - 1);
+                    } else {
+                        x += 1;
+                    }
+                }
+                cnt.push((a.len() - before) as u32);
+            }
+            (cnt, a, b)
+        })
+        .collect();
+    let total: usize = planes.iter().map(|p| p.1.len()).sum();
+    assert!(total < u32::MAX as usize, "too many runs for u32 component labels");
+    let mut r = Runs { start: Vec::with_capacity(nz * ny + 1), x0: Vec::with_capacity(total), x1: Vec::with_capacity(total) };
+    r.start.push(0);
+    for (cnt, a, b) in planes {
+        for c in cnt {
+            let last = *r.start.last().unwrap();
+            r.start.push(last + c);
+        }
+        r.x0.extend(a);
+        r.x1.extend(b);
+    }
+    r
+}
+
+/// The backward neighbour rows `(dz, dy)` of a row, with the widening `d` of the x-overlap test
+/// (0: a face neighbour, the runs must share an x; 1: an edge or corner also counts).
+fn row_offsets(conn: Connectivity) -> &'static [(isize, isize, u32)] {
+    match conn {
+        Connectivity::Six => &[(0, -1, 0), (-1, 0, 0)],
+        Connectivity::Eighteen => &[(0, -1, 1), (-1, 0, 1), (-1, -1, 0), (-1, 1, 0)],
+        Connectivity::TwentySix => &[(0, -1, 1), (-1, -1, 1), (-1, 0, 1), (-1, 1, 1)],
+    }
+}
+
+/// Join the runs of rows `ra` and `rb` that touch. `base` is the first run id held by `parent`.
+fn join_rows(runs: &Runs, parent: &mut [u32], base: u32, ra: usize, rb: usize, d: u32, xwrap: bool, nx: u32) {
+    let (a0, a1) = (runs.start[ra] as usize, runs.start[ra + 1] as usize);
+    let (b0, b1) = (runs.start[rb] as usize, runs.start[rb + 1] as usize);
+    if a0 == a1 || b0 == b1 {
+        return;
+    }
+    let (mut i, mut j) = (a0, b0);
+    while i < a1 && j < b1 {
+        let (ai0, ai1, bj0, bj1) = (runs.x0[i], runs.x1[i], runs.x0[j], runs.x1[j]);
+        if bj1 + d < ai0 {
+            j += 1;
+        } else if ai1 + d < bj0 {
+            i += 1;
+        } else {
+            union(parent, i as u32 - base, j as u32 - base);
+            if ai1 < bj1 {
+                i += 1;
+            } else {
+                j += 1;
+            }
+        }
+    }
+    if xwrap && d > 0 {
+        // Diagonal neighbours across the periodic x seam: x = 0 touches x = nx − 1.
+        if runs.x0[a0] == 0 && runs.x1[b1 - 1] == nx - 1 {
+            union(parent, a0 as u32 - base, (b1 - 1) as u32 - base);
+        }
+        if runs.x1[a1 - 1] == nx - 1 && runs.x0[b0] == 0 {
+            union(parent, (a1 - 1) as u32 - base, b0 as u32 - base);
+        }
     }
 }
 
@@ -93,89 +192,108 @@ fn union(parent: &mut [u32], a: u32, b: u32) {
 /// # Panics
 /// If the volume has 2³² voxels or more (labels are `u32`).
 pub fn label(mask: ArrayView3<bool>, conn: Connectivity, periodic: [bool; 3]) -> Components {
+    use rayon::prelude::*;
     let (nz, ny, nx) = mask.dim();
     let n = nz * ny * nx;
     assert!(n < u32::MAX as usize, "volume too large for u32 component labels");
     let mask = mask.as_standard_layout();
     let m = mask.as_slice().unwrap();
-    const NONE: u32 = u32::MAX;
-    let mut parent: Vec<u32> = vec![NONE; n];
-    let offsets = conn.backward_offsets();
-    let wrap = |i: isize, len: usize, per: bool| -> Option<usize> {
-        if i >= 0 && (i as usize) < len {
-            Some(i as usize)
-        } else if per && len > 1 {
-            Some(i.rem_euclid(len as isize) as usize)
-        } else {
-            None
-        }
-    };
-    // Backward neighbours as linear offsets, for voxels away from the low faces and the high x
-    // face (no wrap or bounds checks there).
-    let lin: Vec<isize> = offsets.iter().map(|&(dz, dy, dx)| (dz * ny as isize + dy) * nx as isize + dx).collect();
-    for z in 0..nz {
+    let runs = runs_of(m, nz, ny, nx);
+    let nruns = runs.x0.len();
+    let mut parent: Vec<u32> = vec![0; nruns];
+    // A periodic axis of length 1 wraps onto itself and adds nothing.
+    let (px, py, pz) = (periodic[0] && nx > 1, periodic[1] && ny > 1, periodic[2] && nz > 1);
+    let offs = row_offsets(conn);
+    // Within a row, runs touch only across a periodic x seam.
+    let join_plane = |parent: &mut [u32], base: u32, z: usize, with_prev: Option<usize>| {
         for y in 0..ny {
-            let row_interior = z > 0 && y > 0 && y + 1 < ny;
-            for x in 0..nx {
-                let i = (z * ny + y) * nx + x;
-                if !m[i] {
-                    continue;
-                }
-                if parent[i] == NONE {
-                    parent[i] = i as u32;
-                }
-                if row_interior && x > 0 && x + 1 < nx {
-                    for &o in &lin {
-                        let j = (i as isize + o) as usize;
-                        if m[j] {
-                            if parent[j] == NONE {
-                                parent[j] = j as u32;
-                            }
-                            union(&mut parent, i as u32, j as u32);
-                        }
-                    }
-                    continue;
-                }
-                for &(dz, dy, dx) in &offsets {
-                    let (Some(zz), Some(yy), Some(xx)) = (
-                        wrap(z as isize + dz, nz, periodic[2]),
-                        wrap(y as isize + dy, ny, periodic[1]),
-                        wrap(x as isize + dx, nx, periodic[0]),
-                    ) else {
-                        continue;
-                    };
-                    let j = (zz * ny + yy) * nx + xx;
-                    // A wrapped neighbour may lie later in raster order and not be visited yet;
-                    // it gets its own parent now, and unions then see this voxel.
-                    if m[j] {
-                        if parent[j] == NONE {
-                            parent[j] = j as u32;
-                        }
-                        union(&mut parent, i as u32, j as u32);
-                    }
+            let r = z * ny + y;
+            if px {
+                let (s, e) = (runs.start[r] as usize, runs.start[r + 1] as usize);
+                if e > s + 1 && runs.x0[s] == 0 && runs.x1[e - 1] == nx as u32 - 1 {
+                    union(parent, s as u32 - base, (e - 1) as u32 - base);
                 }
             }
+            for &(dz, dy, d) in offs {
+                let zz = if dz == 0 {
+                    z
+                } else if let Some(p) = with_prev {
+                    p
+                } else {
+                    continue;
+                };
+                let yy = y as isize + dy;
+                let yy = if yy >= 0 && (yy as usize) < ny {
+                    yy as usize
+                } else if py {
+                    yy.rem_euclid(ny as isize) as usize
+                } else {
+                    continue;
+                };
+                join_rows(&runs, parent, base, r, zz * ny + yy, d, px, nx as u32);
+            }
+        }
+    };
+    // Slabs of planes in parallel, each on its own part of the forest (runs of a slab are
+    // contiguous); neighbour planes only inside the slab.
+    let slabs = (rayon::current_num_threads() * 4).clamp(1, nz.max(1));
+    let bounds: Vec<usize> = (0..=slabs).map(|k| k * nz / slabs).collect();
+    let mut pieces: Vec<(usize, usize, &mut [u32])> = Vec::with_capacity(slabs);
+    let mut rest: &mut [u32] = &mut parent;
+    let mut taken = 0usize;
+    for k in 0..slabs {
+        let end = runs.start[bounds[k + 1] * ny] as usize;
+        let (head, tail) = rest.split_at_mut(end - taken);
+        pieces.push((bounds[k], bounds[k + 1], head));
+        rest = tail;
+        taken = end;
+    }
+    pieces.into_par_iter().for_each(|(z0, z1, part)| {
+        // The slab's forest holds local ids while it is joined, global ones after.
+        let base = runs.start[z0 * ny];
+        part.iter_mut().enumerate().for_each(|(k, p)| *p = k as u32);
+        for z in z0..z1 {
+            join_plane(part, base, z, (z > z0).then(|| z - 1));
+        }
+        part.iter_mut().for_each(|p| *p += base);
+    });
+    // Seams between slabs, and the periodic z wrap, over the whole forest. Only the neighbours
+    // in the previous plane are new here; the in-plane joins are repeated harmlessly.
+    for k in 1..slabs {
+        let z = bounds[k];
+        if z > bounds[k - 1] {
+            join_plane(&mut parent, 0, z, Some(z - 1));
         }
     }
-    // Roots are each component's first voxel in raster order (the union keeps the smaller index),
-    // so a single forward pass numbers components in order of first appearance: a root takes the
-    // next label, every other voxel its root's (already numbered) label.
-    let mut labels = vec![0u32; n];
+    if pz {
+        join_plane(&mut parent, 0, 0, Some(nz - 1));
+    }
+    // Roots are each component's first run in raster order, so one forward pass numbers the
+    // components in order of first appearance.
+    let mut run_label = vec![0u32; nruns];
     let mut sizes: Vec<u64> = Vec::new();
-    for i in 0..n {
-        if parent[i] == NONE {
-            continue;
-        }
+    for i in 0..nruns {
         let r = find(&mut parent, i as u32) as usize;
         let l = if r == i {
             sizes.push(0);
             sizes.len() as u32
         } else {
-            labels[r]
+            run_label[r]
         };
-        labels[i] = l;
-        sizes[(l - 1) as usize] += 1;
+        run_label[i] = l;
+        sizes[(l - 1) as usize] += (runs.x1[i] - runs.x0[i] + 1) as u64;
     }
+    drop(parent);
+    let mut labels = vec![0u32; n];
+    labels.par_chunks_mut((ny * nx).max(1)).enumerate().for_each(|(z, plane)| {
+        for y in 0..ny {
+            let r = z * ny + y;
+            let row = &mut plane[y * nx..(y + 1) * nx];
+            for k in runs.start[r] as usize..runs.start[r + 1] as usize {
+                row[runs.x0[k] as usize..=runs.x1[k] as usize].fill(run_label[k]);
+            }
+        }
+    });
     Components {
         labels: Array3::from_shape_vec((nz, ny, nx), labels).unwrap(),
         count: sizes.len(),
@@ -295,8 +413,9 @@ mod tests {
     fn matches_flood_fill_on_random_masks() {
         // A small LCG keeps this test free of dependencies and deterministic.
         let mut s: u64 = 12345;
-        for trial in 0..30 {
-            let dims = (3 + trial % 5, 4 + trial % 3, 5 + trial % 4);
+        for trial in 0..34 {
+            // The last trials are deep enough that slabs hold several planes.
+            let dims = if trial < 30 { (3 + trial % 5, 4 + trial % 3, 5 + trial % 4) } else { (37 + trial, 6, 7) };
             let m = Array3::from_shape_fn(dims, |_| {
                 s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
                 (s >> 33) % 100 < 35

@@ -12,10 +12,12 @@
 use ndarray::Array3;
 use rayon::prelude::*;
 
-pub fn median(a: &Array3<f32>, r: usize) -> Array3<f32> {
+/// Median over the (2r + 1)³ cube, edges clamped. Generic over the sample type, so a u16 scan
+/// stays u16 (the median only reorders values).
+pub fn median<T: Copy + PartialOrd + Default + Send + Sync>(a: &Array3<T>, r: usize) -> Array3<T> {
     let (nz, ny, nx) = a.dim();
     let ri = r as isize;
-    let mut out = Array3::<f32>::zeros((nz, ny, nx));
+    let mut out = Array3::<T>::default((nz, ny, nx));
     out.outer_iter_mut().into_par_iter().enumerate().for_each(|(z, mut slice)| {
         let mut buf = Vec::with_capacity((2 * r + 1).pow(3));
         for y in 0..ny {

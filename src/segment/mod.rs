@@ -123,58 +123,107 @@ pub struct SegmentReport {
     pub steps: Vec<String>,
 }
 
-fn as_f32(v: &Volume) -> Result<Array3<f32>> {
-    if v.is_labels() {
-        bail!("this is a label volume (it has a legend); segmentation needs a gray CT image");
-    }
-    let a = match &v.data {
-        VoxelData::U8(a) => a.mapv(|x| x as f32),
-        VoxelData::U16(a) => a.mapv(|x| x as f32),
-        VoxelData::F32(a) => {
-            if let Some(((z, y, x), val)) = a.indexed_iter().find(|(_, v)| !v.is_finite()) {
-                bail!("the image holds a non-finite value ({val}) at voxel (x={x}, y={y}, z={z}); replace NaN/Inf first (e.g. with the mean) or crop it away");
-            }
-            a.clone()
-        }
-    };
-    Ok(a)
+/// The working gray image: integer scans stay 16-bit through the median (which only reorders
+/// values), so a u16 scan costs 2 bytes per voxel until a filter needs floats.
+#[derive(Clone, Debug)]
+pub enum Gray {
+    U16(Array3<u16>),
+    F32(Array3<f32>),
 }
 
-pub fn histogram(a: &Array3<f32>, bins: usize) -> Result<GrayHistogram> {
-    let (lo, hi) = a.iter().fold((f32::INFINITY, f32::NEG_INFINITY), |(l, h), &v| (l.min(v), h.max(v)));
+impl Gray {
+    pub fn from_volume(v: &Volume) -> Result<Gray> {
+        if v.is_labels() {
+            bail!("this is a label volume (it has a legend); segmentation needs a gray CT image");
+        }
+        Ok(match &v.data {
+            VoxelData::U8(a) => Gray::U16(a.mapv(|x| x as u16)),
+            VoxelData::U16(a) => Gray::U16(a.clone()),
+            VoxelData::F32(a) => {
+                if let Some(((z, y, x), val)) = a.indexed_iter().find(|(_, v)| !v.is_finite()) {
+                    bail!("the image holds a non-finite value ({val}) at voxel (x={x}, y={y}, z={z}); replace NaN/Inf first (e.g. with the mean) or crop it away");
+                }
+                Gray::F32(a.clone())
+            }
+        })
+    }
+    pub fn dim(&self) -> (usize, usize, usize) {
+        match self {
+            Gray::U16(a) => a.dim(),
+            Gray::F32(a) => a.dim(),
+        }
+    }
+    pub fn into_f32(self) -> Array3<f32> {
+        match self {
+            Gray::U16(a) => a.mapv(|x| x as f32),
+            Gray::F32(a) => a,
+        }
+    }
+    pub fn median(&self, r: usize) -> Gray {
+        match self {
+            Gray::U16(a) => Gray::U16(denoise::median(a, r)),
+            Gray::F32(a) => Gray::F32(denoise::median(a, r)),
+        }
+    }
+    pub fn histogram(&self, bins: usize) -> Result<GrayHistogram> {
+        match self {
+            Gray::U16(a) => histogram(a, bins),
+            Gray::F32(a) => histogram(a, bins),
+        }
+    }
+    /// A per-voxel map of the gray value (as f64), in parallel over z.
+    pub fn map<T: Send + Copy + Default>(&self, f: impl Fn(f64) -> T + Sync) -> Array3<T> {
+        fn go<S: Copy + Into<f64> + Sync, T: Send + Copy + Default>(a: &Array3<S>, f: &(impl Fn(f64) -> T + Sync)) -> Array3<T> {
+            let mut out = Array3::<T>::default(a.dim());
+            ndarray::Zip::from(&mut out).and(a).par_for_each(|o, &v| *o = f(v.into()));
+            out
+        }
+        match self {
+            Gray::U16(a) => go(a, &f),
+            Gray::F32(a) => go(a, &f),
+        }
+    }
+}
+
+pub fn histogram<T: Copy + Into<f64>>(a: &Array3<T>, bins: usize) -> Result<GrayHistogram> {
+    let (lo, hi) = a.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), &v| (l.min(v.into()), h.max(v.into())));
     if !(hi > lo) {
         bail!("the image is constant (every voxel is {lo}): no threshold exists; check the file or the crop");
     }
+    // Bin edges as the f32 arithmetic of earlier versions computed them, so thresholds are unchanged.
+    let (lo, hi) = (lo as f32, hi as f32);
     let bins = bins.max(2);
     let width = (hi - lo) as f64 / bins as f64;
     let mut counts = vec![0u64; bins];
     for &v in a.iter() {
-        counts[(((v - lo) as f64 / width) as usize).min(bins - 1)] += 1;
+        let v: f64 = v.into();
+        counts[(((v as f32 - lo) as f64 / width) as usize).min(bins - 1)] += 1;
     }
     Ok(GrayHistogram { lo: lo as f64, width, counts })
 }
 
 /// Segment a gray volume.
 pub fn segment(gray: &Volume, p: &SegmentParams) -> Result<(Volume, SegmentReport)> {
-    let mut a = as_f32(gray)?;
+    let mut a = Gray::from_volume(gray)?;
     let mut steps = Vec::new();
     for d in &p.denoise {
         a = match d {
-            Denoise::Median(r) => denoise::median(&a, *r),
-            Denoise::Gaussian(s) => rockvox_morphology::filters::gaussian(&a, [*s; 3], [false; 3]),
+            Denoise::Median(r) => a.median(*r),
+            Denoise::Gaussian(s) => Gray::F32(rockvox_morphology::filters::gaussian(&a.into_f32(), [*s; 3], [false; 3])),
             Denoise::Diffusion { iterations, kappa } => {
+                let a = a.into_f32();
                 // κ defaults to a tenth of the gray range between the histogram's 1st and 99th percentile.
                 let k = kappa.unwrap_or_else(|| {
                     let mut v: Vec<f32> = a.iter().step_by(7).copied().collect();
                     v.sort_by(|x, y| x.partial_cmp(y).unwrap());
                     (v[v.len() * 99 / 100] - v[v.len() / 100]).max(1e-6) / 10.0
                 });
-                denoise::anisotropic_diffusion(&a, *iterations, k)
+                Gray::F32(denoise::anisotropic_diffusion(&a, *iterations, k))
             }
         };
         steps.push(format!("denoise {d:?}"));
     }
-    let h = histogram(&a, p.bins)?;
+    let h = a.histogram(p.bins)?;
     let thresholds: Vec<f64> = match &p.method {
         Method::Manual(t) => {
             let mut t = t.clone();
@@ -205,8 +254,9 @@ pub fn segment(gray: &Volume, p: &SegmentParams) -> Result<(Volume, SegmentRepor
     let nclass = if matches!(p.method, Method::Hysteresis { .. }) { 2 } else { thresholds.len() + 1 };
     let mut labels = match (&p.method, nclass) {
         (Method::Hysteresis { low, high }, _) => {
-            let strong = a.mapv(|v| (v as f64) <= *low);
-            let weak = a.mapv(|v| (v as f64) <= *high);
+            let (low, high) = (*low, *high);
+            let strong = a.map(|v| v <= low);
+            let weak = a.map(|v| v <= high);
             let c = label(weak.view(), Connectivity::TwentySix, [false; 3]);
             let mut keep = vec![false; c.count + 1];
             for (l, &s) in c.labels.iter().zip(strong.iter()) {
@@ -216,12 +266,12 @@ pub fn segment(gray: &Volume, p: &SegmentParams) -> Result<(Volume, SegmentRepor
             }
             c.labels.mapv(|l| if l > 0 && keep[l as usize] { 0u8 } else { 1u8 })
         }
-        (_, 2) => a.mapv(|v| if (v as f64) <= thresholds[0] { 0u8 } else { 1u8 }),
-        (_, 3) => a.mapv(|v| if (v as f64) <= thresholds[0] { 3u8 } else if (v as f64) <= thresholds[1] { 2u8 } else { 1u8 }),
+        (_, 2) => a.map(|v| if v <= thresholds[0] { 0u8 } else { 1u8 }),
+        (_, 3) => a.map(|v| if v <= thresholds[0] { 3u8 } else if v <= thresholds[1] { 2u8 } else { 1u8 }),
         (_, k) => {
             // More classes: class i (by gray) → label 4 + i for the dark ones, the brightest solid.
-            a.mapv(|v| {
-                let i = thresholds.iter().filter(|&&t| (v as f64) > t).count();
+            a.map(|v| {
+                let i = thresholds.iter().filter(|&&t| v > t).count();
                 if i == k - 1 { 1u8 } else { 4 + i as u8 }
             })
         }
@@ -375,16 +425,20 @@ pub struct Core {
 }
 
 pub fn detect_core(gray: &Volume) -> Result<Core> {
-    let a = as_f32(gray)?;
-    let (nz, ny, nx) = a.dim();
+    let a = Gray::from_volume(gray)?;
+    let (_, ny, nx) = a.dim();
     let mut proj = Array3::<f32>::zeros((1, ny, nx));
-    for z in 0..nz {
-        for y in 0..ny {
-            for x in 0..nx {
-                proj[[0, y, x]] += a[[z, y, x]] / nz as f32;
-            }
+    fn add<T: Copy + Into<f64>>(a: &Array3<T>, proj: &mut Array3<f32>) {
+        let nz = a.dim().0 as f64;
+        for plane in a.outer_iter() {
+            proj.index_axis_mut(ndarray::Axis(0), 0).zip_mut_with(&plane, |p, &v| *p += (v.into() / nz) as f32);
         }
     }
+    match &a {
+        Gray::U16(g) => add(g, &mut proj),
+        Gray::F32(g) => add(g, &mut proj),
+    }
+    drop(a);
     let h = histogram(&proj, 256)?;
     let t = h.upper_edge(threshold::otsu(&h).ok_or_else(|| anyhow!("no core found: the z-averaged image has one gray level"))?);
     let bright = proj.mapv(|v| v as f64 > t);
@@ -423,8 +477,7 @@ pub fn core_box(core: &Core, shape: [usize; 3]) -> rockvox_io::CropBox {
 
 /// A histogram picture with the thresholds marked (bars in gray-blue, thresholds in red), PNG.
 pub fn histogram_png(gray: &Volume, thresholds: &[f64]) -> Result<Vec<u8>> {
-    let a = as_f32(gray)?;
-    let h = histogram(&a, 256)?;
+    let h = Gray::from_volume(gray)?.histogram(256)?;
     let (w, ht) = (512u32, 256u32);
     let mut img = image::RgbImage::from_pixel(w, ht, image::Rgb([255, 255, 255]));
     // Log counts, so that a dominant phase does not flatten the other.
