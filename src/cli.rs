@@ -105,8 +105,12 @@ enum Cmd {
         #[arg(long)]
         preview: Option<PathBuf>,
         /// Find a cylindrical core along z and crop to the largest box inside it.
-        #[arg(long)]
+        #[arg(long, conflicts_with = "core_mask")]
         core_crop: bool,
+        /// Find a cylindrical core along z and mask its outside (label 9, "outside core"): the
+        /// whole core is kept, and the histogram and porosities are taken inside it.
+        #[arg(long)]
+        core_mask: bool,
         #[arg(long)]
         json: bool,
     },
@@ -555,7 +559,7 @@ pub fn main() -> Result<()> {
             Ok(())
         }
         Cmd::Generate { kind, output, voxel_size, json } => generate(kind, output, voxel_size, json),
-        Cmd::Segment { input, output, dataset, crop, denoise, method, min_cluster, keep, remove_floating_solid, connectivity, truth, truth_labels, preview, core_crop, json } => {
+        Cmd::Segment { input, output, dataset, crop, denoise, method, min_cluster, keep, remove_floating_solid, connectivity, truth, truth_labels, preview, core_crop, core_mask, json } => {
             use rockvox::segment::{score, segment, SegmentParams};
             let mut gray = ReadArgs { dataset, ..Default::default() }.read(&input)?;
             if let Some(c) = crop {
@@ -569,6 +573,12 @@ pub fn main() -> Result<()> {
                 gray = gray.crop(&b).map_err(|e| anyhow!("core crop: {e}"))?;
                 core = Some(serde_json::json!({ "core": c, "box": [b.x0, b.x1, b.y0, b.y1, b.z0, b.z1] }));
             }
+            let mut mask = None;
+            if core_mask {
+                let c = rockvox::segment::detect_core(&gray).with_context(|| input.display().to_string())?;
+                core = Some(serde_json::json!({ "core": c, "masked_outside_as_label": rockvox::segment::OUTSIDE_CORE }));
+                mask = Some(c);
+            }
             let params = SegmentParams {
                 denoise: denoise.iter().map(|d| d.parse().map_err(|e: String| anyhow!("--denoise: {e}"))).collect::<Result<_>>()?,
                 method: method.parse().map_err(|e: String| anyhow!("--method: {e}"))?,
@@ -576,6 +586,7 @@ pub fn main() -> Result<()> {
                 keep: keep.parse().map_err(|e: String| anyhow!("--keep: {e}"))?,
                 remove_floating_solid,
                 connectivity: rockvox::morphology::Connectivity::from_count(connectivity).ok_or_else(|| anyhow!("--connectivity {connectivity}: use 6, 18 or 26"))?,
+                core_mask: mask,
                 ..Default::default()
             };
             let (labels, rep) = rockvox::progress::step("segmenting", || segment(&gray, &params)).with_context(|| input.display().to_string())?;

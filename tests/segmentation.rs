@@ -174,3 +174,45 @@ fn finds_and_crops_a_cylindrical_core() {
     let png = rockvox::segment::histogram_png(&g, &[20000.0]).unwrap();
     assert!(png.len() > 100);
 }
+
+/// Masking instead of cropping keeps the whole core: the outer air becomes the "outside core"
+/// label, stays out of the histogram (so Otsu still splits pore from grain, not air from rock),
+/// and the porosity is taken over the core's voxels. A grain touching the sleeve is not
+/// "floating", so removing floating solid keeps it.
+#[test]
+fn masks_the_outside_of_a_cylindrical_core() {
+    let (n, r, cx, cy) = (80usize, 30.0f64, 40.0f64, 40.0f64);
+    let t = truth(GeneratorSpec::Blobs { size: [n, n, 16], porosity: 0.3, blobiness: 0.5, periodic: false, seed: 1 });
+    let g0 = ct(&t, 10.0, 3);
+    let VoxelData::U16(mut a) = g0.data.clone() else { panic!() };
+    for ((_, y, x), v) in a.indexed_iter_mut() {
+        if (x as f64 + 0.5 - cx).powi(2) + (y as f64 + 0.5 - cy).powi(2) > r * r {
+            *v = 3000;
+        }
+    }
+    let g = Volume::new(VoxelData::U16(a), g0.meta.clone());
+    let core = rockvox::segment::detect_core(&g).unwrap();
+    // Without the mask, the air (a third of the field) is the darkest class and counts as pore.
+    let (_, plain) = segment(&g, &SegmentParams::default()).unwrap();
+    let p = SegmentParams { core_mask: Some(core), remove_floating_solid: true, ..Default::default() };
+    let (seg, rep) = segment(&g, &p).unwrap();
+    let inside = rockvox::segment::core_inside(&core, seg.label_data().unwrap().dim());
+    let s = seg.label_data().unwrap();
+    let tl = t.label_data().unwrap();
+    let (mut hit, mut tot, mut truth_pore) = (0usize, 0usize, 0usize);
+    for ((i, &l), &tv) in inside.iter().zip(s.iter()).zip(tl.iter()) {
+        if *i {
+            tot += 1;
+            hit += ((l == 0) == (tv == 0)) as usize;
+            truth_pore += (tv == 0) as usize;
+        } else {
+            assert_eq!(l, rockvox::segment::OUTSIDE_CORE);
+        }
+    }
+    let phi_true = truth_pore as f64 / tot as f64;
+    assert_eq!(rep.voxels_in_core, Some(tot as u64));
+    assert!((rep.porosity_total - phi_true).abs() < 0.01, "masked porosity {} against {phi_true}", rep.porosity_total);
+    assert!(hit as f64 / tot as f64 > 0.97, "accuracy inside the core {}", hit as f64 / tot as f64);
+    assert!(plain.porosity_total > phi_true + 0.1, "unmasked {} should count the air", plain.porosity_total);
+    assert!(seg.legend().unwrap().0.get(&rockvox::segment::OUTSIDE_CORE).is_some());
+}

@@ -4,7 +4,7 @@
 use super::Context;
 use crate::generate::synthetic_ct::{synthetic_ct, CtParams};
 use crate::report::{Figure, Report, Section, Table};
-use anyhow::{anyhow, Result};
+use anyhow::{anyhow, bail, Result};
 use rockvox_io::{Axis, Colormap, SampleType, Volume, WriteOptions};
 use serde::Deserialize;
 
@@ -366,6 +366,9 @@ struct SegmentStage {
     keep: String,
     #[serde(default)]
     remove_floating_solid: bool,
+    /// "crop" (to the largest box inside a cylindrical core along z), "mask" (its outside), or none.
+    #[serde(default)]
+    core: Option<String>,
 }
 fn d_method() -> String {
     "otsu".into()
@@ -376,12 +379,24 @@ fn d_keep() -> String {
 
 fn segment_stage(ctx: &mut Context, p: &toml::Value, report: &mut Report) -> Result<()> {
     let sp: SegmentStage = params(p)?;
+    let mut core_mask = None;
+    match sp.core.as_deref() {
+        None => {}
+        Some("crop") => {
+            let c = crate::segment::detect_core(&ctx.volume)?;
+            let b = crate::segment::core_box(&c, ctx.volume.shape());
+            ctx.volume = ctx.volume.crop(&b).map_err(|e| anyhow!("core crop: {e}"))?;
+        }
+        Some("mask") => core_mask = Some(crate::segment::detect_core(&ctx.volume)?),
+        Some(o) => bail!("segment: core = '{o}': use \"crop\" or \"mask\""),
+    }
     let params = crate::segment::SegmentParams {
         denoise: sp.denoise.iter().map(|d| d.parse().map_err(|e: String| anyhow!("denoise: {e}"))).collect::<Result<_>>()?,
         method: sp.method.parse().map_err(|e: String| anyhow!("method: {e}"))?,
         min_pore_cluster: sp.min_cluster,
         keep: sp.keep.parse().map_err(|e: String| anyhow!("keep: {e}"))?,
         remove_floating_solid: sp.remove_floating_solid,
+        core_mask,
         ..Default::default()
     };
     let (labels, rep) = crate::segment::segment(&ctx.volume, &params)?;

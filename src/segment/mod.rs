@@ -101,11 +101,23 @@ pub struct SegmentParams {
     pub remove_floating_solid: bool,
     pub connectivity: Connectivity,
     pub bins: usize,
+    /// Mask the outside of this cylindrical core (along z): it is left out of the histogram and
+    /// the porosity, and labelled [`OUTSIDE_CORE`], a non-pore material, so flow sees a sleeve.
+    pub core_mask: Option<Core>,
+}
+
+/// The label of voxels outside a masked core.
+pub const OUTSIDE_CORE: u8 = 9;
+
+/// Voxels whose centre lies within the core's radius less one voxel (the blurred rim).
+pub fn core_inside(core: &Core, dim: (usize, usize, usize)) -> Array3<bool> {
+    let r2 = (core.radius - 1.0).max(0.0).powi(2);
+    Array3::from_shape_fn(dim, |(_, y, x)| (x as f64 + 0.5 - core.cx).powi(2) + (y as f64 + 0.5 - core.cy).powi(2) <= r2)
 }
 
 impl Default for SegmentParams {
     fn default() -> Self {
-        SegmentParams { denoise: vec![], method: Method::Otsu, min_pore_cluster: 0, keep: Keep::All, remove_floating_solid: false, connectivity: Connectivity::Six, bins: 256 }
+        SegmentParams { denoise: vec![], method: Method::Otsu, min_pore_cluster: 0, keep: Keep::All, remove_floating_solid: false, connectivity: Connectivity::Six, bins: 256, core_mask: None }
     }
 }
 
@@ -120,6 +132,8 @@ pub struct SegmentReport {
     pub saturation: Option<(f64, f64)>,
     pub removed_small_pore_voxels: usize,
     pub removed_floating_solid_voxels: usize,
+    /// With a core mask: the voxels inside it, over which the porosities are taken.
+    pub voxels_in_core: Option<u64>,
     pub steps: Vec<String>,
 }
 
@@ -166,9 +180,13 @@ impl Gray {
         }
     }
     pub fn histogram(&self, bins: usize) -> Result<GrayHistogram> {
+        self.histogram_in(bins, None)
+    }
+    /// The histogram of the voxels where `mask` is true (all voxels without one).
+    pub fn histogram_in(&self, bins: usize, mask: Option<&Array3<bool>>) -> Result<GrayHistogram> {
         match self {
-            Gray::U16(a) => histogram(a, bins),
-            Gray::F32(a) => histogram(a, bins),
+            Gray::U16(a) => histogram_in(a, bins, mask),
+            Gray::F32(a) => histogram_in(a, bins, mask),
         }
     }
     /// A per-voxel map of the gray value (as f64), in parallel over z.
@@ -186,7 +204,16 @@ impl Gray {
 }
 
 pub fn histogram<T: Copy + Into<f64>>(a: &Array3<T>, bins: usize) -> Result<GrayHistogram> {
-    let (lo, hi) = a.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), &v| (l.min(v.into()), h.max(v.into())));
+    histogram_in(a, bins, None)
+}
+
+pub fn histogram_in<T: Copy + Into<f64>>(a: &Array3<T>, bins: usize, mask: Option<&Array3<bool>>) -> Result<GrayHistogram> {
+    let keep = |i: usize| mask.map_or(true, |m| m.as_slice().unwrap()[i]);
+    let a_s = a.as_slice().expect("gray images are in standard layout");
+    let (lo, hi) = a_s.iter().enumerate().filter(|(i, _)| keep(*i)).fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), (_, &v)| (l.min(v.into()), h.max(v.into())));
+    if lo > hi {
+        bail!("the mask leaves no voxel to make a histogram of; check the core mask or the crop");
+    }
     if !(hi > lo) {
         bail!("the image is constant (every voxel is {lo}): no threshold exists; check the file or the crop");
     }
@@ -195,7 +222,7 @@ pub fn histogram<T: Copy + Into<f64>>(a: &Array3<T>, bins: usize) -> Result<Gray
     let bins = bins.max(2);
     let width = (hi - lo) as f64 / bins as f64;
     let mut counts = vec![0u64; bins];
-    for &v in a.iter() {
+    for (_, &v) in a_s.iter().enumerate().filter(|(i, _)| keep(*i)) {
         let v: f64 = v.into();
         counts[(((v as f32 - lo) as f64 / width) as usize).min(bins - 1)] += 1;
     }
@@ -223,7 +250,13 @@ pub fn segment(gray: &Volume, p: &SegmentParams) -> Result<(Volume, SegmentRepor
         };
         steps.push(format!("denoise {d:?}"));
     }
-    let h = a.histogram(p.bins)?;
+    let inside = p.core_mask.map(|c| core_inside(&c, a.dim()));
+    if let Some(m) = &inside {
+        if !m.iter().any(|&v| v) {
+            bail!("the core mask (radius {:.1} voxels) leaves no voxel; check the detected core or crop instead", p.core_mask.unwrap().radius);
+        }
+    }
+    let h = a.histogram_in(p.bins, inside.as_ref())?;
     let thresholds: Vec<f64> = match &p.method {
         Method::Manual(t) => {
             let mut t = t.clone();
@@ -276,7 +309,15 @@ pub fn segment(gray: &Volume, p: &SegmentParams) -> Result<(Volume, SegmentRepor
             })
         }
     };
-    let is_void = |l: u8| l == 0 || l == 2 || l == 3 || l >= 4;
+    if let Some(m) = &inside {
+        ndarray::Zip::from(&mut labels).and(m).for_each(|l, &i| {
+            if !i {
+                *l = OUTSIDE_CORE;
+            }
+        });
+        steps.push(format!("masked the outside of the core {:?} as label {OUTSIDE_CORE}", p.core_mask.unwrap()));
+    }
+    let is_void = |l: u8| l == 0 || l == 2 || l == 3 || (4..OUTSIDE_CORE).contains(&l);
     let mut removed_small = 0;
     let mut removed_float = 0;
     if p.min_pore_cluster > 0 || p.keep != Keep::All {
@@ -314,18 +355,20 @@ pub fn segment(gray: &Volume, p: &SegmentParams) -> Result<(Volume, SegmentRepor
         steps.push(format!("pore clean-up: min cluster {} voxels, keep {:?} ({} voxels to solid)", p.min_pore_cluster, p.keep, removed_small));
     }
     if p.remove_floating_solid {
-        let solid = labels.mapv(|l| l == 1);
+        // The sleeve outside a masked core anchors the grains that touch it.
+        let solid = labels.mapv(|l| l == 1 || l == OUTSIDE_CORE);
         let c = label(solid.view(), p.connectivity, [false; 3]);
         let t = rockvox_morphology::connectivity::face_touching(&c);
         ndarray::Zip::from(&mut labels).and(&c.labels).for_each(|l, &cl| {
-            if cl > 0 && !t[cl as usize] {
+            if *l == 1 && cl > 0 && !t[cl as usize] {
                 *l = 0;
                 removed_float += 1;
             }
         });
         steps.push(format!("removed floating solid: {removed_float} voxels to pore"));
     }
-    let n = labels.len() as f64;
+    let voxels_in_core = inside.as_ref().map(|m| m.iter().filter(|&&v| v).count() as u64);
+    let n = voxels_in_core.unwrap_or(labels.len() as u64) as f64;
     let pore = labels.mapv(is_void);
     if !pore.iter().any(|&p| p) {
         bail!("the segmentation left no pore voxel (thresholds {thresholds:?}); check the method or the clean-up settings");
@@ -340,7 +383,7 @@ pub fn segment(gray: &Volume, p: &SegmentParams) -> Result<(Volume, SegmentRepor
         let w = labels.iter().filter(|&&l| l == 2).count() as f64 / npore;
         (w, 1.0 - w)
     });
-    let legend = match nclass {
+    let mut legend = match nclass {
         2 => Legend::default(),
         3 => Legend(BTreeMap::from([(1, Phase::Solid), (2, Phase::Wetting), (3, Phase::NonWetting)])),
         k => {
@@ -351,13 +394,16 @@ pub fn segment(gray: &Volume, p: &SegmentParams) -> Result<(Volume, SegmentRepor
             Legend(m)
         }
     };
+    if inside.is_some() {
+        legend.0.insert(OUTSIDE_CORE, Phase::Material("outside core".into()));
+    }
     let mut out = Volume::labels(labels, legend, gray.meta.voxel_size);
     out.meta.origin = gray.meta.origin;
     out.meta.provenance = gray.meta.provenance.clone();
     for s in &steps {
         out.record(format!("segment: {s}"));
     }
-    Ok((out, SegmentReport { thresholds, porosity_total: npore / n, porosity_connected: conn, saturation, removed_small_pore_voxels: removed_small, removed_floating_solid_voxels: removed_float, steps }))
+    Ok((out, SegmentReport { thresholds, porosity_total: npore / n, porosity_connected: conn, saturation, removed_small_pore_voxels: removed_small, removed_floating_solid_voxels: removed_float, voxels_in_core, steps }))
 }
 
 /// Agreement of a segmentation with ground truth labels.
