@@ -153,3 +153,90 @@ fn tube_bundle_gives_staircase() {
         assert!((p.pc_pa.unwrap() - pc).abs() < 1e-9 * pc, "P_c at r_i");
     }
 }
+
+/// A straight tube (radius 4) thins to one 26-connected line one voxel wide along its axis.
+#[test]
+fn skeleton_of_a_tube_is_one_thin_line() {
+    use rockvox::morphology::skeleton::{neighbour_counts, skeletonize};
+    let tube = Array3::from_shape_fn((13, 13, 40), |(z, y, _)| {
+        let (dz, dy) = (z as f64 - 6.0, y as f64 - 6.0);
+        dz * dz + dy * dy <= 16.0
+    });
+    let s = skeletonize(tube.view());
+    let n = s.iter().filter(|&&v| v).count();
+    let c = label(s.view(), Connectivity::TwentySix, [false; 3]);
+    assert_eq!(c.count, 1);
+    // One voxel per x along most of the length (the ends retract by about the radius).
+    assert!(n >= 30 && n <= 40, "{n} voxels");
+    let counts = neighbour_counts(&s);
+    assert!(counts.iter().all(|&k| k <= 2), "a branch point on a tube's skeleton");
+    for x in 0..40 {
+        let in_slice = (0..13).flat_map(|z| (0..13).map(move |y| (z, y))).filter(|&(z, y)| s[[z, y, x]]).count();
+        assert!(in_slice <= 1, "x {x}: {in_slice} voxels");
+    }
+    assert!(s.indexed_iter().all(|((z, y, _), &v)| !v || (z == 6 && y == 6)), "off the axis");
+}
+
+/// A 3-D lattice of square channels (3 × 3 × 3 nodes): the skeleton has a junction at every
+/// node, the network has 27 bodies, every interior body has coordination 6, and the channels
+/// between nodes are throats whose radius is the channel's inscribed radius.
+#[test]
+fn channel_lattice_network() {
+    use rockvox::morphology::network::pore_network;
+    use rockvox::morphology::skeleton::skeletonize;
+    let (period, w, nodes) = (14usize, 5usize, 3usize);
+    let n = period * nodes;
+    // Channels of width w centred at 7 + 14k along each axis.
+    let inside = |v: usize| (v % period) >= (period - w) / 2 && (v % period) < (period - w) / 2 + w;
+    let pore = Array3::from_shape_fn((n, n, n), |(z, y, x)| {
+        let (a, b, c) = (inside(x), inside(y), inside(z));
+        (a && b) || (b && c) || (a && c)
+    });
+    let s = skeletonize(pore.view());
+    let d = squared_distance(pore.mapv(|p| !p).view(), [1.0; 3], [false; 3]).mapv(f32::sqrt);
+    let net = pore_network(&s, &d);
+    assert_eq!(net.bodies.len(), 27, "bodies {:?}", net.bodies.iter().map(|b| b.centre).collect::<Vec<_>>());
+    let centre = period / 2;
+    for b in &net.bodies {
+        let near = |v: usize| (v as isize - ((v / period) * period + centre) as isize).abs() <= 1;
+        assert!(b.centre.iter().all(|&c| near(c)), "body off a node: {:?}", b.centre);
+        // Every node has six channels: to neighbours or out through a face.
+        assert_eq!(b.coordination, 6, "body at {:?}", b.centre);
+    }
+    let inner: Vec<_> = net.throats.iter().filter(|t| t.bodies.1.is_some()).collect();
+    assert_eq!(inner.len(), 3 * nodes * nodes * (nodes - 1));
+    // Inscribed radius of a 5-wide square channel: distance 3 from its centre line to solid.
+    assert!(inner.iter().all(|t| (t.radius - 3.0).abs() < 1e-6), "{:?}", inner.iter().map(|t| t.radius).collect::<Vec<_>>());
+}
+
+/// Trapping: a closed side pocket keeps its wetting fluid once the channel in front is invaded;
+/// without outlets the same pocket drains at its own radius.
+#[test]
+fn drainage_traps_a_dead_end_pocket() {
+    use rockvox::morphology::drainage::drainage_with_trapping;
+    let pore = Array3::from_shape_fn((20, 27, 40), |(z, y, x)| {
+        ((5..15).contains(&z) && (5..15).contains(&y)) || ((9..12).contains(&z) && (15..26).contains(&y) && (19..22).contains(&x))
+    });
+    let d2 = squared_distance(pore.mapv(|p| !p).view(), [1.0; 3], [false; 3]);
+    let t = drainage_with_trapping(pore.view(), &d2, &[Face::XMin], &[Face::XMax]);
+    let free = drainage(pore.view(), &d2, &[Face::XMin]);
+    let pocket = |z: usize, y: usize, x: usize| (9..12).contains(&z) && (15..26).contains(&y) && (19..22).contains(&x);
+    let (mut trapped, mut pocket_n, mut free_invaded) = (0, 0, 0);
+    for ((z, y, x), &p) in pore.indexed_iter() {
+        if p && pocket(z, y, x) {
+            pocket_n += 1;
+            trapped += t.trapped[[z, y, x]] as usize;
+            free_invaded += (free[[z, y, x]] > 0.0) as usize;
+        } else if p {
+            assert!(!t.trapped[[z, y, x]], "channel voxel ({x}, {y}, {z}) trapped");
+        }
+    }
+    assert_eq!(trapped, pocket_n, "the whole pocket stays wetting");
+    assert!(free_invaded > pocket_n / 2, "without trapping the pocket drains ({free_invaded} of {pocket_n})");
+    // Where both invade, they agree.
+    for ((&a, &b), &tr) in t.radius.iter().zip(free.iter()).zip(t.trapped.iter()) {
+        if !tr {
+            assert_eq!(a, b);
+        }
+    }
+}

@@ -26,7 +26,13 @@ use ndarray::{Array3, ArrayView3, Axis, Zip};
 use rayon::prelude::*;
 
 /// Lower envelope of parabolas w2·(q − v)² + f[v] sampled at q = 0..n (in place into `out`).
+/// With `arg`, also the sample index of the parabola that gives each output (the nearest
+/// feature's position along the line).
 fn dt1d(f: &[f32], out: &mut [f32], w2: f64, v: &mut Vec<usize>, z: &mut Vec<f64>) {
+    dt1d_arg(f, out, w2, v, z, None)
+}
+
+fn dt1d_arg(f: &[f32], out: &mut [f32], w2: f64, v: &mut Vec<usize>, z: &mut Vec<f64>, mut arg: Option<&mut [usize]>) {
     let n = f.len();
     v.clear();
     z.clear();
@@ -75,6 +81,9 @@ fn dt1d(f: &[f32], out: &mut [f32], w2: f64, v: &mut Vec<usize>, z: &mut Vec<f64
         }
         let d = q as f64 - v[k] as f64;
         *o = (w2 * d * d + f[v[k]] as f64) as f32;
+        if let Some(a) = arg.as_deref_mut() {
+            a[q] = v[k];
+        }
     }
 }
 
@@ -166,6 +175,62 @@ pub fn squared_distance(background: ArrayView3<bool>, spacing: [f64; 3], periodi
     a
 }
 
+/// The squared distance map and the feature transform: for every voxel, the linear index
+/// `(z·ny + y)·nx + x` of a nearest `background` voxel (`u32::MAX` where there is none).
+#[derive(Clone, Debug)]
+pub struct FeatureTransform {
+    pub d2: Array3<f32>,
+    pub index: Array3<u32>,
+}
+
+/// [`squared_distance`] together with the nearest background voxel of each voxel (ties go to
+/// one of the nearest). **Algorithm:** the same three separable passes, each carrying the
+/// position of the parabola that wins: after the x pass a voxel knows its nearest feature in its
+/// row; the y pass picks the best row, whose feature it inherits; the z pass the best plane.
+/// Costs about three times [`squared_distance`] (lines gathered one by one) plus 4 bytes per voxel.
+///
+/// ```
+/// use ndarray::Array3;
+/// use rockvox_morphology::distance::feature_transform;
+/// let mut bg = Array3::from_elem((1, 3, 6), false);
+/// bg[[0, 2, 5]] = true;
+/// let ft = feature_transform(bg.view(), [1.0; 3], [false; 3]);
+/// assert_eq!(ft.index[[0, 0, 0]], 2 * 6 + 5);
+/// assert_eq!(ft.d2[[0, 0, 0]], 29.0);
+/// ```
+pub fn feature_transform(background: ArrayView3<bool>, spacing: [f64; 3], periodic: [bool; 3]) -> FeatureTransform {
+    let (nz, ny, nx) = background.dim();
+    let mut d2 = Array3::<f32>::from_elem((nz, ny, nx), f32::INFINITY);
+    let mut index = Array3::<u32>::from_elem((nz, ny, nx), u32::MAX);
+    ndarray::Zip::indexed(&mut d2).and(&mut index).and(&background).for_each(|(z, y, x), d, i, &b| {
+        if b {
+            *d = 0.0;
+            *i = ((z * ny + y) * nx + x) as u32;
+        }
+    });
+    // Array axis 2 is x, 1 is y, 0 is z; spacing and periodic are [x, y, z].
+    for (ax_nd, ax) in [(2usize, 0usize), (1, 1), (0, 2)] {
+        let w2 = spacing[ax] * spacing[ax];
+        let per = periodic[ax] && background.shape()[ax_nd] > 1;
+        Zip::from(d2.lanes_mut(Axis(ax_nd))).and(index.lanes_mut(Axis(ax_nd))).par_for_each(|mut dl, mut il| {
+            let n = dl.len();
+            let reps = if per { 3 } else { 1 };
+            let f: Vec<f32> = (0..reps * n).map(|k| dl[k % n]).collect();
+            let ids: Vec<u32> = (0..reps * n).map(|k| il[k % n]).collect();
+            let mut out = vec![0.0f32; reps * n];
+            let mut arg = vec![0usize; reps * n];
+            let (mut v, mut zz) = (Vec::new(), Vec::new());
+            dt1d_arg(&f, &mut out, w2, &mut v, &mut zz, Some(&mut arg));
+            let off = if per { n } else { 0 };
+            for q in 0..n {
+                dl[q] = out[off + q];
+                il[q] = if out[off + q].is_finite() { ids[arg[off + q]] } else { u32::MAX };
+            }
+        });
+    }
+    FeatureTransform { d2, index }
+}
+
 /// Distance (not squared) from each `true` voxel of `mask` to the nearest `false` voxel.
 pub fn distance_to_complement(mask: ArrayView3<bool>, spacing: [f64; 3], periodic: [bool; 3]) -> Array3<f32> {
     let bg = mask.mapv(|m| !m);
@@ -215,6 +280,26 @@ mod tests {
                 }
                 if sp == [1.0; 3] {
                     assert_eq!(got, want, "isotropic squared distances must be exact");
+                }
+                // The feature transform gives the same distances, and its feature is a
+                // background voxel at exactly that distance.
+                let ft = feature_transform(bg.view(), sp, per);
+                let (nz, ny, nx) = bg.dim();
+                for (((z, y, x), &i), (&d, &w)) in ft.index.indexed_iter().zip(ft.d2.iter().zip(want.iter())) {
+                    if w.is_infinite() {
+                        assert_eq!(i, u32::MAX);
+                        continue;
+                    }
+                    assert!((d - w).abs() <= 1e-5 * w.max(1.0));
+                    let i = i as usize;
+                    let (fz, fy, fx) = (i / (nx * ny), (i / nx) % ny, i % nx);
+                    assert!(bg[[fz, fy, fx]], "trial {trial}: feature is not background");
+                    let dd = |a: usize, b: usize, n: usize, p: bool| {
+                        let d = (a as f64 - b as f64).abs();
+                        if p { d.min(n as f64 - d) } else { d }
+                    };
+                    let e = (dd(x, fx, nx, per[0]) * sp[0]).powi(2) + (dd(y, fy, ny, per[1]) * sp[1]).powi(2) + (dd(z, fz, nz, per[2]) * sp[2]).powi(2);
+                    assert!((e as f32 - w).abs() <= 1e-4 * w.max(1.0), "trial {trial} {sp:?} {per:?}: feature at {e} vs {w}");
                 }
             }
         }

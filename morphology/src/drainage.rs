@@ -151,3 +151,80 @@ pub fn saturation_curve(values: &Array3<f32>, pore: ArrayView3<bool>) -> Vec<(f3
     }
     out
 }
+
+/// Drainage with trapping of the wetting phase: the invasion radius of each pore voxel (0 where
+/// never invaded) and the voxels where wetting fluid was trapped.
+pub struct TrappedDrainage {
+    pub radius: Array3<f32>,
+    pub trapped: Array3<bool>,
+}
+
+/// Drainage from `inlets` in which wetting fluid cut off from every `outlets` face is trapped
+/// and never invaded (integer radii).
+///
+/// **Algorithm.** For r from the largest centre radius down to 1: the admissible centres are the
+/// untrapped voxels with integer centre radius ≥ r, face-connected to an inlet among themselves;
+/// the non-wetting phase takes the balls of radius r around them (through the distance map of
+/// the centres, |x − c| < r, as [`drainage`] stamps); then the wetting phase (pore, not invaded)
+/// is labelled and its components that touch no outlet face become trapped. One labelling and
+/// two distance maps per radius, so this costs tens of times [`drainage`] without trapping.
+///
+/// ```
+/// use ndarray::Array3;
+/// use rockvox_morphology::{distance::squared_distance, drainage::{drainage_with_trapping, Face}};
+/// // A 10 × 10 channel along x with a closed 3 × 3 × 11 side pocket: once the channel is invaded the
+/// // pocket's brine cannot reach the outlet and stays.
+/// let pore = Array3::from_shape_fn((20, 27, 40), |(z, y, x)| {
+///     ((5..15).contains(&z) && (5..15).contains(&y)) || ((9..12).contains(&z) && (15..26).contains(&y) && (19..22).contains(&x))
+/// });
+/// let d2 = squared_distance(pore.mapv(|p| !p).view(), [1.0; 3], [false; 3]);
+/// let t = drainage_with_trapping(pore.view(), &d2, &[Face::XMin], &[Face::XMax]);
+/// assert!(t.trapped[[10, 24, 20]]);
+/// assert_eq!(t.radius[[10, 24, 20]], 0.0);
+/// ```
+pub fn drainage_with_trapping(pore: ArrayView3<bool>, dist2: &Array3<f32>, inlets: &[Face], outlets: &[Face]) -> TrappedDrainage {
+    use crate::connectivity::{label, Connectivity};
+    use crate::distance::squared_distance;
+    let dims = pore.dim();
+    let rc = centre_radii(pore, dist2, Radii::Integer);
+    let rmax = rc.iter().cloned().fold(0.0f32, f32::max) as usize;
+    let mut radius = Array3::<f32>::zeros(dims);
+    let mut trapped = Array3::from_elem(dims, false);
+    let on = |faces: &[Face], z: usize, y: usize, x: usize| faces.iter().any(|f| f.contains(z, y, x, dims));
+    for r in (1..=rmax).rev() {
+        let centres = ndarray::Zip::from(&rc).and(&trapped).map_collect(|&c, &t| !t && c as usize >= r);
+        let c = label(centres.view(), Connectivity::Six, [false; 3]);
+        let mut reach = vec![false; c.count + 1];
+        for ((z, y, x), &l) in c.labels.indexed_iter() {
+            if l > 0 && on(inlets, z, y, x) {
+                reach[l as usize] = true;
+            }
+        }
+        // Distance to the nearest admissible centre (the centres are the "background" here).
+        let centre = c.labels.mapv(|l| l > 0 && reach[l as usize]);
+        if !centre.iter().any(|&v| v) {
+            continue;
+        }
+        let d = squared_distance(centre.view(), [1.0; 3], [false; 3]);
+        let r2 = (r * r) as f32;
+        ndarray::Zip::from(&mut radius).and(&d).and(&pore).and(&trapped).for_each(|v, &dd, &p, &t| {
+            if p && !t && *v == 0.0 && dd < r2 {
+                *v = r as f32;
+            }
+        });
+        let wetting = ndarray::Zip::from(&pore).and(&radius).map_collect(|&p, &v| p && v == 0.0);
+        let w = label(wetting.view(), Connectivity::Six, [false; 3]);
+        let mut out = vec![false; w.count + 1];
+        for ((z, y, x), &l) in w.labels.indexed_iter() {
+            if l > 0 && on(outlets, z, y, x) {
+                out[l as usize] = true;
+            }
+        }
+        ndarray::Zip::from(&mut trapped).and(&w.labels).for_each(|t, &l| {
+            if l > 0 && !out[l as usize] {
+                *t = true;
+            }
+        });
+    }
+    TrappedDrainage { radius, trapped }
+}

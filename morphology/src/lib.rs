@@ -8,7 +8,12 @@
 //! - [`distance`]: exact Euclidean distance transform (anisotropic, periodic, parallel).
 //! - [`balls`]: erosion, dilation, opening, closing by balls through distance maps.
 //! - [`thickness`]: local thickness (maximal inscribed spheres), integer and exact radii.
-//! - [`drainage`]: morphological drainage (free or from an inlet) and imbibition curves.
+//! - [`drainage`]: morphological drainage (free, from an inlet, with trapping) and imbibition curves.
+//! - [`skeleton`]: medial axis by topology-preserving thinning (Lee, Kashyap & Chu 1994).
+//! - [`network`]: pore bodies, throats and coordination from the skeleton.
+//! - [`minkowski`]: volume, Crofton surface area, mean curvature integral, Euler characteristic.
+//! - [`correlation`]: two-point correlation, porosity profiles.
+//! - [`rev`]: REV and statistical REV of any per-voxel field.
 
 pub mod connectivity;
 
@@ -18,3 +23,8 @@ pub mod balls;
 pub mod distance;
 pub mod drainage;
 pub mod thickness;
+pub mod skeleton;
+pub mod network;
+pub mod minkowski;
+pub mod correlation;
+pub mod rev;
