@@ -283,6 +283,9 @@ enum AnalyzeCmd {
         /// CSV output (radius, fraction).
         #[arg(short, long)]
         output: Option<PathBuf>,
+        /// PNG of the pore-size histogram.
+        #[arg(long)]
+        plot: Option<PathBuf>,
         #[arg(long)]
         json: bool,
     },
@@ -295,8 +298,14 @@ enum AnalyzeCmd {
         #[arg(long, default_value = "x-", value_delimiter = ',')]
         inlet: Vec<String>,
         /// No access restriction: the pure opening (saturation initialization).
-        #[arg(long)]
+        #[arg(long, conflicts_with = "outlet")]
         free: bool,
+        /// Outlet faces: wetting fluid cut off from all of them is trapped (slower).
+        #[arg(long, value_delimiter = ',')]
+        outlet: Vec<String>,
+        /// PNG of the S_w–P_c curve (S_w against r where the voxel size is unknown).
+        #[arg(long)]
+        plot: Option<PathBuf>,
         /// Interfacial tension, e.g. 30mN/m.
         #[arg(long, default_value = "72mN/m")]
         sigma: String,
@@ -314,9 +323,73 @@ enum AnalyzeCmd {
         #[arg(long)]
         json: bool,
     },
-    /// Later analyses (skeleton, rev, srev) arrive with the rest of the morphology issue.
-    #[command(external_subcommand)]
-    Other(Vec<String>),
+    /// Medial axis and pore network: skeleton volume, bodies.csv, throats.csv, network.json,
+    /// body/throat size and coordination histograms and a skeleton overlay (PNG).
+    Skeleton {
+        file: PathBuf,
+        #[command(flatten)]
+        read: ReadArgs,
+        /// Output folder.
+        #[arg(short, long)]
+        output: PathBuf,
+        #[arg(long)]
+        json: bool,
+    },
+    /// Minkowski functionals, Crofton specific surface, D_e, two-point correlation and porosity
+    /// profiles (structure.json, CSVs and PNGs in the output folder).
+    Structure {
+        file: PathBuf,
+        #[command(flatten)]
+        read: ReadArgs,
+        /// Largest two-point correlation lag, voxels (default: a quarter of the smallest side).
+        #[arg(long)]
+        max_lag: Option<usize>,
+        #[arg(short, long)]
+        output: Option<PathBuf>,
+        #[arg(long)]
+        json: bool,
+    },
+    /// REV: a quantity in a window of growing diameter centred in the domain (the sREV too).
+    Rev {
+        #[command(flatten)]
+        args: RevArgs,
+    },
+    /// Statistical REV: windows of each diameter over the whole domain, mean ± std, sREV size.
+    Srev {
+        #[command(flatten)]
+        args: RevArgs,
+    },
+}
+
+#[derive(Args, Clone)]
+struct RevArgs {
+    file: PathBuf,
+    #[command(flatten)]
+    read: ReadArgs,
+    /// A per-voxel field (e.g. a velocity component from `sim perm --fields`) to average instead
+    /// of the porosity; same shape as FILE.
+    #[arg(long)]
+    field: Option<PathBuf>,
+    /// HDF5 dataset of the field.
+    #[arg(long)]
+    field_dataset: Option<String>,
+    /// Window diameters in voxels, comma-separated (default: 12 from 4 to the smallest side).
+    #[arg(long, value_delimiter = ',')]
+    diameters: Vec<usize>,
+    /// Cubic windows instead of spheres.
+    #[arg(long)]
+    cube: bool,
+    /// sREV window centres per axis.
+    #[arg(long, default_value_t = 6)]
+    per_axis: usize,
+    /// sREV threshold on std/mean.
+    #[arg(long, default_value_t = 0.03)]
+    threshold: f64,
+    /// Output folder (rev.csv, rev.json, rev.png).
+    #[arg(short, long)]
+    output: Option<PathBuf>,
+    #[arg(long)]
+    json: bool,
 }
 
 #[derive(Args, Clone, Default)]
@@ -653,7 +726,7 @@ pub fn main() -> Result<()> {
                 println!("wrote {}", output.display());
                 Ok(())
             }
-            AnalyzeCmd::Psd { file, read, exact, output, json } => {
+            AnalyzeCmd::Psd { file, read, exact, output, plot, json } => {
                 let (vol, pore, lt, radii) = thickness_of(&file, &read, exact)?;
                 let um = vol.meta.voxel_size.in_unit(rockvox::io::LengthUnit::Um).map(|v| v.x);
                 let psd = rockvox::analysis::pore_size::pore_size_distribution(&lt, &pore, um, radii);
@@ -665,6 +738,11 @@ pub fn main() -> Result<()> {
                     }
                     rockvox::io::atomic::write_bytes(o, csv.as_bytes())?;
                 }
+                if let Some(p) = &plot {
+                    let (x, xl) = match &psd.radius_um { Some(u) => (u.clone(), "local thickness radius (µm)"), None => (psd.radius_voxels.clone(), "local thickness radius (voxels)") };
+                    let png = rockvox::plots::bars_png(&x, &psd.volume_fraction, "Pore-size distribution (volume-weighted)", xl, "pore volume fraction");
+                    rockvox::io::atomic::write_bytes(p, &png)?;
+                }
                 if json {
                     println!("{}", serde_json::to_string_pretty(&psd)?);
                 } else {
@@ -672,8 +750,8 @@ pub fn main() -> Result<()> {
                 }
                 Ok(())
             }
-            AnalyzeCmd::Drainage { file, read, inlet, free, sigma, theta, output, at_sw, labels_out, json } => {
-                use rockvox::analysis::pore_size::{drainage_curve, labels_at_saturation};
+            AnalyzeCmd::Drainage { file, read, inlet, free, outlet, plot, sigma, theta, output, at_sw, labels_out, json } => {
+                use rockvox::analysis::pore_size::{drainage_curve_with_outlets, labels_at_saturation};
                 let vol = read.read(&file)?;
                 let pore = rockvox::metrics::pore_mask(&vol).with_context(|| file.display().to_string())?;
                 let sigma = rockvox::units::parse_tension(&sigma).map_err(|e| anyhow!("--sigma: {e}"))?;
@@ -681,7 +759,15 @@ pub fn main() -> Result<()> {
                 let faces: Vec<rockvox::morphology::drainage::Face> = if free { Vec::new() } else { inlet.iter().map(|f| f.parse().map_err(|e: String| anyhow!("--inlet: {e}"))).collect::<Result<_>>()? };
                 let voxel_m = vol.meta.voxel_size.metres().map(|m| m[0]);
                 let d2 = rockvox::analysis::pore_size::solid_distance2(&pore);
-                let (inv, curve) = rockvox::progress::step("drainage", || drainage_curve(&pore, &d2, &faces, voxel_m, sigma, theta))?;
+                let outlets: Vec<rockvox::morphology::drainage::Face> = outlet.iter().map(|f| f.parse().map_err(|e: String| anyhow!("--outlet: {e}"))).collect::<Result<_>>()?;
+                let (inv, curve) = rockvox::progress::step("drainage", || drainage_curve_with_outlets(&pore, &d2, &faces, &outlets, voxel_m, sigma, theta))?;
+                if let Some(p) = &plot {
+                    let png = match curve.points.iter().map(|q| q.pc_pa.map(|pc| (q.sw, pc / 1e3))).collect::<Option<Vec<_>>>() {
+                        Some(pts) => rockvox::plots::lines_png(&[("drainage", pts)], "Capillary pressure (morphological drainage)", "S_w", "P_c (kPa)"),
+                        None => rockvox::plots::lines_png(&[("drainage", curve.points.iter().map(|q| (q.sw, q.radius_voxels)).collect())], "Morphological drainage", "S_w", "capillary radius (voxels)"),
+                    };
+                    rockvox::io::atomic::write_bytes(p, &png)?;
+                }
                 if let Some(o) = &output {
                     let mut csv = String::from("radius_voxels,radius_um,sw,pc_pa,pc_psi\n");
                     for p in &curve.points {
@@ -713,10 +799,10 @@ pub fn main() -> Result<()> {
                 }
                 Ok(())
             }
-            AnalyzeCmd::Other(args) => bail!(
-                "`rockvox analyze {}` is not implemented yet (it arrives with the rest of the morphology issue); available: porosity, thickness, psd, drainage",
-                args.first().map(String::as_str).unwrap_or("")
-            ),
+            AnalyzeCmd::Skeleton { file, read, output, json } => analyze_skeleton(&file, &read, &output, json),
+            AnalyzeCmd::Structure { file, read, max_lag, output, json } => analyze_structure(&file, &read, max_lag, output.as_deref(), json),
+            AnalyzeCmd::Rev { args } => analyze_rev(&args, false),
+            AnalyzeCmd::Srev { args } => analyze_rev(&args, true),
         },
         Cmd::Bench { what: BenchCmd::Lbm { box_size, steps, rock, rock_labels, converge, json } } => bench_lbm(box_size, steps, rock, &rock_labels, converge, json),
         Cmd::Bench { what: BenchCmd::Segment { size, save_npy, reps } } => bench_segment(size, save_npy, reps),
@@ -1105,6 +1191,141 @@ fn bench_segment(size: usize, save_npy: Option<PathBuf>, reps: usize) -> Result<
     println!("| operation | time (s) | peak RSS (MiB) |\n|---|---|---|");
     for r in rows {
         println!("| {} | {:.3} | {} |", r.op, r.seconds, r.peak_rss_mib.map(|m| format!("{m:.0}")).unwrap_or("—".into()));
+    }
+    Ok(())
+}
+
+/// Voxel spacing `[x, y, z]` in µm, or 1 per voxel where the file has no physical size.
+fn spacing_um(vol: &Volume) -> ([f64; 3], bool) {
+    match vol.meta.voxel_size.in_unit(rockvox::io::LengthUnit::Um) {
+        Some(v) => ([v.x, v.y, v.z], true),
+        None => ([1.0; 3], false),
+    }
+}
+
+fn analyze_skeleton(file: &Path, read: &ReadArgs, out: &Path, json: bool) -> Result<()> {
+    let vol = read.read(file)?;
+    let pore = rockvox::metrics::pore_mask(&vol).with_context(|| file.display().to_string())?;
+    if !pore.iter().any(|&p| p) {
+        bail!("{}: no pore voxel, nothing to skeletonize", file.display());
+    }
+    let (sp, physical) = spacing_um(&vol);
+    let net = rockvox::progress::step("skeleton and network", || rockvox::analysis::network::network(&pore, sp));
+    let unit = if physical { "µm" } else { "voxels" };
+    let files = rockvox::io::atomic::OutputDir::create(out)?;
+    let mut sk = Volume::labels(net.skeleton.mapv(|v| if v { 0u8 } else { 1u8 }), rockvox::io::Legend::default(), vol.meta.voxel_size);
+    sk.meta.provenance = vol.meta.provenance.clone();
+    sk.record("skeleton of the pore space (label 0), Lee-Kashyap-Chu thinning".to_string());
+    rockvox::io::write_volume(&files.path("skeleton.tif"), &sk, &WriteOptions::default())?;
+    files.write("bodies.csv", net.bodies_csv().as_bytes())?;
+    files.write("throats.csv", net.throats_csv().as_bytes())?;
+    files.write("network.json", serde_json::to_string_pretty(&net.report)?.as_bytes())?;
+    let r = &net.report;
+    files.write("body_sizes.png", &rockvox::plots::bars_png(&rockvox::plots::centres_of_upper_edges(&r.body_radius_um), &r.body_number_fraction, "Pore-body radius (maximal inscribed sphere)", &format!("radius ({unit})"), "fraction of bodies"))?;
+    files.write("throat_sizes.png", &rockvox::plots::bars_png(&rockvox::plots::centres_of_upper_edges(&r.throat_radius_um), &r.throat_number_fraction, "Throat radius (narrowest along the branch)", &format!("radius ({unit})"), "fraction of throats"))?;
+    let zc: Vec<f64> = (0..r.coordination_counts.len()).map(|z| z as f64).collect();
+    let zf: Vec<f64> = r.coordination_counts.iter().map(|&c| c as f64 / r.bodies.max(1) as f64).collect();
+    files.write("coordination.png", &rockvox::plots::bars_png(&zc, &zf, "Coordination number", "throats per body", "fraction of bodies"))?;
+    files.write("skeleton_overlay.png", &net.overlay_png(&pore, 3))?;
+    files.commit()?;
+    if json {
+        println!("{}", serde_json::to_string_pretty(&r)?);
+    } else {
+        println!("{} bodies, {} throats (+{} to faces), mean coordination {:.2}; mean body radius {:.2} {unit}, mean throat radius {:.2} {unit}; written to {}", r.bodies, r.throats, r.boundary_throats, r.mean_coordination, r.mean_body_radius_um, r.mean_throat_radius_um, out.display());
+    }
+    Ok(())
+}
+
+fn analyze_structure(file: &Path, read: &ReadArgs, max_lag: Option<usize>, out: Option<&Path>, json: bool) -> Result<()> {
+    let vol = read.read(file)?;
+    let pore = rockvox::metrics::pore_mask(&vol).with_context(|| file.display().to_string())?;
+    let (sp, physical) = spacing_um(&vol);
+    let (nz, ny, nx) = pore.dim();
+    let lag = max_lag.unwrap_or((nx.min(ny).min(nz) / 4).max(1));
+    let st = rockvox::progress::step("structure metrics", || rockvox::analysis::structure::structure(&pore, sp, lag));
+    let unit = if physical { "µm" } else { "voxel" };
+    if let Some(o) = out {
+        let files = rockvox::io::atomic::OutputDir::create(o)?;
+        files.write("structure.json", serde_json::to_string_pretty(&st)?.as_bytes())?;
+        let mut csv = String::from("lag_voxels,s2_x,s2_y,s2_z,s2_mean\n");
+        for (i, &l) in st.two_point_lag_voxels.iter().enumerate() {
+            csv += &format!("{l},{},{},{},{}\n", st.two_point[0][i], st.two_point[1][i], st.two_point[2][i], st.two_point_mean[i]);
+        }
+        files.write("two_point.csv", csv.as_bytes())?;
+        let mut csv = String::from("axis,slice,porosity\n");
+        for (a, name) in ["x", "y", "z"].iter().enumerate() {
+            for (i, v) in st.profile[a].iter().enumerate() {
+                csv += &format!("{name},{i},{v}\n");
+            }
+        }
+        files.write("profile.csv", csv.as_bytes())?;
+        let s2: Vec<(&str, Vec<(f64, f64)>)> = ["x", "y", "z"].iter().enumerate().map(|(a, n)| (*n, st.two_point_lag_voxels.iter().zip(&st.two_point[a]).filter(|(_, v)| v.is_finite()).map(|(&l, &v)| (l as f64 * sp[a], v)).collect())).collect();
+        files.write("two_point.png", &rockvox::plots::lines_png(&s2, "Two-point correlation of the pore phase", &format!("lag ({unit})"), "S₂"))?;
+        let pr: Vec<(&str, Vec<(f64, f64)>)> = ["x", "y", "z"].iter().enumerate().map(|(a, n)| (*n, st.profile[a].iter().enumerate().map(|(i, &v)| (i as f64 * sp[a], v)).collect())).collect();
+        files.write("profile.png", &rockvox::plots::lines_png(&pr, "Porosity profiles", &format!("position ({unit})"), "slice porosity"))?;
+        files.commit()?;
+    }
+    if json {
+        println!("{}", serde_json::to_string_pretty(&st)?);
+    } else {
+        println!("porosity {:.5}; S (Crofton) {:.4e} {unit}² (faces {:.4e}); S_V {:.5} 1/{unit}; D_e {:.3} {unit}; M {:.4e} {unit}; Euler χ {} ({:.3e} per {unit}³)", st.porosity, st.surface_um2, st.surface_face_count_um2, st.specific_surface_per_um, st.equivalent_diameter_um, st.mean_curvature_integral_um, st.euler, st.euler_density_per_um3);
+    }
+    Ok(())
+}
+
+fn analyze_rev(a: &RevArgs, srev_first: bool) -> Result<()> {
+    use rockvox::analysis::rev::{rev_study, RevOptions};
+    let vol = a.read.read(&a.file)?;
+    let (sp, physical) = spacing_um(&vol);
+    let (field, quantity) = match &a.field {
+        None => (rockvox::metrics::pore_mask(&vol).with_context(|| a.file.display().to_string())?.mapv(|p| p as u8 as f32), "porosity".to_string()),
+        Some(f) => {
+            let fv = read_volume(f, &ReadOptions { dataset: a.field_dataset.clone(), ..Default::default() })?;
+            if fv.shape() != vol.shape() {
+                bail!("{}: the field is {:?} (z, y, x) but {} is {:?}; they must match", f.display(), fv.shape(), a.file.display(), vol.shape());
+            }
+            let arr = match fv.data {
+                rockvox::io::VoxelData::F32(x) => x,
+                rockvox::io::VoxelData::U16(x) => x.mapv(|v| v as f32),
+                rockvox::io::VoxelData::U8(x) => x.mapv(|v| v as f32),
+            };
+            if let Some(((z, y, x), v)) = arr.indexed_iter().find(|(_, v)| !v.is_finite()) {
+                bail!("{}: non-finite value {v} at voxel (x={x}, y={y}, z={z})", f.display());
+            }
+            (arr, format!("mean of {}", f.file_name().map(|n| n.to_string_lossy().to_string()).unwrap_or_default()))
+        }
+    };
+    if let Some(&bad) = a.diameters.iter().find(|&&d| d == 0 || d > field.dim().0.min(field.dim().1).min(field.dim().2)) {
+        bail!("--diameters: {bad} voxels does not fit in the volume {:?} (z, y, x)", field.dim());
+    }
+    let o = RevOptions { diameters: a.diameters.clone(), window: if a.cube { rockvox::morphology::rev::Window::Cube } else { rockvox::morphology::rev::Window::Sphere }, per_axis: a.per_axis, threshold: a.threshold };
+    let st = rockvox::progress::step("REV / sREV", || rev_study(&field, &o, sp[0]));
+    if let Some(out) = &a.output {
+        let files = rockvox::io::atomic::OutputDir::create(out)?;
+        files.write("rev.csv", st.csv().as_bytes())?;
+        files.write("rev.json", serde_json::to_string_pretty(&st)?.as_bytes())?;
+        files.write("rev.png", &st.plot(&quantity, physical).0)?;
+        files.commit()?;
+    }
+    if a.json {
+        println!("{}", serde_json::to_string_pretty(&st)?);
+        return Ok(());
+    }
+    let unit = if physical { "µm" } else { "voxels" };
+    if srev_first {
+        println!("| diameter ({unit}) | mean | std | std/mean | windows |\n|---|---|---|---|---|");
+        for p in &st.srev {
+            println!("| {:.1} | {:.5} | {:.5} | {:.4} | {} |", p.diameter_um, p.mean, p.std, if p.mean != 0.0 { p.std / p.mean.abs() } else { 0.0 }, p.windows);
+        }
+        match st.srev_diameter_um {
+            Some(d) => println!("sREV: {d:.1} {unit} (std/mean < {})", st.threshold),
+            None => println!("sREV not reached: std/mean stays ≥ {} up to the largest window; a larger sample is needed", st.threshold),
+        }
+    } else {
+        println!("| diameter ({unit}) | {quantity} (centred window) |\n|---|---|");
+        for p in &st.rev {
+            println!("| {:.1} | {:.5} |", p.diameter_um, p.mean);
+        }
     }
     Ok(())
 }

@@ -46,6 +46,15 @@ fn default_scene_writes_its_report() {
     assert!((i["porosity"]["total"].as_f64().unwrap() - phi).abs() < 1e-12);
     assert_eq!(i["metadata"]["voxel_size"]["x"].as_f64(), Some(5.0));
     assert!(t.elapsed().as_secs() < 60);
+    // Structure, network and REV stages ran; the pore space of a pack of separate spheres has no
+    // tunnels, so its Euler characteristic is 1 + the spheres it encloses (≥ 1).
+    let st = &j["stages"];
+    assert!(st["structure"]["euler"].as_i64().unwrap() >= 1);
+    assert!(st["skeleton"]["bodies"].as_u64().unwrap() > 0);
+    // The sREV of permeability: windows covering most of the sample average to near its k.
+    let k = st["permeability"]["result"]["axes"][0]["k"]["millidarcy"].as_f64().unwrap();
+    let last = st["rev-permeability"]["srev"].as_array().unwrap().last().unwrap()["mean"].as_f64().unwrap();
+    assert!((last / k - 1.0).abs() < 0.2, "largest window k {last} against {k}");
     // Running again replaces the earlier output; deterministic numbers.
     ok(d.path(), &["run"]);
     let j2: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.join("report.json")).unwrap()).unwrap();
@@ -155,4 +164,38 @@ fn scene_segments_a_gray_input() {
     let (a, b) = (j["porosity"]["total"].as_f64().unwrap(), truth["porosity"]["total"].as_f64().unwrap());
     // The stage plumbing; the accuracy bar is tested in tests/segmentation.rs on resolved media.
     assert!((a - b).abs() < 0.02, "segmented porosity {a} vs truth {b}");
+}
+
+/// The pore-analysis commands write their folders (JSON, CSV, PNG) and refuse bad requests in
+/// one line, leaving nothing behind.
+#[test]
+fn analyze_skeleton_structure_rev_and_trapping() {
+    let d = tempfile::tempdir().unwrap();
+    let p = d.path();
+    ok(p, &["generate", "blobs", "--size", "48", "--porosity", "0.4", "--blobiness", "1.5", "--seed", "2", "--voxel-size", "4um", "-o", "b.tif"]);
+    let j: serde_json::Value = serde_json::from_str(&ok(p, &["analyze", "skeleton", "b.tif", "-o", "sk", "--json"])).unwrap();
+    assert!(j["bodies"].as_u64().unwrap() > 5 && j["mean_coordination"].as_f64().unwrap() > 2.0, "{j}");
+    for f in ["skeleton.tif", "bodies.csv", "throats.csv", "network.json", "body_sizes.png", "throat_sizes.png", "coordination.png", "skeleton_overlay.png"] {
+        let b = std::fs::read(p.join("sk").join(f)).unwrap_or_else(|_| panic!("{f} missing"));
+        if f.ends_with(".png") {
+            assert_eq!(&b[1..4], b"PNG", "{f}");
+        }
+    }
+    let j: serde_json::Value = serde_json::from_str(&ok(p, &["analyze", "structure", "b.tif", "-o", "st", "--json"])).unwrap();
+    assert!((j["porosity"].as_f64().unwrap() - 0.4).abs() < 0.01);
+    assert!(j["surface_um2"].as_f64().unwrap() < j["surface_face_count_um2"].as_f64().unwrap());
+    assert!(p.join("st/two_point.png").is_file() && p.join("st/profile.csv").is_file());
+    let j: serde_json::Value = serde_json::from_str(&ok(p, &["analyze", "srev", "b.tif", "-o", "rv", "--json"])).unwrap();
+    assert!(j["srev"].as_array().unwrap().len() >= 5);
+    assert!(p.join("rv/rev.png").is_file() && p.join("rv/rev.csv").is_file());
+    ok(p, &["analyze", "rev", "b.tif", "--cube", "--diameters", "8,16,32"]);
+    let j: serde_json::Value = serde_json::from_str(&ok(p, &["analyze", "drainage", "b.tif", "--outlet", "x+", "--plot", "dr.png", "--json"])).unwrap();
+    assert!(j["trapped_fraction"].as_f64().unwrap() >= 0.0 && p.join("dr.png").is_file());
+    ok(p, &["analyze", "psd", "b.tif", "--plot", "psd.png"]);
+    assert!(p.join("psd.png").is_file());
+    fails(p, &["analyze", "rev", "b.tif", "--diameters", "80", "-o", "bad"], "does not fit");
+    assert!(!p.join("bad").exists());
+    ok(p, &["generate", "blobs", "--size", "40", "--porosity", "0.4", "-o", "small.tif"]);
+    fails(p, &["analyze", "srev", "b.tif", "--field", "small.tif", "-o", "bad"], "must match");
+    assert!(!p.join("bad").exists());
 }

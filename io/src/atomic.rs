@@ -52,3 +52,52 @@ pub fn write_file<T>(target: &Path, f: impl FnOnce(&mut BufWriter<File>) -> Resu
 pub fn write_bytes(target: &Path, bytes: &[u8]) -> Result<()> {
     write_file(target, |w| w.write_all(bytes).map_err(|e| Error::io(target, e)))
 }
+
+/// An output folder filled as a whole: files go into a hidden staging folder beside the target
+/// and move into the target only at [`OutputDir::commit`]; dropped uncommitted (an error on the
+/// way), the staging folder is removed and the target is untouched. Files already in the target
+/// with other names are kept; same-named ones are replaced.
+pub struct OutputDir {
+    target: PathBuf,
+    staging: PathBuf,
+    committed: bool,
+}
+
+impl OutputDir {
+    pub fn create(target: &Path) -> Result<OutputDir> {
+        if target.exists() && !target.is_dir() {
+            return Err(Error::new(target, "exists and is not a folder; choose a folder path for the output"));
+        }
+        let staging = temp_path_for(target);
+        let _ = std::fs::remove_dir_all(&staging);
+        std::fs::create_dir_all(&staging).map_err(|e| Error::io(target, e))?;
+        Ok(OutputDir { target: target.to_path_buf(), staging, committed: false })
+    }
+    /// Where to write `name` now (in the staging folder).
+    pub fn path(&self, name: &str) -> PathBuf {
+        self.staging.join(name)
+    }
+    pub fn write(&self, name: &str, bytes: &[u8]) -> Result<()> {
+        std::fs::write(self.path(name), bytes).map_err(|e| Error::io(&self.target.join(name), e))
+    }
+    /// Move every staged file into the target folder.
+    pub fn commit(mut self) -> Result<()> {
+        std::fs::create_dir_all(&self.target).map_err(|e| Error::io(&self.target, e))?;
+        for entry in std::fs::read_dir(&self.staging).map_err(|e| Error::io(&self.target, e))? {
+            let entry = entry.map_err(|e| Error::io(&self.target, e))?;
+            let to = self.target.join(entry.file_name());
+            std::fs::rename(entry.path(), &to).map_err(|e| Error::io(&to, e))?;
+        }
+        let _ = std::fs::remove_dir_all(&self.staging);
+        self.committed = true;
+        Ok(())
+    }
+}
+
+impl Drop for OutputDir {
+    fn drop(&mut self) {
+        if !self.committed {
+            let _ = std::fs::remove_dir_all(&self.staging);
+        }
+    }
+}

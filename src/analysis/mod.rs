@@ -1,5 +1,12 @@
-//! Pore-space analyses built on the morphology crate, in physical units: pore-size distributions
-//! from local thickness, and capillary-pressure curves from morphological drainage and imbibition.
-//! Each takes the squared distance map so that a caller computes it once.
+//! Pore-space analyses built on the morphology crate, in physical units. Each takes the maps it
+//! needs (distance map, mask) so that a caller computes them once.
+//!
+//! - [`pore_size`]: pore-size distributions from local thickness; drainage and imbibition curves.
+//! - [`network`]: skeleton, pore bodies, throats, coordination.
+//! - [`structure`]: Minkowski functionals, specific surface, D_e, two-point correlation, profiles.
+//! - [`rev`]: REV and sREV of the porosity or of any per-voxel field.
 
+pub mod network;
 pub mod pore_size;
+pub mod rev;
+pub mod structure;

@@ -61,6 +61,10 @@ pub fn thickness(pore: &Array3<bool>, dist2: &Array3<f32>, radii: Radii) -> Arra
 pub struct CapillaryCurve {
     pub process: &'static str,
     pub inlets: Vec<String>,
+    /// Outlet faces: with any, wetting fluid cut off from all of them is trapped.
+    pub outlets: Vec<String>,
+    /// Fraction of the pore space holding trapped wetting fluid at the end.
+    pub trapped_fraction: f64,
     /// (radius in voxels, radius in µm, S_w, P_c in Pa, P_c in psi) for each radius.
     pub points: Vec<CurvePoint>,
     pub sigma_n_per_m: f64,
@@ -80,6 +84,8 @@ fn curve(process: &'static str, inlets: Vec<String>, pts: Vec<(f32, f64)>, voxel
     CapillaryCurve {
         process,
         inlets,
+        outlets: Vec::new(),
+        trapped_fraction: 0.0,
         points: pts
             .into_iter()
             .map(|(r, sw)| {
@@ -96,12 +102,30 @@ fn curve(process: &'static str, inlets: Vec<String>, pts: Vec<(f32, f64)>, voxel
 /// Drainage from `inlets` (none: free, the pure opening). Returns the invasion-radius map and the
 /// curve.
 pub fn drainage_curve(pore: &Array3<bool>, dist2: &Array3<f32>, inlets: &[Face], voxel_m: Option<f64>, sigma: f64, theta: f64) -> Result<(Array3<f32>, CapillaryCurve)> {
+    drainage_curve_with_outlets(pore, dist2, inlets, &[], voxel_m, sigma, theta)
+}
+
+/// Drainage from `inlets`; with `outlets`, wetting fluid cut off from every outlet face is
+/// trapped (see `drainage_with_trapping`, tens of times slower than without).
+pub fn drainage_curve_with_outlets(pore: &Array3<bool>, dist2: &Array3<f32>, inlets: &[Face], outlets: &[Face], voxel_m: Option<f64>, sigma: f64, theta: f64) -> Result<(Array3<f32>, CapillaryCurve)> {
     if !pore.iter().any(|&p| p) {
         bail!("no pore space: nothing to drain");
     }
-    let inv = drainage(pore.view(), dist2, inlets);
+    if !outlets.is_empty() && inlets.is_empty() {
+        bail!("trapping needs inlet faces as well as outlets (free drainage has no invasion path)");
+    }
+    let (inv, trapped) = if outlets.is_empty() {
+        (drainage(pore.view(), dist2, inlets), 0)
+    } else {
+        let t = rockvox_morphology::drainage::drainage_with_trapping(pore.view(), dist2, inlets, outlets);
+        let n = t.trapped.iter().filter(|&&v| v).count();
+        (t.radius, n)
+    };
     let pts = saturation_curve(&inv, pore.view());
-    Ok((inv, curve("drainage", inlets.iter().map(|f| format!("{f:?}")).collect(), pts, voxel_m, sigma, theta)))
+    let mut c = curve("drainage", inlets.iter().map(|f| format!("{f:?}")).collect(), pts, voxel_m, sigma, theta);
+    c.outlets = outlets.iter().map(|f| format!("{f:?}")).collect();
+    c.trapped_fraction = trapped as f64 / pore.iter().filter(|&&p| p).count() as f64;
+    Ok((inv, c))
 }
 
 /// Imbibition without trapping, from the local thickness.

@@ -87,11 +87,22 @@ pub struct Context {
     components: Option<Components>,
     solid_distance2: Option<Array3<f32>>,
     local_thickness: Option<Array3<f32>>,
+    /// The flow field of the last permeability run, for sub-volume (REV) permeability.
+    pub flow: Option<FlowField>,
+}
+
+/// The velocity component along the driven axis, with the sample's k along it: a window's
+/// permeability is k · ⟨u⟩_window / ⟨u⟩_sample (Darcy's law at the same force).
+pub struct FlowField {
+    pub axis: usize,
+    pub u: Array3<f32>,
+    pub k_md: f64,
+    pub k_lattice: f64,
 }
 
 impl Context {
     pub fn new(volume: Volume, out: PathBuf) -> Self {
-        Context { volume, generated: None, gray: None, out, pore_mask: None, components: None, solid_distance2: None, local_thickness: None }
+        Context { volume, generated: None, gray: None, out, pore_mask: None, components: None, solid_distance2: None, local_thickness: None, flow: None }
     }
     pub fn pore_mask(&mut self) -> Result<&Array3<bool>> {
         if self.pore_mask.is_none() {

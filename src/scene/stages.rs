@@ -23,7 +23,10 @@ pub const STAGES: &[StageDef] = &[
     StageDef { name: "histogram", about: "gray-level or label histogram", run: histogram },
     StageDef { name: "pore-size", about: "pore-size distribution from local thickness", run: pore_size },
     StageDef { name: "drainage", about: "morphological drainage and imbibition: S_w against P_c", run: drainage },
+    StageDef { name: "structure", about: "Minkowski functionals, Crofton specific surface, D_e, two-point correlation, porosity profiles", run: structure },
+    StageDef { name: "skeleton", about: "medial axis and pore network: bodies, throats, coordination", run: skeleton },
     StageDef { name: "permeability", about: "single-phase LBM permeability (axis or full tensor)", run: permeability },
+    StageDef { name: "rev", about: "REV and sREV of the porosity, or of the permeability from the flow field", run: rev },
     StageDef { name: "slices", about: "PNG pictures of middle slices", run: slices },
     StageDef { name: "export", about: "write the volume (and gray image) to files", run: export },
 ];
@@ -263,6 +266,10 @@ fn permeability(ctx: &mut Context, p: &toml::Value, report: &mut Report) -> Resu
     let out = ctx.out.clone();
     let mask = ctx.pore_mask()?;
     let (res, fields) = permeability_tensor(mask, &axes, voxel_m, &cfg, true)?;
+    if let (Some(f), Some(last)) = (&fields, res.axes.last()) {
+        let a = last.axis;
+        ctx.flow = Some(super::FlowField { axis: a, u: f.velocity.mapv(|v| v[a]), k_md: last.k.millidarcy, k_lattice: last.k.lattice });
+    }
     let mut s = crate::flow_output::permeability_section(&res, voxel_m);
     let mut files = Vec::new();
     if let Some(f) = &fields {
@@ -270,6 +277,147 @@ fn permeability(ctx: &mut Context, p: &toml::Value, report: &mut Report) -> Resu
     }
     report.sections.push(s);
     report.json.insert("permeability".into(), serde_json::json!({ "result": res, "field_files": files }));
+    Ok(())
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct StructureStage {
+    /// Largest two-point correlation lag, voxels (default a quarter of the smallest side).
+    max_lag: Option<usize>,
+}
+
+fn spacing_um(v: &Volume) -> ([f64; 3], &'static str) {
+    match v.meta.voxel_size.in_unit(rockvox_io::LengthUnit::Um) {
+        Some(s) => ([s.x, s.y, s.z], "µm"),
+        None => ([1.0; 3], "voxels"),
+    }
+}
+
+fn structure(ctx: &mut Context, p: &toml::Value, report: &mut Report) -> Result<()> {
+    let o: StructureStage = params(p)?;
+    let (sp, unit) = spacing_um(&ctx.volume);
+    let pore = ctx.pore_mask()?;
+    let (nz, ny, nx) = pore.dim();
+    let lag = o.max_lag.unwrap_or((nx.min(ny).min(nz) / 4).max(1));
+    let st = crate::analysis::structure::structure(pore, sp, lag);
+    let mut s = Section::new("Structure: Minkowski functionals, specific surface, two-point correlation");
+    s.paragraphs.push("Surface area by Crofton's formula on 13 lattice directions (the face count, shown for comparison, overestimates curved interfaces by about 1.5×); integral of mean curvature by Crofton over slices; Euler characteristic of the pore space (26-connected) as V − E + F − C of its voxel complex; D_e = 6(1 − φ)V/S.".into());
+    let mut t = Table::new(&["quantity", "value"]);
+    t.row(vec!["porosity".into(), format!("{:.5}", st.porosity)]);
+    t.row(vec![format!("interface area, Crofton ({unit}²)"), format!("{:.4e}", st.surface_um2)]);
+    t.row(vec![format!("interface area, face count ({unit}²)"), format!("{:.4e}", st.surface_face_count_um2)]);
+    t.row(vec![format!("specific surface S_V (1/{unit})"), format!("{:.5}", st.specific_surface_per_um)]);
+    t.row(vec![format!("equivalent diameter D_e ({unit})"), format!("{:.3}", st.equivalent_diameter_um)]);
+    t.row(vec![format!("integral of mean curvature ({unit})"), format!("{:.4e}", st.mean_curvature_integral_um)]);
+    t.row(vec!["Euler characteristic χ".into(), st.euler.to_string()]);
+    s.tables.push(t);
+    let s2: Vec<(&str, Vec<(f64, f64)>)> = ["x", "y", "z"].iter().enumerate().map(|(a, n)| (*n, st.two_point_lag_voxels.iter().zip(&st.two_point[a]).filter(|(_, v)| v.is_finite()).map(|(&l, &v)| (l as f64 * sp[a], v)).collect())).collect();
+    s.figures.push(Figure::Svg { caption: "two-point correlation S₂ of the pore phase along each axis".into(), svg: crate::plots::lines_svg(&s2, "two-point correlation", &format!("lag ({unit})"), "S₂") });
+    let pr: Vec<(&str, Vec<(f64, f64)>)> = ["x", "y", "z"].iter().enumerate().map(|(a, n)| (*n, st.profile[a].iter().enumerate().map(|(i, &v)| (i as f64 * sp[a], v)).collect())).collect();
+    s.figures.push(Figure::Svg { caption: "porosity of each slice along x, y and z".into(), svg: crate::plots::lines_svg(&pr, "porosity profiles", &format!("position ({unit})"), "porosity") });
+    report.sections.push(s);
+    report.json.insert("structure".into(), serde_json::to_value(&st)?);
+    Ok(())
+}
+
+fn skeleton(ctx: &mut Context, p: &toml::Value, report: &mut Report) -> Result<()> {
+    let _: NoParams = params(p)?;
+    let (sp, unit) = spacing_um(&ctx.volume);
+    ctx.solid_distance2()?;
+    let pore = ctx.pore_mask.as_ref().unwrap();
+    let dist = ctx.solid_distance2.as_ref().unwrap().mapv(f32::sqrt);
+    let sk = rockvox_morphology::skeleton::skeletonize(pore.view());
+    let net = crate::analysis::network::from_skeleton(sk, &dist, sp[0]);
+    let r = &net.report;
+    let mut s = Section::new("Medial axis and pore network");
+    s.paragraphs.push(format!(
+        "Skeleton by topology-preserving thinning (Lee, Kashyap & Chu 1994); junctions (≥ 3 skeleton neighbours) clustered into pore bodies, whose radius is the maximal inscribed sphere there; throats are the branches between bodies, with the narrowest radius along each. {} bodies, {} throats between bodies and {} to the faces, {} dead ends; mean coordination {:.2}.",
+        r.bodies, r.throats, r.boundary_throats, r.dead_ends, r.mean_coordination
+    ));
+    let zc: Vec<f64> = (0..r.coordination_counts.len()).map(|z| z as f64).collect();
+    let zf: Vec<f64> = r.coordination_counts.iter().map(|&c| c as f64 / r.bodies.max(1) as f64).collect();
+    s.figures.push(Figure::Svg { caption: "pore-body radius (number-weighted)".into(), svg: crate::plots::bars_svg(&crate::plots::centres_of_upper_edges(&r.body_radius_um), &r.body_number_fraction, "pore-body radius", &format!("radius ({unit})"), "fraction of bodies") });
+    s.figures.push(Figure::Svg { caption: "throat radius (number-weighted)".into(), svg: crate::plots::bars_svg(&crate::plots::centres_of_upper_edges(&r.throat_radius_um), &r.throat_number_fraction, "throat radius", &format!("radius ({unit})"), "fraction of throats") });
+    s.figures.push(Figure::Svg { caption: "coordination number".into(), svg: crate::plots::bars_svg(&zc, &zf, "coordination number", "throats per body", "fraction of bodies") });
+    s.figures.push(Figure::Png { caption: "middle z-slice (pore light), skeleton of ±3 slices in red, pore bodies in blue".into(), png: net.overlay_png(pore, 3) });
+    report.sections.push(s);
+    report.json.insert("skeleton".into(), serde_json::to_value(r)?);
+    Ok(())
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RevStage {
+    /// "porosity" (default) and/or "permeability" (from the permeability stage's flow field).
+    #[serde(default = "d_rev_fields")]
+    fields: Vec<String>,
+    #[serde(default)]
+    diameters: Vec<usize>,
+    #[serde(default)]
+    cube: bool,
+    #[serde(default = "d_per_axis")]
+    per_axis: usize,
+    #[serde(default = "d_threshold")]
+    threshold: f64,
+}
+fn d_rev_fields() -> Vec<String> {
+    vec!["porosity".into()]
+}
+fn d_per_axis() -> usize {
+    6
+}
+fn d_threshold() -> f64 {
+    0.03
+}
+
+fn rev(ctx: &mut Context, p: &toml::Value, report: &mut Report) -> Result<()> {
+    let o: RevStage = params(p)?;
+    for f in &o.fields {
+        rev_of(ctx, &o, f, report)?;
+    }
+    Ok(())
+}
+
+fn rev_of(ctx: &mut Context, o: &RevStage, field_name: &str, report: &mut Report) -> Result<()> {
+    use crate::analysis::rev::{rev_study, RevOptions};
+    let (sp, unit) = spacing_um(&ctx.volume);
+    let (field, quantity, scale) = match field_name {
+        "porosity" => (ctx.pore_mask()?.mapv(|p| p as u8 as f32), "porosity".to_string(), 1.0),
+        "permeability" => {
+            let f = ctx.flow.as_ref().ok_or_else(|| anyhow!("rev: field = \"permeability\" needs the permeability stage in the scene"))?;
+            let mean = f.u.iter().map(|&v| v as f64).sum::<f64>() / f.u.len().max(1) as f64;
+            let (k, u) = if f.k_md.is_finite() { (f.k_md, "mD") } else { (f.k_lattice, "voxels²") };
+            let ax = ["x", "y", "z"][f.axis];
+            (f.u.clone(), format!("k_{ax}{ax} ({u})"), k / mean)
+        }
+        o => bail!("rev: field = '{o}': use \"porosity\" or \"permeability\""),
+    };
+    let ro = RevOptions { diameters: o.diameters.clone(), window: if o.cube { rockvox_morphology::rev::Window::Cube } else { rockvox_morphology::rev::Window::Sphere }, per_axis: o.per_axis, threshold: o.threshold };
+    let mut st = rev_study(&field, &ro, sp[0]);
+    for p in st.rev.iter_mut().chain(st.srev.iter_mut()) {
+        p.mean *= scale;
+        p.std *= scale.abs();
+    }
+    let mut s = Section::new(&format!("REV and sREV of {quantity}"));
+    s.paragraphs.push(format!(
+        "REV: the {w} window centred in the domain, of growing diameter. sREV: {w} windows of each diameter on a grid of up to {n}³ centres over the whole domain, mean ± 1σ; the sREV size is the smallest diameter from which on std/mean < {t}. {res}{extra}",
+        w = st.window,
+        n = o.per_axis,
+        t = o.threshold,
+        res = match st.srev_diameter_um { Some(d) => format!("sREV: {d:.1} {unit}."), None => "The sREV is not reached within this sample: a larger sample is needed.".into() },
+        extra = if field_name == "permeability" { " Window permeability: k · ⟨u⟩_window / ⟨u⟩_sample, the Darcy velocity of the window at the sample's force (the window is not simulated on its own)." } else { "" }
+    ));
+    let (_, svg) = st.plot(&quantity, unit == "µm");
+    s.figures.push(Figure::Svg { caption: format!("REV and sREV of {quantity}"), svg });
+    let mut t = Table::new(&[&format!("diameter ({unit})"), "REV (centred)", "sREV mean", "sREV std", "std/mean"]);
+    for (a, b) in st.rev.iter().zip(&st.srev) {
+        t.row(vec![format!("{:.1}", a.diameter_um), format!("{:.5}", a.mean), format!("{:.5}", b.mean), format!("{:.5}", b.std), format!("{:.4}", if b.mean != 0.0 { b.std / b.mean.abs() } else { 0.0 })]);
+    }
+    s.tables.push(t);
+    report.sections.push(s);
+    let key = if field_name == "porosity" { "rev".to_string() } else { format!("rev-{field_name}") };
+    report.json.insert(key, serde_json::to_value(&st)?);
     Ok(())
 }
 

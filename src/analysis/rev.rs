@@ -1,0 +1,115 @@
+//! REV and statistical REV (sREV) curves of the porosity or of any per-voxel field, in physical
+//! units, with the sREV size at a coefficient-of-variation threshold.
+//!
+//! ```
+//! use ndarray::Array3;
+//! use rockvox::analysis::rev::{rev_study, RevOptions};
+//! let pore = Array3::from_shape_fn((24, 24, 24), |(z, y, x)| (x + 2 * y + 3 * z) % 5 < 2);
+//! let field = pore.mapv(|p| p as u8 as f32);
+//! let r = rev_study(&field, &RevOptions { diameters: vec![5, 10, 20], ..Default::default() }, 1.0);
+//! assert!((r.srev[2].mean - 0.4).abs() < 0.01);
+//! ```
+
+use ndarray::Array3;
+use rockvox_morphology::rev::{srev_size, Sampler, Window};
+use serde::Serialize;
+
+#[derive(Clone, Debug)]
+pub struct RevOptions {
+    /// Window diameters in voxels; empty: about 12 from 4 voxels to the smallest dimension.
+    pub diameters: Vec<usize>,
+    pub window: Window,
+    /// Window centres per axis for the sREV.
+    pub per_axis: usize,
+    /// sREV threshold on std/mean.
+    pub threshold: f64,
+}
+
+impl Default for RevOptions {
+    fn default() -> Self {
+        RevOptions { diameters: Vec::new(), window: Window::Sphere, per_axis: 6, threshold: 0.03 }
+    }
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct RevPoint {
+    pub diameter_voxels: usize,
+    pub diameter_um: f64,
+    /// REV: the centred window's value. sREV: the mean over windows.
+    pub mean: f64,
+    /// sREV only: the standard deviation over windows and their number.
+    pub std: f64,
+    pub windows: usize,
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct RevStudy {
+    pub window: &'static str,
+    pub rev: Vec<RevPoint>,
+    pub srev: Vec<RevPoint>,
+    pub threshold: f64,
+    /// The smallest diameter from which on std/mean < threshold (None: not reached in the volume).
+    pub srev_diameter_voxels: Option<usize>,
+    pub srev_diameter_um: Option<f64>,
+}
+
+/// Default diameters: about 12 evenly spaced from 4 voxels to the smallest dimension.
+pub fn default_diameters(dim: (usize, usize, usize)) -> Vec<usize> {
+    let m = dim.0.min(dim.1).min(dim.2);
+    if m < 4 {
+        return vec![m.max(1)];
+    }
+    let step = ((m - 4) / 11).max(1);
+    let mut d: Vec<usize> = (0..12).map(|i| 4 + i * step).filter(|&d| d <= m).collect();
+    if *d.last().unwrap() != m {
+        d.push(m);
+    }
+    d
+}
+
+/// REV and sREV of `field` (`[z][y][x]`), `voxel_um` µm per voxel.
+pub fn rev_study(field: &Array3<f32>, o: &RevOptions, voxel_um: f64) -> RevStudy {
+    let s = Sampler::new(field.view());
+    let ds = if o.diameters.is_empty() { default_diameters(field.dim()) } else { o.diameters.clone() };
+    let rev = s
+        .rev(&ds, o.window)
+        .into_iter()
+        .map(|(d, m)| RevPoint { diameter_voxels: d, diameter_um: d as f64 * voxel_um, mean: m, std: 0.0, windows: 1 })
+        .collect();
+    let stats: Vec<_> = ds.iter().map(|&d| s.srev(d, o.window, o.per_axis)).filter(|w| w.windows > 0).collect();
+    let size = srev_size(&stats, o.threshold);
+    RevStudy {
+        window: if o.window == Window::Sphere { "sphere" } else { "cube" },
+        rev,
+        srev: stats.iter().map(|w| RevPoint { diameter_voxels: w.diameter, diameter_um: w.diameter as f64 * voxel_um, mean: w.mean, std: w.std, windows: w.windows }).collect(),
+        threshold: o.threshold,
+        srev_diameter_voxels: size,
+        srev_diameter_um: size.map(|d| d as f64 * voxel_um),
+    }
+}
+
+impl RevStudy {
+    pub fn csv(&self) -> String {
+        let mut s = String::from("kind,diameter_voxels,diameter_um,mean,std,windows\n");
+        for (k, pts) in [("rev", &self.rev), ("srev", &self.srev)] {
+            for p in pts.iter() {
+                s += &format!("{k},{},{},{},{},{}\n", p.diameter_voxels, p.diameter_um, p.mean, p.std, p.windows);
+            }
+        }
+        s
+    }
+    /// REV and sREV curves with the ±1σ band of the sREV, as PNG (`svg`: as SVG text).
+    pub fn plot(&self, quantity: &str, unit_um: bool) -> (Vec<u8>, String) {
+        let x = |p: &RevPoint| if unit_um { p.diameter_um } else { p.diameter_voxels as f64 };
+        let series = vec![
+            ("sREV mean ± 1σ", self.srev.iter().map(|p| (x(p), p.mean, p.std)).collect::<Vec<_>>()),
+            ("REV (centred window)", self.rev.iter().map(|p| (x(p), p.mean, 0.0)).collect()),
+        ];
+        let xl = if unit_um { "window diameter (µm)" } else { "window diameter (voxels)" };
+        let title = format!("REV and sREV of {quantity}");
+        (
+            crate::plots::png((640, 360), |r| crate::plots::draw_bands(r, &series, &title, xl, quantity)),
+            crate::plots::svg((640, 360), |r| crate::plots::draw_bands(r, &series, &title, xl, quantity)),
+        )
+    }
+}

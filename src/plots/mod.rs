@@ -1,0 +1,202 @@
+//! Figures for reports: SVG (text stays text, for the HTML report) and PNG (for files a user
+//! opens directly), drawn by the same code with plotters. PNG text uses the bundled DejaVu Sans
+//! (its licence beside it), so no system font library is needed.
+
+use plotters::coord::Shift;
+use plotters::prelude::*;
+
+/// Register the bundled font once, for the bitmap backend.
+fn font() {
+    static ONCE: std::sync::Once = std::sync::Once::new();
+    ONCE.call_once(|| {
+        let bytes: &'static [u8] = include_bytes!("DejaVuSans.ttf");
+        plotters::style::register_font("sans-serif", FontStyle::Normal, bytes).ok();
+    });
+}
+
+/// Draw with `f` into a PNG of `size` pixels.
+pub fn png<F>(size: (u32, u32), f: F) -> Vec<u8>
+where
+    F: FnOnce(&DrawingArea<BitMapBackend<'_>, Shift>),
+{
+    font();
+    let mut buf = vec![255u8; (size.0 * size.1 * 3) as usize];
+    {
+        let root = BitMapBackend::with_buffer(&mut buf, size).into_drawing_area();
+        f(&root);
+        root.present().ok();
+    }
+    let img = image::RgbImage::from_raw(size.0, size.1, buf).expect("buffer size");
+    rockvox_io::png_slice::png_bytes(&img)
+}
+
+/// Draw with `f` into an SVG string of `size` pixels.
+pub fn svg<F>(size: (u32, u32), f: F) -> String
+where
+    F: FnOnce(&DrawingArea<SVGBackend<'_>, Shift>),
+{
+    // Text layout measures glyphs with the bundled font, for SVG too.
+    font();
+    let mut s = String::new();
+    {
+        let root = SVGBackend::with_string(&mut s, size).into_drawing_area();
+        f(&root);
+        root.present().ok();
+    }
+    s
+}
+
+/// A mean curve with a ±1σ band, per series: `(name, [(x, mean, std)])`.
+pub fn draw_bands<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, series: &[(&str, Vec<(f64, f64, f64)>)], title: &str, xlabel: &str, ylabel: &str) {
+    root.fill(&WHITE).ok();
+    let (mut x0, mut x1, mut y0, mut y1) = (f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY);
+    for &(x, m, s) in series.iter().flat_map(|s| s.1.iter()) {
+        if m.is_finite() {
+            x0 = x0.min(x);
+            x1 = x1.max(x);
+            y0 = y0.min(m - s);
+            y1 = y1.max(m + s);
+        }
+    }
+    if !(x1 > x0) {
+        x1 = x0 + 1.0;
+    }
+    if !(y1 > y0) {
+        y1 = y0 + 1.0;
+    }
+    let pad = (y1 - y0) * 0.05;
+    let Ok(mut c) = ChartBuilder::on(root).caption(title, ("sans-serif", 18)).margin(10).x_label_area_size(40).y_label_area_size(60).build_cartesian_2d(x0..x1, (y0 - pad)..(y1 + pad)) else {
+        return;
+    };
+    c.configure_mesh().x_desc(xlabel).y_desc(ylabel).draw().ok();
+    for (i, (name, pts)) in series.iter().enumerate() {
+        let col = Palette99::pick(i).to_rgba();
+        let mut poly: Vec<(f64, f64)> = pts.iter().map(|&(x, m, s)| (x, m + s)).collect();
+        poly.extend(pts.iter().rev().map(|&(x, m, s)| (x, m - s)));
+        if pts.iter().any(|p| p.2 > 0.0) {
+            c.draw_series(std::iter::once(Polygon::new(poly, col.mix(0.2).filled()))).ok();
+        }
+        c.draw_series(LineSeries::new(pts.iter().map(|&(x, m, _)| (x, m)), col.stroke_width(2)))
+            .map(|l| l.label(*name).legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], col)))
+            .ok();
+    }
+    c.configure_series_labels().background_style(WHITE.mix(0.8)).border_style(BLACK).draw().ok();
+}
+
+/// A bar histogram. `log_y` draws counts on a log scale (useful when one phase dominates).
+pub fn histogram_svg(centres: &[f64], counts: &[u64], title: &str, xlabel: &str, log_y: bool) -> String {
+    svg((640, 360), |root| draw_histogram(root, centres, counts, title, xlabel, log_y))
+}
+
+/// [`histogram_svg`] as PNG.
+pub fn histogram_png(centres: &[f64], counts: &[u64], title: &str, xlabel: &str, log_y: bool) -> Vec<u8> {
+    png((640, 360), |root| draw_histogram(root, centres, counts, title, xlabel, log_y))
+}
+
+pub fn draw_histogram<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, centres: &[f64], counts: &[u64], title: &str, xlabel: &str, log_y: bool) {
+    {
+        root.fill(&WHITE).ok();
+        let (lo, hi) = (centres.first().copied().unwrap_or(0.0), centres.last().copied().unwrap_or(1.0));
+        let w = if centres.len() > 1 { centres[1] - centres[0] } else { 1.0 };
+        let ymax = counts.iter().copied().max().unwrap_or(1).max(1) as f64;
+        let mut builder = ChartBuilder::on(root);
+        let chart = builder.caption(title, ("sans-serif", 18)).margin(10).x_label_area_size(40).y_label_area_size(60);
+        if log_y {
+            let Ok(mut c) = chart.build_cartesian_2d((lo - w)..(hi + w), (0.8f64..ymax * 1.5).log_scale()) else {
+                return;
+            };
+            c.configure_mesh().x_desc(xlabel).y_desc("voxels").draw().ok();
+            c.draw_series(centres.iter().zip(counts).filter(|(_, &n)| n > 0).map(|(&x, &n)| {
+                Rectangle::new([(x - w / 2.0, 0.8), (x + w / 2.0, n as f64)], BLUE.mix(0.7).filled())
+            }))
+            .ok();
+        } else {
+            let Ok(mut c) = chart.build_cartesian_2d((lo - w)..(hi + w), 0f64..ymax * 1.05) else {
+                return;
+            };
+            c.configure_mesh().x_desc(xlabel).y_desc("voxels").draw().ok();
+            c.draw_series(centres.iter().zip(counts).map(|(&x, &n)| {
+                Rectangle::new([(x - w / 2.0, 0.0), (x + w / 2.0, n as f64)], BLUE.mix(0.7).filled())
+            }))
+            .ok();
+        }
+    }
+}
+
+/// Lines `y(x)`, one per series, with a legend.
+pub fn lines_svg(series: &[(&str, Vec<(f64, f64)>)], title: &str, xlabel: &str, ylabel: &str) -> String {
+    svg((640, 360), |root| draw_lines(root, series, title, xlabel, ylabel))
+}
+
+/// [`lines_svg`] as PNG.
+pub fn lines_png(series: &[(&str, Vec<(f64, f64)>)], title: &str, xlabel: &str, ylabel: &str) -> Vec<u8> {
+    png((640, 360), |root| draw_lines(root, series, title, xlabel, ylabel))
+}
+
+pub fn draw_lines<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, series: &[(&str, Vec<(f64, f64)>)], title: &str, xlabel: &str, ylabel: &str) {
+    {
+        root.fill(&WHITE).ok();
+        let pts = series.iter().flat_map(|s| s.1.iter());
+        let (mut x0, mut x1, mut y0, mut y1) = (f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY);
+        for &(x, y) in pts {
+            x0 = x0.min(x);
+            x1 = x1.max(x);
+            y0 = y0.min(y);
+            y1 = y1.max(y);
+        }
+        if !(x1 > x0) {
+            x1 = x0 + 1.0;
+        }
+        if !(y1 > y0) {
+            y1 = y0 + 1.0;
+        }
+        let pad = (y1 - y0) * 0.05;
+        let Ok(mut c) = ChartBuilder::on(root)
+            .caption(title, ("sans-serif", 18))
+            .margin(10)
+            .x_label_area_size(40)
+            .y_label_area_size(60)
+            .build_cartesian_2d(x0..x1, (y0 - pad)..(y1 + pad))
+        else {
+            return;
+        };
+        c.configure_mesh().x_desc(xlabel).y_desc(ylabel).draw().ok();
+        for (i, (name, s)) in series.iter().enumerate() {
+            let col = Palette99::pick(i).to_rgba();
+            c.draw_series(LineSeries::new(s.iter().copied(), col.stroke_width(2)))
+                .map(|l| l.label(*name).legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], col)))
+                .ok();
+        }
+        c.configure_series_labels().background_style(WHITE.mix(0.8)).border_style(BLACK).draw().ok();
+    }
+}
+
+/// Bars of height `values` centred on `centres` (equal widths), as PNG.
+pub fn bars_png(centres: &[f64], values: &[f64], title: &str, xlabel: &str, ylabel: &str) -> Vec<u8> {
+    png((640, 360), |root| draw_bars(root, centres, values, title, xlabel, ylabel))
+}
+
+/// [`bars_png`] as SVG.
+pub fn bars_svg(centres: &[f64], values: &[f64], title: &str, xlabel: &str, ylabel: &str) -> String {
+    svg((640, 360), |root| draw_bars(root, centres, values, title, xlabel, ylabel))
+}
+
+pub fn draw_bars<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, centres: &[f64], values: &[f64], title: &str, xlabel: &str, ylabel: &str) {
+    root.fill(&WHITE).ok();
+    let w = if centres.len() > 1 { (centres[1] - centres[0]).abs().max(1e-12) } else { 1.0 };
+    let lo = centres.iter().cloned().fold(f64::INFINITY, f64::min);
+    let hi = centres.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
+    let (lo, hi) = if lo.is_finite() { (lo - w, hi + w) } else { (0.0, 1.0) };
+    let ymax = values.iter().cloned().fold(0.0, f64::max).max(1e-12);
+    let Ok(mut c) = ChartBuilder::on(root).caption(title, ("sans-serif", 18)).margin(10).x_label_area_size(40).y_label_area_size(60).build_cartesian_2d(lo..hi, 0f64..ymax * 1.05) else {
+        return;
+    };
+    c.configure_mesh().x_desc(xlabel).y_desc(ylabel).draw().ok();
+    c.draw_series(centres.iter().zip(values).map(|(&x, &v)| Rectangle::new([(x - w / 2.0, 0.0), (x + w / 2.0, v)], BLUE.mix(0.7).filled()))).ok();
+}
+
+/// Bin centres from equal bins given by their upper edges.
+pub fn centres_of_upper_edges(edges: &[f64]) -> Vec<f64> {
+    let w = if edges.len() > 1 { edges[1] - edges[0] } else { edges.first().copied().unwrap_or(1.0) };
+    edges.iter().map(|e| e - w / 2.0).collect()
+}
