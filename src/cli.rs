@@ -1141,6 +1141,13 @@ fn bench_morphology(size: usize, input: Option<PathBuf>, labels: Option<String>,
         drainage(pore.view(), &d, &[Face::XMin])
     });
     rows.push(t);
+    let (t, sk) = time_op("skeleton (Lee thinning)", reps.min(2), || rockvox::morphology::skeleton::skeletonize(pore.view()));
+    rows.push(t);
+    eprintln!("skeleton: {} voxels", sk.iter().filter(|&&v| v).count());
+    let dist = d2.mapv(f32::sqrt);
+    let (t, net) = time_op("pore network from the skeleton (bodies, throats)", reps, || rockvox::morphology::network::pore_network(&sk, &dist));
+    rows.push(t);
+    eprintln!("network: {} bodies, {} throats", net.bodies.len(), net.throats.len());
     if json {
         println!("{}", serde_json::to_string_pretty(&serde_json::json!({"case": name, "threads": rayon::current_num_threads(), "timings": rows}))?);
         return Ok(());

@@ -240,3 +240,31 @@ fn drainage_traps_a_dead_end_pocket() {
         }
     }
 }
+
+/// The skeleton equals scikit-image 0.26's 3-D `skeletonize` (the same Lee–Kashyap–Chu thinning)
+/// on the 60³ blobs fixture, voxel for voxel away from the faces
+/// (tests/fixtures/skimage/make_skeleton_fixture.py).
+#[test]
+fn skeleton_equals_scikit_image() {
+    use rockvox::morphology::skeleton::skeletonize;
+    let p = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/skimage/skeleton_blobs.npy");
+    let want = match read_volume(&p, &ReadOptions::default()).unwrap().data {
+        VoxelData::U8(a) => a.mapv(|v| v == 1),
+        _ => panic!("skeleton fixture: unexpected type"),
+    };
+    let got = skeletonize(blobs().view());
+    // Inside the volume the two are identical; on the faces rockvox keeps 3 line ends that
+    // scikit-image deletes (it treats the border rows differently; both leave one line per
+    // branch), i.e. 0.05 % of the 6638 skeleton voxels.
+    let (n, _, _) = got.dim();
+    let mut face_diff = 0;
+    for ((z, y, x), (&a, &b)) in got.indexed_iter().zip(want.iter()).map(|(p, b)| (p.0, (*p.1, b))) {
+        let on_face = [z, y, x].iter().any(|&c| c == 0 || c + 1 == n);
+        if a != b {
+            assert!(on_face, "({x}, {y}, {z}) differs from scikit-image inside the volume");
+            face_diff += 1;
+        }
+    }
+    let total = want.iter().filter(|&&v| v).count();
+    assert!(face_diff * 1000 <= total, "{face_diff} face voxels differ (of {total})");
+}

@@ -3,7 +3,7 @@ per process so that each peak RSS is its own. Usage (scratch venv outside the re
 
     python3 -m venv /tmp/psvenv && /tmp/psvenv/bin/pip install "porespy>=3.2,<3.3"
     rockvox bench morphology --save-npy /tmp/blobs200.npy
-    for op in edt lt_default lt_integer porosimetry_integer; do
+    for op in edt lt_default lt_integer porosimetry_integer skeleton; do
         /tmp/psvenv/bin/python docs/bench/porespy_morphology.py /tmp/blobs200.npy $op
     done
 """
@@ -32,6 +32,11 @@ def main():
         ps.filters.local_thickness(im, sizes=sizes)
     elif op == "porosimetry_integer":
         ps.filters.porosimetry(im, sizes=sizes, inlets=inlets)
+    elif op == "skeleton":
+        # PoreSpy's network tools thin with scikit-image's Lee (1994) skeletonize.
+        from skimage.morphology import skeletonize
+        sk = skeletonize(im)
+        print(f"skeleton voxels: {int(sk.sum())}")
     else:
         raise SystemExit(f"unknown op {op}")
     secs = time.perf_counter() - t

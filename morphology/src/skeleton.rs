@@ -117,7 +117,7 @@ pub fn is_simple(fg: u32) -> bool {
     faces & !c == 0
 }
 
-/// The skeleton of the `true` voxels: a subset one voxel wide with the same topology (components,
+/// The skeleton of the `true` voxels/// The skeleton of the `true` voxels: a subset one voxel wide with the same topology (components,
 /// tunnels, cavities), centred in the pore space.
 pub fn skeletonize(mask: ArrayView3<bool>) -> Array3<bool> {
     let (nz, ny, nx) = mask.dim();
@@ -209,6 +209,72 @@ pub fn neighbour_counts(skel: &Array3<bool>) -> Array3<u8> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// T₂₆ alone: the foreground 26-neighbours form one connected set.
+    fn foreground_connected(fg: u32) -> bool {
+        let fg = fg & !(1 << CENTRE) & ((1 << 27) - 1);
+        fg != 0 && flood(1 << fg.trailing_zeros(), fg, &tables().adj26) == fg
+    }
+
+    /// Does deleting the centre keep the Euler characteristic of the voxel complex? The change is
+    /// the alternating count of the centre cube's cells (8 vertices, 12 edges, 6 faces, the cube)
+    /// that no other foreground voxel of the neighbourhood contains.
+    fn euler_invariant(fg: u32) -> bool {
+        static CELLS: OnceLock<Vec<(u32, i32)>> = OnceLock::new();
+        let cells = CELLS.get_or_init(|| {
+            let mut v = Vec::new();
+            // A cell of the centre cube is given by s ∈ {−1, 0, 1}³ (0: spans that axis); its
+            // dimension is the number of zeros; the voxels holding it have offsets d with d_a ∈ {0, s_a}.
+            for sz in -1i32..=1 {
+                for sy in -1i32..=1 {
+                    for sx in -1i32..=1 {
+                        let s = [sz, sy, sx];
+                        let dim = s.iter().filter(|&&c| c == 0).count();
+                        if dim == 3 {
+                            continue;
+                        }
+                        let mut mask = 0u32;
+                        for k in 0..27 {
+                            if k == CENTRE {
+                                continue;
+                            }
+                            let (dz, dy, dx) = offset(k);
+                            let d = [dz as i32, dy as i32, dx as i32];
+                            if (0..3).all(|a| d[a] == 0 || d[a] == s[a]) {
+                                mask |= 1 << k;
+                            }
+                        }
+                        v.push((mask, if dim % 2 == 0 { 1 } else { -1 }));
+                    }
+                }
+            }
+            v
+        });
+        let fg = fg & !(1 << CENTRE);
+        let d: i32 = cells.iter().filter(|(m, _)| fg & m == 0).map(|(_, sgn)| sgn).sum::<i32>() - 1;
+        d == 0
+    }
+
+    /// Lee, Kashyap & Chu's form of the test (Euler characteristic unchanged and the foreground
+    /// neighbours 26-connected) agrees with T₂₆ = T̄₆ = 1 on every one of 200 000 random
+    /// neighbourhoods of varied density.
+    #[test]
+    fn simple_test_equals_lees_euler_form() {
+        let mut s: u64 = 3;
+        for i in 0..200_000u32 {
+            s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            let mut m = (s >> 20) as u32 & ((1 << 27) - 1);
+            // Thin or thicken some masks, so that sparse and dense cases both occur.
+            s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            match i % 3 {
+                0 => m &= (s >> 20) as u32,
+                1 => m |= (s >> 20) as u32,
+                _ => {}
+            }
+            let m = m & ((1 << 27) - 1) & !(1 << CENTRE);
+            assert_eq!(is_simple(m), euler_invariant(m) && foreground_connected(m), "mask {m:027b}");
+        }
+    }
 
     fn mask_of(bits: &[usize]) -> u32 {
         bits.iter().fold(0, |m, &b| m | 1 << b)

@@ -129,33 +129,29 @@ pub fn stamp_balls(pore: ArrayView3<bool>, r: &Array3<f32>, periodic: [bool; 3])
                     while m > 0 && (m * m) as f32 >= ry {
                         m -= 1;
                     }
+                    // No pore test in the loop: every voxel centre closer to c than r_c ≤ dt(c)
+                    // is pore, so the row segment is a plain (vectorized) max; the final pass
+                    // clears anything outside the mask a caller passed.
                     let row = &mut slice[yy * nx..(yy + 1) * nx];
-                    let prow = &pv[(z as usize * ny + yy) * nx..(z as usize * ny + yy + 1) * nx];
                     if periodic[0] {
                         for dx in -m..=m {
                             let xx = (cx + dx).rem_euclid(nx as isize) as usize;
-                            if prow[xx] && row[xx] < rc {
-                                row[xx] = rc;
-                            }
+                            row[xx] = row[xx].max(rc);
                         }
                     } else {
                         let lo = (cx - m).max(0) as usize;
                         let hi = (cx + m).min(nx as isize - 1) as usize;
-                        for xx in lo..=hi {
-                            if prow[xx] && row[xx] < rc {
-                                row[xx] = rc;
-                            }
+                        for v in &mut row[lo..=hi] {
+                            *v = v.max(rc);
                         }
                     }
                 }
             }
         }
     });
-    // Skipped centres keep at least their own radius.
-    vals.par_iter_mut().zip(rv.par_iter()).for_each(|(v, &r)| {
-        if r > *v {
-            *v = r;
-        }
+    // Skipped centres keep at least their own radius; solid stays 0.
+    vals.par_iter_mut().zip(rv.par_iter()).zip(pv.par_iter()).for_each(|((v, &r), &p)| {
+        *v = if p { v.max(r) } else { 0.0 };
     });
     Array3::from_shape_vec((nz, ny, nx), vals).unwrap()
 }
