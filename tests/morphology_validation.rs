@@ -258,7 +258,7 @@ fn skeleton_equals_scikit_image() {
     // branch), i.e. 0.05 % of the 6638 skeleton voxels.
     let (n, _, _) = got.dim();
     let mut face_diff = 0;
-    for ((z, y, x), (&a, &b)) in got.indexed_iter().zip(want.iter()).map(|(p, b)| (p.0, (*p.1, b))) {
+    for (((z, y, x), &a), &b) in got.indexed_iter().zip(want.iter()) {
         let on_face = [z, y, x].iter().any(|&c| c == 0 || c + 1 == n);
         if a != b {
             assert!(on_face, "({x}, {y}, {z}) differs from scikit-image inside the volume");

@@ -94,7 +94,9 @@ pub fn stamp_balls(pore: ArrayView3<bool>, r: &Array3<f32>, periodic: [bool; 3])
         .map(|i| i as u32)
         .collect();
     // Each z-slice of the output is written by one task, from the centres whose balls reach it
-    // (centres are in raster order, so sorted by z): plain stores, no atomics.
+    // (centres are in raster order, so grouped by z): plain stores, no atomics. Within a plane
+    // the centres are sorted by falling radius, so a slice stops scanning a plane at the first
+    // ball too small to reach it.
     let rmax = centres.iter().map(|&c| rv[c as usize]).fold(0.0f32, f32::max).ceil() as isize;
     let mut start = vec![0usize; nz + 1];
     for &c in &centres {
@@ -103,6 +105,33 @@ pub fn stamp_balls(pore: ArrayView3<bool>, r: &Array3<f32>, periodic: [bool; 3])
     for z in 0..nz {
         start[z + 1] += start[z];
     }
+    let mut centres = centres;
+    {
+        let mut rest: &mut [u32] = &mut centres;
+        let mut planes: Vec<&mut [u32]> = Vec::with_capacity(nz);
+        for z in 0..nz {
+            let (a, b) = rest.split_at_mut(start[z + 1] - start[z]);
+            planes.push(a);
+            rest = b;
+        }
+        planes.into_par_iter().for_each(|p| p.sort_by(|&a, &b| rv[b as usize].partial_cmp(&rv[a as usize]).unwrap().then(a.cmp(&b))));
+    }
+    // Integer radii give integer ry = r² − dz² − dy²: the half-width max{m : m² < ry} from a table.
+    let integer = centres.iter().all(|&c| rv[c as usize].fract() == 0.0);
+    let rmax2 = (rmax * rmax) as usize;
+    let half: Vec<isize> = if integer {
+        let mut h = vec![0isize; rmax2 + 1];
+        let mut m = 0isize;
+        for (ry, v) in h.iter_mut().enumerate().skip(1) {
+            while ((m + 1) * (m + 1)) < ry as isize {
+                m += 1;
+            }
+            *v = m;
+        }
+        h
+    } else {
+        Vec::new()
+    };
     let mut vals = vec![0.0f32; rv.len()];
     vals.par_chunks_mut(nx * ny).enumerate().for_each(|(z, slice)| {
         let z = z as isize;
@@ -114,7 +143,7 @@ pub fn stamp_balls(pore: ArrayView3<bool>, r: &Array3<f32>, periodic: [bool; 3])
                 let rc = rv[c];
                 let rz = rc * rc - (dz * dz) as f32;
                 if rz <= 0.0 {
-                    continue;
+                    break; // the rest of this plane's balls are no larger
                 }
                 let (cy, cx) = (((c / nx) % ny) as isize, (c % nx) as isize);
                 let ri = rc.ceil() as isize;
@@ -125,10 +154,15 @@ pub fn stamp_balls(pore: ArrayView3<bool>, r: &Array3<f32>, periodic: [bool; 3])
                     }
                     let Some(yy) = wrap(cy + dy, ny, periodic[1]) else { continue };
                     // Largest |dx| with dx² < ry.
-                    let mut m = ry.sqrt().ceil() as isize;
-                    while m > 0 && (m * m) as f32 >= ry {
-                        m -= 1;
-                    }
+                    let m = if integer {
+                        half[ry as usize]
+                    } else {
+                        let mut m = ry.sqrt().ceil() as isize;
+                        while m > 0 && (m * m) as f32 >= ry {
+                            m -= 1;
+                        }
+                        m
+                    };
                     // No pore test in the loop: every voxel centre closer to c than r_c ≤ dt(c)
                     // is pore, so the row segment is a plain (vectorized) max; the final pass
                     // clears anything outside the mask a caller passed.
