@@ -127,7 +127,7 @@ pub fn access_radii(r: &Array3<f32>, inlets: &[Face]) -> Array3<f32> {
 pub fn drainage(pore: ArrayView3<bool>, dist2: &Array3<f32>, inlets: &[Face]) -> Array3<f32> {
     let r = centre_radii(pore, dist2, Radii::Integer);
     let a = if inlets.is_empty() { r } else { access_radii(&r, inlets) };
-    stamp_balls(pore, &a, [false; 3])
+    stamp_balls(pore, a, [false; 3])
 }
 
 /// Wetting saturation against radius from a per-voxel radius map (local thickness or invasion

@@ -56,16 +56,18 @@ pub fn centre_radii(pore: ArrayView3<bool>, dist2: &Array3<f32>, radii: Radii) -
 }
 
 /// Stamp balls: `out[x] = max{ r_c : |x − c| < r_c }` over pore voxels c, restricted to pore voxels
-/// x. `r` holds each centre's radius (0: no ball). Isotropic voxels of size 1; periodic `[x, y, z]`.
-pub fn stamp_balls(pore: ArrayView3<bool>, r: &Array3<f32>, periodic: [bool; 3]) -> Array3<f32> {
+/// x. `r` holds each centre's radius (0: no ball), with r_c no larger than the centre's distance
+/// to solid; its buffer becomes the output. Isotropic voxels of size 1; periodic `[x, y, z]`.
+pub fn stamp_balls(pore: ArrayView3<bool>, r: Array3<f32>, periodic: [bool; 3]) -> Array3<f32> {
     let (nz, ny, nx) = r.dim();
-    let rs = r.as_standard_layout();
-    let rv = rs.as_slice().unwrap();
+    let r = if r.is_standard_layout() { r } else { r.as_standard_layout().into_owned() };
+    let mut vals = r.into_raw_vec_and_offset().0;
+    let rv: &[f32] = &vals;
     let pore = pore.as_standard_layout();
     let pv = pore.as_slice().unwrap();
     let idx = |z: usize, y: usize, x: usize| (z * ny + y) * nx + x;
     // Ridge centres: not dominated by a face neighbour.
-    let centres: Vec<u32> = (0..rv.len())
+    let centres: Vec<(u32, f32)> = (0..rv.len())
         .into_par_iter()
         .filter(|&i| {
             let rc = rv[i];
@@ -91,15 +93,15 @@ pub fn stamp_balls(pore: ArrayView3<bool>, r: &Array3<f32>, periodic: [bool; 3])
             }
             !all_at_least
         })
-        .map(|i| i as u32)
+        .map(|i| (i as u32, rv[i]))
         .collect();
     // Each z-slice of the output is written by one task, from the centres whose balls reach it
     // (centres are in raster order, so grouped by z): plain stores, no atomics. Within a plane
     // the centres are sorted by falling radius, so a slice stops scanning a plane at the first
     // ball too small to reach it.
-    let rmax = centres.iter().map(|&c| rv[c as usize]).fold(0.0f32, f32::max).ceil() as isize;
+    let rmax = centres.iter().map(|c| c.1).fold(0.0f32, f32::max).ceil() as isize;
     let mut start = vec![0usize; nz + 1];
-    for &c in &centres {
+    for &(c, _) in &centres {
         start[c as usize / (nx * ny) + 1] += 1;
     }
     for z in 0..nz {
@@ -107,17 +109,17 @@ pub fn stamp_balls(pore: ArrayView3<bool>, r: &Array3<f32>, periodic: [bool; 3])
     }
     let mut centres = centres;
     {
-        let mut rest: &mut [u32] = &mut centres;
-        let mut planes: Vec<&mut [u32]> = Vec::with_capacity(nz);
+        let mut rest: &mut [(u32, f32)] = &mut centres;
+        let mut planes: Vec<&mut [(u32, f32)]> = Vec::with_capacity(nz);
         for z in 0..nz {
             let (a, b) = rest.split_at_mut(start[z + 1] - start[z]);
             planes.push(a);
             rest = b;
         }
-        planes.into_par_iter().for_each(|p| p.sort_by(|&a, &b| rv[b as usize].partial_cmp(&rv[a as usize]).unwrap().then(a.cmp(&b))));
+        planes.into_par_iter().for_each(|p| p.sort_by(|a, b| b.1.partial_cmp(&a.1).unwrap().then(a.0.cmp(&b.0))));
     }
     // Integer radii give integer ry = r² − dz² − dy²: the half-width max{m : m² < ry} from a table.
-    let integer = centres.iter().all(|&c| rv[c as usize].fract() == 0.0);
+    let integer = centres.iter().all(|c| c.1.fract() == 0.0);
     let rmax2 = (rmax * rmax) as usize;
     let half: Vec<isize> = if integer {
         let mut h = vec![0isize; rmax2 + 1];
@@ -132,15 +134,15 @@ pub fn stamp_balls(pore: ArrayView3<bool>, r: &Array3<f32>, periodic: [bool; 3])
     } else {
         Vec::new()
     };
-    let mut vals = vec![0.0f32; rv.len()];
-    vals.par_chunks_mut(nx * ny).enumerate().for_each(|(z, slice)| {
+    // The output starts as the radii themselves (every centre covers itself), so the centres
+    // carry their radii and the stamping reads nothing but its own slice.
+    vals.par_chunks_mut((nx * ny).max(1)).enumerate().for_each(|(z, slice)| {
         let z = z as isize;
         for cz in (z - rmax)..=(z + rmax) {
             let Some(czw) = wrap(cz, nz, periodic[2]) else { continue };
             let dz = z - cz;
-            for &c in &centres[start[czw]..start[czw + 1]] {
+            for &(c, rc) in &centres[start[czw]..start[czw + 1]] {
                 let c = c as usize;
-                let rc = rv[c];
                 let rz = rc * rc - (dz * dz) as f32;
                 if rz <= 0.0 {
                     break; // the rest of this plane's balls are no larger
@@ -183,9 +185,11 @@ pub fn stamp_balls(pore: ArrayView3<bool>, r: &Array3<f32>, periodic: [bool; 3])
             }
         }
     });
-    // Skipped centres keep at least their own radius; solid stays 0.
-    vals.par_iter_mut().zip(rv.par_iter()).zip(pv.par_iter()).for_each(|((v, &r), &p)| {
-        *v = if p { v.max(r) } else { 0.0 };
+    // Only pore voxels carry a radius.
+    vals.par_iter_mut().zip(pv.par_iter()).for_each(|(v, &p)| {
+        if !p {
+            *v = 0.0;
+        }
     });
     Array3::from_shape_vec((nz, ny, nx), vals).unwrap()
 }
@@ -215,5 +219,5 @@ fn wrap(i: isize, n: usize, periodic: bool) -> Option<usize> {
 /// ```
 pub fn local_thickness(pore: ArrayView3<bool>, dist2: &Array3<f32>, radii: Radii, periodic: [bool; 3]) -> Array3<f32> {
     let r = centre_radii(pore, dist2, radii);
-    stamp_balls(pore, &r, periodic)
+    stamp_balls(pore, r, periodic)
 }
