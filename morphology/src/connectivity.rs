@@ -363,6 +363,24 @@ pub fn percolating_mask(mask: ArrayView3<bool>, axis: usize, conn: Connectivity,
     c.labels.mapv(|l| table[l as usize])
 }
 
+/// The mask of voxels in components that touch any face of the volume: applied to the pore space
+/// it fills closed pores; applied to the solid it removes floating grains.
+///
+/// ```
+/// use ndarray::Array3;
+/// use rockvox_morphology::connectivity::{face_connected_mask, Connectivity};
+/// let mut pore = Array3::from_elem((5, 5, 5), false);
+/// pore[[2, 2, 2]] = true; // a closed pore
+/// pore[[0, 1, 1]] = true; // open to the z = 0 face
+/// let open = face_connected_mask(pore.view(), Connectivity::Six);
+/// assert!(!open[[2, 2, 2]] && open[[0, 1, 1]]);
+/// ```
+pub fn face_connected_mask(mask: ArrayView3<bool>, conn: Connectivity) -> Array3<bool> {
+    let c = label(mask, conn, [false; 3]);
+    let t = face_touching(&c);
+    c.labels.mapv(|l| t[l as usize])
+}
+
 /// Does the `true` phase connect the two faces normal to `axis`?
 pub fn percolates(mask: ArrayView3<bool>, axis: usize, conn: Connectivity) -> bool {
     let c = label(mask, conn, [false; 3]);

@@ -357,10 +357,9 @@ pub fn segment(gray: &Volume, p: &SegmentParams) -> Result<(Volume, SegmentRepor
     if p.remove_floating_solid {
         // The sleeve outside a masked core anchors the grains that touch it.
         let solid = labels.mapv(|l| l == 1 || l == OUTSIDE_CORE);
-        let c = label(solid.view(), p.connectivity, [false; 3]);
-        let t = rockvox_morphology::connectivity::face_touching(&c);
-        ndarray::Zip::from(&mut labels).and(&c.labels).for_each(|l, &cl| {
-            if *l == 1 && cl > 0 && !t[cl as usize] {
+        let anchored = rockvox_morphology::connectivity::face_connected_mask(solid.view(), p.connectivity);
+        ndarray::Zip::from(&mut labels).and(&anchored).for_each(|l, &a| {
+            if *l == 1 && !a {
                 *l = 0;
                 removed_float += 1;
             }
