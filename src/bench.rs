@@ -35,9 +35,17 @@ pub fn bytes_per_update(real_bytes: usize) -> f64 {
     (pops + pops + 18.0 * 4.0) / 2.0
 }
 
+/// Bytes per fluid-node update of the dense layout: populations read and written each step, the
+/// 4-byte wall mask read at the odd step (an empty box: every voxel is a fluid node).
+pub fn dense_bytes_per_update(real_bytes: usize) -> f64 {
+    (2.0 * 19.0 * real_bytes as f64 * 2.0 + 4.0) / 2.0
+}
+
 #[derive(Debug, Clone, serde::Serialize)]
 pub struct LbmTiming {
     pub case: String,
+    /// "sparse" (node list and neighbour table) or "dense" (index-free box).
+    pub layout: &'static str,
     pub fluid_nodes: usize,
     pub precision: &'static str,
     pub steps: u64,
@@ -69,6 +77,7 @@ pub fn lbm_mlups<T: Real>(case: &str, fluid: &Array3<bool>, steps: u64) -> LbmTi
     let bpu = bytes_per_update(std::mem::size_of::<T>());
     LbmTiming {
         case: case.into(),
+        layout: "sparse",
         fluid_nodes: n,
         precision: if std::mem::size_of::<T>() == 4 { "f32" } else { "f64" },
         steps: steps / 2 * 2,
@@ -113,4 +122,37 @@ pub fn time_op<T>(op: &str, reps: usize, mut f: impl FnMut() -> T) -> (OpTiming,
         best = best.min(t.elapsed().as_secs_f64());
     }
     (OpTiming { op: op.into(), seconds: best, peak_rss_mib: peak }, out)
+}
+
+/// As [`lbm_mlups`], on the dense index-free layout. MLUPS count fluid nodes only, so the two
+/// layouts compare on the same work.
+pub fn lbm_mlups_dense<T: Real>(case: &str, fluid: &Array3<bool>, steps: u64) -> LbmTiming {
+    use crate::lbm::dense_solver::DenseSolver;
+    let t = Instant::now();
+    let mut s = DenseSolver::<T>::new(fluid.view(), [true; 3]).expect("dense lattice");
+    let build = t.elapsed().as_secs_f64();
+    let n = s.nodes.len();
+    let op = Trt::<T>::new(1.5, 3.0 / 16.0);
+    let f = [T::c(1e-6), T::zero(), T::zero()];
+    s.step_pair(&op, f, false);
+    let t = Instant::now();
+    for _ in 0..steps / 2 {
+        s.step_pair(&op, f, false);
+    }
+    let secs = t.elapsed().as_secs_f64();
+    let mlups = n as f64 * (steps / 2 * 2) as f64 / secs / 1e6;
+    // Per fluid node: the box's bytes spread over its fluid nodes.
+    let bpu = dense_bytes_per_update(std::mem::size_of::<T>()) * s.voxels() as f64 / n as f64;
+    LbmTiming {
+        case: case.into(),
+        layout: "dense",
+        fluid_nodes: n,
+        precision: if std::mem::size_of::<T>() == 4 { "f32" } else { "f64" },
+        steps: steps / 2 * 2,
+        seconds: secs,
+        mlups,
+        build_seconds: build,
+        bytes_per_update: bpu,
+        bandwidth_gbs: mlups * 1e6 * bpu / 1e9,
+    }
 }

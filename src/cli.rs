@@ -1054,14 +1054,16 @@ fn sim_perm_into(
 }
 
 fn bench_lbm(box_size: usize, steps: u64, rock: Option<PathBuf>, rock_labels: &str, converge: bool, json: bool) -> Result<()> {
-    use rockvox::bench::{lbm_mlups, stream_triad};
+    use rockvox::bench::{lbm_mlups, lbm_mlups_dense, stream_triad};
     let threads = rayon::current_num_threads();
     let bw = stream_triad(1 << 26, 5);
     eprintln!("STREAM-like triad: {bw:.1} GB/s ({threads} threads)");
     let mut rows = Vec::new();
     let boxm = ndarray::Array3::from_elem((box_size, box_size, box_size), true);
     rows.push(lbm_mlups::<f32>(&format!("empty box {box_size}³"), &boxm, steps));
+    rows.push(lbm_mlups_dense::<f32>(&format!("empty box {box_size}³"), &boxm, steps));
     rows.push(lbm_mlups::<f64>(&format!("empty box {box_size}³"), &boxm, steps));
+    rows.push(lbm_mlups_dense::<f64>(&format!("empty box {box_size}³"), &boxm, steps));
     drop(boxm);
     let (name, mask) = match &rock {
         Some(p) => {
@@ -1078,6 +1080,7 @@ fn bench_lbm(box_size: usize, steps: u64, rock: Option<PathBuf>, rock_labels: &s
     // Time only the percolating pore space, as a permeability run stores it.
     let fluid = rockvox::morphology::percolating_mask(mask.view(), 0, rockvox::morphology::Connectivity::Eighteen, [true; 3]);
     rows.push(lbm_mlups::<f32>(&name, &fluid, steps));
+    rows.push(lbm_mlups_dense::<f32>(&name, &fluid, steps));
     rows.push(lbm_mlups::<f64>(&name, &fluid, steps));
     let mut conv = None;
     if converge {
@@ -1092,11 +1095,11 @@ fn bench_lbm(box_size: usize, steps: u64, rock: Option<PathBuf>, rock_labels: &s
         return Ok(());
     }
     println!("threads {threads}, kernel ISA {isa}, triad bandwidth {bw:.1} GB/s");
-    println!("| case | precision | fluid nodes | MLUPS | B/update | GB/s | roofline MLUPS | fraction of roofline |");
-    println!("|---|---|---|---|---|---|---|---|");
+    println!("| case | layout | precision | fluid nodes | MLUPS | B/update | GB/s | roofline MLUPS | fraction of roofline |");
+    println!("|---|---|---|---|---|---|---|---|---|");
     for r in &rows {
         let roof = bw * 1e9 / r.bytes_per_update / 1e6;
-        println!("| {} | {} | {} | {:.1} | {:.0} | {:.1} | {:.0} | {:.0} % |", r.case, r.precision, r.fluid_nodes, r.mlups, r.bytes_per_update, r.bandwidth_gbs, roof, 100.0 * r.mlups / roof);
+        println!("| {} | {} | {} | {} | {:.1} | {:.0} | {:.1} | {:.0} | {:.0} % |", r.case, r.layout, r.precision, r.fluid_nodes, r.mlups, r.bytes_per_update, r.bandwidth_gbs, roof, 100.0 * r.mlups / roof);
     }
     if let Some(c) = conv {
         println!("converged permeability of {}: {:.1} s total, {} steps, {:.1} MLUPS", c["case"], c["seconds_total"].as_f64().unwrap_or(0.0), c["run"]["steps"], c["run"]["mlups"].as_f64().unwrap_or(0.0));

@@ -35,7 +35,7 @@ unsafe impl<T> Sync for SharedMut<T> {}
 
 pub struct AaSolver<T: Real> {
     pub lattice: SparseLattice,
-    /// Zero-centred populations g = f − w, `f[i·N + n]`.
+    /// Zero-centred populations g = f − w, `f[i·S + n]` (S = `lattice.stride`).
     pub f: Vec<T>,
     /// Steps done (always even between calls).
     pub step: u64,
@@ -44,13 +44,14 @@ pub struct AaSolver<T: Real> {
 impl<T: Real> AaSolver<T> {
     /// A solver at rest (ρ = 1, u = 0).
     pub fn new(lattice: SparseLattice) -> Self {
-        let n = lattice.len();
-        AaSolver { lattice, f: vec![T::zero(); Q * n], step: 0 }
+        let f = first_touch_zeros(Q * lattice.stride);
+        AaSolver { lattice, f, step: 0 }
     }
 
     /// Advance two steps (one even, one odd); measure during the odd one when asked.
     pub fn step_pair<C: Collide<T>>(&mut self, op: &C, force: [T; 3], measure: bool) -> Option<StepSums> {
         let n = self.lattice.len();
+        let stride = self.lattice.stride;
         let p = SharedMut(self.f.as_mut_ptr());
         let nchunks = n.div_ceil(CHUNK);
         let isa = Isa::detect();
@@ -59,7 +60,7 @@ impl<T: Real> AaSolver<T> {
             let p = p;
             let (lo, hi) = (c * CHUNK, ((c + 1) * CHUNK).min(n));
             // SAFETY: chunks are disjoint and node k touches only slots (i, k).
-            unsafe { isa.even(p.0, n, lo, hi, op, &force) }
+            unsafe { isa.even(p.0, stride, lo, hi, op, &force) }
         });
         // Odd step: through the table.
         let table = &self.lattice.table;
@@ -94,6 +95,7 @@ impl<T: Real> AaSolver<T> {
     /// Density and velocity (half-force) per node, from the natural layout after an odd step.
     pub fn fields(&self, force: [f64; 3]) -> (Vec<f32>, Vec<[f32; 3]>) {
         let n = self.lattice.len();
+        let st = self.lattice.stride;
         let f = &self.f;
         (0..n)
             .into_par_iter()
@@ -101,7 +103,7 @@ impl<T: Real> AaSolver<T> {
                 let mut rho = 1.0f64;
                 let mut j = [0.5 * force[0], 0.5 * force[1], 0.5 * force[2]];
                 for i in 0..Q {
-                    let v = f[i * n + k].f64();
+                    let v = f[i * st + k].f64();
                     rho += v;
                     for a in 0..3 {
                         j[a] += v * E[i][a] as f64;
@@ -116,6 +118,17 @@ impl<T: Real> AaSolver<T> {
     pub fn mass(&self) -> f64 {
         self.lattice.len() as f64 + self.f.par_iter().map(|v| v.f64()).sum::<f64>()
     }
+}
+
+/// Zeros written in parallel: the first touch of each page is a write, so the kernel maps a
+/// fresh page once instead of the shared zero page on the first read and a copy (with a TLB
+/// flush on every core) on the first write.
+pub fn first_touch_zeros<T: Real>(n: usize) -> Vec<T> {
+    let mut v: Vec<T> = Vec::with_capacity(n);
+    // SAFETY: every element is written below before the vector is read.
+    unsafe { v.set_len(n) };
+    v.par_chunks_mut(1 << 16).for_each(|c| c.fill(T::zero()));
+    v
 }
 
 #[inline(always)]
@@ -134,7 +147,8 @@ fn accumulate<T: Real>(s: &mut StepSums, rho: T, ju: [T; 3]) {
     }
 }
 
-/// Even step over nodes `lo..hi`: batches of LANES nodes with contiguous loads and stores.
+/// Even step over nodes `lo..hi`: batches of LANES nodes with contiguous loads and stores
+/// (`n` here is the population stride).
 #[inline(always)]
 unsafe fn even_chunk<T: Real, C: Collide<T>>(p: *mut T, n: usize, lo: usize, hi: usize, op: &C, force: &[T; 3]) {
     let mut g: Batch<T> = [[T::zero(); LANES]; Q];

@@ -1,11 +1,12 @@
 //! The sparse lattice: only fluid nodes are stored, in raster order, with a neighbour table built
 //! for in-place AA streaming in which solid neighbours encode halfway bounce-back.
 //!
-//! **Table.** Populations live in one flat array `f[j·N + n]` (structure of arrays, N nodes). For
-//! each moving direction j and node n, `table[(j−1)·N + n]` is the flat slot that the odd AA step
-//! both reads f_{opp(j)} from and writes f*_j to:
-//! - `j·N + m` when the neighbour m = n + e_j is fluid (streaming), or
-//! - `opp(j)·N + n` when it is solid or outside a non-periodic face (bounce-back: the population
+//! **Table.** Populations live in one flat array `f[j·S + n]` (structure of arrays, N nodes, each
+//! direction's array S ≥ N long: see [`padded_stride`]). For each moving direction j and node n,
+//! `table[(j−1)·N + n]` is the flat slot that the odd AA step both reads f_{opp(j)} from and
+//! writes f*_j to:
+//! - `j·S + m` when the neighbour m = n + e_j is fluid (streaming), or
+//! - `opp(j)·S + n` when it is solid or outside a non-periodic face (bounce-back: the population
 //!   leaving towards the wall comes back reversed to the same node one step later).
 //!
 //! So one u32 per direction and node: 72 B per node, plus 19 populations (76 B in f32, 152 B in
@@ -14,6 +15,14 @@
 use super::d3q19::{E, OPP, Q};
 use ndarray::{Array3, ArrayView3};
 use rayon::prelude::*;
+
+/// The length of each direction's population array for `n` nodes: rounded up to 64 values and
+/// offset by 80 more, so that the 19 arrays never start a multiple of 4 KiB apart. Equal
+/// offsets (a 256³ box has N = 2²⁴) put all 19 streams of a node in the same cache sets and
+/// halved the speed.
+pub fn padded_stride(n: usize) -> usize {
+    n.div_ceil(64) * 64 + 80
+}
 
 pub struct SparseLattice {
     /// `(nz, ny, nx)` of the voxel grid.
@@ -24,6 +33,8 @@ pub struct SparseLattice {
     pub nodes: Vec<u32>,
     /// `(Q − 1) × N` flat slots, see the module docs.
     pub table: Vec<u32>,
+    /// S: the length of each direction's population array.
+    pub stride: usize,
 }
 
 impl SparseLattice {
@@ -41,8 +52,9 @@ impl SparseLattice {
         if n == 0 {
             return Err("no fluid nodes".into());
         }
-        if (n as u64) * (Q as u64) >= u32::MAX as u64 {
-            return Err(format!("{n} fluid nodes exceed the 32-bit slot index (at most {})", u32::MAX as usize / Q));
+        let stride = padded_stride(n);
+        if (stride as u64) * (Q as u64) >= u32::MAX as u64 {
+            return Err(format!("{n} fluid nodes exceed the 32-bit slot index (at most {})", u32::MAX as usize / Q - 144));
         }
         // Voxel index -> node index, only where needed: a dense u32 map (4 B per voxel) while
         // building, dropped afterwards.
@@ -71,10 +83,10 @@ impl SparseLattice {
                     }
                 }
                 let nb = if inside { node_of[(c[2] as usize * ny + c[1] as usize) * nx + c[0] as usize] } else { u32::MAX };
-                *slot = if nb != u32::MAX { (j * n) as u32 + nb } else { (OPP[j] * n + k) as u32 };
+                *slot = if nb != u32::MAX { (j * stride) as u32 + nb } else { (OPP[j] * stride + k) as u32 };
             }
         });
-        Ok(SparseLattice { shape: [nz, ny, nx], periodic, nodes, table })
+        Ok(SparseLattice { shape: [nz, ny, nx], periodic, nodes, table, stride })
     }
 
     pub fn len(&self) -> usize {
@@ -100,7 +112,8 @@ impl SparseLattice {
     /// Fluid–solid link count per axis: how many lattice links cross a wall (diagnostics).
     pub fn wall_links(&self) -> usize {
         let n = self.len();
-        (1..Q).map(|j| self.table[(j - 1) * n..j * n].iter().enumerate().filter(|(k, &s)| s as usize == OPP[j] * n + k).count()).sum()
+        let st = self.stride;
+        (1..Q).map(|j| self.table[(j - 1) * n..j * n].iter().enumerate().filter(|(k, &s)| s as usize == OPP[j] * st + k).count()).sum()
     }
 }
 
@@ -115,10 +128,11 @@ mod tests {
         assert_eq!(n, 60);
         // +x from (x=4,y=0,z=0) wraps to x=0.
         let k = 4;
-        assert_eq!(l.table[0 * n + k] as usize, 1 * n + 0);
+        let st = l.stride;
+        assert_eq!(l.table[0 * n + k] as usize, 1 * st + 0);
         // +z from the top layer bounces (z is walled).
         let top = 2 * 20;
-        assert_eq!(l.table[(5 - 1) * n + top] as usize, 6 * n + top);
+        assert_eq!(l.table[(5 - 1) * n + top] as usize, 6 * st + top);
         assert_eq!(l.wall_links(), 2 * 20 * 5);
     }
 }

@@ -1,0 +1,406 @@
+//! The index-free dense layout: every voxel of the box holds 19 populations, neighbours are
+//! found by address arithmetic, and a 4-byte mask per voxel marks the directions whose neighbour
+//! is solid (or outside a non-periodic face). For high-porosity scenes this moves 156 B per
+//! update in f32 (populations read and written, the mask read) instead of the sparse lattice's
+//! 224 B, and a batch of 16 nodes along x whose neighbourhood is all fluid and away from the x
+//! faces streams with contiguous (vectorized) loads and stores.
+//!
+//! The streaming is the same AA pattern as [`super::aa_solver`] (see there), with the slot of
+//! node n and direction j computed instead of looked up:
+//! - read for direction i at the odd step: `opp(i)·N + (n − e_i)` when that neighbour is fluid,
+//!   else `i·N + n` (halfway bounce-back);
+//! - write f*_i: `i·N + (n + e_i)` when fluid, else `opp(i)·N + n`.
+//!
+//! Solid voxels keep populations that are never read. Memory: 80 B per voxel in f32, so the
+//! dense layout is also the smaller one above a porosity of about 0.53.
+
+use super::aa_solver::{first_touch_zeros, Isa, StepSums};
+use super::sparse_lattice::padded_stride;
+use super::collision::{Batch, Collide, Real, LANES};
+use super::d3q19::{E, OPP, Q};
+use ndarray::ArrayView3;
+use rayon::prelude::*;
+
+#[derive(Clone, Copy)]
+struct SharedMut<T>(*mut T);
+unsafe impl<T> Send for SharedMut<T> {}
+unsafe impl<T> Sync for SharedMut<T> {}
+
+/// Bit j of `wall[n]` (j = 1..18): the neighbour n + e_j is solid or outside. Bit 0: n is solid.
+const SOLID: u32 = 1;
+
+pub struct DenseSolver<T: Real> {
+    /// `(nz, ny, nx)`.
+    pub shape: [usize; 3],
+    pub periodic: [bool; 3],
+    pub wall: Vec<u32>,
+    /// Linear voxel index of each fluid node, increasing (for fields and sums).
+    pub nodes: Vec<u32>,
+    /// Zero-centred populations `f[i·S + v]` over all N voxels (S: `padded_stride(N)`).
+    pub f: Vec<T>,
+    pub step: u64,
+}
+
+impl<T: Real> DenseSolver<T> {
+    pub fn new(fluid: ArrayView3<bool>, periodic: [bool; 3]) -> Result<Self, String> {
+        let (nz, ny, nx) = fluid.dim();
+        let total = nz.checked_mul(ny).and_then(|v| v.checked_mul(nx)).ok_or("domain too large")?;
+        if total >= u32::MAX as usize {
+            return Err(format!("domain of {total} voxels is too large for 32-bit voxel indices"));
+        }
+        let fluid = fluid.as_standard_layout();
+        let m = fluid.as_slice().unwrap();
+        let nodes: Vec<u32> = (0..total).filter(|&i| m[i]).map(|i| i as u32).collect();
+        if nodes.is_empty() {
+            return Err("no fluid nodes".into());
+        }
+        let dims = [nx, ny, nz];
+        let wall: Vec<u32> = (0..total)
+            .into_par_iter()
+            .map(|v| {
+                if !m[v] {
+                    return SOLID;
+                }
+                let (x, y, z) = (v % nx, (v / nx) % ny, v / (nx * ny));
+                let mut w = 0u32;
+                for j in 1..Q {
+                    let mut c = [x as isize + E[j][0] as isize, y as isize + E[j][1] as isize, z as isize + E[j][2] as isize];
+                    let mut inside = true;
+                    for a in 0..3 {
+                        let d = dims[a] as isize;
+                        if c[a] < 0 || c[a] >= d {
+                            if periodic[a] {
+                                c[a] = c[a].rem_euclid(d);
+                            } else {
+                                inside = false;
+                            }
+                        }
+                    }
+                    if !inside || !m[(c[2] as usize * ny + c[1] as usize) * nx + c[0] as usize] {
+                        w |= 1 << j;
+                    }
+                }
+                w
+            })
+            .collect();
+        Ok(DenseSolver { shape: [nz, ny, nx], periodic, wall, nodes, f: first_touch_zeros(Q * padded_stride(total)), step: 0 })
+    }
+
+    pub fn voxels(&self) -> usize {
+        self.wall.len()
+    }
+
+    /// Bytes per voxel for populations of `real_bytes` each, the mask included.
+    pub fn bytes_per_voxel(real_bytes: usize) -> usize {
+        Q * real_bytes + 4
+    }
+
+    /// Advance two steps (one even, one odd); measure during the odd one when asked.
+    pub fn step_pair<C: Collide<T>>(&mut self, op: &C, force: [T; 3], measure: bool) -> Option<StepSums> {
+        let [nz, ny, nx] = self.shape;
+        let n = padded_stride(self.voxels()); // the population stride
+        let p = SharedMut(self.f.as_mut_ptr());
+        let wall = &self.wall;
+        let shape = self.shape;
+        let isa = Isa::detect();
+        // Even step: local, row by row.
+        (0..nz * ny).into_par_iter().for_each(|r| {
+            let p = p;
+            // SAFETY: rows are disjoint and node v touches only slots (i, v).
+            unsafe { isa.dense_even(p.0, n, r * nx, nx, wall, op, &force) }
+        });
+        let run_row = |r: usize| -> StepSums {
+            let p = p;
+            // SAFETY: in the odd step every slot is read and written by one node only.
+            unsafe { isa.dense_odd(p.0, wall, shape, r, op, &force, measure) }
+        };
+        let out = if measure {
+            // Per z-plane partial sums, added in order: the same numbers on every run.
+            let parts: Vec<StepSums> = (0..nz)
+                .into_par_iter()
+                .map(|z| {
+                    let mut t = StepSums { finite: true, ..Default::default() };
+                    for y in 0..ny {
+                        add(&mut t, &run_row(z * ny + y));
+                    }
+                    t
+                })
+                .collect();
+            let mut t = StepSums { finite: true, ..Default::default() };
+            for s in &parts {
+                add(&mut t, s);
+            }
+            Some(t)
+        } else {
+            (0..nz * ny).into_par_iter().for_each(|r| {
+                run_row(r);
+            });
+            None
+        };
+        self.step += 2;
+        out
+    }
+
+    /// Density and velocity (half-force) per fluid node (in `nodes` order), natural layout.
+    pub fn fields(&self, force: [f64; 3]) -> (Vec<f32>, Vec<[f32; 3]>) {
+        let n = padded_stride(self.voxels()); // the population stride
+        let f = &self.f;
+        self.nodes
+            .par_iter()
+            .map(|&v| {
+                let v = v as usize;
+                let mut rho = 1.0f64;
+                let mut j = [0.5 * force[0], 0.5 * force[1], 0.5 * force[2]];
+                for i in 0..Q {
+                    let g = f[i * n + v].f64();
+                    rho += g;
+                    for a in 0..3 {
+                        j[a] += g * E[i][a] as f64;
+                    }
+                }
+                (rho as f32, [(j[0] / rho) as f32, (j[1] / rho) as f32, (j[2] / rho) as f32])
+            })
+            .unzip()
+    }
+
+    /// Total mass Σρ over the fluid nodes.
+    pub fn mass(&self) -> f64 {
+        let n = padded_stride(self.voxels()); // the population stride
+        self.nodes.len() as f64 + self.nodes.par_iter().map(|&v| (0..Q).map(|i| self.f[i * n + v as usize].f64()).sum::<f64>()).sum::<f64>()
+    }
+}
+
+fn add(t: &mut StepSums, s: &StepSums) {
+    t.mass += s.mass;
+    for a in 0..3 {
+        t.momentum[a] += s.momentum[a];
+    }
+    t.max_u2 = t.max_u2.max(s.max_u2);
+    t.finite &= s.finite;
+}
+
+#[inline(always)]
+fn accumulate<T: Real>(s: &mut StepSums, rho: T, ju: [T; 3]) {
+    let r = rho.f64();
+    let j = [ju[0].f64(), ju[1].f64(), ju[2].f64()];
+    s.mass += r;
+    for a in 0..3 {
+        s.momentum[a] += j[a];
+    }
+    let u2 = (j[0] * j[0] + j[1] * j[1] + j[2] * j[2]) / (r * r);
+    if !u2.is_finite() || !r.is_finite() {
+        s.finite = false;
+    } else if u2 > s.max_u2 {
+        s.max_u2 = u2;
+    }
+}
+
+/// The odd step on row `r`: clean batches (16 fluid nodes, all neighbours fluid, no wrap)
+/// stream contiguously; the rest node by node through the mask.
+#[inline(always)]
+unsafe fn odd_row<T: Real, C: Collide<T>>(p: *mut T, wall: &[u32], shape: [usize; 3], r: usize, op: &C, force: &[T; 3], measure: bool) -> StepSums {
+    let [nz, ny, nx] = shape;
+    let n = padded_stride(wall.len()); // the population stride
+    let (y, z) = (r % ny, r / ny);
+    let interior = y > 0 && y + 1 < ny && z > 0 && z + 1 < nz;
+    let row0 = r * nx;
+    let mut s = StepSums { finite: true, ..Default::default() };
+    let lin: [isize; Q] = std::array::from_fn(|i| (E[i][2] as isize * ny as isize + E[i][1] as isize) * nx as isize + E[i][0] as isize);
+    // For the node-by-node path: the start of the row holding each neighbour (y and z wrapped
+    // once per row), and x wrapped by comparison.
+    let wrap = |c: usize, d: i32, n: usize| -> usize {
+        let c = c as isize + d as isize;
+        (if c < 0 { c + n as isize } else if c >= n as isize { c - n as isize } else { c }) as usize
+    };
+    let nb_row: [usize; Q] = std::array::from_fn(|j| (wrap(z, E[j][2], nz) * ny + wrap(y, E[j][1], ny)) * nx);
+    let neighbour = |x: usize, j: usize| nb_row[j] + wrap(x, E[j][0], nx);
+    let mut g: Batch<T> = [[T::zero(); LANES]; Q];
+    let mut rho = [T::zero(); LANES];
+    let mut ju = [[T::zero(); LANES]; 3];
+    let mut x = 0;
+    while x < nx {
+        let v0 = row0 + x;
+        let clean = interior && x >= 1 && x + LANES < nx && wall[v0..v0 + LANES].iter().all(|&w| w == 0);
+        if clean {
+            for l in 0..LANES {
+                g[0][l] = *p.add(v0 + l);
+            }
+            for i in 1..Q {
+                let src = p.add(OPP[i] * n).offset(v0 as isize - lin[i]);
+                for l in 0..LANES {
+                    g[i][l] = *src.add(l);
+                }
+            }
+            op.collide_batch(&mut g, force, &mut rho, &mut ju);
+            for l in 0..LANES {
+                *p.add(v0 + l) = g[0][l];
+            }
+            for i in 1..Q {
+                let dst = p.add(i * n).offset(v0 as isize + lin[i]);
+                for l in 0..LANES {
+                    *dst.add(l) = g[i][l];
+                }
+            }
+            if measure {
+                for l in 0..LANES {
+                    accumulate(&mut s, rho[l], [ju[0][l], ju[1][l], ju[2][l]]);
+                }
+            }
+            x += LANES;
+            continue;
+        }
+        // One node through the mask.
+        let v = v0;
+        let xv = x;
+        let w = wall[v];
+        x += 1;
+        if w & SOLID != 0 {
+            continue;
+        }
+        let mut one = [T::zero(); Q];
+        one[0] = *p.add(v);
+        for i in 1..Q {
+            // The population arriving in direction i comes from v − e_i = v + e_opp(i).
+            one[i] = if w & (1 << OPP[i]) != 0 { *p.add(i * n + v) } else { *p.add(OPP[i] * n + neighbour(xv, OPP[i])) };
+        }
+        let (rr, j) = op.collide(&mut one, force);
+        *p.add(v) = one[0];
+        for i in 1..Q {
+            if w & (1 << i) != 0 {
+                *p.add(OPP[i] * n + v) = one[i];
+            } else {
+                *p.add(i * n + neighbour(xv, i)) = one[i];
+            }
+        }
+        if measure {
+            accumulate(&mut s, rr, j);
+        }
+    }
+    s
+}
+
+macro_rules! isa_variant {
+    ($even:ident, $odd:ident, $feat:literal) => {
+        #[cfg(target_arch = "x86_64")]
+        #[target_feature(enable = $feat)]
+        unsafe fn $even<T: Real, C: Collide<T>>(p: *mut T, n: usize, v0: usize, nx: usize, wall: &[u32], op: &C, force: &[T; 3]) {
+            even_row(p, n, v0, nx, wall, op, force)
+        }
+        #[cfg(target_arch = "x86_64")]
+        #[target_feature(enable = $feat)]
+        unsafe fn $odd<T: Real, C: Collide<T>>(p: *mut T, wall: &[u32], shape: [usize; 3], r: usize, op: &C, force: &[T; 3], measure: bool) -> StepSums {
+            odd_row(p, wall, shape, r, op, force, measure)
+        }
+    };
+}
+isa_variant!(even_avx2, odd_avx2, "avx2,fma");
+isa_variant!(even_avx512, odd_avx512, "avx512f,avx2,fma");
+
+impl Isa {
+    #[inline(always)]
+    unsafe fn dense_even<T: Real, C: Collide<T>>(self, p: *mut T, n: usize, v0: usize, nx: usize, wall: &[u32], op: &C, force: &[T; 3]) {
+        match self {
+            Isa::Generic => even_row(p, n, v0, nx, wall, op, force),
+            #[cfg(target_arch = "x86_64")]
+            Isa::Avx2 => even_avx2(p, n, v0, nx, wall, op, force),
+            #[cfg(target_arch = "x86_64")]
+            Isa::Avx512 => even_avx512(p, n, v0, nx, wall, op, force),
+        }
+    }
+    #[inline(always)]
+    #[allow(clippy::too_many_arguments)]
+    unsafe fn dense_odd<T: Real, C: Collide<T>>(self, p: *mut T, wall: &[u32], shape: [usize; 3], r: usize, op: &C, force: &[T; 3], measure: bool) -> StepSums {
+        match self {
+            Isa::Generic => odd_row(p, wall, shape, r, op, force, measure),
+            #[cfg(target_arch = "x86_64")]
+            Isa::Avx2 => odd_avx2(p, wall, shape, r, op, force, measure),
+            #[cfg(target_arch = "x86_64")]
+            Isa::Avx512 => odd_avx512(p, wall, shape, r, op, force, measure),
+        }
+    }
+}
+
+/// Even step on one row: batches of fluid nodes collide in place (slot i → slot opp(i)).
+#[inline(always)]
+unsafe fn even_row<T: Real, C: Collide<T>>(p: *mut T, n: usize, v0: usize, nx: usize, wall: &[u32], op: &C, force: &[T; 3]) {
+    let mut g: Batch<T> = [[T::zero(); LANES]; Q];
+    let mut rho = [T::zero(); LANES];
+    let mut ju = [[T::zero(); LANES]; 3];
+    let mut x = 0;
+    while x < nx {
+        let v = v0 + x;
+        if x + LANES <= nx && wall[v..v + LANES].iter().all(|&w| w & SOLID == 0) {
+            for i in 0..Q {
+                for l in 0..LANES {
+                    g[i][l] = *p.add(i * n + v + l);
+                }
+            }
+            op.collide_batch(&mut g, force, &mut rho, &mut ju);
+            for i in 0..Q {
+                for l in 0..LANES {
+                    *p.add(OPP[i] * n + v + l) = g[i][l];
+                }
+            }
+            x += LANES;
+            continue;
+        }
+        x += 1;
+        if wall[v] & SOLID != 0 {
+            continue;
+        }
+        let mut one = [T::zero(); Q];
+        for i in 0..Q {
+            one[i] = *p.add(i * n + v);
+        }
+        op.collide(&mut one, force);
+        for i in 0..Q {
+            *p.add(OPP[i] * n + v) = one[i];
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::lbm::aa_solver::AaSolver;
+    use crate::lbm::collision::Trt;
+    use crate::lbm::sparse_lattice::SparseLattice;
+    use ndarray::Array3;
+
+    /// The dense layout streams exactly as the sparse one: on a random porous box (periodic in x
+    /// and z, walled in y, rows long enough for clean batches) the velocity fields agree to
+    /// round-off after 200 steps (f64; only the grouping of nodes into batches differs).
+    #[test]
+    fn dense_equals_sparse() {
+        let mut s: u64 = 11;
+        let fluid = Array3::from_shape_fn((9, 7, 40), |(z, y, x)| {
+            s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            // Mostly fluid, with solid sprinkled in and one all-fluid band of rows.
+            (2..5).contains(&z) && (2..5).contains(&y) || (s >> 33) % 100 < 80 || x < 2
+        });
+        let per = [true, false, true];
+        let op = Trt::<f64>::new(0.9, 3.0 / 16.0);
+        let f = [1e-5, 2e-6, 0.0];
+        let mut a = AaSolver::<f64>::new(SparseLattice::new(fluid.view(), per).unwrap());
+        let mut d = DenseSolver::<f64>::new(fluid.view(), per).unwrap();
+        let (mut sa, mut sd) = (None, None);
+        for _ in 0..100 {
+            sa = a.step_pair(&op, f, true);
+            sd = d.step_pair(&op, f, true);
+        }
+        let (ra, ua) = a.fields([1e-5, 2e-6, 0.0]);
+        let (rd, ud) = d.fields([1e-5, 2e-6, 0.0]);
+        assert_eq!(a.lattice.nodes, d.nodes);
+        let umax = ua.iter().map(|u| u[0].abs()).fold(0.0f32, f32::max);
+        assert!(umax > 1e-6, "no flow developed");
+        for k in 0..ua.len() {
+            assert!((ra[k] - rd[k]).abs() < 1e-6);
+            for c in 0..3 {
+                assert!((ua[k][c] - ud[k][c]).abs() <= 1e-5 * umax, "node {k}: {:?} vs {:?}", ua[k], ud[k]);
+            }
+        }
+        let (sa, sd) = (sa.unwrap(), sd.unwrap());
+        assert!((sa.momentum[0] - sd.momentum[0]).abs() < 1e-9 * sa.momentum[0].abs());
+        assert!((a.mass() - d.mass()).abs() < 1e-9 * a.mass());
+    }
+}
