@@ -319,6 +319,9 @@ pub struct Mrt<T> {
     s: [T; Q],
     fs: [T; Q],
     w: [T; Q],
+    /// The non-zero entries of each row of M and of M⁻¹ (about half are zero), for the batch path.
+    m_nz: Vec<Vec<(usize, T)>>,
+    minv_nz: Vec<Vec<(usize, T)>>,
 }
 
 impl<T: Real> Mrt<T> {
@@ -349,7 +352,10 @@ impl<T: Real> Mrt<T> {
         let sv = 1.0 / tau;
         let sq = 8.0 * (2.0 - sv) / (8.0 - sv);
         let s = [0.0, 1.19, 1.4, 0.0, sq, 0.0, sq, 0.0, sq, sv, 1.4, sv, 1.4, sv, sv, sv, 1.98, 1.98, 1.98];
+        let nz = |a: &[[f64; Q]; Q]| -> Vec<Vec<(usize, T)>> { a.iter().map(|r| r.iter().enumerate().filter(|(_, v)| **v != 0.0).map(|(i, &v)| (i, T::c(v))).collect()).collect() };
         Mrt {
+            m_nz: nz(&m),
+            minv_nz: nz(&minv),
             m: m.map(|r| r.map(T::c)),
             minv: minv.map(|r| r.map(T::c)),
             s: s.map(T::c),
@@ -393,11 +399,85 @@ impl<T: Real> Collide<T> for Mrt<T> {
         }
         (rho, ju)
     }
+
+    /// Lane-parallel: the same arithmetic as [`Mrt::collide`] with every step over 16 nodes, and
+    /// the moment transforms over the non-zero entries of M and M⁻¹ only.
+    #[inline(always)]
+    fn collide_batch(&self, g: &mut Batch<T>, force: &[T; 3], rho: &mut [T; LANES], ju: &mut [[T; LANES]; 3]) {
+        let u = batch_moments(g, force, rho, ju);
+        let (c3, c45, c15, c9) = (T::c(3.0), T::c(4.5), T::c(1.5), T::c(9.0));
+        let w = &self.w;
+        let mut d: Batch<T> = [[T::zero(); LANES]; Q];
+        let mut fi: Batch<T> = [[T::zero(); LANES]; Q];
+        for i in 0..Q {
+            let (ex, ey, ez) = (T::c(E[i][0] as f64), T::c(E[i][1] as f64), T::c(E[i][2] as f64));
+            let ef = ex * force[0] + ey * force[1] + ez * force[2];
+            for l in 0..LANES {
+                let (x, y, z) = (u[0][l], u[1][l], u[2][l]);
+                let uu = x * x + y * y + z * z;
+                let uf = x * force[0] + y * force[1] + z * force[2];
+                let eu = ex * x + ey * y + ez * z;
+                d[i][l] = g[i][l] - w[i] * ((rho[l] - T::one()) + rho[l] * (c3 * eu + c45 * eu * eu - c15 * uu));
+                fi[i][l] = w[i] * (c3 * ef + c9 * eu * ef - c3 * uf);
+            }
+        }
+        let mut dm: Batch<T> = [[T::zero(); LANES]; Q];
+        for k in 0..Q {
+            let (mut a, mut b) = ([T::zero(); LANES], [T::zero(); LANES]);
+            for &(i, mk) in &self.m_nz[k] {
+                for l in 0..LANES {
+                    a[l] = a[l] + mk * d[i][l];
+                    b[l] = b[l] + mk * fi[i][l];
+                }
+            }
+            for l in 0..LANES {
+                dm[k][l] = -self.s[k] * a[l] + self.fs[k] * b[l];
+            }
+        }
+        for i in 0..Q {
+            for &(k, mi) in &self.minv_nz[i] {
+                for l in 0..LANES {
+                    g[i][l] = g[i][l] + mi * dm[k][l];
+                }
+            }
+        }
+    }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Every operator's batch path gives what its one-node path gives, lane by lane.
+    #[test]
+    fn batch_equals_single_node() {
+        let f = [1e-4, -2e-4, 3e-5];
+        let ops: Vec<Box<dyn Collide<f64>>> = vec![Box::new(Bgk::new(0.8)), Box::new(Trt::new(1.3, 3.0 / 16.0)), Box::new(Mrt::new(0.7))];
+        for op in ops {
+            let mut g: Batch<f64> = [[0.0; LANES]; Q];
+            for i in 0..Q {
+                for l in 0..LANES {
+                    g[i][l] = 1e-3 * (((i * 7 + l * 3) % 11) as f64 - 5.0) * W[i];
+                }
+            }
+            let mut want = g;
+            let (mut rho, mut ju) = ([0.0; LANES], [[0.0; LANES]; 3]);
+            op.collide_batch(&mut g, &f, &mut rho, &mut ju);
+            for l in 0..LANES {
+                let mut one = [0.0; Q];
+                for i in 0..Q {
+                    one[i] = want[i][l];
+                }
+                let (r, j) = op.collide(&mut one, &f);
+                assert!((r - rho[l]).abs() < 1e-15 && (j[0] - ju[0][l]).abs() < 1e-15);
+                for i in 0..Q {
+                    want[i][l] = one[i];
+                    assert!((g[i][l] - one[i]).abs() < 1e-14, "lane {l} population {i}: {} vs {}", g[i][l], one[i]);
+                }
+            }
+        }
+    }
+
     #[test]
     fn mrt_rows_are_orthogonal() {
         let m = mrt_matrix();
