@@ -148,12 +148,10 @@ fn thresholds_equal_scikit_image() {
     assert!(checked >= 11, "{checked}");
 }
 
-/// A cylindrical core in a square field of view with dark air around it: the core is found and
-/// the crop box lies inside the cylinder, close to the largest inscribed square.
-#[test]
-fn finds_and_crops_a_cylindrical_core() {
-    let (n, r, cx, cy) = (80usize, 30.0f64, 42.0f64, 38.0f64);
-    let t = truth(GeneratorSpec::Blobs { size: [n, n, 16], porosity: 0.3, blobiness: 0.5, periodic: false, seed: 1 });
+/// An 80 × 80 × 16 blobs medium (its labels) and its CT with dark air outside a cylinder of
+/// radius r centred at (cx, cy): a core in a square field of view.
+fn core_scan(r: f64, cx: f64, cy: f64) -> (Volume, Volume) {
+    let t = truth(GeneratorSpec::Blobs { size: [80, 80, 16], porosity: 0.3, blobiness: 0.5, periodic: false, seed: 1 });
     let g0 = ct(&t, 10.0, 3);
     let VoxelData::U16(mut a) = g0.data.clone() else { panic!() };
     for ((_, y, x), v) in a.indexed_iter_mut() {
@@ -161,7 +159,15 @@ fn finds_and_crops_a_cylindrical_core() {
             *v = 3000; // air: darker than pore
         }
     }
-    let g = Volume::new(VoxelData::U16(a), g0.meta.clone());
+    (t, Volume::new(VoxelData::U16(a), g0.meta.clone()))
+}
+
+/// A cylindrical core in a square field of view with dark air around it: the core is found and
+/// the crop box lies inside the cylinder, close to the largest inscribed square.
+#[test]
+fn finds_and_crops_a_cylindrical_core() {
+    let (r, cx, cy) = (30.0f64, 42.0f64, 38.0f64);
+    let (_, g) = core_scan(r, cx, cy);
     let core = rockvox::segment::detect_core(&g).unwrap();
     assert!((core.cx - cx).abs() < 1.0 && (core.cy - cy).abs() < 1.0 && (core.radius - r).abs() < 1.0, "{core:?}");
     let b = rockvox::segment::core_box(&core, g.shape());
@@ -181,16 +187,7 @@ fn finds_and_crops_a_cylindrical_core() {
 /// "floating", so removing floating solid keeps it.
 #[test]
 fn masks_the_outside_of_a_cylindrical_core() {
-    let (n, r, cx, cy) = (80usize, 30.0f64, 40.0f64, 40.0f64);
-    let t = truth(GeneratorSpec::Blobs { size: [n, n, 16], porosity: 0.3, blobiness: 0.5, periodic: false, seed: 1 });
-    let g0 = ct(&t, 10.0, 3);
-    let VoxelData::U16(mut a) = g0.data.clone() else { panic!() };
-    for ((_, y, x), v) in a.indexed_iter_mut() {
-        if (x as f64 + 0.5 - cx).powi(2) + (y as f64 + 0.5 - cy).powi(2) > r * r {
-            *v = 3000;
-        }
-    }
-    let g = Volume::new(VoxelData::U16(a), g0.meta.clone());
+    let (t, g) = core_scan(30.0, 40.0, 40.0);
     let core = rockvox::segment::detect_core(&g).unwrap();
     // Without the mask, the air (a third of the field) is the darkest class and counts as pore.
     let (_, plain) = segment(&g, &SegmentParams::default()).unwrap();

@@ -75,13 +75,8 @@ impl<T: Real> AaSolver<T> {
             // Partial sums in chunk order, added sequentially: the same numbers on every run.
             let parts: Vec<StepSums> = (0..nchunks).into_par_iter().map(run_odd).collect();
             let mut t = StepSums { finite: true, ..Default::default() };
-            for s in parts {
-                t.mass += s.mass;
-                for a in 0..3 {
-                    t.momentum[a] += s.momentum[a];
-                }
-                t.max_u2 = t.max_u2.max(s.max_u2);
-                t.finite &= s.finite;
+            for s in &parts {
+                t.add(s);
             }
             Some(t)
         } else {
@@ -131,8 +126,21 @@ pub fn first_touch_zeros<T: Real>(n: usize) -> Vec<T> {
     v
 }
 
+impl StepSums {
+    /// Add another part's sums (mass and momentum summed, the largest |u|², finite if both are).
+    pub fn add(&mut self, s: &StepSums) {
+        self.mass += s.mass;
+        for a in 0..3 {
+            self.momentum[a] += s.momentum[a];
+        }
+        self.max_u2 = self.max_u2.max(s.max_u2);
+        self.finite &= s.finite;
+    }
+}
+
+/// Add one node's ρ and ρu to the sums.
 #[inline(always)]
-fn accumulate<T: Real>(s: &mut StepSums, rho: T, ju: [T; 3]) {
+pub(crate) fn accumulate<T: Real>(s: &mut StepSums, rho: T, ju: [T; 3]) {
     let r = rho.f64();
     let j = [ju[0].f64(), ju[1].f64(), ju[2].f64()];
     s.mass += r;

@@ -14,8 +14,8 @@
 //! Solid voxels keep populations that are never read. Memory: 80 B per voxel in f32, so the
 //! dense layout is also the smaller one above a porosity of about 0.53.
 
-use super::aa_solver::{first_touch_zeros, Isa, StepSums};
-use super::sparse_lattice::padded_stride;
+use super::aa_solver::{accumulate, first_touch_zeros, Isa, StepSums};
+use super::sparse_lattice::{neighbour_voxel, padded_stride};
 use super::collision::{Batch, Collide, Real, LANES};
 use super::d3q19::{E, OPP, Q};
 use ndarray::ArrayView3;
@@ -61,22 +61,9 @@ impl<T: Real> DenseSolver<T> {
                 if !m[v] {
                     return SOLID;
                 }
-                let (x, y, z) = (v % nx, (v / nx) % ny, v / (nx * ny));
                 let mut w = 0u32;
                 for j in 1..Q {
-                    let mut c = [x as isize + E[j][0] as isize, y as isize + E[j][1] as isize, z as isize + E[j][2] as isize];
-                    let mut inside = true;
-                    for a in 0..3 {
-                        let d = dims[a] as isize;
-                        if c[a] < 0 || c[a] >= d {
-                            if periodic[a] {
-                                c[a] = c[a].rem_euclid(d);
-                            } else {
-                                inside = false;
-                            }
-                        }
-                    }
-                    if !inside || !m[(c[2] as usize * ny + c[1] as usize) * nx + c[0] as usize] {
+                    if !neighbour_voxel(v, j, dims, periodic).is_some_and(|u| m[u]) {
                         w |= 1 << j;
                     }
                 }
@@ -121,14 +108,14 @@ impl<T: Real> DenseSolver<T> {
                 .map(|z| {
                     let mut t = StepSums { finite: true, ..Default::default() };
                     for y in 0..ny {
-                        add(&mut t, &run_row(z * ny + y));
+                        t.add(&run_row(z * ny + y));
                     }
                     t
                 })
                 .collect();
             let mut t = StepSums { finite: true, ..Default::default() };
             for s in &parts {
-                add(&mut t, s);
+                t.add(s);
             }
             Some(t)
         } else {
@@ -167,31 +154,6 @@ impl<T: Real> DenseSolver<T> {
     pub fn mass(&self) -> f64 {
         let n = padded_stride(self.voxels()); // the population stride
         self.nodes.len() as f64 + self.nodes.par_iter().map(|&v| (0..Q).map(|i| self.f[i * n + v as usize].f64()).sum::<f64>()).sum::<f64>()
-    }
-}
-
-fn add(t: &mut StepSums, s: &StepSums) {
-    t.mass += s.mass;
-    for a in 0..3 {
-        t.momentum[a] += s.momentum[a];
-    }
-    t.max_u2 = t.max_u2.max(s.max_u2);
-    t.finite &= s.finite;
-}
-
-#[inline(always)]
-fn accumulate<T: Real>(s: &mut StepSums, rho: T, ju: [T; 3]) {
-    let r = rho.f64();
-    let j = [ju[0].f64(), ju[1].f64(), ju[2].f64()];
-    s.mass += r;
-    for a in 0..3 {
-        s.momentum[a] += j[a];
-    }
-    let u2 = (j[0] * j[0] + j[1] * j[1] + j[2] * j[2]) / (r * r);
-    if !u2.is_finite() || !r.is_finite() {
-        s.finite = false;
-    } else if u2 > s.max_u2 {
-        s.max_u2 = u2;
     }
 }
 

@@ -24,6 +24,27 @@ pub fn padded_stride(n: usize) -> usize {
     n.div_ceil(64) * 64 + 80
 }
 
+/// The voxel index of v + e_j (`dims` = `[nx, ny, nz]`), wrapped on periodic axes; `None` outside
+/// a non-periodic face.
+#[inline]
+pub fn neighbour_voxel(v: usize, j: usize, dims: [usize; 3], periodic: [bool; 3]) -> Option<usize> {
+    let [nx, ny, _] = dims;
+    let p = [v % nx, (v / nx) % ny, v / (nx * ny)];
+    let mut c = [0usize; 3];
+    for a in 0..3 {
+        let d = dims[a] as isize;
+        let q = p[a] as isize + E[j][a] as isize;
+        c[a] = if (0..d).contains(&q) {
+            q as usize
+        } else if periodic[a] {
+            q.rem_euclid(d) as usize
+        } else {
+            return None;
+        };
+    }
+    Some((c[2] * ny + c[1]) * nx + c[0])
+}
+
 pub struct SparseLattice {
     /// `(nz, ny, nx)` of the voxel grid.
     pub shape: [usize; 3],
@@ -66,23 +87,8 @@ impl SparseLattice {
         let mut table = vec![0u32; (Q - 1) * n];
         table.par_chunks_mut(n).enumerate().for_each(|(jm1, col)| {
             let j = jm1 + 1;
-            let e = E[j];
             for (k, slot) in col.iter_mut().enumerate() {
-                let v = nodes[k] as usize;
-                let (x, y, z) = (v % nx, (v / nx) % ny, v / (nx * ny));
-                let mut c = [x as isize + e[0] as isize, y as isize + e[1] as isize, z as isize + e[2] as isize];
-                let mut inside = true;
-                for a in 0..3 {
-                    let d = dims[a] as isize;
-                    if c[a] < 0 || c[a] >= d {
-                        if periodic[a] {
-                            c[a] = c[a].rem_euclid(d);
-                        } else {
-                            inside = false;
-                        }
-                    }
-                }
-                let nb = if inside { node_of[(c[2] as usize * ny + c[1] as usize) * nx + c[0] as usize] } else { u32::MAX };
+                let nb = neighbour_voxel(nodes[k] as usize, j, dims, periodic).map_or(u32::MAX, |u| node_of[u]);
                 *slot = if nb != u32::MAX { (j * stride) as u32 + nb } else { (OPP[j] * stride + k) as u32 };
             }
         });
