@@ -66,18 +66,27 @@ pub fn lbm_mlups<T: Real>(case: &str, fluid: &Array3<bool>, steps: u64) -> LbmTi
     let mut s = AaSolver::<T>::new(lat);
     let op = Trt::<T>::new(1.5, 3.0 / 16.0);
     let f = [T::c(1e-6), T::zero(), T::zero()];
-    // Warm up (first touch of the pages, caches).
-    s.step_pair(&op, f, false);
+    let secs = time_pairs(steps, || {
+        s.step_pair(&op, f, false);
+    });
+    timing::<T>(case, "sparse", n, steps, secs, build, bytes_per_update(std::mem::size_of::<T>()))
+}
+
+/// Seconds for `steps / 2` calls of a step pair, after one untimed pair (first touch, caches).
+fn time_pairs(steps: u64, mut pair: impl FnMut()) -> f64 {
+    pair();
     let t = Instant::now();
     for _ in 0..steps / 2 {
-        s.step_pair(&op, f, false);
+        pair();
     }
-    let secs = t.elapsed().as_secs_f64();
+    t.elapsed().as_secs_f64()
+}
+
+fn timing<T: Real>(case: &str, layout: &'static str, n: usize, steps: u64, secs: f64, build: f64, bpu: f64) -> LbmTiming {
     let mlups = n as f64 * (steps / 2 * 2) as f64 / secs / 1e6;
-    let bpu = bytes_per_update(std::mem::size_of::<T>());
     LbmTiming {
         case: case.into(),
-        layout: "sparse",
+        layout,
         fluid_nodes: n,
         precision: if std::mem::size_of::<T>() == 4 { "f32" } else { "f64" },
         steps: steps / 2 * 2,
@@ -134,25 +143,10 @@ pub fn lbm_mlups_dense<T: Real>(case: &str, fluid: &Array3<bool>, steps: u64) ->
     let n = s.nodes.len();
     let op = Trt::<T>::new(1.5, 3.0 / 16.0);
     let f = [T::c(1e-6), T::zero(), T::zero()];
-    s.step_pair(&op, f, false);
-    let t = Instant::now();
-    for _ in 0..steps / 2 {
-        s.step_pair(&op, f, false);
-    }
-    let secs = t.elapsed().as_secs_f64();
-    let mlups = n as f64 * (steps / 2 * 2) as f64 / secs / 1e6;
     // Per fluid node: the box's bytes spread over its fluid nodes.
     let bpu = dense_bytes_per_update(std::mem::size_of::<T>()) * s.voxels() as f64 / n as f64;
-    LbmTiming {
-        case: case.into(),
-        layout: "dense",
-        fluid_nodes: n,
-        precision: if std::mem::size_of::<T>() == 4 { "f32" } else { "f64" },
-        steps: steps / 2 * 2,
-        seconds: secs,
-        mlups,
-        build_seconds: build,
-        bytes_per_update: bpu,
-        bandwidth_gbs: mlups * 1e6 * bpu / 1e9,
-    }
+    let secs = time_pairs(steps, || {
+        s.step_pair(&op, f, false);
+    });
+    timing::<T>(case, "dense", n, steps, secs, build, bpu)
 }

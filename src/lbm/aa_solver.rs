@@ -91,22 +91,7 @@ impl<T: Real> AaSolver<T> {
     pub fn fields(&self, force: [f64; 3]) -> (Vec<f32>, Vec<[f32; 3]>) {
         let n = self.lattice.len();
         let st = self.lattice.stride;
-        let f = &self.f;
-        (0..n)
-            .into_par_iter()
-            .map(|k| {
-                let mut rho = 1.0f64;
-                let mut j = [0.5 * force[0], 0.5 * force[1], 0.5 * force[2]];
-                for i in 0..Q {
-                    let v = f[i * st + k].f64();
-                    rho += v;
-                    for a in 0..3 {
-                        j[a] += v * E[i][a] as f64;
-                    }
-                }
-                (rho as f32, [(j[0] / rho) as f32, (j[1] / rho) as f32, (j[2] / rho) as f32])
-            })
-            .unzip()
+        (0..n).into_par_iter().map(|k| node_fields(&self.f, st, k, force)).unzip()
     }
 
     /// Total mass Σρ (natural layout, any step: mass per slot is order-free).
@@ -124,6 +109,20 @@ pub fn first_touch_zeros<T: Real>(n: usize) -> Vec<T> {
     unsafe { v.set_len(n) };
     v.par_chunks_mut(1 << 16).for_each(|c| c.fill(T::zero()));
     v
+}
+
+/// ρ and the half-force velocity of the node in slot column `k` (natural layout, stride `st`).
+pub(crate) fn node_fields<T: Real>(f: &[T], st: usize, k: usize, force: [f64; 3]) -> (f32, [f32; 3]) {
+    let mut rho = 1.0f64;
+    let mut j = [0.5 * force[0], 0.5 * force[1], 0.5 * force[2]];
+    for i in 0..Q {
+        let v = f[i * st + k].f64();
+        rho += v;
+        for a in 0..3 {
+            j[a] += v * E[i][a] as f64;
+        }
+    }
+    (rho as f32, [(j[0] / rho) as f32, (j[1] / rho) as f32, (j[2] / rho) as f32])
 }
 
 impl StepSums {

@@ -14,7 +14,7 @@
 //! Solid voxels keep populations that are never read. Memory: 80 B per voxel in f32, so the
 //! dense layout is also the smaller one above a porosity of about 0.53.
 
-use super::aa_solver::{accumulate, first_touch_zeros, Isa, StepSums};
+use super::aa_solver::{accumulate, first_touch_zeros, node_fields, Isa, StepSums};
 use super::sparse_lattice::{neighbour_voxel, padded_stride};
 use super::collision::{Batch, Collide, Real, LANES};
 use super::d3q19::{E, OPP, Q};
@@ -132,22 +132,7 @@ impl<T: Real> DenseSolver<T> {
     pub fn fields(&self, force: [f64; 3]) -> (Vec<f32>, Vec<[f32; 3]>) {
         let n = padded_stride(self.voxels()); // the population stride
         let f = &self.f;
-        self.nodes
-            .par_iter()
-            .map(|&v| {
-                let v = v as usize;
-                let mut rho = 1.0f64;
-                let mut j = [0.5 * force[0], 0.5 * force[1], 0.5 * force[2]];
-                for i in 0..Q {
-                    let g = f[i * n + v].f64();
-                    rho += g;
-                    for a in 0..3 {
-                        j[a] += g * E[i][a] as f64;
-                    }
-                }
-                (rho as f32, [(j[0] / rho) as f32, (j[1] / rho) as f32, (j[2] / rho) as f32])
-            })
-            .unzip()
+        self.nodes.par_iter().map(|&v| node_fields(f, n, v as usize, force)).unzip()
     }
 
     /// Total mass Σρ over the fluid nodes.
