@@ -1205,23 +1205,14 @@ fn bench_segment(size: usize, save_npy: Option<PathBuf>, reps: usize) -> Result<
     Ok(())
 }
 
-/// Voxel spacing `[x, y, z]` in µm, or 1 per voxel where the file has no physical size.
-fn spacing_um(vol: &Volume) -> ([f64; 3], bool) {
-    match vol.meta.voxel_size.in_unit(rockvox::io::LengthUnit::Um) {
-        Some(v) => ([v.x, v.y, v.z], true),
-        None => ([1.0; 3], false),
-    }
-}
-
 fn analyze_skeleton(file: &Path, read: &ReadArgs, out: &Path, json: bool) -> Result<()> {
     let vol = read.read(file)?;
     let pore = rockvox::metrics::pore_mask(&vol).with_context(|| file.display().to_string())?;
     if !pore.iter().any(|&p| p) {
         bail!("{}: no pore voxel, nothing to skeletonize", file.display());
     }
-    let (sp, physical) = spacing_um(&vol);
+    let (sp, unit) = rockvox::analysis::spacing_um(&vol);
     let net = rockvox::progress::step("skeleton and network", || rockvox::analysis::network::network(&pore, sp));
-    let unit = if physical { "µm" } else { "voxels" };
     let files = rockvox::io::atomic::OutputDir::create(out)?;
     let mut sk = Volume::labels(net.skeleton.mapv(|v| if v { 0u8 } else { 1u8 }), rockvox::io::Legend::default(), vol.meta.voxel_size);
     sk.meta.provenance = vol.meta.provenance.clone();
@@ -1233,8 +1224,7 @@ fn analyze_skeleton(file: &Path, read: &ReadArgs, out: &Path, json: bool) -> Res
     let r = &net.report;
     files.write("body_sizes.png", &rockvox::plots::bars_png(&rockvox::plots::centres_of_upper_edges(&r.body_radius_um), &r.body_number_fraction, "Pore-body radius (maximal inscribed sphere)", &format!("radius ({unit})"), "fraction of bodies"))?;
     files.write("throat_sizes.png", &rockvox::plots::bars_png(&rockvox::plots::centres_of_upper_edges(&r.throat_radius_um), &r.throat_number_fraction, "Throat radius (narrowest along the branch)", &format!("radius ({unit})"), "fraction of throats"))?;
-    let zc: Vec<f64> = (0..r.coordination_counts.len()).map(|z| z as f64).collect();
-    let zf: Vec<f64> = r.coordination_counts.iter().map(|&c| c as f64 / r.bodies.max(1) as f64).collect();
+    let (zc, zf) = r.coordination_fractions();
     files.write("coordination.png", &rockvox::plots::bars_png(&zc, &zf, "Coordination number", "throats per body", "fraction of bodies"))?;
     files.write("skeleton_overlay.png", &net.overlay_png(&pore, 3))?;
     files.commit()?;
@@ -1249,11 +1239,13 @@ fn analyze_skeleton(file: &Path, read: &ReadArgs, out: &Path, json: bool) -> Res
 fn analyze_structure(file: &Path, read: &ReadArgs, max_lag: Option<usize>, out: Option<&Path>, json: bool) -> Result<()> {
     let vol = read.read(file)?;
     let pore = rockvox::metrics::pore_mask(&vol).with_context(|| file.display().to_string())?;
-    let (sp, physical) = spacing_um(&vol);
+    if !pore.iter().any(|&p| p) || pore.iter().all(|&p| p) {
+        bail!("{}: the volume is all one phase; structure metrics need both pore and solid", file.display());
+    }
+    let (sp, unit) = rockvox::analysis::spacing_um(&vol);
     let (nz, ny, nx) = pore.dim();
     let lag = max_lag.unwrap_or((nx.min(ny).min(nz) / 4).max(1));
     let st = rockvox::progress::step("structure metrics", || rockvox::analysis::structure::structure(&pore, sp, lag));
-    let unit = if physical { "µm" } else { "voxel" };
     if let Some(o) = out {
         let files = rockvox::io::atomic::OutputDir::create(o)?;
         files.write("structure.json", serde_json::to_string_pretty(&st)?.as_bytes())?;
@@ -1269,10 +1261,8 @@ fn analyze_structure(file: &Path, read: &ReadArgs, max_lag: Option<usize>, out: 
             }
         }
         files.write("profile.csv", csv.as_bytes())?;
-        let s2: Vec<(&str, Vec<(f64, f64)>)> = ["x", "y", "z"].iter().enumerate().map(|(a, n)| (*n, st.two_point_lag_voxels.iter().zip(&st.two_point[a]).filter(|(_, v)| v.is_finite()).map(|(&l, &v)| (l as f64 * sp[a], v)).collect())).collect();
-        files.write("two_point.png", &rockvox::plots::lines_png(&s2, "Two-point correlation of the pore phase", &format!("lag ({unit})"), "S₂"))?;
-        let pr: Vec<(&str, Vec<(f64, f64)>)> = ["x", "y", "z"].iter().enumerate().map(|(a, n)| (*n, st.profile[a].iter().enumerate().map(|(i, &v)| (i as f64 * sp[a], v)).collect())).collect();
-        files.write("profile.png", &rockvox::plots::lines_png(&pr, "Porosity profiles", &format!("position ({unit})"), "slice porosity"))?;
+        files.write("two_point.png", &rockvox::plots::lines_png(&st.two_point_series(), "Two-point correlation of the pore phase", &format!("lag ({unit})"), "S₂"))?;
+        files.write("profile.png", &rockvox::plots::lines_png(&st.profile_series(), "Porosity profiles", &format!("position ({unit})"), "slice porosity"))?;
         files.commit()?;
     }
     if json {
@@ -1286,7 +1276,7 @@ fn analyze_structure(file: &Path, read: &ReadArgs, max_lag: Option<usize>, out: 
 fn analyze_rev(a: &RevArgs, srev_first: bool) -> Result<()> {
     use rockvox::analysis::rev::{rev_study, RevOptions};
     let vol = a.read.read(&a.file)?;
-    let (sp, physical) = spacing_um(&vol);
+    let (sp, unit) = rockvox::analysis::spacing_um(&vol);
     let (field, quantity) = match &a.field {
         None => (rockvox::metrics::pore_mask(&vol).with_context(|| a.file.display().to_string())?.mapv(|p| p as u8 as f32), "porosity".to_string()),
         Some(f) => {
@@ -1309,19 +1299,18 @@ fn analyze_rev(a: &RevArgs, srev_first: bool) -> Result<()> {
         bail!("--diameters: {bad} voxels does not fit in the volume {:?} (z, y, x)", field.dim());
     }
     let o = RevOptions { diameters: a.diameters.clone(), window: if a.cube { rockvox::morphology::rev::Window::Cube } else { rockvox::morphology::rev::Window::Sphere }, per_axis: a.per_axis, threshold: a.threshold };
-    let st = rockvox::progress::step("REV / sREV", || rev_study(&field, &o, sp[0]));
+    let st = rockvox::progress::step("REV / sREV", || rev_study(field.view(), &o, sp[0]));
     if let Some(out) = &a.output {
         let files = rockvox::io::atomic::OutputDir::create(out)?;
         files.write("rev.csv", st.csv().as_bytes())?;
         files.write("rev.json", serde_json::to_string_pretty(&st)?.as_bytes())?;
-        files.write("rev.png", &st.plot(&quantity, physical).0)?;
+        files.write("rev.png", &st.plot(&quantity, unit == "µm").0)?;
         files.commit()?;
     }
     if a.json {
         println!("{}", serde_json::to_string_pretty(&st)?);
         return Ok(());
     }
-    let unit = if physical { "µm" } else { "voxels" };
     if srev_first {
         println!("| diameter ({unit}) | mean | std | std/mean | windows |\n|---|---|---|---|---|");
         for p in &st.srev {

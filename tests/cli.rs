@@ -194,6 +194,9 @@ fn analyze_skeleton_structure_rev_and_trapping() {
     ok(p, &["analyze", "psd", "b.tif", "--plot", "psd.png"]);
     assert!(p.join("psd.png").is_file());
     fails(p, &["analyze", "rev", "b.tif", "--diameters", "80", "-o", "bad"], "does not fit");
+    ok(p, &["generate", "slit", "--aperture", "4", "--length", "6", "--width", "6", "-o", "slit.tif"]);
+    ok(p, &["convert", "slit.tif", "solid.tif", "--crop", "0:6,0:6,0:1"]);
+    fails(p, &["analyze", "structure", "solid.tif", "-o", "bad"], "all one phase");
     assert!(!p.join("bad").exists());
     ok(p, &["generate", "blobs", "--size", "40", "--porosity", "0.4", "-o", "small.tif"]);
     fails(p, &["analyze", "srev", "b.tif", "--field", "small.tif", "-o", "bad"], "must match");

@@ -10,3 +10,12 @@ pub mod network;
 pub mod pore_size;
 pub mod rev;
 pub mod structure;
+
+/// Voxel spacing `[x, y, z]` in µm and the unit lengths are printed in: "µm", or spacing 1 and
+/// "voxels" where the volume carries no physical voxel size.
+pub fn spacing_um(v: &rockvox_io::Volume) -> ([f64; 3], &'static str) {
+    match v.meta.voxel_size.in_unit(rockvox_io::LengthUnit::Um) {
+        Some(s) => ([s.x, s.y, s.z], "µm"),
+        None => ([1.0; 3], "voxels"),
+    }
+}

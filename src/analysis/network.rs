@@ -38,6 +38,14 @@ pub struct NetworkReport {
     pub mean_throat_radius_um: f64,
 }
 
+impl NetworkReport {
+    /// (coordination z, fraction of bodies with z throats), for plotting.
+    pub fn coordination_fractions(&self) -> (Vec<f64>, Vec<f64>) {
+        let n = self.bodies.max(1) as f64;
+        ((0..self.coordination_counts.len()).map(|z| z as f64).collect(), self.coordination_counts.iter().map(|&c| c as f64 / n).collect())
+    }
+}
+
 pub struct Network {
     pub skeleton: Array3<bool>,
     pub network: PoreNetwork,

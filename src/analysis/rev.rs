@@ -6,11 +6,11 @@
 //! use rockvox::analysis::rev::{rev_study, RevOptions};
 //! let pore = Array3::from_shape_fn((24, 24, 24), |(z, y, x)| (x + 2 * y + 3 * z) % 5 < 2);
 //! let field = pore.mapv(|p| p as u8 as f32);
-//! let r = rev_study(&field, &RevOptions { diameters: vec![5, 10, 20], ..Default::default() }, 1.0);
+//! let r = rev_study(field.view(), &RevOptions { diameters: vec![5, 10, 20], ..Default::default() }, 1.0);
 //! assert!((r.srev[2].mean - 0.4).abs() < 0.01);
 //! ```
 
-use ndarray::Array3;
+use ndarray::ArrayView3;
 use rockvox_morphology::rev::{srev_size, Sampler, Window};
 use serde::Serialize;
 
@@ -68,8 +68,8 @@ pub fn default_diameters(dim: (usize, usize, usize)) -> Vec<usize> {
 }
 
 /// REV and sREV of `field` (`[z][y][x]`), `voxel_um` µm per voxel.
-pub fn rev_study(field: &Array3<f32>, o: &RevOptions, voxel_um: f64) -> RevStudy {
-    let s = Sampler::new(field.view());
+pub fn rev_study(field: ArrayView3<f32>, o: &RevOptions, voxel_um: f64) -> RevStudy {
+    let s = Sampler::new(field);
     let ds = if o.diameters.is_empty() { default_diameters(field.dim()) } else { o.diameters.clone() };
     let rev = s
         .rev(&ds, o.window)

@@ -74,3 +74,18 @@ pub fn structure(pore: &Array3<bool>, spacing_um: [f64; 3], r_max: usize) -> Str
         profile: [profile(pore.view(), 0), profile(pore.view(), 1), profile(pore.view(), 2)],
     }
 }
+
+impl Structure {
+    /// S₂ along x, y and z as plot series, lag in µm (voxels without a voxel size).
+    pub fn two_point_series(&self) -> Vec<(&'static str, Vec<(f64, f64)>)> {
+        ["x", "y", "z"]
+            .iter()
+            .enumerate()
+            .map(|(a, n)| (*n, self.two_point_lag_voxels.iter().zip(&self.two_point[a]).filter(|(_, v)| v.is_finite()).map(|(&l, &v)| (l as f64 * self.spacing_um[a], v)).collect()))
+            .collect()
+    }
+    /// Slice porosity along x, y and z as plot series, position in µm (or voxels).
+    pub fn profile_series(&self) -> Vec<(&'static str, Vec<(f64, f64)>)> {
+        ["x", "y", "z"].iter().enumerate().map(|(a, n)| (*n, self.profile[a].iter().enumerate().map(|(i, &v)| (i as f64 * self.spacing_um[a], v)).collect())).collect()
+    }
+}

@@ -15,7 +15,7 @@
 //! dense layout is also the smaller one above a porosity of about 0.53.
 
 use super::aa_solver::{accumulate, first_touch_zeros, node_fields, Isa, StepSums};
-use super::sparse_lattice::{neighbour_voxel, padded_stride};
+use super::sparse_lattice::{fluid_nodes, neighbour_voxel, padded_stride};
 use super::collision::{Batch, Collide, Real, LANES};
 use super::d3q19::{E, OPP, Q};
 use ndarray::ArrayView3;
@@ -44,16 +44,10 @@ pub struct DenseSolver<T: Real> {
 impl<T: Real> DenseSolver<T> {
     pub fn new(fluid: ArrayView3<bool>, periodic: [bool; 3]) -> Result<Self, String> {
         let (nz, ny, nx) = fluid.dim();
-        let total = nz.checked_mul(ny).and_then(|v| v.checked_mul(nx)).ok_or("domain too large")?;
-        if total >= u32::MAX as usize {
-            return Err(format!("domain of {total} voxels is too large for 32-bit voxel indices"));
-        }
         let fluid = fluid.as_standard_layout();
         let m = fluid.as_slice().unwrap();
-        let nodes: Vec<u32> = (0..total).filter(|&i| m[i]).map(|i| i as u32).collect();
-        if nodes.is_empty() {
-            return Err("no fluid nodes".into());
-        }
+        let total = m.len();
+        let nodes = fluid_nodes(m)?;
         let dims = [nx, ny, nz];
         let wall: Vec<u32> = (0..total)
             .into_par_iter()

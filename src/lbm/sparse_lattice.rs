@@ -45,6 +45,20 @@ pub fn neighbour_voxel(v: usize, j: usize, dims: [usize; 3], periodic: [bool; 3]
     Some((c[2] * ny + c[1]) * nx + c[0])
 }
 
+/// The linear voxel indices of the fluid nodes of a mask (standard layout, as a slice), in
+/// increasing order; an error where the box needs more than 32-bit indices or has no fluid.
+pub fn fluid_nodes(m: &[bool]) -> Result<Vec<u32>, String> {
+    let total = m.len();
+    if total >= u32::MAX as usize {
+        return Err(format!("domain of {total} voxels is too large for 32-bit voxel indices"));
+    }
+    let nodes: Vec<u32> = (0..total).filter(|&i| m[i]).map(|i| i as u32).collect();
+    if nodes.is_empty() {
+        return Err("no fluid nodes".into());
+    }
+    Ok(nodes)
+}
+
 pub struct SparseLattice {
     /// `(nz, ny, nx)` of the voxel grid.
     pub shape: [usize; 3],
@@ -62,17 +76,11 @@ impl SparseLattice {
     /// Build from a fluid mask (`[z][y][x]`, true = fluid node).
     pub fn new(fluid: ArrayView3<bool>, periodic: [bool; 3]) -> Result<Self, String> {
         let (nz, ny, nx) = fluid.dim();
-        let total = nz.checked_mul(ny).and_then(|v| v.checked_mul(nx)).ok_or("domain too large")?;
-        if total >= u32::MAX as usize {
-            return Err(format!("domain of {total} voxels is too large for 32-bit voxel indices"));
-        }
         let fluid = fluid.as_standard_layout();
         let m = fluid.as_slice().unwrap();
-        let nodes: Vec<u32> = (0..total).filter(|&i| m[i]).map(|i| i as u32).collect();
+        let total = m.len();
+        let nodes = fluid_nodes(m)?;
         let n = nodes.len();
-        if n == 0 {
-            return Err("no fluid nodes".into());
-        }
         let stride = padded_stride(n);
         if (stride as u64) * (Q as u64) >= u32::MAX as u64 {
             return Err(format!("{n} fluid nodes exceed the 32-bit slot index (at most {})", u32::MAX as usize / Q - 144));

@@ -287,16 +287,9 @@ struct StructureStage {
     max_lag: Option<usize>,
 }
 
-fn spacing_um(v: &Volume) -> ([f64; 3], &'static str) {
-    match v.meta.voxel_size.in_unit(rockvox_io::LengthUnit::Um) {
-        Some(s) => ([s.x, s.y, s.z], "µm"),
-        None => ([1.0; 3], "voxels"),
-    }
-}
-
 fn structure(ctx: &mut Context, p: &toml::Value, report: &mut Report) -> Result<()> {
     let o: StructureStage = params(p)?;
-    let (sp, unit) = spacing_um(&ctx.volume);
+    let (sp, unit) = crate::analysis::spacing_um(&ctx.volume);
     let pore = ctx.pore_mask()?;
     let (nz, ny, nx) = pore.dim();
     let lag = o.max_lag.unwrap_or((nx.min(ny).min(nz) / 4).max(1));
@@ -312,10 +305,8 @@ fn structure(ctx: &mut Context, p: &toml::Value, report: &mut Report) -> Result<
     t.row(vec![format!("integral of mean curvature ({unit})"), format!("{:.4e}", st.mean_curvature_integral_um)]);
     t.row(vec!["Euler characteristic χ".into(), st.euler.to_string()]);
     s.tables.push(t);
-    let s2: Vec<(&str, Vec<(f64, f64)>)> = ["x", "y", "z"].iter().enumerate().map(|(a, n)| (*n, st.two_point_lag_voxels.iter().zip(&st.two_point[a]).filter(|(_, v)| v.is_finite()).map(|(&l, &v)| (l as f64 * sp[a], v)).collect())).collect();
-    s.figures.push(Figure::Svg { caption: "two-point correlation S₂ of the pore phase along each axis".into(), svg: crate::plots::lines_svg(&s2, "two-point correlation", &format!("lag ({unit})"), "S₂") });
-    let pr: Vec<(&str, Vec<(f64, f64)>)> = ["x", "y", "z"].iter().enumerate().map(|(a, n)| (*n, st.profile[a].iter().enumerate().map(|(i, &v)| (i as f64 * sp[a], v)).collect())).collect();
-    s.figures.push(Figure::Svg { caption: "porosity of each slice along x, y and z".into(), svg: crate::plots::lines_svg(&pr, "porosity profiles", &format!("position ({unit})"), "porosity") });
+    s.figures.push(Figure::Svg { caption: "two-point correlation S₂ of the pore phase along each axis".into(), svg: crate::plots::lines_svg(&st.two_point_series(), "two-point correlation", &format!("lag ({unit})"), "S₂") });
+    s.figures.push(Figure::Svg { caption: "porosity of each slice along x, y and z".into(), svg: crate::plots::lines_svg(&st.profile_series(), "porosity profiles", &format!("position ({unit})"), "porosity") });
     report.sections.push(s);
     report.json.insert("structure".into(), serde_json::to_value(&st)?);
     Ok(())
@@ -323,7 +314,7 @@ fn structure(ctx: &mut Context, p: &toml::Value, report: &mut Report) -> Result<
 
 fn skeleton(ctx: &mut Context, p: &toml::Value, report: &mut Report) -> Result<()> {
     let _: NoParams = params(p)?;
-    let (sp, unit) = spacing_um(&ctx.volume);
+    let (sp, unit) = crate::analysis::spacing_um(&ctx.volume);
     ctx.solid_distance2()?;
     let pore = ctx.pore_mask.as_ref().unwrap();
     let dist = ctx.solid_distance2.as_ref().unwrap().mapv(f32::sqrt);
@@ -335,8 +326,7 @@ fn skeleton(ctx: &mut Context, p: &toml::Value, report: &mut Report) -> Result<(
         "Skeleton by topology-preserving thinning (Lee, Kashyap & Chu 1994); junctions (≥ 3 skeleton neighbours) clustered into pore bodies, whose radius is the maximal inscribed sphere there; throats are the branches between bodies, with the narrowest radius along each. {} bodies, {} throats between bodies and {} to the faces, {} dead ends; mean coordination {:.2}.",
         r.bodies, r.throats, r.boundary_throats, r.dead_ends, r.mean_coordination
     ));
-    let zc: Vec<f64> = (0..r.coordination_counts.len()).map(|z| z as f64).collect();
-    let zf: Vec<f64> = r.coordination_counts.iter().map(|&c| c as f64 / r.bodies.max(1) as f64).collect();
+    let (zc, zf) = r.coordination_fractions();
     s.figures.push(Figure::Svg { caption: "pore-body radius (number-weighted)".into(), svg: crate::plots::bars_svg(&crate::plots::centres_of_upper_edges(&r.body_radius_um), &r.body_number_fraction, "pore-body radius", &format!("radius ({unit})"), "fraction of bodies") });
     s.figures.push(Figure::Svg { caption: "throat radius (number-weighted)".into(), svg: crate::plots::bars_svg(&crate::plots::centres_of_upper_edges(&r.throat_radius_um), &r.throat_number_fraction, "throat radius", &format!("radius ({unit})"), "fraction of throats") });
     s.figures.push(Figure::Svg { caption: "coordination number".into(), svg: crate::plots::bars_svg(&zc, &zf, "coordination number", "throats per body", "fraction of bodies") });
@@ -381,20 +371,20 @@ fn rev(ctx: &mut Context, p: &toml::Value, report: &mut Report) -> Result<()> {
 
 fn rev_of(ctx: &mut Context, o: &RevStage, field_name: &str, report: &mut Report) -> Result<()> {
     use crate::analysis::rev::{rev_study, RevOptions};
-    let (sp, unit) = spacing_um(&ctx.volume);
+    let (sp, unit) = crate::analysis::spacing_um(&ctx.volume);
     let (field, quantity, scale) = match field_name {
-        "porosity" => (ctx.pore_mask()?.mapv(|p| p as u8 as f32), "porosity".to_string(), 1.0),
+        "porosity" => (ndarray::CowArray::from(ctx.pore_mask()?.mapv(|p| p as u8 as f32)), "porosity".to_string(), 1.0),
         "permeability" => {
             let f = ctx.flow.as_ref().ok_or_else(|| anyhow!("rev: field = \"permeability\" needs the permeability stage in the scene"))?;
             let mean = f.u.iter().map(|&v| v as f64).sum::<f64>() / f.u.len().max(1) as f64;
             let (k, u) = if f.k_md.is_finite() { (f.k_md, "mD") } else { (f.k_lattice, "voxels²") };
             let ax = ["x", "y", "z"][f.axis];
-            (f.u.clone(), format!("k_{ax}{ax} ({u})"), k / mean)
+            (ndarray::CowArray::from(f.u.view()), format!("k_{ax}{ax} ({u})"), k / mean)
         }
         o => bail!("rev: field = '{o}': use \"porosity\" or \"permeability\""),
     };
     let ro = RevOptions { diameters: o.diameters.clone(), window: if o.cube { rockvox_morphology::rev::Window::Cube } else { rockvox_morphology::rev::Window::Sphere }, per_axis: o.per_axis, threshold: o.threshold };
-    let mut st = rev_study(&field, &ro, sp[0]);
+    let mut st = rev_study(field.view(), &ro, sp[0]);
     for p in st.rev.iter_mut().chain(st.srev.iter_mut()) {
         p.mean *= scale;
         p.std *= scale.abs();

@@ -14,7 +14,7 @@ use rayon::prelude::*;
 
 /// Median over the (2r + 1)³ cube, edges clamped. Generic over the sample type, so a u16 scan
 /// stays u16 (the median only reorders values).
-pub fn median<T: Copy + PartialOrd + Default + Send + Sync>(a: &Array3<T>, r: usize) -> Array3<T> {
+pub fn median<S: ndarray::Data<Elem = T> + Sync, T: Copy + PartialOrd + Default + Send + Sync>(a: &ndarray::ArrayBase<S, ndarray::Ix3>, r: usize) -> Array3<T> {
     let (nz, ny, nx) = a.dim();
     let ri = r as isize;
     let mut out = Array3::<T>::default((nz, ny, nx));

@@ -10,7 +10,7 @@ pub mod denoise;
 pub mod threshold;
 
 use anyhow::{anyhow, bail, Result};
-use ndarray::Array3;
+use ndarray::{Array3, ArrayBase, CowArray, Data, Ix3};
 use rockvox_io::{Legend, Phase, Volume, VoxelData};
 use rockvox_morphology::connectivity::{label, spanning_labels, Connectivity};
 use serde::Serialize;
@@ -138,26 +138,27 @@ pub struct SegmentReport {
 }
 
 /// The working gray image: integer scans stay 16-bit through the median (which only reorders
-/// values), so a u16 scan costs 2 bytes per voxel until a filter needs floats.
+/// values), so a u16 scan costs 2 bytes per voxel until a filter needs floats. It borrows the
+/// input volume until a filter makes a new image, so reading costs no copy.
 #[derive(Clone, Debug)]
-pub enum Gray {
-    U16(Array3<u16>),
-    F32(Array3<f32>),
+pub enum Gray<'a> {
+    U16(CowArray<'a, u16, Ix3>),
+    F32(CowArray<'a, f32, Ix3>),
 }
 
-impl Gray {
-    pub fn from_volume(v: &Volume) -> Result<Gray> {
+impl<'a> Gray<'a> {
+    pub fn from_volume(v: &'a Volume) -> Result<Gray<'a>> {
         if v.is_labels() {
             bail!("this is a label volume (it has a legend); segmentation needs a gray CT image");
         }
         Ok(match &v.data {
-            VoxelData::U8(a) => Gray::U16(a.mapv(|x| x as u16)),
-            VoxelData::U16(a) => Gray::U16(a.clone()),
+            VoxelData::U8(a) => Gray::U16(a.mapv(|x| x as u16).into()),
+            VoxelData::U16(a) => Gray::U16(a.view().into()),
             VoxelData::F32(a) => {
                 if let Some(((z, y, x), val)) = a.indexed_iter().find(|(_, v)| !v.is_finite()) {
                     bail!("the image holds a non-finite value ({val}) at voxel (x={x}, y={y}, z={z}); replace NaN/Inf first (e.g. with the mean) or crop it away");
                 }
-                Gray::F32(a.clone())
+                Gray::F32(a.view().into())
             }
         })
     }
@@ -170,13 +171,13 @@ impl Gray {
     pub fn into_f32(self) -> Array3<f32> {
         match self {
             Gray::U16(a) => a.mapv(|x| x as f32),
-            Gray::F32(a) => a,
+            Gray::F32(a) => a.into_owned(),
         }
     }
-    pub fn median(&self, r: usize) -> Gray {
+    pub fn median<'b>(&self, r: usize) -> Gray<'b> {
         match self {
-            Gray::U16(a) => Gray::U16(denoise::median(a, r)),
-            Gray::F32(a) => Gray::F32(denoise::median(a, r)),
+            Gray::U16(a) => Gray::U16(denoise::median(a, r).into()),
+            Gray::F32(a) => Gray::F32(denoise::median(a, r).into()),
         }
     }
     pub fn histogram(&self, bins: usize) -> Result<GrayHistogram> {
@@ -191,7 +192,7 @@ impl Gray {
     }
     /// A per-voxel map of the gray value (as f64), in parallel over z.
     pub fn map<T: Send + Copy + Default>(&self, f: impl Fn(f64) -> T + Sync) -> Array3<T> {
-        fn go<S: Copy + Into<f64> + Sync, T: Send + Copy + Default>(a: &Array3<S>, f: &(impl Fn(f64) -> T + Sync)) -> Array3<T> {
+        fn go<S: Copy + Into<f64> + Sync, T: Send + Copy + Default>(a: &CowArray<'_, S, Ix3>, f: &(impl Fn(f64) -> T + Sync)) -> Array3<T> {
             let mut out = Array3::<T>::default(a.dim());
             ndarray::Zip::from(&mut out).and(a).par_for_each(|o, &v| *o = f(v.into()));
             out
@@ -203,14 +204,21 @@ impl Gray {
     }
 }
 
-pub fn histogram<T: Copy + Into<f64>>(a: &Array3<T>, bins: usize) -> Result<GrayHistogram> {
+pub fn histogram<S: Data<Elem = T>, T: Copy + Into<f64>>(a: &ArrayBase<S, Ix3>, bins: usize) -> Result<GrayHistogram> {
     histogram_in(a, bins, None)
 }
 
-pub fn histogram_in<T: Copy + Into<f64>>(a: &Array3<T>, bins: usize, mask: Option<&Array3<bool>>) -> Result<GrayHistogram> {
-    let keep = |i: usize| mask.map_or(true, |m| m.as_slice().unwrap()[i]);
-    let a_s = a.as_slice().expect("gray images are in standard layout");
-    let (lo, hi) = a_s.iter().enumerate().filter(|(i, _)| keep(*i)).fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), (_, &v)| (l.min(v.into()), h.max(v.into())));
+/// The histogram of the voxels where `mask` (same shape) is true; all voxels without one.
+pub fn histogram_in<S: Data<Elem = T>, T: Copy + Into<f64>>(a: &ArrayBase<S, Ix3>, bins: usize, mask: Option<&Array3<bool>>) -> Result<GrayHistogram> {
+    let visit = |f: &mut dyn FnMut(f64)| match mask {
+        Some(m) => a.iter().zip(m.iter()).filter(|(_, &k)| k).for_each(|(&v, _)| f(v.into())),
+        None => a.iter().for_each(|&v| f(v.into())),
+    };
+    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+    visit(&mut |v| {
+        lo = lo.min(v);
+        hi = hi.max(v);
+    });
     if lo > hi {
         bail!("the mask leaves no voxel to make a histogram of; check the core mask or the crop");
     }
@@ -222,10 +230,7 @@ pub fn histogram_in<T: Copy + Into<f64>>(a: &Array3<T>, bins: usize, mask: Optio
     let bins = bins.max(2);
     let width = (hi - lo) as f64 / bins as f64;
     let mut counts = vec![0u64; bins];
-    for (_, &v) in a_s.iter().enumerate().filter(|(i, _)| keep(*i)) {
-        let v: f64 = v.into();
-        counts[(((v as f32 - lo) as f64 / width) as usize).min(bins - 1)] += 1;
-    }
+    visit(&mut |v| counts[(((v as f32 - lo) as f64 / width) as usize).min(bins - 1)] += 1);
     Ok(GrayHistogram { lo: lo as f64, width, counts })
 }
 
@@ -236,7 +241,7 @@ pub fn segment(gray: &Volume, p: &SegmentParams) -> Result<(Volume, SegmentRepor
     for d in &p.denoise {
         a = match d {
             Denoise::Median(r) => a.median(*r),
-            Denoise::Gaussian(s) => Gray::F32(rockvox_morphology::filters::gaussian(&a.into_f32(), [*s; 3], [false; 3])),
+            Denoise::Gaussian(s) => Gray::F32(rockvox_morphology::filters::gaussian(&a.into_f32(), [*s; 3], [false; 3]).into()),
             Denoise::Diffusion { iterations, kappa } => {
                 let a = a.into_f32();
                 // κ defaults to a tenth of the gray range between the histogram's 1st and 99th percentile.
@@ -245,7 +250,7 @@ pub fn segment(gray: &Volume, p: &SegmentParams) -> Result<(Volume, SegmentRepor
                     v.sort_by(|x, y| x.partial_cmp(y).unwrap());
                     (v[v.len() * 99 / 100] - v[v.len() / 100]).max(1e-6) / 10.0
                 });
-                Gray::F32(denoise::anisotropic_diffusion(&a, *iterations, k))
+                Gray::F32(denoise::anisotropic_diffusion(&a, *iterations, k).into())
             }
         };
         steps.push(format!("denoise {d:?}"));
@@ -473,7 +478,7 @@ pub fn detect_core(gray: &Volume) -> Result<Core> {
     let a = Gray::from_volume(gray)?;
     let (_, ny, nx) = a.dim();
     let mut proj = Array3::<f32>::zeros((1, ny, nx));
-    fn add<T: Copy + Into<f64>>(a: &Array3<T>, proj: &mut Array3<f32>) {
+    fn add<T: Copy + Into<f64>>(a: &CowArray<'_, T, Ix3>, proj: &mut Array3<f32>) {
         let nz = a.dim().0 as f64;
         for plane in a.outer_iter() {
             proj.index_axis_mut(ndarray::Axis(0), 0).zip_mut_with(&plane, |p, &v| *p += (v.into() / nz) as f32);
