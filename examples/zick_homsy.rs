@@ -4,7 +4,7 @@
 
 use rockvox::generate::sphere_array::{lattice_spheres, sphere_array, Lattice, SphereSize};
 use rockvox::lbm::collision::Operator;
-use rockvox::lbm::interpolated_bounce_back::{SphereWalls, WallDistance};
+use rockvox::lbm::geometry::{SphereWalls, WallDistance};
 use rockvox::lbm::permeability::{permeability_tensor_with_walls, PermeabilityConfig, Precision};
 
 fn main() {

@@ -22,13 +22,13 @@
 //! ```
 
 pub use rockvox_io as io;
+pub use rockvox_lbm as lbm;
 pub use rockvox_morphology as morphology;
 
 pub mod analysis;
 pub mod bench;
 pub mod flow_output;
 pub mod generate;
-pub mod lbm;
 pub mod metrics;
 pub mod plots;
 pub mod progress;

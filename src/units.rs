@@ -5,7 +5,7 @@
 pub use rockvox_io::units::{parse_length, LengthUnit};
 
 /// One darcy in m².
-pub const DARCY_M2: f64 = 9.869_233e-13;
+pub use rockvox_lbm::lattice_units::DARCY_M2;
 
 /// Split `"3000psi"` into `(3000.0, "psi")`.
 fn split_number(s: &str) -> Result<(f64, String), String> {

@@ -5,7 +5,7 @@ use ndarray::Array3;
 use rockvox::generate::channels;
 use rockvox::generate::sphere_array::{lattice_spheres, sphere_array, Lattice, SphereSize};
 use rockvox::lbm::collision::Operator;
-use rockvox::lbm::interpolated_bounce_back::{SphereWalls, TubeWall, WallDistance};
+use rockvox::lbm::geometry::{SphereWalls, TubeWall, WallDistance};
 use rockvox::lbm::permeability::{permeability_tensor, permeability_tensor_with_walls, PermeabilityConfig, Precision};
 
 fn pore(labels: &Array3<u8>) -> Array3<bool> {

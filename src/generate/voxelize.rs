@@ -5,12 +5,7 @@
 use ndarray::Array3;
 use rayon::prelude::*;
 
-/// A sphere in voxel coordinates (x, y, z), radius in voxels.
-#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
-pub struct Sphere {
-    pub centre: [f64; 3],
-    pub radius: f64,
-}
+pub use rockvox_lbm::geometry::Sphere;
 
 /// The range of voxel indices whose centre may lie within `[c - r, c + r]` along one axis,
 /// unwrapped (may run outside `0..n` on a periodic axis).

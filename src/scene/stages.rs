@@ -257,7 +257,7 @@ fn check_plain_name(f: &str) -> Result<()> {
 }
 
 fn permeability(ctx: &mut Context, p: &toml::Value, report: &mut Report) -> Result<()> {
-    use crate::lbm::interpolated_bounce_back::{SphereWalls, WallDistance};
+    use crate::lbm::geometry::{SphereWalls, WallDistance};
     use crate::lbm::permeability::{permeability_tensor_with_walls, PermOptions};
     let o: PermOptions = params(p)?;
     let axes = o.axes()?;

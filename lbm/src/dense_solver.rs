@@ -288,9 +288,9 @@ unsafe fn even_row<T: Real, C: Collide<T>>(p: *mut T, n: usize, v0: usize, nx: u
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::lbm::aa_solver::AaSolver;
-    use crate::lbm::collision::Trt;
-    use crate::lbm::sparse_lattice::SparseLattice;
+    use crate::aa_solver::AaSolver;
+    use crate::collision::Trt;
+    use crate::sparse_lattice::SparseLattice;
     use ndarray::Array3;
 
     /// The dense layout streams exactly as the sparse one: on a random porous box (periodic in x

@@ -2,7 +2,8 @@
 //! step = 1, ρ ≈ 1); permeability has units of length², so k_phys = k_lattice · Δx², whatever the
 //! fluid and time step.
 
-use crate::units::DARCY_M2;
+/// One darcy in m².
+pub const DARCY_M2: f64 = 9.869_233e-13;
 
 /// Permeability in lattice units (voxels²) converted with the voxel size in metres.
 #[derive(Clone, Copy, Debug, serde::Serialize)]

@@ -1,7 +1,11 @@
-//! Single-phase lattice Boltzmann flow for permeability.
+//! `rockvox-lbm`: the lattice Boltzmann engine of rockvox, and its models.
 //!
-//! The method and the machinery are kept apart:
-//! - [`d3q19`]: the stencil (velocities, weights, opposites);
+//! The method and the machinery are kept apart (the LBPM split):
+//! - [`stencil`]: velocity sets as types ([`stencil::D3Q19`], [`stencil::D3Q7`], whose moving
+//!   directions are D3Q19's first six, so one neighbour table serves both);
+//! - [`d3q19`]: the D3Q19 constants the single-phase kernels are written against;
+//! - [`geometry`]: spheres and tubes, and where a link meets their surface;
+//! - [`collision`]: BGK, TRT and MRT collision with Guo forcing (the method);
 //! - [`collision`]: BGK, TRT and MRT collision with Guo forcing (the method);
 //! - [`sparse_lattice`]: fluid-node list and neighbour table encoding bounce-back (the geometry);
 //! - [`interpolated_bounce_back`]: walls at their true distance along each link, where the
@@ -10,11 +14,13 @@
 //! - [`lane_io`]: a batch's populations moved through the table: contiguous runs or gathers;
 //! - [`dense_solver`]: the same streaming on the whole box, index-free, for high porosity;
 //! - [`permeability`]: the protocol (driving, convergence, Darcy's law) and its report;
-//! - [`lattice_units`]: lattice ↔ physical units.
+//! - [`lattice_units`]: lattice ↔ physical units;
+//! - [`color_gradient`]: the two-phase colour-gradient model (D3Q19 MRT momentum, two D3Q7
+//!   mass lattices), on the same sparse lattice and table.
 //!
 //! ```
 //! use ndarray::Array3;
-//! use rockvox::lbm::permeability::{permeability_tensor, PermeabilityConfig};
+//! use rockvox_lbm::permeability::{permeability_tensor, PermeabilityConfig};
 //! // A slit 8 voxels wide between walls normal to z, periodic in x and y.
 //! let pore = Array3::from_shape_fn((10, 2, 2), |(z, _, _)| z >= 1 && z <= 8);
 //! let (r, _) = permeability_tensor(&pore, &[0], None, &PermeabilityConfig::default(), false).unwrap();
@@ -28,6 +34,7 @@ pub mod checkpoint;
 pub mod collision;
 pub mod d3q19;
 pub mod dense_solver;
+pub mod geometry;
 pub mod interpolated_bounce_back;
 pub mod lane_io;
 pub mod lattice_units;

@@ -11,7 +11,8 @@
 use super::aa_solver::AaSolver;
 use super::collision::{Bgk, Collide, Mrt, Operator, Real, Trt};
 use super::d3q19::viscosity;
-use super::interpolated_bounce_back::{CurvedLinks, Mirrored, WallDistance};
+use super::geometry::{Mirrored, WallDistance};
+use super::interpolated_bounce_back::CurvedLinks;
 use super::lattice_units::{permeability, PermeabilityUnits};
 use super::sparse_lattice::SparseLattice;
 use anyhow::{anyhow, bail, Result};
