@@ -15,8 +15,9 @@
 //! - [`dense_solver`]: the same streaming on the whole box, index-free, for high porosity;
 //! - [`permeability`]: the protocol (driving, convergence, Darcy's law) and its report;
 //! - [`lattice_units`]: lattice ↔ physical units;
-//! - [`color_gradient`]: the two-phase colour-gradient model (D3Q19 MRT momentum, two D3Q7
-//!   mass lattices), on the same sparse lattice and table.
+//! - [`color_gradient`]: the two-phase colour-gradient model at one node (D3Q19 MRT momentum
+//!   with the interfacial stress, two D3Q7 mass lattices);
+//! - [`color_solver`]: its loop, on the same sparse lattice and table, AA in place.
 //!
 //! ```
 //! use ndarray::Array3;
@@ -32,6 +33,8 @@
 pub mod aa_solver;
 pub mod checkpoint;
 pub mod collision;
+pub mod color_gradient;
+pub mod color_solver;
 pub mod d3q19;
 pub mod dense_solver;
 pub mod geometry;
@@ -40,3 +43,4 @@ pub mod lane_io;
 pub mod lattice_units;
 pub mod permeability;
 pub mod sparse_lattice;
+pub mod stencil;

@@ -1,0 +1,346 @@
+//! The colour-gradient two-phase model (McClure, Prins & Miller 2014, the model of LBPM): the
+//! method at one node. The loop over the lattice is [`crate::color_solver`].
+//!
+//! **Phase field.** Two mass lattices (D3Q7, one per fluid: n non-wetting, w wetting) carry
+//! ρ_n and ρ_w; φ = (ρ_n − ρ_w)/(ρ_n + ρ_w) ∈ [−1, 1]. The colour gradient is the isotropic
+//! D3Q19 difference C = ∇φ ≈ (1/c_s²) Σ_q w_q e_q φ(x + e_q) = 3 Σ_q w_q e_q φ(x + e_q), with
+//! solid neighbours seen at their wetting value φ_s; n = C/|C| (0 where |C| vanishes).
+//!
+//! **Mass transport.** No relaxation: each fluid's post-collision populations are set to
+//! - g_n,q = w_q [ρ_n (1 + e_q·u/c_s²) + β (e_q·n) ρ_n ρ_w/(ρ_n + ρ_w)],
+//! - g_w,q = w_q [ρ_w (1 + e_q·u/c_s²) − β (e_q·n) ρ_n ρ_w/(ρ_n + ρ_w)],
+//!
+//! with D3Q7's c_s² = 2/9 and u the momentum lattice's velocity. Both sum to their density
+//! exactly (the rest population takes the remainder), so each fluid's mass is conserved to
+//! round-off; β ∈ (0, 1] sets how sharply the fluids segregate (interface width ~ 1/β).
+//!
+//! **Momentum.** D3Q19 MRT (d'Humières 2002 moments, as [`crate::collision::Mrt`]) with Guo
+//! forcing. The interfacial stress enters the equilibrium as a second-order Hermite term
+//! Q = (α|C|/2)(nn − I), the capillary stress −σ̃|C|(I − nn) of Lafaurie et al. (1994) with
+//! σ̃ = α/2:
+//!
+//! δg_q^eq = w_q (9/2)(Q : e_q e_q − c_s² tr Q) = w_q (9/4) α|C| [(e_q·n)² − |e_q|² + 2/3].
+//!
+//! It has no mass and no momentum, and its second moment is exactly Q, so in d'Humières'
+//! moments it adds −19α|C| to the energy m₁ (tr Q = −α|C|), (α|C|/2)(2n_x² − n_y² − n_z²) to
+//! m₉, (α|C|/2)(n_y² − n_z²) to m₁₁ and (α|C|/2) n_a n_b to m₁₃–m₁₅ (see the test
+//! `interfacial_term_moments`). For a flat interface the stress jump integrates to σ = α ∫|∂φ/∂z|
+//! dz/2 = α; the lattice's constant is measured by the Laplace test, not assumed.
+//!
+//! **Viscosity.** Across the interface the viscosity is mixed from the volume fractions
+//! s_n = (1 + φ)/2, s_w = (1 − φ)/2 ([`ViscosityMixing`]): by default harmonically,
+//! 1/ν = s_n/ν_n + s_w/ν_w, then τ = 3ν + ½. In a layered flow the shear stress is continuous,
+//! so the velocity jump across the interface is ∫ τ_xz/μ dz: harmonic mixing makes ∫ 1/μ dz
+//! over a symmetric diffuse interface equal the sharp one's, and the layered-slit k_rn errors
+//! fall from 8–10 % (τ linear in φ, which is ν linear in φ) to under 1 % (docs/color.md). The
+//! fluids have equal density, so M = μ_n/μ_w = ν_n/ν_w.
+
+use crate::collision::{mrt_matrix, Real};
+use crate::d3q19::{E, Q, W};
+use crate::stencil::{Stencil, D3Q7};
+
+/// How the viscosity is mixed across the interface.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum ViscosityMixing {
+    /// 1/ν = s_n/ν_n + s_w/ν_w (shear stress continuous across layers).
+    #[default]
+    Harmonic,
+    /// ν = s_n ν_n + s_w ν_w, i.e. τ linear in φ.
+    Linear,
+}
+
+/// The model's parameters in lattice units.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct ColorParams {
+    /// α: the interfacial tension parameter (σ = k_σ α, k_σ from the Laplace test).
+    pub alpha: f64,
+    /// β ∈ (0, 1]: segregation strength.
+    pub beta: f64,
+    /// Relaxation time of the non-wetting fluid (ν_n = (τ_n − ½)/3).
+    pub tau_n: f64,
+    /// Relaxation time of the wetting fluid.
+    pub tau_w: f64,
+    /// Body force per unit volume on both fluids, x y z.
+    pub force: [f64; 3],
+    pub mixing: ViscosityMixing,
+}
+
+impl Default for ColorParams {
+    fn default() -> Self {
+        ColorParams { alpha: 5e-3, beta: 0.95, tau_n: 1.0, tau_w: 1.0, force: [0.0; 3], mixing: ViscosityMixing::Harmonic }
+    }
+}
+
+impl ColorParams {
+    /// τ at phase value φ, mixed as [`ViscosityMixing`] says.
+    pub fn tau(&self, phi: f64) -> f64 {
+        let s = 0.5 * (1.0 + phi.clamp(-1.0, 1.0));
+        match self.mixing {
+            ViscosityMixing::Linear => self.tau_w + (self.tau_n - self.tau_w) * s,
+            ViscosityMixing::Harmonic => {
+                let (nn, nw) = ((self.tau_n - 0.5) / 3.0, (self.tau_w - 0.5) / 3.0);
+                0.5 + 3.0 / (s / nn + (1.0 - s) / nw)
+            }
+        }
+    }
+    /// The viscosity ratio M = μ_n/μ_w.
+    pub fn viscosity_ratio(&self) -> f64 {
+        (self.tau_n - 0.5) / (self.tau_w - 0.5)
+    }
+    /// Relaxation times for viscosities ν_w and ν_n = M ν_w.
+    pub fn with_viscosity_ratio(mut self, tau_w: f64, m: f64) -> Self {
+        self.tau_w = tau_w;
+        self.tau_n = 0.5 + m * (tau_w - 0.5);
+        self
+    }
+    /// A clear message where a parameter cannot run.
+    pub fn check(&self) -> Result<(), String> {
+        for (name, t) in [("tau_n", self.tau_n), ("tau_w", self.tau_w)] {
+            if !(t > 0.5 && t < 50.0) {
+                return Err(format!("{name} = {t}: relaxation times must lie in (0.5, 50); raise it towards 1"));
+            }
+        }
+        if !(self.beta > 0.0 && self.beta <= 1.0) {
+            return Err(format!("beta = {}: the segregation parameter must lie in (0, 1]", self.beta));
+        }
+        if !(self.alpha >= 0.0 && self.alpha < 0.1) {
+            return Err(format!("alpha = {}: the interfacial tension parameter must lie in [0, 0.1)", self.alpha));
+        }
+        if self.force.iter().any(|f| !f.is_finite()) {
+            return Err("force: not finite".into());
+        }
+        Ok(())
+    }
+}
+
+/// The colour model's node operator, constants precomputed in the population type.
+pub struct ColorCollision<T> {
+    pub params: ColorParams,
+    force: [T; 3],
+    w: [T; Q],
+    /// Non-zero entries of each row of M (d'Humières) and of M⁻¹ = Mᵀ D⁻¹.
+    m_nz: Vec<Vec<(usize, T)>>,
+    minv_nz: Vec<Vec<(usize, T)>>,
+    w7: [T; 7],
+}
+
+/// What the momentum collision hands the mass lattices and the monitors.
+#[derive(Clone, Copy, Debug)]
+pub struct NodeMoments<T> {
+    /// ρ of the momentum lattice (p = ρ/3).
+    pub rho: T,
+    /// Velocity with half the force (Guo).
+    pub u: [T; 3],
+}
+
+impl<T: Real> ColorCollision<T> {
+    pub fn new(params: ColorParams) -> Self {
+        let m = mrt_matrix();
+        let mut minv = [[0.0; Q]; Q];
+        for k in 0..Q {
+            let norm: f64 = m[k].iter().map(|v| v * v).sum();
+            for i in 0..Q {
+                minv[i][k] = m[k][i] / norm;
+            }
+        }
+        let nz = |a: &[[f64; Q]; Q]| -> Vec<Vec<(usize, T)>> { a.iter().map(|r| r.iter().enumerate().filter(|(_, v)| **v != 0.0).map(|(i, &v)| (i, T::c(v))).collect()).collect() };
+        let mut w7 = [T::zero(); 7];
+        for q in 0..7 {
+            w7[q] = T::c(D3Q7::W[q]);
+        }
+        ColorCollision { params, force: params.force.map(T::c), w: W.map(T::c), m_nz: nz(&m), minv_nz: nz(&minv), w7 }
+    }
+
+    /// The MRT relaxation rates at relaxation time τ: the stress moments at 1/τ, the heat
+    /// fluxes at s_q = 8(2 − s_ν)/(8 − s_ν) (halfway bounce-back walls in place, as the
+    /// single-phase MRT), the rest at d'Humières' rates.
+    #[inline(always)]
+    fn rates(tau: T) -> [T; Q] {
+        let sv = T::one() / tau;
+        let sq = T::c(8.0) * (T::c(2.0) - sv) / (T::c(8.0) - sv);
+        let (se, sp, sm) = (T::c(1.19), T::c(1.4), T::c(1.98));
+        let z = T::zero();
+        [z, se, sp, z, sq, z, sq, z, sq, sv, sp, sv, sp, sv, sv, sv, sm, sm, sm]
+    }
+
+    /// Collide one node's zero-centred momentum populations `g` (g = f − w) at phase value
+    /// `phi` with colour gradient `c`; returns ρ and the half-force velocity.
+    #[inline]
+    pub fn collide(&self, g: &mut [T; Q], phi: T, c: [T; 3]) -> NodeMoments<T> {
+        let mut drho = T::zero();
+        for v in g.iter() {
+            drho = drho + *v;
+        }
+        let rho = T::one() + drho;
+        let half = T::c(0.5);
+        let f = self.force;
+        let jx = g[1] - g[2] + g[7] - g[8] + g[9] - g[10] + g[11] - g[12] + g[13] - g[14] + half * f[0];
+        let jy = g[3] - g[4] + g[7] - g[8] - g[9] + g[10] + g[15] - g[16] + g[17] - g[18] + half * f[1];
+        let jz = g[5] - g[6] + g[11] - g[12] - g[13] + g[14] + g[15] - g[16] - g[17] + g[18] + half * f[2];
+        let inv = T::one() / rho;
+        let u = [jx * inv, jy * inv, jz * inv];
+        let cn = (c[0] * c[0] + c[1] * c[1] + c[2] * c[2]).sqrt();
+        let (n, ac) = if cn > T::c(1e-12) {
+            let i = T::one() / cn;
+            ([c[0] * i, c[1] * i, c[2] * i], T::c(self.params.alpha) * cn)
+        } else {
+            ([T::zero(); 3], T::zero())
+        };
+        let (c3, c45, c15, c9) = (T::c(3.0), T::c(4.5), T::c(1.5), T::c(9.0));
+        let uu = u[0] * u[0] + u[1] * u[1] + u[2] * u[2];
+        let uf = u[0] * f[0] + u[1] * f[1] + u[2] * f[2];
+        let mut d = [T::zero(); Q];
+        let mut fi = [T::zero(); Q];
+        for i in 0..Q {
+            let e = [T::c(E[i][0] as f64), T::c(E[i][1] as f64), T::c(E[i][2] as f64)];
+            let eu = e[0] * u[0] + e[1] * u[1] + e[2] * u[2];
+            let ef = e[0] * f[0] + e[1] * f[1] + e[2] * f[2];
+            let w = self.w[i];
+            let eq = w * (drho + rho * (c3 * eu + c45 * eu * eu - c15 * uu)) + interfacial_term(i, ac, n);
+            d[i] = g[i] - eq;
+            fi[i] = w * (c3 * ef + c9 * eu * ef - c3 * uf);
+        }
+        let tau = T::c(self.params.tau(phi.f64()));
+        let s = Self::rates(tau);
+        let mut dm = [T::zero(); Q];
+        for k in 0..Q {
+            let (mut a, mut b) = (T::zero(), T::zero());
+            for &(i, mk) in &self.m_nz[k] {
+                a = a + mk * d[i];
+                b = b + mk * fi[i];
+            }
+            dm[k] = -s[k] * a + (T::one() - half * s[k]) * b;
+        }
+        for i in 0..Q {
+            let mut acc = T::zero();
+            for &(k, mi) in &self.minv_nz[i] {
+                acc = acc + mi * dm[k];
+            }
+            g[i] = g[i] + acc;
+        }
+        NodeMoments { rho, u }
+    }
+
+    /// The two fluids' post-collision D3Q7 populations from their densities, the velocity and the
+    /// colour gradient (see the module docs). The rest populations take the remainder, so each
+    /// set sums to its density to one rounding.
+    #[inline]
+    pub fn mass_populations(&self, rho_n: T, rho_w: T, u: [T; 3], c: [T; 3]) -> ([T; 7], [T; 7]) {
+        let cn = (c[0] * c[0] + c[1] * c[1] + c[2] * c[2]).sqrt();
+        let n = if cn > T::c(1e-12) { [c[0] / cn, c[1] / cn, c[2] / cn] } else { [T::zero(); 3] };
+        let tot = rho_n + rho_w;
+        let seg = if tot > T::zero() { T::c(self.params.beta) * rho_n * rho_w / tot } else { T::zero() };
+        let k = T::c(1.0 / D3Q7::CS2);
+        let mut a = [T::zero(); 7];
+        let mut b = [T::zero(); 7];
+        let (mut sa, mut sb) = (T::zero(), T::zero());
+        for q in 1..7 {
+            // Direction q is ±axis (q − 1)/2.
+            let ax = (q - 1) / 2;
+            let sign = if q % 2 == 1 { T::one() } else { -T::one() };
+            let eu = sign * u[ax];
+            let en = sign * n[ax];
+            let w = self.w7[q];
+            a[q] = w * (rho_n * (T::one() + k * eu) + seg * en);
+            b[q] = w * (rho_w * (T::one() + k * eu) - seg * en);
+            sa = sa + a[q];
+            sb = sb + b[q];
+        }
+        a[0] = rho_n - sa;
+        b[0] = rho_w - sb;
+        (a, b)
+    }
+}
+
+/// The interfacial equilibrium term of direction i for α|C| = `ac` and unit normal `n`.
+#[inline(always)]
+pub fn interfacial_term<T: Real>(i: usize, ac: T, n: [T; 3]) -> T {
+    let e = [T::c(E[i][0] as f64), T::c(E[i][1] as f64), T::c(E[i][2] as f64)];
+    let en = e[0] * n[0] + e[1] * n[1] + e[2] * n[2];
+    let ee = e[0] * e[0] + e[1] * e[1] + e[2] * e[2];
+    T::c(W[i]) * T::c(2.25) * ac * (en * en - ee + T::c(2.0 / 3.0))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::collision::{Collide, Mrt};
+
+    /// The interfacial term has no mass or momentum, and its second moment is (α|C|/2)(nn − I).
+    #[test]
+    fn interfacial_term_moments() {
+        let p = ColorParams { alpha: 0.01, ..Default::default() };
+        let c = [0.3, -0.2, 0.5];
+        let cn = (0.09f64 + 0.04 + 0.25).sqrt();
+        let n = [c[0] / cn, c[1] / cn, c[2] / cn];
+        let d: Vec<f64> = (0..Q).map(|i| interfacial_term(i, p.alpha * cn, n)).collect();
+        let sum: f64 = d.iter().sum();
+        assert!(sum.abs() < 1e-15);
+        for a in 0..3 {
+            let j: f64 = (0..Q).map(|i| d[i] * E[i][a] as f64).sum();
+            assert!(j.abs() < 1e-15);
+            for b in 0..3 {
+                let pab: f64 = (0..Q).map(|i| d[i] * (E[i][a] * E[i][b]) as f64).sum();
+                let want = 0.5 * p.alpha * cn * (n[a] * n[b] - if a == b { 1.0 } else { 0.0 });
+                assert!((pab - want).abs() < 1e-15, "Π_{a}{b}: {pab} vs {want}");
+            }
+        }
+        // In d'Humières' moments: m₁ gains −19α|C|, m₁₃ gains (α|C|/2) n_x n_y.
+        let m = mrt_matrix();
+        let m1: f64 = (0..Q).map(|i| m[1][i] * d[i]).sum();
+        let m13: f64 = (0..Q).map(|i| m[13][i] * d[i]).sum();
+        assert!((m1 + 19.0 * p.alpha * cn).abs() < 1e-14, "m1 {m1}");
+        assert!((m13 - 0.5 * p.alpha * cn * n[0] * n[1]).abs() < 1e-15);
+    }
+
+    /// With no colour gradient the operator is the single-phase MRT.
+    #[test]
+    fn one_fluid_is_single_phase_mrt() {
+        let p = ColorParams { tau_n: 0.8, tau_w: 0.8, force: [1e-4, -2e-5, 3e-5], ..Default::default() };
+        let op = ColorCollision::<f64>::new(p);
+        let mrt = Mrt::<f64>::new(0.8);
+        let mut g = [0.0; Q];
+        for (i, v) in g.iter_mut().enumerate() {
+            *v = 1e-3 * ((i * 7 % 5) as f64 - 2.0) * W[i];
+        }
+        let mut h = g;
+        op.collide(&mut g, -1.0, [0.0; 3]);
+        mrt.collide(&mut h, &p.force);
+        for i in 0..Q {
+            assert!((g[i] - h[i]).abs() < 1e-16, "population {i}");
+        }
+    }
+
+    #[test]
+    fn viscosity_mixing_rules() {
+        let nu = |t: f64| (t - 0.5) / 3.0;
+        let p = ColorParams { mixing: ViscosityMixing::Linear, ..ColorParams::default().with_viscosity_ratio(0.8, 0.25) };
+        assert!((p.viscosity_ratio() - 0.25).abs() < 1e-12);
+        assert!((p.tau(-1.0) - 0.8).abs() < 1e-15 && (p.tau(1.0) - p.tau_n).abs() < 1e-15);
+        assert!((nu(p.tau(0.0)) - 0.5 * (nu(0.8) + nu(p.tau_n))).abs() < 1e-15);
+        assert!((nu(p.tau(0.5)) - (0.25 * nu(0.8) + 0.75 * nu(p.tau_n))).abs() < 1e-15);
+        let h = ColorParams { mixing: ViscosityMixing::Harmonic, ..p };
+        assert!((h.tau(-1.0) - 0.8).abs() < 1e-14 && (h.tau(1.0) - p.tau_n).abs() < 1e-14);
+        let (nn, nw) = (nu(p.tau_n), nu(0.8));
+        assert!((1.0 / nu(h.tau(0.5)) - (0.75 / nn + 0.25 / nw)).abs() < 1e-9);
+        // Out-of-range phase values (overshoots of the diffuse interface) are clamped.
+        assert_eq!(h.tau(1.3), h.tau(1.0));
+    }
+
+    #[test]
+    fn mass_populations_sum_to_density_and_carry_momentum() {
+        let op = ColorCollision::<f64>::new(ColorParams::default());
+        let u = [0.01, -0.02, 0.003];
+        let (a, b) = op.mass_populations(0.7, 0.3, u, [0.0; 3]);
+        assert!((a.iter().sum::<f64>() - 0.7).abs() < 1e-16 && (b.iter().sum::<f64>() - 0.3).abs() < 1e-16);
+        for ax in 0..3 {
+            let ja = a[2 * ax + 1] - a[2 * ax + 2];
+            assert!((ja - 0.7 * u[ax]).abs() < 1e-15);
+        }
+        // Segregation moves non-wetting mass along n and wetting mass against it, equally.
+        let (a, b) = op.mass_populations(0.5, 0.5, [0.0; 3], [0.0, 0.0, 2.0]);
+        let (ja, jb) = (a[5] - a[6], b[5] - b[6]);
+        assert!(ja > 0.0 && (ja + jb).abs() < 1e-16);
+    }
+}

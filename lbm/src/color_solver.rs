@@ -1,0 +1,372 @@
+//! The colour-gradient model's loop: three lattices (D3Q19 momentum, two D3Q7 masses) on one
+//! sparse pore-node list and one neighbour table, streamed in place by the AA pattern.
+//!
+//! **One step, two passes.** The colour gradient at a node needs φ at its neighbours after
+//! streaming, so a step is
+//! 1. *densities:* every node sums its incoming D3Q7 populations into ρ_n, ρ_w and φ;
+//! 2. *collision:* every node gathers its incoming D3Q19 populations, takes C = ∇φ from its
+//!    neighbours' φ (solid neighbours at the node's wetting value), collides momentum
+//!    ([`ColorCollision::collide`]), sets its mass populations from ρ_n, ρ_w, u and C
+//!    ([`ColorCollision::mass_populations`]) and writes all three where the AA pattern puts them.
+//!
+//! A node writes exactly the slots it read (see [`crate::aa_solver`]), so both passes run in
+//! parallel without locks. The D3Q7 arrays have the D3Q19 arrays' stride and use the table's rows
+//! 1–6 (D3Q7's directions are D3Q19's first seven, [`crate::stencil`]).
+//!
+//! **Wetting.** A solid neighbour enters the gradient with the phase value φ_s of the wall: −1
+//! is fully wetting (θ = 0°), +1 fully non-wetting (θ = 180°). Each node keeps one φ_s, the
+//! w-weighted mean over its solid neighbours, so a node touching two grains of different
+//! wettability sees their mean.
+//!
+//! **Reductions** are summed per chunk in chunk order: the same numbers on any thread count.
+
+use crate::collision::Real;
+use crate::color_gradient::{ColorCollision, ColorParams};
+use crate::d3q19::{E, OPP, Q, W};
+use crate::sparse_lattice::{neighbour_voxel, SparseLattice};
+use ndarray::ArrayView3;
+use rayon::prelude::*;
+
+const CHUNK: usize = 1024;
+
+/// Wettability of the solid, as the phase value φ_s ∈ [−1, 1] its voxels show the fluid.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Wetting {
+    /// One value for every solid voxel.
+    Uniform(f64),
+    /// A value per voxel of the grid (`[z][y][x]`, read at solid voxels), and the value for
+    /// links that leave through a non-periodic face of the domain.
+    PerVoxel { phi_s: Vec<f32>, face: f64 },
+}
+
+/// Sums over all nodes of one step (pre-collision moments), in f64.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct PhaseSums {
+    /// Σ ρ_n and Σ ρ_w.
+    pub mass_n: f64,
+    pub mass_w: f64,
+    /// Σ s_n u and Σ s_w u with s_n = (1 + φ)/2, s_w = (1 − φ)/2: each fluid's volumetric flux
+    /// summed over nodes (divide by the voxel count for the superficial velocity).
+    pub flux_n: [f64; 3],
+    pub flux_w: [f64; 3],
+    /// Σ s_n (the non-wetting volume in nodes).
+    pub volume_n: f64,
+    /// Σ ρu of the momentum lattice.
+    pub momentum: [f64; 3],
+    /// max |u|².
+    pub max_u2: f64,
+    pub finite: bool,
+}
+
+impl PhaseSums {
+    fn add(&mut self, o: &PhaseSums) {
+        self.mass_n += o.mass_n;
+        self.mass_w += o.mass_w;
+        self.volume_n += o.volume_n;
+        for a in 0..3 {
+            self.flux_n[a] += o.flux_n[a];
+            self.flux_w[a] += o.flux_w[a];
+            self.momentum[a] += o.momentum[a];
+        }
+        self.max_u2 = self.max_u2.max(o.max_u2);
+        self.finite &= o.finite;
+    }
+}
+
+/// Per-node fields in the natural order of [`SparseLattice::nodes`].
+#[derive(Clone, Debug)]
+pub struct PhaseFields {
+    pub phi: Vec<f32>,
+    /// Pressure p = ρ/3 of the momentum lattice (lattice units).
+    pub pressure: Vec<f32>,
+    pub velocity: Vec<[f32; 3]>,
+}
+
+#[derive(Clone, Copy)]
+struct SharedMut<T>(*mut T);
+// SAFETY: the pointer is only dereferenced at slots that one node owns within a pass (the AA
+// pattern's disjointness, see the module docs), so sending it to other threads races on nothing.
+unsafe impl<T> Send for SharedMut<T> {}
+// SAFETY: as for Send: concurrent users write disjoint slots.
+unsafe impl<T> Sync for SharedMut<T> {}
+
+/// The colour-gradient solver. Its arrays are private: the kernels write through the table's
+/// slots, which are valid only for arrays of the lengths built here.
+pub struct ColorSolver<T: Real> {
+    lattice: SparseLattice,
+    op: ColorCollision<T>,
+    /// Zero-centred momentum populations (f − w), `f[i·S + n]`.
+    f: Vec<T>,
+    /// Non-wetting and wetting D3Q7 populations (not centred: ρ ≈ 0 in the other fluid).
+    a: Vec<T>,
+    b: Vec<T>,
+    phi: Vec<T>,
+    rho_n: Vec<T>,
+    rho_w: Vec<T>,
+    /// The wetting value each node's solid neighbours show.
+    phi_solid: Vec<T>,
+    step: u64,
+}
+
+impl<T: Real> ColorSolver<T> {
+    /// A solver at rest on the pore mask `fluid` (`[z][y][x]`), with the non-wetting fluid where
+    /// `nonwetting` is true and the wetting fluid elsewhere in the pore space.
+    pub fn new(fluid: ArrayView3<bool>, nonwetting: ArrayView3<bool>, periodic: [bool; 3], wetting: &Wetting, params: ColorParams) -> Result<Self, String> {
+        params.check()?;
+        if fluid.dim() != nonwetting.dim() {
+            return Err(format!("phase volume {:?} differs from the pore volume {:?}", nonwetting.dim(), fluid.dim()));
+        }
+        let lattice = SparseLattice::new(fluid, periodic)?;
+        let nw = nonwetting.as_standard_layout();
+        let nw = nw.as_slice().unwrap();
+        let phi0: Vec<f64> = lattice.nodes.iter().map(|&v| if nw[v as usize] { 1.0 } else { -1.0 }).collect();
+        Self::with_phase(lattice, &phi0, wetting, params)
+    }
+
+    /// A solver at rest on `lattice` with the phase value `phi0[k]` at node k.
+    pub fn with_phase(lattice: SparseLattice, phi0: &[f64], wetting: &Wetting, params: ColorParams) -> Result<Self, String> {
+        params.check()?;
+        let n = lattice.len();
+        if phi0.len() != n {
+            return Err(format!("{} phase values for {n} pore nodes", phi0.len()));
+        }
+        let [nz, ny, nx] = lattice.shape;
+        if let Wetting::PerVoxel { phi_s, .. } = wetting {
+            if phi_s.len() != nx * ny * nz {
+                return Err(format!("wetting map of {} voxels for a {nx}x{ny}x{nz} domain", phi_s.len()));
+            }
+        }
+        let st = lattice.stride;
+        let dims = [nx, ny, nz];
+        let phi_solid: Vec<T> = (0..n)
+            .into_par_iter()
+            .map(|k| {
+                let (mut sw, mut s) = (0.0, 0.0);
+                for j in 1..Q {
+                    if lattice.table.slot(j, k) as usize / st != j {
+                        let v = match wetting {
+                            Wetting::Uniform(p) => *p,
+                            Wetting::PerVoxel { phi_s, face } => {
+                                neighbour_voxel(lattice.nodes[k] as usize, j, dims, lattice.periodic).map_or(*face, |u| phi_s[u] as f64)
+                            }
+                        };
+                        sw += W[j];
+                        s += W[j] * v;
+                    }
+                }
+                T::c(if sw > 0.0 { (s / sw).clamp(-1.0, 1.0) } else { 0.0 })
+            })
+            .collect();
+        let f = vec![T::zero(); Q * st];
+        let mut a = vec![T::zero(); 7 * st];
+        let mut b = vec![T::zero(); 7 * st];
+        let w7 = <crate::stencil::D3Q7 as crate::stencil::Stencil>::W;
+        for k in 0..n {
+            let p = phi0[k].clamp(-1.0, 1.0);
+            let (rn, rw) = (0.5 * (1.0 + p), 0.5 * (1.0 - p));
+            for q in 0..7 {
+                a[q * st + k] = T::c(w7[q] * rn);
+                b[q * st + k] = T::c(w7[q] * rw);
+            }
+        }
+        let z = vec![T::zero(); n];
+        Ok(ColorSolver { op: ColorCollision::new(params), f, a, b, phi: z.clone(), rho_n: z.clone(), rho_w: z, phi_solid, lattice, step: 0 })
+    }
+
+    pub fn lattice(&self) -> &SparseLattice {
+        &self.lattice
+    }
+    pub fn params(&self) -> &ColorParams {
+        &self.op.params
+    }
+    pub fn steps(&self) -> u64 {
+        self.step
+    }
+    /// Change the body force (the capillary-number controller does, between checks).
+    pub fn set_force(&mut self, force: [f64; 3]) {
+        let mut p = self.op.params;
+        p.force = force;
+        self.op = ColorCollision::new(p);
+    }
+
+    /// Bytes per pore node: three lattices, φ, ρ_n, ρ_w, φ_s, the table and the node list.
+    pub fn bytes_per_node(&self) -> f64 {
+        let n = self.lattice.len() as f64;
+        let rb = std::mem::size_of::<T>();
+        ((Q + 14) * rb * self.lattice.stride) as f64 / n + (4 * rb) as f64 + (self.lattice.table.bytes() + 4 * self.lattice.len()) as f64 / n
+    }
+
+    /// The slot that population i of node k is read from at the current step (AA: even steps
+    /// read in place, odd steps through the table).
+    #[inline(always)]
+    fn read_slot(lattice: &SparseLattice, odd: bool, i: usize, k: usize) -> usize {
+        if i == 0 {
+            k
+        } else if odd {
+            lattice.table.slot(OPP[i], k) as usize
+        } else {
+            i * lattice.stride + k
+        }
+    }
+    #[inline(always)]
+    fn write_slot(lattice: &SparseLattice, odd: bool, i: usize, k: usize) -> usize {
+        if i == 0 {
+            k
+        } else if odd {
+            lattice.table.slot(i, k) as usize
+        } else {
+            OPP[i] * lattice.stride + k
+        }
+    }
+
+    /// Advance one step; return the step's sums when `measure`.
+    pub fn step(&mut self, measure: bool) -> Option<PhaseSums> {
+        let odd = self.step % 2 == 1;
+        let lat = &self.lattice;
+        let st = lat.stride;
+        let (a, b) = (&self.a, &self.b);
+        // Pass 1: densities and φ from the incoming mass populations.
+        self.phi
+            .par_chunks_mut(CHUNK)
+            .zip(self.rho_n.par_chunks_mut(CHUNK))
+            .zip(self.rho_w.par_chunks_mut(CHUNK))
+            .enumerate()
+            .for_each(|(c, ((phi, rn), rw))| {
+                for l in 0..phi.len() {
+                    let k = c * CHUNK + l;
+                    let (mut sn, mut sw) = (T::zero(), T::zero());
+                    for q in 0..7 {
+                        let s = Self::read_slot(lat, odd, q, k);
+                        sn = sn + a[s];
+                        sw = sw + b[s];
+                    }
+                    let tot = sn + sw;
+                    rn[l] = sn;
+                    rw[l] = sw;
+                    phi[l] = if tot > T::zero() { (sn - sw) / tot } else { T::zero() };
+                }
+            });
+        // Pass 2: gradient, collisions, mass populations.
+        let n = lat.len();
+        let (pf, pa, pb) = (SharedMut(self.f.as_mut_ptr()), SharedMut(self.a.as_mut_ptr()), SharedMut(self.b.as_mut_ptr()));
+        let (phi, rho_n, rho_w, phis, op) = (&self.phi, &self.rho_n, &self.rho_w, &self.phi_solid, &self.op);
+        let chunk = |c: usize| -> PhaseSums {
+            let (pf, pa, pb) = (pf, pa, pb);
+            let mut s = PhaseSums { finite: true, ..Default::default() };
+            let three = T::c(3.0);
+            for k in c * CHUNK..((c + 1) * CHUNK).min(n) {
+                let mut g = [T::zero(); Q];
+                for i in 0..Q {
+                    // SAFETY: read_slot is below Q·S (the table's invariant) and f has Q·S entries.
+                    g[i] = unsafe { *pf.0.add(Self::read_slot(lat, odd, i, k)) };
+                }
+                let mut cg = [T::zero(); 3];
+                for j in 1..Q {
+                    let sl = lat.table.slot(j, k) as usize;
+                    let pj = if sl / st == j { phi[sl - j * st] } else { phis[k] };
+                    let wp = T::c(W[j]) * pj;
+                    for ax in 0..3 {
+                        match E[j][ax] {
+                            1 => cg[ax] = cg[ax] + wp,
+                            -1 => cg[ax] = cg[ax] - wp,
+                            _ => {}
+                        }
+                    }
+                }
+                let cg = [three * cg[0], three * cg[1], three * cg[2]];
+                let m = op.collide(&mut g, phi[k], cg);
+                let (ma, mb) = op.mass_populations(rho_n[k], rho_w[k], m.u, cg);
+                for i in 0..Q {
+                    // SAFETY: node k writes only the slots it read (AA), which no other node
+                    // touches in this pass; the slot is below Q·S.
+                    unsafe { *pf.0.add(Self::write_slot(lat, odd, i, k)) = g[i] };
+                }
+                for q in 0..7 {
+                    let w = Self::write_slot(lat, odd, q, k);
+                    // SAFETY: as above; D3Q7 slots use table rows 1–6 and are below 7·S.
+                    unsafe {
+                        *pa.0.add(w) = ma[q];
+                        *pb.0.add(w) = mb[q];
+                    }
+                }
+                if measure {
+                    let p = phi[k].f64();
+                    let (sn, sw) = (0.5 * (1.0 + p), 0.5 * (1.0 - p));
+                    let r = m.rho.f64();
+                    let u = [m.u[0].f64(), m.u[1].f64(), m.u[2].f64()];
+                    s.mass_n += rho_n[k].f64();
+                    s.mass_w += rho_w[k].f64();
+                    s.volume_n += sn;
+                    for ax in 0..3 {
+                        s.flux_n[ax] += sn * u[ax];
+                        s.flux_w[ax] += sw * u[ax];
+                        s.momentum[ax] += r * u[ax];
+                    }
+                    let u2 = u[0] * u[0] + u[1] * u[1] + u[2] * u[2];
+                    if !u2.is_finite() || !r.is_finite() || !p.is_finite() {
+                        s.finite = false;
+                    } else if u2 > s.max_u2 {
+                        s.max_u2 = u2;
+                    }
+                }
+            }
+            s
+        };
+        let nchunks = n.div_ceil(CHUNK);
+        self.step += 1;
+        if measure {
+            let parts: Vec<PhaseSums> = (0..nchunks).into_par_iter().map(chunk).collect();
+            let mut t = PhaseSums { finite: true, ..Default::default() };
+            for p in &parts {
+                t.add(p);
+            }
+            Some(t)
+        } else {
+            (0..nchunks).into_par_iter().for_each(|c| {
+                chunk(c);
+            });
+            None
+        }
+    }
+
+    /// Total mass of each fluid, Σρ_n and Σρ_w over all slots (any step: order-free).
+    pub fn masses(&self) -> (f64, f64) {
+        (self.a.par_iter().map(|v| v.f64()).sum(), self.b.par_iter().map(|v| v.f64()).sum())
+    }
+
+    /// φ, pressure and velocity (half-force) per node, from the populations as they stand.
+    pub fn fields(&self) -> PhaseFields {
+        let odd = self.step % 2 == 1;
+        let lat = &self.lattice;
+        let force = self.op.params.force;
+        let v: Vec<(f32, f32, [f32; 3])> = (0..lat.len())
+            .into_par_iter()
+            .map(|k| {
+                let (mut sn, mut sw) = (0.0, 0.0);
+                for q in 0..7 {
+                    let s = Self::read_slot(lat, odd, q, k);
+                    sn += self.a[s].f64();
+                    sw += self.b[s].f64();
+                }
+                let mut rho = 1.0;
+                let mut j = [0.5 * force[0], 0.5 * force[1], 0.5 * force[2]];
+                for i in 0..Q {
+                    let g = self.f[Self::read_slot(lat, odd, i, k)].f64();
+                    rho += g;
+                    for ax in 0..3 {
+                        j[ax] += g * E[i][ax] as f64;
+                    }
+                }
+                let phi = if sn + sw > 0.0 { (sn - sw) / (sn + sw) } else { 0.0 };
+                (phi as f32, (rho / 3.0) as f32, [(j[0] / rho) as f32, (j[1] / rho) as f32, (j[2] / rho) as f32])
+            })
+            .collect();
+        let mut out = PhaseFields { phi: Vec::with_capacity(v.len()), pressure: Vec::with_capacity(v.len()), velocity: Vec::with_capacity(v.len()) };
+        for (p, pr, u) in v {
+            out.phi.push(p);
+            out.pressure.push(pr);
+            out.velocity.push(u);
+        }
+        out
+    }
+}

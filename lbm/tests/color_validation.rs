@@ -1,0 +1,214 @@
+//! Validation of the colour-gradient model against analytic results (issue: two-phase LBM).
+
+use ndarray::Array3;
+use rockvox_lbm::collision::Real;
+use rockvox_lbm::color_gradient::ColorParams;
+use rockvox_lbm::color_solver::{ColorSolver, PhaseSums, Wetting};
+
+/// A drop of non-wetting fluid at rest in a periodic box: a disc of radius `r` extruded along z
+/// (`nz` = 2, a cylinder: Δp = σ/R) or a sphere (`nz` = `n`: Δp = 2σ/R). Returns (R measured
+/// from the drop's volume, Δp between the bulk inside and the bulk outside).
+fn static_drop<T: Real>(n: usize, nz: usize, r: f64, p: ColorParams, steps: u64) -> (f64, f64) {
+    let c = n as f64 / 2.0;
+    let sphere = nz > 2;
+    let d = |z: usize, y: usize, x: usize| {
+        let (dx, dy) = (x as f64 + 0.5 - c, y as f64 + 0.5 - c);
+        let dz = if sphere { z as f64 + 0.5 - c } else { 0.0 };
+        (dx * dx + dy * dy + dz * dz).sqrt()
+    };
+    let fluid = Array3::from_elem((nz, n, n), true);
+    let nw = Array3::from_shape_fn((nz, n, n), |(z, y, x)| d(z, y, x) < r);
+    let mut s = ColorSolver::<T>::new(fluid.view(), nw.view(), [true; 3], &Wetting::Uniform(0.0), p).unwrap();
+    let measure = |s: &ColorSolver<T>| {
+        let f = s.fields();
+        let (mut vin, mut nin, mut vout, mut nout, mut vol) = (0.0, 0, 0.0, 0, 0.0);
+        for (k, &v) in s.lattice().nodes.iter().enumerate() {
+            let v = v as usize;
+            let (x, y, z) = (v % n, (v / n) % n, v / (n * n));
+            let dist = d(z, y, x);
+            vol += 0.5 * (1.0 + f.phi[k] as f64);
+            if dist < r - 4.0 {
+                vin += f.pressure[k] as f64;
+                nin += 1;
+            } else if dist > r + 5.0 {
+                vout += f.pressure[k] as f64;
+                nout += 1;
+            }
+        }
+        let rm = if sphere { (3.0 * vol / (4.0 * std::f64::consts::PI)).cbrt() } else { (vol / (nz as f64 * std::f64::consts::PI)).sqrt() };
+        (rm, vin / nin as f64 - vout / nout as f64)
+    };
+    // Until Δp changes by less than 0.1 % over `steps` (the slowest capillary mode grows as R²).
+    let mut last = f64::NAN;
+    loop {
+        for _ in 0..steps {
+            s.step(false);
+        }
+        let (rm, dp) = measure(&s);
+        if ((dp - last) / dp).abs() < 1e-3 || s.steps() > 40 * steps {
+            return (rm, dp);
+        }
+        last = dp;
+    }
+}
+
+/// Co-current flow in a slit of `h` pore nodes between fully wetting walls normal to z: wetting
+/// films of `film` nodes on each wall (none: one fluid), a non-wetting core, the force along x,
+/// τ_w = 1 and M = μ_n/μ_w. Runs until the x flux changes by less than 1e-9 relative over 500
+/// steps; returns the final sums.
+fn slit_flow<T: Real>(h: usize, film: Option<usize>, m: f64) -> PhaseSums {
+    let shape = (h + 2, 2, 2);
+    let fluid = Array3::from_shape_fn(shape, |(z, _, _)| z >= 1 && z <= h);
+    let core = Array3::from_shape_fn(shape, |(z, _, _)| film.is_some_and(|f| z > f && z <= h - f));
+    let p = ColorParams { force: [1e-6, 0.0, 0.0], ..ColorParams::default().with_viscosity_ratio(1.0, m) };
+    let mut s = ColorSolver::<T>::new(fluid.view(), core.view(), [true, true, false], &Wetting::Uniform(-1.0), p).unwrap();
+    let mut last = f64::NAN;
+    loop {
+        for _ in 0..499 {
+            s.step(false);
+        }
+        let sums = s.step(true).unwrap();
+        let q = sums.flux_n[0] + sums.flux_w[0];
+        if ((q - last) / q).abs() < 1e-8 || s.steps() > 400_000 {
+            return sums;
+        }
+        last = q;
+    }
+}
+
+/// (S_w, k_rw, k_rn) of the layered slit against the same lattice's single-phase flux `q1`.
+fn layered_kr<T: Real>(h: usize, film: usize, m: f64, q1: f64) -> (f64, f64, f64) {
+    let two = slit_flow::<T>(h, Some(film), m);
+    let sw = 1.0 - two.volume_n / (h as f64 * 4.0);
+    (sw, two.flux_w[0] / q1, m * two.flux_n[0] / q1)
+}
+
+fn krw_exact(sw: f64) -> f64 {
+    sw * sw * (3.0 - sw) / 2.0
+}
+fn krn_exact(sw: f64, m: f64) -> f64 {
+    let sn = 1.0 - sw;
+    sn * (1.5 * m + sn * sn * (1.0 - 1.5 * m))
+}
+
+/// Layered co-current flow (issue §2.3): k_rw = S_w²(3 − S_w)/2 and
+/// k_rn = S_n[3M/2 + S_n²(1 − 3M/2)] within 3 % for M = 1 and M = 0.25 over S_w 0.2–0.8, and
+/// k_rn > 1 for M > 1 (steady to 1e-8 per 500 steps). At 80 nodes across, the diffuse interface (≈ 3 nodes) costs k_rw 4.6 %
+/// at S_w = 0.2, M = 0.25 (the film is 8 nodes thick) and converges at second order (20 % at
+/// 40 nodes), so that point is checked at 120 nodes; all others are within 1.3 % at 80.
+#[test]
+fn layered_slit_relative_permeability() {
+    let h = 80;
+    let q1 = slit_flow::<f64>(h, None, 1.0).flux_w[0];
+    let check = |h: usize, film: usize, m: f64, q1: f64| {
+        let (sw, krw, krn) = layered_kr::<f64>(h, film, m, q1);
+        let (ew, en) = (krw_exact(sw), krn_exact(sw, m));
+        eprintln!("h {h} M {m} S_w {sw:.3}: k_rw {krw:.4} ({ew:.4}), k_rn {krn:.4} ({en:.4})");
+        assert!((krw - ew).abs() / ew < 0.03, "k_rw at S_w {sw}, M {m}: {krw} vs {ew}");
+        assert!((krn - en).abs() / en < 0.03, "k_rn at S_w {sw}, M {m}: {krn} vs {en}");
+        krn
+    };
+    for film in [8, 16, 24, 32] {
+        check(h, film, 1.0, q1);
+    }
+    for film in [16, 24, 32] {
+        check(h, film, 0.25, q1);
+    }
+    // k_rn > 1: a more viscous core lubricated by the wetting films.
+    assert!(check(h, 16, 4.0, q1) > 2.0);
+    let h = 120;
+    let q1 = slit_flow::<f64>(h, None, 1.0).flux_w[0];
+    check(h, 12, 0.25, q1);
+}
+
+/// Static drops (issue §2.1): Δp = σ/R for cylinders (2D drops) of radius 8–24 and 2σ/R for a
+/// sphere give one σ. σ/α tends to 1.00 as R grows, as the stress Q = (α|C|/2)(nn − I)
+/// integrates to (module docs of `color_gradient`); the diffuse interface adds ≈ 0.24/R (3 %
+/// at R = 8, 0.3 % at R = 24), so R ≥ 12 must agree within 2 % and R = 8 within 3.5 %.
+#[test]
+fn laplace_law() {
+    let p = ColorParams { alpha: 0.005, beta: 0.95, ..Default::default() };
+    let mut sig = Vec::new();
+    for r in [8.0, 12.0, 16.0, 24.0] {
+        let n = (3.0 * r) as usize + 12;
+        let (rm, dp) = static_drop::<f64>(n, 2, r, p, 1000);
+        eprintln!("cylinder R {rm:.3}: Δp {dp:.4e}, σ/α {:.4}", dp * rm / p.alpha);
+        sig.push((r, dp * rm / p.alpha));
+    }
+    let (rm, dp) = static_drop::<f64>(32, 32, 9.0, p, 500);
+    let s3 = dp * rm / (2.0 * p.alpha);
+    eprintln!("sphere R {rm:.3}: Δp {dp:.4e}, σ/α {s3:.4}");
+    let reference = sig.last().unwrap().1;
+    assert!((reference - 1.0).abs() < 0.01, "σ/α at R 24: {reference}");
+    for &(r, s) in &sig {
+        let tol = if r < 10.0 { 0.035 } else { 0.02 };
+        assert!((s - reference).abs() / reference < tol, "σ/α at R {r}: {s} vs {reference}");
+    }
+    assert!((s3 - reference).abs() / reference < 0.035, "sphere σ/α {s3} vs {reference}");
+}
+
+/// A small walled box with a solid block, a non-wetting drop and a driving force.
+fn mixed_box() -> (Array3<bool>, Array3<bool>) {
+    let shape = (8, 8, 10);
+    let fluid = Array3::from_shape_fn(shape, |(z, y, x)| !(z >= 2 && z < 5 && y >= 3 && y < 6 && x >= 4 && x < 7));
+    let nw = Array3::from_shape_fn(shape, |(z, y, x)| {
+        let (dx, dy, dz) = (x as f64 - 2.0, y as f64 - 4.0, z as f64 - 5.0);
+        dx * dx + dy * dy + dz * dz < 6.0
+    });
+    (fluid, nw)
+}
+
+fn relative_mass_drift<T: Real>(steps: u64) -> (f64, f64) {
+    let (fluid, nw) = mixed_box();
+    let p = ColorParams { force: [2e-5, 1e-5, 0.0], ..ColorParams::default().with_viscosity_ratio(0.8, 0.5) };
+    let mut s = ColorSolver::<T>::new(fluid.view(), nw.view(), [true, true, false], &Wetting::Uniform(0.3), p).unwrap();
+    let (n0, w0) = s.masses();
+    for _ in 0..steps {
+        s.step(false);
+    }
+    let (n1, w1) = s.masses();
+    assert!(s.step(true).unwrap().finite);
+    (((n1 - n0) / n0).abs(), ((w1 - w0) / w0).abs())
+}
+
+/// Each fluid's mass is conserved to round-off (issue §2.4): 10⁵ steps of flow past a block
+/// with walls, a drop and partial wetting. f64: the sums of ~10⁴ slots move by a few ulps per
+/// step at most, so 1e-11 bounds 10⁵ steps (measured 3·10⁻¹³). f32 drifts by rounding bias,
+/// not a leak: 1.2·10⁻⁴ of the wetting mass over 2·10⁴ steps (6·10⁻⁹ per step), bounded at
+/// 3·10⁻⁴; long f32 runs drift in proportion (docs/color.md).
+#[test]
+fn each_fluid_conserves_mass() {
+    let (dn, dw) = relative_mass_drift::<f64>(100_000);
+    eprintln!("f64 drift over 1e5 steps: {dn:.2e} {dw:.2e}");
+    assert!(dn < 1e-11 && dw < 1e-11, "f64 drift {dn:e} {dw:e}");
+    let (dn, dw) = relative_mass_drift::<f32>(20_000);
+    eprintln!("f32 drift over 2e4 steps: {dn:.2e} {dw:.2e}");
+    assert!(dn < 3e-4 && dw < 3e-4, "f32 drift {dn:e} {dw:e}");
+}
+
+/// One fluid everywhere (issue §2.6): on a sphere array with fully wetting walls there is no
+/// colour gradient, and the model steps exactly as the single-phase MRT solver on the same
+/// lattice, so their Darcy fluxes (and k) agree to round-off at every step, not only at the end.
+#[test]
+fn one_fluid_is_the_single_phase_solver() {
+    use rockvox_lbm::aa_solver::AaSolver;
+    use rockvox_lbm::collision::Mrt;
+    use rockvox_lbm::sparse_lattice::SparseLattice;
+    let n = 16;
+    let fluid = Array3::from_shape_fn((n, n, n), |(z, y, x)| {
+        let d = |v: usize| v as f64 + 0.5 - n as f64 / 2.0;
+        d(x).powi(2) + d(y).powi(2) + d(z).powi(2) > 36.0
+    });
+    let none = Array3::from_elem((n, n, n), false);
+    let force = [1e-5, 0.0, 0.0];
+    let p = ColorParams { force, ..ColorParams::default().with_viscosity_ratio(0.9, 1.0) };
+    let mut c = ColorSolver::<f64>::new(fluid.view(), none.view(), [true; 3], &Wetting::Uniform(-1.0), p).unwrap();
+    let mut s = AaSolver::<f64>::new(SparseLattice::new(fluid.view(), [true; 3]).unwrap());
+    let op = Mrt::<f64>::new(0.9);
+    for pair in 0..300 {
+        c.step(false);
+        let cm = c.step(true).unwrap().momentum[0];
+        let sm = s.step_pair(&op, force, true).unwrap().momentum[0];
+        assert!((cm - sm).abs() <= 1e-10 * sm.abs(), "step pair {pair}: {cm} vs {sm}");
+    }
+}
