@@ -441,7 +441,13 @@ isa_variant!(even_avx2, odd_avx2, "avx2,fma", Portable);
 isa_variant!(even_avx512, odd_avx512, "avx512f,avx2,fma", super::lane_io::Avx512);
 
 impl Isa {
+    /// The widest instruction set of this processor (`ROCKVOX_ISA=generic` forces the portable
+    /// kernels), decided once per process: solvers ask on every step.
     pub fn detect() -> Isa {
+        static ISA: std::sync::OnceLock<Isa> = std::sync::OnceLock::new();
+        *ISA.get_or_init(Self::probe)
+    }
+    fn probe() -> Isa {
         #[cfg(target_arch = "x86_64")]
         {
             if std::env::var("ROCKVOX_ISA").as_deref() == Ok("generic") {

@@ -35,7 +35,7 @@
 //! fall from 8–10 % (τ linear in φ, which is ν linear in φ) to under 1 % (docs/color.md). The
 //! fluids have equal density, so M = μ_n/μ_w = ν_n/ν_w.
 
-use crate::collision::{mrt_matrix, Real};
+use crate::collision::{mrt_matrix, Batch, Real, LANES};
 use crate::d3q19::{E, Q, W};
 use crate::stencil::{Stencil, D3Q7};
 
@@ -222,6 +222,108 @@ impl<T: Real> ColorCollision<T> {
         NodeMoments { rho, u }
     }
 
+    /// [`ColorCollision::collide`] for [`LANES`] nodes at once (the same arithmetic, each step
+    /// over the lanes so that it vectorizes), writing each lane's ρ and u.
+    #[inline(always)]
+    pub fn collide_batch(&self, g: &mut Batch<T>, phi: &[T; LANES], c: &[[T; LANES]; 3], rho: &mut [T; LANES], u: &mut [[T; LANES]; 3]) {
+        let half = T::c(0.5);
+        let f = self.force;
+        let mut drho = [T::zero(); LANES];
+        let mut n = [[T::zero(); LANES]; 3];
+        let mut ac = [T::zero(); LANES];
+        let mut sv = [T::zero(); LANES];
+        let mut sq = [T::zero(); LANES];
+        let alpha = T::c(self.params.alpha);
+        let (tw, tn) = (self.params.tau_w, self.params.tau_n);
+        let (nuw, nun) = (T::c((tw - 0.5) / 3.0), T::c((tn - 0.5) / 3.0));
+        let harmonic = self.params.mixing == ViscosityMixing::Harmonic;
+        for l in 0..LANES {
+            let mut d = T::zero();
+            for i in 0..Q {
+                d = d + g[i][l];
+            }
+            drho[l] = d;
+            let r = T::one() + d;
+            let jx = g[1][l] - g[2][l] + g[7][l] - g[8][l] + g[9][l] - g[10][l] + g[11][l] - g[12][l] + g[13][l] - g[14][l] + half * f[0];
+            let jy = g[3][l] - g[4][l] + g[7][l] - g[8][l] - g[9][l] + g[10][l] + g[15][l] - g[16][l] + g[17][l] - g[18][l] + half * f[1];
+            let jz = g[5][l] - g[6][l] + g[11][l] - g[12][l] - g[13][l] + g[14][l] + g[15][l] - g[16][l] - g[17][l] + g[18][l] + half * f[2];
+            let inv = T::one() / r;
+            rho[l] = r;
+            u[0][l] = jx * inv;
+            u[1][l] = jy * inv;
+            u[2][l] = jz * inv;
+            let cn = (c[0][l] * c[0][l] + c[1][l] * c[1][l] + c[2][l] * c[2][l]).sqrt();
+            if cn > T::c(1e-12) {
+                let i = T::one() / cn;
+                for a in 0..3 {
+                    n[a][l] = c[a][l] * i;
+                }
+                ac[l] = alpha * cn;
+            }
+            let p = phi[l].max(-T::one()).min(T::one());
+            let s = half * (T::one() + p);
+            let nu = if harmonic { T::one() / (s / nun + (T::one() - s) / nuw) } else { s * nun + (T::one() - s) * nuw };
+            let v = T::one() / (T::c(3.0) * nu + half);
+            sv[l] = v;
+            sq[l] = T::c(8.0) * (T::c(2.0) - v) / (T::c(8.0) - v);
+        }
+        let (c3, c45, c15, c9, c94, c23) = (T::c(3.0), T::c(4.5), T::c(1.5), T::c(9.0), T::c(2.25), T::c(2.0 / 3.0));
+        let mut d: Batch<T> = [[T::zero(); LANES]; Q];
+        let mut fi: Batch<T> = [[T::zero(); LANES]; Q];
+        for i in 0..Q {
+            let (ex, ey, ez) = (T::c(E[i][0] as f64), T::c(E[i][1] as f64), T::c(E[i][2] as f64));
+            let ee = ex * ex + ey * ey + ez * ez;
+            let ef = ex * f[0] + ey * f[1] + ez * f[2];
+            let w = self.w[i];
+            for l in 0..LANES {
+                let (x, y, z) = (u[0][l], u[1][l], u[2][l]);
+                let uu = x * x + y * y + z * z;
+                let uf = x * f[0] + y * f[1] + z * f[2];
+                let eu = ex * x + ey * y + ez * z;
+                let en = ex * n[0][l] + ey * n[1][l] + ez * n[2][l];
+                let eq = w * (drho[l] + rho[l] * (c3 * eu + c45 * eu * eu - c15 * uu)) + w * c94 * ac[l] * (en * en - ee + c23);
+                d[i][l] = g[i][l] - eq;
+                fi[i][l] = w * (c3 * ef + c9 * eu * ef - c3 * uf);
+            }
+        }
+        let fixed = Self::rates(T::one());
+        let mut dm: Batch<T> = [[T::zero(); LANES]; Q];
+        for k in 0..Q {
+            let (mut a, mut b) = ([T::zero(); LANES], [T::zero(); LANES]);
+            for &(i, mk) in &self.m_nz[k] {
+                for l in 0..LANES {
+                    a[l] = a[l] + mk * d[i][l];
+                    b[l] = b[l] + mk * fi[i][l];
+                }
+            }
+            match k {
+                9 | 11 | 13 | 14 | 15 => {
+                    for l in 0..LANES {
+                        dm[k][l] = -sv[l] * a[l] + (T::one() - half * sv[l]) * b[l];
+                    }
+                }
+                4 | 6 | 8 => {
+                    for l in 0..LANES {
+                        dm[k][l] = -sq[l] * a[l] + (T::one() - half * sq[l]) * b[l];
+                    }
+                }
+                _ => {
+                    let s = fixed[k];
+                    for l in 0..LANES {
+                        dm[k][l] = -s * a[l] + (T::one() - half * s) * b[l];
+                    }
+                }
+            }
+        }
+        for i in 0..Q {
+            for &(k, mi) in &self.minv_nz[i] {
+                for l in 0..LANES {
+                    g[i][l] = g[i][l] + mi * dm[k][l];
+                }
+            }
+        }
+    }
+
     /// The two fluids' post-collision D3Q7 populations from their densities, the velocity and the
     /// colour gradient (see the module docs). The rest populations take the remainder, so each
     /// set sums to its density to one rounding.
@@ -309,6 +411,40 @@ mod tests {
         mrt.collide(&mut h, &p.force);
         for i in 0..Q {
             assert!((g[i] - h[i]).abs() < 1e-16, "population {i}");
+        }
+    }
+
+    /// The batch path gives what the one-node path gives, lane by lane, for both mixings.
+    #[test]
+    fn batch_equals_single_node() {
+        for mixing in [ViscosityMixing::Harmonic, ViscosityMixing::Linear] {
+            let p = ColorParams { alpha: 0.01, force: [1e-4, -2e-5, 3e-5], mixing, ..ColorParams::default().with_viscosity_ratio(0.9, 0.3) };
+            let op = ColorCollision::<f64>::new(p);
+            let mut g: Batch<f64> = [[0.0; LANES]; Q];
+            let mut phi = [0.0; LANES];
+            let mut c = [[0.0; LANES]; 3];
+            for l in 0..LANES {
+                for i in 0..Q {
+                    g[i][l] = 1e-3 * (((i * 7 + l * 3) % 11) as f64 - 5.0) * W[i];
+                }
+                phi[l] = -1.0 + 2.0 * l as f64 / 15.0;
+                c[0][l] = if l % 4 == 0 { 0.0 } else { 0.1 * l as f64 };
+                c[2][l] = if l % 4 == 0 { 0.0 } else { -0.05 };
+            }
+            let want = g;
+            let (mut rho, mut u) = ([0.0; LANES], [[0.0; LANES]; 3]);
+            op.collide_batch(&mut g, &phi, &c, &mut rho, &mut u);
+            for l in 0..LANES {
+                let mut one = [0.0; Q];
+                for i in 0..Q {
+                    one[i] = want[i][l];
+                }
+                let m = op.collide(&mut one, phi[l], [c[0][l], c[1][l], c[2][l]]);
+                assert!((m.rho - rho[l]).abs() < 1e-15 && (m.u[0] - u[0][l]).abs() < 1e-15);
+                for i in 0..Q {
+                    assert!((g[i][l] - one[i]).abs() < 1e-14, "{mixing:?} lane {l} population {i}: {} vs {}", g[i][l], one[i]);
+                }
+            }
         }
     }
 

@@ -20,10 +20,12 @@
 //!
 //! **Reductions** are summed per chunk in chunk order: the same numbers on any thread count.
 
-use crate::collision::Real;
+use crate::aa_solver::Isa;
+use crate::collision::{Batch, Real, LANES};
 use crate::color_gradient::{ColorCollision, ColorParams};
 use crate::d3q19::{E, OPP, Q, W};
-use crate::sparse_lattice::{neighbour_voxel, SparseLattice};
+use crate::lane_io::{LaneIo, Portable};
+use crate::sparse_lattice::{neighbour_voxel, SparseLattice, Table};
 use ndarray::ArrayView3;
 use rayon::prelude::*;
 
@@ -196,123 +198,45 @@ impl<T: Real> ColorSolver<T> {
         ((Q + 14) * rb * self.lattice.stride) as f64 / n + (4 * rb) as f64 + (self.lattice.table.bytes() + 4 * self.lattice.len()) as f64 / n
     }
 
-    /// The slot that population i of node k is read from at the current step (AA: even steps
-    /// read in place, odd steps through the table).
-    #[inline(always)]
-    fn read_slot(lattice: &SparseLattice, odd: bool, i: usize, k: usize) -> usize {
-        if i == 0 {
-            k
-        } else if odd {
-            lattice.table.slot(OPP[i], k) as usize
-        } else {
-            i * lattice.stride + k
-        }
-    }
-    #[inline(always)]
-    fn write_slot(lattice: &SparseLattice, odd: bool, i: usize, k: usize) -> usize {
-        if i == 0 {
-            k
-        } else if odd {
-            lattice.table.slot(i, k) as usize
-        } else {
-            OPP[i] * lattice.stride + k
-        }
-    }
-
     /// Advance one step; return the step's sums when `measure`.
     pub fn step(&mut self, measure: bool) -> Option<PhaseSums> {
         let odd = self.step % 2 == 1;
-        let lat = &self.lattice;
-        let st = lat.stride;
-        let (a, b) = (&self.a, &self.b);
-        // Pass 1: densities and φ from the incoming mass populations.
-        self.phi
-            .par_chunks_mut(CHUNK)
-            .zip(self.rho_n.par_chunks_mut(CHUNK))
-            .zip(self.rho_w.par_chunks_mut(CHUNK))
-            .enumerate()
-            .for_each(|(c, ((phi, rn), rw))| {
-                for l in 0..phi.len() {
-                    let k = c * CHUNK + l;
-                    let (mut sn, mut sw) = (T::zero(), T::zero());
-                    for q in 0..7 {
-                        let s = Self::read_slot(lat, odd, q, k);
-                        sn = sn + a[s];
-                        sw = sw + b[s];
-                    }
-                    let tot = sn + sw;
-                    rn[l] = sn;
-                    rw[l] = sw;
-                    phi[l] = if tot > T::zero() { (sn - sw) / tot } else { T::zero() };
-                }
-            });
-        // Pass 2: gradient, collisions, mass populations.
-        let n = lat.len();
-        let (pf, pa, pb) = (SharedMut(self.f.as_mut_ptr()), SharedMut(self.a.as_mut_ptr()), SharedMut(self.b.as_mut_ptr()));
-        let (phi, rho_n, rho_w, phis, op) = (&self.phi, &self.rho_n, &self.rho_w, &self.phi_solid, &self.op);
-        let chunk = |c: usize| -> PhaseSums {
-            let (pf, pa, pb) = (pf, pa, pb);
-            let mut s = PhaseSums { finite: true, ..Default::default() };
-            let three = T::c(3.0);
-            for k in c * CHUNK..((c + 1) * CHUNK).min(n) {
-                let mut g = [T::zero(); Q];
-                for i in 0..Q {
-                    // SAFETY: read_slot is below Q·S (the table's invariant) and f has Q·S entries.
-                    g[i] = unsafe { *pf.0.add(Self::read_slot(lat, odd, i, k)) };
-                }
-                let mut cg = [T::zero(); 3];
-                for j in 1..Q {
-                    let sl = lat.table.slot(j, k) as usize;
-                    let pj = if sl / st == j { phi[sl - j * st] } else { phis[k] };
-                    let wp = T::c(W[j]) * pj;
-                    for ax in 0..3 {
-                        match E[j][ax] {
-                            1 => cg[ax] = cg[ax] + wp,
-                            -1 => cg[ax] = cg[ax] - wp,
-                            _ => {}
-                        }
-                    }
-                }
-                let cg = [three * cg[0], three * cg[1], three * cg[2]];
-                let m = op.collide(&mut g, phi[k], cg);
-                let (ma, mb) = op.mass_populations(rho_n[k], rho_w[k], m.u, cg);
-                for i in 0..Q {
-                    // SAFETY: node k writes only the slots it read (AA), which no other node
-                    // touches in this pass; the slot is below Q·S.
-                    unsafe { *pf.0.add(Self::write_slot(lat, odd, i, k)) = g[i] };
-                }
-                for q in 0..7 {
-                    let w = Self::write_slot(lat, odd, q, k);
-                    // SAFETY: as above; D3Q7 slots use table rows 1–6 and are below 7·S.
-                    unsafe {
-                        *pa.0.add(w) = ma[q];
-                        *pb.0.add(w) = mb[q];
-                    }
-                }
-                if measure {
-                    let p = phi[k].f64();
-                    let (sn, sw) = (0.5 * (1.0 + p), 0.5 * (1.0 - p));
-                    let r = m.rho.f64();
-                    let u = [m.u[0].f64(), m.u[1].f64(), m.u[2].f64()];
-                    s.mass_n += rho_n[k].f64();
-                    s.mass_w += rho_w[k].f64();
-                    s.volume_n += sn;
-                    for ax in 0..3 {
-                        s.flux_n[ax] += sn * u[ax];
-                        s.flux_w[ax] += sw * u[ax];
-                        s.momentum[ax] += r * u[ax];
-                    }
-                    let u2 = u[0] * u[0] + u[1] * u[1] + u[2] * u[2];
-                    if !u2.is_finite() || !r.is_finite() || !p.is_finite() {
-                        s.finite = false;
-                    } else if u2 > s.max_u2 {
-                        s.max_u2 = u2;
-                    }
-                }
-            }
-            s
-        };
+        let n = self.lattice.len();
+        let isa = Isa::detect().for_slots(Q * self.lattice.stride);
         let nchunks = n.div_ceil(CHUNK);
+        // Pass 1: densities and φ from the incoming mass populations.
+        {
+            let (a, b) = (&self.a, &self.b);
+            let lat = &self.lattice;
+            let phi = SharedMut(self.phi.as_mut_ptr());
+            let (rn, rw) = (SharedMut(self.rho_n.as_mut_ptr()), SharedMut(self.rho_w.as_mut_ptr()));
+            (0..nchunks).into_par_iter().for_each(|c| {
+                let (phi, rn, rw) = (phi, rn, rw);
+                let (lo, hi) = (c * CHUNK, ((c + 1) * CHUNK).min(n));
+                // SAFETY: chunks are disjoint, so each writes its own entries of φ, ρ_n, ρ_w
+                // (length N); the reads are slots of the table (below 7·S).
+                unsafe { isa_densities(isa, lat, a.as_ptr(), b.as_ptr(), phi.0, rn.0, rw.0, odd, lo, hi) }
+            });
+        }
+        // Pass 2: gradient, collisions, mass populations.
+        let ctx = Ctx {
+            lat: &self.lattice,
+            op: &self.op,
+            f: SharedMut(self.f.as_mut_ptr()),
+            a: SharedMut(self.a.as_mut_ptr()),
+            b: SharedMut(self.b.as_mut_ptr()),
+            phi: &self.phi,
+            rho_n: &self.rho_n,
+            rho_w: &self.rho_w,
+            phis: &self.phi_solid,
+            odd,
+        };
+        let chunk = |c: usize| -> PhaseSums {
+            let (lo, hi) = (c * CHUNK, ((c + 1) * CHUNK).min(n));
+            // SAFETY: node k writes only the slots it read (AA), which no other node touches in
+            // this pass; chunks are disjoint.
+            unsafe { isa_collide(isa, &ctx, lo, hi, measure) }
+        };
         self.step += 1;
         if measure {
             let parts: Vec<PhaseSums> = (0..nchunks).into_par_iter().map(chunk).collect();
@@ -344,14 +268,14 @@ impl<T: Real> ColorSolver<T> {
             .map(|k| {
                 let (mut sn, mut sw) = (0.0, 0.0);
                 for q in 0..7 {
-                    let s = Self::read_slot(lat, odd, q, k);
+                    let s = read_slot(lat, odd, q, k);
                     sn += self.a[s].f64();
                     sw += self.b[s].f64();
                 }
                 let mut rho = 1.0;
                 let mut j = [0.5 * force[0], 0.5 * force[1], 0.5 * force[2]];
                 for i in 0..Q {
-                    let g = self.f[Self::read_slot(lat, odd, i, k)].f64();
+                    let g = self.f[read_slot(lat, odd, i, k)].f64();
                     rho += g;
                     for ax in 0..3 {
                         j[ax] += g * E[i][ax] as f64;
@@ -368,5 +292,325 @@ impl<T: Real> ColorSolver<T> {
             out.velocity.push(u);
         }
         out
+    }
+}
+
+/// The slot that population i of node k is read from at a step of parity `odd` (AA: even steps
+/// read in place, odd steps through the table).
+#[inline(always)]
+fn read_slot(lattice: &SparseLattice, odd: bool, i: usize, k: usize) -> usize {
+    if i == 0 {
+        k
+    } else if odd {
+        lattice.table.slot(OPP[i], k) as usize
+    } else {
+        i * lattice.stride + k
+    }
+}
+
+/// The slot that node k writes its post-collision population i to.
+#[inline(always)]
+fn write_slot(lattice: &SparseLattice, odd: bool, i: usize, k: usize) -> usize {
+    if i == 0 {
+        k
+    } else if odd {
+        lattice.table.slot(i, k) as usize
+    } else {
+        OPP[i] * lattice.stride + k
+    }
+}
+
+/// What pass 2 reads and writes.
+struct Ctx<'a, T: Real> {
+    lat: &'a SparseLattice,
+    op: &'a ColorCollision<T>,
+    f: SharedMut<T>,
+    a: SharedMut<T>,
+    b: SharedMut<T>,
+    phi: &'a [T],
+    rho_n: &'a [T],
+    rho_w: &'a [T],
+    phis: &'a [T],
+    odd: bool,
+}
+
+/// Load the incoming row of direction i of the batch at node k (see [`read_slot`]).
+///
+/// # Safety
+/// `k..k + LANES` are nodes of a full batch of `t`; `p` holds at least as many slots as the
+/// table addresses for direction i.
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+unsafe fn load_row<T: Real, IO: LaneIo>(p: *const T, st: usize, t: &Table, runs: u32, d: *const u32, odd: bool, i: usize, k: usize, out: &mut [T; LANES]) {
+    let src = if i == 0 {
+        p.add(k)
+    } else if !odd {
+        p.add(i * st + k)
+    } else {
+        let r = OPP[i] - 1;
+        if runs >> r & 1 == 0 {
+            IO::gather(p, t.explicit.as_ptr().add(*d.add(r) as usize * LANES), out);
+            return;
+        }
+        p.add(*d.add(r) as usize)
+    };
+    for l in 0..LANES {
+        out[l] = *src.add(l);
+    }
+}
+
+/// Store the outgoing row of direction i of the batch at node k (see [`write_slot`]).
+///
+/// # Safety
+/// As [`load_row`], for writing.
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+unsafe fn store_row<T: Real, IO: LaneIo>(p: *mut T, st: usize, t: &Table, runs: u32, d: *const u32, odd: bool, i: usize, k: usize, v: &[T; LANES]) {
+    let dst = if i == 0 {
+        p.add(k)
+    } else if !odd {
+        p.add(OPP[i] * st + k)
+    } else {
+        let r = i - 1;
+        if runs >> r & 1 == 0 {
+            IO::scatter(p, t.explicit.as_ptr().add(*d.add(r) as usize * LANES), v);
+            return;
+        }
+        p.add(*d.add(r) as usize)
+    };
+    for l in 0..LANES {
+        *dst.add(l) = v[l];
+    }
+}
+
+/// Pass 1 over nodes `lo..hi`: ρ_n, ρ_w and φ.
+///
+/// # Safety
+/// `phi`, `rn`, `rw` are valid for N entries, of which this call alone writes `lo..hi`; `a` and
+/// `b` hold 7·S slots.
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+unsafe fn densities<T: Real, IO: LaneIo>(lat: &SparseLattice, a: *const T, b: *const T, phi: *mut T, rn: *mut T, rw: *mut T, odd: bool, lo: usize, hi: usize) {
+    let (st, t) = (lat.stride, &lat.table);
+    let mut k = lo;
+    let (mut ra, mut rb) = ([T::zero(); LANES], [T::zero(); LANES]);
+    while k + LANES <= hi {
+        let (runs, d) = t.batch(k / LANES);
+        let (mut sn, mut sw) = ([T::zero(); LANES], [T::zero(); LANES]);
+        for q in 0..7 {
+            load_row::<T, IO>(a, st, t, runs, d, odd, q, k, &mut ra);
+            load_row::<T, IO>(b, st, t, runs, d, odd, q, k, &mut rb);
+            for l in 0..LANES {
+                sn[l] = sn[l] + ra[l];
+                sw[l] = sw[l] + rb[l];
+            }
+        }
+        for l in 0..LANES {
+            let tot = sn[l] + sw[l];
+            *rn.add(k + l) = sn[l];
+            *rw.add(k + l) = sw[l];
+            *phi.add(k + l) = if tot > T::zero() { (sn[l] - sw[l]) / tot } else { T::zero() };
+        }
+        k += LANES;
+    }
+    for k in k..hi {
+        let (mut sn, mut sw) = (T::zero(), T::zero());
+        for q in 0..7 {
+            let s = read_slot(lat, odd, q, k);
+            sn = sn + *a.add(s);
+            sw = sw + *b.add(s);
+        }
+        let tot = sn + sw;
+        *rn.add(k) = sn;
+        *rw.add(k) = sw;
+        *phi.add(k) = if tot > T::zero() { (sn - sw) / tot } else { T::zero() };
+    }
+}
+
+/// Add one node's contribution to the step sums.
+#[inline(always)]
+fn accumulate<T: Real>(s: &mut PhaseSums, phi: T, rho_n: T, rho_w: T, rho: T, u: [T; 3]) {
+    let p = phi.f64();
+    let (sn, sw) = (0.5 * (1.0 + p), 0.5 * (1.0 - p));
+    let r = rho.f64();
+    let u = [u[0].f64(), u[1].f64(), u[2].f64()];
+    s.mass_n += rho_n.f64();
+    s.mass_w += rho_w.f64();
+    s.volume_n += sn;
+    for ax in 0..3 {
+        s.flux_n[ax] += sn * u[ax];
+        s.flux_w[ax] += sw * u[ax];
+        s.momentum[ax] += r * u[ax];
+    }
+    let u2 = u[0] * u[0] + u[1] * u[1] + u[2] * u[2];
+    if !u2.is_finite() || !r.is_finite() || !p.is_finite() {
+        s.finite = false;
+    } else if u2 > s.max_u2 {
+        s.max_u2 = u2;
+    }
+}
+
+/// Pass 2 over nodes `lo..hi`: batches of [`LANES`] nodes, then the partial batch node by node.
+///
+/// # Safety
+/// No other call touches nodes `lo..hi` in this pass; the context's arrays have the lattice's
+/// lengths.
+#[inline(always)]
+unsafe fn collide_chunk<T: Real, IO: LaneIo>(cx: &Ctx<T>, lo: usize, hi: usize, measure: bool) -> PhaseSums {
+    let (lat, op, odd) = (cx.lat, cx.op, cx.odd);
+    let (st, t) = (lat.stride, &lat.table);
+    let mut s = PhaseSums { finite: true, ..Default::default() };
+    let three = T::c(3.0);
+    let mut g: Batch<T> = [[T::zero(); LANES]; Q];
+    let mut k = lo;
+    while k + LANES <= hi {
+        let (runs, d) = t.batch(k / LANES);
+        for i in 0..Q {
+            load_row::<T, IO>(cx.f.0, st, t, runs, d, odd, i, k, &mut g[i]);
+        }
+        // Colour gradient: a run row is all streaming (consecutive neighbours) or all
+        // bounce-back; an explicit row is decoded lane by lane.
+        let mut cg = [[T::zero(); LANES]; 3];
+        let mut pn = [T::zero(); LANES];
+        for j in 1..Q {
+            let r = j - 1;
+            let lo_s = j * st;
+            if runs >> r & 1 != 0 {
+                let s0 = *d.add(r) as usize;
+                if s0 >= lo_s && s0 < lo_s + st {
+                    let m0 = s0 - lo_s;
+                    pn.copy_from_slice(&cx.phi[m0..m0 + LANES]);
+                } else {
+                    pn.copy_from_slice(&cx.phis[k..k + LANES]);
+                }
+            } else {
+                let row = t.explicit.as_ptr().add(*d.add(r) as usize * LANES);
+                for l in 0..LANES {
+                    let sl = *row.add(l) as usize;
+                    pn[l] = if sl >= lo_s && sl < lo_s + st { *cx.phi.get_unchecked(sl - lo_s) } else { cx.phis[k + l] };
+                }
+            }
+            let w = three * T::c(W[j]);
+            for ax in 0..3 {
+                match E[j][ax] {
+                    1 => {
+                        for l in 0..LANES {
+                            cg[ax][l] = cg[ax][l] + w * pn[l];
+                        }
+                    }
+                    -1 => {
+                        for l in 0..LANES {
+                            cg[ax][l] = cg[ax][l] - w * pn[l];
+                        }
+                    }
+                    _ => {}
+                }
+            }
+        }
+        let phi: &[T; LANES] = cx.phi[k..k + LANES].try_into().unwrap();
+        let (mut rho, mut u) = ([T::zero(); LANES], [[T::zero(); LANES]; 3]);
+        op.collide_batch(&mut g, phi, &cg, &mut rho, &mut u);
+        for i in 0..Q {
+            store_row::<T, IO>(cx.f.0, st, t, runs, d, odd, i, k, &g[i]);
+        }
+        let (mut ma, mut mb) = ([[T::zero(); LANES]; 7], [[T::zero(); LANES]; 7]);
+        for l in 0..LANES {
+            let (x, y) = op.mass_populations(cx.rho_n[k + l], cx.rho_w[k + l], [u[0][l], u[1][l], u[2][l]], [cg[0][l], cg[1][l], cg[2][l]]);
+            for q in 0..7 {
+                ma[q][l] = x[q];
+                mb[q][l] = y[q];
+            }
+        }
+        for q in 0..7 {
+            store_row::<T, IO>(cx.a.0, st, t, runs, d, odd, q, k, &ma[q]);
+            store_row::<T, IO>(cx.b.0, st, t, runs, d, odd, q, k, &mb[q]);
+        }
+        if measure {
+            for l in 0..LANES {
+                accumulate(&mut s, phi[l], cx.rho_n[k + l], cx.rho_w[k + l], rho[l], [u[0][l], u[1][l], u[2][l]]);
+            }
+        }
+        k += LANES;
+    }
+    for k in k..hi {
+        let mut g = [T::zero(); Q];
+        for i in 0..Q {
+            g[i] = *cx.f.0.add(read_slot(lat, odd, i, k));
+        }
+        let mut cg = [T::zero(); 3];
+        for j in 1..Q {
+            let sl = t.slot(j, k) as usize;
+            let pj = if sl / st == j { cx.phi[sl - j * st] } else { cx.phis[k] };
+            let wp = T::c(W[j]) * pj;
+            for ax in 0..3 {
+                match E[j][ax] {
+                    1 => cg[ax] = cg[ax] + wp,
+                    -1 => cg[ax] = cg[ax] - wp,
+                    _ => {}
+                }
+            }
+        }
+        let cg = [three * cg[0], three * cg[1], three * cg[2]];
+        let m = op.collide(&mut g, cx.phi[k], cg);
+        let (ma, mb) = op.mass_populations(cx.rho_n[k], cx.rho_w[k], m.u, cg);
+        for i in 0..Q {
+            *cx.f.0.add(write_slot(lat, odd, i, k)) = g[i];
+        }
+        for q in 0..7 {
+            let w = write_slot(lat, odd, q, k);
+            *cx.a.0.add(w) = ma[q];
+            *cx.b.0.add(w) = mb[q];
+        }
+        if measure {
+            accumulate(&mut s, cx.phi[k], cx.rho_n[k], cx.rho_w[k], m.rho, m.u);
+        }
+    }
+    s
+}
+
+macro_rules! color_isa_variant {
+    ($dens:ident, $coll:ident, $feat:literal, $io:ty) => {
+        #[cfg(target_arch = "x86_64")]
+        #[target_feature(enable = $feat)]
+        #[allow(clippy::too_many_arguments)]
+        unsafe fn $dens<T: Real>(lat: &SparseLattice, a: *const T, b: *const T, phi: *mut T, rn: *mut T, rw: *mut T, odd: bool, lo: usize, hi: usize) {
+            densities::<T, $io>(lat, a, b, phi, rn, rw, odd, lo, hi)
+        }
+        #[cfg(target_arch = "x86_64")]
+        #[target_feature(enable = $feat)]
+        unsafe fn $coll<T: Real>(cx: &Ctx<T>, lo: usize, hi: usize, measure: bool) -> PhaseSums {
+            collide_chunk::<T, $io>(cx, lo, hi, measure)
+        }
+    };
+}
+color_isa_variant!(densities_avx2, collide_avx2, "avx2,fma", Portable);
+color_isa_variant!(densities_avx512, collide_avx512, "avx512f,avx2,fma", crate::lane_io::Avx512);
+
+/// Pass 1 compiled for the instruction set `isa`.
+///
+/// # Safety
+/// As [`densities`].
+#[allow(clippy::too_many_arguments)]
+unsafe fn isa_densities<T: Real>(isa: Isa, lat: &SparseLattice, a: *const T, b: *const T, phi: *mut T, rn: *mut T, rw: *mut T, odd: bool, lo: usize, hi: usize) {
+    match isa {
+        Isa::Generic => densities::<T, Portable>(lat, a, b, phi, rn, rw, odd, lo, hi),
+        #[cfg(target_arch = "x86_64")]
+        Isa::Avx2 => densities_avx2(lat, a, b, phi, rn, rw, odd, lo, hi),
+        #[cfg(target_arch = "x86_64")]
+        Isa::Avx512 => densities_avx512(lat, a, b, phi, rn, rw, odd, lo, hi),
+    }
+}
+
+/// Pass 2 compiled for the instruction set `isa`.
+///
+/// # Safety
+/// As [`collide_chunk`].
+unsafe fn isa_collide<T: Real>(isa: Isa, cx: &Ctx<T>, lo: usize, hi: usize, measure: bool) -> PhaseSums {
+    match isa {
+        Isa::Generic => collide_chunk::<T, Portable>(cx, lo, hi, measure),
+        #[cfg(target_arch = "x86_64")]
+        Isa::Avx2 => collide_avx2(cx, lo, hi, measure),
+        #[cfg(target_arch = "x86_64")]
+        Isa::Avx512 => collide_avx512(cx, lo, hi, measure),
     }
 }

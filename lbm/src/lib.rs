@@ -35,6 +35,7 @@ pub mod checkpoint;
 pub mod collision;
 pub mod color_gradient;
 pub mod color_solver;
+pub mod contact_angle;
 pub mod d3q19;
 pub mod dense_solver;
 pub mod geometry;

@@ -1,0 +1,21 @@
+//! Measures the contact angle of 2D sessile drops across the wall phase value φ_s, the table
+//! behind `rockvox_lbm::contact_angle::CALIBRATION`.
+//!
+//! `cargo run --release -p rockvox-lbm --example contact_angle_calibration [RADIUS]`
+use rockvox_lbm::color_gradient::ColorParams;
+use rockvox_lbm::contact_angle::simulate_sessile_drop;
+
+fn main() {
+    let r: f64 = std::env::args().nth(1).map(|v| v.parse().expect("radius")).unwrap_or(20.0);
+    let p = ColorParams::default();
+    println!("# radius {r}, alpha {}, beta {}, tau 1", p.alpha, p.beta);
+    println!("phi_s,theta_deg,steps,seconds");
+    for i in 0..=8 {
+        let phi_s = -0.8 + 0.2 * i as f64;
+        let t = std::time::Instant::now();
+        match simulate_sessile_drop::<f64>(phi_s, p, r, 60_000) {
+            Ok((a, steps)) => println!("{phi_s:.2},{a:.2},{steps},{:.1}", t.elapsed().as_secs_f64()),
+            Err(e) => println!("{phi_s:.2},NaN,0,0 # {e}"),
+        }
+    }
+}
