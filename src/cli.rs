@@ -253,6 +253,56 @@ enum SimCmd {
         #[arg(long)]
         json: bool,
     },
+    /// One two-phase simulation (colour-gradient LBM): from a morphological state at --sw, or
+    /// from the volume's wetting (2) and non-wetting (3) labels; writes checks.csv,
+    /// two_phase.json and fields.
+    Color {
+        file: PathBuf,
+        #[command(flatten)]
+        read: ReadArgs,
+        /// Target wetting saturation of the initial state (morphological drainage); default:
+        /// the fluid labels of the volume.
+        #[arg(long)]
+        sw: Option<f64>,
+        /// Contact angle through the wetting fluid, degrees (0 water-wet … 180 oil-wet).
+        #[arg(long, default_value_t = 45.0)]
+        contact_angle: f64,
+        /// M = μ_n/μ_w.
+        #[arg(long, default_value_t = 1.0)]
+        viscosity_ratio: f64,
+        /// Body-force density on both fluids along --axis, lattice units.
+        #[arg(long, default_value_t = 1e-5)]
+        force: f64,
+        /// x, y or z.
+        #[arg(long, default_value = "x")]
+        axis: String,
+        /// Interfacial tension parameter α (σ = α in lattice units).
+        #[arg(long, default_value_t = 5e-3)]
+        alpha: f64,
+        /// Segregation parameter β.
+        #[arg(long, default_value_t = 0.95)]
+        beta: f64,
+        /// Relaxation time of the wetting fluid (τ_n = 0.5 + M (τ_w − 0.5)).
+        #[arg(long, default_value_t = 1.0)]
+        tau_w: f64,
+        #[arg(long, default_value_t = 20000)]
+        max_steps: u64,
+        #[arg(long, default_value_t = 500)]
+        check_interval: u64,
+        /// Steady-state tolerance on S_w and the phase fluxes between checks (0: run max-steps).
+        #[arg(long, default_value_t = 1e-4)]
+        tol: f64,
+        #[arg(long, default_value = "f64")]
+        precision: rockvox::lbm::permeability::Precision,
+        /// Field outputs, comma-separated: vti, h5, png.
+        #[arg(long, value_delimiter = ',', default_value = "png")]
+        fields: Vec<String>,
+        /// Output folder.
+        #[arg(short, long)]
+        output: PathBuf,
+        #[arg(long)]
+        json: bool,
+    },
 }
 
 #[derive(Subcommand)]
@@ -704,6 +754,13 @@ pub fn main() -> Result<()> {
                 };
                 sim_perm(&file, &read, &opts, checkpoint_minutes, resume, &output, json)
             }
+            SimCmd::Color { file, read, sw, contact_angle, viscosity_ratio, force, axis, alpha, beta, tau_w, max_steps, check_interval, tol, precision, fields, output, json } => {
+                let a = match axis.as_str() { "x" => 0, "y" => 1, "z" => 2, o => bail!("--axis {o}: use x, y or z") };
+                let mut f = [0.0; 3];
+                f[a] = force;
+                let cfg = rockvox::lbm::two_phase::TwoPhaseConfig { alpha, beta, tau_w, viscosity_ratio, contact_angle_deg: contact_angle, force: f, max_steps, check_interval, tol, precision, ..Default::default() };
+                sim_color(&file, &read, sw, &cfg, &fields, &output, json)
+            }
         },
         Cmd::Analyze { what } => match what {
             AnalyzeCmd::Porosity { file, read, json } => {
@@ -1059,6 +1116,41 @@ fn sim_perm_into(
         c.operator.name().to_uppercase(), c.operator.tau(), if c.auto_tau { " (chosen from the geometry)" } else { "" },
         res.porosity_total, res.equivalent_diameter, output.join("permeability.json").display()
     );
+    Ok(())
+}
+
+fn sim_color(file: &Path, read: &ReadArgs, sw: Option<f64>, cfg: &rockvox::lbm::two_phase::TwoPhaseConfig, fields: &[String], output: &Path, json: bool) -> Result<()> {
+    use rockvox::analysis::two_phase::{initial_state, write_two_phase};
+    for f in fields {
+        if !["vti", "h5", "png"].contains(&f.as_str()) {
+            bail!("--fields {f}: use vti, h5 or png");
+        }
+    }
+    let vol = read.read(file)?;
+    let pore = rockvox::metrics::pore_mask(&vol).with_context(|| file.display().to_string())?;
+    let init = initial_state(&vol, &pore, sw).with_context(|| file.display().to_string())?;
+    eprintln!("initial state: {}", init.method);
+    let dir = rockvox::io::atomic::OutputDir::create(output)?;
+    let r = rockvox::progress::step("two-phase flow", || {
+        rockvox::lbm::two_phase::simulate(pore.view(), init.nonwetting.view(), cfg, |c| {
+            if !json {
+                eprintln!("step {:>7}  S_w {:.4}  q_w {:+.3e}  q_n {:+.3e}  P_c {:+.3e}  Ca {:.2e}  max|u| {:.2e}", c.step, c.s_w, c.q_w.iter().sum::<f64>(), c.q_n.iter().sum::<f64>(), c.p_c, c.ca, c.max_u);
+            }
+        })
+    })
+    .map_err(|e| anyhow!("{}: {e}", file.display()))?;
+    let extra = serde_json::json!({ "input": file.display().to_string(), "voxel_size": vol.meta.voxel_size, "initial_state": init });
+    let written = write_two_phase(&dir.path(""), &r, &vol.meta, fields, extra)?;
+    dir.commit()?;
+    let last = r.checks.last().expect("at least one check");
+    if json {
+        println!("{}", serde_json::to_string_pretty(&serde_json::json!({ "two_phase": r, "field_files": written }))?);
+    } else {
+        println!(
+            "S_w {:.4} (start {:.4}), Ca {:.2e}, P_c {:.3e} (lattice), θ {:.1}° (φ_s {:.3}); {} steps{}, {:.1} s, {:.1} MLUPS; written to {}",
+            last.s_w, init.s_w, last.ca, last.p_c, r.calibrated_angle_deg, r.phi_s, r.steps, if r.steady { ", steady" } else { ", NOT steady" }, r.seconds, r.mlups, output.display()
+        );
+    }
     Ok(())
 }
 

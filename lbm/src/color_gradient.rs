@@ -39,6 +39,11 @@ use crate::collision::{mrt_matrix, Batch, Real, LANES};
 use crate::d3q19::{E, Q, W};
 use crate::stencil::{Stencil, D3Q7};
 
+/// σ/α of the model: the interfacial tension per unit α in lattice units, measured by the
+/// Laplace test on static drops (σ/α = 1.0026 at R = 24, tending to 1 as R grows; the test
+/// `laplace_law` holds the measurement to this value within 1 %).
+pub const SIGMA_PER_ALPHA: f64 = 1.0;
+
 /// How the viscosity is mixed across the interface.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "lowercase")]

@@ -17,7 +17,9 @@
 //! - [`lattice_units`]: lattice ↔ physical units;
 //! - [`color_gradient`]: the two-phase colour-gradient model at one node (D3Q19 MRT momentum
 //!   with the interfacial stress, two D3Q7 mass lattices);
-//! - [`color_solver`]: its loop, on the same sparse lattice and table, AA in place.
+//! - [`color_solver`]: its loop, on the same sparse lattice and table, AA in place;
+//! - [`contact_angle`]: sessile-drop angles and the θ ↔ φ_s calibration;
+//! - [`two_phase`]: one two-phase run (checks, steady state, divergence, results).
 //!
 //! ```
 //! use ndarray::Array3;
@@ -45,3 +47,4 @@ pub mod lattice_units;
 pub mod permeability;
 pub mod sparse_lattice;
 pub mod stencil;
+pub mod two_phase;

@@ -139,7 +139,7 @@ fn laplace_law() {
     let s3 = dp * rm / (2.0 * p.alpha);
     eprintln!("sphere R {rm:.3}: Δp {dp:.4e}, σ/α {s3:.4}");
     let reference = sig.last().unwrap().1;
-    assert!((reference - 1.0).abs() < 0.01, "σ/α at R 24: {reference}");
+    assert!((reference - rockvox_lbm::color_gradient::SIGMA_PER_ALPHA).abs() < 0.01, "σ/α at R 24: {reference}");
     for &(r, s) in &sig {
         let tol = if r < 10.0 { 0.035 } else { 0.02 };
         assert!((s - reference).abs() / reference < tol, "σ/α at R {r}: {s} vs {reference}");

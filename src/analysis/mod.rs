@@ -5,11 +5,13 @@
 //! - [`network`]: skeleton, pore bodies, throats, coordination.
 //! - [`structure`]: Minkowski functionals, specific surface, D_e, two-point correlation, profiles.
 //! - [`rev`]: REV and sREV of the porosity or of any per-voxel field.
+//! - [`two_phase`]: initial fluid distributions and the files of a two-phase run.
 
 pub mod network;
 pub mod pore_size;
 pub mod rev;
 pub mod structure;
+pub mod two_phase;
 
 /// Voxel spacing `[x, y, z]` in µm and the unit lengths are printed in: "µm", or spacing 1 and
 /// "voxels" where the volume carries no physical voxel size.

@@ -1,0 +1,252 @@
+//! One two-phase simulation from a given fluid distribution: the protocol around
+//! [`ColorSolver`] (parameters from user quantities, checks, steady state, divergence, results).
+//! The relative-permeability protocol builds on this.
+//!
+//! ```
+//! use ndarray::Array3;
+//! use rockvox_lbm::two_phase::{simulate, TwoPhaseConfig};
+//! // A slit between walls normal to z, fully water-wet, oil in the middle third.
+//! let pore = Array3::from_shape_fn((32, 2, 2), |(z, _, _)| (1..31).contains(&z));
+//! let oil = Array3::from_shape_fn((32, 2, 2), |(z, _, _)| (11..21).contains(&z));
+//! let cfg = TwoPhaseConfig { contact_angle_deg: 0.0, force: [1e-6, 0.0, 0.0], periodic: [true, true, false], max_steps: 4000, ..Default::default() };
+//! let r = simulate(pore.view(), oil.view(), &cfg, |_| {}).unwrap();
+//! let last = r.checks.last().unwrap();
+//! assert!((last.s_w - 2.0 / 3.0).abs() < 1e-3);          // each fluid's volume is kept
+//! assert!(last.q_n[0] > last.q_w[0]);                     // the core moves faster than the films
+//! ```
+
+use crate::collision::Real;
+use crate::color_gradient::{ColorParams, ViscosityMixing, SIGMA_PER_ALPHA};
+use crate::color_solver::{ColorSolver, PhaseSums, Wetting};
+use crate::contact_angle::{angle_for_phi_s, phi_s_for_angle};
+use crate::permeability::Precision;
+use ndarray::{Array3, ArrayView3};
+use serde::Serialize;
+use std::time::Instant;
+
+/// A two-phase run's settings, in lattice units except the contact angle.
+#[derive(Clone, Debug, PartialEq, Serialize, serde::Deserialize)]
+pub struct TwoPhaseConfig {
+    /// Interfacial tension parameter (σ = [`SIGMA_PER_ALPHA`]·α).
+    pub alpha: f64,
+    /// Segregation parameter β ∈ (0, 1].
+    pub beta: f64,
+    /// Relaxation time of the wetting fluid.
+    pub tau_w: f64,
+    /// M = μ_n/μ_w.
+    pub viscosity_ratio: f64,
+    pub mixing: ViscosityMixing,
+    /// Contact angle through the wetting fluid, degrees (0 water-wet … 180 oil-wet), turned into
+    /// the wall value φ_s by the calibration ([`crate::contact_angle`]).
+    pub contact_angle_deg: f64,
+    /// Body force on both fluids, x y z.
+    pub force: [f64; 3],
+    pub periodic: [bool; 3],
+    pub max_steps: u64,
+    pub check_interval: u64,
+    /// Steady when S_w and each phase's flux along the force change by less than `tol` (fluxes
+    /// relative to the total) between three consecutive checks; 0: run `max_steps`.
+    pub tol: f64,
+    pub precision: Precision,
+}
+
+impl Default for TwoPhaseConfig {
+    fn default() -> Self {
+        TwoPhaseConfig {
+            alpha: 5e-3,
+            beta: 0.95,
+            tau_w: 1.0,
+            viscosity_ratio: 1.0,
+            mixing: ViscosityMixing::Harmonic,
+            contact_angle_deg: 90.0,
+            force: [0.0; 3],
+            periodic: [true; 3],
+            max_steps: 20_000,
+            check_interval: 500,
+            tol: 1e-4,
+            precision: Precision::F64,
+        }
+    }
+}
+
+impl TwoPhaseConfig {
+    pub fn params(&self) -> ColorParams {
+        ColorParams { alpha: self.alpha, beta: self.beta, force: self.force, mixing: self.mixing, ..ColorParams::default().with_viscosity_ratio(self.tau_w, self.viscosity_ratio) }
+    }
+}
+
+/// The state at one check (lattice units; fluxes are superficial: per voxel of the whole box).
+#[derive(Clone, Copy, Debug, Serialize)]
+pub struct Check {
+    pub step: u64,
+    /// Wetting saturation by volume, Σ(1 − φ)/2 over pore nodes.
+    pub s_w: f64,
+    pub q_w: [f64; 3],
+    pub q_n: [f64; 3],
+    /// Mean pressure of each phase's bulk (|φ| > 0.9) and their difference P_c = p_n − p_w.
+    pub p_w: f64,
+    pub p_n: f64,
+    pub p_c: f64,
+    pub max_u: f64,
+    /// Capillary number μ_n u_t/σ with u_t the total superficial velocity along the force.
+    pub ca: f64,
+    pub mass_n: f64,
+    pub mass_w: f64,
+}
+
+/// Dense fields at the end (`[z][y][x]`; φ is NaN in solid).
+#[derive(Clone, Debug)]
+pub struct TwoPhaseFields {
+    pub phi: Array3<f32>,
+    pub pressure: Array3<f32>,
+    pub velocity: Array3<[f32; 3]>,
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct TwoPhaseResult {
+    pub config: TwoPhaseConfig,
+    /// The wall value used and the angle the calibration gives it back.
+    pub phi_s: f64,
+    pub calibrated_angle_deg: f64,
+    pub sigma: f64,
+    pub checks: Vec<Check>,
+    pub steady: bool,
+    pub steps: u64,
+    pub seconds: f64,
+    /// Million pore-node updates per second.
+    pub mlups: f64,
+    pub pore_nodes: usize,
+    pub bytes_per_node: f64,
+    #[serde(skip)]
+    pub fields: Option<TwoPhaseFields>,
+}
+
+/// Run one simulation from `nonwetting` (true: non-wetting fluid; the rest of `pore` wetting),
+/// calling `on_check` at every check. Errors name the parameter to change: a diverging run stops
+/// within one check interval.
+pub fn simulate(pore: ArrayView3<bool>, nonwetting: ArrayView3<bool>, cfg: &TwoPhaseConfig, on_check: impl FnMut(&Check)) -> Result<TwoPhaseResult, String> {
+    match cfg.precision {
+        Precision::F32 => run::<f32>(pore, nonwetting, cfg, on_check),
+        Precision::F64 => run::<f64>(pore, nonwetting, cfg, on_check),
+    }
+}
+
+fn run<T: Real>(pore: ArrayView3<bool>, nonwetting: ArrayView3<bool>, cfg: &TwoPhaseConfig, mut on_check: impl FnMut(&Check)) -> Result<TwoPhaseResult, String> {
+    if cfg.check_interval == 0 || cfg.max_steps == 0 {
+        return Err(format!("max_steps {} and check_interval {} must both be positive", cfg.max_steps, cfg.check_interval));
+    }
+    if !(cfg.viscosity_ratio > 0.0 && cfg.viscosity_ratio.is_finite()) {
+        return Err(format!("viscosity ratio {}: must be positive", cfg.viscosity_ratio));
+    }
+    let phi_s = phi_s_for_angle(cfg.contact_angle_deg)?;
+    let params = cfg.params();
+    params.check().map_err(|e| format!("{e} (τ_n = 0.5 + M (τ_w − 0.5): for M = {} raise tau_w)", cfg.viscosity_ratio))?;
+    let mut s = ColorSolver::<T>::new(pore, nonwetting, cfg.periodic, &Wetting::Uniform(phi_s), params)?;
+    let voxels = pore.len() as f64;
+    let n = s.lattice().len();
+    let nodes = n as f64;
+    let sigma = SIGMA_PER_ALPHA * cfg.alpha;
+    let mu_n = (params.tau_n - 0.5) / 3.0;
+    let fmag = cfg.force.iter().map(|f| f * f).sum::<f64>().sqrt();
+    let dir = if fmag > 0.0 { cfg.force.map(|f| f / fmag) } else { [0.0; 3] };
+    let mut checks: Vec<Check> = Vec::new();
+    let mut calm = 0;
+    let t0 = Instant::now();
+    let mut steady = false;
+    while s.steps() < cfg.max_steps {
+        let todo = cfg.check_interval.min(cfg.max_steps - s.steps());
+        for _ in 0..todo - 1 {
+            s.step(false);
+        }
+        let sums: PhaseSums = s.step(true).unwrap();
+        let max_u = sums.max_u2.sqrt();
+        if !sums.finite || max_u > 0.3 {
+            return Err(format!(
+                "diverged by step {} (max |u| = {max_u:.3}, lattice units): lower the force (now {fmag:.2e}), raise tau_w (now {}) or lower alpha (now {})",
+                s.steps(),
+                cfg.tau_w,
+                cfg.alpha
+            ));
+        }
+        let f = s.fields();
+        let (mut pw, mut nw, mut pn, mut nn) = (0.0, 0usize, 0.0, 0usize);
+        for k in 0..n {
+            let p = f.phi[k];
+            if p > 0.9 {
+                pn += f.pressure[k] as f64;
+                nn += 1;
+            } else if p < -0.9 {
+                pw += f.pressure[k] as f64;
+                nw += 1;
+            }
+        }
+        let (p_n, p_w) = (if nn > 0 { pn / nn as f64 } else { f64::NAN }, if nw > 0 { pw / nw as f64 } else { f64::NAN });
+        let q_n = sums.flux_n.map(|v| v / voxels);
+        let q_w = sums.flux_w.map(|v| v / voxels);
+        let ut: f64 = (0..3).map(|a| (q_n[a] + q_w[a]) * dir[a]).sum();
+        let c = Check {
+            step: s.steps(),
+            s_w: 1.0 - sums.volume_n / nodes,
+            q_w,
+            q_n,
+            p_w,
+            p_n,
+            p_c: p_n - p_w,
+            max_u,
+            ca: mu_n * ut / sigma,
+            mass_n: sums.mass_n,
+            mass_w: sums.mass_w,
+        };
+        if cfg.tol > 0.0 {
+            if let Some(prev) = checks.last() {
+                let along = |q: &[f64; 3]| (0..3).map(|a| q[a] * dir[a]).sum::<f64>();
+                let scale = (along(&c.q_n).abs() + along(&c.q_w).abs()).max(1e-300);
+                let dq = ((along(&c.q_n) - along(&prev.q_n)).abs() / scale).max((along(&c.q_w) - along(&prev.q_w)).abs() / scale);
+                let moving = if fmag > 0.0 { dq } else { 0.0 };
+                calm = if moving < cfg.tol && (c.s_w - prev.s_w).abs() < cfg.tol { calm + 1 } else { 0 };
+            }
+        }
+        on_check(&c);
+        checks.push(c);
+        if calm >= 3 {
+            steady = true;
+            break;
+        }
+    }
+    let seconds = t0.elapsed().as_secs_f64();
+    let f = s.fields();
+    let lat = s.lattice();
+    let fields = TwoPhaseFields {
+        phi: lat.to_dense(&f.phi, f32::NAN),
+        pressure: lat.to_dense(&f.pressure, f32::NAN),
+        velocity: lat.to_dense(&f.velocity, [0.0; 3]),
+    };
+    Ok(TwoPhaseResult {
+        config: cfg.clone(),
+        phi_s,
+        calibrated_angle_deg: angle_for_phi_s(phi_s),
+        sigma,
+        checks,
+        steady,
+        steps: s.steps(),
+        seconds,
+        mlups: nodes * s.steps() as f64 / seconds.max(1e-9) / 1e6,
+        pore_nodes: n,
+        bytes_per_node: s.bytes_per_node(),
+        fields: Some(fields),
+    })
+}
+
+impl TwoPhaseResult {
+    /// The checks as CSV (lattice units).
+    pub fn checks_csv(&self) -> String {
+        let mut s = String::from("step,s_w,q_w_x,q_w_y,q_w_z,q_n_x,q_n_y,q_n_z,p_w,p_n,p_c,max_u,ca,mass_w,mass_n\n");
+        for c in &self.checks {
+            s += &format!(
+                "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}\n",
+                c.step, c.s_w, c.q_w[0], c.q_w[1], c.q_w[2], c.q_n[0], c.q_n[1], c.q_n[2], c.p_w, c.p_n, c.p_c, c.max_u, c.ca, c.mass_w, c.mass_n
+            );
+        }
+        s
+    }
+}

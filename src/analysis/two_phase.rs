@@ -1,0 +1,102 @@
+//! Two-phase runs on volumes: the initial fluid distribution (a target saturation by
+//! morphological drainage, or the wetting/non-wetting labels of the volume itself), and the
+//! files a run writes. The simulation is `rockvox_lbm::two_phase`.
+
+use crate::analysis::pore_size::{labels_at_saturation, solid_distance2};
+use anyhow::{bail, Result};
+use ndarray::Array3;
+use rockvox_io::{Legend, Metadata, Phase, Volume, VoxelData, WriteOptions};
+use rockvox_lbm::two_phase::TwoPhaseResult;
+use std::collections::BTreeMap;
+
+/// Where each fluid starts.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct InitialState {
+    /// True where the non-wetting fluid starts (pore voxels only).
+    #[serde(skip)]
+    pub nonwetting: Array3<bool>,
+    /// The wetting saturation reached (the target is met as closely as the radii allow).
+    pub s_w: f64,
+    /// How it was made.
+    pub method: String,
+}
+
+/// The initial state at `target_sw` by morphological drainage without access restriction (the
+/// non-wetting fluid in the largest pores: an opening with integer radii, see
+/// `rockvox_morphology::drainage`), or, with no target, the volume's own wetting (2) and
+/// non-wetting (3) labels.
+pub fn initial_state(vol: &Volume, pore: &Array3<bool>, target_sw: Option<f64>) -> Result<InitialState> {
+    let n = pore.iter().filter(|&&p| p).count();
+    if n == 0 {
+        bail!("no pore voxel: a two-phase run needs pore space");
+    }
+    match target_sw {
+        Some(sw) => {
+            if !(0.0..=1.0).contains(&sw) {
+                bail!("--sw {sw}: a saturation must lie between 0 and 1");
+            }
+            let d2 = solid_distance2(pore);
+            let inv = rockvox_morphology::drainage::drainage(pore.view(), &d2, &[]);
+            let (l, got) = labels_at_saturation(pore, &inv, sw);
+            Ok(InitialState { nonwetting: l.mapv(|v| v == 3), s_w: got, method: format!("morphological drainage (opening, integer radii) to S_w = {got:.4}, target {sw}") })
+        }
+        None => {
+            let legend = vol.legend()?;
+            let Some(code) = legend.label_of(&Phase::NonWetting) else {
+                bail!("the volume has no non-wetting label (legend: {legend:?}); give --sw S for a morphological initial state, or label the fluids 2 = wetting, 3 = non-wetting");
+            };
+            let a = vol.label_data()?;
+            let nw = ndarray::Zip::from(a).and(pore).map_collect(|&v, &p| p && v == code);
+            let s_w = 1.0 - nw.iter().filter(|&&v| v).count() as f64 / n as f64;
+            Ok(InitialState { nonwetting: nw, s_w, method: format!("the volume's fluid labels (S_w = {s_w:.4})") })
+        }
+    }
+}
+
+/// The phase labels of a result: 1 solid, 2 wetting (φ < 0), 3 non-wetting.
+pub fn phase_labels(r: &TwoPhaseResult) -> Option<Array3<u8>> {
+    let f = r.fields.as_ref()?;
+    Some(f.phi.mapv(|p| if p.is_nan() { 1 } else if p < 0.0 { 2 } else { 3 }))
+}
+
+/// Write a run's files into `dir`: `checks.csv`, `two_phase.json` (settings and checks, with
+/// `extra` merged in), and the fields in `formats` (`vti`: φ, pressure, velocity components;
+/// `png`: the phases on the middle z slice). Returns the field files written.
+pub fn write_two_phase(dir: &std::path::Path, r: &TwoPhaseResult, meta: &Metadata, formats: &[String], extra: serde_json::Value) -> Result<Vec<String>> {
+    let mut written = Vec::new();
+    rockvox_io::atomic::write_bytes(&dir.join("checks.csv"), r.checks_csv().as_bytes())?;
+    let mut doc = serde_json::json!({ "two_phase": r });
+    if let (Some(o), serde_json::Value::Object(e)) = (doc.as_object_mut(), extra) {
+        o.extend(e);
+    }
+    rockvox_io::atomic::write_bytes(&dir.join("two_phase.json"), serde_json::to_string_pretty(&doc)?.as_bytes())?;
+    let Some(f) = &r.fields else { return Ok(written) };
+    let mut m = meta.clone();
+    m.legend = None;
+    for fmt in formats {
+        match fmt.as_str() {
+            "vti" | "h5" => {
+                let comp = |c: usize| -> Array3<f32> { f.velocity.mapv(|u| u[c]) };
+                for (name, arr) in [("phi", f.phi.clone()), ("pressure", f.pressure.clone()), ("ux", comp(0)), ("uy", comp(1)), ("uz", comp(2))] {
+                    let file = format!("{name}.{fmt}");
+                    let mut v = Volume::new(VoxelData::F32(arr), m.clone());
+                    v.record(format!("colour-gradient LBM field {name} (lattice units)"));
+                    rockvox_io::write_volume(&dir.join(&file), &v, &WriteOptions { dataset: Some(name.into()), ..Default::default() })?;
+                    written.push(file);
+                }
+            }
+            "png" => {
+                let labels = phase_labels(r).expect("fields present");
+                let legend = Legend(BTreeMap::from([(1, Phase::Solid), (2, Phase::Wetting), (3, Phase::NonWetting)]));
+                let v = Volume::labels(labels, legend, meta.voxel_size);
+                let mid = v.shape()[0] / 2;
+                let img = rockvox_io::png_slice::render_slice(&v, rockvox_io::Axis::Z, mid, rockvox_io::Colormap::Labels)?;
+                let file = format!("phases_z{mid}.png");
+                rockvox_io::atomic::write_bytes(&dir.join(&file), &rockvox_io::png_slice::png_bytes(&img))?;
+                written.push(file);
+            }
+            o => bail!("field format '{o}': use vti, h5 or png"),
+        }
+    }
+    Ok(written)
+}
