@@ -156,3 +156,30 @@ pub fn lbm_mlups_dense<T: Real>(case: &str, fluid: &Array3<bool>, steps: u64) ->
     });
     timing::<T>(case, "dense", n, steps, secs, build, bpu)
 }
+
+/// Colour-gradient (two-phase) speed on `fluid`: the non-wetting fluid in the half x < nx/2 of
+/// the pore space, a force along x, α, β and τ at their defaults. Bytes per update: the three
+/// lattices read and written (19 + 2·7 populations each way), φ, ρ_n, ρ_w written in pass 1 and
+/// read in pass 2, and the table read once per pass (pass 1 uses its six axis rows).
+pub fn color_mlups<T: Real>(case: &str, fluid: &Array3<bool>, steps: u64, relaxation: crate::lbm::color_gradient::Relaxation) -> LbmTiming {
+    use crate::lbm::color_gradient::ColorParams;
+    use crate::lbm::color_solver::{ColorSolver, Wetting};
+    let nx = fluid.dim().2;
+    let nw = Array3::from_shape_fn(fluid.dim(), |(_, _, x)| x < nx / 2);
+    let t = Instant::now();
+    let p = ColorParams { force: [1e-5, 0.0, 0.0], relaxation, ..ColorParams::default() };
+    let mut s = ColorSolver::<T>::new(fluid.view(), nw.view(), [true; 3], &Wetting::Uniform(-0.5), p).expect("colour lattice");
+    let build = t.elapsed().as_secs_f64();
+    let lat = s.lattice();
+    let n = lat.len();
+    let table = lat.table.bytes() as f64 / n as f64;
+    let rb = std::mem::size_of::<T>() as f64;
+    let bpu = (2.0 * (19.0 + 14.0) + 6.0) * rb + table * (1.0 + 6.0 / 18.0);
+    let runs = lat.run_fraction();
+    let secs = time_pairs(steps, || {
+        s.step(false);
+        s.step(false);
+    });
+    let layout = match relaxation { crate::lbm::color_gradient::Relaxation::Mrt => "colour MRT", _ => "colour TRT" };
+    LbmTiming { run_fraction: Some(runs), ..timing::<T>(case, layout, n, steps, secs, build, bpu) }
+}

@@ -145,6 +145,22 @@ enum Cmd {
 
 #[derive(Subcommand)]
 enum BenchCmd {
+    /// Two-phase colour-gradient speed (pore-MLUPS, f32 and f64) on a sphere pack and a rock,
+    /// against the triad roofline.
+    Color {
+        #[arg(long, default_value_t = 40)]
+        steps: u64,
+        /// A segmented rock (e.g. the Berea 400³ TIFF); default: overlapping spheres 160³, φ 0.2.
+        #[arg(long)]
+        rock: Option<PathBuf>,
+        #[arg(long, default_value = "0=pore,255=solid")]
+        rock_labels: String,
+        /// Edge of the random sphere pack (porosity ≈ 0.4).
+        #[arg(long, default_value_t = 128)]
+        pack_size: usize,
+        #[arg(long)]
+        json: bool,
+    },
     /// Segmentation speed: median (r 1), Otsu, multi-Otsu (3), labelling (6, 26) on a u16 CT.
     Segment {
         /// Edge of the generated CT volume (blobs, porosity 0.3, blobiness 0.5, SNR 8).
@@ -866,6 +882,7 @@ pub fn main() -> Result<()> {
             AnalyzeCmd::Srev { args } => analyze_rev(&args, true),
         },
         Cmd::Bench { what: BenchCmd::Lbm { box_size, steps, rock, rock_labels, converge, json } } => bench_lbm(box_size, steps, rock, &rock_labels, converge, json),
+        Cmd::Bench { what: BenchCmd::Color { steps, rock, rock_labels, pack_size, json } } => bench_color(steps, rock, &rock_labels, pack_size, json),
         Cmd::Bench { what: BenchCmd::Segment { size, save_npy, reps } } => bench_segment(size, save_npy, reps),
         Cmd::Bench { what: BenchCmd::Morphology { size, input, labels, save_npy, reps, json } } => bench_morphology(size, input, labels, save_npy, reps, json),
         Cmd::Run { scene, output, print_default, json } => {
@@ -1150,6 +1167,52 @@ fn sim_color(file: &Path, read: &ReadArgs, sw: Option<f64>, cfg: &rockvox::lbm::
             "S_w {:.4} (start {:.4}), Ca {:.2e}, P_c {:.3e} (lattice), θ {:.1}° (φ_s {:.3}); {} steps{}, {:.1} s, {:.1} MLUPS; written to {}",
             last.s_w, init.s_w, last.ca, last.p_c, r.calibrated_angle_deg, r.phi_s, r.steps, if r.steady { ", steady" } else { ", NOT steady" }, r.seconds, r.mlups, output.display()
         );
+    }
+    Ok(())
+}
+
+fn bench_color(steps: u64, rock: Option<PathBuf>, rock_labels: &str, pack_size: usize, json: bool) -> Result<()> {
+    use rockvox::bench::{color_mlups, stream_triad};
+    let threads = rayon::current_num_threads();
+    let bw = stream_triad(1 << 26, 5);
+    eprintln!("STREAM-like triad: {bw:.1} GB/s ({threads} threads)");
+    let spec = GeneratorSpec::OverlappingSpheres { size: [pack_size; 3], radius: 6.0, porosity: 0.4, seed: 1 };
+    let (v, _) = spec.generate(VoxelSize::default()).map_err(|e| anyhow!(e))?;
+    let pack = rockvox::metrics::pore_mask(&v)?;
+    let (name, mask) = match &rock {
+        Some(p) => {
+            let map: LabelMap = rock_labels.parse().map_err(|e| anyhow!("--rock-labels: {e}"))?;
+            let v = read_volume(p, &ReadOptions { labels: Some(map), ..Default::default() })?;
+            (p.file_name().unwrap().to_string_lossy().into_owned(), rockvox::metrics::pore_mask(&v)?)
+        }
+        None => {
+            let spec = GeneratorSpec::OverlappingSpheres { size: [160, 160, 160], radius: 8.0, porosity: 0.2, seed: 1 };
+            let (v, _) = spec.generate(VoxelSize::default()).map_err(|e| anyhow!(e))?;
+            ("overlapping spheres 160³, φ 0.2".to_string(), rockvox::metrics::pore_mask(&v)?)
+        }
+    };
+    let perc = |m: &ndarray::Array3<bool>| rockvox::morphology::percolating_mask(m.view(), 0, rockvox::morphology::Connectivity::Eighteen, [true; 3]);
+    let (pack, mask) = (perc(&pack), perc(&mask));
+    let pname = format!("overlapping spheres {pack_size}³, φ 0.4");
+    use rockvox::lbm::color_gradient::Relaxation::{Mrt, Trt};
+    let mut rows = Vec::new();
+    for (case, m) in [(&pname, &pack), (&name, &mask)] {
+        for rel in [Mrt, Trt] {
+            rows.push(color_mlups::<f32>(case, m, steps, rel));
+            rows.push(color_mlups::<f64>(case, m, steps, rel));
+        }
+    }
+    let isa = format!("{:?}", rockvox::lbm::aa_solver::Isa::detect());
+    if json {
+        println!("{}", serde_json::to_string_pretty(&serde_json::json!({"threads": threads, "isa": isa, "triad_gbs": bw, "timings": rows}))?);
+        return Ok(());
+    }
+    println!("threads {threads}, kernel ISA {isa}, triad bandwidth {bw:.1} GB/s");
+    println!("| case | operator | precision | pore nodes | MLUPS | B/update | GB/s | roofline MLUPS | fraction of roofline |");
+    println!("|---|---|---|---|---|---|---|---|---|");
+    for r in &rows {
+        let roof = bw * 1e9 / r.bytes_per_update / 1e6;
+        println!("| {} | {} | {} | {} | {:.1} | {:.0} | {:.1} | {:.0} | {:.0} % |", r.case, r.layout, r.precision, r.fluid_nodes, r.mlups, r.bytes_per_update, r.bandwidth_gbs, roof, 100.0 * r.mlups / roof);
     }
     Ok(())
 }

@@ -55,6 +55,28 @@ pub enum ViscosityMixing {
     Linear,
 }
 
+/// The momentum collision: MRT with d'Humières' rates, or TRT (the MRT whose even moments all
+/// relax at 1/τ and odd ones at s⁻ with Λ = 3/16, which is the same s_q as the MRT's): the
+/// same equilibrium and forcing either way.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Relaxation {
+    #[default]
+    Mrt,
+    Trt,
+}
+
+impl std::str::FromStr for Relaxation {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s {
+            "mrt" => Ok(Relaxation::Mrt),
+            "trt" => Ok(Relaxation::Trt),
+            o => Err(format!("collision '{o}': use mrt or trt")),
+        }
+    }
+}
+
 /// The model's parameters in lattice units.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct ColorParams {
@@ -69,11 +91,12 @@ pub struct ColorParams {
     /// Body force per unit volume on both fluids, x y z.
     pub force: [f64; 3],
     pub mixing: ViscosityMixing,
+    pub relaxation: Relaxation,
 }
 
 impl Default for ColorParams {
     fn default() -> Self {
-        ColorParams { alpha: 5e-3, beta: 0.95, tau_n: 1.0, tau_w: 1.0, force: [0.0; 3], mixing: ViscosityMixing::Harmonic }
+        ColorParams { alpha: 5e-3, beta: 0.95, tau_n: 1.0, tau_w: 1.0, force: [0.0; 3], mixing: ViscosityMixing::Harmonic, relaxation: Relaxation::Mrt }
     }
 }
 
@@ -169,6 +192,13 @@ impl<T: Real> ColorCollision<T> {
         [z, se, sp, z, sq, z, sq, z, sq, sv, sp, sv, sp, sv, sv, sv, sm, sm, sm]
     }
 
+    /// TRT's odd rate at τ for Λ = 3/16: s⁻ = 8(2 − s⁺)/(8 − s⁺), the MRT's s_q.
+    #[inline(always)]
+    fn odd_rate(tau: T) -> T {
+        let sv = T::one() / tau;
+        T::c(8.0) * (T::c(2.0) - sv) / (T::c(8.0) - sv)
+    }
+
     /// Collide one node's zero-centred momentum populations `g` (g = f − w) at phase value
     /// `phi` with colour gradient `c`; returns ρ and the half-force velocity.
     #[inline]
@@ -207,6 +237,22 @@ impl<T: Real> ColorCollision<T> {
             fi[i] = w * (c3 * ef + c9 * eu * ef - c3 * uf);
         }
         let tau = T::c(self.params.tau(phi.f64()));
+        if self.params.relaxation == Relaxation::Trt {
+            let sp = T::one() / tau;
+            let sm = Self::odd_rate(tau);
+            let (fp, fm) = (T::one() - half * sp, T::one() - half * sm);
+            g[0] = g[0] - sp * d[0] + fp * fi[0];
+            for p in 0..9 {
+                let (i, o) = (2 * p + 1, 2 * p + 2);
+                let (dp, dmi) = (half * (d[i] + d[o]), half * (d[i] - d[o]));
+                let (xp, xm) = (half * (fi[i] + fi[o]), half * (fi[i] - fi[o]));
+                let sym = -sp * dp + fp * xp;
+                let anti = -sm * dmi + fm * xm;
+                g[i] = g[i] + sym + anti;
+                g[o] = g[o] + sym - anti;
+            }
+            return NodeMoments { rho, u };
+        }
         let s = Self::rates(tau);
         let mut dm = [T::zero(); Q];
         for k in 0..Q {
@@ -291,6 +337,23 @@ impl<T: Real> ColorCollision<T> {
                 fi[i][l] = w * (c3 * ef + c9 * eu * ef - c3 * uf);
             }
         }
+        if self.params.relaxation == Relaxation::Trt {
+            for l in 0..LANES {
+                g[0][l] = g[0][l] - sv[l] * d[0][l] + (T::one() - half * sv[l]) * fi[0][l];
+            }
+            for p in 0..9 {
+                let (i, o) = (2 * p + 1, 2 * p + 2);
+                for l in 0..LANES {
+                    let (dp, dmi) = (half * (d[i][l] + d[o][l]), half * (d[i][l] - d[o][l]));
+                    let (xp, xm) = (half * (fi[i][l] + fi[o][l]), half * (fi[i][l] - fi[o][l]));
+                    let sym = -sv[l] * dp + (T::one() - half * sv[l]) * xp;
+                    let anti = -sq[l] * dmi + (T::one() - half * sq[l]) * xm;
+                    g[i][l] = g[i][l] + sym + anti;
+                    g[o][l] = g[o][l] + sym - anti;
+                }
+            }
+            return;
+        }
         let fixed = Self::rates(T::one());
         let mut dm: Batch<T> = [[T::zero(); LANES]; Q];
         for k in 0..Q {
@@ -321,11 +384,54 @@ impl<T: Real> ColorCollision<T> {
             }
         }
         for i in 0..Q {
+            // Accumulated in a local row, so that it stays in registers.
+            let mut acc = g[i];
             for &(k, mi) in &self.minv_nz[i] {
                 for l in 0..LANES {
-                    g[i][l] = g[i][l] + mi * dm[k][l];
+                    acc[l] = acc[l] + mi * dm[k][l];
                 }
             }
+            g[i] = acc;
+        }
+    }
+
+    /// [`ColorCollision::mass_populations`] for [`LANES`] nodes, lane-parallel: `a[q][l]`,
+    /// `b[q][l]`.
+    #[inline(always)]
+    pub fn mass_populations_batch(&self, rho_n: &[T; LANES], rho_w: &[T; LANES], u: &[[T; LANES]; 3], c: &[[T; LANES]; 3], a: &mut [[T; LANES]; 7], b: &mut [[T; LANES]; 7]) {
+        let k = T::c(1.0 / D3Q7::CS2);
+        let beta = T::c(self.params.beta);
+        let w = self.w7[1];
+        let mut n = [[T::zero(); LANES]; 3];
+        let mut seg = [T::zero(); LANES];
+        for l in 0..LANES {
+            let cn = (c[0][l] * c[0][l] + c[1][l] * c[1][l] + c[2][l] * c[2][l]).sqrt();
+            let inv = if cn > T::c(1e-12) { T::one() / cn } else { T::zero() };
+            for ax in 0..3 {
+                n[ax][l] = c[ax][l] * inv;
+            }
+            let tot = rho_n[l] + rho_w[l];
+            seg[l] = if tot > T::zero() { beta * rho_n[l] * rho_w[l] / tot } else { T::zero() };
+        }
+        let mut sa = [T::zero(); LANES];
+        let mut sb = [T::zero(); LANES];
+        for q in 1..7 {
+            let ax = (q - 1) / 2;
+            let sign = if q % 2 == 1 { T::one() } else { -T::one() };
+            for l in 0..LANES {
+                let eu = sign * u[ax][l];
+                let en = sign * n[ax][l];
+                let x = w * (rho_n[l] * (T::one() + k * eu) + seg[l] * en);
+                let y = w * (rho_w[l] * (T::one() + k * eu) - seg[l] * en);
+                a[q][l] = x;
+                b[q][l] = y;
+                sa[l] = sa[l] + x;
+                sb[l] = sb[l] + y;
+            }
+        }
+        for l in 0..LANES {
+            a[0][l] = rho_n[l] - sa[l];
+            b[0][l] = rho_w[l] - sb[l];
         }
     }
 
@@ -412,18 +518,28 @@ mod tests {
             *v = 1e-3 * ((i * 7 % 5) as f64 - 2.0) * W[i];
         }
         let mut h = g;
+        let g0 = g;
         op.collide(&mut g, -1.0, [0.0; 3]);
         mrt.collide(&mut h, &p.force);
         for i in 0..Q {
             assert!((g[i] - h[i]).abs() < 1e-16, "population {i}");
+        }
+        // TRT likewise against the single-phase TRT with Λ = 3/16.
+        let op = ColorCollision::<f64>::new(ColorParams { relaxation: Relaxation::Trt, ..p });
+        let trt = crate::collision::Trt::<f64>::new(0.8, 3.0 / 16.0);
+        let (mut g, mut h) = (g0, g0);
+        op.collide(&mut g, -1.0, [0.0; 3]);
+        trt.collide(&mut h, &p.force);
+        for i in 0..Q {
+            assert!((g[i] - h[i]).abs() < 1e-16, "TRT population {i}: {} vs {}", g[i], h[i]);
         }
     }
 
     /// The batch path gives what the one-node path gives, lane by lane, for both mixings.
     #[test]
     fn batch_equals_single_node() {
-        for mixing in [ViscosityMixing::Harmonic, ViscosityMixing::Linear] {
-            let p = ColorParams { alpha: 0.01, force: [1e-4, -2e-5, 3e-5], mixing, ..ColorParams::default().with_viscosity_ratio(0.9, 0.3) };
+        for (mixing, relaxation) in [(ViscosityMixing::Harmonic, Relaxation::Mrt), (ViscosityMixing::Linear, Relaxation::Mrt), (ViscosityMixing::Harmonic, Relaxation::Trt)] {
+            let p = ColorParams { alpha: 0.01, force: [1e-4, -2e-5, 3e-5], mixing, relaxation, ..ColorParams::default().with_viscosity_ratio(0.9, 0.3) };
             let op = ColorCollision::<f64>::new(p);
             let mut g: Batch<f64> = [[0.0; LANES]; Q];
             let mut phi = [0.0; LANES];
@@ -467,6 +583,31 @@ mod tests {
         assert!((1.0 / nu(h.tau(0.5)) - (0.75 / nn + 0.25 / nw)).abs() < 1e-9);
         // Out-of-range phase values (overshoots of the diffuse interface) are clamped.
         assert_eq!(h.tau(1.3), h.tau(1.0));
+    }
+
+    #[test]
+    fn mass_batch_equals_single_node() {
+        let op = ColorCollision::<f64>::new(ColorParams::default());
+        let mut rn = [0.0; LANES];
+        let mut rw = [0.0; LANES];
+        let mut u = [[0.0; LANES]; 3];
+        let mut c = [[0.0; LANES]; 3];
+        for l in 0..LANES {
+            rn[l] = l as f64 / 15.0;
+            rw[l] = 1.0 - rn[l];
+            u[0][l] = 1e-3 * l as f64;
+            u[2][l] = -2e-4;
+            c[1][l] = if l % 3 == 0 { 0.0 } else { 0.3 };
+            c[2][l] = -0.1 * (l % 2) as f64;
+        }
+        let (mut a, mut b) = ([[0.0; LANES]; 7], [[0.0; LANES]; 7]);
+        op.mass_populations_batch(&rn, &rw, &u, &c, &mut a, &mut b);
+        for l in 0..LANES {
+            let (x, y) = op.mass_populations(rn[l], rw[l], [u[0][l], u[1][l], u[2][l]], [c[0][l], c[1][l], c[2][l]]);
+            for q in 0..7 {
+                assert!((x[q] - a[q][l]).abs() < 1e-16 && (y[q] - b[q][l]).abs() < 1e-16, "lane {l} q {q}");
+            }
+        }
     }
 
     #[test]

@@ -450,6 +450,70 @@ fn accumulate<T: Real>(s: &mut PhaseSums, phi: T, rho_n: T, rho_w: T, rho: T, u:
     }
 }
 
+/// Batches ahead that pass 2 prefetches: it walks some sixty streams (three lattices, φ, ρ_n,
+/// ρ_w, φ_s, the table), more than the hardware prefetchers follow.
+const AHEAD: usize = 6;
+
+/// Prefetch what pass 2 will touch at the batch of node `k`: its per-node values, and every row
+/// of the three lattices (in place on even steps; through the table's runs and explicit rows on
+/// odd ones, first and last line of each row).
+///
+/// # Safety
+/// `k / LANES` is a batch of the table.
+#[inline(always)]
+unsafe fn prefetch_batch<T: Real>(cx: &Ctx<T>, k: usize) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        use std::arch::x86_64::{_mm_prefetch, _MM_HINT_T0};
+        let pf = |p: *const T| _mm_prefetch::<_MM_HINT_T0>(p as *const i8);
+        let wide = std::mem::size_of::<T>() > 4;
+        let line = |p: *const T| {
+            pf(p);
+            if wide {
+                pf(p.add(LANES / 2));
+            }
+        };
+        line(cx.phi.as_ptr().add(k));
+        line(cx.rho_n.as_ptr().add(k));
+        line(cx.rho_w.as_ptr().add(k));
+        line(cx.phis.as_ptr().add(k));
+        let (st, t) = (cx.lat.stride, &cx.lat.table);
+        let (f, a, b) = (cx.f.0 as *const T, cx.a.0 as *const T, cx.b.0 as *const T);
+        if !cx.odd {
+            for i in 0..Q {
+                line(f.add(i * st + k));
+            }
+            for q in 0..7 {
+                line(a.add(q * st + k));
+                line(b.add(q * st + k));
+            }
+        } else {
+            line(f.add(k));
+            line(a.add(k));
+            line(b.add(k));
+            let (runs, d) = t.batch(k / LANES);
+            for r in 0..Q - 1 {
+                let (first, last) = if runs >> r & 1 != 0 {
+                    (*d.add(r) as usize, *d.add(r) as usize + LANES - 1)
+                } else {
+                    let row = t.explicit.as_ptr().add(*d.add(r) as usize * LANES);
+                    (*row as usize, *row.add(LANES - 1) as usize)
+                };
+                pf(f.add(first));
+                pf(f.add(last));
+                if r < 6 {
+                    pf(a.add(first));
+                    pf(a.add(last));
+                    pf(b.add(first));
+                    pf(b.add(last));
+                }
+            }
+        }
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    let _ = (cx, k);
+}
+
 /// Pass 2 over nodes `lo..hi`: batches of [`LANES`] nodes, then the partial batch node by node.
 ///
 /// # Safety
@@ -463,7 +527,11 @@ unsafe fn collide_chunk<T: Real, IO: LaneIo>(cx: &Ctx<T>, lo: usize, hi: usize, 
     let three = T::c(3.0);
     let mut g: Batch<T> = [[T::zero(); LANES]; Q];
     let mut k = lo;
+    let nb = t.runs.len();
     while k + LANES <= hi {
+        if k / LANES + AHEAD < nb {
+            prefetch_batch(cx, k + AHEAD * LANES);
+        }
         let (runs, d) = t.batch(k / LANES);
         for i in 0..Q {
             load_row::<T, IO>(cx.f.0, st, t, runs, d, odd, i, k, &mut g[i]);
@@ -485,10 +553,8 @@ unsafe fn collide_chunk<T: Real, IO: LaneIo>(cx: &Ctx<T>, lo: usize, hi: usize, 
                 }
             } else {
                 let row = t.explicit.as_ptr().add(*d.add(r) as usize * LANES);
-                for l in 0..LANES {
-                    let sl = *row.add(l) as usize;
-                    pn[l] = if sl >= lo_s && sl < lo_s + st { *cx.phi.get_unchecked(sl - lo_s) } else { cx.phis[k + l] };
-                }
+                let walls: &[T; LANES] = cx.phis[k..k + LANES].try_into().unwrap();
+                IO::gather_offset_or(cx.phi.as_ptr(), row, lo_s as u32, cx.phi.len() as u32, walls, &mut pn);
             }
             let w = three * T::c(W[j]);
             for ax in 0..3 {
@@ -514,13 +580,9 @@ unsafe fn collide_chunk<T: Real, IO: LaneIo>(cx: &Ctx<T>, lo: usize, hi: usize, 
             store_row::<T, IO>(cx.f.0, st, t, runs, d, odd, i, k, &g[i]);
         }
         let (mut ma, mut mb) = ([[T::zero(); LANES]; 7], [[T::zero(); LANES]; 7]);
-        for l in 0..LANES {
-            let (x, y) = op.mass_populations(cx.rho_n[k + l], cx.rho_w[k + l], [u[0][l], u[1][l], u[2][l]], [cg[0][l], cg[1][l], cg[2][l]]);
-            for q in 0..7 {
-                ma[q][l] = x[q];
-                mb[q][l] = y[q];
-            }
-        }
+        let rn: &[T; LANES] = cx.rho_n[k..k + LANES].try_into().unwrap();
+        let rw: &[T; LANES] = cx.rho_w[k..k + LANES].try_into().unwrap();
+        op.mass_populations_batch(rn, rw, &u, &cg, &mut ma, &mut mb);
         for q in 0..7 {
             store_row::<T, IO>(cx.a.0, st, t, runs, d, odd, q, k, &ma[q]);
             store_row::<T, IO>(cx.b.0, st, t, runs, d, odd, q, k, &mb[q]);

@@ -12,14 +12,37 @@
 //! θ = 2 atan(2h/L): the base width L is blurred by the diffuse interface at the wall itself.
 //!
 //! **Calibration.** [`CALIBRATION`] holds θ measured at a set of φ_s
-//! (`cargo run --release -p rockvox-lbm --example contact_angle_calibration`, recorded in
-//! docs/color.md); [`phi_s_for_angle`] inverts it by monotone linear interpolation.
+//! (`cargo run --release -p rockvox-lbm --example contact_angle_calibration RADIUS`, recorded in
+//! docs/color.md); [`phi_s_for_angle`] inverts it by monotone linear interpolation. It is close
+//! to, but not, the cos θ = −φ_s often assumed: 40° against 37° at φ_s = −0.8, 128.6° against
+//! 126.9° at 0.6.
 
 /// Contour points closer than this to the wall (lattice units) are left out of the circle fit.
 pub const WALL_BAND: f64 = 2.5;
 
-/// (φ_s, θ in degrees) measured with the default α, β on drops of radius 20 (docs/color.md).
-pub const CALIBRATION: &[(f64, f64)] = &[(-1.0, 0.0), (1.0, 180.0)];
+/// (φ_s, θ in degrees) with the default α = 0.005, β = 0.95, τ = 1: the large-drop limit of
+/// sessile drops of radius 12 and 20, θ∞ = (20 θ₂₀ − 12 θ₁₂)/8, since the measured angle grows
+/// as θ∞ + [`FINITE_SIZE_SHIFT`]/R (docs/color.md has both series). The end points are the
+/// complete-wetting limits, where no drop stays to be measured: between them and ±0.8 the table
+/// interpolates without a measurement.
+pub const CALIBRATION: &[(f64, f64)] = &[
+    (-1.0, 0.0),
+    (-0.8, 40.1),
+    (-0.6, 53.6),
+    (-0.4, 65.5),
+    (-0.2, 78.1),
+    (0.0, 89.5),
+    (0.2, 101.7),
+    (0.4, 114.4),
+    (0.6, 128.6),
+    (0.8, 144.1),
+    (1.0, 180.0),
+];
+
+/// A drop of radius R (lattice units) shows θ∞ + FINITE_SIZE_SHIFT/R degrees: measured as
+/// 50 ± 5 °·voxel on radii 12 and 20 over φ_s −0.6…0.6 (it makes θ(φ_s) + θ(−φ_s) = 180°
+/// hold for θ∞ within 0.3° from −0.4 to 0.4, and 2° at ±0.6).
+pub const FINITE_SIZE_SHIFT: f64 = 50.0;
 
 /// A circle (x_c, z_c, R) fitted to points (x, z) by algebraic least squares: minimise
 /// Σ (x² + z² + D x + E z + F)², then x_c = −D/2, z_c = −E/2, R² = x_c² + z_c² − F.

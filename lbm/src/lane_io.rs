@@ -19,6 +19,12 @@ pub trait LaneIo {
     /// # Safety
     /// As [`LaneIo::gather`], for writing.
     unsafe fn scatter<T: Real>(p: *mut T, idx: *const u32, v: &[T; LANES]);
+    /// `out[l] = p[idx[l] − base]` where `base ≤ idx[l] < base + len`, else `other[l]`: the
+    /// values at the nodes a table row streams to, with `other` for its bounce-back lanes.
+    ///
+    /// # Safety
+    /// `idx` readable for `LANES` entries, `p` for `len` values; `base + len` below 2³¹.
+    unsafe fn gather_offset_or<T: Real>(p: *const T, idx: *const u32, base: u32, len: u32, other: &[T; LANES], out: &mut [T; LANES]);
 }
 
 /// Plain Rust, lane by lane.
@@ -35,6 +41,13 @@ impl LaneIo for Portable {
     unsafe fn scatter<T: Real>(p: *mut T, idx: *const u32, v: &[T; LANES]) {
         for l in 0..LANES {
             *p.add(*idx.add(l) as usize) = v[l];
+        }
+    }
+    #[inline(always)]
+    unsafe fn gather_offset_or<T: Real>(p: *const T, idx: *const u32, base: u32, len: u32, other: &[T; LANES], out: &mut [T; LANES]) {
+        for l in 0..LANES {
+            let r = (*idx.add(l)).wrapping_sub(base);
+            out[l] = if r < len { *p.add(r as usize) } else { other[l] };
         }
     }
 }
@@ -75,6 +88,21 @@ impl LaneIo for Avx512 {
             _mm512_i32scatter_pd::<8>(p as *mut f64, hi, _mm512_loadu_pd(s.add(8)));
         }
     }
+    #[inline(always)]
+    unsafe fn gather_offset_or<T: Real>(p: *const T, idx: *const u32, base: u32, len: u32, other: &[T; LANES], out: &mut [T; LANES]) {
+        use std::arch::x86_64::*;
+        let rel = _mm512_sub_epi32(_mm512_loadu_si512(idx as *const __m512i), _mm512_set1_epi32(base as i32));
+        let m = _mm512_cmplt_epu32_mask(rel, _mm512_set1_epi32(len as i32));
+        if std::mem::size_of::<T>() == 4 {
+            let src = _mm512_loadu_ps(other.as_ptr() as *const f32);
+            _mm512_storeu_ps(out.as_mut_ptr() as *mut f32, _mm512_mask_i32gather_ps::<4>(src, m, rel, p as *const f32));
+        } else {
+            let (o, s) = (out.as_mut_ptr() as *mut f64, other.as_ptr() as *const f64);
+            let (lo, hi) = (_mm512_castsi512_si256(rel), _mm512_extracti64x4_epi64::<1>(rel));
+            _mm512_storeu_pd(o, _mm512_mask_i32gather_pd::<8>(_mm512_loadu_pd(s), m as u8, lo, p as *const f64));
+            _mm512_storeu_pd(o.add(8), _mm512_mask_i32gather_pd::<8>(_mm512_loadu_pd(s.add(8)), (m >> 8) as u8, hi, p as *const f64));
+        }
+    }
 }
 
 #[cfg(test)]
@@ -102,6 +130,14 @@ mod tests {
                 assert_eq!(dst[idx[l] as usize], v[l]);
             }
             assert_eq!(dst.iter().filter(|x| **x != T::zero()).count(), LANES);
+            // Offset gather: lanes inside [base, base + len) read data[idx − base], the rest `other`.
+            let (base, len) = (150u32, 2000u32);
+            let other: [T; LANES] = std::array::from_fn(|l| T::c(-1.0 - l as f64));
+            unsafe { IO::gather_offset_or(data.as_ptr(), idx.as_ptr(), base, len, &other, &mut out) };
+            for l in 0..LANES {
+                let r = idx[l].wrapping_sub(base);
+                assert_eq!(out[l], if r < len { data[r as usize] } else { other[l] }, "lane {l}");
+            }
         }
     }
 

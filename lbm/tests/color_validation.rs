@@ -212,3 +212,21 @@ fn one_fluid_is_the_single_phase_solver() {
         assert!((cm - sm).abs() <= 1e-10 * sm.abs(), "step pair {pair}: {cm} vs {sm}");
     }
 }
+
+/// Sessile drops (issue §2.2): 2D drops of radius 12 on walls at φ_s −0.6, 0, 0.6 give
+/// monotone angles, each within 2° of the shipped calibration plus its measured finite-size
+/// shift (50°/R): the table reproduces.
+#[test]
+fn sessile_drops_follow_the_calibration() {
+    use rockvox_lbm::contact_angle::{angle_for_phi_s, simulate_sessile_drop, FINITE_SIZE_SHIFT};
+    let r = 12.0;
+    let mut last = 0.0;
+    for phi_s in [-0.6, 0.0, 0.6] {
+        let (theta, steps) = simulate_sessile_drop::<f64>(phi_s, ColorParams::default(), r, 60_000).unwrap();
+        let want = angle_for_phi_s(phi_s) + FINITE_SIZE_SHIFT / r;
+        eprintln!("φ_s {phi_s}: θ {theta:.2}° after {steps} steps (calibration at R {r}: {want:.2}°)");
+        assert!((theta - want).abs() < 2.0, "φ_s {phi_s}: {theta} vs {want}");
+        assert!(theta > last + 20.0);
+        last = theta;
+    }
+}
