@@ -150,7 +150,18 @@ pub struct ColorCollision<T> {
     /// Non-zero entries of each row of M (d'Humières) and of M⁻¹ = Mᵀ D⁻¹.
     m_nz: Vec<Vec<(usize, T)>>,
     minv_nz: Vec<Vec<(usize, T)>>,
+    /// The MRT moments whose rate differs from TRT's, for the batch path.
+    ghosts: Vec<Ghost<T>>,
     w7: [T; 7],
+}
+
+/// One moment of d'Humières' set relaxed at its own rate: its row of M (non-zeros), 1/|row|²,
+/// and whether it is odd in e (TRT relaxes it at s⁻) or even (at s⁺).
+struct Ghost<T> {
+    row: Vec<(usize, T)>,
+    inv_norm: T,
+    rate: T,
+    odd: bool,
 }
 
 /// What the momentum collision hands the mass lattices and the monitors.
@@ -177,7 +188,15 @@ impl<T: Real> ColorCollision<T> {
         for q in 0..7 {
             w7[q] = T::c(D3Q7::W[q]);
         }
-        ColorCollision { params, force: params.force.map(T::c), w: W.map(T::c), m_nz: nz(&m), minv_nz: nz(&minv), w7 }
+        let full = Self::rates(T::one());
+        let ghosts = [1usize, 2, 10, 12, 16, 17, 18]
+            .iter()
+            .map(|&k| {
+                let norm: f64 = m[k].iter().map(|v| v * v).sum();
+                Ghost { row: nz(&m)[k].clone(), inv_norm: T::c(1.0 / norm), rate: full[k], odd: k >= 16 }
+            })
+            .collect();
+        ColorCollision { params, force: params.force.map(T::c), w: W.map(T::c), m_nz: nz(&m), minv_nz: nz(&minv), w7, ghosts }
     }
 
     /// The MRT relaxation rates at relaxation time τ: the stress moments at 1/τ, the heat
@@ -337,61 +356,45 @@ impl<T: Real> ColorCollision<T> {
                 fi[i][l] = w * (c3 * ef + c9 * eu * ef - c3 * uf);
             }
         }
-        if self.params.relaxation == Relaxation::Trt {
+        // TRT: the symmetric parts relax at s⁺ = 1/τ, the antisymmetric at s⁻.
+        for l in 0..LANES {
+            g[0][l] = g[0][l] - sv[l] * d[0][l] + (T::one() - half * sv[l]) * fi[0][l];
+        }
+        for p in 0..9 {
+            let (i, o) = (2 * p + 1, 2 * p + 2);
             for l in 0..LANES {
-                g[0][l] = g[0][l] - sv[l] * d[0][l] + (T::one() - half * sv[l]) * fi[0][l];
+                let (dp, dmi) = (half * (d[i][l] + d[o][l]), half * (d[i][l] - d[o][l]));
+                let (xp, xm) = (half * (fi[i][l] + fi[o][l]), half * (fi[i][l] - fi[o][l]));
+                let sym = -sv[l] * dp + (T::one() - half * sv[l]) * xp;
+                let anti = -sq[l] * dmi + (T::one() - half * sq[l]) * xm;
+                g[i][l] = g[i][l] + sym + anti;
+                g[o][l] = g[o][l] + sym - anti;
             }
-            for p in 0..9 {
-                let (i, o) = (2 * p + 1, 2 * p + 2);
-                for l in 0..LANES {
-                    let (dp, dmi) = (half * (d[i][l] + d[o][l]), half * (d[i][l] - d[o][l]));
-                    let (xp, xm) = (half * (fi[i][l] + fi[o][l]), half * (fi[i][l] - fi[o][l]));
-                    let sym = -sv[l] * dp + (T::one() - half * sv[l]) * xp;
-                    let anti = -sq[l] * dmi + (T::one() - half * sq[l]) * xm;
-                    g[i][l] = g[i][l] + sym + anti;
-                    g[o][l] = g[o][l] + sym - anti;
-                }
-            }
+        }
+        if self.params.relaxation == Relaxation::Trt {
             return;
         }
-        let fixed = Self::rates(T::one());
-        let mut dm: Batch<T> = [[T::zero(); LANES]; Q];
-        for k in 0..Q {
-            let (mut a, mut b) = ([T::zero(); LANES], [T::zero(); LANES]);
-            for &(i, mk) in &self.m_nz[k] {
+        // MRT as TRT plus the moments whose MRT rate differs from TRT's (d'Humières' energy,
+        // energy square, the fourth-order stress moments and the third-order m₁₆–m₁₈): each
+        // moment k gains (s_TRT − s_k) m_k(d + F/2) along its row of M⁻¹. The single-node path
+        // does the full transform; the test `batch_equals_single_node` holds them equal.
+        for gh in &self.ghosts {
+            let mut m = [T::zero(); LANES];
+            for &(i, mk) in &gh.row {
                 for l in 0..LANES {
-                    a[l] = a[l] + mk * d[i][l];
-                    b[l] = b[l] + mk * fi[i][l];
+                    m[l] = m[l] + mk * (d[i][l] + half * fi[i][l]);
                 }
             }
-            match k {
-                9 | 11 | 13 | 14 | 15 => {
-                    for l in 0..LANES {
-                        dm[k][l] = -sv[l] * a[l] + (T::one() - half * sv[l]) * b[l];
-                    }
-                }
-                4 | 6 | 8 => {
-                    for l in 0..LANES {
-                        dm[k][l] = -sq[l] * a[l] + (T::one() - half * sq[l]) * b[l];
-                    }
-                }
-                _ => {
-                    let s = fixed[k];
-                    for l in 0..LANES {
-                        dm[k][l] = -s * a[l] + (T::one() - half * s) * b[l];
-                    }
-                }
+            let sk = gh.rate;
+            for l in 0..LANES {
+                let st = if gh.odd { sq[l] } else { sv[l] };
+                m[l] = (st - sk) * m[l] * gh.inv_norm;
             }
-        }
-        for i in 0..Q {
-            // Accumulated in a local row, so that it stays in registers.
-            let mut acc = g[i];
-            for &(k, mi) in &self.minv_nz[i] {
+            for &(i, mk) in &gh.row {
                 for l in 0..LANES {
-                    acc[l] = acc[l] + mi * dm[k][l];
+                    g[i][l] = g[i][l] + mk * m[l];
                 }
             }
-            g[i] = acc;
         }
     }
 
