@@ -496,17 +496,22 @@ pub fn permeability_tensor(
 /// known: generated sphere arrays and packs, tubes. Links it does not know stay halfway.
 ///
 /// ```
-/// use rockvox::generate::sphere_array::{lattice_spheres, sphere_array, Lattice, SphereSize};
-/// use rockvox::lbm::interpolated_bounce_back::SphereWalls;
-/// use rockvox::lbm::permeability::{permeability_tensor_with_walls, PermeabilityConfig};
-/// // Simple-cubic spheres, solid fraction 0.125, radius 8 voxels.
-/// let (labels, r) = sphere_array(Lattice::Sc, 26, [1, 1, 1], SphereSize::SolidFraction(0.125)).unwrap();
-/// let walls = SphereWalls::new(lattice_spheres(Lattice::Sc, 26, [1, 1, 1], r), [26.0; 3], [true; 3]);
-/// let pore = labels.mapv(|l| l == 0);
+/// use ndarray::Array3;
+/// use rockvox_lbm::geometry::{Sphere, SphereWalls};
+/// use rockvox_lbm::permeability::{permeability_tensor_with_walls, PermeabilityConfig};
+/// // A simple-cubic array of spheres, solid fraction 0.125: one sphere per periodic 26³ cell.
+/// let (n, c) = (26usize, 0.125);
+/// let r = (c * (n * n * n) as f64 * 3.0 / (4.0 * std::f64::consts::PI)).cbrt();
+/// let centre = [n as f64 / 2.0; 3];
+/// let pore = Array3::from_shape_fn((n, n, n), |(z, y, x)| {
+///     let d2: f64 = [x, y, z].iter().zip(centre).map(|(&i, c)| (i as f64 + 0.5 - c).powi(2)).sum();
+///     d2 >= r * r
+/// });
+/// let walls = SphereWalls::new(vec![Sphere { centre, radius: r }], [n as f64; 3], [true; 3]);
 /// let cfg = PermeabilityConfig { tol: 1e-6, auto_tau: true, ..Default::default() };
 /// let (res, _) = permeability_tensor_with_walls(&pore, Some(&walls), &[0], None, &cfg, false).unwrap();
 /// // Zick & Homsy (1982): K = 4.292, k = 2a²/(9cK); +0.6 % measured (halfway walls: −5.6 %).
-/// let exact = 2.0 * r * r / (9.0 * 0.125 * 4.292);
+/// let exact = 2.0 * r * r / (9.0 * c * 4.292);
 /// assert!((res.axes[0].k_column[0] / exact - 1.0).abs() < 0.01);
 /// ```
 pub fn permeability_tensor_with_walls(

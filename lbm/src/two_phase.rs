@@ -12,7 +12,8 @@
 //! let r = simulate(pore.view(), oil.view(), &cfg, |_| {}).unwrap();
 //! let last = r.checks.last().unwrap();
 //! assert!((last.s_w - 2.0 / 3.0).abs() < 1e-3);          // each fluid's volume is kept
-//! assert!(last.q_n[0] > last.q_w[0]);                     // the core moves faster than the films
+//! // The oil core moves faster than the water films on the walls.
+//! assert!(last.q_n[0] / (1.0 - last.s_w) > last.q_w[0] / last.s_w);
 //! ```
 
 use crate::collision::Real;
