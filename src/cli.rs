@@ -313,6 +313,12 @@ enum SimCmd {
         /// Field outputs, comma-separated: vti, h5, png.
         #[arg(long, value_delimiter = ',', default_value = "png")]
         fields: Vec<String>,
+        /// Checkpoint interval in minutes (0: none); the checkpoint lives in the output folder.
+        #[arg(long, default_value_t = 10.0)]
+        checkpoint_minutes: f64,
+        /// Continue from the checkpoint in the output folder (bit-identical to an uninterrupted run).
+        #[arg(long)]
+        resume: bool,
         /// Output folder.
         #[arg(short, long)]
         output: PathBuf,
@@ -770,12 +776,13 @@ pub fn main() -> Result<()> {
                 };
                 sim_perm(&file, &read, &opts, checkpoint_minutes, resume, &output, json)
             }
-            SimCmd::Color { file, read, sw, contact_angle, viscosity_ratio, force, axis, alpha, beta, tau_w, max_steps, check_interval, tol, precision, fields, output, json } => {
+            SimCmd::Color { file, read, sw, contact_angle, viscosity_ratio, force, axis, alpha, beta, tau_w, max_steps, check_interval, tol, precision, fields, checkpoint_minutes, resume, output, json } => {
                 let a = match axis.as_str() { "x" => 0, "y" => 1, "z" => 2, o => bail!("--axis {o}: use x, y or z") };
                 let mut f = [0.0; 3];
                 f[a] = force;
                 let cfg = rockvox::lbm::two_phase::TwoPhaseConfig { alpha, beta, tau_w, viscosity_ratio, contact_angle_deg: contact_angle, force: f, max_steps, check_interval, tol, precision, ..Default::default() };
-                sim_color(&file, &read, sw, &cfg, &fields, &output, json)
+                let cp = (checkpoint_minutes > 0.0 || resume).then(|| rockvox::lbm::two_phase::ColorCheckpoint { path: output.join("checkpoint-color"), every_steps: None, every_s: checkpoint_minutes.max(0.01) * 60.0, resume });
+                sim_color(&file, &read, sw, &cfg, cp.as_ref(), &fields, &output, json)
             }
         },
         Cmd::Analyze { what } => match what {
@@ -1136,7 +1143,8 @@ fn sim_perm_into(
     Ok(())
 }
 
-fn sim_color(file: &Path, read: &ReadArgs, sw: Option<f64>, cfg: &rockvox::lbm::two_phase::TwoPhaseConfig, fields: &[String], output: &Path, json: bool) -> Result<()> {
+#[allow(clippy::too_many_arguments)]
+fn sim_color(file: &Path, read: &ReadArgs, sw: Option<f64>, cfg: &rockvox::lbm::two_phase::TwoPhaseConfig, cp: Option<&rockvox::lbm::two_phase::ColorCheckpoint>, fields: &[String], output: &Path, json: bool) -> Result<()> {
     use rockvox::analysis::two_phase::{initial_state, write_two_phase};
     for f in fields {
         if !["vti", "h5", "png"].contains(&f.as_str()) {
@@ -1148,8 +1156,11 @@ fn sim_color(file: &Path, read: &ReadArgs, sw: Option<f64>, cfg: &rockvox::lbm::
     let init = initial_state(&vol, &pore, sw).with_context(|| file.display().to_string())?;
     eprintln!("initial state: {}", init.method);
     let dir = rockvox::io::atomic::OutputDir::create(output)?;
+    if cp.is_some() {
+        std::fs::create_dir_all(output).with_context(|| format!("{}: cannot create the output folder", output.display()))?;
+    }
     let r = rockvox::progress::step("two-phase flow", || {
-        rockvox::lbm::two_phase::simulate(pore.view(), init.nonwetting.view(), cfg, |c| {
+        rockvox::lbm::two_phase::simulate_with(pore.view(), init.nonwetting.view(), cfg, cp, |c| {
             if !json {
                 eprintln!("step {:>7}  S_w {:.4}  q_w {:+.3e}  q_n {:+.3e}  P_c {:+.3e}  Ca {:.2e}  max|u| {:.2e}", c.step, c.s_w, c.q_w.iter().sum::<f64>(), c.q_n.iter().sum::<f64>(), c.p_c, c.ca, c.max_u);
             }
@@ -1159,6 +1170,10 @@ fn sim_color(file: &Path, read: &ReadArgs, sw: Option<f64>, cfg: &rockvox::lbm::
     let extra = serde_json::json!({ "input": file.display().to_string(), "voxel_size": vol.meta.voxel_size, "initial_state": init });
     let written = write_two_phase(&dir.path(""), &r, &vol.meta, fields, extra)?;
     dir.commit()?;
+    // A finished run needs no checkpoint.
+    if let Some(c) = cp {
+        let _ = std::fs::remove_file(&c.path);
+    }
     let last = r.checks.last().expect("at least one check");
     if json {
         println!("{}", serde_json::to_string_pretty(&serde_json::json!({ "two_phase": r, "field_files": written }))?);

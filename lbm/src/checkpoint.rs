@@ -15,10 +15,18 @@ struct Header {
     history: Vec<[f64; 2]>,
     len: usize,
     bytes_per_value: usize,
+    /// A model's own state beyond the populations (e.g. the two-phase checks).
+    #[serde(default)]
+    extra: serde_json::Value,
 }
 
 pub fn save<T: Real>(path: &Path, key: &str, step: u64, history: &[[f64; 2]], f: &[T]) -> Result<()> {
-    let h = Header { key: key.into(), step, history: history.to_vec(), len: f.len(), bytes_per_value: std::mem::size_of::<T>() };
+    save_with(path, key, step, history, serde_json::Value::Null, f)
+}
+
+/// [`save`] with a model's own state in the header.
+pub fn save_with<T: Real>(path: &Path, key: &str, step: u64, history: &[[f64; 2]], extra: serde_json::Value, f: &[T]) -> Result<()> {
+    let h = Header { key: key.into(), step, history: history.to_vec(), len: f.len(), bytes_per_value: std::mem::size_of::<T>(), extra };
     rockvox_io::atomic::write_file(path, |w| {
         let mut line = serde_json::to_string(&h).unwrap();
         line.push('\n');
@@ -45,6 +53,11 @@ pub fn save<T: Real>(path: &Path, key: &str, step: u64, history: &[[f64; 2]], f:
 
 /// Load a checkpoint made by the same run (same key and size); `None` if there is none.
 pub fn load<T: Real>(path: &Path, key: &str, len: usize) -> Result<Option<(u64, Vec<[f64; 2]>, Vec<T>)>> {
+    Ok(load_with(path, key, len)?.map(|(s, h, _, f)| (s, h, f)))
+}
+
+/// [`load`], with the model's own state saved by [`save_with`].
+pub fn load_with<T: Real>(path: &Path, key: &str, len: usize) -> Result<Option<(u64, Vec<[f64; 2]>, serde_json::Value, Vec<T>)>> {
     if !path.is_file() {
         return Ok(None);
     }
@@ -63,5 +76,5 @@ pub fn load<T: Real>(path: &Path, key: &str, len: usize) -> Result<Option<(u64, 
     } else {
         bytes.chunks_exact(8).map(|c| T::c(f64::from_le_bytes(c.try_into().unwrap()))).collect()
     };
-    Ok(Some((h.step, h.history, f)))
+    Ok(Some((h.step, h.history, h.extra, f)))
 }

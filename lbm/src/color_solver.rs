@@ -253,6 +253,32 @@ impl<T: Real> ColorSolver<T> {
         }
     }
 
+    /// The state a checkpoint needs (the three lattices' populations; φ and the densities are
+    /// recomputed from them at the next step), in a fixed order.
+    pub fn state(&self) -> Vec<T> {
+        let mut v = Vec::with_capacity(self.f.len() + self.a.len() + self.b.len());
+        v.extend_from_slice(&self.f);
+        v.extend_from_slice(&self.a);
+        v.extend_from_slice(&self.b);
+        v
+    }
+    /// Length of [`ColorSolver::state`].
+    pub fn state_len(&self) -> usize {
+        self.f.len() + self.a.len() + self.b.len()
+    }
+    /// Continue from a saved [`ColorSolver::state`] at `step`.
+    pub fn restore(&mut self, step: u64, state: &[T]) -> Result<(), String> {
+        if state.len() != self.state_len() {
+            return Err(format!("state of {} values for a solver of {}", state.len(), self.state_len()));
+        }
+        let (nf, na) = (self.f.len(), self.a.len());
+        self.f.copy_from_slice(&state[..nf]);
+        self.a.copy_from_slice(&state[nf..nf + na]);
+        self.b.copy_from_slice(&state[nf + na..]);
+        self.step = step;
+        Ok(())
+    }
+
     /// Total mass of each fluid, Σρ_n and Σρ_w over all slots (any step: order-free).
     pub fn masses(&self) -> (f64, f64) {
         (self.a.par_iter().map(|v| v.f64()).sum(), self.b.par_iter().map(|v| v.f64()).sum())

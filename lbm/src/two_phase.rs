@@ -77,7 +77,7 @@ impl TwoPhaseConfig {
 }
 
 /// The state at one check (lattice units; fluxes are superficial: per voxel of the whole box).
-#[derive(Clone, Copy, Debug, Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, serde::Deserialize)]
 pub struct Check {
     pub step: u64,
     /// Wetting saturation by volume, Σ(1 − φ)/2 over pore nodes.
@@ -122,17 +122,58 @@ pub struct TwoPhaseResult {
     pub fields: Option<TwoPhaseFields>,
 }
 
+/// Where and how often a run saves its state, and whether it starts from the saved one.
+#[derive(Clone, Debug)]
+pub struct ColorCheckpoint {
+    pub path: std::path::PathBuf,
+    /// Save at the first check this many steps after the last save (None: by time only).
+    pub every_steps: Option<u64>,
+    /// Save at the first check this many seconds after the last save.
+    pub every_s: f64,
+    pub resume: bool,
+}
+
 /// Run one simulation from `nonwetting` (true: non-wetting fluid; the rest of `pore` wetting),
 /// calling `on_check` at every check. Errors name the parameter to change: a diverging run stops
 /// within one check interval.
 pub fn simulate(pore: ArrayView3<bool>, nonwetting: ArrayView3<bool>, cfg: &TwoPhaseConfig, on_check: impl FnMut(&Check)) -> Result<TwoPhaseResult, String> {
+    simulate_with(pore, nonwetting, cfg, None, on_check)
+}
+
+/// [`simulate`] with checkpoints: a resumed run continues bit for bit as the uninterrupted one
+/// (the populations, the checks and the steady-state counter are saved; φ and the densities are
+/// recomputed from the populations). A checkpoint is keyed by the geometry, the initial state and
+/// every setting except `max_steps`, so a run may be resumed with a higher step limit.
+pub fn simulate_with(pore: ArrayView3<bool>, nonwetting: ArrayView3<bool>, cfg: &TwoPhaseConfig, checkpoint: Option<&ColorCheckpoint>, on_check: impl FnMut(&Check)) -> Result<TwoPhaseResult, String> {
     match cfg.precision {
-        Precision::F32 => run::<f32>(pore, nonwetting, cfg, on_check),
-        Precision::F64 => run::<f64>(pore, nonwetting, cfg, on_check),
+        Precision::F32 => run::<f32>(pore, nonwetting, cfg, checkpoint, on_check),
+        Precision::F64 => run::<f64>(pore, nonwetting, cfg, checkpoint, on_check),
     }
 }
 
-fn run<T: Real>(pore: ArrayView3<bool>, nonwetting: ArrayView3<bool>, cfg: &TwoPhaseConfig, mut on_check: impl FnMut(&Check)) -> Result<TwoPhaseResult, String> {
+/// FNV-1a over the bytes that decide a run's answer.
+fn run_key(pore: ArrayView3<bool>, nonwetting: ArrayView3<bool>, cfg: &TwoPhaseConfig) -> String {
+    let mut h: u64 = 0xcbf29ce484222325;
+    let mut eat = |b: u8| {
+        h ^= b as u64;
+        h = h.wrapping_mul(0x100000001b3);
+    };
+    for d in pore.shape() {
+        for b in (*d as u64).to_le_bytes() {
+            eat(b);
+        }
+    }
+    for (&p, &n) in pore.iter().zip(nonwetting.iter()) {
+        eat(p as u8 | (n as u8) << 1);
+    }
+    let c = TwoPhaseConfig { max_steps: 0, ..cfg.clone() };
+    for b in serde_json::to_string(&c).unwrap_or_default().bytes() {
+        eat(b);
+    }
+    format!("colour-{h:016x}")
+}
+
+fn run<T: Real>(pore: ArrayView3<bool>, nonwetting: ArrayView3<bool>, cfg: &TwoPhaseConfig, checkpoint: Option<&ColorCheckpoint>, mut on_check: impl FnMut(&Check)) -> Result<TwoPhaseResult, String> {
     if cfg.check_interval == 0 || cfg.max_steps == 0 {
         return Err(format!("max_steps {} and check_interval {} must both be positive", cfg.max_steps, cfg.check_interval));
     }
@@ -152,9 +193,19 @@ fn run<T: Real>(pore: ArrayView3<bool>, nonwetting: ArrayView3<bool>, cfg: &TwoP
     let dir = if fmag > 0.0 { cfg.force.map(|f| f / fmag) } else { [0.0; 3] };
     let mut checks: Vec<Check> = Vec::new();
     let mut calm = 0;
+    let key = run_key(pore, nonwetting, cfg);
+    if let Some(cp) = checkpoint.filter(|c| c.resume) {
+        if let Some((step, _, extra, state)) = crate::checkpoint::load_with::<T>(&cp.path, &key, s.state_len()).map_err(|e| format!("{e:#}"))? {
+            s.restore(step, &state)?;
+            checks = serde_json::from_value(extra["checks"].clone()).map_err(|e| format!("{}: checkpoint checks unreadable ({e}); remove it or drop --resume", cp.path.display()))?;
+            calm = extra["calm"].as_u64().unwrap_or(0) as usize;
+        }
+    }
+    let (mut saved_step, mut saved_at) = (s.steps(), Instant::now());
+    let first_step = s.steps();
     let t0 = Instant::now();
-    let mut steady = false;
-    while s.steps() < cfg.max_steps {
+    let mut steady = calm >= 3;
+    while !steady && s.steps() < cfg.max_steps {
         let todo = cfg.check_interval.min(cfg.max_steps - s.steps());
         for _ in 0..todo - 1 {
             s.step(false);
@@ -209,9 +260,14 @@ fn run<T: Real>(pore: ArrayView3<bool>, nonwetting: ArrayView3<bool>, cfg: &TwoP
         }
         on_check(&c);
         checks.push(c);
-        if calm >= 3 {
-            steady = true;
-            break;
+        steady = calm >= 3;
+        if let Some(cp) = checkpoint {
+            let due = cp.every_steps.is_some_and(|n| s.steps() - saved_step >= n) || saved_at.elapsed().as_secs_f64() >= cp.every_s;
+            if due && !steady {
+                let extra = serde_json::json!({ "checks": checks, "calm": calm });
+                crate::checkpoint::save_with(&cp.path, &key, s.steps(), &[], extra, &s.state()).map_err(|e| format!("{e:#}"))?;
+                (saved_step, saved_at) = (s.steps(), Instant::now());
+            }
         }
     }
     let seconds = t0.elapsed().as_secs_f64();
@@ -231,7 +287,7 @@ fn run<T: Real>(pore: ArrayView3<bool>, nonwetting: ArrayView3<bool>, cfg: &TwoP
         steady,
         steps: s.steps(),
         seconds,
-        mlups: nodes * s.steps() as f64 / seconds.max(1e-9) / 1e6,
+        mlups: nodes * (s.steps() - first_step) as f64 / seconds.max(1e-9) / 1e6,
         pore_nodes: n,
         bytes_per_node: s.bytes_per_node(),
         fields: Some(fields),

@@ -230,3 +230,28 @@ fn sessile_drops_follow_the_calibration() {
         last = theta;
     }
 }
+
+/// A run stopped after a checkpoint and resumed ends bit for bit where the uninterrupted run
+/// ends: fields and checks (issue §5).
+#[test]
+fn checkpoint_resume_is_bit_identical() {
+    use rockvox_lbm::two_phase::{simulate, simulate_with, ColorCheckpoint, TwoPhaseConfig};
+    let (fluid, nw) = mixed_box();
+    let cfg = TwoPhaseConfig { force: [2e-5, 0.0, 0.0], periodic: [true, true, false], max_steps: 1200, check_interval: 200, tol: 0.0, contact_angle_deg: 60.0, ..Default::default() };
+    let whole = simulate(fluid.view(), nw.view(), &cfg, |_| {}).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let cp = ColorCheckpoint { path: dir.path().join("cp"), every_steps: Some(400), every_s: f64::INFINITY, resume: true };
+    // Stopped at step 1000 (last save at 800), then resumed to 1200.
+    let first = simulate_with(fluid.view(), nw.view(), &TwoPhaseConfig { max_steps: 1000, ..cfg.clone() }, Some(&cp), |_| {}).unwrap();
+    assert_eq!(first.steps, 1000);
+    let resumed = simulate_with(fluid.view(), nw.view(), &cfg, Some(&cp), |_| {}).unwrap();
+    assert_eq!(resumed.steps, 1200);
+    assert_eq!(resumed.checks, whole.checks);
+    let (a, b) = (whole.fields.unwrap(), resumed.fields.unwrap());
+    let same = |x: &ndarray::Array3<f32>, y: &ndarray::Array3<f32>| x.iter().zip(y.iter()).all(|(p, q)| p.to_bits() == q.to_bits());
+    assert!(same(&a.phi, &b.phi) && same(&a.pressure, &b.pressure));
+    // A different setting does not resume from it.
+    let other = TwoPhaseConfig { contact_angle_deg: 61.0, ..cfg };
+    let fresh = simulate_with(fluid.view(), nw.view(), &other, Some(&cp), |_| {});
+    assert!(fresh.is_err(), "a checkpoint of another run must be refused");
+}
