@@ -26,6 +26,7 @@ pub const STAGES: &[StageDef] = &[
     StageDef { name: "structure", about: "Minkowski functionals, Crofton specific surface, D_e, two-point correlation, porosity profiles", run: structure },
     StageDef { name: "skeleton", about: "medial axis and pore network: bodies, throats, coordination", run: skeleton },
     StageDef { name: "permeability", about: "single-phase LBM permeability (axis or full tensor)", run: permeability },
+    StageDef { name: "two-phase", about: "one two-phase colour-gradient LBM run from a morphological state at a target S_w", run: two_phase },
     StageDef { name: "rev", about: "REV and sREV of the porosity, or of the permeability from the flow field", run: rev },
     StageDef { name: "slices", about: "PNG pictures of middle slices", run: slices },
     StageDef { name: "export", about: "write the volume (and gray image) to files", run: export },
@@ -284,6 +285,122 @@ fn permeability(ctx: &mut Context, p: &toml::Value, report: &mut Report) -> Resu
     }
     report.sections.push(s);
     report.json.insert("permeability".into(), serde_json::json!({ "result": res, "field_files": files }));
+    Ok(())
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct TwoPhaseStage {
+    /// Target wetting saturation of the initial state (morphological drainage); omitted: the
+    /// volume's fluid labels (2 wetting, 3 non-wetting).
+    sw: Option<f64>,
+    #[serde(default = "d_angle")]
+    contact_angle: f64,
+    #[serde(default = "d_one")]
+    viscosity_ratio: f64,
+    #[serde(default = "d_force")]
+    force: f64,
+    #[serde(default = "d_axis")]
+    axis: String,
+    alpha: Option<f64>,
+    beta: Option<f64>,
+    tau_w: Option<f64>,
+    max_steps: Option<u64>,
+    check_interval: Option<u64>,
+    tol: Option<f64>,
+    precision: Option<crate::lbm::permeability::Precision>,
+    #[serde(default)]
+    fields: Vec<String>,
+}
+fn d_angle() -> f64 {
+    45.0
+}
+fn d_one() -> f64 {
+    1.0
+}
+fn d_force() -> f64 {
+    1e-5
+}
+fn d_axis() -> String {
+    "x".into()
+}
+
+fn two_phase(ctx: &mut Context, p: &toml::Value, report: &mut Report) -> Result<()> {
+    use crate::analysis::two_phase::{initial_state, phase_labels, write_two_phase};
+    use crate::lbm::two_phase::{simulate, TwoPhaseConfig};
+    let o: TwoPhaseStage = params(p)?;
+    let a = match o.axis.as_str() {
+        "x" => 0,
+        "y" => 1,
+        "z" => 2,
+        v => bail!("two-phase: axis '{v}': use x, y or z"),
+    };
+    let d = TwoPhaseConfig::default();
+    let mut force = [0.0; 3];
+    force[a] = o.force;
+    let cfg = TwoPhaseConfig {
+        alpha: o.alpha.unwrap_or(d.alpha),
+        beta: o.beta.unwrap_or(d.beta),
+        tau_w: o.tau_w.unwrap_or(d.tau_w),
+        viscosity_ratio: o.viscosity_ratio,
+        contact_angle_deg: o.contact_angle,
+        force,
+        max_steps: o.max_steps.unwrap_or(d.max_steps),
+        check_interval: o.check_interval.unwrap_or(d.check_interval),
+        tol: o.tol.unwrap_or(d.tol),
+        precision: o.precision.unwrap_or(d.precision),
+        ..d
+    };
+    ctx.pore_mask()?;
+    let pore = ctx.pore_mask.as_ref().unwrap();
+    let init = initial_state(&ctx.volume, pore, o.sw)?;
+    let r = crate::progress::step("two-phase flow", || simulate(pore.view(), init.nonwetting.view(), &cfg, |_| {})).map_err(|e| anyhow!("two-phase: {e}"))?;
+    let out = ctx.out.join("two-phase");
+    std::fs::create_dir_all(&out)?;
+    let files = write_two_phase(&out, &r, &ctx.volume.meta, &o.fields, serde_json::json!({ "initial_state": init }))?;
+    let last = r.checks.last().expect("a check");
+    let mut s = Section::new("Two-phase flow (colour-gradient LBM)");
+    s.paragraphs.push(format!(
+        "Initial state: {}. D3Q19 {:?} momentum with two D3Q7 mass lattices (McClure et al. 2014); α = {}, σ = {:.4} (lattice), β = {}, M = μ_n/μ_w = {}, θ = {:.1}° through the wetting fluid (φ_s = {:.3}), body force {:.1e} along {}; {} precision. {} steps in {:.1} s ({:.1} MLUPS, {:.0} B per pore node){}.",
+        init.method,
+        cfg.params().relaxation,
+        cfg.alpha,
+        r.sigma,
+        cfg.beta,
+        cfg.viscosity_ratio,
+        r.calibrated_angle_deg,
+        r.phi_s,
+        o.force,
+        o.axis,
+        if cfg.precision == crate::lbm::permeability::Precision::F32 { "f32" } else { "f64" },
+        r.steps,
+        r.seconds,
+        r.mlups,
+        r.bytes_per_node,
+        if r.steady { ", steady" } else { "; not steady at the step limit: the numbers below are of the last check, not of a steady state" }
+    ));
+    let mut t = Table::new(&["quantity", "value (lattice units)"]);
+    t.row(vec!["S_w".into(), format!("{:.4} (start {:.4})", last.s_w, init.s_w)]);
+    t.row(vec![format!("superficial velocity, wetting ({})", o.axis), format!("{:.4e}", last.q_w[a])]);
+    t.row(vec![format!("superficial velocity, non-wetting ({})", o.axis), format!("{:.4e}", last.q_n[a])]);
+    t.row(vec!["P_c = p_n − p_w (bulk)".into(), format!("{:.4e}", last.p_c)]);
+    t.row(vec!["capillary number μ_n u_t/σ".into(), format!("{:.3e}", last.ca)]);
+    t.row(vec!["max |u|".into(), format!("{:.3e}", last.max_u)]);
+    s.tables.push(t);
+    let series = |f: &dyn Fn(&crate::lbm::two_phase::Check) -> f64| r.checks.iter().map(|c| (c.step as f64, f(c))).collect::<Vec<_>>();
+    s.figures.push(Figure::Svg {
+        caption: "each phase's superficial velocity along the force, per check".into(),
+        svg: crate::plots::lines_svg(&[("wetting", series(&|c| c.q_w[a])), ("non-wetting", series(&|c| c.q_n[a]))], "phase fluxes", "step", "superficial velocity (lattice)"),
+    });
+    if let Some(labels) = phase_labels(&r) {
+        let legend = rockvox_io::Legend(std::collections::BTreeMap::from([(1, rockvox_io::Phase::Solid), (2, rockvox_io::Phase::Wetting), (3, rockvox_io::Phase::NonWetting)]));
+        let v = Volume::labels(labels, legend, ctx.volume.meta.voxel_size);
+        let mid = v.shape()[0] / 2;
+        let img = rockvox_io::png_slice::render_slice(&v, Axis::Z, mid, Colormap::Labels)?;
+        s.figures.push(Figure::Png { caption: format!("phases at z = {mid} (grey solid, blue wetting, red non-wetting)"), png: rockvox_io::png_slice::png_bytes(&img) });
+    }
+    report.sections.push(s);
+    report.json.insert("two_phase".into(), serde_json::json!({ "result": r, "initial_state": init, "files": files }));
     Ok(())
 }
 
