@@ -57,6 +57,10 @@ fn static_drop<T: Real>(n: usize, nz: usize, r: f64, p: ColorParams, steps: u64)
 /// τ_w = 1 and M = μ_n/μ_w. Runs until the x flux changes by less than 1e-9 relative over 500
 /// steps; returns the final sums.
 fn slit_flow<T: Real>(h: usize, film: Option<usize>, m: f64) -> PhaseSums {
+    slit_flow_tol::<T>(h, film, m, 1e-8)
+}
+
+fn slit_flow_tol<T: Real>(h: usize, film: Option<usize>, m: f64, tol: f64) -> PhaseSums {
     let shape = (h + 2, 2, 2);
     let fluid = Array3::from_shape_fn(shape, |(z, _, _)| z >= 1 && z <= h);
     let core = Array3::from_shape_fn(shape, |(z, _, _)| film.is_some_and(|f| z > f && z <= h - f));
@@ -69,7 +73,7 @@ fn slit_flow<T: Real>(h: usize, film: Option<usize>, m: f64) -> PhaseSums {
         }
         let sums = s.step(true).unwrap();
         let q = sums.flux_n[0] + sums.flux_w[0];
-        if ((q - last) / q).abs() < 1e-8 || s.steps() > 400_000 {
+        if ((q - last) / q).abs() < tol || s.steps() > 400_000 {
             return sums;
         }
         last = q;
@@ -254,4 +258,38 @@ fn checkpoint_resume_is_bit_identical() {
     let other = TwoPhaseConfig { contact_angle_deg: 61.0, ..cfg };
     let fresh = simulate_with(fluid.view(), nw.view(), &other, Some(&cp), |_| {});
     assert!(fresh.is_err(), "a checkpoint of another run must be refused");
+}
+
+/// f32 is good enough for these two-phase results (issue §4): the Laplace pressure of a drop
+/// within 0.5 % of f64, and layered-slit k_r within 3 % of the analytic values as in f64.
+#[test]
+fn f32_laplace_and_slit() {
+    let p = ColorParams { alpha: 0.005, beta: 0.95, ..Default::default() };
+    let (r64, dp64) = static_drop::<f64>(48, 2, 12.0, p, 1000);
+    let (r32, dp32) = static_drop::<f32>(48, 2, 12.0, p, 1000);
+    eprintln!("cylinder R 12: f64 Δp {dp64:.5e} (R {r64:.3}), f32 Δp {dp32:.5e} (R {r32:.3})");
+    assert!((dp32 * r32 / (dp64 * r64) - 1.0).abs() < 0.005);
+    let h = 80;
+    let q1 = slit_flow_tol::<f32>(h, None, 1.0, 1e-6).flux_w[0];
+    for (film, m) in [(16, 1.0), (24, 0.25)] {
+        let two = slit_flow_tol::<f32>(h, Some(film), m, 1e-6);
+        let sw = 1.0 - two.volume_n / (h as f64 * 4.0);
+        let (krw, krn) = (two.flux_w[0] / q1, m * two.flux_n[0] / q1);
+        eprintln!("f32 slit M {m} S_w {sw:.3}: k_rw {krw:.4} ({:.4}), k_rn {krn:.4} ({:.4})", krw_exact(sw), krn_exact(sw, m));
+        assert!((krw / krw_exact(sw) - 1.0).abs() < 0.03 && (krn / krn_exact(sw, m) - 1.0).abs() < 0.03);
+    }
+}
+
+/// A run driven far past stability stops within one check interval with a message naming what
+/// to change (issue §3), instead of running on with NaN.
+#[test]
+fn divergence_is_caught_and_named() {
+    use rockvox_lbm::two_phase::{simulate, TwoPhaseConfig};
+    let (fluid, nw) = mixed_box();
+    let cfg = TwoPhaseConfig { force: [0.2, 0.0, 0.0], periodic: [true, true, false], max_steps: 20_000, check_interval: 50, tol: 0.0, ..Default::default() };
+    let e = simulate(fluid.view(), nw.view(), &cfg, |_| {}).unwrap_err();
+    eprintln!("{e}");
+    assert!(e.contains("lower the force") && e.contains("tau_w") && e.contains("alpha"), "{e}");
+    let step: u64 = e.split("step ").nth(1).unwrap().split(' ').next().unwrap().parse().unwrap();
+    assert!(step <= 200, "caught at step {step}");
 }
