@@ -1151,6 +1151,7 @@ fn sim_color(file: &Path, read: &ReadArgs, sw: Option<f64>, cfg: &rockvox::lbm::
             bail!("--fields {f}: use vti, h5 or png");
         }
     }
+    cfg.check().map_err(|e| anyhow!("{e}"))?;
     let vol = read.read(file)?;
     let pore = rockvox::metrics::pore_mask(&vol).with_context(|| file.display().to_string())?;
     let init = initial_state(&vol, &pore, sw).with_context(|| file.display().to_string())?;

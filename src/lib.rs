@@ -1,12 +1,15 @@
 //! # rockvox
 //!
 //! Digital rock physics from voxel volumes: read and segment CT stacks, generate synthetic media,
-//! measure porosity and pore sizes, and (in coming stages) simulate flow. The CLI `rockvox` is a thin
-//! layer over this library.
+//! measure porosity and pore sizes, and simulate single- and two-phase flow. The CLI `rockvox` is a
+//! thin layer over this library.
 //!
 //! The API is grouped by purpose:
 //! - [`io`] (the `rockvox-io` crate): the volume model and its file formats;
 //! - [`morphology`] (the `rockvox-morphology` crate): algorithms on plain arrays;
+//! - [`lbm`] (the `rockvox-lbm` crate): the lattice Boltzmann engine and its models;
+//! - [`analysis`]: pore sizes, networks, structure, REV, two-phase initial states, in physical units;
+//! - [`segment`]: gray CT to labels;
 //! - [`generate`]: synthetic geometries with known answers, and synthetic CT images;
 //! - [`metrics`]: histograms and porosities;
 //! - [`scene`]: a whole run described in TOML, its stages, and the [`report`] they write;

@@ -31,7 +31,7 @@ fn default_scene_writes_its_report() {
     assert!(out.contains("report written"), "{out}");
     let dir = d.path().join("rockvox-out");
     let html = std::fs::read_to_string(dir.join("report.html")).unwrap();
-    for s in ["Porosity", "Histogram", "Slices", "<svg", "data:image/png;base64"] {
+    for s in ["Porosity", "Histogram", "Slices", "<svg", "data:image/png;base64", "Two-phase flow"] {
         assert!(html.contains(s), "report lacks {s}");
     }
     let j: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.join("report.json")).unwrap()).unwrap();
@@ -208,4 +208,26 @@ fn analyze_skeleton_structure_rev_and_trapping() {
     ok(p, &["generate", "blobs", "--size", "40", "--porosity", "0.4", "-o", "small.tif"]);
     fails(p, &["analyze", "srev", "b.tif", "--field", "small.tif", "-o", "bad"], "must match");
     assert!(!p.join("bad").exists());
+}
+
+/// `sim color` from a morphological state on a small pack; bad input is one line and leaves no
+/// output folder.
+#[test]
+fn sim_color_runs_and_refuses_bad_input() {
+    let d = tempfile::tempdir().unwrap();
+    ok(d.path(), &["generate", "random-pack", "--size", "32", "--porosity", "0.6", "--diameters", "uniform:8:12", "--seed", "3", "-o", "slit.tif"]);
+    let out = ok(d.path(), &["sim", "color", "slit.tif", "--sw", "0.6", "--max-steps", "400", "--check-interval", "100", "--fields", "png,vti", "--json", "-o", "c"]);
+    let j: serde_json::Value = serde_json::from_str(&out).unwrap();
+    let checks = j["two_phase"]["checks"].as_array().unwrap();
+    assert_eq!(checks.len(), 4);
+    let sw = checks[3]["s_w"].as_f64().unwrap();
+    // The opening reaches 0.323 on this pack (integer radii); each phase keeps its volume.
+    assert!((sw - 0.323).abs() < 0.01, "{sw}");
+    for f in ["checks.csv", "two_phase.json", "phi.vti", "pressure.vti"] {
+        assert!(d.path().join("c").join(f).is_file(), "{f} missing");
+    }
+    fails(d.path(), &["sim", "color", "slit.tif", "--sw", "1.5", "-o", "bad"], "--sw 1.5");
+    fails(d.path(), &["sim", "color", "slit.tif", "-o", "bad"], "no non-wetting label");
+    fails(d.path(), &["sim", "color", "slit.tif", "--sw", "0.5", "--contact-angle", "200", "-o", "bad"], "contact angle 200");
+    assert!(!d.path().join("bad").exists());
 }

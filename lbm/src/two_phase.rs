@@ -71,6 +71,17 @@ impl Default for TwoPhaseConfig {
 }
 
 impl TwoPhaseConfig {
+    /// A clear message for settings that cannot run, before anything is computed.
+    pub fn check(&self) -> Result<(), String> {
+        if self.check_interval == 0 || self.max_steps == 0 {
+            return Err(format!("max_steps {} and check_interval {} must both be positive", self.max_steps, self.check_interval));
+        }
+        if !(self.viscosity_ratio > 0.0 && self.viscosity_ratio.is_finite()) {
+            return Err(format!("viscosity ratio {}: must be positive", self.viscosity_ratio));
+        }
+        phi_s_for_angle(self.contact_angle_deg)?;
+        self.params().check().map_err(|e| format!("{e} (τ_n = 0.5 + M (τ_w − 0.5): for M = {} adjust tau_w)", self.viscosity_ratio))
+    }
     pub fn params(&self) -> ColorParams {
         ColorParams { alpha: self.alpha, beta: self.beta, force: self.force, mixing: self.mixing, ..ColorParams::default().with_viscosity_ratio(self.tau_w, self.viscosity_ratio) }
     }
@@ -174,15 +185,9 @@ fn run_key(pore: ArrayView3<bool>, nonwetting: ArrayView3<bool>, cfg: &TwoPhaseC
 }
 
 fn run<T: Real>(pore: ArrayView3<bool>, nonwetting: ArrayView3<bool>, cfg: &TwoPhaseConfig, checkpoint: Option<&ColorCheckpoint>, mut on_check: impl FnMut(&Check)) -> Result<TwoPhaseResult, String> {
-    if cfg.check_interval == 0 || cfg.max_steps == 0 {
-        return Err(format!("max_steps {} and check_interval {} must both be positive", cfg.max_steps, cfg.check_interval));
-    }
-    if !(cfg.viscosity_ratio > 0.0 && cfg.viscosity_ratio.is_finite()) {
-        return Err(format!("viscosity ratio {}: must be positive", cfg.viscosity_ratio));
-    }
+    cfg.check()?;
     let phi_s = phi_s_for_angle(cfg.contact_angle_deg)?;
     let params = cfg.params();
-    params.check().map_err(|e| format!("{e} (τ_n = 0.5 + M (τ_w − 0.5): for M = {} raise tau_w)", cfg.viscosity_ratio))?;
     let mut s = ColorSolver::<T>::new(pore, nonwetting, cfg.periodic, &Wetting::Uniform(phi_s), params)?;
     let voxels = pore.len() as f64;
     let n = s.lattice().len();
@@ -213,8 +218,9 @@ fn run<T: Real>(pore: ArrayView3<bool>, nonwetting: ArrayView3<bool>, cfg: &TwoP
         let sums: PhaseSums = s.step(true).unwrap();
         let max_u = sums.max_u2.sqrt();
         if !sums.finite || max_u > 0.3 {
+            let what = if sums.finite { format!("max |u| = {max_u:.3}, lattice units") } else { "the velocity is no longer finite".to_string() };
             return Err(format!(
-                "diverged by step {} (max |u| = {max_u:.3}, lattice units): lower the force (now {fmag:.2e}), raise tau_w (now {}) or lower alpha (now {})",
+                "diverged by step {} ({what}): lower the force (now {fmag:.2e}), raise tau_w (now {}) or lower alpha (now {})",
                 s.steps(),
                 cfg.tau_w,
                 cfg.alpha
