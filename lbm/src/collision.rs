@@ -110,7 +110,7 @@ pub trait Collide<T: Real>: Sync {
 /// small τ (the force scales with ν²). That rounding relaxed the symmetric part towards a wrong
 /// equilibrium, leaked mass at 10⁻⁶ and biased k by 2 % (c = 0.125 sphere array, r = 16, τ 0.7).
 #[inline(always)]
-fn batch_moments<T: Real>(g: &Batch<T>, force: &[T; 3], rho: &mut [T; LANES], ju: &mut [[T; LANES]; 3]) -> ([[T; LANES]; 3], [T; LANES]) {
+pub(crate) fn batch_moments<T: Real>(g: &Batch<T>, force: &[T; 3], rho: &mut [T; LANES], ju: &mut [[T; LANES]; 3]) -> ([[T; LANES]; 3], [T; LANES]) {
     let half = T::c(0.5);
     let mut u = [[T::zero(); LANES]; 3];
     let mut drho = [T::zero(); LANES];
@@ -139,7 +139,7 @@ fn batch_moments<T: Real>(g: &Batch<T>, force: &[T; 3], rho: &mut [T; LANES], ju
 /// written out (the compiler will not unroll a loop over the stencil table reliably, and this is
 /// the hot path).
 #[inline(always)]
-fn moments<T: Real>(g: &[T; Q], force: &[T; 3]) -> (T, T, [T; 3], [T; 3]) {
+pub(crate) fn moments<T: Real>(g: &[T; Q], force: &[T; 3]) -> (T, T, [T; 3], [T; 3]) {
     let mut drho = T::zero();
     for v in g.iter() {
         drho = drho + *v;

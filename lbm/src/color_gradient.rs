@@ -35,7 +35,7 @@
 //! fall from 8–10 % (τ linear in φ, which is ν linear in φ) to under 1 % (docs/color.md). The
 //! fluids have equal density, so M = μ_n/μ_w = ν_n/ν_w.
 
-use crate::collision::{mrt_matrix, Batch, Real, LANES};
+use crate::collision::{batch_moments, moments, mrt_matrix, Batch, Real, LANES};
 use crate::d3q19::{E, Q, W};
 use crate::stencil::{Stencil, D3Q7};
 
@@ -222,18 +222,9 @@ impl<T: Real> ColorCollision<T> {
     /// `phi` with colour gradient `c`; returns ρ and the half-force velocity.
     #[inline]
     pub fn collide(&self, g: &mut [T; Q], phi: T, c: [T; 3]) -> NodeMoments<T> {
-        let mut drho = T::zero();
-        for v in g.iter() {
-            drho = drho + *v;
-        }
-        let rho = T::one() + drho;
         let half = T::c(0.5);
         let f = self.force;
-        let jx = g[1] - g[2] + g[7] - g[8] + g[9] - g[10] + g[11] - g[12] + g[13] - g[14] + half * f[0];
-        let jy = g[3] - g[4] + g[7] - g[8] - g[9] + g[10] + g[15] - g[16] + g[17] - g[18] + half * f[1];
-        let jz = g[5] - g[6] + g[11] - g[12] - g[13] + g[14] + g[15] - g[16] - g[17] + g[18] + half * f[2];
-        let inv = T::one() / rho;
-        let u = [jx * inv, jy * inv, jz * inv];
+        let (rho, drho, _, u) = moments(g, &f);
         let cn = (c[0] * c[0] + c[1] * c[1] + c[2] * c[2]).sqrt();
         let (n, ac) = if cn > T::c(1e-12) {
             let i = T::one() / cn;
@@ -298,7 +289,6 @@ impl<T: Real> ColorCollision<T> {
     pub fn collide_batch(&self, g: &mut Batch<T>, phi: &[T; LANES], c: &[[T; LANES]; 3], rho: &mut [T; LANES], u: &mut [[T; LANES]; 3]) {
         let half = T::c(0.5);
         let f = self.force;
-        let mut drho = [T::zero(); LANES];
         let mut n = [[T::zero(); LANES]; 3];
         let mut ac = [T::zero(); LANES];
         let mut sv = [T::zero(); LANES];
@@ -307,21 +297,10 @@ impl<T: Real> ColorCollision<T> {
         let (tw, tn) = (self.params.tau_w, self.params.tau_n);
         let (nuw, nun) = (T::c((tw - 0.5) / 3.0), T::c((tn - 0.5) / 3.0));
         let harmonic = self.params.mixing == ViscosityMixing::Harmonic;
+        let mut ju = [[T::zero(); LANES]; 3];
+        let (bu, drho) = batch_moments(g, &f, rho, &mut ju);
+        *u = bu;
         for l in 0..LANES {
-            let mut d = T::zero();
-            for i in 0..Q {
-                d = d + g[i][l];
-            }
-            drho[l] = d;
-            let r = T::one() + d;
-            let jx = g[1][l] - g[2][l] + g[7][l] - g[8][l] + g[9][l] - g[10][l] + g[11][l] - g[12][l] + g[13][l] - g[14][l] + half * f[0];
-            let jy = g[3][l] - g[4][l] + g[7][l] - g[8][l] - g[9][l] + g[10][l] + g[15][l] - g[16][l] + g[17][l] - g[18][l] + half * f[1];
-            let jz = g[5][l] - g[6][l] + g[11][l] - g[12][l] - g[13][l] + g[14][l] + g[15][l] - g[16][l] - g[17][l] + g[18][l] + half * f[2];
-            let inv = T::one() / r;
-            rho[l] = r;
-            u[0][l] = jx * inv;
-            u[1][l] = jy * inv;
-            u[2][l] = jz * inv;
             let cn = (c[0][l] * c[0][l] + c[1][l] * c[1][l] + c[2][l] * c[2][l]).sqrt();
             if cn > T::c(1e-12) {
                 let i = T::one() / cn;
