@@ -283,6 +283,16 @@ enum SimCmd {
         /// Contact angle through the wetting fluid, degrees (0 water-wet … 180 oil-wet).
         #[arg(long, default_value_t = 45.0)]
         contact_angle: f64,
+        /// Mixed wettability: angles drawn uniformly from MIN:MAX degrees (e.g. 8.6:104.2) instead
+        /// of --contact-angle, per --wettability-per unit.
+        #[arg(long)]
+        contact_angle_range: Option<String>,
+        /// grain (6-connected solid component) or voxel.
+        #[arg(long, default_value = "grain")]
+        wettability_per: rockvox::lbm::two_phase::WettabilityUnit,
+        /// Seed of the mixed-wettability draw.
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
         /// M = μ_n/μ_w.
         #[arg(long, default_value_t = 1.0)]
         viscosity_ratio: f64,
@@ -776,11 +786,19 @@ pub fn main() -> Result<()> {
                 };
                 sim_perm(&file, &read, &opts, checkpoint_minutes, resume, &output, json)
             }
-            SimCmd::Color { file, read, sw, contact_angle, viscosity_ratio, force, axis, alpha, beta, tau_w, max_steps, check_interval, tol, precision, fields, checkpoint_minutes, resume, output, json } => {
+            SimCmd::Color { file, read, sw, contact_angle, contact_angle_range, wettability_per, seed, viscosity_ratio, force, axis, alpha, beta, tau_w, max_steps, check_interval, tol, precision, fields, checkpoint_minutes, resume, output, json } => {
                 let a = match axis.as_str() { "x" => 0, "y" => 1, "z" => 2, o => bail!("--axis {o}: use x, y or z") };
                 let mut f = [0.0; 3];
                 f[a] = force;
-                let cfg = rockvox::lbm::two_phase::TwoPhaseConfig { alpha, beta, tau_w, viscosity_ratio, contact_angle_deg: contact_angle, force: f, max_steps, check_interval, tol, precision, ..Default::default() };
+                let mixed = match contact_angle_range {
+                    None => None,
+                    Some(r) => {
+                        let (a, b) = r.split_once(':').ok_or_else(|| anyhow!("--contact-angle-range {r}: write MIN:MAX in degrees, e.g. 8.6:104.2"))?;
+                        let p = |v: &str| v.trim().parse::<f64>().map_err(|_| anyhow!("--contact-angle-range {r}: '{v}' is not a number of degrees"));
+                        Some(rockvox::lbm::two_phase::MixedWettability { min_deg: p(a)?, max_deg: p(b)?, per: wettability_per, seed })
+                    }
+                };
+                let cfg = rockvox::lbm::two_phase::TwoPhaseConfig { alpha, beta, tau_w, viscosity_ratio, contact_angle_deg: contact_angle, mixed, force: f, max_steps, check_interval, tol, precision, ..Default::default() };
                 let cp = (checkpoint_minutes > 0.0 || resume).then(|| rockvox::lbm::two_phase::ColorCheckpoint { path: output.join("checkpoint-color"), every_steps: None, every_s: checkpoint_minutes.max(0.01) * 60.0, resume });
                 sim_color(&file, &read, sw, &cfg, cp.as_ref(), &fields, &output, json)
             }

@@ -40,6 +40,10 @@ pub struct TwoPhaseConfig {
     /// Contact angle through the wetting fluid, degrees (0 water-wet … 180 oil-wet), turned into
     /// the wall value φ_s by the calibration ([`crate::contact_angle`]).
     pub contact_angle_deg: f64,
+    /// Mixed wettability: angles drawn uniformly from this range instead of the one angle,
+    /// per solid grain or per solid voxel ([`MixedWettability`]).
+    #[serde(default)]
+    pub mixed: Option<MixedWettability>,
     /// Body force on both fluids, x y z.
     pub force: [f64; 3],
     pub periodic: [bool; 3],
@@ -60,6 +64,7 @@ impl Default for TwoPhaseConfig {
             viscosity_ratio: 1.0,
             mixing: ViscosityMixing::Harmonic,
             contact_angle_deg: 90.0,
+            mixed: None,
             force: [0.0; 3],
             periodic: [true; 3],
             max_steps: 20_000,
@@ -67,6 +72,78 @@ impl Default for TwoPhaseConfig {
             tol: 1e-4,
             precision: Precision::F64,
         }
+    }
+}
+
+/// Contact angles drawn uniformly from `[min_deg, max_deg]` (e.g. the seed's measured 8.6°–104.2°),
+/// one per solid grain (6-connected solid component) or one per solid voxel, from `seed`. Each
+/// draw is a hash of the seed and the grain or voxel index, so the map is the same on any thread
+/// count.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, serde::Deserialize)]
+pub struct MixedWettability {
+    pub min_deg: f64,
+    pub max_deg: f64,
+    pub per: WettabilityUnit,
+    pub seed: u64,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum WettabilityUnit {
+    Grain,
+    Voxel,
+}
+
+impl std::str::FromStr for WettabilityUnit {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s {
+            "grain" => Ok(WettabilityUnit::Grain),
+            "voxel" => Ok(WettabilityUnit::Voxel),
+            o => Err(format!("wettability unit '{o}': use grain or voxel")),
+        }
+    }
+}
+
+/// A uniform number in [0, 1) from a seed and an index (splitmix64).
+fn unit_hash(seed: u64, i: u64) -> f64 {
+    let mut z = seed.wrapping_add(i.wrapping_mul(0x9e3779b97f4a7c15)).wrapping_add(0x9e3779b97f4a7c15);
+    z = (z ^ (z >> 30)).wrapping_mul(0xbf58476d1ce4e5b9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94d049bb133111eb);
+    z ^= z >> 31;
+    (z >> 11) as f64 / (1u64 << 53) as f64
+}
+
+impl MixedWettability {
+    /// The wall value φ_s of every voxel of `pore`'s grid (solid voxels get a drawn angle's φ_s;
+    /// pore voxels 0, unused), and the mean angle over the solid voxels.
+    pub fn phi_s_map(&self, pore: ArrayView3<bool>, periodic: [bool; 3]) -> Result<(Vec<f32>, f64), String> {
+        if !(0.0..=180.0).contains(&self.min_deg) || !(0.0..=180.0).contains(&self.max_deg) || self.min_deg > self.max_deg {
+            return Err(format!("contact-angle range {}–{}°: needs 0 ≤ min ≤ max ≤ 180", self.min_deg, self.max_deg));
+        }
+        let draw = |i: u64| self.min_deg + (self.max_deg - self.min_deg) * unit_hash(self.seed, i);
+        let solid = pore.mapv(|p| !p);
+        let labels = match self.per {
+            WettabilityUnit::Grain => Some(rockvox_morphology::connectivity::label(solid.view(), rockvox_morphology::connectivity::Connectivity::Six, periodic).labels),
+            WettabilityUnit::Voxel => None,
+        };
+        let solid = solid.as_standard_layout();
+        let sm = solid.as_slice().unwrap();
+        let (mut sum, mut count) = (0.0, 0usize);
+        let mut map = vec![0f32; sm.len()];
+        for (i, &is_solid) in sm.iter().enumerate() {
+            if is_solid {
+                let key = match &labels {
+                    Some(l) => l.as_slice().expect("standard layout")[i] as u64,
+                    None => i as u64,
+                };
+                let theta = draw(key);
+                sum += theta;
+                count += 1;
+                map[i] = phi_s_for_angle(theta)? as f32;
+            }
+        }
+        Ok((map, if count > 0 { sum / count as f64 } else { f64::NAN }))
     }
 }
 
@@ -80,6 +157,11 @@ impl TwoPhaseConfig {
             return Err(format!("viscosity ratio {}: must be positive", self.viscosity_ratio));
         }
         phi_s_for_angle(self.contact_angle_deg)?;
+        if let Some(m) = &self.mixed {
+            if !(0.0..=180.0).contains(&m.min_deg) || !(0.0..=180.0).contains(&m.max_deg) || m.min_deg > m.max_deg {
+                return Err(format!("contact-angle range {}–{}°: needs 0 ≤ min ≤ max ≤ 180", m.min_deg, m.max_deg));
+            }
+        }
         self.params().check().map_err(|e| format!("{e} (τ_n = 0.5 + M (τ_w − 0.5): for M = {} adjust tau_w)", self.viscosity_ratio))
     }
     pub fn params(&self) -> ColorParams {
@@ -117,7 +199,8 @@ pub struct TwoPhaseFields {
 #[derive(Clone, Debug, Serialize)]
 pub struct TwoPhaseResult {
     pub config: TwoPhaseConfig,
-    /// The wall value used and the angle the calibration gives it back.
+    /// The wall value used (with mixed wettability: that of the mean angle) and the angle the
+    /// calibration gives it back.
     pub phi_s: f64,
     pub calibrated_angle_deg: f64,
     pub sigma: f64,
@@ -186,9 +269,18 @@ fn run_key(pore: ArrayView3<bool>, nonwetting: ArrayView3<bool>, cfg: &TwoPhaseC
 
 fn run<T: Real>(pore: ArrayView3<bool>, nonwetting: ArrayView3<bool>, cfg: &TwoPhaseConfig, checkpoint: Option<&ColorCheckpoint>, mut on_check: impl FnMut(&Check)) -> Result<TwoPhaseResult, String> {
     cfg.check()?;
-    let phi_s = phi_s_for_angle(cfg.contact_angle_deg)?;
+    let mut phi_s = phi_s_for_angle(cfg.contact_angle_deg)?;
     let params = cfg.params();
-    let mut s = ColorSolver::<T>::new(pore, nonwetting, cfg.periodic, &Wetting::Uniform(phi_s), params)?;
+    let wetting = match &cfg.mixed {
+        None => Wetting::Uniform(phi_s),
+        Some(m) => {
+            let (map, mean) = m.phi_s_map(pore, cfg.periodic)?;
+            phi_s = phi_s_for_angle(mean)?;
+            // Links through a non-periodic face see the mean.
+            Wetting::PerVoxel { phi_s: map, face: phi_s }
+        }
+    };
+    let mut s = ColorSolver::<T>::new(pore, nonwetting, cfg.periodic, &wetting, params)?;
     let voxels = pore.len() as f64;
     let n = s.lattice().len();
     let nodes = n as f64;
@@ -311,5 +403,32 @@ impl TwoPhaseResult {
             );
         }
         s
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Per grain, each solid component takes one angle; per voxel, the angles vary within a grain;
+    /// all lie in the range, and the same seed gives the same map.
+    #[test]
+    fn mixed_wettability_maps() {
+        // Two walls (z = 0 and z = 9) as separate grains, pore between.
+        let pore = Array3::from_shape_fn((10, 6, 6), |(z, _, _)| (1..9).contains(&z));
+        let m = MixedWettability { min_deg: 8.6, max_deg: 104.2, per: WettabilityUnit::Grain, seed: 7 };
+        let (map, mean) = m.phi_s_map(pore.view(), [true, true, false]).unwrap();
+        let (lo, hi) = (phi_s_for_angle(8.6).unwrap() as f32, phi_s_for_angle(104.2).unwrap() as f32);
+        let bottom: Vec<f32> = map[..36].to_vec();
+        let top: Vec<f32> = map[9 * 36..].to_vec();
+        assert!(bottom.iter().all(|&v| v == bottom[0]) && top.iter().all(|&v| v == top[0]));
+        assert_ne!(bottom[0], top[0]);
+        assert!(map.iter().zip(pore.iter()).all(|(&v, &p)| p || (v >= lo && v <= hi)));
+        assert!(mean > 8.6 && mean < 104.2);
+        assert_eq!(m.phi_s_map(pore.view(), [true, true, false]).unwrap().0, map);
+        let v = MixedWettability { per: WettabilityUnit::Voxel, ..m };
+        let (vmap, _) = v.phi_s_map(pore.view(), [true, true, false]).unwrap();
+        assert!(vmap[..36].iter().any(|&x| x != vmap[0]));
+        assert!(MixedWettability { min_deg: 120.0, max_deg: 60.0, ..m }.phi_s_map(pore.view(), [true; 3]).is_err());
     }
 }
