@@ -110,9 +110,13 @@ impl<T: Real> AaSolver<T> {
 /// flush on every core) on the first write.
 pub fn first_touch_zeros<T: Real>(n: usize) -> Vec<T> {
     let mut v: Vec<T> = Vec::with_capacity(n);
-    // SAFETY: every element is written below before the vector is read.
+    v.spare_capacity_mut()[..n].par_chunks_mut(1 << 16).for_each(|c| {
+        for x in c {
+            x.write(T::zero());
+        }
+    });
+    // SAFETY: the first n elements were initialised just above, and the capacity is at least n.
     unsafe { v.set_len(n) };
-    v.par_chunks_mut(1 << 16).for_each(|c| c.fill(T::zero()));
     v
 }
 
