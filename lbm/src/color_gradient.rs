@@ -393,7 +393,7 @@ impl<T: Real> ColorCollision<T> {
                 n[ax][l] = c[ax][l] * inv;
             }
             let tot = rho_n[l] + rho_w[l];
-            seg[l] = if tot > T::zero() { beta * rho_n[l] * rho_w[l] / tot } else { T::zero() };
+            seg[l] = if tot > T::zero() { (beta * rho_n[l] * rho_w[l] / tot).max(T::zero()) } else { T::zero() };
         }
         let mut sa = [T::zero(); LANES];
         let mut sb = [T::zero(); LANES];
@@ -425,7 +425,8 @@ impl<T: Real> ColorCollision<T> {
         let cn = (c[0] * c[0] + c[1] * c[1] + c[2] * c[2]).sqrt();
         let n = if cn > T::c(1e-12) { [c[0] / cn, c[1] / cn, c[2] / cn] } else { [T::zero(); 3] };
         let tot = rho_n + rho_w;
-        let seg = if tot > T::zero() { T::c(self.params.beta) * rho_n * rho_w / tot } else { T::zero() };
+        // Never negative: a density dipping below zero would turn segregation into mixing.
+        let seg = if tot > T::zero() { (T::c(self.params.beta) * rho_n * rho_w / tot).max(T::zero()) } else { T::zero() };
         let k = T::c(1.0 / D3Q7::CS2);
         let mut a = [T::zero(); 7];
         let mut b = [T::zero(); 7];

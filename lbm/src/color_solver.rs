@@ -92,8 +92,9 @@ unsafe impl<T> Send for SharedMut<T> {}
 // SAFETY: as for Send: concurrent users write disjoint slots.
 unsafe impl<T> Sync for SharedMut<T> {}
 
-/// The colour-gradient solver. Its arrays are private: the kernels write through the table's
-/// slots, which are valid only for arrays of the lengths built here.
+/// The colour-gradient solver. Its lattice and arrays are private and built together: the kernels
+/// write through the table's slots, which are valid only for that table and arrays of the lengths
+/// built here.
 pub struct ColorSolver<T: Real> {
     lattice: SparseLattice,
     op: ColorCollision<T>,
@@ -125,8 +126,9 @@ impl<T: Real> ColorSolver<T> {
         Self::with_phase(lattice, &phi0, wetting, params)
     }
 
-    /// A solver at rest on `lattice` with the phase value `phi0[k]` at node k.
-    pub fn with_phase(lattice: SparseLattice, phi0: &[f64], wetting: &Wetting, params: ColorParams) -> Result<Self, String> {
+    /// A solver at rest on `lattice` with the phase value `phi0[k]` at node k. Private: the kernels
+    /// trust the lattice's table, so only lattices built here are accepted.
+    fn with_phase(lattice: SparseLattice, phi0: &[f64], wetting: &Wetting, params: ColorParams) -> Result<Self, String> {
         params.check()?;
         let n = lattice.len();
         if phi0.len() != n {
@@ -307,7 +309,7 @@ impl<T: Real> ColorSolver<T> {
                         j[ax] += g * E[i][ax] as f64;
                     }
                 }
-                let phi = if sn + sw > 0.0 { (sn - sw) / (sn + sw) } else { 0.0 };
+                let phi = phase(sn, sw);
                 (phi as f32, (rho / 3.0) as f32, [(j[0] / rho) as f32, (j[1] / rho) as f32, (j[2] / rho) as f32])
             })
             .collect();
@@ -432,10 +434,9 @@ unsafe fn densities<T: Real, IO: LaneIo>(lat: &SparseLattice, a: *const T, b: *c
             }
         }
         for l in 0..LANES {
-            let tot = sn[l] + sw[l];
             *rn.add(k + l) = sn[l];
             *rw.add(k + l) = sw[l];
-            *phi.add(k + l) = if tot > T::zero() { (sn[l] - sw[l]) / tot } else { T::zero() };
+            *phi.add(k + l) = phase(sn[l], sw[l]);
         }
         k += LANES;
     }
@@ -446,10 +447,9 @@ unsafe fn densities<T: Real, IO: LaneIo>(lat: &SparseLattice, a: *const T, b: *c
             sn = sn + *a.add(s);
             sw = sw + *b.add(s);
         }
-        let tot = sn + sw;
         *rn.add(k) = sn;
         *rw.add(k) = sw;
-        *phi.add(k) = if tot > T::zero() { (sn - sw) / tot } else { T::zero() };
+        *phi.add(k) = phase(sn, sw);
     }
 }
 
@@ -469,10 +469,24 @@ fn accumulate<T: Real>(s: &mut PhaseSums, phi: T, rho_n: T, rho_w: T, rho: T, u:
         s.momentum[ax] += r * u[ax];
     }
     let u2 = u[0] * u[0] + u[1] * u[1] + u[2] * u[2];
-    if !u2.is_finite() || !r.is_finite() || !p.is_finite() {
+    if !u2.is_finite() || !r.is_finite() || !p.is_finite() || !rho_n.f64().is_finite() || !rho_w.f64().is_finite() {
         s.finite = false;
     } else if u2 > s.max_u2 {
         s.max_u2 = u2;
+    }
+}
+
+/// φ from the two densities, clamped to [−1, 1] (a density dipping below zero would otherwise
+/// push it outside); NaN stays NaN, so divergence is seen.
+#[inline(always)]
+fn phase<T: Real>(sn: T, sw: T) -> T {
+    let tot = sn + sw;
+    if tot > T::zero() {
+        ((sn - sw) / tot).max(-T::one()).min(T::one())
+    } else if tot.is_nan() {
+        tot
+    } else {
+        T::zero()
     }
 }
 
@@ -491,32 +505,34 @@ unsafe fn prefetch_batch<T: Real>(cx: &Ctx<T>, k: usize) {
     #[cfg(target_arch = "x86_64")]
     {
         use std::arch::x86_64::{_mm_prefetch, _MM_HINT_T0};
+        // Addresses by wrapping arithmetic: a prefetch may point past an array's end (the last,
+        // partial batch), which `add` would make undefined; the prefetch itself never faults.
         let pf = |p: *const T| _mm_prefetch::<_MM_HINT_T0>(p as *const i8);
         let wide = std::mem::size_of::<T>() > 4;
         let line = |p: *const T| {
             pf(p);
             if wide {
-                pf(p.add(LANES / 2));
+                pf(p.wrapping_add(LANES / 2));
             }
         };
-        line(cx.phi.as_ptr().add(k));
-        line(cx.rho_n.as_ptr().add(k));
-        line(cx.rho_w.as_ptr().add(k));
-        line(cx.phis.as_ptr().add(k));
+        line(cx.phi.as_ptr().wrapping_add(k));
+        line(cx.rho_n.as_ptr().wrapping_add(k));
+        line(cx.rho_w.as_ptr().wrapping_add(k));
+        line(cx.phis.as_ptr().wrapping_add(k));
         let (st, t) = (cx.lat.stride, &cx.lat.table);
         let (f, a, b) = (cx.f.0 as *const T, cx.a.0 as *const T, cx.b.0 as *const T);
         if !cx.odd {
             for i in 0..Q {
-                line(f.add(i * st + k));
+                line(f.wrapping_add(i * st + k));
             }
             for q in 0..7 {
-                line(a.add(q * st + k));
-                line(b.add(q * st + k));
+                line(a.wrapping_add(q * st + k));
+                line(b.wrapping_add(q * st + k));
             }
         } else {
-            line(f.add(k));
-            line(a.add(k));
-            line(b.add(k));
+            line(f.wrapping_add(k));
+            line(a.wrapping_add(k));
+            line(b.wrapping_add(k));
             let (runs, d) = t.batch(k / LANES);
             for r in 0..Q - 1 {
                 let (first, last) = if runs >> r & 1 != 0 {
@@ -525,13 +541,13 @@ unsafe fn prefetch_batch<T: Real>(cx: &Ctx<T>, k: usize) {
                     let row = t.explicit.as_ptr().add(*d.add(r) as usize * LANES);
                     (*row as usize, *row.add(LANES - 1) as usize)
                 };
-                pf(f.add(first));
-                pf(f.add(last));
+                pf(f.wrapping_add(first));
+                pf(f.wrapping_add(last));
                 if r < 6 {
-                    pf(a.add(first));
-                    pf(a.add(last));
-                    pf(b.add(first));
-                    pf(b.add(last));
+                    pf(a.wrapping_add(first));
+                    pf(a.wrapping_add(last));
+                    pf(b.wrapping_add(first));
+                    pf(b.wrapping_add(last));
                 }
             }
         }

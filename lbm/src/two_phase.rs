@@ -49,8 +49,9 @@ pub struct TwoPhaseConfig {
     pub periodic: [bool; 3],
     pub max_steps: u64,
     pub check_interval: u64,
-    /// Steady when S_w and each phase's flux along the force change by less than `tol` (fluxes
-    /// relative to the total) between three consecutive checks; 0: run `max_steps`.
+    /// Steady when S_w and each phase's flux along the force (without a force: the largest
+    /// velocity) change by less than `tol` (fluxes relative to the total) over each of three
+    /// consecutive check intervals; 0: run `max_steps`.
     pub tol: f64,
     pub precision: Precision,
 }
@@ -157,6 +158,9 @@ impl TwoPhaseConfig {
             return Err(format!("viscosity ratio {}: must be positive", self.viscosity_ratio));
         }
         phi_s_for_angle(self.contact_angle_deg)?;
+        if !(self.alpha > 0.0) {
+            return Err(format!("alpha = {}: a two-phase run needs an interfacial tension, alpha > 0", self.alpha));
+        }
         if let Some(m) = &self.mixed {
             if !(0.0..=180.0).contains(&m.min_deg) || !(0.0..=180.0).contains(&m.max_deg) || m.min_deg > m.max_deg {
                 return Err(format!("contact-angle range {}–{}°: needs 0 ≤ min ≤ max ≤ 180", m.min_deg, m.max_deg));
@@ -169,22 +173,36 @@ impl TwoPhaseConfig {
     }
 }
 
+/// JSON has no NaN (serde writes it as null): read null back as NaN, so a checkpoint whose checks
+/// hold a NaN (a phase with no bulk node has no pressure) resumes.
+fn nan_if_null<'de, D: serde::Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
+    Ok(<Option<f64> as serde::Deserialize>::deserialize(d)?.unwrap_or(f64::NAN))
+}
+
 /// The state at one check (lattice units; fluxes are superficial: per voxel of the whole box).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, serde::Deserialize)]
 pub struct Check {
     pub step: u64,
     /// Wetting saturation by volume, Σ(1 − φ)/2 over pore nodes.
+    #[serde(deserialize_with = "nan_if_null")]
     pub s_w: f64,
     pub q_w: [f64; 3],
     pub q_n: [f64; 3],
     /// Mean pressure of each phase's bulk (|φ| > 0.9) and their difference P_c = p_n − p_w.
+    #[serde(deserialize_with = "nan_if_null")]
     pub p_w: f64,
+    #[serde(deserialize_with = "nan_if_null")]
     pub p_n: f64,
+    #[serde(deserialize_with = "nan_if_null")]
     pub p_c: f64,
+    #[serde(deserialize_with = "nan_if_null")]
     pub max_u: f64,
     /// Capillary number μ_n u_t/σ with u_t the total superficial velocity along the force.
+    #[serde(deserialize_with = "nan_if_null")]
     pub ca: f64,
+    #[serde(deserialize_with = "nan_if_null")]
     pub mass_n: f64,
+    #[serde(deserialize_with = "nan_if_null")]
     pub mass_w: f64,
 }
 
@@ -261,7 +279,9 @@ fn run_key(pore: ArrayView3<bool>, nonwetting: ArrayView3<bool>, cfg: &TwoPhaseC
         eat(p as u8 | (n as u8) << 1);
     }
     let c = TwoPhaseConfig { max_steps: 0, ..cfg.clone() };
-    for b in serde_json::to_string(&c).unwrap_or_default().bytes() {
+    // The settings, the calibration that turns angles into φ_s, and the checkpoint's layout.
+    let what = serde_json::json!({ "config": c, "calibration": crate::contact_angle::CALIBRATION, "layout": 1 });
+    for b in what.to_string().bytes() {
         eat(b);
     }
     format!("colour-{h:016x}")
@@ -275,7 +295,10 @@ fn run<T: Real>(pore: ArrayView3<bool>, nonwetting: ArrayView3<bool>, cfg: &TwoP
         None => Wetting::Uniform(phi_s),
         Some(m) => {
             let (map, mean) = m.phi_s_map(pore, cfg.periodic)?;
-            phi_s = phi_s_for_angle(mean)?;
+            // No solid voxel: only the faces, at the uniform angle.
+            if mean.is_finite() {
+                phi_s = phi_s_for_angle(mean)?;
+            }
             // Links through a non-periodic face see the mean.
             Wetting::PerVoxel { phi_s: map, face: phi_s }
         }
@@ -303,7 +326,9 @@ fn run<T: Real>(pore: ArrayView3<bool>, nonwetting: ArrayView3<bool>, cfg: &TwoP
     let t0 = Instant::now();
     let mut steady = calm >= 3;
     while !steady && s.steps() < cfg.max_steps {
-        let todo = cfg.check_interval.min(cfg.max_steps - s.steps());
+        // Checks stay on the grid of check_interval, so a run resumed with a higher step limit
+        // checks where an uninterrupted one does.
+        let todo = (cfg.check_interval - s.steps() % cfg.check_interval).min(cfg.max_steps - s.steps());
         for _ in 0..todo - 1 {
             s.step(false);
         }
@@ -352,7 +377,9 @@ fn run<T: Real>(pore: ArrayView3<bool>, nonwetting: ArrayView3<bool>, cfg: &TwoP
                 let along = |q: &[f64; 3]| (0..3).map(|a| q[a] * dir[a]).sum::<f64>();
                 let scale = (along(&c.q_n).abs() + along(&c.q_w).abs()).max(1e-300);
                 let dq = ((along(&c.q_n) - along(&prev.q_n)).abs() / scale).max((along(&c.q_w) - along(&prev.q_w)).abs() / scale);
-                let moving = if fmag > 0.0 { dq } else { 0.0 };
+                // Without a force nothing flows through: the relaxing interface is followed by
+                // its largest velocity instead.
+                let moving = if fmag > 0.0 { dq } else { (c.max_u - prev.max_u).abs() / c.max_u.max(1e-300) };
                 calm = if moving < cfg.tol && (c.s_w - prev.s_w).abs() < cfg.tol { calm + 1 } else { 0 };
             }
         }
