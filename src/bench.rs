@@ -66,7 +66,7 @@ pub fn lbm_mlups<T: Real>(case: &str, fluid: &Array3<bool>, steps: u64) -> LbmTi
     let lat = SparseLattice::new(fluid.view(), [true; 3]).expect("lattice");
     let build = t.elapsed().as_secs_f64();
     let n = lat.len();
-    let table_bytes = lat.table.bytes() as f64 / n as f64;
+    let table_bytes = lat.table().bytes() as f64 / n as f64;
     let runs = lat.run_fraction();
     let mut s = AaSolver::<T>::new(lat);
     let op = Trt::<T>::new(1.5, 3.0 / 16.0);
@@ -146,7 +146,7 @@ pub fn lbm_mlups_dense<T: Real>(case: &str, fluid: &Array3<bool>, steps: u64) ->
     let t = Instant::now();
     let mut s = DenseSolver::<T>::new(fluid.view(), [true; 3]).expect("dense lattice");
     let build = t.elapsed().as_secs_f64();
-    let n = s.nodes.len();
+    let n = s.fluid_nodes();
     let op = Trt::<T>::new(1.5, 3.0 / 16.0);
     let f = [T::c(1e-6), T::zero(), T::zero()];
     // Per fluid node: the box's bytes spread over its fluid nodes.
@@ -172,7 +172,7 @@ pub fn color_mlups<T: Real>(case: &str, fluid: &Array3<bool>, steps: u64, relaxa
     let build = t.elapsed().as_secs_f64();
     let lat = s.lattice();
     let n = lat.len();
-    let table = lat.table.bytes() as f64 / n as f64;
+    let table = lat.table().bytes() as f64 / n as f64;
     let rb = std::mem::size_of::<T>() as f64;
     let bpu = (2.0 * (19.0 + 14.0) + 6.0) * rb + table * (1.0 + 6.0 / 18.0);
     let runs = lat.run_fraction();

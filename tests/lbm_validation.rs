@@ -303,7 +303,7 @@ fn mrt_with_trt_rates_equals_trt() {
                 s.step_pair(&Trt::<f64>::new(1.3, 3.0 / 16.0), f, false);
             }
         }
-        s.f.clone()
+        s.populations().to_vec()
     };
     let (a, b) = (run(false), run(true));
     let worst = a.iter().zip(&b).map(|(x, y)| (x - y).abs()).fold(0.0, f64::max);

@@ -35,14 +35,16 @@ struct SharedMut<T>(*mut T);
 unsafe impl<T> Send for SharedMut<T> {}
 unsafe impl<T> Sync for SharedMut<T> {}
 
+/// The fields are private to the crate: the kernels write through the lattice's table into `f`
+/// without bounds checks, so the two must stay as built (read them through the accessors).
 pub struct AaSolver<T: Real> {
-    pub lattice: SparseLattice,
+    pub(crate) lattice: SparseLattice,
     /// Zero-centred populations g = f − w, `f[i·S + n]` (S = `lattice.stride`).
-    pub f: Vec<T>,
+    pub(crate) f: Vec<T>,
     /// Steps done (always even between calls).
-    pub step: u64,
+    pub(crate) step: u64,
     /// Links with interpolated bounce-back; `None`: every wall halfway.
-    pub curved: Option<CurvedLinks>,
+    pub(crate) curved: Option<CurvedLinks>,
 }
 
 impl<T: Real> AaSolver<T> {
@@ -50,6 +52,22 @@ impl<T: Real> AaSolver<T> {
     pub fn new(lattice: SparseLattice) -> Self {
         let f = first_touch_zeros(Q * lattice.stride);
         AaSolver { lattice, f, step: 0, curved: None }
+    }
+
+    pub fn lattice(&self) -> &SparseLattice {
+        &self.lattice
+    }
+    /// The populations (zero-centred, natural order after a step pair).
+    pub fn populations(&self) -> &[T] {
+        &self.f
+    }
+    pub fn steps(&self) -> u64 {
+        self.step
+    }
+    /// Interpolated bounce-back on these links (built for this lattice by
+    /// [`CurvedLinks::build`]); `None`: every wall halfway.
+    pub fn set_curved(&mut self, curved: Option<CurvedLinks>) {
+        self.curved = curved;
     }
 
     /// Advance two steps (one even, one odd); measure during the odd one when asked.

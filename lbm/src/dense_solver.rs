@@ -32,16 +32,16 @@ unsafe impl<T> Sync for SharedMut<T> {}
 /// Bit j of `wall[n]` (j = 1..18): the neighbour n + e_j is solid or outside. Bit 0: n is solid.
 const SOLID: u32 = 1;
 
+/// Private fields: the kernels index `f` by `wall` and `shape` without bounds checks.
 pub struct DenseSolver<T: Real> {
     /// `(nz, ny, nx)`.
-    pub shape: [usize; 3],
-    pub periodic: [bool; 3],
-    pub wall: Vec<u32>,
+    pub(crate) shape: [usize; 3],
+    pub(crate) wall: Vec<u32>,
     /// Linear voxel index of each fluid node, increasing (for fields and sums).
-    pub nodes: Vec<u32>,
+    pub(crate) nodes: Vec<u32>,
     /// Zero-centred populations `f[i·S + v]` over all N voxels (S: `padded_stride(N)`).
-    pub f: Vec<T>,
-    pub step: u64,
+    pub(crate) f: Vec<T>,
+    pub(crate) step: u64,
 }
 
 impl<T: Real> DenseSolver<T> {
@@ -67,9 +67,13 @@ impl<T: Real> DenseSolver<T> {
                 w
             })
             .collect();
-        Ok(DenseSolver { shape: [nz, ny, nx], periodic, wall, nodes, f: first_touch_zeros(Q * padded_stride(total)), step: 0 })
+        Ok(DenseSolver { shape: [nz, ny, nx], wall, nodes, f: first_touch_zeros(Q * padded_stride(total)), step: 0 })
     }
 
+    /// Number of fluid nodes.
+    pub fn fluid_nodes(&self) -> usize {
+        self.nodes.len()
+    }
     pub fn voxels(&self) -> usize {
         self.wall.len()
     }

@@ -35,11 +35,14 @@ pub fn padded_stride(n: usize) -> usize {
 /// The neighbour table, compressed per batch of [`LANES`] nodes (see the module docs). For batch
 /// b and row r = j − 1 (moving direction j): bit r of `runs[b]` says whether the row is a run;
 /// `desc[b·18 + r]` is then its first slot, else the index of its 16 slots in `explicit`.
+///
+/// The fields are private to the crate: the kernels write through these slots without bounds
+/// checks, so only tables built by [`SparseLattice::new`] may exist.
 #[derive(Clone, Debug, Default)]
 pub struct Table {
-    pub runs: Vec<u32>,
-    pub desc: Vec<u32>,
-    pub explicit: Vec<u32>,
+    pub(crate) runs: Vec<u32>,
+    pub(crate) desc: Vec<u32>,
+    pub(crate) explicit: Vec<u32>,
 }
 
 impl Table {
@@ -103,17 +106,20 @@ pub fn fluid_nodes(m: &[bool]) -> Result<Vec<u32>, String> {
     Ok(nodes)
 }
 
+/// A lattice is built only by [`SparseLattice::new`] and read through its accessors: solvers
+/// index their populations by its table without bounds checks, which a changed node list, table
+/// or stride would turn into out-of-bounds writes.
 pub struct SparseLattice {
     /// `(nz, ny, nx)` of the voxel grid.
-    pub shape: [usize; 3],
+    pub(crate) shape: [usize; 3],
     /// Periodic per axis `[x, y, z]`.
-    pub periodic: [bool; 3],
+    pub(crate) periodic: [bool; 3],
     /// Linear voxel index `(z·ny + y)·nx + x` of each fluid node, increasing.
-    pub nodes: Vec<u32>,
+    pub(crate) nodes: Vec<u32>,
     /// The neighbour table, see the module docs.
-    pub table: Table,
+    pub(crate) table: Table,
     /// S: the length of each direction's population array.
-    pub stride: usize,
+    pub(crate) stride: usize,
 }
 
 impl SparseLattice {
@@ -196,6 +202,26 @@ impl SparseLattice {
 
     pub fn len(&self) -> usize {
         self.nodes.len()
+    }
+    /// `(nz, ny, nx)` of the voxel grid.
+    pub fn shape(&self) -> [usize; 3] {
+        self.shape
+    }
+    /// Periodic per axis `[x, y, z]`.
+    pub fn periodic(&self) -> [bool; 3] {
+        self.periodic
+    }
+    /// Linear voxel index `(z·ny + y)·nx + x` of each fluid node, increasing.
+    pub fn nodes(&self) -> &[u32] {
+        &self.nodes
+    }
+    /// The neighbour table (read only).
+    pub fn table(&self) -> &Table {
+        &self.table
+    }
+    /// S: the length of each direction's population array.
+    pub fn stride(&self) -> usize {
+        self.stride
     }
     pub fn is_empty(&self) -> bool {
         self.nodes.is_empty()

@@ -22,7 +22,7 @@ fn static_drop<T: Real>(n: usize, nz: usize, r: f64, p: ColorParams, steps: u64)
     let measure = |s: &ColorSolver<T>| {
         let f = s.fields();
         let (mut vin, mut nin, mut vout, mut nout, mut vol) = (0.0, 0, 0.0, 0, 0.0);
-        for (k, &v) in s.lattice().nodes.iter().enumerate() {
+        for (k, &v) in s.lattice().nodes().iter().enumerate() {
             let v = v as usize;
             let (x, y, z) = (v % n, (v / n) % n, v / (n * n));
             let dist = d(z, y, x);
