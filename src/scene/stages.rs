@@ -361,9 +361,9 @@ fn two_phase(ctx: &mut Context, p: &toml::Value, report: &mut Report) -> Result<
     let last = r.checks.last().expect("a check");
     let mut s = Section::new("Two-phase flow (colour-gradient LBM)");
     s.paragraphs.push(format!(
-        "Initial state: {}. D3Q19 {:?} momentum with two D3Q7 mass lattices (McClure et al. 2014); α = {}, σ = {:.4} (lattice), β = {}, M = μ_n/μ_w = {}, θ = {:.1}° through the wetting fluid (φ_s = {:.3}), body force {:.1e} along {}; {} precision. {} steps in {:.1} s ({:.1} MLUPS, {:.0} B per pore node){}.",
+        "Initial state: {}. D3Q19 {} momentum with two D3Q7 mass lattices (McClure et al. 2014); α = {}, σ = {:.4} (lattice), β = {}, M = μ_n/μ_w = {}, θ = {:.1}° through the wetting fluid (φ_s = {:.3}), body force {:.1e} along {}; {} precision. {} steps in {:.1} s ({:.1} MLUPS, {:.0} B per pore node){}.",
         init.method,
-        cfg.params().relaxation,
+        cfg.params().relaxation.name(),
         cfg.alpha,
         r.sigma,
         cfg.beta,
