@@ -884,7 +884,7 @@ pub fn main() -> Result<()> {
                         bail!("--at-sw {sw} must be between 0 and 1");
                     }
                     let (l, got) = labels_at_saturation(&pore, &inv, sw);
-                    let legend = rockvox::io::Legend(std::collections::BTreeMap::from([(1, rockvox::io::Phase::Solid), (2, rockvox::io::Phase::Wetting), (3, rockvox::io::Phase::NonWetting)]));
+                    let legend = rockvox::io::Legend::fluids();
                     let mut v = Volume::labels(l, legend, vol.meta.voxel_size);
                     v.meta.provenance = vol.meta.provenance.clone();
                     v.record(format!("morphological drainage to S_w = {got:.4} (target {sw})"));
@@ -1172,20 +1172,33 @@ fn sim_color(file: &Path, read: &ReadArgs, sw: Option<f64>, cfg: &rockvox::lbm::
     cfg.check().map_err(|e| anyhow!("{e}"))?;
     let vol = read.read(file)?;
     let pore = rockvox::metrics::pore_mask(&vol).with_context(|| file.display().to_string())?;
-    let init = initial_state(&vol, &pore, sw).with_context(|| file.display().to_string())?;
-    eprintln!("initial state: {}", init.method);
+    let init = initial_state(&vol, &pore, sw, None).with_context(|| file.display().to_string())?;
+    // Progress lines only on a terminal (as the spinners): pipes and logs get the one-line
+    // summary or error, and checks.csv has every check.
+    let tty = std::io::IsTerminal::is_terminal(&std::io::stderr());
+    if tty {
+        eprintln!("initial state: {}", init.method);
+    }
     let dir = rockvox::io::atomic::OutputDir::create(output)?;
+    let created = !output.exists();
     if cp.is_some() {
         std::fs::create_dir_all(output).with_context(|| format!("{}: cannot create the output folder", output.display()))?;
     }
     let r = rockvox::progress::step("two-phase flow", || {
         rockvox::lbm::two_phase::simulate_with(pore.view(), init.nonwetting.view(), cfg, cp, |c| {
-            if !json {
+            if tty && !json {
                 eprintln!("step {:>7}  S_w {:.4}  q_w {:+.3e}  q_n {:+.3e}  P_c {:+.3e}  Ca {:.2e}  max|u| {:.2e}", c.step, c.s_w, c.q_w.iter().sum::<f64>(), c.q_n.iter().sum::<f64>(), c.p_c, c.ca, c.max_u);
             }
         })
     })
-    .map_err(|e| anyhow!("{}: {e}", file.display()))?;
+    .map_err(|e| {
+        // Nothing partial: a folder this run made for its checkpoint goes when the run fails
+        // before saving one (a saved checkpoint stays, to resume from).
+        if created && std::fs::read_dir(output).map(|mut d| d.next().is_none()).unwrap_or(false) {
+            let _ = std::fs::remove_dir(output);
+        }
+        anyhow!("{}: {e}", file.display())
+    })?;
     let extra = serde_json::json!({ "input": file.display().to_string(), "voxel_size": vol.meta.voxel_size, "initial_state": init });
     let written = write_two_phase(&dir.path(""), &r, &vol.meta, fields, extra)?;
     dir.commit()?;
@@ -1198,8 +1211,8 @@ fn sim_color(file: &Path, read: &ReadArgs, sw: Option<f64>, cfg: &rockvox::lbm::
         println!("{}", serde_json::to_string_pretty(&serde_json::json!({ "two_phase": r, "field_files": written }))?);
     } else {
         println!(
-            "S_w {:.4} (start {:.4}), Ca {:.2e}, P_c {:.3e} (lattice), θ {:.1}° (φ_s {:.3}); {} steps{}, {:.1} s, {:.1} MLUPS; written to {}",
-            last.s_w, init.s_w, last.ca, last.p_c, r.calibrated_angle_deg, r.phi_s, r.steps, if r.steady { ", steady" } else { ", NOT steady" }, r.seconds, r.mlups, output.display()
+            "S_w {:.4} (start {:.4}: {}), Ca {:.2e}, P_c {:.3e} (lattice), θ {:.1}° (φ_s {:.3}); {} steps{}, {:.1} s, {:.1} MLUPS; written to {}",
+            last.s_w, init.s_w, init.method, last.ca, last.p_c, r.calibrated_angle_deg, r.phi_s, r.steps, if r.steady { ", steady" } else { ", NOT steady" }, r.seconds, r.mlups, output.display()
         );
     }
     Ok(())

@@ -134,6 +134,10 @@ impl Default for Legend {
 }
 
 impl Legend {
+    /// The two-fluid convention: 1 = solid, 2 = wetting, 3 = non-wetting.
+    pub fn fluids() -> Self {
+        Legend(BTreeMap::from([(1, Phase::Solid), (2, Phase::Wetting), (3, Phase::NonWetting)]))
+    }
     /// The labels that are open pore space (pore, wetting, non-wetting).
     pub fn void_labels(&self) -> Vec<u8> {
         self.0.iter().filter(|(_, p)| p.is_void()).map(|(&l, _)| l).collect()

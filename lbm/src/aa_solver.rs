@@ -30,9 +30,16 @@ pub struct StepSums {
     pub finite: bool,
 }
 
+/// A population array's base pointer shared by the threads of one pass. Every solver of this
+/// crate writes through it only at slots that a single node owns within the pass (the AA
+/// pattern's disjointness; the dense layout's per-voxel slots), and parallel passes end before
+/// the array is touched otherwise.
 #[derive(Clone, Copy)]
-struct SharedMut<T>(*mut T);
+pub(crate) struct SharedMut<T>(pub(crate) *mut T);
+// SAFETY: the threads that receive the pointer write disjoint slots (see above), so moving it to
+// another thread races on nothing.
 unsafe impl<T> Send for SharedMut<T> {}
+// SAFETY: as for Send: concurrent users read and write disjoint slots only.
 unsafe impl<T> Sync for SharedMut<T> {}
 
 /// The fields are private to the crate: the kernels write through the lattice's table into `f`

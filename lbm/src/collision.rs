@@ -319,6 +319,24 @@ pub fn mrt_matrix() -> [[f64; Q]; Q] {
     m
 }
 
+/// M⁻¹ = Mᵀ D⁻¹ of the d'Humières matrix (its rows are orthogonal; D holds their squared norms).
+pub fn mrt_inverse(m: &[[f64; Q]; Q]) -> [[f64; Q]; Q] {
+    let mut minv = [[0.0; Q]; Q];
+    for k in 0..Q {
+        let norm: f64 = m[k].iter().map(|v| v * v).sum();
+        for i in 0..Q {
+            minv[i][k] = m[k][i] / norm;
+        }
+    }
+    minv
+}
+
+/// The non-zero entries of each row of `a` (about half of M's are zero), for loops that skip
+/// the zeros.
+pub(crate) fn nonzeros<T: Real>(a: &[[f64; Q]; Q]) -> Vec<Vec<(usize, T)>> {
+    a.iter().map(|r| r.iter().enumerate().filter(|(_, v)| **v != 0.0).map(|(i, &v)| (i, T::c(v))).collect()).collect()
+}
+
 pub struct Mrt<T> {
     m: [[T; Q]; Q],
     /// M⁻¹ = Mᵀ D⁻¹ (the rows are orthogonal).
@@ -349,20 +367,13 @@ impl<T: Real> Mrt<T> {
 
     pub fn new(tau: f64) -> Self {
         let m = mrt_matrix();
-        let mut minv = [[0.0; Q]; Q];
-        for k in 0..Q {
-            let norm: f64 = m[k].iter().map(|v| v * v).sum();
-            for i in 0..Q {
-                minv[i][k] = m[k][i] / norm;
-            }
-        }
+        let minv = mrt_inverse(&m);
         let sv = 1.0 / tau;
         let sq = 8.0 * (2.0 - sv) / (8.0 - sv);
         let s = [0.0, 1.19, 1.4, 0.0, sq, 0.0, sq, 0.0, sq, sv, 1.4, sv, 1.4, sv, sv, sv, 1.98, 1.98, 1.98];
-        let nz = |a: &[[f64; Q]; Q]| -> Vec<Vec<(usize, T)>> { a.iter().map(|r| r.iter().enumerate().filter(|(_, v)| **v != 0.0).map(|(i, &v)| (i, T::c(v))).collect()).collect() };
         Mrt {
-            m_nz: nz(&m),
-            minv_nz: nz(&minv),
+            m_nz: nonzeros(&m),
+            minv_nz: nonzeros(&minv),
             m: m.map(|r| r.map(T::c)),
             minv: minv.map(|r| r.map(T::c)),
             s: s.map(T::c),

@@ -35,7 +35,7 @@
 //! fall from 8–10 % (τ linear in φ, which is ν linear in φ) to under 1 % (docs/color.md). The
 //! fluids have equal density, so M = μ_n/μ_w = ν_n/ν_w.
 
-use crate::collision::{batch_moments, moments, mrt_matrix, Batch, Real, LANES};
+use crate::collision::{batch_moments, moments, mrt_inverse, mrt_matrix, nonzeros, Batch, Real, LANES};
 use crate::d3q19::{E, Q, W};
 use crate::stencil::{Stencil, D3Q7};
 
@@ -185,14 +185,8 @@ pub struct NodeMoments<T> {
 impl<T: Real> ColorCollision<T> {
     pub fn new(params: ColorParams) -> Self {
         let m = mrt_matrix();
-        let mut minv = [[0.0; Q]; Q];
-        for k in 0..Q {
-            let norm: f64 = m[k].iter().map(|v| v * v).sum();
-            for i in 0..Q {
-                minv[i][k] = m[k][i] / norm;
-            }
-        }
-        let nz = |a: &[[f64; Q]; Q]| -> Vec<Vec<(usize, T)>> { a.iter().map(|r| r.iter().enumerate().filter(|(_, v)| **v != 0.0).map(|(i, &v)| (i, T::c(v))).collect()).collect() };
+        let minv = mrt_inverse(&m);
+        let m_nz: Vec<Vec<(usize, T)>> = nonzeros(&m);
         let mut w7 = [T::zero(); 7];
         for q in 0..7 {
             w7[q] = T::c(D3Q7::W[q]);
@@ -202,10 +196,10 @@ impl<T: Real> ColorCollision<T> {
             .iter()
             .map(|&k| {
                 let norm: f64 = m[k].iter().map(|v| v * v).sum();
-                Ghost { row: nz(&m)[k].clone(), inv_norm: T::c(1.0 / norm), rate: full[k], odd: k >= 16 }
+                Ghost { row: m_nz[k].clone(), inv_norm: T::c(1.0 / norm), rate: full[k], odd: k >= 16 }
             })
             .collect();
-        ColorCollision { params, force: params.force.map(T::c), w: W.map(T::c), m_nz: nz(&m), minv_nz: nz(&minv), w7, ghosts }
+        ColorCollision { params, force: params.force.map(T::c), w: W.map(T::c), m_nz, minv_nz: nonzeros(&minv), w7, ghosts }
     }
 
     /// The MRT relaxation rates at relaxation time τ: the stress moments at 1/τ, the heat

@@ -20,7 +20,7 @@
 //!
 //! **Reductions** are summed per chunk in chunk order: the same numbers on any thread count.
 
-use crate::aa_solver::Isa;
+use crate::aa_solver::{Isa, SharedMut};
 use crate::collision::{Batch, Real, LANES};
 use crate::color_gradient::{ColorCollision, ColorParams};
 use crate::d3q19::{E, OPP, Q, W};
@@ -84,13 +84,6 @@ pub struct PhaseFields {
     pub velocity: Vec<[f32; 3]>,
 }
 
-#[derive(Clone, Copy)]
-struct SharedMut<T>(*mut T);
-// SAFETY: the pointer is only dereferenced at slots that one node owns within a pass (the AA
-// pattern's disjointness, see the module docs), so sending it to other threads races on nothing.
-unsafe impl<T> Send for SharedMut<T> {}
-// SAFETY: as for Send: concurrent users write disjoint slots.
-unsafe impl<T> Sync for SharedMut<T> {}
 
 /// The colour-gradient solver. Its lattice and arrays are private and built together: the kernels
 /// write through the table's slots, which are valid only for that table and arrays of the lengths
@@ -186,13 +179,6 @@ impl<T: Real> ColorSolver<T> {
     pub fn steps(&self) -> u64 {
         self.step
     }
-    /// Change the body force (the capillary-number controller does, between checks).
-    pub fn set_force(&mut self, force: [f64; 3]) {
-        let mut p = self.op.params;
-        p.force = force;
-        self.op = ColorCollision::new(p);
-    }
-
     /// Bytes per pore node: three lattices, φ, ρ_n, ρ_w, φ_s, the table and the node list.
     pub fn bytes_per_node(&self) -> f64 {
         let n = self.lattice.len() as f64;

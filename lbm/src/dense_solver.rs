@@ -17,17 +17,13 @@
 //! Solid voxels keep populations that are never read. Memory: 80 B per voxel in f32, so the
 //! dense layout is also the smaller one above a porosity of about 0.53.
 
-use super::aa_solver::{accumulate, collide_local_batch, collide_local_node, first_touch_zeros, node_fields, Isa, StepSums};
+use super::aa_solver::{SharedMut, accumulate, collide_local_batch, collide_local_node, first_touch_zeros, node_fields, Isa, StepSums};
 use super::sparse_lattice::{fluid_nodes, neighbour_voxel, padded_stride};
 use super::collision::{Batch, Collide, Real, LANES};
 use super::d3q19::{E, OPP, Q};
 use ndarray::ArrayView3;
 use rayon::prelude::*;
 
-#[derive(Clone, Copy)]
-struct SharedMut<T>(*mut T);
-unsafe impl<T> Send for SharedMut<T> {}
-unsafe impl<T> Sync for SharedMut<T> {}
 
 /// Bit j of `wall[n]` (j = 1..18): the neighbour n + e_j is solid or outside. Bit 0: n is solid.
 const SOLID: u32 = 1;

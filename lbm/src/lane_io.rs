@@ -119,12 +119,14 @@ mod tests {
         ];
         for idx in &rows {
             let mut out = [T::zero(); LANES];
+            // SAFETY: 16 indices, each below data's 4096 entries.
             unsafe { IO::gather(data.as_ptr(), idx.as_ptr(), &mut out) };
             for l in 0..LANES {
                 assert_eq!(out[l], data[idx[l] as usize]);
             }
             let mut dst = vec![T::zero(); 4096];
             let v: [T; LANES] = std::array::from_fn(|l| T::c(l as f64 + 1.0));
+            // SAFETY: 16 distinct indices, each below dst's 4096 entries.
             unsafe { IO::scatter(dst.as_mut_ptr(), idx.as_ptr(), &v) };
             for l in 0..LANES {
                 assert_eq!(dst[idx[l] as usize], v[l]);
@@ -133,6 +135,7 @@ mod tests {
             // Offset gather: lanes inside [base, base + len) read data[idx − base], the rest `other`.
             let (base, len) = (150u32, 2000u32);
             let other: [T; LANES] = std::array::from_fn(|l| T::c(-1.0 - l as f64));
+            // SAFETY: lanes inside [base, base + len) read below 2000 < 4096 entries; base + len < 2³¹.
             unsafe { IO::gather_offset_or(data.as_ptr(), idx.as_ptr(), base, len, &other, &mut out) };
             for l in 0..LANES {
                 let r = idx[l].wrapping_sub(base);
@@ -159,6 +162,7 @@ mod tests {
             check::<f32, Avx512>();
             check::<f64, Avx512>();
         }
+        // SAFETY: AVX-512F was detected above.
         unsafe { run() }
     }
 }

@@ -7,7 +7,6 @@ use anyhow::{bail, Result};
 use ndarray::Array3;
 use rockvox_io::{Legend, Metadata, Phase, Volume, VoxelData, WriteOptions};
 use rockvox_lbm::two_phase::TwoPhaseResult;
-use std::collections::BTreeMap;
 
 /// Where each fluid starts.
 #[derive(Clone, Debug, serde::Serialize)]
@@ -24,8 +23,9 @@ pub struct InitialState {
 /// The initial state at `target_sw` by morphological drainage without access restriction (the
 /// non-wetting fluid in the largest pores: an opening with integer radii, see
 /// `rockvox_morphology::drainage`), or, with no target, the volume's own wetting (2) and
-/// non-wetting (3) labels.
-pub fn initial_state(vol: &Volume, pore: &Array3<bool>, target_sw: Option<f64>) -> Result<InitialState> {
+/// non-wetting (3) labels. `dist2` is the squared distance to solid where the caller has it
+/// (a scene computes it once for every stage); otherwise it is computed here.
+pub fn initial_state(vol: &Volume, pore: &Array3<bool>, target_sw: Option<f64>, dist2: Option<&Array3<f32>>) -> Result<InitialState> {
     let n = pore.iter().filter(|&&p| p).count();
     if n == 0 {
         bail!("no pore voxel: a two-phase run needs pore space");
@@ -35,8 +35,15 @@ pub fn initial_state(vol: &Volume, pore: &Array3<bool>, target_sw: Option<f64>) 
             if !(0.0..=1.0).contains(&sw) {
                 bail!("--sw {sw}: a saturation must lie between 0 and 1");
             }
-            let d2 = solid_distance2(pore);
-            let inv = rockvox_morphology::drainage::drainage(pore.view(), &d2, &[]);
+            let own;
+            let d2 = match dist2 {
+                Some(d) => d,
+                None => {
+                    own = solid_distance2(pore);
+                    &own
+                }
+            };
+            let inv = rockvox_morphology::drainage::drainage(pore.view(), d2, &[]);
             let (l, got) = labels_at_saturation(pore, &inv, sw);
             Ok(InitialState { nonwetting: l.mapv(|v| v == 3), s_w: got, method: format!("morphological drainage (opening, integer radii) to S_w = {got:.4}, target {sw}") })
         }
@@ -57,6 +64,16 @@ pub fn initial_state(vol: &Volume, pore: &Array3<bool>, target_sw: Option<f64>) 
 pub fn phase_labels(r: &TwoPhaseResult) -> Option<Array3<u8>> {
     let f = r.fields.as_ref()?;
     Some(f.phi.mapv(|p| if p.is_nan() { 1 } else if p < 0.0 { 2 } else { 3 }))
+}
+
+/// The phases on the middle z slice as a PNG (label colours: grey solid, blue wetting, red
+/// non-wetting), with the slice index; `None` without fields.
+pub fn phase_slice_png(r: &TwoPhaseResult, meta: &Metadata) -> Result<Option<(usize, Vec<u8>)>> {
+    let Some(labels) = phase_labels(r) else { return Ok(None) };
+    let v = Volume::labels(labels, Legend::fluids(), meta.voxel_size);
+    let mid = v.shape()[0] / 2;
+    let img = rockvox_io::png_slice::render_slice(&v, rockvox_io::Axis::Z, mid, rockvox_io::Colormap::Labels)?;
+    Ok(Some((mid, rockvox_io::png_slice::png_bytes(&img))))
 }
 
 /// Write a run's files into `dir`: `checks.csv`, `two_phase.json` (settings and checks, with
@@ -86,14 +103,11 @@ pub fn write_two_phase(dir: &std::path::Path, r: &TwoPhaseResult, meta: &Metadat
                 }
             }
             "png" => {
-                let labels = phase_labels(r).expect("fields present");
-                let legend = Legend(BTreeMap::from([(1, Phase::Solid), (2, Phase::Wetting), (3, Phase::NonWetting)]));
-                let v = Volume::labels(labels, legend, meta.voxel_size);
-                let mid = v.shape()[0] / 2;
-                let img = rockvox_io::png_slice::render_slice(&v, rockvox_io::Axis::Z, mid, rockvox_io::Colormap::Labels)?;
-                let file = format!("phases_z{mid}.png");
-                rockvox_io::atomic::write_bytes(&dir.join(&file), &rockvox_io::png_slice::png_bytes(&img))?;
-                written.push(file);
+                if let Some((mid, png)) = phase_slice_png(r, meta)? {
+                    let file = format!("phases_z{mid}.png");
+                    rockvox_io::atomic::write_bytes(&dir.join(&file), &png)?;
+                    written.push(file);
+                }
             }
             o => bail!("field format '{o}': use vti, h5 or png"),
         }

@@ -326,7 +326,7 @@ fn d_axis() -> String {
 }
 
 fn two_phase(ctx: &mut Context, p: &toml::Value, report: &mut Report) -> Result<()> {
-    use crate::analysis::two_phase::{initial_state, phase_labels, write_two_phase};
+    use crate::analysis::two_phase::{initial_state, phase_slice_png, write_two_phase};
     use crate::lbm::two_phase::{simulate, TwoPhaseConfig};
     let o: TwoPhaseStage = params(p)?;
     let a = match o.axis.as_str() {
@@ -351,9 +351,15 @@ fn two_phase(ctx: &mut Context, p: &toml::Value, report: &mut Report) -> Result<
         precision: o.precision.unwrap_or(d.precision),
         ..d
     };
-    ctx.pore_mask()?;
+    let d2 = if o.sw.is_some() {
+        ctx.solid_distance2()?;
+        ctx.solid_distance2.as_ref()
+    } else {
+        ctx.pore_mask()?;
+        None
+    };
     let pore = ctx.pore_mask.as_ref().unwrap();
-    let init = initial_state(&ctx.volume, pore, o.sw)?;
+    let init = initial_state(&ctx.volume, pore, o.sw, d2)?;
     let r = crate::progress::step("two-phase flow", || simulate(pore.view(), init.nonwetting.view(), &cfg, |_| {})).map_err(|e| anyhow!("two-phase: {e}"))?;
     let out = ctx.out.join("two-phase");
     std::fs::create_dir_all(&out)?;
@@ -392,12 +398,8 @@ fn two_phase(ctx: &mut Context, p: &toml::Value, report: &mut Report) -> Result<
         caption: "each phase's superficial velocity along the force, per check".into(),
         svg: crate::plots::lines_svg(&[("wetting", series(&|c| c.q_w[a])), ("non-wetting", series(&|c| c.q_n[a]))], "phase fluxes", "step", "superficial velocity (lattice)"),
     });
-    if let Some(labels) = phase_labels(&r) {
-        let legend = rockvox_io::Legend(std::collections::BTreeMap::from([(1, rockvox_io::Phase::Solid), (2, rockvox_io::Phase::Wetting), (3, rockvox_io::Phase::NonWetting)]));
-        let v = Volume::labels(labels, legend, ctx.volume.meta.voxel_size);
-        let mid = v.shape()[0] / 2;
-        let img = rockvox_io::png_slice::render_slice(&v, Axis::Z, mid, Colormap::Labels)?;
-        s.figures.push(Figure::Png { caption: format!("phases at z = {mid} (grey solid, blue wetting, red non-wetting)"), png: rockvox_io::png_slice::png_bytes(&img) });
+    if let Some((mid, png)) = phase_slice_png(&r, &ctx.volume.meta)? {
+        s.figures.push(Figure::Png { caption: format!("phases at z = {mid} (grey solid, blue wetting, red non-wetting)"), png });
     }
     report.sections.push(s);
     report.json.insert("two_phase".into(), serde_json::json!({ "result": r, "initial_state": init, "files": files }));

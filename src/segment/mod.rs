@@ -389,7 +389,7 @@ pub fn segment(gray: &Volume, p: &SegmentParams) -> Result<(Volume, SegmentRepor
     });
     let mut legend = match nclass {
         2 => Legend::default(),
-        3 => Legend(BTreeMap::from([(1, Phase::Solid), (2, Phase::Wetting), (3, Phase::NonWetting)])),
+        3 => Legend::fluids(),
         k => {
             let mut m = BTreeMap::from([(1, Phase::Solid)]);
             for i in 0..k - 1 {
