@@ -360,17 +360,11 @@ impl<T: Real> ColorCollision<T> {
         // energy square, the fourth-order stress moments and the third-order m₁₆–m₁₈): each
         // moment k gains (s_TRT − s_k) m_k(d + F/2) along its row of M⁻¹. The single-node path
         // does the full transform; the test `batch_equals_single_node` holds them equal.
-        // d + F/2 once per direction (d is not needed after this).
-        for i in 0..Q {
-            for l in 0..LANES {
-                d[i][l] = d[i][l] + half * fi[i][l];
-            }
-        }
         for gh in &self.ghosts {
             let mut m = [T::zero(); LANES];
             for &(i, mk) in &gh.row {
                 for l in 0..LANES {
-                    m[l] = m[l] + mk * d[i][l];
+                    m[l] = m[l] + mk * (d[i][l] + half * fi[i][l]);
                 }
             }
             let sk = gh.rate;
