@@ -1,7 +1,9 @@
 //! Argument parsing and command dispatch for the `rockvox` binary.
 
 use anyhow::{anyhow, bail, Context, Result};
-use clap::{Args, Parser, Subcommand};
+use clap::{Args, Parser, Subcommand, ValueEnum};
+
+mod capillary;
 use rockvox::generate::random_pack::Diameters;
 use rockvox::generate::sphere_array::Lattice;
 use rockvox::generate::synthetic_ct::{synthetic_ct, CtParams};
@@ -187,6 +189,9 @@ enum BenchCmd {
         save_npy: Option<PathBuf>,
         #[arg(long, default_value_t = 3)]
         reps: usize,
+        /// Only the distance map and the invasion sequences (for the PoreSpy qbip comparison).
+        #[arg(long)]
+        invasion_only: bool,
         #[arg(long)]
         json: bool,
     },
@@ -375,39 +380,40 @@ enum AnalyzeCmd {
         #[arg(long)]
         json: bool,
     },
-    /// Morphological drainage (and imbibition): S_w against P_c = 2σcosθ/r.
+    /// Drainage: S_w against P_c = 2σcosθ/r. `invasion` (default) orders every pore voxel, so a
+    /// state exists at nearly any S_w; `sweep` gives one state per integer radius (fast, coarse).
     Drainage {
         file: PathBuf,
         #[command(flatten)]
         read: ReadArgs,
-        /// Inlet faces (x-, x+, y-, y+, z-, z+), comma-separated.
-        #[arg(long, default_value = "x-", value_delimiter = ',')]
-        inlet: Vec<String>,
-        /// No access restriction: the pure opening (saturation initialization).
+        #[arg(long, value_enum, default_value = "invasion")]
+        method: DrainMethod,
+        /// No access restriction: the pure opening (sweep only).
         #[arg(long, conflicts_with = "outlet")]
         free: bool,
-        /// Outlet faces: wetting fluid cut off from all of them is trapped (slower).
-        #[arg(long, value_delimiter = ',')]
-        outlet: Vec<String>,
-        /// PNG of the S_w–P_c curve (S_w against r where the voxel size is unknown).
-        #[arg(long)]
-        plot: Option<PathBuf>,
-        /// Interfacial tension, e.g. 30mN/m.
-        #[arg(long, default_value = "72mN/m")]
-        sigma: String,
-        /// Contact angle through the wetting phase, e.g. 0deg.
-        #[arg(long, default_value = "0deg")]
-        theta: String,
-        /// CSV output of the curve.
-        #[arg(short, long)]
-        output: Option<PathBuf>,
-        /// Also write a two-phase label volume at this wetting saturation (needs --labels-out).
-        #[arg(long)]
-        at_sw: Option<f64>,
-        #[arg(long)]
-        labels_out: Option<PathBuf>,
-        #[arg(long)]
-        json: bool,
+        #[command(flatten)]
+        cap: CapillaryArgs,
+    },
+    /// Imbibition as an invasion sequence: wetting fluid from the inlets into the smallest
+    /// accessible pores first; non-wetting fluid cut off from every outlet is trapped.
+    Imbibition {
+        file: PathBuf,
+        #[command(flatten)]
+        read: ReadArgs,
+        #[command(flatten)]
+        cap: CapillaryArgs,
+    },
+    /// Primary drainage, imbibition and secondary drainage in one run (invasion sequences, each
+    /// starting from the end of the one before), with the hysteresis of the three curves.
+    Cycle {
+        file: PathBuf,
+        #[command(flatten)]
+        read: ReadArgs,
+        #[command(flatten)]
+        cap: CapillaryArgs,
+        /// Which branch --at-sw takes its state from.
+        #[arg(long, value_enum, default_value = "imbibition")]
+        branch: Branch,
     },
     /// Medial axis and pore network: skeleton volume, bodies.csv, throats.csv, network.json,
     /// body/throat size and coordination histograms and a skeleton overlay (PNG).
@@ -474,6 +480,58 @@ struct RevArgs {
     /// Output folder (rev.csv, rev.json, rev.png).
     #[arg(short, long)]
     output: Option<PathBuf>,
+    #[arg(long)]
+    json: bool,
+}
+
+#[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
+enum DrainMethod {
+    Invasion,
+    Sweep,
+}
+
+#[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
+enum Branch {
+    Primary,
+    Imbibition,
+    Secondary,
+}
+
+/// What the capillary-pressure commands share.
+#[derive(Args, Clone)]
+struct CapillaryArgs {
+    /// Inlet faces of the invading fluid (x-, x+, y-, y+, z-, z+), comma-separated.
+    #[arg(long, default_value = "x-", value_delimiter = ',')]
+    inlet: Vec<String>,
+    /// Outlet faces of the defending fluid: defending fluid cut off from all of them is trapped.
+    /// Default: none for drainage and imbibition, x+ for the cycle.
+    #[arg(long, value_delimiter = ',')]
+    outlet: Vec<String>,
+    /// Points of the curve (spaced evenly in log P_c); 0: every distinct pressure.
+    #[arg(long, default_value_t = 40)]
+    points: usize,
+    /// PNG of the S_w–P_c curve (S_w against r where the voxel size is unknown).
+    #[arg(long)]
+    plot: Option<PathBuf>,
+    /// Interfacial tension, e.g. 30mN/m.
+    #[arg(long, default_value = "72mN/m")]
+    sigma: String,
+    /// Contact angle through the wetting phase, e.g. 0deg.
+    #[arg(long, default_value = "0deg")]
+    theta: String,
+    /// CSV output of the curve.
+    #[arg(short, long)]
+    output: Option<PathBuf>,
+    /// Also write the fluid labels (1 solid, 2 wetting, 3 non-wetting) of the state closest to
+    /// this wetting saturation (needs --labels-out).
+    #[arg(long)]
+    at_sw: Option<f64>,
+    #[arg(long)]
+    labels_out: Option<PathBuf>,
+    /// Write the invasion step of every voxel (0 solid, −1 never reached, −2 trapped, −3 held
+    /// from the start) as an f32 volume.
+    #[arg(long)]
+    sequence_out: Option<PathBuf>,
     #[arg(long)]
     json: bool,
 }
@@ -852,55 +910,9 @@ pub fn main() -> Result<()> {
                 }
                 Ok(())
             }
-            AnalyzeCmd::Drainage { file, read, inlet, free, outlet, plot, sigma, theta, output, at_sw, labels_out, json } => {
-                use rockvox::analysis::pore_size::{drainage_curve_with_outlets, labels_at_saturation};
-                let vol = read.read(&file)?;
-                let pore = rockvox::metrics::pore_mask(&vol).with_context(|| file.display().to_string())?;
-                let sigma = rockvox::units::parse_tension(&sigma).map_err(|e| anyhow!("--sigma: {e}"))?;
-                let theta = rockvox::units::parse_angle(&theta).map_err(|e| anyhow!("--theta: {e}"))?;
-                let faces: Vec<rockvox::morphology::drainage::Face> = if free { Vec::new() } else { inlet.iter().map(|f| f.parse().map_err(|e: String| anyhow!("--inlet: {e}"))).collect::<Result<_>>()? };
-                let voxel_m = vol.meta.voxel_size.metres().map(|m| m[0]);
-                let d2 = rockvox::analysis::pore_size::solid_distance2(&pore);
-                let outlets: Vec<rockvox::morphology::drainage::Face> = outlet.iter().map(|f| f.parse().map_err(|e: String| anyhow!("--outlet: {e}"))).collect::<Result<_>>()?;
-                let (inv, curve) = rockvox::progress::step("drainage", || drainage_curve_with_outlets(&pore, &d2, &faces, &outlets, voxel_m, sigma, theta))?;
-                if let Some(p) = &plot {
-                    let png = match curve.points.iter().map(|q| q.pc_pa.map(|pc| (q.sw, pc / 1e3))).collect::<Option<Vec<_>>>() {
-                        Some(pts) => rockvox::plots::lines_png(&[("drainage", pts)], "Capillary pressure (morphological drainage)", "S_w", "P_c (kPa)"),
-                        None => rockvox::plots::lines_png(&[("drainage", curve.points.iter().map(|q| (q.sw, q.radius_voxels)).collect())], "Morphological drainage", "S_w", "capillary radius (voxels)"),
-                    };
-                    rockvox::io::atomic::write_bytes(p, &png)?;
-                }
-                if let Some(o) = &output {
-                    let mut csv = String::from("radius_voxels,radius_um,sw,pc_pa,pc_psi\n");
-                    for p in &curve.points {
-                        let f = |v: Option<f64>| v.map(|x| x.to_string()).unwrap_or_default();
-                        csv += &format!("{},{},{},{},{}\n", p.radius_voxels, f(p.radius_um), p.sw, f(p.pc_pa), f(p.pc_psi));
-                    }
-                    rockvox::io::atomic::write_bytes(o, csv.as_bytes())?;
-                }
-                if let Some(sw) = at_sw {
-                    let lo = labels_out.ok_or_else(|| anyhow!("--at-sw needs --labels-out FILE"))?;
-                    if !(0.0..=1.0).contains(&sw) {
-                        bail!("--at-sw {sw} must be between 0 and 1");
-                    }
-                    let (l, got) = labels_at_saturation(&pore, &inv, sw);
-                    let legend = rockvox::io::Legend::fluids();
-                    let mut v = Volume::labels(l, legend, vol.meta.voxel_size);
-                    v.meta.provenance = vol.meta.provenance.clone();
-                    v.record(format!("morphological drainage to S_w = {got:.4} (target {sw})"));
-                    rockvox::io::write_volume(&lo, &v, &WriteOptions::default())?;
-                    eprintln!("wrote {} at S_w = {got:.4}", lo.display());
-                }
-                if json {
-                    println!("{}", serde_json::to_string_pretty(&curve)?);
-                } else {
-                    println!("| r (voxels) | r (µm) | S_w | P_c (kPa) | P_c (psi) |\n|---|---|---|---|---|");
-                    for p in &curve.points {
-                        println!("| {} | {} | {:.4} | {} | {} |", p.radius_voxels, p.radius_um.map(|v| format!("{v:.2}")).unwrap_or("—".into()), p.sw, p.pc_pa.map(|v| format!("{:.3}", v / 1e3)).unwrap_or("—".into()), p.pc_psi.map(|v| format!("{v:.4}")).unwrap_or("—".into()));
-                    }
-                }
-                Ok(())
-            }
+            AnalyzeCmd::Drainage { file, read, method, free, cap } => capillary::drainage(&file, &read, method == DrainMethod::Sweep || free, free, &cap),
+            AnalyzeCmd::Imbibition { file, read, cap } => capillary::imbibition(&file, &read, &cap),
+            AnalyzeCmd::Cycle { file, read, cap, branch } => capillary::cycle(&file, &read, &cap, branch),
             AnalyzeCmd::Skeleton { file, read, output, json } => analyze_skeleton(&file, &read, &output, json),
             AnalyzeCmd::Structure { file, read, max_lag, output, json } => analyze_structure(&file, &read, max_lag, output.as_deref(), json),
             AnalyzeCmd::Rev { args } => analyze_rev(&args, false),
@@ -909,7 +921,7 @@ pub fn main() -> Result<()> {
         Cmd::Bench { what: BenchCmd::Lbm { box_size, steps, rock, rock_labels, converge, json } } => bench_lbm(box_size, steps, rock, &rock_labels, converge, json),
         Cmd::Bench { what: BenchCmd::Color { steps, rock, rock_labels, pack_size, json } } => bench_color(steps, rock, &rock_labels, pack_size, json),
         Cmd::Bench { what: BenchCmd::Segment { size, save_npy, reps } } => bench_segment(size, save_npy, reps),
-        Cmd::Bench { what: BenchCmd::Morphology { size, input, labels, save_npy, reps, json } } => bench_morphology(size, input, labels, save_npy, reps, json),
+        Cmd::Bench { what: BenchCmd::Morphology { size, input, labels, save_npy, reps, invasion_only, json } } => bench_morphology(size, input, labels, save_npy, reps, invasion_only, json),
         Cmd::Run { scene, output, print_default, json } => {
             if print_default {
                 print!("{}", rockvox::scene::DEFAULT_SCENE);
@@ -1323,9 +1335,9 @@ fn bench_lbm(box_size: usize, steps: u64, rock: Option<PathBuf>, rock_labels: &s
     Ok(())
 }
 
-fn bench_morphology(size: usize, input: Option<PathBuf>, labels: Option<String>, save_npy: Option<PathBuf>, reps: usize, json: bool) -> Result<()> {
+fn bench_morphology(size: usize, input: Option<PathBuf>, labels: Option<String>, save_npy: Option<PathBuf>, reps: usize, invasion_only: bool, json: bool) -> Result<()> {
     use rockvox::bench::time_op;
-    use rockvox::morphology::{distance::squared_distance, drainage::{drainage, Face}, thickness::{local_thickness, Radii}};
+    use rockvox::morphology::{distance::squared_distance, drainage::Face, thickness::{local_thickness, Radii}};
     let (name, pore) = match input {
         Some(p) => {
             let read = ReadArgs { labels, ..Default::default() };
@@ -1346,27 +1358,36 @@ fn bench_morphology(size: usize, input: Option<PathBuf>, labels: Option<String>,
     let mut rows = Vec::new();
     let (t, d2) = time_op("edt (squared, exact)", reps, || squared_distance(solid.view(), [1.0; 3], [false; 3]));
     rows.push(t);
-    let (t, _) = time_op("local thickness, integer radii (from the distance map)", reps, || local_thickness(pore.view(), &d2, Radii::Integer, [false; 3]));
+    if !invasion_only {
+        bench_thickness_and_sweep(&pore, &solid, &d2, reps, &mut rows);
+    }
+    let (t, inv) = time_op("drainage invasion sequence from x- (from the distance map)", reps, || rockvox::morphology::invasion::drainage_sequence(pore.view(), &d2, &[Face::XMin], None));
     rows.push(t);
-    let (t, _) = time_op("local thickness, integer radii (distance map included)", reps, || {
-        let d = squared_distance(solid.view(), [1.0; 3], [false; 3]);
-        local_thickness(pore.view(), &d, Radii::Integer, [false; 3])
+    eprintln!("invasion: {} steps that invade voxels", inv.nonempty_steps());
+    drop(inv);
+    let (t, _) = time_op("drainage invasion sequence from x-, trapping at x+ (from the distance map)", reps, || {
+        let mut s = rockvox::morphology::invasion::drainage_sequence(pore.view(), &d2, &[Face::XMin], None);
+        s.trap(&[Face::XMax]);
+        s
     });
     rows.push(t);
-    let (t, _) = time_op("local thickness, exact radii (from the distance map)", reps, || local_thickness(pore.view(), &d2, Radii::Exact, [false; 3]));
-    rows.push(t);
-    let (t, _) = time_op("drainage from x-, integer radii (distance map included)", reps, || {
-        let d = squared_distance(solid.view(), [1.0; 3], [false; 3]);
-        drainage(pore.view(), &d, &[Face::XMin])
+    let lt = local_thickness(pore.view(), &d2, Radii::Exact, [false; 3]);
+    let (t, _) = time_op("imbibition invasion sequence from x-, trapping at x+ (from the exact local thickness)", reps, || {
+        let mut s = rockvox::morphology::invasion::imbibition_sequence(pore.view(), &lt, &[Face::XMin], None);
+        s.trap(&[Face::XMax]);
+        s
     });
     rows.push(t);
-    let (t, sk) = time_op("skeleton (Lee thinning)", reps.min(2), || rockvox::morphology::skeleton::skeletonize(pore.view()));
-    rows.push(t);
-    eprintln!("skeleton: {} voxels", sk.iter().filter(|&&v| v).count());
-    let dist = d2.mapv(f32::sqrt);
-    let (t, net) = time_op("pore network from the skeleton (bodies, throats)", reps, || rockvox::morphology::network::pore_network(&sk, &dist));
-    rows.push(t);
-    eprintln!("network: {} bodies, {} throats", net.bodies.len(), net.throats.len());
+    drop(lt);
+    if !invasion_only {
+        let (t, sk) = time_op("skeleton (Lee thinning)", reps.min(2), || rockvox::morphology::skeleton::skeletonize(pore.view()));
+        rows.push(t);
+        eprintln!("skeleton: {} voxels", sk.iter().filter(|&&v| v).count());
+        let dist = d2.mapv(f32::sqrt);
+        let (t, net) = time_op("pore network from the skeleton (bodies, throats)", reps, || rockvox::morphology::network::pore_network(&sk, &dist));
+        rows.push(t);
+        eprintln!("network: {} bodies, {} throats", net.bodies.len(), net.throats.len());
+    }
     if json {
         println!("{}", serde_json::to_string_pretty(&serde_json::json!({"case": name, "threads": rayon::current_num_threads(), "timings": rows}))?);
         return Ok(());
@@ -1377,6 +1398,25 @@ fn bench_morphology(size: usize, input: Option<PathBuf>, labels: Option<String>,
         println!("| {} | {:.3} | {} |", r.op, r.seconds, r.peak_rss_mib.map(|m| format!("{m:.0}")).unwrap_or("—".into()));
     }
     Ok(())
+}
+
+fn bench_thickness_and_sweep(pore: &ndarray::Array3<bool>, solid: &ndarray::Array3<bool>, d2: &ndarray::Array3<f32>, reps: usize, rows: &mut Vec<rockvox::bench::OpTiming>) {
+    use rockvox::bench::time_op;
+    use rockvox::morphology::{distance::squared_distance, drainage::{drainage, Face}, thickness::{local_thickness, Radii}};
+    let (t, _) = time_op("local thickness, integer radii (from the distance map)", reps, || local_thickness(pore.view(), d2, Radii::Integer, [false; 3]));
+    rows.push(t);
+    let (t, _) = time_op("local thickness, integer radii (distance map included)", reps, || {
+        let d = squared_distance(solid.view(), [1.0; 3], [false; 3]);
+        local_thickness(pore.view(), &d, Radii::Integer, [false; 3])
+    });
+    rows.push(t);
+    let (t, _) = time_op("local thickness, exact radii (from the distance map)", reps, || local_thickness(pore.view(), d2, Radii::Exact, [false; 3]));
+    rows.push(t);
+    let (t, _) = time_op("drainage from x-, integer radii (distance map included)", reps, || {
+        let d = squared_distance(solid.view(), [1.0; 3], [false; 3]);
+        drainage(pore.view(), &d, &[Face::XMin])
+    });
+    rows.push(t);
 }
 
 fn bench_segment(size: usize, save_npy: Option<PathBuf>, reps: usize) -> Result<()> {

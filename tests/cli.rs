@@ -196,8 +196,26 @@ fn analyze_skeleton_structure_rev_and_trapping() {
     assert!(j["srev"].as_array().unwrap().len() >= 5);
     assert!(p.join("rv/rev.png").is_file() && p.join("rv/rev.csv").is_file());
     ok(p, &["analyze", "rev", "b.tif", "--cube", "--diameters", "8,16,32"]);
-    let j: serde_json::Value = serde_json::from_str(&ok(p, &["analyze", "drainage", "b.tif", "--outlet", "x+", "--plot", "dr.png", "--json"])).unwrap();
-    assert!(j["trapped_fraction"].as_f64().unwrap() >= 0.0 && p.join("dr.png").is_file());
+    let j: serde_json::Value = serde_json::from_str(&ok(p, &["analyze", "drainage", "b.tif", "--outlet", "x+", "--plot", "dr.png", "--at-sw", "0.5", "--labels-out", "st.tif", "--json"])).unwrap();
+    let dr = &j["curves"]["drainage"];
+    assert_eq!(dr["method"], "invasion");
+    assert!(dr["trapped_fraction"].as_f64().unwrap() > 0.0 && p.join("dr.png").is_file());
+    assert!(dr["points"].as_array().unwrap().iter().all(|q| q["s_w"].is_f64() && q["p_c_pa"].is_f64() && q["radius_voxels"].is_f64()));
+    // The invasion sequence has a state at S_w = 0.5 (within 0.005), which sim color can start from.
+    assert!((j["state"]["s_w"].as_f64().unwrap() - 0.5).abs() < 0.005, "{}", j["state"]);
+    let st = rockvox::io::read_volume(&p.join("st.tif"), &Default::default()).unwrap();
+    let l = st.label_data().unwrap();
+    let (w, n) = (l.iter().filter(|&&v| v == 2).count() as f64, l.iter().filter(|&&v| v == 3).count() as f64);
+    assert!((w / (w + n) - j["state"]["s_w"].as_f64().unwrap()).abs() < 1e-9);
+    let j: serde_json::Value = serde_json::from_str(&ok(p, &["analyze", "drainage", "b.tif", "--method", "sweep", "--json"])).unwrap();
+    assert_eq!(j["curves"]["drainage"]["method"], "sweep");
+    let j: serde_json::Value = serde_json::from_str(&ok(p, &["analyze", "cycle", "b.tif", "--plot", "cy.png", "-o", "cy.csv", "--json"])).unwrap();
+    let s_nr = j["s_nr"].as_f64().unwrap();
+    assert!(s_nr > 0.0 && s_nr < 1.0 && p.join("cy.png").is_file(), "S_nr = {s_nr}");
+    assert_eq!(j["curves"].as_object().unwrap().len(), 3);
+    let j: serde_json::Value = serde_json::from_str(&ok(p, &["analyze", "imbibition", "b.tif", "--outlet", "x+", "--json"])).unwrap();
+    assert!(j["residual_non_wetting"].as_f64().unwrap() > 0.0);
+    fails(p, &["analyze", "drainage", "b.tif", "--at-sw", "1.5", "--labels-out", "x.tif"], "between 0 and 1");
     ok(p, &["analyze", "psd", "b.tif", "--plot", "psd.png"]);
     assert!(p.join("psd.png").is_file());
     fails(p, &["analyze", "rev", "b.tif", "--diameters", "80", "-o", "bad"], "does not fit");

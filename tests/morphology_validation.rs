@@ -139,7 +139,7 @@ fn tube_bundle_gives_staircase() {
     let sigma = 0.03;
     let (_, curve) = rockvox::analysis::pore_size::drainage_curve(&pore, &d2, &[Face::XMin], Some(1e-6), sigma, 0.0).unwrap();
     let total = pore.iter().filter(|&&p| p).count() as f64;
-    let sw_at = |r: f64| curve.points.iter().find(|p| p.radius_voxels == r).map(|p| p.sw).unwrap_or(1.0);
+    let sw_at = |r: f64| curve.points.iter().find(|p| p.radius_voxels == r).map(|p| p.s_w).unwrap_or(1.0);
     // Nothing enters above the largest inscribed radius.
     let rmax = inscribed.iter().cloned().fold(0.0, f64::max);
     assert_eq!(sw_at(rmax + 1.0), 1.0);

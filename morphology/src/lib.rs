@@ -9,6 +9,7 @@
 //! - [`balls`]: erosion, dilation, opening, closing by balls through distance maps.
 //! - [`thickness`]: local thickness (maximal inscribed spheres), integer and exact radii.
 //! - [`drainage`]: morphological drainage (free, from an inlet, with trapping) and imbibition curves.
+//! - [`invasion`]: drainage and imbibition as invasion sequences (a state at any saturation), trapping.
 //! - [`skeleton`]: medial axis by topology-preserving thinning (Lee, Kashyap & Chu 1994).
 //! - [`network`]: pore bodies, throats and coordination from the skeleton.
 //! - [`minkowski`]: volume, Crofton surface area, mean curvature integral, Euler characteristic.
@@ -22,6 +23,7 @@ pub mod filters;
 pub mod balls;
 pub mod distance;
 pub mod drainage;
+pub mod invasion;
 pub mod thickness;
 pub mod skeleton;
 pub mod network;

@@ -7,6 +7,7 @@
 use anyhow::{bail, Result};
 use ndarray::Array3;
 use rockvox_morphology::drainage::{drainage, saturation_curve, Face};
+use rockvox_morphology::invasion::{drainage_sequence, imbibition_sequence, Invasion, Process};
 use rockvox_morphology::thickness::{local_thickness, Radii};
 use serde::Serialize;
 
@@ -60,6 +61,8 @@ pub fn thickness(pore: &Array3<bool>, dist2: &Array3<f32>, radii: Radii) -> Arra
 #[derive(Clone, Debug, Serialize)]
 pub struct CapillaryCurve {
     pub process: &'static str,
+    /// "invasion" (a sequence: a state at each step) or "sweep" (one state per integer radius).
+    pub method: &'static str,
     pub inlets: Vec<String>,
     /// Outlet faces: with any, wetting fluid cut off from all of them is trapped.
     pub outlets: Vec<String>,
@@ -75,23 +78,33 @@ pub struct CapillaryCurve {
 pub struct CurvePoint {
     pub radius_voxels: f64,
     pub radius_um: Option<f64>,
-    pub sw: f64,
+    pub s_w: f64,
+    /// The invasion step of this state (invasion sequences only).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub step: Option<u32>,
+    #[serde(rename = "p_c_pa")]
     pub pc_pa: Option<f64>,
+    #[serde(rename = "p_c_psi")]
     pub pc_psi: Option<f64>,
+}
+
+fn point(r: f64, s_w: f64, step: Option<u32>, voxel_m: Option<f64>, sigma: f64, theta: f64) -> CurvePoint {
+    let rm = voxel_m.map(|d| r * d);
+    let pc = rm.map(|rm| 2.0 * sigma * theta.cos() / rm);
+    CurvePoint { radius_voxels: r, radius_um: rm.map(|m| m * 1e6), s_w, step, pc_pa: pc, pc_psi: pc.map(crate::units::pa_to_psi) }
 }
 
 fn curve(process: &'static str, inlets: Vec<String>, pts: Vec<(f32, f64)>, voxel_m: Option<f64>, sigma: f64, theta: f64) -> CapillaryCurve {
     CapillaryCurve {
         process,
+        method: "sweep",
         inlets,
         outlets: Vec::new(),
         trapped_fraction: 0.0,
         points: pts
             .into_iter()
             .map(|(r, sw)| {
-                let rm = voxel_m.map(|d| r as f64 * d);
-                let pc = rm.map(|rm| 2.0 * sigma * theta.cos() / rm);
-                CurvePoint { radius_voxels: r as f64, radius_um: rm.map(|m| m * 1e6), sw, pc_pa: pc, pc_psi: pc.map(crate::units::pa_to_psi) }
+                point(r as f64, sw, None, voxel_m, sigma, theta)
             })
             .collect(),
         sigma_n_per_m: sigma,
@@ -142,4 +155,101 @@ pub fn labels_at_saturation(pore: &Array3<bool>, invasion: &Array3<f32>, target_
     let (r, sw) = pts.iter().copied().find(|&(_, sw)| sw <= target_sw).unwrap_or((f32::INFINITY, 1.0));
     let l = ndarray::Zip::from(pore).and(invasion).map_collect(|&p, &v| if !p { 1 } else if v >= r { 3 } else { 2 });
     (l, sw)
+}
+
+/// An invasion sequence with its curve (see [`rockvox_morphology::invasion`]).
+pub struct InvasionResult {
+    pub sequence: Invasion,
+    pub curve: CapillaryCurve,
+}
+
+fn faces(f: &[Face]) -> Vec<String> {
+    f.iter().map(|f| format!("{f:?}")).collect()
+}
+
+/// The curve of an invasion sequence at `points` pressures (0: every distinct pressure).
+pub fn invasion_curve(seq: &Invasion, inlets: &[Face], outlets: &[Face], points: usize, voxel_m: Option<f64>, sigma: f64, theta: f64) -> CapillaryCurve {
+    let pts = if points == 0 { seq.curve() } else { seq.curve_points(points) };
+    CapillaryCurve {
+        process: match seq.process {
+            Process::Drainage => "drainage",
+            Process::Imbibition => "imbibition",
+        },
+        method: "invasion",
+        inlets: faces(inlets),
+        outlets: faces(outlets),
+        trapped_fraction: seq.trapped_voxels() as f64 / seq.pore_voxels().max(1) as f64,
+        points: pts.iter().map(|p| point(p.radius_voxels, p.s_w, Some(p.step), voxel_m, sigma, theta)).collect(),
+        sigma_n_per_m: sigma,
+        contact_angle_deg: theta.to_degrees(),
+    }
+}
+
+/// Drainage as an invasion sequence from `inlets`, trapping wetting fluid cut off from every
+/// `outlets` face (none: no trapping), starting with the non-wetting fluid in `held` (none: a
+/// primary drainage).
+pub fn invasion_drainage(pore: &Array3<bool>, dist2: &Array3<f32>, inlets: &[Face], outlets: &[Face], held: Option<&Array3<bool>>, points: usize, voxel_m: Option<f64>, sigma: f64, theta: f64) -> Result<InvasionResult> {
+    if !pore.iter().any(|&p| p) {
+        bail!("no pore space: nothing to drain");
+    }
+    if inlets.is_empty() {
+        bail!("an invasion needs at least one inlet face");
+    }
+    let mut sequence = drainage_sequence(pore.view(), dist2, inlets, held.map(|h| h.view()));
+    sequence.trap(outlets);
+    let curve = invasion_curve(&sequence, inlets, outlets, points, voxel_m, sigma, theta);
+    Ok(InvasionResult { sequence, curve })
+}
+
+/// Imbibition as an invasion sequence: the wetting fluid enters at `inlets` and takes the
+/// smallest accessible pores first (exact local thickness `lt`); non-wetting fluid cut off from
+/// every `outlets` face is trapped. `held`: the voxels wetting at the start (after a drainage,
+/// those it did not invade); none: a pore space full of non-wetting fluid.
+pub fn invasion_imbibition(pore: &Array3<bool>, lt: &Array3<f32>, inlets: &[Face], outlets: &[Face], held: Option<&Array3<bool>>, points: usize, voxel_m: Option<f64>, sigma: f64, theta: f64) -> Result<InvasionResult> {
+    if !pore.iter().any(|&p| p) {
+        bail!("no pore space: nothing to imbibe");
+    }
+    if inlets.is_empty() {
+        bail!("an invasion needs at least one inlet face");
+    }
+    let mut sequence = imbibition_sequence(pore.view(), lt, inlets, held.map(|h| h.view()));
+    sequence.trap(outlets);
+    let curve = invasion_curve(&sequence, inlets, outlets, points, voxel_m, sigma, theta);
+    Ok(InvasionResult { sequence, curve })
+}
+
+/// The fluid labels (1 solid, 2 wetting, 3 non-wetting) of the sequence's state closest to the
+/// target wetting saturation, and the saturation reached.
+pub fn invasion_labels_at(seq: &Invasion, target_sw: f64) -> (Array3<u8>, f64, u32) {
+    let (step, sw) = seq.step_at_s_w(target_sw);
+    (seq.labels_after(step), sw, step)
+}
+
+/// Primary drainage, imbibition and secondary drainage, each an invasion sequence starting from
+/// the end state of the one before.
+pub struct Cycle {
+    pub primary: InvasionResult,
+    pub imbibition: InvasionResult,
+    pub secondary: InvasionResult,
+    /// Wetting saturation left by the primary drainage (trapped and unreached).
+    pub s_wi: f64,
+    /// Non-wetting saturation left by the imbibition (trapped and unreached): the residual.
+    pub s_nr: f64,
+}
+
+/// The drainage–imbibition cycle: the non-wetting fluid enters at `inlets` with the wetting fluid
+/// leaving through `outlets`, then the wetting fluid is injected at the same `inlets` with the
+/// non-wetting fluid leaving through `outlets`, then the non-wetting fluid again. Trapping in
+/// every branch (none without outlets).
+pub fn capillary_cycle(pore: &Array3<bool>, inlets: &[Face], outlets: &[Face], points: usize, voxel_m: Option<f64>, sigma: f64, theta: f64) -> Result<Cycle> {
+    let d2 = solid_distance2(pore);
+    let lt = thickness(pore, &d2, Radii::Exact);
+    let primary = invasion_drainage(pore, &d2, inlets, outlets, None, points, voxel_m, sigma, theta)?;
+    let wet = primary.sequence.defending_at_end();
+    let imbibition = invasion_imbibition(pore, &lt, inlets, outlets, Some(&wet), points, voxel_m, sigma, theta)?;
+    let nw = imbibition.sequence.defending_at_end();
+    let secondary = invasion_drainage(pore, &d2, inlets, outlets, Some(&nw), points, voxel_m, sigma, theta)?;
+    let s_wi = primary.sequence.s_w(primary.sequence.steps());
+    let s_nr = 1.0 - imbibition.sequence.s_w(imbibition.sequence.steps());
+    Ok(Cycle { primary, imbibition, secondary, s_wi, s_nr })
 }

@@ -601,7 +601,7 @@ fn drainage(ctx: &mut Context, p: &toml::Value, report: &mut Report) -> Result<(
     ));
     let pc_axis = voxel_m.is_some();
     let pts = |c: &crate::analysis::pore_size::CapillaryCurve| -> Vec<(f64, f64)> {
-        c.points.iter().map(|p| (p.sw, if pc_axis { p.pc_pa.unwrap() / 1e3 } else { 1.0 / p.radius_voxels })).collect()
+        c.points.iter().map(|p| (p.s_w, if pc_axis { p.pc_pa.unwrap() / 1e3 } else { 1.0 / p.radius_voxels })).collect()
     };
     s.figures.push(Figure::Svg {
         caption: "S_w against capillary pressure".into(),
@@ -609,7 +609,7 @@ fn drainage(ctx: &mut Context, p: &toml::Value, report: &mut Report) -> Result<(
     });
     let mut t = Table::new(&["r (voxels)", "S_w drainage", "S_w imbibition", "P_c (kPa)"]);
     for (a, b) in dr.points.iter().zip(&im.points) {
-        t.row(vec![a.radius_voxels.to_string(), format!("{:.4}", a.sw), format!("{:.4}", b.sw), a.pc_pa.map(|v| format!("{:.3}", v / 1e3)).unwrap_or("—".into())]);
+        t.row(vec![a.radius_voxels.to_string(), format!("{:.4}", a.s_w), format!("{:.4}", b.s_w), a.pc_pa.map(|v| format!("{:.3}", v / 1e3)).unwrap_or("—".into())]);
     }
     s.tables.push(t);
     report.sections.push(s);
