@@ -281,10 +281,15 @@ enum SimCmd {
         file: PathBuf,
         #[command(flatten)]
         read: ReadArgs,
-        /// Target wetting saturation of the initial state (morphological drainage); default:
-        /// the fluid labels of the volume.
+        /// Target wetting saturation of the initial state (drainage, see --init); default: the
+        /// fluid labels of the volume.
         #[arg(long)]
         sw: Option<f64>,
+        /// How --sw makes its state: `invasion` (drainage as an invasion sequence from the
+        /// --axis inlet face, a state within a step of any S_w) or `opening` (non-wetting fluid
+        /// in the largest pores anywhere, integer radii: coarse).
+        #[arg(long, value_enum, default_value = "invasion")]
+        init: InitArg,
         /// Contact angle through the wetting fluid, degrees (0 water-wet … 180 oil-wet).
         #[arg(long, default_value_t = 45.0)]
         contact_angle: f64,
@@ -369,8 +374,10 @@ enum AnalyzeCmd {
         file: PathBuf,
         #[command(flatten)]
         read: ReadArgs,
-        #[arg(long)]
-        exact: bool,
+        /// Local thickness radii: `exact` (sub-voxel, bins of half a voxel) or `integer` (one
+        /// bin per radius).
+        #[arg(long, value_enum, default_value = "exact")]
+        radii: RadiiArg,
         /// CSV output (radius, fraction).
         #[arg(short, long)]
         output: Option<PathBuf>,
@@ -482,6 +489,18 @@ struct RevArgs {
     output: Option<PathBuf>,
     #[arg(long)]
     json: bool,
+}
+
+#[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
+enum RadiiArg {
+    Exact,
+    Integer,
+}
+
+#[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
+enum InitArg {
+    Invasion,
+    Opening,
 }
 
 #[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -844,7 +863,7 @@ pub fn main() -> Result<()> {
                 };
                 sim_perm(&file, &read, &opts, checkpoint_minutes, resume, &output, json)
             }
-            SimCmd::Color { file, read, sw, contact_angle, contact_angle_range, wettability_per, seed, viscosity_ratio, force, axis, alpha, beta, tau_w, max_steps, check_interval, tol, precision, fields, checkpoint_minutes, resume, output, json } => {
+            SimCmd::Color { file, read, sw, init, contact_angle, contact_angle_range, wettability_per, seed, viscosity_ratio, force, axis, alpha, beta, tau_w, max_steps, check_interval, tol, precision, fields, checkpoint_minutes, resume, output, json } => {
                 let a = match axis.as_str() { "x" => 0, "y" => 1, "z" => 2, o => bail!("--axis {o}: use x, y or z") };
                 let mut f = [0.0; 3];
                 f[a] = force;
@@ -858,7 +877,12 @@ pub fn main() -> Result<()> {
                 };
                 let cfg = rockvox::lbm::two_phase::TwoPhaseConfig { alpha, beta, tau_w, viscosity_ratio, contact_angle_deg: contact_angle, mixed, force: f, max_steps, check_interval, tol, precision, ..Default::default() };
                 let cp = (checkpoint_minutes > 0.0 || resume).then(|| rockvox::lbm::two_phase::ColorCheckpoint { path: output.join("checkpoint-color"), every_steps: None, every_s: checkpoint_minutes.max(0.01) * 60.0, resume });
-                sim_color(&file, &read, sw, &cfg, cp.as_ref(), &fields, &output, json)
+                let faces = [rockvox::morphology::drainage::Face::XMin, rockvox::morphology::drainage::Face::YMin, rockvox::morphology::drainage::Face::ZMin];
+                let init = match init {
+                    InitArg::Invasion => rockvox::analysis::two_phase::InitMethod::Invasion(vec![faces[a]]),
+                    InitArg::Opening => rockvox::analysis::two_phase::InitMethod::Opening,
+                };
+                sim_color(&file, &read, sw, &init, &cfg, cp.as_ref(), &fields, &output, json)
             }
         },
         Cmd::Analyze { what } => match what {
@@ -886,8 +910,8 @@ pub fn main() -> Result<()> {
                 println!("wrote {}", output.display());
                 Ok(())
             }
-            AnalyzeCmd::Psd { file, read, exact, output, plot, json } => {
-                let (vol, pore, lt, radii) = thickness_of(&file, &read, exact)?;
+            AnalyzeCmd::Psd { file, read, radii, output, plot, json } => {
+                let (vol, pore, lt, radii) = thickness_of(&file, &read, radii == RadiiArg::Exact)?;
                 let um = vol.meta.voxel_size.in_unit(rockvox::io::LengthUnit::Um).map(|v| v.x);
                 let psd = rockvox::analysis::pore_size::pore_size_distribution(&lt, &pore, um, radii);
                 if let Some(o) = &output {
@@ -899,8 +923,14 @@ pub fn main() -> Result<()> {
                     rockvox::io::atomic::write_bytes(o, csv.as_bytes())?;
                 }
                 if let Some(p) = &plot {
-                    let (x, xl) = match &psd.radius_um { Some(u) => (u.clone(), "local thickness radius (µm)"), None => (psd.radius_voxels.clone(), "local thickness radius (voxels)") };
-                    let png = rockvox::plots::bars_png(&x, &psd.volume_fraction, "Pore-size distribution (volume-weighted)", xl, "pore volume fraction");
+                    let w = psd.bin_width_voxels;
+                    // Bars at the bin centres.
+                    let (scale, xl) = match um {
+                        Some(u) => (u, "local thickness radius (µm)"),
+                        None => (1.0, "local thickness radius (voxels)"),
+                    };
+                    let x: Vec<f64> = psd.radius_voxels.iter().map(|r| (r + w / 2.0) * scale).collect();
+                    let png = rockvox::plots::bars_png(&x, &psd.volume_fraction, &format!("Pore-size distribution (volume-weighted, {} radii)", psd.radii), xl, "fraction of pore volume per bin");
                     rockvox::io::atomic::write_bytes(p, &png)?;
                 }
                 if json {
@@ -1174,7 +1204,7 @@ fn sim_perm_into(
 }
 
 #[allow(clippy::too_many_arguments)]
-fn sim_color(file: &Path, read: &ReadArgs, sw: Option<f64>, cfg: &rockvox::lbm::two_phase::TwoPhaseConfig, cp: Option<&rockvox::lbm::two_phase::ColorCheckpoint>, fields: &[String], output: &Path, json: bool) -> Result<()> {
+fn sim_color(file: &Path, read: &ReadArgs, sw: Option<f64>, init: &rockvox::analysis::two_phase::InitMethod, cfg: &rockvox::lbm::two_phase::TwoPhaseConfig, cp: Option<&rockvox::lbm::two_phase::ColorCheckpoint>, fields: &[String], output: &Path, json: bool) -> Result<()> {
     use rockvox::analysis::two_phase::{initial_state, write_two_phase};
     for f in fields {
         if !["vti", "h5", "png"].contains(&f.as_str()) {
@@ -1184,7 +1214,7 @@ fn sim_color(file: &Path, read: &ReadArgs, sw: Option<f64>, cfg: &rockvox::lbm::
     cfg.check().map_err(|e| anyhow!("{e}"))?;
     let vol = read.read(file)?;
     let pore = rockvox::metrics::pore_mask(&vol).with_context(|| file.display().to_string())?;
-    let init = initial_state(&vol, &pore, sw, None).with_context(|| file.display().to_string())?;
+    let init = initial_state(&vol, &pore, sw, init, None).with_context(|| file.display().to_string())?;
     // Progress lines only on a terminal (as the spinners): pipes and logs get the one-line
     // summary or error, and checks.csv has every check.
     let tty = std::io::IsTerminal::is_terminal(&std::io::stderr());
@@ -1220,7 +1250,7 @@ fn sim_color(file: &Path, read: &ReadArgs, sw: Option<f64>, cfg: &rockvox::lbm::
     }
     let last = r.checks.last().expect("at least one check");
     if json {
-        println!("{}", serde_json::to_string_pretty(&serde_json::json!({ "two_phase": r, "field_files": written }))?);
+        println!("{}", serde_json::to_string_pretty(&serde_json::json!({ "two_phase": r, "initial_state": init, "field_files": written }))?);
     } else {
         println!(
             "S_w {:.4} (start {:.4}: {}), Ca {:.2e}, P_c {:.3e} (lattice), θ {:.1}° (φ_s {:.3}); {} steps{}, {:.1} s, {:.1} MLUPS; written to {}",

@@ -239,11 +239,16 @@ fn sim_color_runs_and_refuses_bad_input() {
     let checks = j["two_phase"]["checks"].as_array().unwrap();
     assert_eq!(checks.len(), 4);
     let sw = checks[3]["s_w"].as_f64().unwrap();
-    // The opening reaches 0.323 on this pack (integer radii); each phase keeps its volume.
-    assert!((sw - 0.323).abs() < 0.01, "{sw}");
+    // The invasion sequence starts within 0.005 of the target (the opening, integer radii, would
+    // reach only 0.323 on this pack); each phase keeps its volume.
+    let s0 = j["initial_state"]["s_w"].as_f64().unwrap();
+    assert!((s0 - 0.6).abs() < 0.005, "initial {s0}");
+    assert!((sw - s0).abs() < 0.01, "{sw} from {s0}");
     for f in ["checks.csv", "two_phase.json", "phi.vti", "pressure.vti"] {
         assert!(d.path().join("c").join(f).is_file(), "{f} missing");
     }
+    let j: serde_json::Value = serde_json::from_str(&ok(d.path(), &["sim", "color", "slit.tif", "--sw", "0.6", "--init", "opening", "--max-steps", "100", "--check-interval", "100", "--json", "-o", "op"])).unwrap();
+    assert!((j["initial_state"]["s_w"].as_f64().unwrap() - 0.323).abs() < 0.005, "{}", j["initial_state"]);
     fails(d.path(), &["sim", "color", "slit.tif", "--sw", "1.5", "-o", "bad"], "--sw 1.5");
     fails(d.path(), &["sim", "color", "slit.tif", "-o", "bad"], "no non-wetting label");
     fails(d.path(), &["sim", "color", "slit.tif", "--sw", "0.5", "--contact-angle", "200", "-o", "bad"], "contact angle 200");

@@ -24,6 +24,8 @@ pub struct PoreSizeDistribution {
     pub radius_um: Option<Vec<f64>>,
     /// Fraction of pore volume in each bin.
     pub volume_fraction: Vec<f64>,
+    /// Width of every bin, voxels.
+    pub bin_width_voxels: f64,
     pub mean_radius_voxels: f64,
     pub median_radius_voxels: f64,
     pub radii: &'static str,
@@ -34,7 +36,8 @@ pub fn pore_size_distribution(lt: &Array3<f32>, pore: &Array3<bool>, voxel_um: O
     let vals: Vec<f32> = lt.iter().zip(pore.iter()).filter(|(_, &p)| p).map(|(&v, _)| v).collect();
     let n = vals.len().max(1) as f64;
     let rmax = vals.iter().cloned().fold(0.0f32, f32::max).ceil() as usize;
-    // Integer radii: one bin per radius. Exact radii: bins of half a voxel.
+    // Integer radii: one bin per radius. Exact radii: bins of half a voxel (exact radii are
+    // square roots of integers, so finer bins leave empty gaps at small radii).
     let w = if radii == Radii::Integer { 1.0 } else { 0.5 };
     let nb = ((rmax as f64) / w).ceil() as usize + 1;
     let mut counts = vec![0u64; nb];
@@ -48,6 +51,7 @@ pub fn pore_size_distribution(lt: &Array3<f32>, pore: &Array3<bool>, voxel_um: O
         radius_um: voxel_um.map(|u| radius_voxels.iter().map(|r| r * u).collect()),
         volume_fraction: counts.iter().map(|&c| c as f64 / n).collect(),
         radius_voxels,
+        bin_width_voxels: w,
         mean_radius_voxels: vals.iter().map(|&v| v as f64).sum::<f64>() / n,
         median_radius_voxels: sorted.get(sorted.len() / 2).copied().unwrap_or(0.0) as f64,
         radii: if radii == Radii::Integer { "integer" } else { "exact" },

@@ -7,6 +7,8 @@ use anyhow::{bail, Result};
 use ndarray::Array3;
 use rockvox_io::{Legend, Metadata, Phase, Volume, VoxelData, WriteOptions};
 use rockvox_lbm::two_phase::TwoPhaseResult;
+use rockvox_morphology::drainage::Face;
+use rockvox_morphology::invasion::Invasion;
 
 /// Where each fluid starts.
 #[derive(Clone, Debug, serde::Serialize)]
@@ -20,12 +22,21 @@ pub struct InitialState {
     pub method: String,
 }
 
-/// The initial state at `target_sw` by morphological drainage without access restriction (the
-/// non-wetting fluid in the largest pores: an opening with integer radii, see
-/// `rockvox_morphology::drainage`), or, with no target, the volume's own wetting (2) and
-/// non-wetting (3) labels. `dist2` is the squared distance to solid where the caller has it
-/// (a scene computes it once for every stage); otherwise it is computed here.
-pub fn initial_state(vol: &Volume, pore: &Array3<bool>, target_sw: Option<f64>, dist2: Option<&Array3<f32>>) -> Result<InitialState> {
+/// How a target saturation's state is made.
+#[derive(Clone, Debug, PartialEq)]
+pub enum InitMethod {
+    /// Drainage as an invasion sequence from these faces (no trapping): the state closest to the
+    /// target, to within one step (on a real rock, within 0.005 of any S_w).
+    Invasion(Vec<Face>),
+    /// The non-wetting fluid in the largest pores anywhere: an opening with integer radii (one
+    /// state per radius, so far from a target between two radii).
+    Opening,
+}
+
+/// The initial state at `target_sw` made by `method`, or, with no target, the volume's own
+/// wetting (2) and non-wetting (3) labels. `dist2` is the squared distance to solid where the
+/// caller has it (a scene computes it once for every stage); otherwise it is computed here.
+pub fn initial_state(vol: &Volume, pore: &Array3<bool>, target_sw: Option<f64>, method: &InitMethod, dist2: Option<&Array3<f32>>) -> Result<InitialState> {
     let n = pore.iter().filter(|&&p| p).count();
     if n == 0 {
         bail!("no pore voxel: a two-phase run needs pore space");
@@ -43,9 +54,17 @@ pub fn initial_state(vol: &Volume, pore: &Array3<bool>, target_sw: Option<f64>, 
                     &own
                 }
             };
-            let inv = rockvox_morphology::drainage::drainage(pore.view(), d2, &[]);
-            let (l, got) = labels_at_saturation(pore, &inv, sw);
-            Ok(InitialState { nonwetting: l.mapv(|v| v == 3), s_w: got, method: format!("morphological drainage (opening, integer radii) to S_w = {got:.4}, target {sw}") })
+            match method {
+                InitMethod::Invasion(inlets) => {
+                    let seq = rockvox_morphology::invasion::drainage_sequence(pore.view(), d2, inlets, None);
+                    Ok(state_from_sequence(&seq, sw, &format!("drainage as an invasion sequence from {inlets:?}")))
+                }
+                InitMethod::Opening => {
+                    let inv = rockvox_morphology::drainage::drainage(pore.view(), d2, &[]);
+                    let (l, got) = labels_at_saturation(pore, &inv, sw);
+                    Ok(InitialState { nonwetting: l.mapv(|v| v == 3), s_w: got, method: format!("morphological drainage (opening, integer radii) to S_w = {got:.4}, target {sw}") })
+                }
+            }
         }
         None => {
             let legend = vol.legend()?;
@@ -58,6 +77,14 @@ pub fn initial_state(vol: &Volume, pore: &Array3<bool>, target_sw: Option<f64>, 
             Ok(InitialState { nonwetting: nw, s_w, method: format!("the volume's fluid labels (S_w = {s_w:.4})") })
         }
     }
+}
+
+/// The state of an invasion sequence (drainage, imbibition or a branch of the cycle) closest to
+/// `target_sw`; `what` names the sequence in the state's description.
+pub fn state_from_sequence(seq: &Invasion, target_sw: f64, what: &str) -> InitialState {
+    let (step, got) = seq.step_at_s_w(target_sw);
+    let l = seq.labels_after(step);
+    InitialState { nonwetting: l.mapv(|v| v == 3), s_w: got, method: format!("{what}, step {step}: S_w = {got:.4}, target {target_sw}") }
 }
 
 /// The phase labels of a result: 1 solid, 2 wetting (φ < 0), 3 non-wetting.

@@ -86,7 +86,11 @@ pub struct Context {
     pore_mask: Option<Array3<bool>>,
     components: Option<Components>,
     solid_distance2: Option<Array3<f32>>,
-    local_thickness: Option<Array3<f32>>,
+    /// Local thickness, integer radii [0] and exact [1].
+    local_thickness: [Option<Array3<f32>>; 2],
+    /// The invasion sequence of the last capillary stage (drainage, imbibition, cycle), which a
+    /// later two-phase stage takes its initial state from.
+    pub invasion: Option<(String, rockvox_morphology::invasion::Invasion)>,
     /// The flow field of the last permeability run, for sub-volume (REV) permeability.
     pub flow: Option<FlowField>,
 }
@@ -102,7 +106,7 @@ pub struct FlowField {
 
 impl Context {
     pub fn new(volume: Volume, out: PathBuf) -> Self {
-        Context { volume, generated: None, gray: None, out, pore_mask: None, components: None, solid_distance2: None, local_thickness: None, flow: None }
+        Context { volume, generated: None, gray: None, out, pore_mask: None, components: None, solid_distance2: None, local_thickness: [None, None], invasion: None, flow: None }
     }
     pub fn pore_mask(&mut self) -> Result<&Array3<bool>> {
         if self.pore_mask.is_none() {
@@ -118,14 +122,21 @@ impl Context {
         }
         Ok(self.solid_distance2.as_ref().unwrap())
     }
-    /// Integer-radius local thickness, computed once.
-    pub fn local_thickness(&mut self) -> Result<&Array3<f32>> {
-        if self.local_thickness.is_none() {
+    /// Local thickness with integer or exact radii, each computed once.
+    pub fn local_thickness(&mut self, radii: rockvox_morphology::thickness::Radii) -> Result<&Array3<f32>> {
+        let k = usize::from(radii == rockvox_morphology::thickness::Radii::Exact);
+        if self.local_thickness[k].is_none() {
             self.solid_distance2()?;
-            let lt = crate::analysis::pore_size::thickness(self.pore_mask.as_ref().unwrap(), self.solid_distance2.as_ref().unwrap(), rockvox_morphology::thickness::Radii::Integer);
-            self.local_thickness = Some(lt);
+            let lt = crate::analysis::pore_size::thickness(self.pore_mask.as_ref().unwrap(), self.solid_distance2.as_ref().unwrap(), radii);
+            self.local_thickness[k] = Some(lt);
         }
-        Ok(self.local_thickness.as_ref().unwrap())
+        Ok(self.local_thickness[k].as_ref().unwrap())
+    }
+    /// The pore mask, the squared distance to solid and a local thickness, borrowed together.
+    pub fn pore_distance_thickness(&mut self, radii: rockvox_morphology::thickness::Radii) -> Result<(&Array3<bool>, &Array3<f32>, &Array3<f32>)> {
+        self.local_thickness(radii)?;
+        let k = usize::from(radii == rockvox_morphology::thickness::Radii::Exact);
+        Ok((self.pore_mask.as_ref().unwrap(), self.solid_distance2.as_ref().unwrap(), self.local_thickness[k].as_ref().unwrap()))
     }
     /// 6-connected pore clusters (non-periodic), computed once.
     pub fn components(&mut self) -> Result<&Components> {

@@ -22,7 +22,9 @@ pub const STAGES: &[StageDef] = &[
     StageDef { name: "synthetic-ct", about: "a CT-like gray image of the labels (blur, noise, artefacts)", run: synthetic_ct_stage },
     StageDef { name: "histogram", about: "gray-level or label histogram", run: histogram },
     StageDef { name: "pore-size", about: "pore-size distribution from local thickness", run: pore_size },
-    StageDef { name: "drainage", about: "morphological drainage and imbibition: S_w against P_c", run: drainage },
+    StageDef { name: "drainage", about: "drainage and imbibition (invasion sequences or radius sweep): S_w against P_c", run: drainage },
+    StageDef { name: "imbibition", about: "imbibition as an invasion sequence, with trapping: S_w against P_c, residual", run: imbibition },
+    StageDef { name: "cycle", about: "primary drainage, imbibition, secondary drainage: hysteresis, S_wi, S_nr", run: cycle },
     StageDef { name: "structure", about: "Minkowski functionals, Crofton specific surface, D_e, two-point correlation, porosity profiles", run: structure },
     StageDef { name: "skeleton", about: "medial axis and pore network: bodies, throats, coordination", run: skeleton },
     StageDef { name: "permeability", about: "single-phase LBM permeability (axis or full tensor)", run: permeability },
@@ -291,9 +293,13 @@ fn permeability(ctx: &mut Context, p: &toml::Value, report: &mut Report) -> Resu
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
 struct TwoPhaseStage {
-    /// Target wetting saturation of the initial state (morphological drainage); omitted: the
-    /// volume's fluid labels (2 wetting, 3 non-wetting).
+    /// Target wetting saturation of the initial state; omitted: the volume's fluid labels (2
+    /// wetting, 3 non-wetting).
     sw: Option<f64>,
+    /// How `sw` makes its state: "sequence" (the invasion sequence of the last drainage,
+    /// imbibition or cycle stage; the default when there is one), "invasion" (drainage from the
+    /// axis's inlet face) or "opening" (integer radii, coarse).
+    init: Option<String>,
     #[serde(default = "d_angle")]
     contact_angle: f64,
     #[serde(default = "d_one")]
@@ -351,15 +357,30 @@ fn two_phase(ctx: &mut Context, p: &toml::Value, report: &mut Report) -> Result<
         precision: o.precision.unwrap_or(d.precision),
         ..d
     };
-    let d2 = if o.sw.is_some() {
-        ctx.solid_distance2()?;
-        ctx.solid_distance2.as_ref()
-    } else {
-        ctx.pore_mask()?;
-        None
+    let init_kind = o.init.clone().unwrap_or_else(|| if ctx.invasion.is_some() { "sequence".into() } else { "invasion".into() });
+    let init = match (init_kind.as_str(), o.sw) {
+        ("sequence", Some(sw)) => {
+            let Some((what, seq)) = &ctx.invasion else { bail!("two-phase: init = \"sequence\" needs an earlier drainage, imbibition or cycle stage") };
+            crate::analysis::two_phase::state_from_sequence(seq, sw, what)
+        }
+        (k, sw) => {
+            let method = match k {
+                "invasion" => crate::analysis::two_phase::InitMethod::Invasion(vec![[rockvox_morphology::drainage::Face::XMin, rockvox_morphology::drainage::Face::YMin, rockvox_morphology::drainage::Face::ZMin][a]]),
+                "opening" => crate::analysis::two_phase::InitMethod::Opening,
+                "sequence" => crate::analysis::two_phase::InitMethod::Opening, // unused without sw
+                v => bail!("two-phase: init '{v}': use sequence, invasion or opening"),
+            };
+            let d2 = if sw.is_some() {
+                ctx.solid_distance2()?;
+                ctx.solid_distance2.as_ref()
+            } else {
+                ctx.pore_mask()?;
+                None
+            };
+            initial_state(&ctx.volume, ctx.pore_mask.as_ref().unwrap(), sw, &method, d2)?
+        }
     };
     let pore = ctx.pore_mask.as_ref().unwrap();
-    let init = initial_state(&ctx.volume, pore, o.sw, d2)?;
     let r = crate::progress::step("two-phase flow", || simulate(pore.view(), init.nonwetting.view(), &cfg, |_| {})).map_err(|e| anyhow!("two-phase: {e}"))?;
     let out = ctx.out.join("two-phase");
     std::fs::create_dir_all(&out)?;
@@ -537,23 +558,50 @@ fn rev_of(ctx: &mut Context, o: &RevStage, field_name: &str, report: &mut Report
     Ok(())
 }
 
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct PoreSizeStage {
+    /// "exact" (sub-voxel radii, bins of half a voxel) or "integer" (one bin per radius).
+    #[serde(default = "d_exact")]
+    radii: String,
+}
+fn d_exact() -> String {
+    "exact".into()
+}
+
 fn pore_size(ctx: &mut Context, p: &toml::Value, report: &mut Report) -> Result<()> {
-    let _: NoParams = params(p)?;
+    use rockvox_morphology::thickness::Radii;
+    let o: PoreSizeStage = params(p)?;
+    let radii = match o.radii.as_str() {
+        "exact" => Radii::Exact,
+        "integer" => Radii::Integer,
+        v => bail!("pore-size: radii '{v}': use exact or integer"),
+    };
     let um = ctx.volume.meta.voxel_size.in_unit(rockvox_io::LengthUnit::Um).map(|v| v.x);
-    ctx.local_thickness()?;
-    let lt = ctx.local_thickness.as_ref().unwrap();
-    let pore = ctx.pore_mask.as_ref().unwrap();
-    let psd = crate::analysis::pore_size::pore_size_distribution(lt, pore, um, rockvox_morphology::thickness::Radii::Integer);
+    let (pore, _, lt) = ctx.pore_distance_thickness(radii)?;
+    let psd = crate::analysis::pore_size::pore_size_distribution(lt, pore, um, radii);
     let mut s = Section::new("Pore-size distribution (local thickness)");
     s.paragraphs.push(format!(
-        "Maximal inscribed sphere radius covering each pore voxel (integer radii, Hildebrand & Rüegsegger). Mean {:.2} voxels, median {:.2} voxels{}.",
+        "Maximal inscribed sphere radius covering each pore voxel ({} radii, Hildebrand & Rüegsegger; bins of {} voxel). Mean {:.2} voxels, median {:.2} voxels{}.",
+        psd.radii,
+        psd.bin_width_voxels,
         psd.mean_radius_voxels,
         psd.median_radius_voxels,
         um.map(|u| format!(" (mean {:.2} µm)", psd.mean_radius_voxels * u)).unwrap_or_default()
     ));
-    let (xs, unit): (Vec<f64>, &str) = match &psd.radius_um { Some(v) => (v.clone(), "radius (µm)"), None => (psd.radius_voxels.clone(), "radius (voxels)") };
-    let counts: Vec<u64> = psd.volume_fraction.iter().map(|f| (f * 1e6).round() as u64).collect();
-    s.figures.push(Figure::Svg { caption: "volume-weighted pore-size distribution (ppm of pore volume per radius)".into(), svg: crate::plots::histogram_svg(&xs, &counts, "pore-size distribution", unit, false) });
+    let w = psd.bin_width_voxels;
+    let (xs, unit): (Vec<f64>, &str) = match um {
+        Some(u) => (psd.radius_voxels.iter().map(|r| (r + w / 2.0) * u).collect(), "radius (µm)"),
+        None => (psd.radius_voxels.iter().map(|r| r + w / 2.0).collect(), "radius (voxels)"),
+    };
+    let bin = match um {
+        Some(u) => format!("{:.2} µm", w * u),
+        None => format!("{w} voxel"),
+    };
+    s.figures.push(Figure::Svg {
+        caption: format!("volume-weighted pore-size distribution: fraction of the pore volume in each radius bin ({bin} wide)"),
+        svg: crate::plots::bars_svg(&xs, &psd.volume_fraction, "pore-size distribution", unit, "fraction of pore volume"),
+    });
     report.sections.push(s);
     report.json.insert("pore-size".into(), serde_json::to_value(&psd)?);
     Ok(())
@@ -561,18 +609,40 @@ fn pore_size(ctx: &mut Context, p: &toml::Value, report: &mut Report) -> Result<
 
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
-struct DrainageStage {
+struct CapillaryStage {
     #[serde(default = "d_inlet")]
     inlet: Vec<String>,
+    /// Outlet faces: defending fluid cut off from all of them is trapped (none: no trapping;
+    /// the cycle's default is x+).
+    outlet: Option<Vec<String>>,
+    /// Drainage only: "invasion" (a sequence) or "sweep" (one state per integer radius).
+    #[serde(default = "d_invasion")]
+    method: String,
+    /// Drainage sweep only: no access restriction (the pure opening).
     #[serde(default)]
     free: bool,
+    /// Points of each curve in the table (evenly in log P_c).
+    #[serde(default = "d_points")]
+    points: usize,
     #[serde(default = "d_sigma")]
     sigma: String,
     #[serde(default = "d_theta")]
     theta: String,
+    /// Cycle only: the branch whose states a later two-phase stage starts from.
+    #[serde(default = "d_branch")]
+    state: String,
 }
 fn d_inlet() -> Vec<String> {
     vec!["x-".into()]
+}
+fn d_invasion() -> String {
+    "invasion".into()
+}
+fn d_points() -> usize {
+    12
+}
+fn d_branch() -> String {
+    "imbibition".into()
 }
 fn d_sigma() -> String {
     "72mN/m".into()
@@ -581,39 +651,148 @@ fn d_theta() -> String {
     "0deg".into()
 }
 
-fn drainage(ctx: &mut Context, p: &toml::Value, report: &mut Report) -> Result<()> {
-    let d: DrainageStage = params(p)?;
-    let sigma = crate::units::parse_tension(&d.sigma).map_err(|e| anyhow!("sigma: {e}"))?;
-    let theta = crate::units::parse_angle(&d.theta).map_err(|e| anyhow!("theta: {e}"))?;
-    let faces: Vec<rockvox_morphology::drainage::Face> =
-        if d.free { Vec::new() } else { d.inlet.iter().map(|f| f.parse().map_err(|e: String| anyhow!("inlet: {e}"))).collect::<Result<_>>()? };
-    let voxel_m = ctx.volume.meta.voxel_size.metres().map(|m| m[0]);
-    ctx.local_thickness()?;
-    let (pore, d2, lt) = (ctx.pore_mask.as_ref().unwrap(), ctx.solid_distance2.as_ref().unwrap(), ctx.local_thickness.as_ref().unwrap());
-    let (_, dr) = crate::analysis::pore_size::drainage_curve(pore, d2, &faces, voxel_m, sigma, theta)?;
-    let im = crate::analysis::pore_size::imbibition_curve(pore, lt, voxel_m, sigma, theta);
-    let mut s = Section::new("Capillary pressure (morphological drainage and imbibition)");
-    s.paragraphs.push(format!(
-        "Drainage {}; imbibition without trapping from the local thickness. σ = {} N/m, θ = {:.1}°, P_c = 2σ cos θ / r.",
-        if faces.is_empty() { "without access restriction (pure opening)".to_string() } else { format!("from {:?}", faces) },
-        sigma,
-        theta.to_degrees()
-    ));
-    let pc_axis = voxel_m.is_some();
-    let pts = |c: &crate::analysis::pore_size::CapillaryCurve| -> Vec<(f64, f64)> {
-        c.points.iter().map(|p| (p.s_w, if pc_axis { p.pc_pa.unwrap() / 1e3 } else { 1.0 / p.radius_voxels })).collect()
+struct CapillarySetup {
+    inlets: Vec<rockvox_morphology::drainage::Face>,
+    outlets: Vec<rockvox_morphology::drainage::Face>,
+    voxel_m: Option<f64>,
+    sigma: f64,
+    theta: f64,
+}
+
+fn capillary_setup(ctx: &Context, d: &CapillaryStage, default_outlets: &[&str]) -> Result<CapillarySetup> {
+    let faces = |v: &[String], what: &str| -> Result<Vec<rockvox_morphology::drainage::Face>> { v.iter().map(|f| f.parse().map_err(|e: String| anyhow!("{what}: {e}"))).collect() };
+    let outlets = match &d.outlet {
+        Some(o) => faces(o, "outlet")?,
+        None => faces(&default_outlets.iter().map(|s| s.to_string()).collect::<Vec<_>>(), "outlet")?,
     };
+    Ok(CapillarySetup {
+        inlets: faces(&d.inlet, "inlet")?,
+        outlets,
+        voxel_m: ctx.volume.meta.voxel_size.metres().map(|m| m[0]),
+        sigma: crate::units::parse_tension(&d.sigma).map_err(|e| anyhow!("sigma: {e}"))?,
+        theta: crate::units::parse_angle(&d.theta).map_err(|e| anyhow!("theta: {e}"))?,
+    })
+}
+
+/// The figure and table of one or more capillary-pressure curves.
+fn capillary_section(title: &str, intro: String, curves: &[(&str, &crate::analysis::pore_size::CapillaryCurve)], voxel_m: Option<f64>) -> Section {
+    let mut s = Section::new(title);
+    s.paragraphs.push(intro);
+    let pc_axis = voxel_m.is_some();
+    let series: Vec<(&str, Vec<(f64, f64)>)> = curves
+        .iter()
+        .map(|(n, c)| (*n, c.points.iter().filter(|p| p.radius_voxels > 0.0).map(|p| (p.s_w, if pc_axis { p.pc_pa.unwrap() / 1e3 } else { 1.0 / p.radius_voxels })).collect()))
+        .collect();
     s.figures.push(Figure::Svg {
-        caption: "S_w against capillary pressure".into(),
-        svg: crate::plots::lines_svg(&[("drainage", pts(&dr)), ("imbibition", pts(&im))], "capillary pressure", "S_w", if pc_axis { "P_c (kPa)" } else { "1/r (1/voxel)" }),
+        caption: if pc_axis { "wetting saturation S_w against capillary pressure P_c (kPa)".into() } else { "wetting saturation S_w against 1/r (the voxel size is unknown, so no P_c)".into() },
+        svg: crate::plots::lines_svg(&series, "capillary pressure", "S_w", if pc_axis { "P_c (kPa)" } else { "1/r (1/voxel)" }),
     });
-    let mut t = Table::new(&["r (voxels)", "S_w drainage", "S_w imbibition", "P_c (kPa)"]);
-    for (a, b) in dr.points.iter().zip(&im.points) {
-        t.row(vec![a.radius_voxels.to_string(), format!("{:.4}", a.s_w), format!("{:.4}", b.s_w), a.pc_pa.map(|v| format!("{:.3}", v / 1e3)).unwrap_or("—".into())]);
+    let mut t = Table::new(&["curve", "method", "r (voxels)", "r (µm)", "P_c (kPa)", "S_w"]);
+    for (n, c) in curves {
+        for p in &c.points {
+            t.row(vec![
+                n.to_string(),
+                c.method.to_string(),
+                format!("{:.3}", p.radius_voxels),
+                p.radius_um.map(|v| format!("{v:.2}")).unwrap_or("—".into()),
+                p.pc_pa.map(|v| format!("{:.3}", v / 1e3)).unwrap_or("—".into()),
+                format!("{:.4}", p.s_w),
+            ]);
+        }
     }
     s.tables.push(t);
-    report.sections.push(s);
+    s
+}
+
+fn drainage(ctx: &mut Context, p: &toml::Value, report: &mut Report) -> Result<()> {
+    use crate::analysis::pore_size::{drainage_curve_with_outlets, imbibition_curve, invasion_drainage, invasion_imbibition};
+    use rockvox_morphology::thickness::Radii;
+    let d: CapillaryStage = params(p)?;
+    let c = capillary_setup(ctx, &d, &[])?;
+    let sweep = match d.method.as_str() {
+        "sweep" => true,
+        "invasion" => false,
+        v => bail!("drainage: method '{v}': use invasion or sweep"),
+    };
+    if d.free && !sweep {
+        bail!("drainage: free = true is the radius sweep's opening; set method = \"sweep\"");
+    }
+    let (dr, im, intro) = if sweep {
+        let (pore, d2, lt) = ctx.pore_distance_thickness(Radii::Integer)?;
+        let inlets = if d.free { Vec::new() } else { c.inlets.clone() };
+        let (_, dr) = drainage_curve_with_outlets(pore, d2, &inlets, &c.outlets, c.voxel_m, c.sigma, c.theta)?;
+        let im = imbibition_curve(pore, lt, c.voxel_m, c.sigma, c.theta);
+        let intro = format!(
+            "Radius sweep (one state per integer radius: fast, coarse). Drainage {}; imbibition without trapping from the local thickness. σ = {} N/m, θ = {:.1}°, P_c = 2σ cos θ / r.",
+            if inlets.is_empty() { "without access restriction (pure opening)".to_string() } else { format!("from {inlets:?}") },
+            c.sigma,
+            c.theta.to_degrees()
+        );
+        (dr, im, intro)
+    } else {
+        let (pore, d2, lt) = ctx.pore_distance_thickness(Radii::Exact)?;
+        let dr = invasion_drainage(pore, d2, &c.inlets, &c.outlets, None, d.points, c.voxel_m, c.sigma, c.theta)?;
+        let im = invasion_imbibition(pore, lt, &c.inlets, &c.outlets, None, d.points, c.voxel_m, c.sigma, c.theta)?;
+        let intro = format!(
+            "Invasion sequences from {:?}{}: drainage takes the accessible front voxels of largest inscribed ball (exact distance map) and fills their balls, {} steps; imbibition (from a pore space full of non-wetting fluid) the accessible voxels of smallest exact local thickness, {} steps. Curves: pressure raised (drainage) or lowered (imbibition) step by step. σ = {} N/m, θ = {:.1}°, P_c = 2σ cos θ / r.",
+            c.inlets,
+            if c.outlets.is_empty() { String::new() } else { format!(", trapping at {:?} (trapped: {:.4} wetting after drainage, {:.4} non-wetting after imbibition)", c.outlets, dr.curve.trapped_fraction, im.curve.trapped_fraction) },
+            dr.sequence.nonempty_steps(),
+            im.sequence.nonempty_steps(),
+            c.sigma,
+            c.theta.to_degrees()
+        );
+        let (dc, ic) = (dr.curve, im.curve);
+        ctx.invasion = Some(("drainage (scene stage)".into(), dr.sequence));
+        (dc, ic, intro)
+    };
+    report.sections.push(capillary_section("Capillary pressure (drainage and imbibition)", intro, &[("drainage", &dr), ("imbibition", &im)], c.voxel_m));
     report.json.insert("drainage".into(), serde_json::json!({ "drainage": dr, "imbibition": im }));
+    Ok(())
+}
+
+fn imbibition(ctx: &mut Context, p: &toml::Value, report: &mut Report) -> Result<()> {
+    let d: CapillaryStage = params(p)?;
+    let c = capillary_setup(ctx, &d, &[])?;
+    let (pore, _, lt) = ctx.pore_distance_thickness(rockvox_morphology::thickness::Radii::Exact)?;
+    let im = crate::analysis::pore_size::invasion_imbibition(pore, lt, &c.inlets, &c.outlets, None, d.points, c.voxel_m, c.sigma, c.theta)?;
+    let intro = format!(
+        "Imbibition as an invasion sequence from {:?} into a pore space full of non-wetting fluid: the accessible voxels of smallest exact local thickness first, {} steps{}. σ = {} N/m, θ = {:.1}°.",
+        c.inlets,
+        im.sequence.nonempty_steps(),
+        if c.outlets.is_empty() { String::new() } else { format!("; non-wetting fluid cut off from {:?} trapped: residual S_nr = {:.4}", c.outlets, im.curve.trapped_fraction) },
+        c.sigma,
+        c.theta.to_degrees()
+    );
+    report.sections.push(capillary_section("Capillary pressure (imbibition)", intro, &[("imbibition", &im.curve)], c.voxel_m));
+    report.json.insert("imbibition".into(), serde_json::to_value(&im.curve)?);
+    ctx.invasion = Some(("imbibition (scene stage)".into(), im.sequence));
+    Ok(())
+}
+
+fn cycle(ctx: &mut Context, p: &toml::Value, report: &mut Report) -> Result<()> {
+    let d: CapillaryStage = params(p)?;
+    let c = capillary_setup(ctx, &d, &["x+"])?;
+    let pore = ctx.pore_mask()?;
+    let cy = crate::analysis::pore_size::capillary_cycle(pore, &c.inlets, &c.outlets, d.points, c.voxel_m, c.sigma, c.theta)?;
+    let intro = format!(
+        "Primary drainage, imbibition and secondary drainage as invasion sequences, each from the end state of the one before: fluids enter at {:?} and leave at {:?}, where the defending fluid cut off from every outlet is trapped. Left after primary drainage S_wi = {:.4}; residual non-wetting after imbibition S_nr = {:.4}. The gap between the drainage and imbibition curves is the hysteresis (throats control drainage, bodies imbibition).",
+        c.inlets, c.outlets, cy.s_wi, cy.s_nr
+    );
+    report.sections.push(capillary_section(
+        "Capillary-pressure cycle (hysteresis)",
+        intro,
+        &[("primary drainage", &cy.primary.curve), ("imbibition", &cy.imbibition.curve), ("secondary drainage", &cy.secondary.curve)],
+        c.voxel_m,
+    ));
+    report.json.insert("cycle".into(), serde_json::json!({ "primary_drainage": cy.primary.curve, "imbibition": cy.imbibition.curve, "secondary_drainage": cy.secondary.curve, "s_wi": cy.s_wi, "s_nr": cy.s_nr }));
+    let (name, seq) = match d.state.as_str() {
+        "primary" => ("primary drainage", cy.primary.sequence),
+        "imbibition" => ("imbibition", cy.imbibition.sequence),
+        "secondary" => ("secondary drainage", cy.secondary.sequence),
+        v => bail!("cycle: state '{v}': use primary, imbibition or secondary"),
+    };
+    ctx.invasion = Some((format!("the cycle's {name} (scene stage)"), seq));
     Ok(())
 }
 
