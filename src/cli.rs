@@ -1175,7 +1175,8 @@ fn sim_perm_into(
     let (res, fields) = rockvox::progress::step("simulating flow", || permeability_tensor(mask, axes, voxel_m, &cfg, want_fields))?;
     let mut written = Vec::new();
     if let Some(f) = &fields {
-        written = rockvox::flow_output::write_fields(output, f, &vol.meta, &opts.fields, None)?;
+        let drive = res.axes.last().zip(res.config.force).map(|(a, force)| (a.axis, force));
+        written = rockvox::flow_output::write_fields(output, f, &vol.meta, &opts.fields, drive, None)?;
     }
     let doc = serde_json::json!({ "input": file.display().to_string(), "voxel_size": vol.meta.voxel_size, "permeability": res, "field_files": written });
     rockvox::io::atomic::write_bytes(&output.join("permeability.json"), serde_json::to_string_pretty(&doc)?.as_bytes())?;
@@ -1510,8 +1511,9 @@ fn analyze_skeleton(file: &Path, read: &ReadArgs, out: &Path, json: bool) -> Res
     let r = &net.report;
     files.write("body_sizes.png", &rockvox::plots::bars_png(&rockvox::plots::centres_of_upper_edges(&r.body_radius_um), &r.body_number_fraction, "Pore-body radius (maximal inscribed sphere)", &format!("radius ({unit})"), "fraction of bodies"))?;
     files.write("throat_sizes.png", &rockvox::plots::bars_png(&rockvox::plots::centres_of_upper_edges(&r.throat_radius_um), &r.throat_number_fraction, "Throat radius (narrowest along the branch)", &format!("radius ({unit})"), "fraction of throats"))?;
-    let (zc, zf) = r.coordination_fractions();
-    files.write("coordination.png", &rockvox::plots::bars_png(&zc, &zf, "Coordination number", "throats per body", "fraction of bodies"))?;
+    let (zc, zf, over) = r.coordination_fractions();
+    let zcap = over.map(|c| format!(" (last bar: {c} or more)")).unwrap_or_default();
+    files.write("coordination.png", &rockvox::plots::bars_png(&zc, &zf, "Coordination number", &format!("throats per body{zcap}"), "fraction of bodies"))?;
     files.write("skeleton_overlay.png", &net.overlay_png(&pore, 3))?;
     files.commit()?;
     if json {

@@ -5,7 +5,7 @@ use crate::lbm::permeability::{Fields, PermeabilityResult};
 use crate::report::{Figure, Section, Table};
 use anyhow::{bail, Result};
 use ndarray::Array3;
-use rockvox_io::{Axis, Colormap, Metadata, Volume, VoxelData, WriteOptions};
+use rockvox_io::{Axis, Metadata, Volume, VoxelData, WriteOptions};
 use std::path::Path;
 
 const AXES: [&str; 3] = ["x", "y", "z"];
@@ -97,22 +97,72 @@ pub fn permeability_section(r: &PermeabilityResult, voxel_m: Option<f64>) -> Sec
     s
 }
 
-/// |u| and p slice maps (middle slice normal to `axis`) as report figures.
-pub fn field_figures(f: &Fields, axis: Axis) -> Result<Vec<(String, Vec<u8>)>> {
-    let speed = f.velocity.mapv(|u| (u[0] * u[0] + u[1] * u[1] + u[2] * u[2]).sqrt());
-    let mut out = Vec::new();
-    for (name, arr) in [("velocity_magnitude", speed), ("pressure", f.pressure.clone())] {
-        let vol = Volume::new(VoxelData::F32(arr), Metadata::default());
-        let [nz, ny, nx] = vol.shape();
-        let mid = match axis { Axis::X => nx / 2, Axis::Y => ny / 2, Axis::Z => nz / 2 };
-        let img = rockvox_io::png_slice::render_slice(&vol, axis, mid, Colormap::Viridis)?;
-        out.push((format!("{name}_{:?}{mid}.png", axis).to_lowercase(), rockvox_io::png_slice::png_bytes(&img)));
+/// |u| and p maps of the middle slice normal to `axis`, each with a colour bar. |u| on a log
+/// scale relative to its mean over the fluid (a linear scale shows one hot spot and nothing else);
+/// the pressure with the driving body force `drive` = (axis, force density) added back as its
+/// equivalent pressure drop, p − F·x, so the map shows the drop a pressure-driven experiment
+/// would (p alone, in a body-force run, holds only the local deviations). Grey: solid and pore
+/// space outside the flow.
+pub fn field_figures(f: &Fields, axis: Axis, drive: Option<(usize, f64)>) -> Result<Vec<(String, Vec<u8>)>> {
+    use crate::plots::field_map::{field_map_png, Scale};
+    let (nz, ny, nx) = f.pressure.dim();
+    let mid = match axis {
+        Axis::X => nx / 2,
+        Axis::Y => ny / 2,
+        Axis::Z => nz / 2,
+    };
+    // (w, h) and the voxel of each slice pixel, row-major with row 0 at the top.
+    let (w, h) = match axis {
+        Axis::Z => (nx, ny),
+        Axis::Y => (nx, nz),
+        Axis::X => (ny, nz),
+    };
+    let at = |u: usize, v: usize| -> (usize, usize, usize) {
+        match axis {
+            Axis::Z => (mid, v, u),
+            Axis::Y => (v, mid, u),
+            Axis::X => (v, u, mid),
+        }
+    };
+    let fluid = |z: usize, y: usize, x: usize| f.pressure[[z, y, x]].is_finite();
+    let speed = |z: usize, y: usize, x: usize| {
+        let u = f.velocity[[z, y, x]];
+        ((u[0] * u[0] + u[1] * u[1] + u[2] * u[2]) as f64).sqrt()
+    };
+    let (mut sum, mut n) = (0.0, 0usize);
+    for ((z, y, x), p) in f.pressure.indexed_iter() {
+        if p.is_finite() {
+            sum += speed(z, y, x);
+            n += 1;
+        }
     }
-    Ok(out)
+    let mean = if n > 0 && sum > 0.0 { sum / n as f64 } else { 1.0 };
+    let mut u_map = Vec::with_capacity(w * h);
+    let mut p_map = Vec::with_capacity(w * h);
+    for v in 0..h {
+        for u in 0..w {
+            let (z, y, x) = at(u, v);
+            if !fluid(z, y, x) {
+                u_map.push(f64::NAN);
+                p_map.push(f64::NAN);
+                continue;
+            }
+            u_map.push(speed(z, y, x) / mean);
+            let pos = [x as f64, y as f64, z as f64];
+            let drop = drive.map(|(a, force)| -force * (pos[a] - [nx, ny, nz][a] as f64 / 2.0)).unwrap_or(0.0);
+            p_map.push(f.pressure[[z, y, x]] as f64 + drop);
+        }
+    }
+    let slice = format!("{:?} = {mid}", axis).to_lowercase();
+    let p_label = if drive.is_some() { "p − F·x (lattice units; the body force as its pressure drop)" } else { "p − p̄ (lattice units)" };
+    Ok(vec![
+        (format!("velocity_magnitude_{:?}{mid}.png", axis).to_lowercase(), field_map_png(&u_map, w, h, &format!("|u| / mean |u|, slice {slice}"), "|u| relative to its mean over the fluid", Scale::Log)),
+        (format!("pressure_{:?}{mid}.png", axis).to_lowercase(), field_map_png(&p_map, w, h, &format!("pressure, slice {slice}"), p_label, Scale::Linear)),
+    ])
 }
 
 /// Write fields to `dir` in the formats asked (`vti`, `h5`, `png`).
-pub fn write_fields(dir: &Path, f: &Fields, meta: &Metadata, formats: &[String], report: Option<&mut Section>) -> Result<Vec<String>> {
+pub fn write_fields(dir: &Path, f: &Fields, meta: &Metadata, formats: &[String], drive: Option<(usize, f64)>, report: Option<&mut Section>) -> Result<Vec<String>> {
     let mut written = Vec::new();
     let mut m = meta.clone();
     m.legend = None;
@@ -133,7 +183,7 @@ pub fn write_fields(dir: &Path, f: &Fields, meta: &Metadata, formats: &[String],
         }
     }
     if formats.iter().any(|f| f == "png") || report.is_some() {
-        let figs = field_figures(f, Axis::Z)?;
+        let figs = field_figures(f, Axis::Z, drive)?;
         let mut sec = report;
         for (name, png) in figs {
             if formats.iter().any(|f| f == "png") {

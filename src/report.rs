@@ -65,7 +65,7 @@ impl Report {
         h += "<style>body{font-family:sans-serif;max-width:1000px;margin:2em auto;color:#222}\
               table{border-collapse:collapse;margin:0.5em 0}td,th{border:1px solid #bbb;padding:3px 8px;text-align:right}\
               th{background:#eee}figure{display:inline-block;margin:0.5em}figcaption{font-size:0.9em;color:#555}\
-              img{image-rendering:pixelated;width:256px}</style></head><body>\n";
+              img{image-rendering:pixelated;min-width:256px;max-width:100%}</style></head><body>\n";
         h += &format!("<h1>{}</h1>\n", esc(&self.title));
         for s in &self.sections {
             h += &format!("<h2>{}</h2>\n", esc(&s.title));

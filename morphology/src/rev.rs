@@ -40,6 +40,10 @@ pub struct WindowStats {
     pub diameter: usize,
     pub mean: f64,
     pub std: f64,
+    /// 10th and 90th percentiles of the window values (nearest rank): a band that stays within
+    /// the values' range, where mean ± σ of a skewed positive quantity can go below zero.
+    pub p10: f64,
+    pub p90: f64,
     /// Number of windows.
     pub windows: usize,
     /// Voxels per window.
@@ -179,7 +183,10 @@ impl Sampler {
         let m = vals.len().max(1) as f64;
         let mean = vals.iter().map(|v| v.0).sum::<f64>() / m;
         let var = vals.iter().map(|v| (v.0 - mean).powi(2)).sum::<f64>() / (m - 1.0).max(1.0);
-        WindowStats { diameter: d, mean, std: var.sqrt(), windows: vals.len(), voxels: vals.first().map_or(0, |v| v.1) }
+        let mut sorted: Vec<f64> = vals.iter().map(|v| v.0).collect();
+        sorted.sort_by(f64::total_cmp);
+        let q = |f: f64| sorted.get(((sorted.len().max(1) - 1) as f64 * f).round() as usize).copied().unwrap_or(f64::NAN);
+        WindowStats { diameter: d, mean, std: var.sqrt(), p10: q(0.1), p90: q(0.9), windows: vals.len(), voxels: vals.first().map_or(0, |v| v.1) }
     }
 }
 
@@ -202,6 +209,20 @@ pub fn srev_size(stats: &[WindowStats], threshold: f64) -> Option<usize> {
 mod tests {
     use super::*;
     use ndarray::Array3;
+
+    /// A sparse 0/1 field: small windows' mean − σ goes below zero, their percentile band never
+    /// leaves [0, 1].
+    #[test]
+    fn percentile_band_stays_in_the_values_range() {
+        let mut r: u64 = 5;
+        let f = Array3::from_shape_fn((24, 24, 24), |_| {
+            r = r.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            u8::from((r >> 33) % 20 == 0)
+        });
+        let st = Sampler::new(f.view()).srev(2, Window::Cube, 6);
+        assert!(st.mean - st.std < 0.0, "{st:?}");
+        assert!(st.p10 >= 0.0 && st.p90 <= 1.0 && st.p10 <= st.mean.max(st.p10) && st.p90 >= st.p10, "{st:?}");
+    }
 
     /// Window means equal brute-force sums, for spheres and cubes.
     #[test]

@@ -17,7 +17,7 @@ use rockvox_morphology::network::{distribution, pore_network, PoreNetwork};
 use rockvox_morphology::skeleton::skeletonize;
 use serde::Serialize;
 
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Default, Serialize)]
 pub struct NetworkReport {
     pub skeleton_voxels: usize,
     pub bodies: usize,
@@ -39,10 +39,25 @@ pub struct NetworkReport {
 }
 
 impl NetworkReport {
-    /// (coordination z, fraction of bodies with z throats), for plotting.
-    pub fn coordination_fractions(&self) -> (Vec<f64>, Vec<f64>) {
+    /// (coordination z, fraction of bodies with z throats) for plotting, and the overflow
+    /// coordination: the last bar holds every body with at least that many throats, so that one
+    /// body with many (a big pore meeting the periodic faces) does not squeeze the rest. The
+    /// overflow starts at three times the median coordination (and not below 9).
+    pub fn coordination_fractions(&self) -> (Vec<f64>, Vec<f64>, Option<usize>) {
         let n = self.bodies.max(1) as f64;
-        ((0..self.coordination_counts.len()).map(|z| z as f64).collect(), self.coordination_counts.iter().map(|&c| c as f64 / n).collect())
+        let total: usize = self.coordination_counts.iter().sum();
+        let mut acc = 0;
+        let median = self.coordination_counts.iter().position(|&c| {
+            acc += c;
+            2 * acc >= total
+        });
+        let cap = (3 * median.unwrap_or(0)).max(9);
+        if cap + 1 >= self.coordination_counts.len() {
+            return ((0..self.coordination_counts.len()).map(|z| z as f64).collect(), self.coordination_counts.iter().map(|&c| c as f64 / n).collect(), None);
+        }
+        let mut f: Vec<f64> = self.coordination_counts[..cap].iter().map(|&c| c as f64 / n).collect();
+        f.push(self.coordination_counts[cap..].iter().sum::<usize>() as f64 / n);
+        ((0..=cap).map(|z| z as f64).collect(), f, Some(cap))
     }
 }
 
@@ -142,5 +157,24 @@ impl Network {
         let k = (400 / nx.max(ny).max(1)).max(1) as u32;
         let img = image::imageops::resize(&img, nx as u32 * k, ny as u32 * k, image::imageops::FilterType::Nearest);
         rockvox_io::png_slice::png_bytes(&img)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    /// One body with 57 throats among bodies of 2–4: it goes to an overflow bar, the rest keep
+    /// one bar per coordination.
+    #[test]
+    fn one_outlier_goes_to_the_overflow_bar() {
+        let mut counts = vec![0usize; 58];
+        counts[2] = 10;
+        counts[3] = 30;
+        counts[4] = 5;
+        counts[57] = 1;
+        let r = super::NetworkReport { bodies: 46, coordination_counts: counts, ..Default::default() };
+        let (z, f, over) = r.coordination_fractions();
+        assert_eq!(over, Some(9));
+        assert_eq!(z.len(), 10);
+        assert!((f[9] - 1.0 / 46.0).abs() < 1e-12 && (f[3] - 30.0 / 46.0).abs() < 1e-12);
     }
 }

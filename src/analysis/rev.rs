@@ -39,6 +39,9 @@ pub struct RevPoint {
     pub mean: f64,
     /// sREV only: the standard deviation over windows and their number.
     pub std: f64,
+    /// sREV only: the 10th and 90th percentiles over windows (the plotted band).
+    pub p10: f64,
+    pub p90: f64,
     pub windows: usize,
 }
 
@@ -74,14 +77,14 @@ pub fn rev_study(field: ArrayView3<f32>, o: &RevOptions, voxel_um: f64) -> RevSt
     let rev = s
         .rev(&ds, o.window)
         .into_iter()
-        .map(|(d, m)| RevPoint { diameter_voxels: d, diameter_um: d as f64 * voxel_um, mean: m, std: 0.0, windows: 1 })
+        .map(|(d, m)| RevPoint { diameter_voxels: d, diameter_um: d as f64 * voxel_um, mean: m, std: 0.0, p10: m, p90: m, windows: 1 })
         .collect();
     let stats: Vec<_> = ds.iter().map(|&d| s.srev(d, o.window, o.per_axis)).filter(|w| w.windows > 0).collect();
     let size = srev_size(&stats, o.threshold);
     RevStudy {
         window: if o.window == Window::Sphere { "sphere" } else { "cube" },
         rev,
-        srev: stats.iter().map(|w| RevPoint { diameter_voxels: w.diameter, diameter_um: w.diameter as f64 * voxel_um, mean: w.mean, std: w.std, windows: w.windows }).collect(),
+        srev: stats.iter().map(|w| RevPoint { diameter_voxels: w.diameter, diameter_um: w.diameter as f64 * voxel_um, mean: w.mean, std: w.std, p10: w.p10, p90: w.p90, windows: w.windows }).collect(),
         threshold: o.threshold,
         srev_diameter_voxels: size,
         srev_diameter_um: size.map(|d| d as f64 * voxel_um),
@@ -90,20 +93,21 @@ pub fn rev_study(field: ArrayView3<f32>, o: &RevOptions, voxel_um: f64) -> RevSt
 
 impl RevStudy {
     pub fn csv(&self) -> String {
-        let mut s = String::from("kind,diameter_voxels,diameter_um,mean,std,windows\n");
+        let mut s = String::from("kind,diameter_voxels,diameter_um,mean,std,p10,p90,windows\n");
         for (k, pts) in [("rev", &self.rev), ("srev", &self.srev)] {
             for p in pts.iter() {
-                s += &format!("{k},{},{},{},{},{}\n", p.diameter_voxels, p.diameter_um, p.mean, p.std, p.windows);
+                s += &format!("{k},{},{},{},{},{},{},{}\n", p.diameter_voxels, p.diameter_um, p.mean, p.std, p.p10, p.p90, p.windows);
             }
         }
         s
     }
-    /// REV and sREV curves with the ±1σ band of the sREV, as PNG (`svg`: as SVG text).
+    /// REV and sREV curves with the sREV's band of the 10th–90th percentile windows, as PNG
+    /// (`svg`: as SVG text).
     pub fn plot(&self, quantity: &str, unit_um: bool) -> (Vec<u8>, String) {
         let x = |p: &RevPoint| if unit_um { p.diameter_um } else { p.diameter_voxels as f64 };
         let series = vec![
-            ("sREV mean ± 1σ", self.srev.iter().map(|p| (x(p), p.mean, p.std)).collect::<Vec<_>>()),
-            ("REV (centred window)", self.rev.iter().map(|p| (x(p), p.mean, 0.0)).collect()),
+            ("sREV mean, band: 10th–90th percentile windows", self.srev.iter().map(|p| (x(p), p.mean, p.p10, p.p90)).collect::<Vec<_>>()),
+            ("REV (centred window)", self.rev.iter().map(|p| (x(p), p.mean, p.mean, p.mean)).collect()),
         ];
         let xl = if unit_um { "window diameter (µm)" } else { "window diameter (voxels)" };
         let title = format!("REV and sREV of {quantity}");

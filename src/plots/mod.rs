@@ -2,6 +2,8 @@
 //! opens directly), drawn by the same code with plotters. PNG text uses the bundled DejaVu Sans
 //! (its licence beside it), so no system font library is needed.
 
+pub mod field_map;
+
 use plotters::coord::Shift;
 use plotters::prelude::*;
 
@@ -46,16 +48,17 @@ where
     s
 }
 
-/// A mean curve with a ±1σ band, per series: `(name, [(x, mean, std)])`.
-pub fn draw_bands<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, series: &[(&str, Vec<(f64, f64, f64)>)], title: &str, xlabel: &str, ylabel: &str) {
+/// A curve with a band, per series: `(name, [(x, centre, band low, band high)])` (no band where
+/// low = high everywhere).
+pub fn draw_bands<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, series: &[(&str, Vec<(f64, f64, f64, f64)>)], title: &str, xlabel: &str, ylabel: &str) {
     root.fill(&WHITE).ok();
     let (mut x0, mut x1, mut y0, mut y1) = (f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY);
-    for &(x, m, s) in series.iter().flat_map(|s| s.1.iter()) {
+    for &(x, m, lo, hi) in series.iter().flat_map(|s| s.1.iter()) {
         if m.is_finite() {
             x0 = x0.min(x);
             x1 = x1.max(x);
-            y0 = y0.min(m - s);
-            y1 = y1.max(m + s);
+            y0 = y0.min(m).min(lo);
+            y1 = y1.max(m).max(hi);
         }
     }
     if !(x1 > x0) {
@@ -65,25 +68,26 @@ pub fn draw_bands<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, series: &[(
         y1 = y0 + 1.0;
     }
     let pad = (y1 - y0) * 0.05;
-    let Ok(mut c) = ChartBuilder::on(root).caption(title, ("sans-serif", 18)).margin(10).x_label_area_size(40).y_label_area_size(60).build_cartesian_2d(x0..x1, (y0 - pad)..(y1 + pad)) else {
+    // A positive quantity's axis does not go below zero.
+    let ylo = if y0 >= 0.0 { (y0 - pad).max(0.0) } else { y0 - pad };
+    let Ok(mut c) = ChartBuilder::on(root).caption(title, ("sans-serif", 18)).margin(10).x_label_area_size(40).y_label_area_size(60).build_cartesian_2d(x0..x1, ylo..(y1 + pad)) else {
         return;
     };
     c.configure_mesh().x_desc(xlabel).y_desc(ylabel).draw().ok();
     for (i, (name, pts)) in series.iter().enumerate() {
         let col = Palette99::pick(i).to_rgba();
-        let mut poly: Vec<(f64, f64)> = pts.iter().map(|&(x, m, s)| (x, m + s)).collect();
-        poly.extend(pts.iter().rev().map(|&(x, m, s)| (x, m - s)));
-        if pts.iter().any(|p| p.2 > 0.0) {
+        let mut poly: Vec<(f64, f64)> = pts.iter().map(|&(x, _, _, hi)| (x, hi)).collect();
+        poly.extend(pts.iter().rev().map(|&(x, _, lo, _)| (x, lo)));
+        if pts.iter().any(|p| p.3 > p.2) {
             c.draw_series(std::iter::once(Polygon::new(poly, col.mix(0.2).filled()))).ok();
         }
-        c.draw_series(LineSeries::new(pts.iter().map(|&(x, m, _)| (x, m)), col.stroke_width(2)))
+        c.draw_series(LineSeries::new(pts.iter().map(|&(x, m, _, _)| (x, m)), col.stroke_width(2)))
             .map(|l| l.label(*name).legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], col)))
             .ok();
     }
     c.configure_series_labels().background_style(WHITE.mix(0.8)).border_style(BLACK).draw().ok();
 }
 
-/// A bar histogram. `log_y` draws counts on a log scale (useful when one phase dominates).
 pub fn histogram_svg(centres: &[f64], counts: &[u64], title: &str, xlabel: &str, log_y: bool) -> String {
     svg((640, 360), |root| draw_histogram(root, centres, counts, title, xlabel, log_y))
 }
@@ -160,7 +164,8 @@ pub fn draw_lines<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, series: &[(
         else {
             return;
         };
-        c.configure_mesh().x_desc(xlabel).y_desc(ylabel).draw().ok();
+        let span = y1 - y0;
+        c.configure_mesh().x_desc(xlabel).y_desc(ylabel).y_label_formatter(&|v| tick(*v, span)).draw().ok();
         for (i, (name, s)) in series.iter().enumerate() {
             let col = Palette99::pick(i).to_rgba();
             c.draw_series(LineSeries::new(s.iter().copied(), col.stroke_width(2)))
@@ -168,6 +173,23 @@ pub fn draw_lines<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, series: &[(
                 .ok();
         }
         c.configure_series_labels().background_style(WHITE.mix(0.8)).border_style(BLACK).draw().ok();
+    }
+}
+
+/// A tick label with as many digits as the axis span needs (so that ticks 1.00e-4 and 1.02e-4 do
+/// not both read 0.0001).
+fn tick(v: f64, span: f64) -> String {
+    if v == 0.0 {
+        return "0".into();
+    }
+    let mag = v.abs().max(span).log10().floor();
+    if !(-3.0..5.0).contains(&mag) {
+        // Scientific, with digits down to a hundredth of the span.
+        let digits = ((v.abs().log10().floor() - (span / 100.0).log10().floor()).max(1.0) as usize).min(6);
+        format!("{v:.digits$e}")
+    } else {
+        let digits = (-(span / 100.0).log10().floor()).max(0.0) as usize;
+        format!("{v:.digits$}")
     }
 }
 

@@ -283,7 +283,8 @@ fn permeability(ctx: &mut Context, p: &toml::Value, report: &mut Report) -> Resu
     let mut s = crate::flow_output::permeability_section(&res, voxel_m);
     let mut files = Vec::new();
     if let Some(f) = &fields {
-        files = crate::flow_output::write_fields(&out, f, &meta, &o.fields, Some(&mut s))?;
+        let drive = res.axes.last().zip(res.config.force).map(|(a, force)| (a.axis, force));
+        files = crate::flow_output::write_fields(&out, f, &meta, &o.fields, drive, Some(&mut s))?;
     }
     report.sections.push(s);
     report.json.insert("permeability".into(), serde_json::json!({ "result": res, "field_files": files }));
@@ -473,10 +474,11 @@ fn skeleton(ctx: &mut Context, p: &toml::Value, report: &mut Report) -> Result<(
         "Skeleton by topology-preserving thinning (Lee, Kashyap & Chu 1994); junctions (≥ 3 skeleton neighbours) clustered into pore bodies, whose radius is the maximal inscribed sphere there; throats are the branches between bodies, with the narrowest radius along each. {} bodies, {} throats between bodies and {} to the faces, {} dead ends; mean coordination {:.2}.",
         r.bodies, r.throats, r.boundary_throats, r.dead_ends, r.mean_coordination
     ));
-    let (zc, zf) = r.coordination_fractions();
+    let (zc, zf, over) = r.coordination_fractions();
+    let zcap = over.map(|c| format!(" (last bar: {c} or more)")).unwrap_or_default();
     s.figures.push(Figure::Svg { caption: "pore-body radius (number-weighted)".into(), svg: crate::plots::bars_svg(&crate::plots::centres_of_upper_edges(&r.body_radius_um), &r.body_number_fraction, "pore-body radius", &format!("radius ({unit})"), "fraction of bodies") });
     s.figures.push(Figure::Svg { caption: "throat radius (number-weighted)".into(), svg: crate::plots::bars_svg(&crate::plots::centres_of_upper_edges(&r.throat_radius_um), &r.throat_number_fraction, "throat radius", &format!("radius ({unit})"), "fraction of throats") });
-    s.figures.push(Figure::Svg { caption: "coordination number".into(), svg: crate::plots::bars_svg(&zc, &zf, "coordination number", "throats per body", "fraction of bodies") });
+    s.figures.push(Figure::Svg { caption: format!("coordination number{zcap}"), svg: crate::plots::bars_svg(&zc, &zf, "coordination number", &format!("throats per body{zcap}"), "fraction of bodies") });
     s.figures.push(Figure::Png { caption: "middle z-slice (pore light), skeleton of ±3 slices in red, pore bodies in blue".into(), png: net.overlay_png(pore, 3) });
     report.sections.push(s);
     report.json.insert("skeleton".into(), serde_json::to_value(r)?);
@@ -538,7 +540,7 @@ fn rev_of(ctx: &mut Context, o: &RevStage, field_name: &str, report: &mut Report
     }
     let mut s = Section::new(&format!("REV and sREV of {quantity}"));
     s.paragraphs.push(format!(
-        "REV: the {w} window centred in the domain, of growing diameter. sREV: {w} windows of each diameter on a grid of up to {n}³ centres over the whole domain, mean ± 1σ; the sREV size is the smallest diameter from which on std/mean < {t}. {res}{extra}",
+        "REV: the {w} window centred in the domain, of growing diameter. sREV: {w} windows of each diameter on a grid of up to {n}³ centres over the whole domain: their mean, std and (the band) 10th–90th percentiles; the sREV size is the smallest diameter from which on std/mean < {t}. {res}{extra}",
         w = st.window,
         n = o.per_axis,
         t = o.threshold,
