@@ -94,6 +94,10 @@ pub struct Invasion {
     radius: Vec<f32>,
     /// Voxels newly invaded at each step (after trapping).
     count: Vec<u64>,
+    /// The front voxels in the order taken (drainage: the ball centres), and the end of each
+    /// step in that list: what a state inside a step is made from.
+    order: Vec<u32>,
+    ends: Vec<u32>,
     pore: u64,
     held: u64,
     trapped: u64,
@@ -223,6 +227,16 @@ impl Invasion {
             .collect()
     }
 
+    /// The capillary radius the pressure-controlled curve needs to reach the state after `step`:
+    /// the smallest (drainage) or largest (imbibition) step radius up to it.
+    pub fn curve_radius_at(&self, step: u32) -> f32 {
+        let r = self.radius[..(step as usize).clamp(1, self.radius.len().max(1)).min(self.radius.len())].iter().copied();
+        match self.process {
+            Process::Drainage => r.fold(f32::INFINITY, f32::min),
+            Process::Imbibition => r.fold(0.0, f32::max),
+        }
+    }
+
     /// The step after which the wetting saturation is closest to `target` (ties: the earlier
     /// step), and the saturation there.
     pub fn step_at_s_w(&self, target: f64) -> (u32, f64) {
@@ -237,6 +251,84 @@ impl Invasion {
             }
         }
         best
+    }
+
+    /// The fluid labels (1 solid, 2 wetting, 3 non-wetting) of the state closest to `target` S_w,
+    /// the S_w reached and the step it lies in. Whole steps where one ends within `tol` of the
+    /// target; otherwise the step that crosses the target is taken in part, in the order its
+    /// front voxels were reached (drainage: ball by ball, the ball that brings S_w closest
+    /// last; imbibition: voxel by voxel), so the saturation is met to one ball's volume.
+    pub fn labels_at_s_w(&self, target: f64, tol: f64) -> (Array3<u8>, f64, u32) {
+        let (step, got) = self.step_at_s_w(target);
+        if (got - target).abs() <= tol || self.radius.is_empty() {
+            return (self.labels_after(step), got, step);
+        }
+        // The crossing step: the first after which the invader holds at least the target.
+        let want = match self.process {
+            Process::Drainage => ((1.0 - target) * self.pore as f64).round() as u64,
+            Process::Imbibition => (target * self.pore as f64).round() as u64,
+        };
+        let mut acc = self.held;
+        let mut s = 0usize;
+        while s < self.count.len() && acc + self.count[s] < want {
+            acc += self.count[s];
+            s += 1;
+        }
+        if s == self.count.len() {
+            return (self.labels_after(step), got, step);
+        }
+        let stepno = s as u32 + 1;
+        let mut labels = self.labels_after(stepno - 1);
+        let inv = match self.process {
+            Process::Drainage => 3u8,
+            Process::Imbibition => 2u8,
+        };
+        let begin = if s == 0 { 0 } else { self.ends[s - 1] as usize };
+        let centres = &self.order[begin..self.ends[s] as usize];
+        let sat = |n: u64| -> f64 {
+            let f = n as f64 / self.pore.max(1) as f64;
+            if self.process == Process::Drainage { 1.0 - f } else { f }
+        };
+        let lv = labels.as_slice_mut().unwrap();
+        match self.process {
+            Process::Imbibition => {
+                for &c in centres {
+                    if acc >= want {
+                        break;
+                    }
+                    if self.code[c as usize] == stepno {
+                        lv[c as usize] = inv;
+                        acc += 1;
+                    }
+                }
+            }
+            Process::Drainage => {
+                let r = floor_sqrt(self.radius[s] * self.radius[s]);
+                let balls = Balls::new(self.dims, r);
+                for &c in centres {
+                    let before = acc;
+                    let mut added = Vec::new();
+                    balls.each(c as usize, r, |i, _| {
+                        if self.code[i] == stepno && lv[i] != inv {
+                            lv[i] = inv;
+                            added.push(i);
+                        }
+                    });
+                    acc += added.len() as u64;
+                    if acc >= want {
+                        // Keep this ball or not, whichever lands closer.
+                        if (sat(before) - target).abs() < (sat(acc) - target).abs() {
+                            for i in added {
+                                lv[i] = 2;
+                            }
+                            acc = before;
+                        }
+                        break;
+                    }
+                }
+            }
+        }
+        (labels, sat(acc), stepno)
     }
 
     /// The voxels the invading fluid holds after `step`.
@@ -373,19 +465,56 @@ impl Invasion {
     }
 }
 
+/// `k` as √q with q an integer below 2²⁴ (the distances and exact thicknesses of isotropic
+/// voxels), if it is one.
+fn root_of_integer(k: f32) -> Option<u32> {
+    let q = (k as f64 * k as f64).round();
+    (q < (1u32 << 24) as f64 && (q as f32).sqrt() == k).then_some(q as u32)
+}
+
 /// Ranks of the distinct values of `key` over the pore voxels, largest first when `descending`
 /// (rank 0 is popped first). Returns per-voxel ranks (u32::MAX outside the pore) and the
-/// value of each rank.
+/// value of each rank. Keys that are roots of integers (the usual case) are ranked through a
+/// table over the integers, in parallel; others by sorting their distinct values.
 fn ranks(pore: &[bool], key: &[f32], descending: bool) -> (Vec<u32>, Vec<f32>) {
+    use rayon::prelude::*;
+    let qmax = pore.par_iter().zip(key).try_fold(|| 0u32, |m, (&p, &k)| if !p { Some(m) } else { root_of_integer(k).map(|q| m.max(q)) }).try_reduce(|| 0, |a, b| Some(a.max(b)));
+    if let Some(qmax) = qmax {
+        let present = pore
+            .par_chunks(1 << 16)
+            .zip(key.par_chunks(1 << 16))
+            .fold(|| vec![false; qmax as usize + 1], |mut t, (p, k)| {
+                for (&p, &k) in p.iter().zip(k) {
+                    if p {
+                        t[root_of_integer(k).unwrap() as usize] = true;
+                    }
+                }
+                t
+            })
+            .reduce(|| vec![false; qmax as usize + 1], |mut a, b| {
+                a.iter_mut().zip(b).for_each(|(x, y)| *x |= y);
+                a
+            });
+        let mut qs: Vec<u32> = (0..=qmax).filter(|&q| present[q as usize]).collect();
+        if descending {
+            qs.reverse();
+        }
+        let mut table = vec![u32::MAX; qmax as usize + 1];
+        for (r, &q) in qs.iter().enumerate() {
+            table[q as usize] = r as u32;
+        }
+        let rank = pore.par_iter().zip(key).map(|(&p, &k)| if p { table[root_of_integer(k).unwrap() as usize] } else { u32::MAX }).collect();
+        return (rank, qs.into_iter().map(|q| (q as f32).sqrt()).collect());
+    }
     let mut vals: Vec<u32> = pore.iter().zip(key).filter(|(&p, _)| p).map(|(_, &k)| k.to_bits()).collect();
     // Non-negative finite f32 order like their bits.
-    vals.sort_unstable();
+    vals.par_sort_unstable();
     vals.dedup();
     if descending {
         vals.reverse();
     }
     let rank = pore
-        .iter()
+        .par_iter()
         .zip(key)
         .map(|(&p, &k)| {
             if !p {
@@ -486,6 +615,66 @@ fn percolate(dims: (usize, usize, usize), pore: &[bool], rank: &[u32], nranks: u
     (order, ends)
 }
 
+/// Integer ball radius of a centre: ⌊√d2⌋, exact for integer d2.
+fn floor_sqrt(v: f32) -> i64 {
+    let mut r = v.sqrt().floor() as i64;
+    while ((r + 1) * (r + 1)) as f32 <= v {
+        r += 1;
+    }
+    while r > 0 && (r * r) as f32 > v {
+        r -= 1;
+    }
+    r
+}
+
+/// The voxels of balls |x − c| < r (integer r) in a non-periodic volume.
+struct Balls {
+    dims: (usize, usize, usize),
+    /// ⌈√k⌉ for k ≤ rmax².
+    ceil_sqrt: Vec<i64>,
+}
+
+impl Balls {
+    fn new(dims: (usize, usize, usize), rmax: i64) -> Self {
+        let ceil_sqrt = (0..=rmax * rmax)
+            .map(|k| {
+                let mut c = (k as f64).sqrt().ceil() as i64;
+                while c > 0 && (c - 1) * (c - 1) >= k {
+                    c -= 1;
+                }
+                while c * c < k {
+                    c += 1;
+                }
+                c
+            })
+            .collect();
+        Balls { dims, ceil_sqrt }
+    }
+    /// Calls `f(index, r − ⌈|x − c|⌉)` for every voxel x of the ball.
+    #[inline]
+    fn each(&self, c: usize, r: i64, mut f: impl FnMut(usize, i64)) {
+        let (nz, ny, nx) = self.dims;
+        let (cz, cy, cx) = ((c / (nx * ny)) as i64, ((c / nx) % ny) as i64, (c % nx) as i64);
+        let r2 = r * r;
+        for z in (cz - r + 1).max(0)..(cz + r).min(nz as i64) {
+            let dz2 = (z - cz) * (z - cz);
+            for y in (cy - r + 1).max(0)..(cy + r).min(ny as i64) {
+                let dzy = dz2 + (y - cy) * (y - cy);
+                if dzy >= r2 {
+                    continue;
+                }
+                // |dx| < √(r² − dzy): the extent is ⌈√(r² − dzy)⌉ − 1.
+                let e = self.ceil_sqrt[(r2 - dzy) as usize] - 1;
+                let row = ((z as usize) * ny + y as usize) * nx;
+                for x in (cx - e).max(0)..=(cx + e).min(nx as i64 - 1) {
+                    let d = dzy + (x - cx) * (x - cx);
+                    f(row + x as usize, r - self.ceil_sqrt[d as usize]);
+                }
+            }
+        }
+    }
+}
+
 fn initial_codes(pore: &[bool], held: Option<&[bool]>) -> (Vec<u32>, u64, u64) {
     let mut np = 0u64;
     let mut nh = 0u64;
@@ -509,8 +698,12 @@ fn initial_codes(pore: &[bool], held: Option<&[bool]>) -> (Vec<u32>, u64, u64) {
     (code, np, nh)
 }
 
-fn flat<T: Copy>(a: ArrayView3<T>) -> Vec<T> {
-    a.iter().copied().collect()
+/// The array's elements in standard order, borrowed where they already are.
+fn flat<T: Copy>(a: ArrayView3<'_, T>) -> std::borrow::Cow<'_, [T]> {
+    match a.to_slice() {
+        Some(s) => std::borrow::Cow::Borrowed(s),
+        None => std::borrow::Cow::Owned(a.iter().copied().collect()),
+    }
 }
 
 /// Drainage as an invasion sequence (see the module docs). `dist2` is the squared distance to
@@ -519,7 +712,6 @@ fn flat<T: Copy>(a: ArrayView3<T>) -> Vec<T> {
 /// Outlets and trapping: [`Invasion::trap`].
 pub fn drainage_sequence(pore: ArrayView3<bool>, dist2: &Array3<f32>, inlets: &[Face], held: Option<ArrayView3<bool>>) -> Invasion {
     let dims = pore.dim();
-    let (nz, ny, nx) = dims;
     let pore = flat(pore);
     let d2 = flat(dist2.view());
     let held = held.map(flat);
@@ -527,25 +719,8 @@ pub fn drainage_sequence(pore: ArrayView3<bool>, dist2: &Array3<f32>, inlets: &[
     let (order, ends) = percolate(dims, &pore, &rank, values.len(), inlets, held.as_deref());
     drop(rank);
     let (mut code, np, nh) = initial_codes(&pore, held.as_deref());
-    // Integer ball radius of a centre: ⌊√d2⌋, exact for integer d2.
-    let floor_sqrt = |v: f32| -> i64 {
-        let mut r = v.sqrt().floor() as i64;
-        while ((r + 1) * (r + 1)) as f32 <= v {
-            r += 1;
-        }
-        while r > 0 && (r * r) as f32 > v {
-            r -= 1;
-        }
-        r
-    };
     let rmax = order.iter().map(|&i| floor_sqrt(d2[i as usize])).max().unwrap_or(0);
-    // ⌈√k⌉ for k < rmax², for the depth inside a ball.
-    let ceil_sqrt: Vec<i64> = (0..=rmax * rmax).map(|k| {
-        let mut c = (k as f64).sqrt().ceil() as i64;
-        while c > 0 && (c - 1) * (c - 1) >= k { c -= 1; }
-        while c * c < k { c += 1; }
-        c
-    }).collect();
+    let balls = Balls::new(dims, rmax);
     // depth[x]: a lower bound on the distance from x to the edge of the union of drawn balls
     // (r − ⌈|x − c|⌉ over balls c holding x). A ball whose centre lies at depth ≥ its radius is
     // inside an earlier ball.
@@ -560,32 +735,16 @@ pub fn drainage_sequence(pore: ArrayView3<bool>, dist2: &Array3<f32>, inlets: &[
             if r <= depth[c] as i64 {
                 continue;
             }
-            let (cz, cy, cx) = ((c / (nx * ny)) as i64, ((c / nx) % ny) as i64, (c % nx) as i64);
-            let r2 = r * r;
-            for z in (cz - r + 1).max(0)..(cz + r).min(nz as i64) {
-                let dz2 = (z - cz) * (z - cz);
-                for y in (cy - r + 1).max(0)..(cy + r).min(ny as i64) {
-                    let dzy = dz2 + (y - cy) * (y - cy);
-                    if dzy >= r2 {
-                        continue;
-                    }
-                    // |dx| < √(r² − dzy): the extent is ⌈√(r² − dzy)⌉ − 1.
-                    let e = ceil_sqrt[(r2 - dzy) as usize] - 1;
-                    let row = ((z as usize) * ny + y as usize) * nx;
-                    for x in (cx - e).max(0)..=(cx + e).min(nx as i64 - 1) {
-                        let d = dzy + (x - cx) * (x - cx);
-                        let i = row + x as usize;
-                        let dep = (r - ceil_sqrt[d as usize]) as u16;
-                        if depth[i] < dep {
-                            depth[i] = dep;
-                        }
-                        if code[i] == NEVER {
-                            code[i] = step;
-                            count[s] += 1;
-                        }
-                    }
+            balls.each(c, r, |i, dep| {
+                let dep = dep as u16;
+                if depth[i] < dep {
+                    depth[i] = dep;
                 }
-            }
+                if code[i] == NEVER {
+                    code[i] = step;
+                    count[s] += 1;
+                }
+            });
         }
         begin = end as usize;
     }
@@ -597,7 +756,7 @@ pub fn drainage_sequence(pore: ArrayView3<bool>, dist2: &Array3<f32>, inlets: &[
             Some(r)
         })
         .collect();
-    Invasion { process: Process::Drainage, dims, code, radius, count, pore: np, held: nh, trapped: 0 }
+    Invasion { process: Process::Drainage, dims, code, radius, count, order, ends, pore: np, held: nh, trapped: 0 }
 }
 
 /// Imbibition as an invasion sequence (see the module docs): `thickness` is the exact local
@@ -623,7 +782,7 @@ pub fn imbibition_sequence(pore: ArrayView3<bool>, thickness: &Array3<f32>, inle
         radius.push(values[rank[order[begin] as usize] as usize]);
         begin = end as usize;
     }
-    Invasion { process: Process::Imbibition, dims, code, radius, count, pore: np, held: nh, trapped: 0 }
+    Invasion { process: Process::Imbibition, dims, code, radius, count, order, ends, pore: np, held: nh, trapped: 0 }
 }
 
 #[cfg(test)]
@@ -692,6 +851,39 @@ mod tests {
             for ((z, y, x), &v) in step_of.indexed_iter() {
                 let got = inv.step_of(z, y, x).unwrap_or(0);
                 assert_eq!(got, v, "trial {trial} voxel {z},{y},{x}");
+            }
+        }
+    }
+
+    /// States inside a step: the labels hold exactly the saturation reported, between the
+    /// step's start and end, within one ball of the target.
+    #[test]
+    fn states_inside_a_step_meet_the_target() {
+        // A box of equal spheres on a lattice: each step is a plateau of many equal distances.
+        let pore = Array3::from_shape_fn((24, 24, 40), |(z, y, x)| {
+            let (a, b, c) = (z as i64 % 8 - 4, y as i64 % 8 - 4, x as i64 % 8 - 4);
+            a * a + b * b + c * c > 12
+        });
+        let dd = d2(&pore);
+        for inv in [drainage_sequence(pore.view(), &dd, &[Face::XMin], None), {
+            let lt = crate::thickness::local_thickness(pore.view(), &dd, crate::thickness::Radii::Exact, [false; 3]);
+            imbibition_sequence(pore.view(), &lt, &[Face::XMin], None)
+        }] {
+            let biggest = (0..inv.steps()).map(|s| inv.count[s as usize]).max().unwrap() as f64 / inv.pore_voxels() as f64;
+            assert!(biggest > 0.02, "no large step to split: {biggest}");
+            let rmax = inv.radius.iter().cloned().fold(0.0, f32::max).floor() as f64;
+            let ball = 4.2 * rmax.powi(3) / inv.pore_voxels() as f64;
+            for k in 1..20 {
+                let target = k as f64 / 20.0;
+                let (l, got, step) = inv.labels_at_s_w(target, 0.0);
+                let w = l.iter().filter(|&&v| v == 2).count() as f64;
+                let n = l.iter().filter(|&&v| v == 3).count() as f64;
+                assert!((w / (w + n) - got).abs() < 1e-12, "{:?} {target}: labels {} vs {got}", inv.process, w / (w + n));
+                if (inv.s_w(inv.steps()) - target).abs() > ball && (inv.s_w(0) - target).abs() > ball {
+                    assert!((got - target).abs() <= ball, "{:?} {target}: got {got} (ball {ball})", inv.process);
+                }
+                let (lo, hi) = (inv.s_w(step - 1).min(inv.s_w(step)), inv.s_w(step - 1).max(inv.s_w(step)));
+                assert!(got >= lo - 1e-12 && got <= hi + 1e-12);
             }
         }
     }

@@ -222,11 +222,14 @@ pub fn invasion_imbibition(pore: &Array3<bool>, lt: &Array3<f32>, inlets: &[Face
     Ok(InvasionResult { sequence, curve })
 }
 
+/// Whole invasion steps are kept as states when they end this close to a target S_w; otherwise
+/// the crossing step is taken in part (see `Invasion::labels_at_s_w`).
+pub const STATE_STEP_TOLERANCE: f64 = 1e-3;
+
 /// The fluid labels (1 solid, 2 wetting, 3 non-wetting) of the sequence's state closest to the
-/// target wetting saturation, and the saturation reached.
+/// target wetting saturation, the saturation reached and its step.
 pub fn invasion_labels_at(seq: &Invasion, target_sw: f64) -> (Array3<u8>, f64, u32) {
-    let (step, sw) = seq.step_at_s_w(target_sw);
-    (seq.labels_after(step), sw, step)
+    seq.labels_at_s_w(target_sw, STATE_STEP_TOLERANCE)
 }
 
 /// Primary drainage, imbibition and secondary drainage, each an invasion sequence starting from

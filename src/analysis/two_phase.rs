@@ -82,8 +82,7 @@ pub fn initial_state(vol: &Volume, pore: &Array3<bool>, target_sw: Option<f64>, 
 /// The state of an invasion sequence (drainage, imbibition or a branch of the cycle) closest to
 /// `target_sw`; `what` names the sequence in the state's description.
 pub fn state_from_sequence(seq: &Invasion, target_sw: f64, what: &str) -> InitialState {
-    let (step, got) = seq.step_at_s_w(target_sw);
-    let l = seq.labels_after(step);
+    let (l, got, step) = crate::analysis::pore_size::invasion_labels_at(seq, target_sw);
     InitialState { nonwetting: l.mapv(|v| v == 3), s_w: got, method: format!("{what}, step {step}: S_w = {got:.4}, target {target_sw}") }
 }
 

@@ -103,7 +103,9 @@ fn write_state(s: &Setup, cap: &CapillaryArgs, r: &InvasionResult, what: &str) -
         eprintln!("note: the sequence has no state within 0.005 of S_w = {target}; the closest is {got:.4} (step {step})");
     }
     eprintln!("wrote {} at S_w = {got:.4}", lo.display());
-    Ok(Some(json!({ "target_s_w": target, "s_w": got, "step": step, "file": lo.display().to_string(), "branch": what })))
+    let r = r.sequence.curve_radius_at(step) as f64;
+    let pc = s.voxel_m.map(|m| 2.0 * s.sigma * s.theta.cos() / (r * m));
+    Ok(Some(json!({ "target_s_w": target, "s_w": got, "step": step, "radius_voxels": r, "p_c_pa": pc, "file": lo.display().to_string(), "branch": what })))
 }
 
 fn write_sequence(s: &Setup, cap: &CapillaryArgs, r: &InvasionResult) -> Result<()> {
