@@ -422,6 +422,17 @@ enum AnalyzeCmd {
         #[arg(long, value_enum, default_value = "imbibition")]
         branch: Branch,
     },
+    /// Corey fit of relative-permeability points (CSV with s_w, k_rw, k_rn): parameters with
+    /// standard errors, and a plot of the points with the fitted curves.
+    Corey {
+        #[command(flatten)]
+        fit: FitArgs,
+    },
+    /// LET (Lomeland–Ebeltoft–Thomas) fit of relative-permeability points, as `corey`.
+    Let {
+        #[command(flatten)]
+        fit: FitArgs,
+    },
     /// Medial axis and pore network: skeleton volume, bodies.csv, throats.csv, network.json,
     /// body/throat size and coordination histograms and a skeleton overlay (PNG).
     Skeleton {
@@ -514,6 +525,21 @@ enum Branch {
     Primary,
     Imbibition,
     Secondary,
+}
+
+#[derive(Args, Clone)]
+struct FitArgs {
+    /// CSV of points with a header naming s_w, k_rw and k_rn (or k_ro).
+    points: PathBuf,
+    /// Parameters held fixed, e.g. s_wir=0.2,s_orw=0.15 (Corey: s_wir s_orw k_rw0 n_w k_rn0 n_n;
+    /// LET: s_wir s_orw k_rw0 l_w e_w t_w k_rn0 l_n e_n t_n).
+    #[arg(long, value_delimiter = ',')]
+    fix: Vec<String>,
+    /// PNG of the points and fitted curves (linear and log k_r).
+    #[arg(long)]
+    plot: Option<PathBuf>,
+    #[arg(long)]
+    json: bool,
 }
 
 /// What the capillary-pressure commands share.
@@ -943,6 +969,8 @@ pub fn main() -> Result<()> {
             AnalyzeCmd::Drainage { file, read, method, free, cap } => capillary::drainage(&file, &read, method == DrainMethod::Sweep || free, free, &cap),
             AnalyzeCmd::Imbibition { file, read, cap } => capillary::imbibition(&file, &read, &cap),
             AnalyzeCmd::Cycle { file, read, cap, branch } => capillary::cycle(&file, &read, &cap, branch),
+            AnalyzeCmd::Corey { fit } => analyze_fit(rockvox::analysis::fits::Model::Corey, &fit),
+            AnalyzeCmd::Let { fit } => analyze_fit(rockvox::analysis::fits::Model::Let, &fit),
             AnalyzeCmd::Skeleton { file, read, output, json } => analyze_skeleton(&file, &read, &output, json),
             AnalyzeCmd::Structure { file, read, max_lag, output, json } => analyze_structure(&file, &read, max_lag, output.as_deref(), json),
             AnalyzeCmd::Rev { args } => analyze_rev(&args, false),
@@ -1488,6 +1516,43 @@ fn bench_segment(size: usize, save_npy: Option<PathBuf>, reps: usize) -> Result<
     println!("| operation | time (s) | peak RSS (MiB) |\n|---|---|---|");
     for r in rows {
         println!("| {} | {:.3} | {} |", r.op, r.seconds, r.peak_rss_mib.map(|m| format!("{m:.0}")).unwrap_or("—".into()));
+    }
+    Ok(())
+}
+
+fn analyze_fit(model: rockvox::analysis::fits::Model, a: &FitArgs) -> Result<()> {
+    use rockvox::analysis::fits::{fit_relperm, read_points};
+    let text = std::fs::read_to_string(&a.points).with_context(|| format!("reading {}", a.points.display()))?;
+    let pts = read_points(&text).with_context(|| a.points.display().to_string())?;
+    let mut fixed: Vec<(String, f64)> = Vec::new();
+    for f in &a.fix {
+        let (k, v) = f.split_once('=').ok_or_else(|| anyhow!("--fix {f}: write NAME=VALUE, e.g. s_wir=0.2"))?;
+        let v: f64 = v.trim().parse().map_err(|_| anyhow!("--fix {f}: '{v}' is not a number"))?;
+        fixed.push((k.trim().to_string(), v));
+    }
+    let fixed_ref: Vec<(&str, f64)> = fixed.iter().map(|(k, v)| (k.as_str(), *v)).collect();
+    let fit = fit_relperm(model, &pts, &fixed_ref).with_context(|| a.points.display().to_string())?;
+    if let Some(p) = &a.plot {
+        // The fitted curves over the mobile range [S_wir, 1 − S_orw].
+        let (lo, hi) = (fit.fit.params[0], 1.0 - fit.fit.params[1]);
+        let curve: Vec<(f64, f64, f64)> = (0..=200).map(|i| {
+            let s = lo + (hi - lo) * i as f64 / 200.0;
+            let (w, n) = fit.eval(s);
+            (s, w, n)
+        }).collect();
+        let png = rockvox::plots::relperm_png(&pts.iter().map(|p| (p.s_w, p.k_rw, p.k_rn)).collect::<Vec<_>>(), &curve, &format!("{model:?} fit"));
+        rockvox::io::atomic::write_bytes(p, &png)?;
+    }
+    if a.json {
+        let params: serde_json::Map<String, serde_json::Value> = fit.names.iter().enumerate().map(|(i, n)| (n.to_string(), serde_json::json!({ "value": fit.fit.params[i], "std_error": fit.fit.std_errors[i], "fixed": fit.fit.fixed[i] }))).collect();
+        println!("{}", serde_json::to_string_pretty(&serde_json::json!({ "model": model, "params": params, "rms_residual": fit.fit.rms_residual, "points": pts.len(), "iterations": fit.fit.iterations, "converged": fit.fit.converged }))?);
+    } else {
+        println!("{model:?} fit of {} points: rms residual {:.3e}{}", pts.len(), fit.fit.rms_residual, if fit.fit.converged { "" } else { " (NOT converged)" });
+        println!("| parameter | value | ± 1σ |\n|---|---|---|");
+        for (i, n) in fit.names.iter().enumerate() {
+            let e = if fit.fit.fixed[i] { "fixed".to_string() } else { format!("{:.4}", fit.fit.std_errors[i]) };
+            println!("| {n} | {:.4} | {e} |", fit.fit.params[i]);
+        }
     }
     Ok(())
 }

@@ -256,3 +256,27 @@ fn sim_color_runs_and_refuses_bad_input() {
     fails(d.path(), &["sim", "color", "slit.tif", "--sw", "0.6", "--force", "0.2", "--check-interval", "50", "-o", "bad"], "lower the force");
     assert!(!d.path().join("bad").exists());
 }
+
+/// `analyze corey|let` on points from a known Corey model: the parameters come back; bad input
+/// is one line.
+#[test]
+fn analyze_corey_and_let_fit_points() {
+    let d = tempfile::tempdir().unwrap();
+    let p = d.path();
+    let mut csv = String::from("s_w,k_rw,k_ro\n");
+    for i in 0..10 {
+        let s_w = 0.25 + 0.06 * i as f64;
+        let s = (s_w - 0.2) / 0.65;
+        csv += &format!("{s_w},{},{}\n", 0.4 * s.powf(2.5), 0.9 * (1.0 - s).powf(1.8));
+    }
+    std::fs::write(p.join("pts.csv"), csv).unwrap();
+    let j: serde_json::Value = serde_json::from_str(&ok(p, &["analyze", "corey", "pts.csv", "--fix", "s_wir=0.2,s_orw=0.15", "--plot", "fit.png", "--json"])).unwrap();
+    assert!((j["params"]["n_w"]["value"].as_f64().unwrap() - 2.5).abs() < 1e-5, "{j}");
+    assert!((j["params"]["n_n"]["value"].as_f64().unwrap() - 1.8).abs() < 1e-5, "{j}");
+    assert_eq!(j["params"]["s_wir"]["fixed"], true);
+    assert!(p.join("fit.png").is_file());
+    let j: serde_json::Value = serde_json::from_str(&ok(p, &["analyze", "let", "pts.csv", "--fix", "s_wir=0.2,s_orw=0.15", "--json"])).unwrap();
+    assert!(j["rms_residual"].as_f64().unwrap() < 1e-3, "{j}");
+    fails(p, &["analyze", "corey", "pts.csv", "--fix", "n_q=2"], "no parameter 'n_q'");
+    fails(p, &["analyze", "corey", "missing.csv"], "missing.csv");
+}

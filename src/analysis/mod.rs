@@ -6,7 +6,9 @@
 //! - [`structure`]: Minkowski functionals, specific surface, D_e, two-point correlation, profiles.
 //! - [`rev`]: REV and sREV of the porosity or of any per-voxel field.
 //! - [`two_phase`]: initial fluid distributions and the files of a two-phase run.
+//! - [`fits`]: Corey and LET fits of relative-permeability points (Levenberg–Marquardt).
 
+pub mod fits;
 pub mod network;
 pub mod pore_size;
 pub mod rev;

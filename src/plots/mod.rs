@@ -222,3 +222,34 @@ pub fn centres_of_upper_edges(edges: &[f64]) -> Vec<f64> {
     let w = if edges.len() > 1 { edges[1] - edges[0] } else { edges.first().copied().unwrap_or(1.0) };
     edges.iter().map(|e| e - w / 2.0).collect()
 }
+
+/// Relative-permeability points with fitted curves: linear k_r on the left, log k_r on the
+/// right. `points`: (S_w, k_rw, k_rn); `curves`: (S_w, k_rw, k_rn) of the fit.
+pub fn relperm_png(points: &[(f64, f64, f64)], curves: &[(f64, f64, f64)], title: &str) -> Vec<u8> {
+    png((1000, 400), |root| {
+        root.fill(&WHITE).ok();
+        let panels = root.split_evenly((1, 2));
+        for (k, area) in panels.iter().enumerate() {
+            let log = k == 1;
+            let kmax = points.iter().flat_map(|p| [p.1, p.2]).chain(curves.iter().flat_map(|c| [c.1, c.2])).fold(0.0, f64::max).max(1e-6) * 1.05;
+            let kmin = points.iter().flat_map(|p| [p.1, p.2]).filter(|v| *v > 0.0).fold(kmax, f64::min).max(kmax * 1e-4) / 2.0;
+            let cap = format!("{title} ({})", if log { "log scale" } else { "linear" });
+            // The log panel plots log10 k_r on a linear axis, labelled with k_r itself.
+            let y = |v: f64| if log { v.log10() } else { v };
+            let (y0, y1) = if log { (kmin.log10(), kmax.log10()) } else { (0.0, kmax) };
+            let Ok(mut c) = ChartBuilder::on(area).caption(cap, ("sans-serif", 16)).margin(10).x_label_area_size(40).y_label_area_size(60).build_cartesian_2d(0f64..1f64, y0..y1) else { continue };
+            let fmt = |v: &f64| if log { format!("{:.0e}", 10f64.powf(*v)) } else { format!("{v:.2}") };
+            c.configure_mesh().x_desc("S_w").y_desc("relative permeability k_r").y_label_formatter(&fmt).draw().ok();
+            for (i, (name, pick)) in [("k_rw", 0usize), ("k_rn", 1)].iter().enumerate() {
+                let col = Palette99::pick(i).to_rgba();
+                let val = |t: &(f64, f64, f64)| if *pick == 0 { t.1 } else { t.2 };
+                let pos = |v: f64| !log || v > 0.0;
+                c.draw_series(LineSeries::new(curves.iter().filter(|t| pos(val(t))).map(|t| (t.0, y(val(t)))), col.stroke_width(2)))
+                    .map(|l| l.label(format!("{name} fit")).legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], col)))
+                    .ok();
+                c.draw_series(points.iter().filter(|t| pos(val(t))).map(|t| Circle::new((t.0, y(val(t))), 4, col.filled()))).ok();
+            }
+            c.configure_series_labels().background_style(WHITE.mix(0.8)).border_style(BLACK).draw().ok();
+        }
+    })
+}
