@@ -117,6 +117,9 @@ fn pore_throat_chain_drains_at_the_throat_and_imbibes_at_the_body() {
     // of the chain behind it then too.
     let lt = thickness(&pore, &d2, Radii::Exact);
     let im = imbibition_sequence(pore.view(), &lt, &[Face::XMin], None);
+    // The inlet throat snaps off at its own radius, first of all.
+    assert_eq!(im.step_of(8, 8, 0), Some(1));
+    assert_eq!(im.step_radius(1) as f64, throat);
     let c = im.curve();
     let below = c.iter().filter(|p| p.radius_voxels < body).map(|p| p.s_w).fold(0.0, f64::max);
     let at = c.iter().filter(|p| p.radius_voxels <= body).map(|p| p.s_w).fold(0.0, f64::max);
