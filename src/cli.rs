@@ -274,6 +274,43 @@ enum SimCmd {
         #[arg(long)]
         json: bool,
     },
+    /// Steady-state relative permeability: one two-phase run per target S_w (states from the
+    /// invasion sequence) against a one-fluid run on the same voxels; points.csv, relperm.json,
+    /// a Corey fit and its plot. No capillary-number control yet (a fixed body force).
+    Relperm {
+        file: PathBuf,
+        #[command(flatten)]
+        read: ReadArgs,
+        /// Target wetting saturations: FROM:TO:STEP (e.g. 0.2:0.9:0.1) or a list; default: one
+        /// point from the volume's fluid labels (2 wetting, 3 non-wetting).
+        #[arg(long)]
+        sw: Option<String>,
+        /// How the states are made: invasion (drainage from the --axis inlet face) or opening.
+        #[arg(long, value_enum, default_value = "invasion")]
+        init: InitArg,
+        #[arg(long, default_value_t = 45.0)]
+        contact_angle: f64,
+        /// μ_n / μ_w.
+        #[arg(long, default_value_t = 1.0)]
+        viscosity_ratio: f64,
+        /// Body force density on both fluids (lattice units).
+        #[arg(long, default_value_t = 1e-5)]
+        force: f64,
+        #[arg(long, default_value = "x")]
+        axis: String,
+        #[arg(long, default_value_t = 20_000)]
+        max_steps: u64,
+        #[arg(long, default_value_t = 500)]
+        check_interval: u64,
+        #[arg(long, default_value_t = 1e-4)]
+        tol: f64,
+        #[arg(long, value_enum, default_value = "f32")]
+        precision: rockvox::lbm::permeability::Precision,
+        #[arg(short, long)]
+        output: PathBuf,
+        #[arg(long)]
+        json: bool,
+    },
     /// One two-phase simulation (colour-gradient LBM): from a morphological state at --sw, or
     /// from the volume's wetting (2) and non-wetting (3) labels; writes checks.csv,
     /// two_phase.json and fields.
@@ -889,6 +926,22 @@ pub fn main() -> Result<()> {
                 };
                 sim_perm(&file, &read, &opts, checkpoint_minutes, resume, &output, json)
             }
+            SimCmd::Relperm { file, read, sw, init, contact_angle, viscosity_ratio, force, axis, max_steps, check_interval, tol, precision, output, json } => {
+                let a = match axis.as_str() { "x" => 0, "y" => 1, "z" => 2, o => bail!("--axis {o}: use x, y or z") };
+                let mut f = [0.0; 3];
+                f[a] = force;
+                let cfg = rockvox::lbm::two_phase::TwoPhaseConfig { viscosity_ratio, contact_angle_deg: contact_angle, force: f, max_steps, check_interval, tol, precision, ..Default::default() };
+                let faces = [rockvox::morphology::drainage::Face::XMin, rockvox::morphology::drainage::Face::YMin, rockvox::morphology::drainage::Face::ZMin];
+                let init = match init {
+                    InitArg::Invasion => rockvox::analysis::two_phase::InitMethod::Invasion(vec![faces[a]]),
+                    InitArg::Opening => rockvox::analysis::two_phase::InitMethod::Opening,
+                };
+                let targets = match &sw {
+                    Some(s) => Some(rockvox::analysis::relperm::parse_targets(s).map_err(|e| anyhow!("--sw {e}"))?),
+                    None => None,
+                };
+                sim_relperm(&file, &read, targets, &init, &cfg, &output, json)
+            }
             SimCmd::Color { file, read, sw, init, contact_angle, contact_angle_range, wettability_per, seed, viscosity_ratio, force, axis, alpha, beta, tau_w, max_steps, check_interval, tol, precision, fields, checkpoint_minutes, resume, output, json } => {
                 let a = match axis.as_str() { "x" => 0, "y" => 1, "z" => 2, o => bail!("--axis {o}: use x, y or z") };
                 let mut f = [0.0; 3];
@@ -1233,6 +1286,78 @@ fn sim_perm_into(
 }
 
 #[allow(clippy::too_many_arguments)]
+fn sim_relperm(file: &Path, read: &ReadArgs, targets: Option<Vec<f64>>, init: &rockvox::analysis::two_phase::InitMethod, cfg: &rockvox::lbm::two_phase::TwoPhaseConfig, output: &Path, json: bool) -> Result<()> {
+    use rockvox::analysis::relperm::{point, reference};
+    cfg.check().map_err(|e| anyhow!("{e}"))?;
+    let vol = read.read(file)?;
+    let pore = rockvox::metrics::pore_mask(&vol).with_context(|| file.display().to_string())?;
+    // The states first, so that bad input fails before any simulation.
+    let d2 = rockvox::analysis::pore_size::solid_distance2(&pore);
+    let mut states = Vec::new();
+    match &targets {
+        None => states.push((None, rockvox::analysis::two_phase::initial_state(&vol, &pore, None, init, None).with_context(|| file.display().to_string())?)),
+        Some(ts) => {
+            if let rockvox::analysis::two_phase::InitMethod::Invasion(inlets) = init {
+                let seq = rockvox::morphology::invasion::drainage_sequence(pore.view(), &d2, inlets, None);
+                for &t in ts {
+                    states.push((Some(t), rockvox::analysis::two_phase::state_from_sequence(&seq, t, &format!("drainage as an invasion sequence from {inlets:?}"))));
+                }
+            } else {
+                for &t in ts {
+                    states.push((Some(t), rockvox::analysis::two_phase::initial_state(&vol, &pore, Some(t), init, Some(&d2))?));
+                }
+            }
+        }
+    }
+    drop(d2);
+    let tty = std::io::IsTerminal::is_terminal(&std::io::stderr());
+    let dir = rockvox::io::atomic::OutputDir::create(output)?;
+    let rf = rockvox::progress::step("one-fluid reference", || reference(&pore, cfg)).with_context(|| file.display().to_string())?;
+    let voxel_m = vol.meta.voxel_size.metres().map(|m| m[0]);
+    let k_md = voxel_m.map(|d| rf.k_lattice * d * d / rockvox::lbm::lattice_units::DARCY_M2 * 1e3);
+    if tty {
+        eprintln!("reference: k = {:.4e} voxel²{} ({} steps)", rf.k_lattice, k_md.map(|k| format!(" = {k:.1} mD")).unwrap_or_default(), rf.steps);
+    }
+    let mut csv = String::from("target_s_w,s_w_start,s_w,k_rw,k_rn,p_c_lattice,ca,steps,converged,seconds\n");
+    let mut points = Vec::new();
+    let t0 = std::time::Instant::now();
+    for (i, (t, st)) in states.iter().enumerate() {
+        let p = point(&pore, &st.nonwetting, cfg, &rf, *t, &st.method, |_| {}).with_context(|| file.display().to_string())?;
+        csv += &format!("{},{},{},{},{},{},{},{},{},{}\n", t.map(|v| v.to_string()).unwrap_or_default(), p.s_w_start, p.s_w, p.k_rw, p.k_rn, p.p_c_lattice, p.ca, p.steps, p.converged, p.seconds);
+        rockvox::io::atomic::write_bytes(&dir.path("points.csv"), csv.as_bytes())?;
+        if tty {
+            let left = t0.elapsed().as_secs_f64() / (i + 1) as f64 * (states.len() - i - 1) as f64;
+            eprintln!("point {}/{}: S_w {:.4} k_rw {:.4} k_rn {:.4} ({} steps{}), ETA {:.0} s", i + 1, states.len(), p.s_w, p.k_rw, p.k_rn, p.steps, if p.converged { "" } else { ", NOT steady" }, left);
+        }
+        points.push(p);
+    }
+    let pts: Vec<rockvox::analysis::fits::RelpermPoint> = points.iter().map(|p| rockvox::analysis::fits::RelpermPoint { s_w: p.s_w, k_rw: p.k_rw, k_rn: p.k_rn }).collect();
+    let corey = if pts.len() >= 4 { rockvox::analysis::fits::fit_relperm(rockvox::analysis::fits::Model::Corey, &pts, &[]).ok() } else { None };
+    if let Some(f) = &corey {
+        let (lo, hi) = (f.fit.params[0], 1.0 - f.fit.params[1]);
+        let curve: Vec<(f64, f64, f64)> = (0..=200).map(|i| {
+            let s = lo + (hi - lo) * i as f64 / 200.0;
+            let (w, n) = f.eval(s);
+            (s, w, n)
+        }).collect();
+        let png = rockvox::plots::relperm_png(&pts.iter().map(|p| (p.s_w, p.k_rw, p.k_rn)).collect::<Vec<_>>(), &curve, "relative permeability, Corey fit");
+        rockvox::io::atomic::write_bytes(&dir.path("relperm.png"), &png)?;
+    }
+    let doc = serde_json::json!({ "input": file.display().to_string(), "config": cfg, "reference": rf, "k_md": k_md, "points": points, "corey": corey });
+    rockvox::io::atomic::write_bytes(&dir.path("relperm.json"), serde_json::to_string_pretty(&doc)?.as_bytes())?;
+    dir.commit()?;
+    if json {
+        println!("{}", serde_json::to_string_pretty(&doc)?);
+    } else {
+        println!("| S_w | k_rw | k_rn | P_c (lattice) | Ca | steps | steady |\n|---|---|---|---|---|---|---|");
+        for p in &points {
+            println!("| {:.4} | {:.4} | {:.4} | {:.3e} | {:.2e} | {} | {} |", p.s_w, p.k_rw, p.k_rn, p.p_c_lattice, p.ca, p.steps, p.converged);
+        }
+        println!("written to {}", output.display());
+    }
+    Ok(())
+}
+
 fn sim_color(file: &Path, read: &ReadArgs, sw: Option<f64>, init: &rockvox::analysis::two_phase::InitMethod, cfg: &rockvox::lbm::two_phase::TwoPhaseConfig, cp: Option<&rockvox::lbm::two_phase::ColorCheckpoint>, fields: &[String], output: &Path, json: bool) -> Result<()> {
     use rockvox::analysis::two_phase::{initial_state, write_two_phase};
     for f in fields {

@@ -280,3 +280,27 @@ fn analyze_corey_and_let_fit_points() {
     fails(p, &["analyze", "corey", "pts.csv", "--fix", "n_q=2"], "no parameter 'n_q'");
     fails(p, &["analyze", "corey", "missing.csv"], "missing.csv");
 }
+
+/// `sim relperm`: a point per target from the invasion states, against the one-fluid reference;
+/// files and JSON; bad targets are one line and leave no folder.
+#[test]
+fn sim_relperm_runs_points() {
+    let d = tempfile::tempdir().unwrap();
+    let p = d.path();
+    ok(p, &["generate", "random-pack", "--size", "32", "--porosity", "0.6", "--diameters", "uniform:8:12", "--seed", "3", "-o", "pk.tif"]);
+    let j: serde_json::Value = serde_json::from_str(&ok(p, &["sim", "relperm", "pk.tif", "--voxel-size", "5um", "--sw", "0.4,0.7", "--max-steps", "600", "--check-interval", "200", "--json", "-o", "rp"])).unwrap();
+    let pts = j["points"].as_array().unwrap();
+    assert_eq!(pts.len(), 2);
+    for (q, t) in pts.iter().zip([0.4, 0.7]) {
+        assert!((q["s_w_start"].as_f64().unwrap() - t).abs() < 0.005, "{q}");
+        // Short runs (not steady) can still carry the transient, so only finite values here; the
+        // accuracy test is tests/relperm_protocol.rs.
+        assert!(q["k_rw"].as_f64().unwrap().is_finite() && q["k_rn"].as_f64().unwrap().is_finite(), "{q}");
+    }
+    assert!(j["reference"]["k_lattice"].as_f64().unwrap() > 0.0 && j["k_md"].as_f64().unwrap() > 0.0);
+    for f in ["points.csv", "relperm.json"] {
+        assert!(p.join("rp").join(f).is_file(), "{f}");
+    }
+    fails(p, &["sim", "relperm", "pk.tif", "--sw", "0.2:1.4:0.2", "-o", "bad"], "S_w 1.2 must lie between 0 and 1");
+    assert!(!p.join("bad").exists());
+}

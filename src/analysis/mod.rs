@@ -7,10 +7,12 @@
 //! - [`rev`]: REV and sREV of the porosity or of any per-voxel field.
 //! - [`two_phase`]: initial fluid distributions and the files of a two-phase run.
 //! - [`fits`]: Corey and LET fits of relative-permeability points (Levenberg–Marquardt).
+//! - [`relperm`]: steady-state relative-permeability points from two-phase runs.
 
 pub mod fits;
 pub mod network;
 pub mod pore_size;
+pub mod relperm;
 pub mod rev;
 pub mod structure;
 pub mod two_phase;
