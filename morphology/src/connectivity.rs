@@ -191,6 +191,32 @@ fn join_rows(runs: &Runs, parent: &mut [u32], base: u32, ra: usize, rb: usize, d
 ///
 /// # Panics
 /// If the volume has 2³² voxels or more (labels are `u32`).
+/// Calls `f` with the flat index (x fastest) of each face neighbour of voxel `i` inside a
+/// non-periodic volume of `dims` = (nz, ny, nx).
+#[inline]
+pub fn for_face_neighbours(i: usize, dims: (usize, usize, usize), mut f: impl FnMut(usize)) {
+    let (nz, ny, nx) = dims;
+    let (z, y, x) = (i / (nx * ny), (i / nx) % ny, i % nx);
+    if x > 0 {
+        f(i - 1)
+    }
+    if x + 1 < nx {
+        f(i + 1)
+    }
+    if y > 0 {
+        f(i - nx)
+    }
+    if y + 1 < ny {
+        f(i + nx)
+    }
+    if z > 0 {
+        f(i - nx * ny)
+    }
+    if z + 1 < nz {
+        f(i + nx * ny)
+    }
+}
+
 pub fn label(mask: ArrayView3<bool>, conn: Connectivity, periodic: [bool; 3]) -> Components {
     use rayon::prelude::*;
     let (nz, ny, nx) = mask.dim();

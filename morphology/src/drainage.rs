@@ -86,20 +86,13 @@ pub fn access_radii(r: &Array3<f32>, inlets: &[Face]) -> Array3<f32> {
             if a[i] as usize != level {
                 continue; // stale entry
             }
-            let (z, y, x) = (i / (nx * ny), (i / nx) % ny, i % nx);
-            let mut visit = |j: usize| {
+            crate::connectivity::for_face_neighbours(i, dims, |j| {
                 let cand = (rv[j] as usize).min(level) as u16;
                 if cand > a[j] {
                     a[j] = cand;
                     buckets[cand as usize].push(j as u32);
                 }
-            };
-            if x > 0 { visit(i - 1) }
-            if x + 1 < nx { visit(i + 1) }
-            if y > 0 { visit(i - nx) }
-            if y + 1 < ny { visit(i + nx) }
-            if z > 0 { visit(i - nx * ny) }
-            if z + 1 < nz { visit(i + nx * ny) }
+            });
         }
     }
     Array3::from_shape_vec(dims, a.into_iter().map(|v| v as f32).collect()).unwrap()

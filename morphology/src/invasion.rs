@@ -51,6 +51,7 @@
 //! assert_eq!(inv.final_saturation(), 1.0);
 //! ```
 
+use crate::connectivity::for_face_neighbours;
 use crate::drainage::Face;
 use ndarray::{Array3, ArrayView3};
 
@@ -387,7 +388,7 @@ impl Invasion {
         if outlets.is_empty() {
             return;
         }
-        let (nz, ny, nx) = self.dims;
+        let (_, ny, nx) = self.dims;
         let n = self.code.len();
         let nsteps = self.radius.len();
         // Counting sort of the defending voxels by step, never-reached ones last (added first).
@@ -435,7 +436,7 @@ impl Invasion {
                 parent[iu] = i;
                 let (z, y, x) = (iu / (nx * ny), (iu / nx) % ny, iu % nx);
                 outlet[iu] = outlets.iter().any(|f| f.contains(z, y, x, dims));
-                let mut join = |j: usize| {
+                for_face_neighbours(iu, dims, |j| {
                     if parent[j] != ABSENT {
                         let (a, c) = (find(&mut parent, i), find(&mut parent, j as u32));
                         if a != c {
@@ -443,13 +444,7 @@ impl Invasion {
                             outlet[c as usize] |= outlet[a as usize];
                         }
                     }
-                };
-                if x > 0 { join(iu - 1) }
-                if x + 1 < nx { join(iu + 1) }
-                if y > 0 { join(iu - nx) }
-                if y + 1 < ny { join(iu + nx) }
-                if z > 0 { join(iu - nx * ny) }
-                if z + 1 < nz { join(iu + nx * ny) }
+                });
             }
             if b <= nsteps {
                 for &i in members {
@@ -559,14 +554,7 @@ impl Front<'_> {
         }
     }
     fn offer_neighbours(&mut self, i: usize) {
-        let (nz, ny, nx) = self.dims;
-        let (z, y, x) = (i / (nx * ny), (i / nx) % ny, i % nx);
-        if x > 0 { self.offer(i - 1) }
-        if x + 1 < nx { self.offer(i + 1) }
-        if y > 0 { self.offer(i - nx) }
-        if y + 1 < ny { self.offer(i + nx) }
-        if z > 0 { self.offer(i - nx * ny) }
-        if z + 1 < nz { self.offer(i + nx * ny) }
+        for_face_neighbours(i, self.dims, |j| self.offer(j));
     }
     fn settle(&mut self) {
         while let Some(i) = self.flood.pop() {
