@@ -298,6 +298,9 @@ enum SimCmd {
         force: f64,
         #[arg(long, default_value = "x")]
         axis: String,
+        /// Interfacial tension, for P_c in Pa (with the voxel size), e.g. 30mN/m.
+        #[arg(long, default_value = "30mN/m")]
+        sigma: String,
         #[arg(long, default_value_t = 20_000)]
         max_steps: u64,
         #[arg(long, default_value_t = 500)]
@@ -926,7 +929,7 @@ pub fn main() -> Result<()> {
                 };
                 sim_perm(&file, &read, &opts, checkpoint_minutes, resume, &output, json)
             }
-            SimCmd::Relperm { file, read, sw, init, contact_angle, viscosity_ratio, force, axis, max_steps, check_interval, tol, precision, output, json } => {
+            SimCmd::Relperm { file, read, sw, init, contact_angle, viscosity_ratio, force, axis, sigma, max_steps, check_interval, tol, precision, output, json } => {
                 let a = match axis.as_str() { "x" => 0, "y" => 1, "z" => 2, o => bail!("--axis {o}: use x, y or z") };
                 let mut f = [0.0; 3];
                 f[a] = force;
@@ -940,7 +943,8 @@ pub fn main() -> Result<()> {
                     Some(s) => Some(rockvox::analysis::relperm::parse_targets(s).map_err(|e| anyhow!("--sw {e}"))?),
                     None => None,
                 };
-                sim_relperm(&file, &read, targets, &init, &cfg, &output, json)
+                let sigma = rockvox::units::parse_tension(&sigma).map_err(|e| anyhow!("--sigma: {e}"))?;
+                sim_relperm(&file, &read, targets, &init, &cfg, sigma, &output, json)
             }
             SimCmd::Color { file, read, sw, init, contact_angle, contact_angle_range, wettability_per, seed, viscosity_ratio, force, axis, alpha, beta, tau_w, max_steps, check_interval, tol, precision, fields, checkpoint_minutes, resume, output, json } => {
                 let a = match axis.as_str() { "x" => 0, "y" => 1, "z" => 2, o => bail!("--axis {o}: use x, y or z") };
@@ -1286,7 +1290,8 @@ fn sim_perm_into(
 }
 
 #[allow(clippy::too_many_arguments)]
-fn sim_relperm(file: &Path, read: &ReadArgs, targets: Option<Vec<f64>>, init: &rockvox::analysis::two_phase::InitMethod, cfg: &rockvox::lbm::two_phase::TwoPhaseConfig, output: &Path, json: bool) -> Result<()> {
+#[allow(clippy::too_many_arguments)]
+fn sim_relperm(file: &Path, read: &ReadArgs, targets: Option<Vec<f64>>, init: &rockvox::analysis::two_phase::InitMethod, cfg: &rockvox::lbm::two_phase::TwoPhaseConfig, sigma: f64, output: &Path, json: bool) -> Result<()> {
     use rockvox::analysis::relperm::{point, reference};
     cfg.check().map_err(|e| anyhow!("{e}"))?;
     let vol = read.read(file)?;
@@ -1318,12 +1323,15 @@ fn sim_relperm(file: &Path, read: &ReadArgs, targets: Option<Vec<f64>>, init: &r
     if tty {
         eprintln!("reference: k = {:.4e} voxel²{} ({} steps)", rf.k_lattice, k_md.map(|k| format!(" = {k:.1} mD")).unwrap_or_default(), rf.steps);
     }
-    let mut csv = String::from("target_s_w,s_w_start,s_w,k_rw,k_rn,p_c_lattice,ca,steps,converged,seconds\n");
+    let mut csv = String::from("target_s_w,s_w_start,s_w,k_rw,k_rn,p_c_lattice,p_c_pa,ca,steps,converged,seconds\n");
     let mut points = Vec::new();
     let t0 = std::time::Instant::now();
     for (i, (t, st)) in states.iter().enumerate() {
-        let p = point(&pore, &st.nonwetting, cfg, &rf, *t, &st.method, |_| {}).with_context(|| file.display().to_string())?;
-        csv += &format!("{},{},{},{},{},{},{},{},{},{}\n", t.map(|v| v.to_string()).unwrap_or_default(), p.s_w_start, p.s_w, p.k_rw, p.k_rn, p.p_c_lattice, p.ca, p.steps, p.converged, p.seconds);
+        let mut p = point(&pore, &st.nonwetting, cfg, &rf, *t, &st.method, |_| {}).with_context(|| file.display().to_string())?;
+        if let Some(dx) = voxel_m {
+            rockvox::analysis::relperm::with_physical_pc(&mut p, sigma, dx);
+        }
+        csv += &format!("{},{},{},{},{},{},{},{},{},{},{}\n", t.map(|v| v.to_string()).unwrap_or_default(), p.s_w_start, p.s_w, p.k_rw, p.k_rn, p.p_c_lattice, p.p_c_pa.map(|v| v.to_string()).unwrap_or_default(), p.ca, p.steps, p.converged, p.seconds);
         rockvox::io::atomic::write_bytes(&dir.path("points.csv"), csv.as_bytes())?;
         if tty {
             let left = t0.elapsed().as_secs_f64() / (i + 1) as f64 * (states.len() - i - 1) as f64;
@@ -1349,9 +1357,9 @@ fn sim_relperm(file: &Path, read: &ReadArgs, targets: Option<Vec<f64>>, init: &r
     if json {
         println!("{}", serde_json::to_string_pretty(&doc)?);
     } else {
-        println!("| S_w | k_rw | k_rn | P_c (lattice) | Ca | steps | steady |\n|---|---|---|---|---|---|---|");
+        println!("| S_w | k_rw | k_rn | P_c (lattice) | P_c (kPa) | Ca | steps | steady |\n|---|---|---|---|---|---|---|---|");
         for p in &points {
-            println!("| {:.4} | {:.4} | {:.4} | {:.3e} | {:.2e} | {} | {} |", p.s_w, p.k_rw, p.k_rn, p.p_c_lattice, p.ca, p.steps, p.converged);
+            println!("| {:.4} | {:.4} | {:.4} | {:.3e} | {} | {:.2e} | {} | {} |", p.s_w, p.k_rw, p.k_rn, p.p_c_lattice, p.p_c_pa.map(|v| format!("{:.3}", v / 1e3)).unwrap_or("—".into()), p.ca, p.steps, p.converged);
         }
         println!("written to {}", output.display());
     }

@@ -296,6 +296,9 @@ fn sim_relperm_runs_points() {
         // Short runs (not steady) can still carry the transient, so only finite values here; the
         // accuracy test is tests/relperm_protocol.rs.
         assert!(q["k_rw"].as_f64().unwrap().is_finite() && q["k_rn"].as_f64().unwrap().is_finite(), "{q}");
+        // P_c in Pa = (p_c / σ) lattice · σ / Δx with the default 30 mN/m and 5 µm voxels.
+        let pa = q["p_c_lattice"].as_f64().unwrap() / q["sigma_lattice"].as_f64().unwrap() * 0.03 / 5e-6;
+        assert!((q["p_c_pa"].as_f64().unwrap() - pa).abs() <= 1e-9 * pa.abs(), "{q}");
     }
     assert!(j["reference"]["k_lattice"].as_f64().unwrap() > 0.0 && j["k_md"].as_f64().unwrap() > 0.0);
     for f in ["points.csv", "relperm.json"] {

@@ -28,6 +28,11 @@ pub struct PointResult {
     pub k_rn: f64,
     /// Bulk P_c = p_n − p_w (lattice units).
     pub p_c_lattice: f64,
+    /// The model's interfacial tension (lattice units), which scales P_c to physical units:
+    /// P_c = (p_c_lattice / σ_lattice) · σ / Δx.
+    pub sigma_lattice: f64,
+    /// P_c in Pa for the interfacial tension and voxel size given to [`with_physical_pc`].
+    pub p_c_pa: Option<f64>,
     /// Capillary number μ_n u_t / σ at the last check.
     pub ca: f64,
     pub steps: u64,
@@ -79,12 +84,20 @@ pub fn point(pore: &Array3<bool>, nonwetting: &Array3<bool>, cfg: &TwoPhaseConfi
         k_rw: c.q_w[a] / reference.flux,
         k_rn: cfg.viscosity_ratio * c.q_n[a] / reference.flux,
         p_c_lattice: c.p_c,
+        sigma_lattice: r.sigma,
+        p_c_pa: None,
         ca: c.ca,
         steps: r.steps,
         converged: r.steady,
         seconds: r.seconds,
         initial_state: initial_state.to_string(),
     })
+}
+
+/// Sets `p_c_pa` from the physical interfacial tension `sigma` (N/m) and voxel size `dx` (m):
+/// capillary pressure scales as σ/length, so P_c = (p_c_lattice / σ_lattice) · σ / Δx.
+pub fn with_physical_pc(p: &mut PointResult, sigma: f64, dx: f64) {
+    p.p_c_pa = Some(p.p_c_lattice / p.sigma_lattice * sigma / dx);
 }
 
 /// Targets from "A:B:STEP" (inclusive, to within a hundredth of a step) or "A,B,C".
