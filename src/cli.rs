@@ -285,30 +285,11 @@ enum SimCmd {
         /// point from the volume's fluid labels (2 wetting, 3 non-wetting).
         #[arg(long)]
         sw: Option<String>,
-        /// How the states are made: invasion (drainage from the --axis inlet face) or opening.
-        #[arg(long, value_enum, default_value = "invasion")]
-        init: InitArg,
-        #[arg(long, default_value_t = 45.0)]
-        contact_angle: f64,
-        /// μ_n / μ_w.
-        #[arg(long, default_value_t = 1.0)]
-        viscosity_ratio: f64,
-        /// Body force density on both fluids (lattice units).
-        #[arg(long, default_value_t = 1e-5)]
-        force: f64,
-        #[arg(long, default_value = "x")]
-        axis: String,
+        #[command(flatten)]
+        run: TwoPhaseArgs,
         /// Interfacial tension, for P_c in Pa (with the voxel size), e.g. 30mN/m.
         #[arg(long, default_value = "30mN/m")]
         sigma: String,
-        #[arg(long, default_value_t = 20_000)]
-        max_steps: u64,
-        #[arg(long, default_value_t = 500)]
-        check_interval: u64,
-        #[arg(long, default_value_t = 1e-4)]
-        tol: f64,
-        #[arg(long, value_enum, default_value = "f32")]
-        precision: rockvox::lbm::permeability::Precision,
         #[arg(short, long)]
         output: PathBuf,
         #[arg(long)]
@@ -325,51 +306,8 @@ enum SimCmd {
         /// fluid labels of the volume.
         #[arg(long)]
         sw: Option<f64>,
-        /// How --sw makes its state: `invasion` (drainage as an invasion sequence from the
-        /// --axis inlet face, a state within a step of any S_w) or `opening` (non-wetting fluid
-        /// in the largest pores anywhere, integer radii: coarse).
-        #[arg(long, value_enum, default_value = "invasion")]
-        init: InitArg,
-        /// Contact angle through the wetting fluid, degrees (0 water-wet … 180 oil-wet).
-        #[arg(long, default_value_t = 45.0)]
-        contact_angle: f64,
-        /// Mixed wettability: angles drawn uniformly from MIN:MAX degrees (e.g. 8.6:104.2) instead
-        /// of --contact-angle, per --wettability-per unit.
-        #[arg(long)]
-        contact_angle_range: Option<String>,
-        /// grain (6-connected solid component) or voxel.
-        #[arg(long, default_value = "grain")]
-        wettability_per: rockvox::lbm::two_phase::WettabilityUnit,
-        /// Seed of the mixed-wettability draw.
-        #[arg(long, default_value_t = 1)]
-        seed: u64,
-        /// M = μ_n/μ_w.
-        #[arg(long, default_value_t = 1.0)]
-        viscosity_ratio: f64,
-        /// Body-force density on both fluids along --axis, lattice units.
-        #[arg(long, default_value_t = 1e-5)]
-        force: f64,
-        /// x, y or z.
-        #[arg(long, default_value = "x")]
-        axis: String,
-        /// Interfacial tension parameter α (σ = α in lattice units).
-        #[arg(long, default_value_t = 5e-3)]
-        alpha: f64,
-        /// Segregation parameter β.
-        #[arg(long, default_value_t = 0.95)]
-        beta: f64,
-        /// Relaxation time of the wetting fluid (τ_n = 0.5 + M (τ_w − 0.5)).
-        #[arg(long, default_value_t = 1.0)]
-        tau_w: f64,
-        #[arg(long, default_value_t = 20000)]
-        max_steps: u64,
-        #[arg(long, default_value_t = 500)]
-        check_interval: u64,
-        /// Steady-state tolerance on S_w and the phase fluxes between checks (0: run max-steps).
-        #[arg(long, default_value_t = 1e-4)]
-        tol: f64,
-        #[arg(long, default_value = "f64")]
-        precision: rockvox::lbm::permeability::Precision,
+        #[command(flatten)]
+        run: TwoPhaseArgs,
         /// Field outputs, comma-separated: vti, h5, png.
         #[arg(long, value_delimiter = ',', default_value = "png")]
         fields: Vec<String>,
@@ -565,6 +503,97 @@ enum Branch {
     Primary,
     Imbibition,
     Secondary,
+}
+
+/// The two-phase run settings `sim color` and `sim relperm` share.
+#[derive(Args, Clone)]
+struct TwoPhaseArgs {
+    /// How --sw makes its state: `invasion` (drainage as an invasion sequence from the --axis
+    /// inlet face, a state within one ball of any S_w) or `opening` (non-wetting fluid in the
+    /// largest pores anywhere, integer radii: coarse).
+    #[arg(long, value_enum, default_value = "invasion")]
+    init: InitArg,
+    /// Contact angle through the wetting fluid, degrees (0 water-wet … 180 oil-wet).
+    #[arg(long, default_value_t = 45.0)]
+    contact_angle: f64,
+    /// Mixed wettability: angles drawn uniformly from MIN:MAX degrees (e.g. 8.6:104.2) instead
+    /// of --contact-angle, per --wettability-per unit.
+    #[arg(long)]
+    contact_angle_range: Option<String>,
+    /// grain (6-connected solid component) or voxel.
+    #[arg(long, default_value = "grain")]
+    wettability_per: rockvox::lbm::two_phase::WettabilityUnit,
+    /// Seed of the mixed-wettability draw.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// M = μ_n/μ_w.
+    #[arg(long, default_value_t = 1.0)]
+    viscosity_ratio: f64,
+    /// Body-force density on both fluids along --axis, lattice units.
+    #[arg(long, default_value_t = 1e-5)]
+    force: f64,
+    /// x, y or z.
+    #[arg(long, default_value = "x")]
+    axis: String,
+    /// Interfacial tension parameter α (σ = α in lattice units).
+    #[arg(long, default_value_t = 5e-3)]
+    alpha: f64,
+    /// Segregation parameter β.
+    #[arg(long, default_value_t = 0.95)]
+    beta: f64,
+    /// Relaxation time of the wetting fluid (τ_n = 0.5 + M (τ_w − 0.5)).
+    #[arg(long, default_value_t = 1.0)]
+    tau_w: f64,
+    #[arg(long, default_value_t = 20000)]
+    max_steps: u64,
+    #[arg(long, default_value_t = 500)]
+    check_interval: u64,
+    /// Steady-state tolerance on S_w and the phase fluxes between checks (0: run max-steps).
+    #[arg(long, default_value_t = 1e-4)]
+    tol: f64,
+    #[arg(long, default_value = "f64")]
+    precision: rockvox::lbm::permeability::Precision,
+}
+
+impl TwoPhaseArgs {
+    /// The model's configuration and how a target S_w's state is made.
+    fn resolve(&self) -> Result<(rockvox::lbm::two_phase::TwoPhaseConfig, rockvox::analysis::two_phase::InitMethod)> {
+        let a = match self.axis.as_str() {
+            "x" => 0,
+            "y" => 1,
+            "z" => 2,
+            o => bail!("--axis {o}: use x, y or z"),
+        };
+        let mut force = [0.0; 3];
+        force[a] = self.force;
+        let mixed = match &self.contact_angle_range {
+            None => None,
+            Some(r) => {
+                let (lo, hi) = r.split_once(':').ok_or_else(|| anyhow!("--contact-angle-range {r}: write MIN:MAX in degrees, e.g. 8.6:104.2"))?;
+                let p = |v: &str| v.trim().parse::<f64>().map_err(|_| anyhow!("--contact-angle-range {r}: '{v}' is not a number of degrees"));
+                Some(rockvox::lbm::two_phase::MixedWettability { min_deg: p(lo)?, max_deg: p(hi)?, per: self.wettability_per, seed: self.seed })
+            }
+        };
+        let cfg = rockvox::lbm::two_phase::TwoPhaseConfig {
+            alpha: self.alpha,
+            beta: self.beta,
+            tau_w: self.tau_w,
+            viscosity_ratio: self.viscosity_ratio,
+            contact_angle_deg: self.contact_angle,
+            mixed,
+            force,
+            max_steps: self.max_steps,
+            check_interval: self.check_interval,
+            tol: self.tol,
+            precision: self.precision,
+            ..Default::default()
+        };
+        let init = match self.init {
+            InitArg::Invasion => rockvox::analysis::two_phase::InitMethod::Invasion(vec![rockvox::morphology::drainage::Face::min_of_axis(a)]),
+            InitArg::Opening => rockvox::analysis::two_phase::InitMethod::Opening,
+        };
+        Ok((cfg, init))
+    }
 }
 
 #[derive(Args, Clone)]
@@ -929,16 +958,8 @@ pub fn main() -> Result<()> {
                 };
                 sim_perm(&file, &read, &opts, checkpoint_minutes, resume, &output, json)
             }
-            SimCmd::Relperm { file, read, sw, init, contact_angle, viscosity_ratio, force, axis, sigma, max_steps, check_interval, tol, precision, output, json } => {
-                let a = match axis.as_str() { "x" => 0, "y" => 1, "z" => 2, o => bail!("--axis {o}: use x, y or z") };
-                let mut f = [0.0; 3];
-                f[a] = force;
-                let cfg = rockvox::lbm::two_phase::TwoPhaseConfig { viscosity_ratio, contact_angle_deg: contact_angle, force: f, max_steps, check_interval, tol, precision, ..Default::default() };
-                let faces = [rockvox::morphology::drainage::Face::XMin, rockvox::morphology::drainage::Face::YMin, rockvox::morphology::drainage::Face::ZMin];
-                let init = match init {
-                    InitArg::Invasion => rockvox::analysis::two_phase::InitMethod::Invasion(vec![faces[a]]),
-                    InitArg::Opening => rockvox::analysis::two_phase::InitMethod::Opening,
-                };
+            SimCmd::Relperm { file, read, sw, run, sigma, output, json } => {
+                let (cfg, init) = run.resolve()?;
                 let targets = match &sw {
                     Some(s) => Some(rockvox::analysis::relperm::parse_targets(s).map_err(|e| anyhow!("--sw {e}"))?),
                     None => None,
@@ -946,25 +967,9 @@ pub fn main() -> Result<()> {
                 let sigma = rockvox::units::parse_tension(&sigma).map_err(|e| anyhow!("--sigma: {e}"))?;
                 sim_relperm(&file, &read, targets, &init, &cfg, sigma, &output, json)
             }
-            SimCmd::Color { file, read, sw, init, contact_angle, contact_angle_range, wettability_per, seed, viscosity_ratio, force, axis, alpha, beta, tau_w, max_steps, check_interval, tol, precision, fields, checkpoint_minutes, resume, output, json } => {
-                let a = match axis.as_str() { "x" => 0, "y" => 1, "z" => 2, o => bail!("--axis {o}: use x, y or z") };
-                let mut f = [0.0; 3];
-                f[a] = force;
-                let mixed = match contact_angle_range {
-                    None => None,
-                    Some(r) => {
-                        let (a, b) = r.split_once(':').ok_or_else(|| anyhow!("--contact-angle-range {r}: write MIN:MAX in degrees, e.g. 8.6:104.2"))?;
-                        let p = |v: &str| v.trim().parse::<f64>().map_err(|_| anyhow!("--contact-angle-range {r}: '{v}' is not a number of degrees"));
-                        Some(rockvox::lbm::two_phase::MixedWettability { min_deg: p(a)?, max_deg: p(b)?, per: wettability_per, seed })
-                    }
-                };
-                let cfg = rockvox::lbm::two_phase::TwoPhaseConfig { alpha, beta, tau_w, viscosity_ratio, contact_angle_deg: contact_angle, mixed, force: f, max_steps, check_interval, tol, precision, ..Default::default() };
+            SimCmd::Color { file, read, sw, run, fields, checkpoint_minutes, resume, output, json } => {
+                let (cfg, init) = run.resolve()?;
                 let cp = (checkpoint_minutes > 0.0 || resume).then(|| rockvox::lbm::two_phase::ColorCheckpoint { path: output.join("checkpoint-color"), every_steps: None, every_s: checkpoint_minutes.max(0.01) * 60.0, resume });
-                let faces = [rockvox::morphology::drainage::Face::XMin, rockvox::morphology::drainage::Face::YMin, rockvox::morphology::drainage::Face::ZMin];
-                let init = match init {
-                    InitArg::Invasion => rockvox::analysis::two_phase::InitMethod::Invasion(vec![faces[a]]),
-                    InitArg::Opening => rockvox::analysis::two_phase::InitMethod::Opening,
-                };
                 sim_color(&file, &read, sw, &init, &cfg, cp.as_ref(), &fields, &output, json)
             }
         },
@@ -1296,25 +1301,11 @@ fn sim_relperm(file: &Path, read: &ReadArgs, targets: Option<Vec<f64>>, init: &r
     cfg.check().map_err(|e| anyhow!("{e}"))?;
     let vol = read.read(file)?;
     let pore = rockvox::metrics::pore_mask(&vol).with_context(|| file.display().to_string())?;
-    // The states first, so that bad input fails before any simulation.
-    let d2 = rockvox::analysis::pore_size::solid_distance2(&pore);
-    let mut states = Vec::new();
-    match &targets {
-        None => states.push((None, rockvox::analysis::two_phase::initial_state(&vol, &pore, None, init, None).with_context(|| file.display().to_string())?)),
-        Some(ts) => {
-            if let rockvox::analysis::two_phase::InitMethod::Invasion(inlets) = init {
-                let seq = rockvox::morphology::invasion::drainage_sequence(pore.view(), &d2, inlets, None);
-                for &t in ts {
-                    states.push((Some(t), rockvox::analysis::two_phase::state_from_sequence(&seq, t, &format!("drainage as an invasion sequence from {inlets:?}"))));
-                }
-            } else {
-                for &t in ts {
-                    states.push((Some(t), rockvox::analysis::two_phase::initial_state(&vol, &pore, Some(t), init, Some(&d2))?));
-                }
-            }
-        }
-    }
-    drop(d2);
+    // The states first, so that bad input fails before any simulation; one drainage for all.
+    let states: Vec<(Option<f64>, rockvox::analysis::two_phase::InitialState)> = match &targets {
+        None => vec![(None, rockvox::analysis::two_phase::labelled_state(&vol, &pore).with_context(|| file.display().to_string())?)],
+        Some(ts) => ts.iter().copied().map(Some).zip(rockvox::analysis::two_phase::initial_states(&pore, ts, init, None)?).collect(),
+    };
     let tty = std::io::IsTerminal::is_terminal(&std::io::stderr());
     let dir = rockvox::io::atomic::OutputDir::create(output)?;
     let rf = rockvox::progress::step("one-fluid reference", || reference(&pore, cfg)).with_context(|| file.display().to_string())?;

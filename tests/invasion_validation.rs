@@ -157,7 +157,9 @@ fn cycle_shows_hysteresis_and_a_residual() {
     // The chain beside a dead-end body: the cycle leaves wetting fluid behind (the dead end)
     // after drainage and non-wetting fluid after imbibition where a body loses its outlet.
     let pore = chain();
-    let c = capillary_cycle(&pore, &[Face::XMin], &[Face::XMax], 0, Some(1e-6), 0.03, 0.0).unwrap();
+    let d2 = solid_distance2(&pore);
+    let lt = thickness(&pore, &d2, Radii::Exact);
+    let c = capillary_cycle(&pore, &d2, &lt, &[Face::XMin], &[Face::XMax], 0, Some(1e-6), 0.03, 0.0).unwrap();
     // Drainage through throats needs a higher pressure (smaller radius) than imbibition
     // through bodies gives back: at equal S_w the drainage radius is the smaller.
     let r_at = |pts: &[rockvox::analysis::pore_size::CurvePoint], sw: f64, drain: bool| -> f64 {

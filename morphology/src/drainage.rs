@@ -46,6 +46,10 @@ impl std::str::FromStr for Face {
 }
 
 impl Face {
+    /// The face at the low end of `axis` (0 x, 1 y, 2 z): where a flow along it enters.
+    pub fn min_of_axis(axis: usize) -> Face {
+        [Face::XMin, Face::YMin, Face::ZMin][axis]
+    }
     pub fn contains(self, z: usize, y: usize, x: usize, dims: (usize, usize, usize)) -> bool {
         let (nz, ny, nx) = dims;
         match self {

@@ -230,8 +230,10 @@ impl Invasion {
 
     /// The capillary radius the pressure-controlled curve needs to reach the state after `step`:
     /// the smallest (drainage) or largest (imbibition) step radius up to it.
+    /// Step 0 (the initial state) needs the first step's radius.
     pub fn curve_radius_at(&self, step: u32) -> f32 {
-        let r = self.radius[..(step as usize).clamp(1, self.radius.len().max(1)).min(self.radius.len())].iter().copied();
+        let n = (step as usize).max(1).min(self.radius.len());
+        let r = self.radius[..n].iter().copied();
         match self.process {
             Process::Drainage => r.fold(f32::INFINITY, f32::min),
             Process::Imbibition => r.fold(0.0, f32::max),
@@ -330,12 +332,6 @@ impl Invasion {
             }
         }
         (labels, sat(acc), stepno)
-    }
-
-    /// The voxels the invading fluid holds after `step`.
-    pub fn invaded_after(&self, step: u32) -> Array3<bool> {
-        let v = self.code.iter().map(|&c| c == HELD || (c != SOLID && c <= step && c < HELD)).collect();
-        Array3::from_shape_vec(self.dims, v).unwrap()
     }
 
     /// The voxels the defending fluid still holds at the end (never reached or trapped).

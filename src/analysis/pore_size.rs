@@ -248,14 +248,15 @@ pub struct Cycle {
 /// leaving through `outlets`, then the wetting fluid is injected at the same `inlets` with the
 /// non-wetting fluid leaving through `outlets`, then the non-wetting fluid again. Trapping in
 /// every branch (none without outlets).
-pub fn capillary_cycle(pore: &Array3<bool>, inlets: &[Face], outlets: &[Face], points: usize, voxel_m: Option<f64>, sigma: f64, theta: f64) -> Result<Cycle> {
-    let d2 = solid_distance2(pore);
-    let lt = thickness(pore, &d2, Radii::Exact);
-    let primary = invasion_drainage(pore, &d2, inlets, outlets, None, points, voxel_m, sigma, theta)?;
+/// `dist2` is the squared distance to solid and `lt` the exact local thickness, which a caller
+/// that has them (a scene) passes on.
+#[allow(clippy::too_many_arguments)]
+pub fn capillary_cycle(pore: &Array3<bool>, dist2: &Array3<f32>, lt: &Array3<f32>, inlets: &[Face], outlets: &[Face], points: usize, voxel_m: Option<f64>, sigma: f64, theta: f64) -> Result<Cycle> {
+    let primary = invasion_drainage(pore, dist2, inlets, outlets, None, points, voxel_m, sigma, theta)?;
     let wet = primary.sequence.defending_at_end();
-    let imbibition = invasion_imbibition(pore, &lt, inlets, outlets, Some(&wet), points, voxel_m, sigma, theta)?;
+    let imbibition = invasion_imbibition(pore, lt, inlets, outlets, Some(&wet), points, voxel_m, sigma, theta)?;
     let nw = imbibition.sequence.defending_at_end();
-    let secondary = invasion_drainage(pore, &d2, inlets, outlets, Some(&nw), points, voxel_m, sigma, theta)?;
+    let secondary = invasion_drainage(pore, dist2, inlets, outlets, Some(&nw), points, voxel_m, sigma, theta)?;
     let s_wi = primary.sequence.s_w(primary.sequence.steps());
     let s_nr = 1.0 - imbibition.sequence.s_w(imbibition.sequence.steps());
     Ok(Cycle { primary, imbibition, secondary, s_wi, s_nr })

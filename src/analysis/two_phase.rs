@@ -37,46 +37,61 @@ pub enum InitMethod {
 /// wetting (2) and non-wetting (3) labels. `dist2` is the squared distance to solid where the
 /// caller has it (a scene computes it once for every stage); otherwise it is computed here.
 pub fn initial_state(vol: &Volume, pore: &Array3<bool>, target_sw: Option<f64>, method: &InitMethod, dist2: Option<&Array3<f32>>) -> Result<InitialState> {
+    match target_sw {
+        Some(sw) => Ok(initial_states(pore, &[sw], method, dist2)?.remove(0)),
+        None => labelled_state(vol, pore),
+    }
+}
+
+/// The states at several targets from one drainage (one sequence, or one opening), in order.
+pub fn initial_states(pore: &Array3<bool>, targets: &[f64], method: &InitMethod, dist2: Option<&Array3<f32>>) -> Result<Vec<InitialState>> {
+    if !pore.iter().any(|&p| p) {
+        bail!("no pore voxel: a two-phase run needs pore space");
+    }
+    if let Some(sw) = targets.iter().find(|t| !(0.0..=1.0).contains(*t)) {
+        bail!("--sw {sw}: a saturation must lie between 0 and 1");
+    }
+    let own;
+    let d2 = match dist2 {
+        Some(d) => d,
+        None => {
+            own = solid_distance2(pore);
+            &own
+        }
+    };
+    Ok(match method {
+        InitMethod::Invasion(inlets) => {
+            let seq = rockvox_morphology::invasion::drainage_sequence(pore.view(), d2, inlets, None);
+            let what = format!("drainage as an invasion sequence from {inlets:?}");
+            targets.iter().map(|&sw| state_from_sequence(&seq, sw, &what)).collect()
+        }
+        InitMethod::Opening => {
+            let inv = rockvox_morphology::drainage::drainage(pore.view(), d2, &[]);
+            targets
+                .iter()
+                .map(|&sw| {
+                    let (l, got) = labels_at_saturation(pore, &inv, sw);
+                    InitialState { nonwetting: l.mapv(|v| v == 3), s_w: got, method: format!("morphological drainage (opening, integer radii) to S_w = {got:.4}, target {sw}") }
+                })
+                .collect()
+        }
+    })
+}
+
+/// The volume's own fluid labels as the initial state.
+pub fn labelled_state(vol: &Volume, pore: &Array3<bool>) -> Result<InitialState> {
     let n = pore.iter().filter(|&&p| p).count();
     if n == 0 {
         bail!("no pore voxel: a two-phase run needs pore space");
     }
-    match target_sw {
-        Some(sw) => {
-            if !(0.0..=1.0).contains(&sw) {
-                bail!("--sw {sw}: a saturation must lie between 0 and 1");
-            }
-            let own;
-            let d2 = match dist2 {
-                Some(d) => d,
-                None => {
-                    own = solid_distance2(pore);
-                    &own
-                }
-            };
-            match method {
-                InitMethod::Invasion(inlets) => {
-                    let seq = rockvox_morphology::invasion::drainage_sequence(pore.view(), d2, inlets, None);
-                    Ok(state_from_sequence(&seq, sw, &format!("drainage as an invasion sequence from {inlets:?}")))
-                }
-                InitMethod::Opening => {
-                    let inv = rockvox_morphology::drainage::drainage(pore.view(), d2, &[]);
-                    let (l, got) = labels_at_saturation(pore, &inv, sw);
-                    Ok(InitialState { nonwetting: l.mapv(|v| v == 3), s_w: got, method: format!("morphological drainage (opening, integer radii) to S_w = {got:.4}, target {sw}") })
-                }
-            }
-        }
-        None => {
-            let legend = vol.legend()?;
-            let Some(code) = legend.label_of(&Phase::NonWetting) else {
-                bail!("the volume has no non-wetting label (legend: {legend:?}); give --sw S for a morphological initial state, or label the fluids 2 = wetting, 3 = non-wetting");
-            };
-            let a = vol.label_data()?;
-            let nw = ndarray::Zip::from(a).and(pore).map_collect(|&v, &p| p && v == code);
-            let s_w = 1.0 - nw.iter().filter(|&&v| v).count() as f64 / n as f64;
-            Ok(InitialState { nonwetting: nw, s_w, method: format!("the volume's fluid labels (S_w = {s_w:.4})") })
-        }
-    }
+    let legend = vol.legend()?;
+    let Some(code) = legend.label_of(&Phase::NonWetting) else {
+        bail!("the volume has no non-wetting label (legend: {legend:?}); give --sw S for a morphological initial state, or label the fluids 2 = wetting, 3 = non-wetting");
+    };
+    let a = vol.label_data()?;
+    let nw = ndarray::Zip::from(a).and(pore).map_collect(|&v, &p| p && v == code);
+    let s_w = 1.0 - nw.iter().filter(|&&v| v).count() as f64 / n as f64;
+    Ok(InitialState { nonwetting: nw, s_w, method: format!("the volume's fluid labels (S_w = {s_w:.4})") })
 }
 
 /// The state of an invasion sequence (drainage, imbibition or a branch of the cycle) closest to

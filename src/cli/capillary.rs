@@ -184,7 +184,9 @@ pub(super) fn cycle(file: &Path, read: &ReadArgs, cap: &CapillaryArgs, branch: B
     if cap.sequence_out.is_some() {
         bail!("--sequence-out writes one sequence: use analyze drainage or imbibition");
     }
-    let c = rockvox::progress::step("drainage–imbibition cycle", || pore_size::capillary_cycle(&s.pore, &s.inlets, &s.outlets, cap.points, s.voxel_m, s.sigma, s.theta))?;
+    let d2 = pore_size::solid_distance2(&s.pore);
+    let lt = pore_size::thickness(&s.pore, &d2, rockvox::morphology::thickness::Radii::Exact);
+    let c = rockvox::progress::step("drainage–imbibition cycle", || pore_size::capillary_cycle(&s.pore, &d2, &lt, &s.inlets, &s.outlets, cap.points, s.voxel_m, s.sigma, s.theta))?;
     let chosen = match branch {
         Branch::Primary => &c.primary,
         Branch::Imbibition => &c.imbibition,

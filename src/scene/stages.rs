@@ -358,27 +358,28 @@ fn two_phase(ctx: &mut Context, p: &toml::Value, report: &mut Report) -> Result<
         precision: o.precision.unwrap_or(d.precision),
         ..d
     };
-    let init_kind = o.init.clone().unwrap_or_else(|| if ctx.invasion.is_some() { "sequence".into() } else { "invasion".into() });
-    let init = match (init_kind.as_str(), o.sw) {
-        ("sequence", Some(sw)) => {
-            let Some((what, seq)) = &ctx.invasion else { bail!("two-phase: init = \"sequence\" needs an earlier drainage, imbibition or cycle stage") };
-            crate::analysis::two_phase::state_from_sequence(seq, sw, what)
+    let init = match o.sw {
+        None => {
+            ctx.pore_mask()?;
+            crate::analysis::two_phase::labelled_state(&ctx.volume, ctx.pore_mask.as_ref().unwrap())?
         }
-        (k, sw) => {
-            let method = match k {
-                "invasion" => crate::analysis::two_phase::InitMethod::Invasion(vec![[rockvox_morphology::drainage::Face::XMin, rockvox_morphology::drainage::Face::YMin, rockvox_morphology::drainage::Face::ZMin][a]]),
-                "opening" => crate::analysis::two_phase::InitMethod::Opening,
-                "sequence" => crate::analysis::two_phase::InitMethod::Opening, // unused without sw
-                v => bail!("two-phase: init '{v}': use sequence, invasion or opening"),
-            };
-            let d2 = if sw.is_some() {
-                ctx.solid_distance2()?;
-                ctx.solid_distance2.as_ref()
-            } else {
-                ctx.pore_mask()?;
-                None
-            };
-            initial_state(&ctx.volume, ctx.pore_mask.as_ref().unwrap(), sw, &method, d2)?
+        Some(sw) => {
+            let kind = o.init.clone().unwrap_or_else(|| if ctx.invasion.is_some() { "sequence".into() } else { "invasion".into() });
+            match kind.as_str() {
+                "sequence" => {
+                    let Some((what, seq)) = &ctx.invasion else { bail!("two-phase: init = \"sequence\" needs an earlier drainage, imbibition or cycle stage") };
+                    crate::analysis::two_phase::state_from_sequence(seq, sw, what)
+                }
+                k => {
+                    let method = match k {
+                        "invasion" => crate::analysis::two_phase::InitMethod::Invasion(vec![rockvox_morphology::drainage::Face::min_of_axis(a)]),
+                        "opening" => crate::analysis::two_phase::InitMethod::Opening,
+                        v => bail!("two-phase: init '{v}': use sequence, invasion or opening"),
+                    };
+                    ctx.solid_distance2()?;
+                    initial_state(&ctx.volume, ctx.pore_mask.as_ref().unwrap(), Some(sw), &method, ctx.solid_distance2.as_ref())?
+                }
+            }
         }
     };
     let pore = ctx.pore_mask.as_ref().unwrap();
@@ -775,8 +776,8 @@ fn imbibition(ctx: &mut Context, p: &toml::Value, report: &mut Report) -> Result
 fn cycle(ctx: &mut Context, p: &toml::Value, report: &mut Report) -> Result<()> {
     let d: CapillaryStage = params(p)?;
     let c = capillary_setup(ctx, &d, &["x+"])?;
-    let pore = ctx.pore_mask()?;
-    let cy = crate::analysis::pore_size::capillary_cycle(pore, &c.inlets, &c.outlets, d.points, c.voxel_m, c.sigma, c.theta)?;
+    let (pore, d2, lt) = ctx.pore_distance_thickness(rockvox_morphology::thickness::Radii::Exact)?;
+    let cy = crate::analysis::pore_size::capillary_cycle(pore, d2, lt, &c.inlets, &c.outlets, d.points, c.voxel_m, c.sigma, c.theta)?;
     let intro = format!(
         "Primary drainage, imbibition and secondary drainage as invasion sequences, each from the end state of the one before: fluids enter at {:?} and leave at {:?}, where the defending fluid cut off from every outlet is trapped. Left after primary drainage S_wi = {:.4}; residual non-wetting after imbibition S_nr = {:.4}. The gap between the drainage and imbibition curves is the hysteresis (throats control drainage, bodies imbibition).",
         c.inlets, c.outlets, cy.s_wi, cy.s_nr
