@@ -1,0 +1,48 @@
+//! The simulation box: its extent, and which axes wrap around.
+
+use crate::contact::V3;
+use serde::{Deserialize, Serialize};
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Domain {
+    /// Lower and upper corners, m. On a periodic axis they are the period; on a walled axis only
+    /// the neighbour grid uses them (walls bound the grains).
+    pub lo: [f64; 3],
+    pub hi: [f64; 3],
+    pub periodic: [bool; 3],
+}
+
+impl Domain {
+    pub fn length(&self, a: usize) -> f64 {
+        self.hi[a] - self.lo[a]
+    }
+
+    /// The shortest vector from `a` to `b` (minimum image on periodic axes).
+    #[inline]
+    pub fn delta(&self, a: &V3, b: &V3) -> V3 {
+        let mut d = b - a;
+        for k in 0..3 {
+            if self.periodic[k] {
+                let l = self.hi[k] - self.lo[k];
+                d[k] -= l * (d[k] / l).round();
+            }
+        }
+        d
+    }
+
+    /// Bring a position back into the box on periodic axes.
+    #[inline]
+    pub fn wrap(&self, x: &mut V3) {
+        for k in 0..3 {
+            if self.periodic[k] {
+                let l = self.hi[k] - self.lo[k];
+                if x[k] < self.lo[k] || x[k] >= self.hi[k] {
+                    x[k] = self.lo[k] + (x[k] - self.lo[k]).rem_euclid(l);
+                    if x[k] >= self.hi[k] {
+                        x[k] = self.lo[k];
+                    }
+                }
+            }
+        }
+    }
+}
