@@ -4,6 +4,7 @@ use anyhow::{anyhow, bail, Context, Result};
 use clap::{Args, Parser, Subcommand, ValueEnum};
 
 mod capillary;
+mod pack;
 use rockvox::generate::random_pack::Diameters;
 use rockvox::generate::sphere_array::Lattice;
 use rockvox::generate::synthetic_ct::{synthetic_ct, CtParams};
@@ -126,6 +127,9 @@ enum Cmd {
         #[command(subcommand)]
         what: AnalyzeCmd,
     },
+    /// A DEM proppant pack compacted between fracture walls: stress–closure, porosity and
+    /// coordination records, and sphere snapshots at each stress.
+    Pack(pack::PackArgs),
     /// Benchmarks (see docs/benchmarks.md).
     Bench {
         #[command(subcommand)]
@@ -951,6 +955,7 @@ pub fn main() -> Result<()> {
             }
             Ok(())
         }
+        Cmd::Pack(args) => pack::pack(args),
         Cmd::Sim { what } => match what {
             SimCmd::Perm { file, read, axis, collision, tau, magic, tol, convergence, precision, fidelity, force, mirror, walls, max_steps, fields, checkpoint_minutes, resume, output, json } => {
                 let opts = rockvox::lbm::permeability::PermOptions {

@@ -35,6 +35,7 @@ pub mod generate;
 pub mod metrics;
 pub mod plots;
 pub mod progress;
+pub mod proppant;
 pub mod report;
 pub mod scene;
 pub mod segment;

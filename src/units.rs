@@ -95,3 +95,50 @@ pub fn parse_angle(s: &str) -> Result<f64, String> {
 pub fn pa_to_psi(p: f64) -> f64 {
     p / 6_894.757_293_168
 }
+
+/// One pound (mass) per square foot in kg/m².
+pub const LB_PER_FT2_KG_M2: f64 = 0.453_592_37 / (0.3048 * 0.3048);
+
+/// Parse a proppant areal concentration (lb/ft2, kg/m2, g/cm2), in kg/m² of fracture face.
+pub fn parse_concentration(s: &str) -> Result<f64, String> {
+    let (v, u) = split_number(s)?;
+    let f = match u.to_ascii_lowercase().replace('²', "2").as_str() {
+        "lb/ft2" | "lbm/ft2" | "psf" => LB_PER_FT2_KG_M2,
+        "kg/m2" => 1.0,
+        "g/cm2" => 10.0,
+        "" => return Err(format!("concentration '{s}' has no unit: write e.g. {s}lb/ft2")),
+        o => return Err(format!("unknown concentration unit '{o}' (lb/ft2, kg/m2, g/cm2)")),
+    };
+    if !(v > 0.0) {
+        return Err(format!("concentration '{s}' must be positive"));
+    }
+    Ok(v * f)
+}
+
+/// Parse an area `AxB` of lengths with units (`10mmx10mm`, `1cmx5mm`), in metres.
+pub fn parse_area_m(s: &str) -> Result<[f64; 2], String> {
+    let parts: Vec<&str> = s.split(['x', '×']).filter(|p| !p.is_empty()).collect();
+    if parts.len() != 2 {
+        return Err(format!("area '{s}' must be two lengths joined by x, e.g. 10mmx10mm"));
+    }
+    let a = parse_length_m(parts[0])?;
+    let b = parse_length_m(parts[1])?;
+    if !(a > 0.0 && b > 0.0) {
+        return Err(format!("area '{s}' must have positive sides"));
+    }
+    Ok([a, b])
+}
+
+#[cfg(test)]
+mod concentration_tests {
+    use super::*;
+    #[test]
+    fn concentrations_and_areas() {
+        assert!((parse_concentration("1lb/ft2").unwrap() - 4.8824).abs() < 1e-4);
+        assert!((parse_concentration("2 kg/m2").unwrap() - 2.0).abs() < 1e-12);
+        assert!(parse_concentration("2").is_err());
+        let a = parse_area_m("10mmx5mm").unwrap();
+        assert!((a[0] - 0.01).abs() < 1e-15 && (a[1] - 0.005).abs() < 1e-15);
+        assert!(parse_area_m("10mm").is_err());
+    }
+}

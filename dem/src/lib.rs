@@ -21,13 +21,19 @@
 //! assert!((z - (r - sag)).abs() < 1e-3 * sag, "z = {z}, expected {}", r - sag);
 //! ```
 
+pub mod compaction;
 pub mod contact;
 pub mod domain;
 pub mod hertz_mindlin;
 pub mod linear;
 pub mod love_weber;
 pub mod material;
+pub mod mesh;
 pub mod neighbour;
+pub mod packing;
+pub mod placement;
+pub mod proppant_pack;
+pub mod size_distribution;
 pub mod system;
 pub mod wall;
 

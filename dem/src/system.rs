@@ -234,14 +234,15 @@ impl System {
         Ok(self.walls.len() - 1)
     }
 
-    /// Scale every grain's radius by `factor` (radius expansion), keeping density.
+    /// Scale every grain's radius by `factor` (radius expansion), keeping its density (and any
+    /// mass scaling): mass goes with factor³, inertia with factor⁵. The time step is kept.
     pub fn scale_radii(&mut self, factor: f64) {
         let g = &mut self.grains;
+        let (f3, f5) = (factor.powi(3), factor.powi(5));
         for i in 0..g.len() {
             g.radius[i] *= factor;
-            let rho = self.materials[g.material[i] as usize].density;
-            g.mass[i] = rho * 4.0 / 3.0 * std::f64::consts::PI * g.radius[i].powi(3);
-            g.inertia[i] = 0.4 * g.mass[i] * g.radius[i] * g.radius[i];
+            g.mass[i] *= f3;
+            g.inertia[i] *= f5;
         }
     }
 

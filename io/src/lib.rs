@@ -38,6 +38,7 @@ pub mod npy;
 pub mod png_slice;
 pub mod raw;
 pub mod sidecar;
+pub mod sphere_list;
 pub mod tiff_stack;
 pub mod units;
 pub mod volume;

@@ -1,0 +1,183 @@
+//! A proppant pack in a fracture: grains drawn from mesh cuts or distributions, placed between two
+//! fracture walls, grown to their drawn sizes and seated, ready for [`crate::compaction`].
+//!
+//! **Amount** is a count, a mass, an areal concentration (the industry's lb/ft², converted by the
+//! caller) or a pack height (grains to fill the area to that height at a solid fraction of 0.6,
+//! about a seated pack's). **Placement**: a pack that covers less than half the floor is laid as
+//! one layer of non-overlapping grains on the lower wall (a partial monolayer); anything more is
+//! placed by RSA at 0.77 of its size in a box it fills loosely at full size (solid fraction 0.45), then grown back to its
+//! drawn sizes at a steady rate while the top wall is servo-controlled to the seating stress, so
+//! the pack settles into a dense random state without ever being squeezed by an imposed height.
+
+use crate::compaction::{servo_velocity, Cell, Programme};
+use crate::contact::Law;
+use crate::material::Material;
+use crate::placement::rsa;
+use crate::size_distribution::{self, Component, Draw};
+use crate::system::{Settings, System};
+use crate::wall::Wall;
+use crate::Domain;
+use serde::{Deserialize, Serialize};
+
+/// How much proppant.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Amount {
+    Count(usize),
+    /// kg.
+    Mass(f64),
+    /// kg/m² of fracture face (1 lb/ft² = 4.8824 kg/m²).
+    Concentration(f64),
+    /// m: the pack height at a solid fraction of 0.6.
+    Height(f64),
+}
+
+/// Sides of the cell.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Lateral {
+    Periodic,
+    /// Fixed frictional walls of the face material, as in a conductivity cell.
+    Walls,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct PackSpec {
+    pub components: Vec<Component>,
+    /// Grain materials, indexed by the components.
+    pub materials: Vec<Material>,
+    /// The fracture faces' material.
+    pub wall: Material,
+    pub amount: Amount,
+    /// Face extent x, y, m.
+    pub area: [f64; 2],
+    pub lateral: Lateral,
+    pub law: Law,
+    pub seed: u64,
+    /// Density scaling for the quasi-static run (1 = none); masses and inertias × this.
+    pub mass_scale: f64,
+    /// Radius growth per step while seating.
+    pub growth_rate: f64,
+}
+
+/// A seated pack.
+pub struct Pack {
+    pub system: System,
+    pub cell: Cell,
+    pub draw: Draw,
+    /// Laid as one layer on the floor.
+    pub monolayer: bool,
+    /// Steps spent placing and growing.
+    pub steps: u64,
+}
+
+const RSA_SHRINK: f64 = 0.77;
+
+/// Draw the grains of a spec (their number and sizes), without placing them.
+pub fn draw_grains(spec: &PackSpec) -> Result<Draw, String> {
+    let densities: Vec<f64> = spec.materials.iter().map(|m| m.density).collect();
+    for m in &spec.materials {
+        m.validate()?;
+    }
+    let area = spec.area[0] * spec.area[1];
+    if !(spec.area[0] > 0.0 && spec.area[1] > 0.0) {
+        return Err(format!("fracture face {} × {} m must have a positive area", spec.area[0], spec.area[1]));
+    }
+    let w: f64 = spec.components.iter().map(|c| c.mass_share).sum();
+    // Solid density of the mixture (mass over volume).
+    let rho = w / spec.components.iter().map(|c| c.mass_share / densities.get(c.material).copied().unwrap_or(f64::NAN)).sum::<f64>();
+    let mass = match spec.amount {
+        Amount::Count(n) => n as f64 * size_distribution::mean_grain_mass(&spec.components, &densities),
+        Amount::Mass(m) => m,
+        Amount::Concentration(c) => c * area,
+        Amount::Height(h) => 0.6 * area * h * rho,
+    };
+    size_distribution::draw(&spec.components, &densities, mass, spec.seed)
+}
+
+/// Build and seat a pack at `seating` stress (Pa).
+pub fn build(spec: &PackSpec, seating: f64, mut progress: impl FnMut(&str, f64)) -> Result<Pack, String> {
+    let draw = draw_grains(spec)?;
+    if draw.is_empty() {
+        return Err("the amount asked for is less than one grain".into());
+    }
+    let [lx, ly] = spec.area;
+    let dmax = draw.diameters.iter().cloned().fold(0.0, f64::max);
+    let periodic = spec.lateral == Lateral::Periodic;
+    let projected: f64 = draw.diameters.iter().map(|d| std::f64::consts::PI * 0.25 * d * d).sum::<f64>() / (lx * ly);
+    let monolayer = projected < 0.5;
+    let solid: f64 = draw.diameters.iter().map(|d| std::f64::consts::PI / 6.0 * d.powi(3)).sum();
+    let (pos, shrink, h0) = if monolayer {
+        let p = rsa(&draw.diameters, [0.0; 3], [lx, ly, dmax], [periodic, periodic, false], Some(0.0), spec.seed, 5000)?;
+        (p, 1.0, dmax * 1.000_001)
+    } else {
+        let small: Vec<f64> = draw.diameters.iter().map(|d| d * RSA_SHRINK).collect();
+        // Tall enough that the grown grains fill it loosely (solid fraction 0.45): growth then
+        // hardly pushes on the walls, and the top wall comes down to seat the pack.
+        let h = (solid / (0.45 * lx * ly)).max(dmax);
+        let p = rsa(&small, [0.0; 3], [lx, ly, h], [periodic, periodic, false], None, spec.seed, 5000)?;
+        (p, RSA_SHRINK, h)
+    };
+    let mut materials = spec.materials.clone();
+    materials.push(spec.wall.clone());
+    let wall_mat = materials.len() - 1;
+    let domain = Domain { lo: [0.0, 0.0, 0.0], hi: [lx, ly, h0], periodic: [periodic, periodic, false] };
+    let settings = Settings { law: spec.law, skin: 0.4, ..Settings::default() };
+    let mut sys = System::new(domain, materials, settings)?;
+    for ((p, d), &m) in pos.iter().zip(&draw.diameters).zip(&draw.materials) {
+        sys.add_grain(*p, 0.5 * d * shrink, m)?;
+    }
+    if !(spec.mass_scale > 0.0) {
+        return Err(format!("mass scale {} must be positive", spec.mass_scale));
+    }
+    if spec.mass_scale != 1.0 {
+        sys.scale_masses(spec.mass_scale);
+    }
+    let bottom = sys.add_wall(Wall::horizontal(0.0, true, wall_mat))?;
+    let top = sys.add_wall(Wall::horizontal(h0, false, wall_mat))?;
+    if !periodic {
+        sys.add_wall(Wall::axis(0, 0.0, true, wall_mat))?;
+        sys.add_wall(Wall::axis(0, lx, false, wall_mat))?;
+        sys.add_wall(Wall::axis(1, 0.0, true, wall_mat))?;
+        sys.add_wall(Wall::axis(1, ly, false, wall_mat))?;
+    }
+    let cell = Cell { bottom, top, area: lx * ly };
+    // The time step of the full-size grains is longer than the shrunk ones': take the shrunk one.
+    sys.refresh()?;
+    let dt = sys.dt();
+    let start = sys.steps;
+    // Grow back to the drawn sizes, the top wall holding the seating stress (or rising freely
+    // while nothing touches it: the servo only pushes once it carries load).
+    let mut grown = shrink;
+    let (d_mean, rho) = {
+        let n = draw.len() as f64;
+        let d = draw.diameters.iter().sum::<f64>() / n;
+        let m: f64 = sys.grains.mass.iter().sum();
+        let v: f64 = sys.grains.radius.iter().map(|r| 4.0 / 3.0 * std::f64::consts::PI * r.powi(3)).sum();
+        (d, m / v)
+    };
+    let prog = Programme::default();
+    while grown < 1.0 {
+        // Growth pauses while either face carries more than the seating stress, so the servo can
+        // let the pack expand: a pack grown against a stuck wall would carry a stress history
+        // (and, with friction, a fabric) far above the seating stress.
+        let (st, sb) = cell.stresses(&sys);
+        if st.max(sb) < seating {
+            let f = (1.0 + spec.growth_rate).min(1.0 / grown);
+            sys.scale_radii(f);
+            grown *= f;
+        }
+        if sys.steps - start > 20_000_000 {
+            return Err("seating the pack took more than 2·10⁷ steps: lower the seating stress or the amount".into());
+        }
+        let v = servo_velocity(&sys, &cell, prog.gain, prog.seating_inertial_number, seating, dt, d_mean, rho);
+        sys.walls[cell.top].velocity = v;
+        sys.step()?;
+        if (sys.steps - start) % 500 == 0 {
+            progress("growing", (grown - shrink) / (1.0 - shrink));
+        }
+    }
+    sys.walls[cell.top].velocity = 0.0;
+    let steps = sys.steps - start;
+    Ok(Pack { system: sys, cell, draw, monolayer, steps })
+}

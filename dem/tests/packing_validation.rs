@@ -1,0 +1,59 @@
+//! Dense random packs against the published packing fractions.
+
+use rockvox_dem::packing::{grow_to_pressure, Growth};
+use rockvox_dem::placement::rsa;
+use rockvox_dem::size_distribution::{draw, Component, Diameters};
+use rockvox_dem::{linear, Domain, Material, Settings, System};
+
+/// A periodic cube holding `n`-ish grains of `diameters` at a loose solid fraction, grown until the
+/// mean stress at rest is 10⁻⁴ k_n/D within a factor 1.5 (overlaps about 10⁻⁴ D, so the solid
+/// fraction is within 10⁻³ of its zero-pressure limit): returns (solid fraction, COV, skewness).
+/// 500 grains: the jamming fraction of a periodic pack of N grains differs from the large-N value
+/// by about 0.3/N^{1/2}·10⁻¹ (O'Hern et al. 2003), below the 0.01 bands.
+fn jam(diameters: Diameters, friction: f64, n: usize, seed: u64) -> (f64, f64, f64) {
+    let mut m = Material::named("sand").unwrap();
+    m.friction = friction;
+    let comp = [Component { diameters, material: 0, mass_share: 1.0 }];
+    let dm = diameters.mean_cube().cbrt();
+    let grain_mass = m.density * std::f64::consts::PI / 6.0 * diameters.mean_cube();
+    let dr = draw(&comp, &[m.density], n as f64 * grain_mass, seed).unwrap();
+    let (mean, cov, skew) = dr.moments();
+    // Place at 0.6 of the final size (RSA reaches φ ≈ 0.3 easily; 0.6³ · φ_J ≈ 0.14).
+    let shrink = 0.6;
+    let solid: f64 = dr.diameters.iter().map(|d| std::f64::consts::PI / 6.0 * d.powi(3)).sum();
+    let l = (solid / 0.64).cbrt();
+    let small: Vec<f64> = dr.diameters.iter().map(|d| d * shrink).collect();
+    let pos = rsa(&small, [0.0; 3], [l; 3], [true; 3], None, seed, 10_000).unwrap();
+    let domain = Domain { lo: [0.0; 3], hi: [l; 3], periodic: [true; 3] };
+    let mut sys = System::new(domain, vec![m.clone()], Settings::default()).unwrap();
+    for (p, d) in pos.iter().zip(&small) {
+        sys.add_grain(*p, 0.5 * d, 0).unwrap();
+    }
+    let kn = linear::stiffness(0.5 * dm, &m, 0.5 * dm, &m).0;
+    let g = Growth { pressure: 1e-4 * kn / dm, ..Growth::default() };
+    let rep = grow_to_pressure(&mut sys, l * l * l, &g, |_, _, _| {}).unwrap();
+    eprintln!("{diameters:?} μ={friction}: φ = {:.4} after {} steps, factor {:.4}, mean {mean:.3e} cov {cov:.3} skew {skew:.3}", rep.solid_fraction, rep.steps, rep.factor);
+    (rep.solid_fraction, cov, skew)
+}
+
+#[test]
+fn frictionless_equal_spheres_jam_at_random_close_packing() {
+    let (phi, _, _) = jam(Diameters::Constant { d: 6.3e-4 }, 0.0, 500, 1);
+    assert!((0.63..=0.64).contains(&phi), "porosity {:.4}, expected 0.36–0.37", 1.0 - phi);
+}
+
+#[test]
+fn friction_jams_looser() {
+    let (phi, _, _) = jam(Diameters::Constant { d: 6.3e-4 }, 0.5, 500, 2);
+    assert!((0.58..=0.60).contains(&phi), "porosity {:.4}, expected 0.40–0.42", 1.0 - phi);
+}
+
+#[test]
+fn polydispersity_follows_desmond_weeks() {
+    // One width here; docs/dem.md has the sweep over COV (rockvox bench dem --jam).
+    for cov in [0.25] {
+        let (phi, c, s) = jam(Diameters::Normal { mean: 6.3e-4, cov }, 0.0, 500, 3);
+        let dw = 0.634 + 0.0658 * c + 0.0857 * s * c * c;
+        assert!((phi - dw).abs() < 0.01, "COV {c:.3}: φ {phi:.4} vs Desmond–Weeks {dw:.4}");
+    }
+}

@@ -1,0 +1,277 @@
+//! Proppant packs for users: mesh cuts, distributions and mixtures written as users write them,
+//! a DEM pack compacted stage by stage, and its records, snapshots and plots. A thin layer over
+//! [`rockvox_dem`], shared by `rockvox pack` and the scene's `pack` stage.
+
+use crate::units;
+use rockvox_dem::compaction::{self, Outcome, Programme, Record};
+use rockvox_dem::mesh;
+use rockvox_dem::proppant_pack::{self, Amount, Lateral, PackSpec};
+use rockvox_dem::size_distribution::{Component, Diameters};
+use rockvox_dem::{Law, Material, System};
+use rockvox_io::sphere_list::{self, SphereRow};
+use std::path::Path;
+
+/// Parse one distribution: `uniform:20/40mesh`, `uniform:0.4mm:0.8mm`, `normal:0.63mm:cov=0.19`,
+/// `lognormal:0.63mm:cov=0.2`, `constant:0.63mm`, or a bare mesh cut `20/40mesh`.
+pub fn parse_diameters(s: &str) -> Result<Diameters, String> {
+    let t = s.trim();
+    if let Some(cut) = t.strip_suffix("mesh") {
+        let cut = cut.strip_prefix("uniform:").unwrap_or(cut);
+        let (a, b) = cut.split_once('/').ok_or_else(|| format!("mesh cut '{s}' must read COARSE/FINEmesh, e.g. 20/40mesh"))?;
+        let (a, b): (u32, u32) = (a.trim().parse().map_err(|_| format!("'{a}' in '{s}' is not a mesh number"))?, b.trim().parse().map_err(|_| format!("'{b}' in '{s}' is not a mesh number"))?);
+        let (lo, hi) = mesh::cut_mm(a, b)?;
+        return Ok(Diameters::Uniform { min: lo * 1e-3, max: hi * 1e-3 });
+    }
+    let parts: Vec<&str> = t.split(':').collect();
+    let cov = |p: Option<&&str>| -> Result<f64, String> {
+        let p = p.ok_or_else(|| format!("'{s}' needs cov=VALUE"))?;
+        let v = p.strip_prefix("cov=").ok_or_else(|| format!("'{p}' in '{s}' must read cov=VALUE"))?;
+        let v: f64 = v.trim_end_matches('%').parse().map_err(|_| format!("cov '{v}' is not a number"))?;
+        Ok(if p.ends_with('%') { v / 100.0 } else { v })
+    };
+    let d = match parts[0] {
+        "uniform" if parts.len() == 3 => Diameters::Uniform { min: units::parse_length_m(parts[1])?, max: units::parse_length_m(parts[2])? },
+        "normal" if parts.len() == 3 => Diameters::Normal { mean: units::parse_length_m(parts[1])?, cov: cov(parts.get(2))? },
+        "lognormal" if parts.len() == 3 => Diameters::Lognormal { mean: units::parse_length_m(parts[1])?, cov: cov(parts.get(2))? },
+        "constant" if parts.len() == 2 => Diameters::Constant { d: units::parse_length_m(parts[1])? },
+        _ => {
+            return Err(format!(
+                "unknown diameter distribution '{s}': use uniform:20/40mesh, uniform:0.4mm:0.8mm, normal:0.63mm:cov=0.19, lognormal:0.63mm:cov=0.2 or constant:0.63mm"
+            ))
+        }
+    };
+    d.validate()?;
+    Ok(d)
+}
+
+/// Parse `--dist`: one distribution, or `mix:A@w1,B@w2,…` with mass weights.
+pub fn parse_dist(s: &str) -> Result<Vec<(Diameters, f64)>, String> {
+    match s.strip_prefix("mix:") {
+        None => Ok(vec![(parse_diameters(s)?, 1.0)]),
+        Some(list) => list
+            .split(',')
+            .map(|item| {
+                let (d, w) = item.rsplit_once('@').ok_or_else(|| format!("mixture item '{item}' must read DIST@WEIGHT, e.g. 20/40mesh@1"))?;
+                let w: f64 = w.parse().map_err(|_| format!("mass weight '{w}' in '{item}' is not a number"))?;
+                if !(w > 0.0) {
+                    return Err(format!("mass weight {w} in '{item}' must be positive"));
+                }
+                Ok((parse_diameters(d)?, w))
+            })
+            .collect(),
+    }
+}
+
+/// Everything a pack run needs.
+#[derive(Clone, Debug)]
+pub struct PackRun {
+    pub spec: PackSpec,
+    pub programme: Programme,
+}
+
+/// A finished pack run.
+pub struct PackResult {
+    pub system: System,
+    pub outcome: Outcome,
+    pub grains: usize,
+    pub monolayer: bool,
+    /// Per stage end, the grains (for snapshots).
+    pub snapshots: Vec<(Record, Vec<SphereRow>)>,
+    pub seconds: f64,
+    pub steps: u64,
+}
+
+pub fn rows(sys: &System) -> Vec<SphereRow> {
+    let g = &sys.grains;
+    (0..g.len())
+        .map(|i| SphereRow {
+            centre_mm: [g.pos[i][0] * 1e3, g.pos[i][1] * 1e3, g.pos[i][2] * 1e3],
+            radius_mm: g.radius[i] * 1e3,
+            material: sys.materials[g.material[i] as usize].name.clone(),
+        })
+        .collect()
+}
+
+/// Build, seat and compact a pack. `progress(stage text, fraction)`.
+pub fn run(job: &PackRun, mut progress: impl FnMut(&str)) -> Result<PackResult, String> {
+    let t0 = std::time::Instant::now();
+    let mut pack = proppant_pack::build(&job.spec, job.programme.seating, |what, f| progress(&format!("{what} {:.0} %", 100.0 * f)))?;
+    let mut snapshots = Vec::new();
+    let outcome = compaction::compact(
+        &mut pack.system,
+        &pack.cell,
+        &job.programme,
+        |r| progress(&format!("{:.0} psi of {:.0} psi, height {:.4} mm", r.stress_top / 6894.757, r.target / 6894.757, r.height * 1e3)),
+        |sys, r| snapshots.push((r.clone(), rows(sys))),
+    )?;
+    let steps = pack.system.steps;
+    Ok(PackResult { grains: pack.draw.len(), monolayer: pack.monolayer, system: pack.system, outcome, snapshots, seconds: t0.elapsed().as_secs_f64(), steps })
+}
+
+fn psi(pa: f64) -> f64 {
+    pa / 6894.757_293_168
+}
+
+/// The per-stage summary users read: stress, porosity, height, closure, coordination.
+pub fn stage_json(r: &Record) -> serde_json::Value {
+    serde_json::json!({
+        "target_psi": psi(r.target),
+        "stress_psi": psi(r.stress_top),
+        "stress_bottom_psi": psi(r.stress_bottom),
+        "porosity": r.porosity,
+        "height_mm": r.height * 1e3,
+        "closure_mm": r.closure * 1e3,
+        "coordination": r.coordination,
+        "step": r.step,
+    })
+}
+
+/// Write records.csv, stages.csv, pack.json, snapshots (CSV + VTK) and plots into `dir` as one
+/// unit (all or nothing).
+pub fn write_outputs(dir: &Path, job: &PackRun, res: &PackResult) -> Result<serde_json::Value, String> {
+    let out = rockvox_io::atomic::OutputDir::create(dir).map_err(|e| e.to_string())?;
+    let e = |x: rockvox_io::Error| x.to_string();
+    let mut csv = String::from("step,time_s,target_psi,height_mm,closure_mm,stress_top_psi,stress_bottom_psi,porosity,coordination,unbalanced_force_ratio,inertial_number,kinetic_energy_j\n");
+    for r in &res.outcome.records {
+        csv += &format!(
+            "{},{},{},{},{},{},{},{},{},{},{},{}\n",
+            r.step,
+            r.time,
+            psi(r.target),
+            r.height * 1e3,
+            r.closure * 1e3,
+            psi(r.stress_top),
+            psi(r.stress_bottom),
+            r.porosity,
+            r.coordination,
+            r.unbalanced_force_ratio,
+            r.inertial_number,
+            r.kinetic_energy
+        );
+    }
+    out.write("records.csv", csv.as_bytes()).map_err(e)?;
+    let mut stages = String::from("target_psi,stress_psi,porosity,height_mm,closure_mm,coordination\n");
+    for r in &res.outcome.stages {
+        stages += &format!("{},{},{},{},{},{}\n", psi(r.target), psi(r.stress_top), r.porosity, r.height * 1e3, r.closure * 1e3, r.coordination);
+    }
+    out.write("stages.csv", stages.as_bytes()).map_err(e)?;
+    let mut files = Vec::new();
+    for (r, rows) in &res.snapshots {
+        let name = format!("snapshot_{:.0}psi", psi(r.target));
+        sphere_list::write_csv(&out.path(&format!("{name}.csv")), rows).map_err(e)?;
+        sphere_list::write_vtk(&out.path(&format!("{name}.vtk")), rows, &format!("rockvox pack at {:.0} psi", psi(r.target))).map_err(e)?;
+        files.push(name);
+    }
+    let sc: Vec<(f64, f64)> = res.outcome.records.iter().filter(|r| r.closure > 0.0 || r.step == 0).map(|r| (r.closure * 1e3, psi(r.stress_top))).collect();
+    out.write("stress_closure.png", &crate::plots::lines_png(&[("wall stress", sc)], "Stress against closure", "closure (mm)", "effective stress (psi)")).map_err(e)?;
+    let ps: Vec<(f64, f64)> = res.outcome.stages.iter().map(|r| (psi(r.stress_top), r.porosity)).collect();
+    out.write("porosity_stress.png", &crate::plots::lines_png(&[("porosity", ps)], "Porosity against stress", "effective stress (psi)", "porosity")).map_err(e)?;
+    let zs: Vec<(f64, f64)> = res.outcome.stages.iter().map(|r| (psi(r.stress_top), r.coordination)).collect();
+    out.write("coordination.png", &crate::plots::lines_png(&[("contacts per grain", zs)], "Coordination number against stress", "effective stress (psi)", "contacts per grain")).map_err(e)?;
+    let summary = serde_json::json!({
+        "grains": res.grains,
+        "monolayer": res.monolayer,
+        "area_mm": [job.spec.area[0] * 1e3, job.spec.area[1] * 1e3],
+        "law": job.spec.law,
+        "lateral": job.spec.lateral,
+        "seed": job.spec.seed,
+        "mass_scale": job.spec.mass_scale,
+        "inertial_number_max": job.programme.inertial_number,
+        "seating_psi": psi(job.programme.seating),
+        "materials": job.spec.materials,
+        "wall": job.spec.wall,
+        "stages": res.outcome.stages.iter().map(stage_json).collect::<Vec<_>>(),
+        "snapshots": files,
+        "steps": res.steps,
+        "seconds": res.seconds,
+    });
+    out.write("pack.json", serde_json::to_string_pretty(&summary).unwrap().as_bytes()).map_err(e)?;
+    out.commit().map_err(e)?;
+    Ok(summary)
+}
+
+/// Materials for the components: one named material (with overrides) for all.
+pub fn components(dist: &[(Diameters, f64)], material: usize) -> Vec<Component> {
+    dist.iter().map(|&(diameters, w)| Component { diameters, material, mass_share: w }).collect()
+}
+
+/// The amount from exactly one of the flags.
+pub fn amount(count: Option<usize>, concentration: Option<&str>, height: Option<&str>, mass: Option<&str>) -> Result<Amount, String> {
+    let given = count.is_some() as u8 + concentration.is_some() as u8 + height.is_some() as u8 + mass.is_some() as u8;
+    if given != 1 {
+        return Err("give exactly one of --count, --concentration, --height or --mass".into());
+    }
+    Ok(if let Some(n) = count {
+        Amount::Count(n)
+    } else if let Some(c) = concentration {
+        Amount::Concentration(units::parse_concentration(c)?)
+    } else if let Some(h) = height {
+        Amount::Height(units::parse_length_m(h)?)
+    } else {
+        let m = mass.unwrap();
+        let (v, u) = m.trim().split_at(m.trim().find(|c: char| c.is_alphabetic()).unwrap_or(m.len()));
+        let v: f64 = v.trim().parse().map_err(|_| format!("mass '{m}' must be a number with a unit (g, kg)"))?;
+        Amount::Mass(match u {
+            "g" => v * 1e-3,
+            "kg" => v,
+            _ => return Err(format!("mass '{m}': use g or kg")),
+        })
+    })
+}
+
+pub fn law(s: &str) -> Result<Law, String> {
+    match s {
+        "linear" => Ok(Law::Linear),
+        "hertz" | "hertz-mindlin" => Ok(Law::HertzMindlin),
+        o => Err(format!("unknown contact law '{o}': linear or hertz")),
+    }
+}
+
+pub fn lateral(s: &str) -> Result<Lateral, String> {
+    match s {
+        "periodic" => Ok(Lateral::Periodic),
+        "walls" => Ok(Lateral::Walls),
+        o => Err(format!("unknown lateral boundary '{o}': periodic or walls")),
+    }
+}
+
+/// A named material with optional overrides (density kg/m³, E, ν, μ).
+pub fn material(name: &str, density: Option<f64>, youngs: Option<&str>, poisson: Option<f64>, friction: Option<f64>) -> Result<Material, String> {
+    let mut m = Material::named(name)?;
+    if let Some(d) = density {
+        m.density = d;
+    }
+    if let Some(e) = youngs {
+        m.youngs_modulus = units::parse_pressure(e)?;
+    }
+    if let Some(n) = poisson {
+        m.poisson_ratio = n;
+        m.stiffness_ratio = (2.0 - n) / (2.0 * (1.0 - n));
+    }
+    if let Some(f) = friction {
+        m.friction = f;
+    }
+    m.validate()?;
+    Ok(m)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    #[test]
+    fn distributions_parse() {
+        assert_eq!(parse_diameters("20/40mesh").unwrap(), Diameters::Uniform { min: 0.425e-3, max: 0.850e-3 });
+        assert_eq!(parse_diameters("uniform:20/40mesh").unwrap(), Diameters::Uniform { min: 0.425e-3, max: 0.850e-3 });
+        match parse_diameters("normal:0.63mm:cov=0.19").unwrap() {
+            Diameters::Normal { mean, cov } => assert!((mean - 0.63e-3).abs() < 1e-15 && cov == 0.19),
+            o => panic!("{o:?}"),
+        }
+        let mix = parse_dist("mix:20/40mesh@1,40/70mesh@9").unwrap();
+        assert_eq!(mix.len(), 2);
+        assert_eq!(mix[1], (Diameters::Uniform { min: 0.212e-3, max: 0.425e-3 }, 9.0));
+        assert!(parse_diameters("40/20mesh").unwrap_err().contains("coarse"));
+        assert!(parse_diameters("19/40mesh").unwrap_err().contains("ASTM"));
+        assert!(parse_diameters("normal:0.63mm").is_err());
+        assert!(amount(Some(10), Some("1lb/ft2"), None, None).is_err());
+    }
+}
