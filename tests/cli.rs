@@ -307,3 +307,28 @@ fn sim_relperm_runs_points() {
     fails(p, &["sim", "relperm", "pk.tif", "--sw", "0.2:1.4:0.2", "-o", "bad"], "S_w 1.2 must lie between 0 and 1");
     assert!(!p.join("bad").exists());
 }
+
+#[test]
+fn pack_compacts_and_writes_records_snapshots_and_plots() {
+    let d = tempfile::tempdir().unwrap();
+    let out = ok(d.path(), &["pack", "--dist", "20/40mesh", "--material", "ceramic", "--concentration", "1lb/ft2", "--area", "3mmx3mm", "--stress", "1000psi,3000psi", "-o", "pk", "--json"]);
+    let j: serde_json::Value = serde_json::from_str(&out).unwrap();
+    assert!(j["grains"].as_u64().unwrap() > 50);
+    let stages = j["stages"].as_array().unwrap();
+    assert_eq!(stages.len(), 3, "seating and two stresses");
+    let s1 = stages[1]["stress_psi"].as_f64().unwrap();
+    assert!((s1 / 1000.0 - 1.0).abs() < 0.01, "reached {s1} psi");
+    assert!(stages[2]["porosity"].as_f64().unwrap() < stages[1]["porosity"].as_f64().unwrap());
+    assert!(stages[2]["closure_mm"].as_f64().unwrap() > stages[1]["closure_mm"].as_f64().unwrap());
+    for f in ["records.csv", "stages.csv", "pack.json", "snapshot_3000psi.csv", "snapshot_3000psi.vtk", "stress_closure.png", "porosity_stress.png", "coordination.png"] {
+        assert!(d.path().join("pk").join(f).is_file(), "missing {f}");
+    }
+    let snap = std::fs::read_to_string(d.path().join("pk/snapshot_3000psi.csv")).unwrap();
+    assert_eq!(snap.lines().count() as u64, j["grains"].as_u64().unwrap() + 1);
+    // Bad input: one clear line, exit 1, no output folder.
+    let bad = rockvox(d.path(), &["pack", "--dist", "19/40mesh", "--count", "10", "-o", "bad"]);
+    assert_eq!(bad.status.code(), Some(1));
+    let msg = String::from_utf8_lossy(&bad.stderr);
+    assert!(msg.contains("--dist") && msg.contains("ASTM"), "{msg}");
+    assert!(!d.path().join("bad").exists());
+}

@@ -181,3 +181,9 @@ pub fn build(spec: &PackSpec, seating: f64, mut progress: impl FnMut(&str, f64))
     let steps = sys.steps - start;
     Ok(Pack { system: sys, cell, draw, monolayer, steps })
 }
+
+/// Areal concentration (kg/m²) of a full monolayer of grains of diameter `d` (m) and density
+/// `rho`: a hexagonally close-packed layer, 1/(2√3 r²) grains per area, ρ · 2π/(3√3) · r.
+pub fn full_monolayer_concentration(d: f64, rho: f64) -> f64 {
+    rho * 2.0 * std::f64::consts::PI / (3.0 * 3f64.sqrt()) * 0.5 * d
+}

@@ -129,22 +129,21 @@ pub struct System {
 
 const CHUNK: usize = 1024;
 
-/// Sum `f(i)` over 0..n in fixed chunks: the same bits on any thread count.
+/// Sum `f(i)` over 0..n in fixed chunks: the same bits on any thread count. Small sums run the
+/// same chunks on one thread (waking the pool costs more than the work).
 fn fixed_sum<F: Fn(usize) -> f64 + Sync>(n: usize, f: F) -> f64 {
-    let parts: Vec<f64> = (0..n.div_ceil(CHUNK))
-        .into_par_iter()
-        .map(|c| (c * CHUNK..((c + 1) * CHUNK).min(n)).map(&f).sum::<f64>())
-        .collect();
+    let chunk = |c: usize| (c * CHUNK..((c + 1) * CHUNK).min(n)).map(&f).sum::<f64>();
+    let parts: Vec<f64> = if n < PARALLEL_SUM { (0..n.div_ceil(CHUNK)).map(chunk).collect() } else { (0..n.div_ceil(CHUNK)).into_par_iter().map(chunk).collect() };
     parts.iter().sum()
 }
 
 fn fixed_sum_v<F: Fn(usize) -> V3 + Sync>(n: usize, f: F) -> V3 {
-    let parts: Vec<V3> = (0..n.div_ceil(CHUNK))
-        .into_par_iter()
-        .map(|c| (c * CHUNK..((c + 1) * CHUNK).min(n)).map(&f).fold(V3::zeros(), |a, b| a + b))
-        .collect();
+    let chunk = |c: usize| (c * CHUNK..((c + 1) * CHUNK).min(n)).map(&f).fold(V3::zeros(), |a, b| a + b);
+    let parts: Vec<V3> = if n < PARALLEL_SUM { (0..n.div_ceil(CHUNK)).map(chunk).collect() } else { (0..n.div_ceil(CHUNK)).into_par_iter().map(chunk).collect() };
     parts.iter().fold(V3::zeros(), |a, b| a + b)
 }
+
+const PARALLEL_SUM: usize = 1 << 16;
 
 /// Local damping of one generalised force `f` on a body moving at `v`: the damped force and the
 /// power the damping takes out (≥ 0).

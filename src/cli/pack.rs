@@ -60,9 +60,6 @@ pub struct PackArgs {
     /// Largest inertial number while the wall moves.
     #[arg(long, default_value_t = 1e-3)]
     pub inertial_number: f64,
-    /// Density scaling of the quasi-static run (masses × this).
-    #[arg(long, default_value_t = 1.0)]
-    pub mass_scale: f64,
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
     /// Output folder (records, snapshots, plots).
@@ -94,7 +91,7 @@ impl PackArgs {
             lateral: proppant::lateral(&self.lateral).map_err(e("--lateral"))?,
             law: proppant::law(&self.law).map_err(e("--law"))?,
             seed: self.seed,
-            mass_scale: self.mass_scale,
+            mass_scale: 1.0,
             growth_rate: 2e-5,
         };
         let programme = Programme { seating, stresses, inertial_number: self.inertial_number, ..Programme::default() };

@@ -1,0 +1,100 @@
+//! Proppant packs: amounts, mixtures, monolayers and compaction records.
+
+use rockvox_dem::compaction::{compact, Programme};
+use rockvox_dem::proppant_pack::{build, draw_grains, full_monolayer_concentration, Amount, Lateral, PackSpec};
+use rockvox_dem::size_distribution::{Component, Diameters};
+use rockvox_dem::{Law, Material};
+
+const PSI: f64 = 6894.757_293_168;
+const LB_FT2: f64 = 4.882_427_636;
+
+fn spec(components: Vec<Component>, materials: Vec<Material>, amount: Amount, area_mm: f64) -> PackSpec {
+    PackSpec {
+        components,
+        materials,
+        wall: Material::named("rock").unwrap(),
+        amount,
+        area: [area_mm * 1e-3; 2],
+        lateral: Lateral::Periodic,
+        law: Law::HertzMindlin,
+        seed: 7,
+        mass_scale: 1.0,
+        growth_rate: 2e-5,
+    }
+}
+
+fn one(d: Diameters) -> Vec<Component> {
+    vec![Component { diameters: d, material: 0, mass_share: 1.0 }]
+}
+
+/// A hexagonally close-packed layer of 0.63 mm grains weighs ρ · 2π/(3√3) · r per area: 0.21
+/// lb/ft² for sand, 0.25 for intermediate-density ceramic, the seed's "full monolayer".
+#[test]
+fn full_monolayer_concentration_is_a_fifth_of_a_pound() {
+    for (name, lo, hi) in [("sand", 0.20, 0.22), ("ceramic", 0.24, 0.26)] {
+        let m = Material::named(name).unwrap();
+        let c = full_monolayer_concentration(0.63e-3, m.density) / LB_FT2;
+        assert!((lo..=hi).contains(&c), "{name}: {c} lb/ft²");
+    }
+}
+
+/// An areal concentration sets the mass to within one grain, and a mixture's mass ratio holds
+/// to one grain of each component.
+#[test]
+fn concentration_and_mixture_masses() {
+    let sand = Material::named("sand").unwrap();
+    let comps = vec![
+        Component { diameters: Diameters::Uniform { min: 0.425e-3, max: 0.85e-3 }, material: 0, mass_share: 1.0 },
+        Component { diameters: Diameters::Uniform { min: 0.212e-3, max: 0.425e-3 }, material: 0, mass_share: 9.0 },
+    ];
+    let s = spec(comps, vec![sand.clone()], Amount::Concentration(2.0 * LB_FT2), 10.0);
+    let d = draw_grains(&s).unwrap();
+    let grain = |dd: f64| sand.density * std::f64::consts::PI / 6.0 * dd.powi(3);
+    let coarse: f64 = d.diameters.iter().filter(|&&x| x >= 0.425e-3).map(|&x| grain(x)).sum();
+    let fine: f64 = d.diameters.iter().filter(|&&x| x < 0.425e-3).map(|&x| grain(x)).sum();
+    let total = 2.0 * LB_FT2 * 1e-4;
+    assert!((coarse + fine - total).abs() < 2.0 * grain(0.85e-3), "mass {} vs {total}", coarse + fine);
+    assert!((coarse - 0.1 * total).abs() < grain(0.85e-3) && (fine - 0.9 * total).abs() < grain(0.425e-3), "coarse {coarse:e} fine {fine:e}");
+    assert_eq!(d, draw_grains(&s).unwrap(), "same seed, same grains");
+}
+
+/// 0.004 lb/ft² is a sparse partial monolayer: one layer, every grain on the floor.
+#[test]
+fn partial_monolayer_lies_on_the_floor() {
+    let s = spec(one(Diameters::Constant { d: 0.63e-3 }), vec![Material::named("ceramic").unwrap()], Amount::Concentration(0.05 * LB_FT2), 5.0);
+    let p = build(&s, 100.0 * PSI, |_, _| {}).unwrap();
+    assert!(p.monolayer);
+    assert!(p.draw.len() > 10);
+    for (x, r) in p.system.grains.pos.iter().zip(&p.system.grains.radius) {
+        assert!((x[2] - r).abs() < 1e-9, "grain off the floor at z = {}", x[2]);
+    }
+}
+
+/// Compaction reaches every stress at rest, with porosity falling and closure rising; halving
+/// the wall's speed cap (inertial number 10⁻³ → 5·10⁻⁴) moves each stage's porosity by less than
+/// 0.005 and its closure by less than 5 % in this 90-grain pack, whose grain rearrangements (a
+/// few grains slipping) are what remains of the path dependence.
+#[test]
+fn compaction_records_and_speed_independence() {
+    let run = |inertial: f64| {
+        let s = spec(one(Diameters::Uniform { min: 0.425e-3, max: 0.85e-3 }), vec![Material::named("ceramic").unwrap()], Amount::Concentration(LB_FT2), 3.0);
+        let mut p = build(&s, 100.0 * PSI, |_, _| {}).unwrap();
+        assert!(!p.monolayer);
+        let prog = Programme { seating: 100.0 * PSI, stresses: vec![1000.0 * PSI, 3000.0 * PSI, 6000.0 * PSI], inertial_number: inertial, ..Programme::default() };
+        compact(&mut p.system, &p.cell, &prog, |_| {}, |_, _| {}).unwrap()
+    };
+    let a = run(1e-3);
+    assert_eq!(a.stages.len(), 4);
+    for w in a.stages.windows(2) {
+        assert!(w[1].porosity < w[0].porosity && w[1].closure > w[0].closure, "{:?} → {:?}", w[0], w[1]);
+    }
+    for r in &a.stages {
+        assert!((r.stress_top / r.target - 1.0).abs() < 5e-3 && (r.stress_bottom / r.target - 1.0).abs() < 1e-2, "stage {:?}", r);
+        assert!((0.3..0.6).contains(&r.porosity));
+    }
+    let b = run(5e-4);
+    for (x, y) in a.stages.iter().zip(&b.stages).skip(1) {
+        assert!((x.porosity - y.porosity).abs() < 5e-3, "porosity {} vs {}", x.porosity, y.porosity);
+        assert!((x.closure / y.closure - 1.0).abs() < 0.05, "closure {} vs {}", x.closure, y.closure);
+    }
+}
