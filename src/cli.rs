@@ -754,6 +754,15 @@ enum GenKind {
         #[arg(long, default_value_t = 0)]
         seed: u64,
     },
+    /// A DEM pack snapshot (`rockvox pack`'s snapshot_*.csv) voxelized at --voxel-size, with a
+    /// solid layer for each fracture wall.
+    DemPack {
+        /// Sphere CSV with its `# box_mm` line.
+        file: PathBuf,
+        /// Output the solid fraction per voxel from K³ sub-samples (f32 partial-volume gray).
+        #[arg(long)]
+        supersample: Option<usize>,
+    },
     /// Gaussian blobs at a target porosity.
     Blobs {
         #[arg(long)]
@@ -1168,6 +1177,16 @@ fn generate(kind: GenKind, output: Option<PathBuf>, voxel_size: Option<String>, 
             }
             (Volume::new(g, meta), None)
         }
+        GenKind::DemPack { file, supersample } => {
+            let um = match vs {
+                Some(v) => v.metres().map(|m| m[0] * 1e6).ok_or_else(|| anyhow!("--voxel-size needs a physical unit for a DEM pack, e.g. 10um"))?,
+                None => bail!("generate dem-pack needs --voxel-size (e.g. 10um)"),
+            };
+            let (rows, bx) = rockvox::io::sphere_list::read_csv(&file)?;
+            let bx = bx.ok_or_else(|| anyhow!("{}: no '# box_mm' line; write snapshots with rockvox pack, or add '# box_mm X Y Z periodic 1 1 0'", file.display()))?;
+            let (v, i) = rockvox::progress::step("voxelizing", || rockvox::generate::dem_pack::voxelize_pack(&rows, &bx, um, supersample)).map_err(|e| anyhow!("{}: {e}", file.display()))?;
+            (v, Some(i))
+        }
         other => {
             let spec = match other {
                 GenKind::Slit { aperture, length, width } => GeneratorSpec::Slit { aperture, length, width, wall: 1 },
@@ -1196,7 +1215,7 @@ fn generate(kind: GenKind, output: Option<PathBuf>, voxel_size: Option<String>, 
                 GenKind::Blobs { size, porosity, blobiness, non_periodic, seed } => {
                     GeneratorSpec::Blobs { size: parse_xyz(&size, "--size")?, porosity, blobiness, periodic: !non_periodic, seed }
                 }
-                GenKind::Ct { .. } => unreachable!(),
+                GenKind::Ct { .. } | GenKind::DemPack { .. } => unreachable!(),
             };
             let (v, i) = rockvox::progress::step("generating", || spec.generate(vs.unwrap_or_default())).map_err(|e| anyhow!("generate {}: {e}", spec.name()))?;
             (v, Some(i))

@@ -79,6 +79,8 @@ pub struct PackResult {
     pub snapshots: Vec<(Record, Vec<SphereRow>)>,
     pub seconds: f64,
     pub steps: u64,
+    /// Lateral sides periodic.
+    pub periodic: bool,
 }
 
 pub fn rows(sys: &System) -> Vec<SphereRow> {
@@ -105,7 +107,7 @@ pub fn run(job: &PackRun, mut progress: impl FnMut(&str)) -> Result<PackResult, 
         |sys, r| snapshots.push((r.clone(), rows(sys))),
     )?;
     let steps = pack.system.steps;
-    Ok(PackResult { grains: pack.draw.len(), monolayer: pack.monolayer, system: pack.system, outcome, snapshots, seconds: t0.elapsed().as_secs_f64(), steps })
+    Ok(PackResult { periodic: job.spec.lateral == Lateral::Periodic, grains: pack.draw.len(), monolayer: pack.monolayer, system: pack.system, outcome, snapshots, seconds: t0.elapsed().as_secs_f64(), steps })
 }
 
 fn psi(pa: f64) -> f64 {
@@ -158,7 +160,8 @@ pub fn write_outputs(dir: &Path, job: &PackRun, res: &PackResult) -> Result<serd
     let mut files = Vec::new();
     for (r, rows) in &res.snapshots {
         let name = format!("snapshot_{:.0}psi", psi(r.target));
-        sphere_list::write_csv(&out.path(&format!("{name}.csv")), rows).map_err(e)?;
+        let bx = sphere_list::SphereBox { size_mm: [job.spec.area[0] * 1e3, job.spec.area[1] * 1e3, r.height * 1e3], periodic: [res.periodic, res.periodic, false] };
+        sphere_list::write_csv(&out.path(&format!("{name}.csv")), rows, Some(&bx)).map_err(e)?;
         sphere_list::write_vtk(&out.path(&format!("{name}.vtk")), rows, &format!("rockvox pack at {:.0} psi", psi(r.target))).map_err(e)?;
         files.push(name);
     }

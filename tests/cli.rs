@@ -324,7 +324,15 @@ fn pack_compacts_and_writes_records_snapshots_and_plots() {
         assert!(d.path().join("pk").join(f).is_file(), "missing {f}");
     }
     let snap = std::fs::read_to_string(d.path().join("pk/snapshot_3000psi.csv")).unwrap();
-    assert_eq!(snap.lines().count() as u64, j["grains"].as_u64().unwrap() + 1);
+    assert_eq!(snap.lines().count() as u64, j["grains"].as_u64().unwrap() + 2, "box line, header, one row per grain");
+    // The snapshot voxelized: one solid layer per wall; the pack between them keeps the DEM's
+    // porosity to the voxelization error (a grain is ≥ 17 voxels across at 25 µm).
+    let g: serde_json::Value = serde_json::from_str(&ok(d.path(), &["generate", "dem-pack", "pk/snapshot_3000psi.csv", "--voxel-size", "25um", "-o", "pack.tif", "--json"])).unwrap();
+    let nz = g["shape_xyz"][2].as_f64().unwrap();
+    let phi_pack = g["porosity"].as_f64().unwrap() * nz / (nz - 2.0);
+    let phi_dem = stages[2]["porosity"].as_f64().unwrap();
+    assert!((phi_pack - phi_dem).abs() < 0.01, "voxels {phi_pack} vs DEM {phi_dem}");
+    fails(d.path(), &["generate", "dem-pack", "pk/snapshot_3000psi.csv", "-o", "x.tif"], "--voxel-size");
     // Bad input: one clear line, exit 1, no output folder.
     let bad = rockvox(d.path(), &["pack", "--dist", "19/40mesh", "--count", "10", "-o", "bad"]);
     assert_eq!(bad.status.code(), Some(1));

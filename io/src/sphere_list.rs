@@ -17,9 +17,21 @@ pub struct SphereRow {
 
 const HEADER: &str = "x_mm,y_mm,z_mm,r_mm,material";
 
-pub fn write_csv(path: &Path, rows: &[SphereRow]) -> Result<()> {
+/// The box the spheres live in: from the origin to `size_mm` (for a fracture pack, the walls at
+/// z = 0 and z = height), and which axes wrap. Kept in a `# box_mm X Y Z periodic 1 1 0` line.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SphereBox {
+    pub size_mm: [f64; 3],
+    pub periodic: [bool; 3],
+}
+
+pub fn write_csv(path: &Path, rows: &[SphereRow], bx: Option<&SphereBox>) -> Result<()> {
     atomic::write_file(path, |w| {
         let io = |e| Error::io(path, e);
+        if let Some(b) = bx {
+            let p = b.periodic.map(|v| v as u8);
+            writeln!(w, "# box_mm {} {} {} periodic {} {} {}", b.size_mm[0], b.size_mm[1], b.size_mm[2], p[0], p[1], p[2]).map_err(io)?;
+        }
         writeln!(w, "{HEADER}").map_err(io)?;
         for r in rows {
             writeln!(w, "{},{},{},{},{}", r.centre_mm[0], r.centre_mm[1], r.centre_mm[2], r.radius_mm, r.material).map_err(io)?;
@@ -29,9 +41,20 @@ pub fn write_csv(path: &Path, rows: &[SphereRow]) -> Result<()> {
 }
 
 /// Read a sphere CSV written by [`write_csv`] (or by hand: the header names the columns; a
-/// missing `material` column reads as "grain").
-pub fn read_csv(path: &Path) -> Result<Vec<SphereRow>> {
+/// missing `material` column reads as "grain"), with its box line if it has one.
+pub fn read_csv(path: &Path) -> Result<(Vec<SphereRow>, Option<SphereBox>)> {
     let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+    let mut bx = None;
+    if let Some(l) = text.lines().find(|l| l.starts_with("# box_mm")) {
+        let f: Vec<&str> = l.split_whitespace().collect();
+        let num = |k: usize| f.get(k).and_then(|s| s.parse::<f64>().ok());
+        match (num(2), num(3), num(4), num(6), num(7), num(8)) {
+            (Some(x), Some(y), Some(z), Some(a), Some(b), Some(c)) if x > 0.0 && y > 0.0 && z > 0.0 => {
+                bx = Some(SphereBox { size_mm: [x, y, z], periodic: [a != 0.0, b != 0.0, c != 0.0] })
+            }
+            _ => return Err(Error::new(path, format!("box line '{l}' must read '# box_mm X Y Z periodic 0|1 0|1 0|1'"))),
+        }
+    }
     let mut lines = text.lines().enumerate().filter(|(_, l)| !l.trim().is_empty() && !l.starts_with('#'));
     let (_, header) = lines.next().ok_or_else(|| Error::new(path, "is empty: expected a header x_mm,y_mm,z_mm,r_mm[,material]"))?;
     let cols: Vec<&str> = header.split(',').map(|c| c.trim()).collect();
@@ -53,7 +76,7 @@ pub fn read_csv(path: &Path) -> Result<Vec<SphereRow>> {
         }
         out.push(row);
     }
-    Ok(out)
+    Ok((out, bx))
 }
 
 /// Legacy VTK POLYDATA of the centres, with radius and material index as point data.
@@ -98,8 +121,9 @@ mod tests {
             SphereRow { centre_mm: [0.1, 0.2, 0.3], radius_mm: 0.315, material: "ceramic".into() },
             SphereRow { centre_mm: [1.0, 2.0, 3.0], radius_mm: 0.2125, material: "sand".into() },
         ];
-        write_csv(&p, &rows).unwrap();
-        assert_eq!(read_csv(&p).unwrap(), rows);
+        let bx = SphereBox { size_mm: [5.0, 5.0, 2.5], periodic: [true, true, false] };
+        write_csv(&p, &rows, Some(&bx)).unwrap();
+        assert_eq!(read_csv(&p).unwrap(), (rows.clone(), Some(bx)));
         write_vtk(&dir.path().join("s.vtk"), &rows, "pack").unwrap();
         let v = std::fs::read_to_string(dir.path().join("s.vtk")).unwrap();
         assert!(v.contains("POINTS 2 double") && v.contains("SCALARS material int 1"));

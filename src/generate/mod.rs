@@ -12,6 +12,7 @@
 //! deterministic (ChaCha8).
 
 pub mod channels;
+pub mod dem_pack;
 pub mod porous_media;
 pub mod random_pack;
 pub mod sphere_array;

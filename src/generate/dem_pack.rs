@@ -1,0 +1,64 @@
+//! A DEM pack snapshot (spheres between two fracture walls, `rockvox pack`'s sphere CSV) as a
+//! label volume at a chosen voxel size, ready for the flow solvers: one solid voxel layer below
+//! and above for the walls, the grains voxelized by their centres (or as a solid fraction per
+//! voxel with supersampling), and the spheres passed on as the surface interpolated bounce-back
+//! uses. The wall planes fall on voxel faces when the pack height is a whole number of voxels
+//! (it is rounded to the nearest), so halfway bounce-back places them exactly there.
+
+use super::spec::{GeneratedInfo, SphereSurface};
+use super::voxelize::{mask_to_labels, spheres_fraction, spheres_mask, Sphere};
+use rockvox_io::sphere_list::{SphereBox, SphereRow};
+use rockvox_io::{LengthUnit, Legend, Metadata, Provenance, Volume, VoxelSize};
+
+/// Voxelize spheres in `bx` at `voxel_um`. With `supersample = Some(k)` the output is the solid
+/// fraction per voxel from k³ sub-samples.
+pub fn voxelize_pack(rows: &[SphereRow], bx: &SphereBox, voxel_um: f64, supersample: Option<usize>) -> Result<(Volume, GeneratedInfo), String> {
+    if !(voxel_um > 0.0 && voxel_um.is_finite()) {
+        return Err(format!("voxel size {voxel_um} µm must be positive"));
+    }
+    let v_mm = voxel_um * 1e-3;
+    let nx = (bx.size_mm[0] / v_mm).round().max(1.0) as usize;
+    let ny = (bx.size_mm[1] / v_mm).round().max(1.0) as usize;
+    let nz_pack = (bx.size_mm[2] / v_mm).round().max(1.0) as usize;
+    let nz = nz_pack + 2;
+    let voxels = nx as u128 * ny as u128 * nz as u128;
+    if voxels > 1 << 34 {
+        return Err(format!("{nx} × {ny} × {nz} voxels is too many: use a coarser voxel size than {voxel_um} µm"));
+    }
+    let dmin = rows.iter().map(|r| 2.0 * r.radius_mm).fold(f64::INFINITY, f64::min);
+    if dmin / v_mm < 2.0 {
+        return Err(format!("the smallest grain is {:.1} voxels across at {voxel_um} µm: use a voxel size below {:.1} µm", dmin / v_mm, dmin / 2.0 * 1e3));
+    }
+    // Voxel coordinates: x, y scaled to the rounded grid; z shifted by the bottom wall layer.
+    let sx = nx as f64 / bx.size_mm[0];
+    let sy = ny as f64 / bx.size_mm[1];
+    let sz = nz_pack as f64 / bx.size_mm[2];
+    let spheres: Vec<Sphere> = rows.iter().map(|r| Sphere { centre: [r.centre_mm[0] * sx, r.centre_mm[1] * sy, 1.0 + r.centre_mm[2] * sz], radius: r.radius_mm / v_mm }).collect();
+    let periodic = [bx.periodic[0], bx.periodic[1], false];
+    let shape = [nz, ny, nx];
+    let mut info = GeneratedInfo { spheres: Some(spheres.len()), ..Default::default() };
+    let meta = Metadata {
+        voxel_size: VoxelSize::isotropic(voxel_um, LengthUnit::Um),
+        origin: [0.0; 3],
+        legend: Some(Legend::default()),
+        provenance: Provenance { source: Some("rockvox generate dem-pack".into()), operations: vec![format!("voxelize {} spheres at {voxel_um} um, walls at z = 0 and {nz_pack} + 1", rows.len())] },
+    };
+    let vol = match supersample.filter(|&k| k > 1) {
+        Some(k) => {
+            let mut f = spheres_fraction(shape, &spheres, periodic, k);
+            for z in [0, nz - 1] {
+                f.index_axis_mut(ndarray::Axis(0), z).fill(1.0);
+            }
+            Volume::new(rockvox_io::VoxelData::F32(f), Metadata { legend: None, ..meta })
+        }
+        None => {
+            let mut mask = spheres_mask(shape, &spheres, periodic);
+            for z in [0, nz - 1] {
+                mask.index_axis_mut(ndarray::Axis(0), z).fill(true);
+            }
+            info.surface = Some(SphereSurface { spheres, size: [nx as f64, ny as f64, nz as f64], periodic });
+            Volume::new(rockvox_io::VoxelData::U8(mask_to_labels(&mask, 1, 0)), meta)
+        }
+    };
+    Ok((vol, info))
+}
