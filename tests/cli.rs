@@ -333,6 +333,12 @@ fn pack_compacts_and_writes_records_snapshots_and_plots() {
     let phi_dem = stages[2]["porosity"].as_f64().unwrap();
     assert!((phi_pack - phi_dem).abs() < 0.01, "voxels {phi_pack} vs DEM {phi_dem}");
     fails(d.path(), &["generate", "dem-pack", "pk/snapshot_3000psi.csv", "-o", "x.tif"], "--voxel-size");
+    // A scene takes the snapshot as its input.
+    std::fs::write(d.path().join("s.toml"), "[input]\npath = \"pk/snapshot_3000psi.csv\"\nvoxel_size = \"25um\"\n[stages.porosity]\n").unwrap();
+    ok(d.path(), &["run", "s.toml", "-o", "rep"]);
+    let rep: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(d.path().join("rep/report.json")).unwrap()).unwrap();
+    let phi_scene = rep["stages"]["porosity"]["total"].as_f64().unwrap();
+    assert!((phi_scene - g["porosity"].as_f64().unwrap()).abs() < 1e-12, "scene {phi_scene}");
     // Bad input: one clear line, exit 1, no output folder.
     let bad = rockvox(d.path(), &["pack", "--dist", "19/40mesh", "--count", "10", "-o", "bad"]);
     assert_eq!(bad.status.code(), Some(1));

@@ -39,7 +39,8 @@ pub struct Scene {
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Input {
-    /// A volume file (relative paths are relative to the scene file).
+    /// A volume file, or a DEM pack snapshot (`.csv` from `rockvox pack`, voxelized at
+    /// `voxel_size`); relative paths are relative to the scene file.
     pub path: Option<PathBuf>,
     /// Or a generator.
     pub generate: Option<GeneratorSpec>,
@@ -162,6 +163,17 @@ pub fn load_input(input: &Input, base: &Path) -> Result<(Volume, Option<Generate
     let (mut vol, mut info) = if let Some(spec) = &input.generate {
         let (v, i) = crate::progress::step("generating", || spec.generate(vs.unwrap_or_default()))
             .map_err(|e| anyhow!("[input.generate] {}: {e}", spec.name()))?;
+        (v, Some(i))
+    } else if input.path.as_ref().is_some_and(|p| p.extension().is_some_and(|e| e.eq_ignore_ascii_case("csv"))) {
+        // A DEM pack snapshot (sphere CSV with its box): voxelized at the scene's voxel size.
+        let p = input.path.as_ref().unwrap();
+        let p = if p.is_absolute() { p.clone() } else { base.join(p) };
+        let um = vs
+            .and_then(|v| v.metres().map(|m| m[0] * 1e6))
+            .ok_or_else(|| anyhow!("[input] {} is a sphere list: give voxel_size with a unit, e.g. \"20um\"", p.display()))?;
+        let (rows, bx) = crate::io::sphere_list::read_csv(&p)?;
+        let bx = bx.ok_or_else(|| anyhow!("[input] {}: no '# box_mm' line (write snapshots with rockvox pack)", p.display()))?;
+        let (v, i) = crate::progress::step("voxelizing", || crate::generate::dem_pack::voxelize_pack(&rows, &bx, um, None)).map_err(|e| anyhow!("[input] {}: {e}", p.display()))?;
         (v, Some(i))
     } else {
         let p = input.path.as_ref().unwrap();
