@@ -183,3 +183,62 @@ pub fn color_mlups<T: Real>(case: &str, fluid: &Array3<bool>, steps: u64, relaxa
     let layout = match relaxation { crate::lbm::color_gradient::Relaxation::Mrt => "colour MRT", _ => "colour TRT" };
     LbmTiming { run_fraction: Some(runs), ..timing::<T>(case, layout, n, steps, secs, build, bpu) }
 }
+
+/// One DEM throughput measurement.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct DemTiming {
+    pub grains: usize,
+    /// Largest over smallest diameter (a 1:1 mixture by number of the two sizes).
+    pub size_ratio: f64,
+    pub steps: u64,
+    pub seconds: f64,
+    pub grain_steps_per_s: f64,
+    /// Touching contacts per grain during the timed steps (grain–grain, counted at both grains).
+    pub contacts_per_grain: f64,
+    pub contact_steps_per_s: f64,
+    pub list_rebuilds: u64,
+}
+
+/// DEM step rate on a dense, jostling periodic pack: `grains` sand grains (0.63 mm, or a 1:1 by
+/// number mixture of 0.63 mm and 0.63/`size_ratio` mm) placed by RSA, grown at once to a solid
+/// fraction of 0.62 (overlaps of a few percent, so every grain is in contact and moving), then
+/// `steps` Hertz–Mindlin steps timed after 200 untimed ones.
+pub fn dem_throughput(grains: usize, size_ratio: f64, steps: u64) -> Result<DemTiming, String> {
+    use rockvox_dem::{placement::rsa, Domain, Law, Material, Settings, System};
+    let d0 = 0.63e-3;
+    let d: Vec<f64> = (0..grains).map(|i| if i % 2 == 1 && size_ratio > 1.0 { d0 / size_ratio } else { d0 }).collect();
+    let mut sorted = d.clone();
+    sorted.sort_by(|a, b| b.total_cmp(a));
+    let solid: f64 = sorted.iter().map(|x| std::f64::consts::PI / 6.0 * x.powi(3)).sum();
+    let l = (solid / 0.62).cbrt();
+    let shrink = (0.3f64 / 0.62).cbrt();
+    let small: Vec<f64> = sorted.iter().map(|x| x * shrink).collect();
+    let pos = rsa(&small, [0.0; 3], [l; 3], [true; 3], None, 1, 100_000)?;
+    let mut sys = System::new(Domain { lo: [0.0; 3], hi: [l; 3], periodic: [true; 3] }, vec![Material::named("sand")?], Settings { law: Law::HertzMindlin, ..Settings::default() })?;
+    for (p, x) in pos.iter().zip(&sorted) {
+        sys.add_grain(*p, 0.5 * x, 0)?;
+    }
+    sys.run(200)?;
+    let r0 = sys.rebuilds();
+    let t = std::time::Instant::now();
+    let mut contacts = 0usize;
+    for k in 0..steps {
+        sys.step()?;
+        if k % 100 == 0 {
+            contacts += sys.contact_counts().0;
+        }
+    }
+    let seconds = t.elapsed().as_secs_f64();
+    let samples = steps.div_ceil(100) as f64;
+    let z = 2.0 * contacts as f64 / samples / grains as f64;
+    Ok(DemTiming {
+        grains,
+        size_ratio,
+        steps,
+        seconds,
+        grain_steps_per_s: grains as f64 * steps as f64 / seconds,
+        contacts_per_grain: z,
+        contact_steps_per_s: 0.5 * z * grains as f64 * steps as f64 / seconds,
+        list_rebuilds: sys.rebuilds() - r0,
+    })
+}

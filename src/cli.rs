@@ -178,6 +178,19 @@ enum BenchCmd {
         #[arg(long, default_value_t = 1)]
         reps: usize,
     },
+    /// DEM step rate against grain count and size ratio (docs/dem.md).
+    Dem {
+        /// Grain counts to time.
+        #[arg(long, value_delimiter = ',', default_value = "1000,4000,16000")]
+        grains: Vec<usize>,
+        /// Largest-to-smallest diameter ratios (1:1 by number mixtures).
+        #[arg(long, value_delimiter = ',', default_value = "1,4")]
+        ratio: Vec<f64>,
+        #[arg(long, default_value_t = 2000)]
+        steps: u64,
+        #[arg(long)]
+        json: bool,
+    },
     /// Morphology speed: distance map, local thickness, drainage (docs/benchmarks.md).
     Morphology {
         /// Edge of the generated blobs volume (porosity 0.6, blobiness 1, seed 7).
@@ -1055,6 +1068,25 @@ pub fn main() -> Result<()> {
         Cmd::Bench { what: BenchCmd::Lbm { box_size, steps, rock, rock_labels, converge, json } } => bench_lbm(box_size, steps, rock, &rock_labels, converge, json),
         Cmd::Bench { what: BenchCmd::Color { steps, rock, rock_labels, pack_size, json } } => bench_color(steps, rock, &rock_labels, pack_size, json),
         Cmd::Bench { what: BenchCmd::Segment { size, save_npy, reps } } => bench_segment(size, save_npy, reps),
+        Cmd::Bench { what: BenchCmd::Dem { grains, ratio, steps, json } } => {
+            let mut rows = Vec::new();
+            if !json {
+                println!("{:>8} {:>6} {:>7} {:>8} {:>14} {:>6} {:>16} {:>8}", "grains", "ratio", "steps", "s", "grain-steps/s", "Z", "contact-steps/s", "rebuilds");
+            }
+            for &n in &grains {
+                for &r in &ratio {
+                    let t = rockvox::bench::dem_throughput(n, r, steps).map_err(anyhow::Error::msg)?;
+                    if !json {
+                        println!("{:>8} {:>6} {:>7} {:>8.2} {:>14.3e} {:>6.2} {:>16.3e} {:>8}", t.grains, t.size_ratio, t.steps, t.seconds, t.grain_steps_per_s, t.contacts_per_grain, t.contact_steps_per_s, t.list_rebuilds);
+                    }
+                    rows.push(t);
+                }
+            }
+            if json {
+                println!("{}", serde_json::to_string_pretty(&rows)?);
+            }
+            Ok(())
+        }
         Cmd::Bench { what: BenchCmd::Morphology { size, input, labels, save_npy, reps, invasion_only, json } } => bench_morphology(size, input, labels, save_npy, reps, invasion_only, json),
         Cmd::Run { scene, output, print_default, json } => {
             if print_default {

@@ -346,3 +346,14 @@ fn pack_compacts_and_writes_records_snapshots_and_plots() {
     assert!(msg.contains("--dist") && msg.contains("ASTM"), "{msg}");
     assert!(!d.path().join("bad").exists());
 }
+
+#[test]
+fn bench_dem_reports_step_rates() {
+    let d = tempfile::tempdir().unwrap();
+    let j: serde_json::Value = serde_json::from_str(&ok(d.path(), &["bench", "dem", "--grains", "300", "--ratio", "1,2", "--steps", "50", "--json"])).unwrap();
+    let rows = j.as_array().unwrap();
+    assert_eq!(rows.len(), 2);
+    for r in rows {
+        assert!(r["grain_steps_per_s"].as_f64().unwrap() > 0.0 && r["contacts_per_grain"].as_f64().unwrap() > 2.0, "{r}");
+    }
+}
