@@ -97,6 +97,7 @@ pub fn rows(sys: &System) -> Vec<SphereRow> {
 /// Build, seat and compact a pack. `progress(stage text, fraction)`.
 pub fn run(job: &PackRun, mut progress: impl FnMut(&str)) -> Result<PackResult, String> {
     let t0 = std::time::Instant::now();
+    job.programme.validate()?;
     let mut pack = proppant_pack::build(&job.spec, job.programme.seating, |what, f| progress(&format!("{what} {:.0} %", 100.0 * f)))?;
     let mut snapshots = Vec::new();
     let outcome = compaction::compact(
@@ -178,7 +179,6 @@ pub fn write_outputs(dir: &Path, job: &PackRun, res: &PackResult) -> Result<serd
         "law": job.spec.law,
         "lateral": job.spec.lateral,
         "seed": job.spec.seed,
-        "mass_scale": job.spec.mass_scale,
         "inertial_number_max": job.programme.inertial_number,
         "seating_psi": psi(job.programme.seating),
         "materials": job.spec.materials,

@@ -255,6 +255,8 @@ fn sim_color_runs_and_refuses_bad_input() {
     // A run that diverges says which parameter to change and leaves no output folder.
     fails(d.path(), &["sim", "color", "slit.tif", "--sw", "0.6", "--force", "0.2", "--check-interval", "50", "-o", "bad"], "lower the force");
     assert!(!d.path().join("bad").exists());
+    fails(d.path(), &["pack", "--count", "10", "--stress", "3000psi,1000psi", "-o", "bad"], "must rise");
+    assert!(!d.path().join("bad").exists());
 }
 
 /// `analyze corey|let` on points from a known Corey model: the parameters come back; bad input

@@ -34,6 +34,26 @@ pub struct Programme {
     pub record_every: u64,
 }
 
+impl Programme {
+    /// Check the programme before any work is done on it.
+    pub fn validate(&self) -> Result<(), String> {
+        if !(self.seating > 0.0 && self.seating.is_finite()) {
+            return Err(format!("seating stress {} Pa must be positive", self.seating));
+        }
+        if self.stresses.iter().any(|s| !s.is_finite()) || self.stresses.windows(2).any(|w| w[1] <= w[0]) || self.stresses.first().is_some_and(|&s| s <= self.seating) {
+            return Err(format!(
+                "target stresses must rise, each above the seating stress ({:.0} psi): got {:?} psi",
+                self.seating / 6894.757,
+                self.stresses.iter().map(|s| (s / 6894.757).round()).collect::<Vec<_>>()
+            ));
+        }
+        if !(self.inertial_number > 0.0 && self.seating_inertial_number > 0.0 && self.gain > 0.0 && self.gain <= 1.0) {
+            return Err("inertial numbers must be positive and the servo gain in (0, 1]".into());
+        }
+        Ok(())
+    }
+}
+
 impl Default for Programme {
     fn default() -> Self {
         Programme {
@@ -155,12 +175,7 @@ pub fn compact(
     mut on_record: impl FnMut(&Record),
     mut on_stage: impl FnMut(&System, &Record),
 ) -> Result<Outcome, String> {
-    if !(prog.seating > 0.0) {
-        return Err(format!("seating stress {} Pa must be positive", prog.seating));
-    }
-    if prog.stresses.windows(2).any(|w| w[1] <= w[0]) || prog.stresses.first().is_some_and(|&s| s <= prog.seating) {
-        return Err("target stresses must rise, each above the seating stress".into());
-    }
+    prog.validate()?;
     sys.refresh()?;
     let dt = sys.dt();
     let (d_mean, rho) = mean_diameter_and_density(sys);

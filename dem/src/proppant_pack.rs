@@ -9,7 +9,7 @@
 //! drawn sizes at a steady rate while the top wall is servo-controlled to the seating stress, so
 //! the pack settles into a dense random state without ever being squeezed by an imposed height.
 
-use crate::compaction::{servo_velocity, Cell, Programme};
+use crate::compaction::{mean_diameter_and_density, servo_velocity, Cell, Programme};
 use crate::contact::Law;
 use crate::material::Material;
 use crate::placement::rsa;
@@ -54,8 +54,6 @@ pub struct PackSpec {
     pub lateral: Lateral,
     pub law: Law,
     pub seed: u64,
-    /// Density scaling for the quasi-static run (1 = none); masses and inertias × this.
-    pub mass_scale: f64,
     /// Radius growth per step while seating.
     pub growth_rate: f64,
 }
@@ -127,12 +125,6 @@ pub fn build(spec: &PackSpec, seating: f64, mut progress: impl FnMut(&str, f64))
     for ((p, d), &m) in pos.iter().zip(&draw.diameters).zip(&draw.materials) {
         sys.add_grain(*p, 0.5 * d * shrink, m)?;
     }
-    if !(spec.mass_scale > 0.0) {
-        return Err(format!("mass scale {} must be positive", spec.mass_scale));
-    }
-    if spec.mass_scale != 1.0 {
-        sys.scale_masses(spec.mass_scale);
-    }
     let bottom = sys.add_wall(Wall::horizontal(0.0, true, wall_mat))?;
     let top = sys.add_wall(Wall::horizontal(h0, false, wall_mat))?;
     if !periodic {
@@ -149,13 +141,9 @@ pub fn build(spec: &PackSpec, seating: f64, mut progress: impl FnMut(&str, f64))
     // Grow back to the drawn sizes, the top wall holding the seating stress (or rising freely
     // while nothing touches it: the servo only pushes once it carries load).
     let mut grown = shrink;
-    let (d_mean, rho) = {
-        let n = draw.len() as f64;
-        let d = draw.diameters.iter().sum::<f64>() / n;
-        let m: f64 = sys.grains.mass.iter().sum();
-        let v: f64 = sys.grains.radius.iter().map(|r| 4.0 / 3.0 * std::f64::consts::PI * r.powi(3)).sum();
-        (d, m / v)
-    };
+    // The speed cap uses the drawn (full) sizes, not the shrunk ones growing now.
+    let d_mean = draw.diameters.iter().sum::<f64>() / draw.len() as f64;
+    let (_, rho) = mean_diameter_and_density(&sys);
     let prog = Programme::default();
     while grown < 1.0 {
         // Growth pauses while either face carries more than the seating stress, so the servo can

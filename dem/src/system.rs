@@ -94,7 +94,6 @@ impl Energy {
 
 #[derive(Clone, Copy, Debug, Default)]
 struct Slot {
-    f: V3,
     ti: V3,
     tj: V3,
     c: ContactForce,
@@ -119,6 +118,9 @@ pub struct System {
     /// Per grain and wall (stride `walls.len()`): stored shear force and this step's contact.
     wall_shear: Vec<V3>,
     wall_slots: Vec<Slot>,
+    /// Per wall, from the last force computation: the force the grains exert on it and the sum of
+    /// its contacts' normal stiffness (read by servos, stress records and the work ledger).
+    wall_totals: Vec<(V3, f64)>,
     /// Displacement and radius at the last list build.
     disp: Vec<V3>,
     radius_at_build: Vec<f64>,
@@ -195,6 +197,7 @@ impl System {
             slots: Vec::new(),
             wall_shear: Vec::new(),
             wall_slots: Vec::new(),
+            wall_totals: Vec::new(),
             disp: Vec::new(),
             radius_at_build: Vec::new(),
             dt: 0.0,
@@ -233,8 +236,7 @@ impl System {
         Ok(self.walls.len() - 1)
     }
 
-    /// Scale every grain's radius by `factor` (radius expansion), keeping its density (and any
-    /// mass scaling): mass goes with factor³, inertia with factor⁵. The time step is kept.
+    /// Scale every grain's radius by `factor` (radius expansion), keeping its density: mass goes with factor³, inertia with factor⁵. The time step is kept.
     pub fn scale_radii(&mut self, factor: f64) {
         let g = &mut self.grains;
         let (f3, f5) = (factor.powi(3), factor.powi(5));
@@ -243,14 +245,6 @@ impl System {
             g.mass[i] *= f3;
             g.inertia[i] *= f5;
         }
-    }
-
-    /// Multiply every mass and inertia by `factor` (density scaling for quasi-static runs).
-    pub fn scale_masses(&mut self, factor: f64) {
-        for m in self.grains.mass.iter_mut().chain(self.grains.inertia.iter_mut()) {
-            *m *= factor;
-        }
-        self.dt = 0.0;
     }
 
     /// The critical step: linear law min √(m/k_n) over grains (against an equal grain or a wall,
@@ -269,7 +263,7 @@ impl System {
                     (g.mass[i] / k).sqrt()
                 }
                 Law::HertzMindlin => {
-                    // The Rayleigh step at the grain's (possibly scaled) density.
+                    // The Rayleigh step at the grain's density as its mass and radius give it.
                     let rho = g.mass[i] / (4.0 / 3.0 * std::f64::consts::PI * g.radius[i].powi(3));
                     let mut mm = m.clone();
                     mm.density = rho;
@@ -362,7 +356,7 @@ impl System {
             let (mi, mj) = (&mats[g.material[i] as usize], &mats[g.material[j] as usize]);
             let props = PairProps::grains(g.radius[i], g.mass[i], mi, g.radius[j], g.mass[j], mj);
             let c = contact::resolve(law, &props, &n, overlap, &v_rel, shear, beta, dt);
-            *slot = Slot { f: c.force, ti: ci.cross(&c.force), tj: cj.cross(&(-c.force)), c, touching: true };
+            *slot = Slot { ti: ci.cross(&c.force), tj: cj.cross(&(-c.force)), c, touching: true };
         });
         // Each grain gathers its pair slots in pair order, then meets the walls.
         let nw = self.walls.len();
@@ -395,10 +389,10 @@ impl System {
                         continue;
                     }
                     if e & 1 == 0 {
-                        fi += s.f;
+                        fi += s.c.force;
                         ti += s.ti;
                     } else {
-                        fi -= s.f;
+                        fi -= s.c.force;
                         ti += s.tj;
                     }
                 }
@@ -423,7 +417,7 @@ impl System {
                     let tq = ci.cross(&c.force);
                     fi += c.force;
                     ti += tq;
-                    wsl[w] = Slot { f: c.force, ti: tq, tj: V3::zeros(), c, touching: true };
+                    wsl[w] = Slot { ti: tq, tj: V3::zeros(), c, touching: true };
                 }
                 *f = fi;
                 *t = ti;
@@ -436,6 +430,10 @@ impl System {
         let nws = self.wall_slots.len();
         let slots = &self.slots;
         let wsl = &self.wall_slots;
+        let ng = self.grains.len();
+        self.wall_totals = (0..nw)
+            .map(|w| (-fixed_sum_v(ng, |i| wsl[i * nw + w].c.force), fixed_sum(ng, |i| wsl[i * nw + w].c.stiffness)))
+            .collect();
         self.ledger.friction += fixed_sum(np, |k| slots[k].c.slip_work) + fixed_sum(nws, |k| wsl[k].c.slip_work);
         self.ledger.dashpot += fixed_sum(np, |k| slots[k].c.damping_work) + fixed_sum(nws, |k| wsl[k].c.damping_work);
     }
@@ -497,37 +495,17 @@ impl System {
 
     /// Power the walls put into the grains now, W.
     fn wall_power(&self) -> f64 {
-        let nw = self.walls.len();
-        if nw == 0 || self.wall_slots.is_empty() {
-            return 0.0;
-        }
-        let mut p = 0.0;
-        for (w, wall) in self.walls.iter().enumerate() {
-            if wall.velocity == 0.0 {
-                continue;
-            }
-            let f = fixed_sum_v(self.grains.len(), |i| self.wall_slots[i * nw + w].f);
-            p += f.dot(&(wall.n() * wall.velocity));
-        }
-        p
+        self.walls.iter().zip(&self.wall_totals).map(|(wall, (f, _))| -f.dot(&(wall.n() * wall.velocity))).sum()
     }
 
-    /// Total force the grains exert on wall `w`, N.
+    /// Total force the grains exert on wall `w`, N (zero before the first force computation).
     pub fn wall_force(&self, w: usize) -> V3 {
-        let nw = self.walls.len();
-        if self.wall_slots.len() != self.grains.len() * nw {
-            return V3::zeros();
-        }
-        -fixed_sum_v(self.grains.len(), |i| self.wall_slots[i * nw + w].f)
+        self.wall_totals.get(w).map_or(V3::zeros(), |t| t.0)
     }
 
     /// Sum of the normal stiffness of the contacts on wall `w`, N/m (for servo gains).
     pub fn wall_stiffness(&self, w: usize) -> f64 {
-        let nw = self.walls.len();
-        if self.wall_slots.len() != self.grains.len() * nw {
-            return 0.0;
-        }
-        fixed_sum(self.grains.len(), |i| self.wall_slots[i * nw + w].c.stiffness)
+        self.wall_totals.get(w).map_or(0.0, |t| t.1)
     }
 
     /// Grain–grain contacts touching now, and grain–wall contacts.
@@ -576,18 +554,18 @@ impl System {
         if c + cw == 0 {
             return if fnet > 0.0 { f64::INFINITY } else { 0.0 };
         }
-        let fc = fixed_sum(self.slots.len(), |k| self.slots[k].f.norm()) + fixed_sum(self.wall_slots.len(), |k| self.wall_slots[k].f.norm());
+        let fc = fixed_sum(self.slots.len(), |k| self.slots[k].c.force.norm()) + fixed_sum(self.wall_slots.len(), |k| self.wall_slots[k].c.force.norm());
         (fnet / n as f64) / (fc / (c + cw) as f64)
     }
 
     /// Each touching grain–grain contact: (i, j, force on i, contact point) in pair order.
     pub fn contacts(&self) -> impl Iterator<Item = (usize, usize, V3)> + '_ {
-        self.slots.iter().zip(&self.list.pairs).filter(|(s, _)| s.touching).map(|(s, p)| (p[0] as usize, p[1] as usize, s.f))
+        self.slots.iter().zip(&self.list.pairs).filter(|(s, _)| s.touching).map(|(s, p)| (p[0] as usize, p[1] as usize, s.c.force))
     }
 
     /// Each touching grain–wall contact: (grain, wall, force on the grain).
     pub fn wall_contacts(&self) -> impl Iterator<Item = (usize, usize, V3)> + '_ {
         let nw = self.walls.len().max(1);
-        self.wall_slots.iter().enumerate().filter(|(_, s)| s.touching).map(move |(k, s)| (k / nw, k % nw, s.f))
+        self.wall_slots.iter().enumerate().filter(|(_, s)| s.touching).map(move |(k, s)| (k / nw, k % nw, s.c.force))
     }
 }

@@ -18,7 +18,6 @@ fn spec(components: Vec<Component>, materials: Vec<Material>, amount: Amount, ar
         lateral: Lateral::Periodic,
         law: Law::HertzMindlin,
         seed: 7,
-        mass_scale: 1.0,
         growth_rate: 2e-5,
     }
 }

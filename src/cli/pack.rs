@@ -91,7 +91,6 @@ impl PackArgs {
             lateral: proppant::lateral(&self.lateral).map_err(e("--lateral"))?,
             law: proppant::law(&self.law).map_err(e("--law"))?,
             seed: self.seed,
-            mass_scale: 1.0,
             growth_rate: 2e-5,
         };
         let programme = Programme { seating, stresses, inertial_number: self.inertial_number, ..Programme::default() };
@@ -101,6 +100,11 @@ impl PackArgs {
 
 pub fn pack(args: PackArgs) -> Result<()> {
     let job = args.job()?;
+    // Fail before a long run, not after it.
+    job.programme.validate().map_err(|m| anyhow!("--stress/--seating: {m}"))?;
+    if args.output.exists() && !args.output.is_dir() {
+        return Err(anyhow!("-o {}: exists and is not a folder; choose a folder path for the output", args.output.display()));
+    }
     let tty = std::io::stderr().is_terminal() && !args.json;
     let mut last = std::time::Instant::now();
     let res = proppant::run(&job, |msg| {
