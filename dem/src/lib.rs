@@ -24,7 +24,9 @@
 pub mod compaction;
 pub mod contact;
 pub mod domain;
+pub mod half_space;
 pub mod hertz_mindlin;
+pub mod huitt_mcglothlin;
 pub mod linear;
 pub mod love_weber;
 pub mod material;
