@@ -30,6 +30,7 @@ pub use rockvox_morphology as morphology;
 
 pub mod analysis;
 pub mod bench;
+pub mod conductivity;
 pub mod flow_output;
 pub mod generate;
 pub mod metrics;

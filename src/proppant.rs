@@ -75,12 +75,35 @@ pub struct PackResult {
     pub outcome: Outcome,
     pub grains: usize,
     pub monolayer: bool,
-    /// Per stage end, the grains (for snapshots).
-    pub snapshots: Vec<(Record, Vec<SphereRow>)>,
+    /// Per stage end, the grains and their loads on the faces (snapshots, embedment).
+    pub snapshots: Vec<Stage>,
     pub seconds: f64,
     pub steps: u64,
     /// Lateral sides periodic.
     pub periodic: bool,
+}
+
+/// The state at the end of a compaction stage that the later chain needs.
+#[derive(Clone, Debug)]
+pub struct Stage {
+    pub record: Record,
+    /// Grains, mm, z measured from the bottom face.
+    pub rows: Vec<SphereRow>,
+    /// Per face (bottom, top): each touching grain and the normal force it presses with, N.
+    pub faces: [Vec<(usize, f64)>; 2],
+}
+
+/// Capture a stage's end state of `sys` in `cell`.
+pub fn stage(sys: &System, cell: &rockvox_dem::compaction::Cell, record: &Record) -> Stage {
+    let mut faces = [Vec::new(), Vec::new()];
+    for (g, w, f) in sys.wall_contacts() {
+        let side = if w == cell.bottom { 0 } else if w == cell.top { 1 } else { continue };
+        faces[side].push((g, f.dot(&sys.walls[w].n()).abs()));
+    }
+    let z0 = sys.walls[cell.bottom].position() * 1e3;
+    let mut rows = rows(sys);
+    rows.iter_mut().for_each(|r| r.centre_mm[2] -= z0);
+    Stage { record: record.clone(), rows, faces }
 }
 
 pub fn rows(sys: &System) -> Vec<SphereRow> {
@@ -100,12 +123,13 @@ pub fn run(job: &PackRun, mut progress: impl FnMut(&str)) -> Result<PackResult, 
     job.programme.validate()?;
     let mut pack = proppant_pack::build(&job.spec, job.programme.seating, |what, f| progress(&format!("{what} {:.0} %", 100.0 * f)))?;
     let mut snapshots = Vec::new();
+    let cell = pack.cell;
     let outcome = compaction::compact(
         &mut pack.system,
-        &pack.cell,
+        &cell,
         &job.programme,
         |r| progress(&format!("{:.0} psi of {:.0} psi, height {:.4} mm", r.stress_top / 6894.757, r.target / 6894.757, r.height * 1e3)),
-        |sys, r| snapshots.push((r.clone(), rows(sys))),
+        |sys, r| snapshots.push(stage(sys, &cell, r)),
     )?;
     let steps = pack.system.steps;
     Ok(PackResult { periodic: job.spec.lateral == Lateral::Periodic, grains: pack.draw.len(), monolayer: pack.monolayer, system: pack.system, outcome, snapshots, seconds: t0.elapsed().as_secs_f64(), steps })
@@ -159,7 +183,8 @@ pub fn write_outputs(dir: &Path, job: &PackRun, res: &PackResult) -> Result<serd
     }
     out.write("stages.csv", stages.as_bytes()).map_err(e)?;
     let mut files = Vec::new();
-    for (r, rows) in &res.snapshots {
+    for st in &res.snapshots {
+        let (r, rows) = (&st.record, &st.rows);
         let name = format!("snapshot_{:.0}psi", psi(r.target));
         let bx = sphere_list::SphereBox { size_mm: [job.spec.area[0] * 1e3, job.spec.area[1] * 1e3, r.height * 1e3], periodic: [res.periodic, res.periodic, false] };
         sphere_list::write_csv(&out.path(&format!("{name}.csv")), rows, Some(&bx)).map_err(e)?;

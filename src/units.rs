@@ -48,6 +48,9 @@ pub fn parse_length_m(s: &str) -> Result<f64, String> {
     u.metres().map(|m| v * m).ok_or_else(|| format!("'{s}' is in voxels, but a physical length is needed here"))
 }
 
+/// One millidarcy-foot (fracture conductivity) in m³.
+pub const MD_FT_M3: f64 = DARCY_M2 * 1e-3 * 0.3048;
+
 /// Permeability in m² to millidarcy.
 pub fn m2_to_md(k: f64) -> f64 {
     k / DARCY_M2 * 1e3

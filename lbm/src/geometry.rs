@@ -163,6 +163,85 @@ impl WallDistance for Mirrored<'_> {
     }
 }
 
+/// Two fracture faces across z: solid below `bottom(x, y)` and above `top(x, y)`, each sampled at
+/// the column centres (i + ½, j + ½) of an `n[0] × n[1]` grid (voxel coordinates) and
+/// interpolated bilinearly between them, periodic in x and y. Flat faces are constant maps.
+pub struct FaceWalls {
+    n: [usize; 2],
+    bottom: Vec<f64>,
+    top: Vec<f64>,
+}
+
+impl FaceWalls {
+    /// `bottom` and `top` row-major in y then x, `n[0] · n[1]` values each, voxels.
+    pub fn new(n: [usize; 2], bottom: Vec<f64>, top: Vec<f64>) -> Result<FaceWalls, String> {
+        if n[0] == 0 || n[1] == 0 || bottom.len() != n[0] * n[1] || top.len() != n[0] * n[1] {
+            return Err(format!(
+                "face maps must hold {} × {} values each (got {} and {})",
+                n[0],
+                n[1],
+                bottom.len(),
+                top.len()
+            ));
+        }
+        Ok(FaceWalls { n, bottom, top })
+    }
+    fn sample(&self, map: &[f64], x: f64, y: f64) -> f64 {
+        let (nx, ny) = (self.n[0] as isize, self.n[1] as isize);
+        let (fx, fy) = (x - 0.5, y - 0.5);
+        let (i0, j0) = (fx.floor(), fy.floor());
+        let (tx, ty) = (fx - i0, fy - j0);
+        let at = |i: isize, j: isize| map[(j.rem_euclid(ny) * nx + i.rem_euclid(nx)) as usize];
+        let (i, j) = (i0 as isize, j0 as isize);
+        (1.0 - ty) * ((1.0 - tx) * at(i, j) + tx * at(i + 1, j))
+            + ty * ((1.0 - tx) * at(i, j + 1) + tx * at(i + 1, j + 1))
+    }
+    /// The faces at (x, y), voxels.
+    pub fn at(&self, x: f64, y: f64) -> (f64, f64) {
+        (
+            self.sample(&self.bottom, x, y),
+            self.sample(&self.top, x, y),
+        )
+    }
+}
+
+impl WallDistance for FaceWalls {
+    fn link_fraction(&self, x: [f64; 3], e: [f64; 3]) -> Option<f64> {
+        // Signed clearance from the nearer-crossed face along the link, positive in the fracture.
+        let gap = |t: f64| {
+            let (b, tp) = self.at(x[0] + t * e[0], x[1] + t * e[1]);
+            let z = x[2] + t * e[2];
+            (z - b).min(tp - z)
+        };
+        if gap(0.0) <= 0.0 || gap(1.0) > 0.0 {
+            return None;
+        }
+        // The faces vary over many voxels, so one crossing per link: bisect it.
+        let (mut lo, mut hi) = (0.0, 1.0);
+        for _ in 0..40 {
+            let mid = 0.5 * (lo + hi);
+            if gap(mid) > 0.0 {
+                lo = mid;
+            } else {
+                hi = mid;
+            }
+        }
+        Some(hi)
+    }
+}
+
+/// The first wall met among several geometries (grains and faces of a fracture).
+pub struct Union<'a>(pub Vec<&'a dyn WallDistance>);
+
+impl WallDistance for Union<'_> {
+    fn link_fraction(&self, x: [f64; 3], e: [f64; 3]) -> Option<f64> {
+        self.0
+            .iter()
+            .filter_map(|w| w.link_fraction(x, e))
+            .fold(None, |b: Option<f64>, q| Some(b.map_or(q, |b| b.min(q))))
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -183,6 +262,33 @@ mod tests {
         let w = SphereWalls::new(vec![Sphere { centre: [10.0, 10.0, 10.0], radius: 4.0 }], [20.0; 3], [true; 3]);
         let q = w.link_fraction([6.8, 6.8, 10.0], [1.0, 1.0, 0.0]).unwrap();
         assert!((q - (3.2 - 2.0 * 2f64.sqrt())).abs() < 1e-12, "{q}");
+    }
+
+    #[test]
+    fn face_link_fraction_and_union() {
+        let n = [4, 4];
+        // Bottom flat at 1.3, top tilted in x from 8.0 (column 0) to 8.6 (column 3).
+        let top: Vec<f64> = (0..16).map(|k| 8.0 + 0.2 * (k % 4) as f64).collect();
+        let w = FaceWalls::new(n, vec![1.3; 16], top).unwrap();
+        assert!((w.link_fraction([0.5, 0.5, 1.5], [0.0, 0.0, -1.0]).unwrap() - 0.2).abs() < 1e-9);
+        assert!((w.link_fraction([1.5, 2.5, 7.5], [0.0, 0.0, 1.0]).unwrap() - 0.7).abs() < 1e-9);
+        assert!(w.link_fraction([1.5, 2.5, 5.5], [0.0, 0.0, 1.0]).is_none());
+        // Diagonal up and along +x from column 1 (8.2) to column 2 (8.4): z − 7.5 = t, face 8.2 + 0.2t.
+        let q = w.link_fraction([1.5, 0.5, 7.5], [1.0, 0.0, 1.0]).unwrap();
+        assert!((q - 0.7 / 0.8).abs() < 1e-9, "{q}");
+        assert!(FaceWalls::new(n, vec![0.0; 3], vec![1.0; 16]).is_err());
+        let s = SphereWalls::new(
+            vec![Sphere {
+                centre: [2.0, 2.0, 2.0],
+                radius: 0.6,
+            }],
+            [4.0, 4.0, 10.0],
+            [true, true, false],
+        );
+        let u = Union(vec![&w, &s]);
+        // Along −z from (2, 2, 3.1): the sphere's top at 2.6 (q ½) comes before the face at 1.3.
+        assert!((u.link_fraction([2.0, 2.0, 3.1], [0.0, 0.0, -1.0]).unwrap() - 0.5).abs() < 1e-9);
+        assert!((u.link_fraction([0.5, 0.5, 1.5], [0.0, 0.0, -1.0]).unwrap() - 0.2).abs() < 1e-9);
     }
 
     #[test]

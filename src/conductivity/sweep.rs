@@ -1,0 +1,187 @@
+//! A conductivity sweep: per areal concentration one DEM pack, compacted once through the stress
+//! list; at each stress the faces are embedded, the fracture voxelized and its conductivity
+//! computed. Points already computed (from an earlier, interrupted run) are passed in and kept; a
+//! concentration whose stresses are all done is not packed again.
+
+use super::fracture::{columns, conductivity, faces, voxelize, Rock};
+use super::landmarks::{landmarks, Landmarks};
+use crate::proppant::{self, PackRun};
+use crate::units::{pa_to_psi, LB_PER_FT2_KG_M2};
+use anyhow::{anyhow, Result};
+use rockvox_dem::compaction::Programme;
+use rockvox_dem::proppant_pack::{full_monolayer_concentration, Amount, Lateral, PackSpec};
+use rockvox_lbm::permeability::PermeabilityConfig;
+use serde::{Deserialize, Serialize};
+
+/// What a sweep runs.
+#[derive(Clone, Debug)]
+pub struct Sweep {
+    /// The pack; its amount is replaced by each concentration and its face material by the rock's.
+    pub spec: PackSpec,
+    /// Areal concentrations, kg/m².
+    pub concentrations: Vec<f64>,
+    /// Seating and the stresses, ascending.
+    pub programme: Programme,
+    pub rock: Rock,
+    /// Voxel size, mm.
+    pub voxel_mm: f64,
+    pub perm: PermeabilityConfig,
+}
+
+/// One point of the curves.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Point {
+    pub concentration_lb_ft2: f64,
+    pub stress_psi: f64,
+    pub grains: usize,
+    pub monolayer: bool,
+    /// Porosity of the pack between the undeformed faces (DEM, exact sphere volumes).
+    pub dem_porosity: f64,
+    /// Distance between the DEM's face planes, mm.
+    pub height_mm: f64,
+    /// Mean embedment per face (bottom, top), mm.
+    pub embedment_mm: [f64; 2],
+    /// Elastic faces: mean share of a pit's depth from the neighbouring grains, mm.
+    pub interaction_mm: f64,
+    /// Mean distance between the embedded faces, mm.
+    pub width_mm: f64,
+    /// Porosity of the voxels between the faces.
+    pub porosity: f64,
+    /// Fracture permeability along x and y, darcy.
+    pub k_darcy: [f64; 2],
+    /// Conductivity along x and y, md-ft, and their mean.
+    pub conductivity_xy_md_ft: [f64; 2],
+    pub conductivity_md_ft: f64,
+    /// Equivalent grain diameter 6(1 − φ)V/S of the voxels, mm, and k/D_e² (seed eq. 4.5).
+    pub de_mm: f64,
+    pub k_over_de2: f64,
+    pub voxel_mm: f64,
+    pub voxels: usize,
+    pub lbm_seconds: f64,
+    /// DEM time of the whole concentration (packing and every stage).
+    pub dem_seconds: f64,
+}
+
+impl Point {
+    pub fn is(&self, concentration_lb_ft2: f64, stress_psi: f64) -> bool {
+        let close = |a: f64, b: f64| (a - b).abs() <= 1e-9 * a.abs().max(b.abs());
+        close(self.concentration_lb_ft2, concentration_lb_ft2) && close(self.stress_psi, stress_psi)
+    }
+}
+
+/// Run the sweep. `done` holds points from an earlier run of the same settings; `on_point` sees
+/// each point as it is finished (to write the curves as they grow); `progress` a status line.
+/// Returns every point, earlier ones included, sorted by stress then concentration.
+pub fn run(
+    sw: &Sweep,
+    done: &[Point],
+    mut progress: impl FnMut(&str),
+    mut on_point: impl FnMut(&[Point]) -> Result<()>,
+) -> Result<Vec<Point>> {
+    sw.programme.validate().map_err(anyhow::Error::msg)?;
+    let mut points: Vec<Point> = done.to_vec();
+    let grains = sw.spec.materials.clone();
+    let periodic = sw.spec.lateral == Lateral::Periodic;
+    let area_mm = [sw.spec.area[0] * 1e3, sw.spec.area[1] * 1e3];
+    for &c in &sw.concentrations {
+        let c_lb = c / LB_PER_FT2_KG_M2;
+        let missing = sw
+            .programme
+            .stresses
+            .iter()
+            .any(|&s| !points.iter().any(|p| p.is(c_lb, pa_to_psi(s))));
+        if !missing {
+            continue;
+        }
+        let spec = PackSpec {
+            amount: Amount::Concentration(c),
+            wall: sw.rock.dem_face(),
+            ..sw.spec.clone()
+        };
+        let job = PackRun {
+            spec,
+            programme: sw.programme.clone(),
+        };
+        let res = proppant::run(&job, |m| progress(&format!("{c_lb} lb/ft²: {m}")))
+            .map_err(|m| anyhow!("{c_lb} lb/ft²: {m}"))?;
+        for st in res.snapshots.iter().skip(1) {
+            let s_psi = pa_to_psi(st.record.target);
+            if points.iter().any(|p| p.is(c_lb, s_psi)) {
+                continue;
+            }
+            progress(&format!(
+                "{c_lb} lb/ft² at {s_psi:.0} psi: embedment, voxels, flow"
+            ));
+            let n = columns(area_mm, sw.voxel_mm);
+            let f = faces(&sw.rock, st, &grains, area_mm, periodic, n)?;
+            let vox = voxelize(&st.rows, area_mm, periodic, &f, sw.voxel_mm)?;
+            let w = f.width_mm();
+            let k = conductivity(&vox, w, !periodic, &sw.perm)
+                .map_err(|e| anyhow!("{c_lb} lb/ft² at {s_psi:.0} psi: {e}"))?;
+            let k_mean = 0.5 * (k.k_darcy[0] + k.k_darcy[1]) * crate::units::DARCY_M2;
+            points.push(Point {
+                concentration_lb_ft2: c_lb,
+                stress_psi: s_psi,
+                grains: res.grains,
+                monolayer: res.monolayer,
+                dem_porosity: st.record.porosity,
+                height_mm: st.record.height * 1e3,
+                embedment_mm: f.embedment_mm,
+                interaction_mm: f.interaction_mm,
+                width_mm: w,
+                porosity: vox.porosity,
+                k_darcy: k.k_darcy,
+                conductivity_xy_md_ft: k.c_md_ft,
+                conductivity_md_ft: k.md_ft(),
+                de_mm: k.de_mm,
+                k_over_de2: k_mean / (k.de_mm * 1e-3).powi(2),
+                voxel_mm: sw.voxel_mm,
+                voxels: k.voxels,
+                lbm_seconds: k.seconds,
+                dem_seconds: res.seconds,
+            });
+            sort(&mut points);
+            on_point(&points)?;
+        }
+    }
+    sort(&mut points);
+    Ok(points)
+}
+
+fn sort(p: &mut [Point]) {
+    p.sort_by(|a, b| {
+        a.stress_psi
+            .total_cmp(&b.stress_psi)
+            .then(a.concentration_lb_ft2.total_cmp(&b.concentration_lb_ft2))
+    });
+}
+
+/// The full-monolayer concentration of a sweep's grains (mass-weighted over its components of
+/// the diameter of mean volume, (mean d³)^{1/3}, and the density), lb/ft².
+pub fn full_monolayer_lb_ft2(spec: &PackSpec) -> f64 {
+    let (mut d, mut rho, mut w) = (0.0, 0.0, 0.0);
+    for c in &spec.components {
+        d += c.mass_share * c.diameters.mean_cube().cbrt();
+        rho += c.mass_share * spec.materials[c.material].density;
+        w += c.mass_share;
+    }
+    full_monolayer_concentration(d / w, rho / w) / LB_PER_FT2_KG_M2
+}
+
+/// Landmarks per stress: `(stress psi, landmarks)`.
+pub fn landmarks_per_stress(points: &[Point], full_monolayer: f64) -> Vec<(f64, Landmarks)> {
+    let mut stresses: Vec<f64> = points.iter().map(|p| p.stress_psi).collect();
+    stresses.sort_by(f64::total_cmp);
+    stresses.dedup_by(|a, b| (*a - *b).abs() < 1e-9 * b.abs());
+    stresses
+        .into_iter()
+        .map(|s| {
+            let curve: Vec<(f64, f64)> = points
+                .iter()
+                .filter(|p| (p.stress_psi - s).abs() < 1e-9 * s)
+                .map(|p| (p.concentration_lb_ft2, p.conductivity_md_ft))
+                .collect();
+            (s, landmarks(&curve, full_monolayer))
+        })
+        .collect()
+}

@@ -1,0 +1,180 @@
+//! Fracture conductivity against geometry whose answer is known: an open slit between faces at
+//! arbitrary heights (C = W³/12), a square monolayer of equal spheres between plates converging
+//! with resolution, and embedment lowering conductivity.
+
+use rockvox::conductivity::fracture::{conductivity, faces, voxelize, Faces, Rock};
+use rockvox::proppant::Stage;
+use rockvox_dem::compaction::Record;
+use rockvox_dem::Material;
+use rockvox_io::sphere_list::SphereRow;
+use rockvox_lbm::permeability::{PermeabilityConfig, Precision};
+
+fn cfg() -> PermeabilityConfig {
+    PermeabilityConfig {
+        tol: 1e-7,
+        auto_tau: true,
+        precision: Precision::F64,
+        ..Default::default()
+    }
+}
+
+fn flat(n: [usize; 2], bottom: f64, top: f64) -> Faces {
+    Faces {
+        n,
+        bottom_mm: vec![bottom; n[0] * n[1]],
+        top_mm: vec![top; n[0] * n[1]],
+        embedment_mm: [0.0; 2],
+        interaction_mm: 0.0,
+    }
+}
+
+/// Plane Poiseuille flow: per unit width the slit carries W³/12 · (−∇p)/μ, so C = W³/12 exactly.
+/// The faces sit 0.3 and 0.7 voxel off the voxel centres; interpolated bounce-back with TRT's
+/// Λ = 3/16 places them to second order, so 1 % at 20 voxels across is a loose bound.
+#[test]
+fn an_open_slit_conducts_w_cubed_over_twelve() {
+    let v = 0.01;
+    let f = flat([4, 4], 0.013, 0.213);
+    let vox = voxelize(&[], [0.04, 0.04], true, &f, v).unwrap();
+    assert_eq!(vox.pore.dim().0, 22);
+    let w = f.width_mm();
+    assert!((w - 0.2).abs() < 1e-12);
+    let c = conductivity(&vox, w, false, &cfg()).unwrap();
+    let exact = (w * 1e-3).powi(3) / 12.0;
+    for a in 0..2 {
+        assert!(
+            (c.c_m3[a] / exact - 1.0).abs() < 0.01,
+            "axis {a}: C {:e} vs W³/12 {exact:e}",
+            c.c_m3[a]
+        );
+    }
+    // And in the units users read: k_f = W²/12 in darcy, C in md-ft.
+    let k_d = (w * 1e-3).powi(2) / 12.0 / rockvox::units::DARCY_M2;
+    assert!((c.k_darcy[0] / k_d - 1.0).abs() < 0.01);
+    assert!((c.c_md_ft[0] / (exact / rockvox::units::MD_FT_M3) - 1.0).abs() < 0.01);
+}
+
+/// A square monolayer of spheres of diameter D at pitch 1.25 D, the plates tangent to them
+/// (W_f = D). Conductivity at D = 16, 24 and 36 voxels (the pitch a whole number of voxels): the differences shrink geometrically at
+/// an observed order between 1 and 3 (interpolated walls: 2 expected, voxelization noise of the
+/// sphere's staircase is what keeps it from exactly 2), and the Richardson limit is within 2 %
+/// of the finest.
+#[test]
+fn a_square_monolayer_between_plates_converges_with_resolution() {
+    let d = 0.6;
+    let pitch = 1.25 * d;
+    let rows = vec![SphereRow {
+        centre_mm: [0.5 * pitch, 0.5 * pitch, 0.5 * d],
+        radius_mm: 0.5 * d,
+        material: "ceramic".into(),
+    }];
+    let mut c = Vec::new();
+    for per_d in [16.0, 24.0, 36.0] {
+        let v = d / per_d;
+        let n = [(pitch / v).round() as usize; 2];
+        let f = flat(n, 0.0, d);
+        let vox = voxelize(&rows, [pitch, pitch], true, &f, v).unwrap();
+        let r = conductivity(&vox, f.width_mm(), false, &cfg()).unwrap();
+        assert!(
+            (r.c_m3[0] / r.c_m3[1] - 1.0).abs() < 1e-6,
+            "square symmetry: {:?}",
+            r.c_m3
+        );
+        c.push(r.c_m3[0]);
+    }
+    let (e1, e2) = (c[1] - c[0], c[2] - c[1]);
+    let ratio = e1 / e2;
+    let order = ratio.abs().ln() / 1.5f64.ln();
+    assert!(
+        e1.signum() == e2.signum() && (1.0..3.0).contains(&order),
+        "C {c:?}: order {order}"
+    );
+    let limit = c[2] + e2 / (1.5f64.powf(order) - 1.0);
+    eprintln!("square monolayer C (m³) at D/Δx 16, 24, 36: {c:?}; order {order:.2}; limit {limit:e} = {:.1} md-ft", limit / rockvox::units::MD_FT_M3);
+    assert!(
+        (limit / c[2] - 1.0).abs() < 0.02,
+        "C {c:?}, limit {limit:e}"
+    );
+    // The grains block flow: well below the open slit's W³/12, well above zero.
+    let slit = (d * 1e-3f64).powi(3) / 12.0;
+    assert!(
+        limit > 0.05 * slit && limit < 0.6 * slit,
+        "limit {limit:e} vs slit {slit:e}"
+    );
+}
+
+fn record(height_m: f64, stress: f64) -> Record {
+    Record {
+        step: 0,
+        time: 0.0,
+        target: stress,
+        height: height_m,
+        closure: 0.0,
+        stress_top: stress,
+        stress_bottom: stress,
+        porosity: 0.5,
+        coordination: 2.0,
+        unbalanced_force_ratio: 0.0,
+        inertial_number: 0.0,
+        kinetic_energy: 0.0,
+    }
+}
+
+/// The same monolayer loaded at 6 000 psi: embedment closes the fracture and lowers conductivity,
+/// more for the softer rock; Huitt–McGlothlin's faces sit at (D − W_f)/2 from the planes.
+#[test]
+fn embedment_lowers_conductivity_more_in_softer_rock() {
+    let (d, pitch, v) = (0.6, 0.75, 0.6 / 12.0);
+    let rows = vec![SphereRow {
+        centre_mm: [0.375, 0.375, 0.3],
+        radius_mm: 0.3,
+        material: "ceramic".into(),
+    }];
+    let stress = 6000.0 * 6894.757;
+    let force = stress * (pitch * 1e-3f64).powi(2);
+    let st = Stage {
+        record: record(d * 1e-3, stress),
+        rows: rows.clone(),
+        faces: [vec![(0, force)], vec![(0, force)]],
+    };
+    let grains = [Material::named("ceramic").unwrap()];
+    let n = [(pitch / v).round() as usize; 2];
+    let mut last = f64::INFINITY;
+    let mut embedment = Vec::new();
+    for rock in ["steel", "sandstone", "shale"] {
+        let rock = Rock::parse(rock).unwrap();
+        let f = faces(&rock, &st, &grains, [pitch, pitch], true, n).unwrap();
+        let vox = voxelize(&rows, [pitch, pitch], true, &f, v).unwrap();
+        let c = conductivity(&vox, f.width_mm(), false, &cfg()).unwrap();
+        assert!(
+            c.c_m3[0] < last,
+            "{rock:?}: {:e} not below {last:e}",
+            c.c_m3[0]
+        );
+        last = c.c_m3[0];
+        embedment.push(f.embedment_mm[0]);
+    }
+    assert_eq!(embedment[0], 0.0);
+    assert!(
+        embedment[2] > 2.0 * embedment[1] && embedment[1] > 0.0,
+        "{embedment:?}"
+    );
+    let hm = Rock::parse("B=2.92e-5,m=0.555").unwrap();
+    let f = faces(&hm, &st, &grains, [pitch, pitch], true, n).unwrap();
+    let x = rockvox_dem::huitt_mcglothlin::HuittMcGlothlin::load_per_grain_area(
+        stress,
+        1.0 / (pitch * 1e-3f64).powi(2),
+        d * 1e-3,
+    );
+    let wf = d * rockvox_dem::huitt_mcglothlin::HuittMcGlothlin::TIGHT_SANDSTONE.width_ratio(x);
+    assert!(
+        (f.width_mm() - wf).abs() < 1e-9,
+        "width {} vs {wf}",
+        f.width_mm()
+    );
+    assert!(
+        Rock::parse("granite").is_err()
+            && Rock::parse("E=1GPa").is_err()
+            && Rock::parse("B=-1,m=0.5").is_err()
+    );
+}
