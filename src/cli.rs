@@ -4,6 +4,7 @@ use anyhow::{anyhow, bail, Context, Result};
 use clap::{Args, Parser, Subcommand, ValueEnum};
 
 mod capillary;
+mod conductivity;
 mod pack;
 use rockvox::generate::random_pack::Diameters;
 use rockvox::generate::sphere_array::Lattice;
@@ -236,6 +237,9 @@ enum BenchCmd {
 
 #[derive(Subcommand)]
 enum SimCmd {
+    /// Fracture conductivity (md-ft) of DEM proppant packs against areal concentration and
+    /// closure stress: pack, compact, embed, voxelize, LBM; curves, landmarks and plots, resumable.
+    Conductivity(conductivity::ConductivityArgs),
     /// Single-phase permeability (D3Q19 LBM, body force, periodic).
     Perm {
         file: PathBuf,
@@ -979,6 +983,7 @@ pub fn main() -> Result<()> {
         }
         Cmd::Pack(args) => pack::pack(args),
         Cmd::Sim { what } => match what {
+            SimCmd::Conductivity(args) => conductivity::conductivity(args),
             SimCmd::Perm { file, read, axis, collision, tau, magic, tol, convergence, precision, fidelity, force, mirror, walls, max_steps, fields, checkpoint_minutes, resume, output, json } => {
                 let opts = rockvox::lbm::permeability::PermOptions {
                     axis: Some(axis), collision: Some(collision), tau, magic, tol, convergence, precision, fidelity, force, mirror, walls, max_steps, check_interval: None, fields, bounce_back: None,

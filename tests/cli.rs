@@ -359,3 +359,50 @@ fn bench_dem_reports_step_rates() {
         assert!(r["grain_steps_per_s"].as_f64().unwrap() > 0.0 && r["contacts_per_grain"].as_f64().unwrap() > 2.0, "{r}");
     }
 }
+
+#[test]
+fn sim_conductivity_sweeps_resumes_and_refuses_other_settings() {
+    let d = tempfile::tempdir().unwrap();
+    let base = ["sim", "conductivity", "--area", "2mmx2mm", "--stress", "2000psi,6000psi", "--resolution", "0.05mm"];
+    let run = |extra: &[&str]| -> serde_json::Value {
+        let mut a: Vec<&str> = base.to_vec();
+        a.extend_from_slice(extra);
+        a.push("--json");
+        serde_json::from_str(&ok(d.path(), &a)).unwrap()
+    };
+    let j = run(&["--concentration", "0.1lb/ft2,0.5lb/ft2", "-o", "c"]);
+    let pts = j["points"].as_array().unwrap();
+    assert_eq!(pts.len(), 4);
+    let at = |pts: &[serde_json::Value], c: f64, s: f64| pts.iter().find(|p| (p["concentration_lb_ft2"].as_f64().unwrap() - c).abs() < 1e-9 && p["stress_psi"].as_f64().unwrap().round() == s).cloned().unwrap();
+    for c in [0.1, 0.5] {
+        let (lo, hi) = (at(pts, c, 2000.0), at(pts, c, 6000.0));
+        for q in ["conductivity_md_ft", "width_mm"] {
+            assert!(hi[q].as_f64().unwrap() < lo[q].as_f64().unwrap(), "{c} lb/ft²: {q} does not fall with stress");
+        }
+        assert!(lo["conductivity_md_ft"].as_f64().unwrap() > 100.0);
+    }
+    for f in ["points.csv", "conductivity.json", "conductivity_concentration.png", "width_concentration.png", "conductivity_stress.png", "k_de2_stress.png"] {
+        assert!(d.path().join("c").join(f).is_file(), "missing {f}");
+    }
+    assert_eq!(j["landmarks"].as_array().unwrap().len(), 2);
+    // Resumed with one more concentration: the four earlier points are kept bit for bit.
+    let k = run(&["--concentration", "0.1lb/ft2,0.5lb/ft2,0.3lb/ft2", "-o", "c"]);
+    let kp = k["points"].as_array().unwrap();
+    assert_eq!(kp.len(), 6);
+    for p in pts {
+        assert!(kp.contains(p), "earlier point changed on resume: {p}");
+    }
+    // Elastic sandstone faces embed and lower conductivity of the same pack.
+    let e = run(&["--concentration", "0.5lb/ft2", "--rock", "sandstone", "-o", "e"]);
+    let ep = e["points"].as_array().unwrap();
+    let (rigid, soft) = (at(pts, 0.5, 6000.0), at(ep, 0.5, 6000.0));
+    assert!(soft["embedment_mm"][0].as_f64().unwrap() > 0.001);
+    assert!(soft["conductivity_md_ft"].as_f64().unwrap() < rigid["conductivity_md_ft"].as_f64().unwrap());
+    let mut other: Vec<&str> = base.to_vec();
+    other.extend_from_slice(&["--concentration", "0.1lb/ft2", "--rock", "shale", "-o", "c"]);
+    fails(d.path(), &other, "other settings");
+    let mut bad: Vec<&str> = base.to_vec();
+    bad.extend_from_slice(&["--concentration", "0.1lb/ft2", "--rock", "granite", "-o", "g"]);
+    fails(d.path(), &bad, "--rock");
+    assert!(!d.path().join("g").exists(), "a refused run leaves no folder");
+}

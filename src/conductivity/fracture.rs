@@ -157,16 +157,18 @@ pub fn faces(
                     continue;
                 }
                 let stress = c.iter().map(|&(_, f)| f).sum::<f64>() / area;
-                let d = c
-                    .iter()
-                    .map(|&(g, _)| 2e-3 * st.rows[g].radius_mm)
-                    .sum::<f64>()
-                    / c.len() as f64;
+                let d = c.iter().map(|&(g, _)| 2e-3 * st.rows[g].radius_mm).sum::<f64>() / c.len() as f64;
                 let x = HuittMcGlothlin::load_per_grain_area(stress, c.len() as f64 / area, d);
+                if x >= hm.limit() {
+                    bail!(
+                        "Huitt–McGlothlin (B {:e}, m {}) buries the grains at {:.0} psi: the load per grain area P_e/(nD²) on the {} face ({} grains touching) is {:.1} MPa, beyond the {:.1} MPa where the law's width reaches zero; use elastic faces (--rock E=..,nu=..), a denser pack or a lower stress",
+                        hm.b, hm.m, crate::units::pa_to_psi(st.record.target), ["bottom", "top"][side], c.len(), x / 1e6, hm.limit() / 1e6
+                    );
+                }
                 e[side] = hm.embedment(x, d) * 1e3;
             }
             if e[0] + e[1] >= h {
-                bail!("Huitt–McGlothlin (B {:e}, m {}) buries the grains at {:.0} psi: the law holds below {:.0} psi of load per grain area", hm.b, hm.m, crate::units::pa_to_psi(st.record.stress_top), crate::units::pa_to_psi(hm.limit()));
+                bail!("Huitt–McGlothlin (B {:e}, m {}) closes the fracture at {:.0} psi: embedment {:.4} + {:.4} mm exceeds the pack height {h:.4} mm", hm.b, hm.m, crate::units::pa_to_psi(st.record.target), e[0], e[1]);
             }
             Ok(Faces {
                 n,

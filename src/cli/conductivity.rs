@@ -1,0 +1,211 @@
+//! `rockvox sim conductivity`: conductivity of DEM proppant packs against areal concentration and
+//! stress, with embedment, written as the curves grow and resumable.
+
+use anyhow::{anyhow, bail, Result};
+use clap::Args;
+use rockvox::conductivity::fracture::Rock;
+use rockvox::conductivity::sweep::{self, full_monolayer_lb_ft2, landmarks_per_stress, Point, Sweep};
+use rockvox::proppant;
+use rockvox::units::{parse_concentration, parse_length_m, parse_pressure};
+use rockvox_dem::compaction::Programme;
+use rockvox_dem::proppant_pack::{Amount, PackSpec};
+use rockvox_io::atomic::write_file;
+use rockvox_lbm::permeability::{Fidelity, PermeabilityConfig};
+use std::io::{IsTerminal, Write};
+use std::path::{Path, PathBuf};
+
+#[derive(Args, Debug)]
+pub struct ConductivityArgs {
+    /// Diameters, as for `rockvox pack`: uniform:20/40mesh, normal:0.63mm:cov=0.19,
+    /// mix:20/40mesh@1,40/70mesh@9.
+    #[arg(long, default_value = "uniform:20/40mesh")]
+    pub dist: String,
+    /// Grain material: ceramic or sand.
+    #[arg(long, default_value = "ceramic")]
+    pub material: String,
+    /// Areal concentrations, comma-separated (e.g. 0.1lb/ft2,0.5lb/ft2,2lb/ft2).
+    #[arg(long, value_delimiter = ',', required = true)]
+    pub concentration: Vec<String>,
+    /// Fracture-face area, e.g. 5mmx5mm.
+    #[arg(long, default_value = "5mmx5mm")]
+    pub area: String,
+    /// Closure stresses, ascending (e.g. 2000psi,6000psi).
+    #[arg(long, value_delimiter = ',', default_value = "2000psi,6000psi")]
+    pub stress: Vec<String>,
+    /// Seating stress, below the first.
+    #[arg(long, default_value = "100psi")]
+    pub seating: String,
+    /// Voxel size of the flow solve (e.g. 0.02mm); the finer, the more accurate (docs/conductivity.md).
+    #[arg(long, default_value = "0.02mm")]
+    pub resolution: String,
+    /// Fracture faces: steel (rigid), sandstone, shale, tight-sandstone, E=19.3GPa,nu=0.25
+    /// (elastic half-space) or B=2.92e-5,m=0.555 (Huitt–McGlothlin, X in Pa).
+    #[arg(long, default_value = "steel")]
+    pub rock: String,
+    /// Lateral sides: periodic or walls.
+    #[arg(long, default_value = "periodic")]
+    pub lateral: String,
+    /// Contact law: hertz or linear.
+    #[arg(long, default_value = "hertz")]
+    pub law: String,
+    /// Flow-solve presets: draft, standard or high.
+    #[arg(long, default_value = "draft")]
+    pub fidelity: Fidelity,
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Output folder; a folder holding an earlier run of the same settings is resumed.
+    #[arg(short, long)]
+    pub output: PathBuf,
+    #[arg(long)]
+    pub json: bool,
+}
+
+impl ConductivityArgs {
+    fn sweep(&self) -> Result<Sweep> {
+        fn e(flag: &'static str) -> impl Fn(String) -> anyhow::Error {
+            move |m| anyhow!("{flag}: {m}")
+        }
+        let dist = proppant::parse_dist(&self.dist).map_err(e("--dist"))?;
+        let grain = proppant::material(&self.material, None, None, None, None).map_err(e("--material"))?;
+        let concentrations = self.concentration.iter().map(|s| parse_concentration(s)).collect::<Result<Vec<_>, _>>().map_err(e("--concentration"))?;
+        let area = rockvox::units::parse_area_m(&self.area).map_err(e("--area"))?;
+        let stresses = self.stress.iter().map(|s| parse_pressure(s)).collect::<Result<Vec<_>, _>>().map_err(e("--stress"))?;
+        let seating = parse_pressure(&self.seating).map_err(e("--seating"))?;
+        let voxel_mm = parse_length_m(&self.resolution).map_err(e("--resolution"))? * 1e3;
+        if !(voxel_mm > 0.0) {
+            bail!("--resolution {}: must be positive", self.resolution);
+        }
+        let rock = Rock::parse(&self.rock).map_err(e("--rock"))?;
+        let programme = Programme { seating, stresses, ..Programme::default() };
+        programme.validate().map_err(e("--stress/--seating"))?;
+        let (tol, precision) = self.fidelity.settings();
+        let perm = PermeabilityConfig { tol, precision, auto_tau: true, fidelity: Some(self.fidelity), ..Default::default() };
+        let spec = PackSpec {
+            components: proppant::components(&dist, 0),
+            materials: vec![grain],
+            wall: rock.dem_face(),
+            amount: Amount::Count(0),
+            area,
+            lateral: proppant::lateral(&self.lateral).map_err(e("--lateral"))?,
+            law: proppant::law(&self.law).map_err(e("--law"))?,
+            seed: self.seed,
+            growth_rate: 2e-5,
+        };
+        Ok(Sweep { spec, concentrations, programme, rock, voxel_mm, perm })
+    }
+
+    /// What makes two runs' points interchangeable: everything but the concentration list.
+    fn settings(&self) -> serde_json::Value {
+        serde_json::json!({
+            "dist": self.dist, "material": self.material, "area": self.area, "stress": self.stress,
+            "seating": self.seating, "resolution": self.resolution, "rock": self.rock,
+            "lateral": self.lateral, "law": self.law, "fidelity": format!("{:?}", self.fidelity), "seed": self.seed,
+        })
+    }
+}
+
+fn csv(points: &[Point]) -> String {
+    let mut s = String::from("concentration_lb_ft2,stress_psi,grains,monolayer,dem_porosity,height_mm,embedment_bottom_mm,embedment_top_mm,interaction_mm,width_mm,porosity,k_x_darcy,k_y_darcy,conductivity_x_md_ft,conductivity_y_md_ft,conductivity_md_ft,de_mm,k_over_de2,voxel_mm,voxels,lbm_seconds,dem_seconds\n");
+    for p in points {
+        s += &format!(
+            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}\n",
+            p.concentration_lb_ft2, p.stress_psi, p.grains, p.monolayer, p.dem_porosity, p.height_mm, p.embedment_mm[0], p.embedment_mm[1], p.interaction_mm, p.width_mm, p.porosity,
+            p.k_darcy[0], p.k_darcy[1], p.conductivity_xy_md_ft[0], p.conductivity_xy_md_ft[1], p.conductivity_md_ft, p.de_mm, p.k_over_de2, p.voxel_mm, p.voxels, p.lbm_seconds, p.dem_seconds
+        );
+    }
+    s
+}
+
+fn write_bytes(path: &Path, bytes: &[u8]) -> Result<()> {
+    write_file(path, |w| w.write_all(bytes).map_err(|e| rockvox_io::Error::io(path, e)))?;
+    Ok(())
+}
+
+fn series(points: &[Point], x: impl Fn(&Point) -> f64, y: impl Fn(&Point) -> f64, by_stress: bool) -> Vec<(String, Vec<(f64, f64)>)> {
+    let key = |p: &Point| if by_stress { p.stress_psi } else { p.concentration_lb_ft2 };
+    let mut keys: Vec<f64> = points.iter().map(key).collect();
+    keys.sort_by(f64::total_cmp);
+    keys.dedup();
+    keys.iter()
+        .map(|&k| {
+            let mut v: Vec<(f64, f64)> = points.iter().filter(|p| key(p) == k).map(|p| (x(p), y(p))).collect();
+            v.sort_by(|a, b| a.0.total_cmp(&b.0));
+            (if by_stress { format!("{k:.0} psi") } else { format!("{k} lb/ft²") }, v)
+        })
+        .collect()
+}
+
+fn write_curves(dir: &Path, settings: &serde_json::Value, points: &[Point], full: f64) -> Result<serde_json::Value> {
+    let marks = landmarks_per_stress(points, full);
+    let summary = serde_json::json!({
+        "settings": settings,
+        "full_monolayer_lb_ft2": full,
+        "landmarks": marks.iter().map(|(s, l)| serde_json::json!({"stress_psi": s, "optimum": l.optimum, "trough": l.trough})).collect::<Vec<_>>(),
+        "points": points,
+    });
+    write_bytes(&dir.join("points.csv"), csv(points).as_bytes())?;
+    write_bytes(&dir.join("conductivity.json"), serde_json::to_string_pretty(&summary)?.as_bytes())?;
+    let plot = |name: &str, s: Vec<(String, Vec<(f64, f64)>)>, title: &str, xl: &str, yl: &str| -> Result<()> {
+        let refs: Vec<(&str, Vec<(f64, f64)>)> = s.iter().map(|(n, v)| (n.as_str(), v.clone())).collect();
+        write_bytes(&dir.join(name), &rockvox::plots::lines_png(&refs, title, xl, yl))
+    };
+    let lc = |p: &Point| p.concentration_lb_ft2.log10();
+    plot("conductivity_concentration.png", series(points, lc, |p| p.conductivity_md_ft, true), "Conductivity against concentration", "log10 concentration (lb/ft²)", "conductivity (md-ft)")?;
+    plot("width_concentration.png", series(points, lc, |p| p.width_mm, true), "Fracture width against concentration", "log10 concentration (lb/ft²)", "width (mm)")?;
+    plot("conductivity_stress.png", series(points, |p| p.stress_psi, |p| p.conductivity_md_ft, false), "Conductivity against stress", "closure stress (psi)", "conductivity (md-ft)")?;
+    plot("k_de2_stress.png", series(points, |p| p.stress_psi, |p| p.k_over_de2, false), "k/D_e² against stress", "closure stress (psi)", "k / D_e²")?;
+    Ok(summary)
+}
+
+pub fn conductivity(args: ConductivityArgs) -> Result<()> {
+    let sw = args.sweep()?;
+    let settings = args.settings();
+    let dir = &args.output;
+    if dir.exists() && !dir.is_dir() {
+        bail!("-o {}: exists and is not a folder; choose a folder path for the output", dir.display());
+    }
+    std::fs::create_dir_all(dir).map_err(|e| anyhow!("-o {}: {e}", dir.display()))?;
+    let record = dir.join("conductivity.json");
+    let mut done: Vec<Point> = Vec::new();
+    if record.exists() {
+        let text = std::fs::read_to_string(&record).map_err(|e| anyhow!("{}: {e}", record.display()))?;
+        let v: serde_json::Value = serde_json::from_str(&text).map_err(|e| anyhow!("{}: not a conductivity record ({e}); use another output folder", record.display()))?;
+        if v["settings"] != settings {
+            bail!("{} holds a sweep with other settings ({}); use another output folder, or the same settings to resume it", record.display(), v["settings"]);
+        }
+        done = serde_json::from_value(v["points"].clone()).map_err(|e| anyhow!("{}: points unreadable ({e}); use another output folder", record.display()))?;
+    }
+    let full = full_monolayer_lb_ft2(&sw.spec);
+    let tty = std::io::stderr().is_terminal() && !args.json;
+    let t0 = std::time::Instant::now();
+    let resumed = done.len();
+    let points = sweep::run(
+        &sw,
+        &done,
+        |m| {
+            if tty {
+                eprint!("\r\x1b[2K{m}");
+            }
+        },
+        |pts| write_curves(dir, &settings, pts, full).map(|_| ()),
+    )?;
+    if tty {
+        eprint!("\r\x1b[2K");
+    }
+    let summary = write_curves(dir, &settings, &points, full)?;
+    if args.json {
+        println!("{}", serde_json::to_string_pretty(&summary)?);
+        return Ok(());
+    }
+    println!("{} points ({} from an earlier run) in {:.1} s; {}; voxels {} mm; full monolayer {:.3} lb/ft²", points.len(), resumed, t0.elapsed().as_secs_f64(), sw.rock.label(), sw.voxel_mm, full);
+    println!("{:>8} {:>10} {:>7} {:>9} {:>10} {:>9} {:>12}", "psi", "lb/ft²", "grains", "width mm", "embed mm", "porosity", "C md-ft");
+    for p in &points {
+        println!("{:>8.0} {:>10.4} {:>7} {:>9.4} {:>10.5} {:>9.4} {:>12.1}", p.stress_psi, p.concentration_lb_ft2, p.grains, p.width_mm, 0.5 * (p.embedment_mm[0] + p.embedment_mm[1]), p.porosity, p.conductivity_md_ft);
+    }
+    for (s, l) in landmarks_per_stress(&points, full) {
+        let f = |x: Option<rockvox::conductivity::landmarks::Landmark>| x.map_or("none in range".to_string(), |m| format!("{:.1} md-ft at {} lb/ft²{}", m.conductivity, m.concentration, if m.interior { "" } else { " (end of the sweep)" }));
+        println!("{s:.0} psi: partial-monolayer optimum {}; trough {}", f(l.optimum), f(l.trough));
+    }
+    println!("wrote {}", dir.display());
+    Ok(())
+}
