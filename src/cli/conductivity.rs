@@ -35,9 +35,13 @@ pub struct ConductivityArgs {
     /// Seating stress, below the first.
     #[arg(long, default_value = "100psi")]
     pub seating: String,
-    /// Voxel size of the flow solve (e.g. 0.02mm); the finer, the more accurate (docs/conductivity.md).
-    #[arg(long, default_value = "0.02mm")]
-    pub resolution: String,
+    /// Resolution by use: screening (12 voxels per mean grain diameter, within 6 % of the
+    /// finest measured), design (20, within 1 %) or publication (32); see docs/conductivity.md.
+    #[arg(long, default_value = "design")]
+    pub preset: sweep::Preset,
+    /// Voxel size of the flow solve (e.g. 0.03mm), instead of the preset's.
+    #[arg(long)]
+    pub resolution: Option<String>,
     /// Fracture faces: steel (rigid), sandstone, shale, tight-sandstone, E=19.3GPa,nu=0.25
     /// (elastic half-space) or B=2.92e-5,m=0.555 (Huitt–McGlothlin, X in Pa).
     #[arg(long, default_value = "steel")]
@@ -71,10 +75,6 @@ impl ConductivityArgs {
         let area = rockvox::units::parse_area_m(&self.area).map_err(e("--area"))?;
         let stresses = self.stress.iter().map(|s| parse_pressure(s)).collect::<Result<Vec<_>, _>>().map_err(e("--stress"))?;
         let seating = parse_pressure(&self.seating).map_err(e("--seating"))?;
-        let voxel_mm = parse_length_m(&self.resolution).map_err(e("--resolution"))? * 1e3;
-        if !(voxel_mm > 0.0) {
-            bail!("--resolution {}: must be positive", self.resolution);
-        }
         let rock = Rock::parse(&self.rock).map_err(e("--rock"))?;
         let programme = Programme { seating, stresses, ..Programme::default() };
         programme.validate().map_err(e("--stress/--seating"))?;
@@ -91,6 +91,13 @@ impl ConductivityArgs {
             seed: self.seed,
             growth_rate: 2e-5,
         };
+        let voxel_mm = match &self.resolution {
+            Some(r) => parse_length_m(r).map_err(e("--resolution"))? * 1e3,
+            None => self.preset.voxel_mm(&spec),
+        };
+        if !(voxel_mm > 0.0 && voxel_mm.is_finite()) {
+            bail!("--resolution {:?}: must be a positive length, e.g. 0.03mm", self.resolution);
+        }
         Ok(Sweep { spec, concentrations, programme, rock, voxel_mm, perm })
     }
 
@@ -98,7 +105,7 @@ impl ConductivityArgs {
     fn settings(&self) -> serde_json::Value {
         serde_json::json!({
             "dist": self.dist, "material": self.material, "area": self.area, "stress": self.stress,
-            "seating": self.seating, "resolution": self.resolution, "rock": self.rock,
+            "seating": self.seating, "resolution": self.resolution, "preset": self.preset, "rock": self.rock,
             "lateral": self.lateral, "law": self.law, "fidelity": format!("{:?}", self.fidelity), "seed": self.seed,
         })
     }
@@ -197,7 +204,7 @@ pub fn conductivity(args: ConductivityArgs) -> Result<()> {
         println!("{}", serde_json::to_string_pretty(&summary)?);
         return Ok(());
     }
-    println!("{} points ({} from an earlier run) in {:.1} s; {}; voxels {} mm; full monolayer {:.3} lb/ft²", points.len(), resumed, t0.elapsed().as_secs_f64(), sw.rock.label(), sw.voxel_mm, full);
+    println!("{} points ({} from an earlier run) in {:.1} s; {}; voxels {:.4} mm; full monolayer {:.3} lb/ft²", points.len(), resumed, t0.elapsed().as_secs_f64(), sw.rock.label(), sw.voxel_mm, full);
     println!("{:>8} {:>10} {:>7} {:>9} {:>10} {:>9} {:>12}", "psi", "lb/ft²", "grains", "width mm", "embed mm", "porosity", "C md-ft");
     for p in &points {
         println!("{:>8.0} {:>10.4} {:>7} {:>9.4} {:>10.5} {:>9.4} {:>12.1}", p.stress_psi, p.concentration_lb_ft2, p.grains, p.width_mm, 0.5 * (p.embedment_mm[0] + p.embedment_mm[1]), p.porosity, p.conductivity_md_ft);

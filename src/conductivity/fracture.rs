@@ -224,12 +224,14 @@ pub fn faces(
     }
 }
 
-/// Columns across the face at `voxel_mm`.
-pub fn columns(area_mm: [f64; 2], voxel_mm: f64) -> [usize; 2] {
-    [
-        (area_mm[0] / voxel_mm).round().max(1.0) as usize,
-        (area_mm[1] / voxel_mm).round().max(1.0) as usize,
-    ]
+/// The column grid across the face at about `voxel_mm`, and the voxel size it has: the size is
+/// adjusted so that x holds a whole number of voxels (a periodic pack's period must; scaling the
+/// pack to the grid instead would squeeze its grains together, which moved porosity by 0.01 at
+/// 0.4 % scaling); y is scaled to its nearest whole number.
+pub fn grid(area_mm: [f64; 2], voxel_mm: f64) -> ([usize; 2], f64) {
+    let nx = (area_mm[0] / voxel_mm).round().max(1.0) as usize;
+    let v = area_mm[0] / nx as f64;
+    ([nx, (area_mm[1] / v).round().max(1.0) as usize], v)
 }
 
 /// The fracture as voxels: pore mask `[z][y][x]` with one solid layer below the lowest and above
@@ -240,7 +242,7 @@ pub struct Voxels {
     pub faces: FaceWalls,
     /// Voxel size, mm.
     pub voxel_mm: f64,
-    /// Porosity of the space between the faces (voxels between them that are pore).
+    /// Porosity of the space between the faces: pore voxels over the volume between them.
     pub porosity: f64,
 }
 
@@ -299,16 +301,19 @@ pub fn voxelize(
     let mut mask = spheres_mask([nz, ny, nx], &spheres, [periodic, periodic, false]);
     let bottom: Vec<f64> = faces.bottom_mm.iter().map(|&z| to_vz(z)).collect();
     let top: Vec<f64> = faces.top_mm.iter().map(|&z| to_vz(z)).collect();
-    let (mut between, mut pore_between) = (0usize, 0usize);
+    // Porosity over the true volume between the faces (Σ t − b), not over the voxel centres
+    // between them: counting centres drops a partial layer at each face, where the grains
+    // leave most space open, and moved porosity by 0.007 with the resolution.
+    let (mut between, mut pore_between) = (0.0f64, 0usize);
     for j in 0..ny {
         for i in 0..nx {
             let (b, t) = (bottom[j * nx + i], top[j * nx + i]);
+            between += t - b;
             for k in 0..nz {
                 let zc = k as f64 + 0.5;
                 if zc < b || zc > t {
                     mask[[k, j, i]] = true;
                 } else {
-                    between += 1;
                     pore_between += !mask[[k, j, i]] as usize;
                 }
             }
@@ -324,7 +329,7 @@ pub fn voxelize(
         ),
         faces: FaceWalls::new([nx, ny], bottom, top).map_err(anyhow::Error::msg)?,
         voxel_mm,
-        porosity: pore_between as f64 / between.max(1) as f64,
+        porosity: pore_between as f64 / between.max(1e-300),
     })
 }
 

@@ -3,7 +3,7 @@
 //! computed. Points already computed (from an earlier, interrupted run) are passed in and kept; a
 //! concentration whose stresses are all done is not packed again.
 
-use super::fracture::{columns, conductivity, faces, voxelize, Rock};
+use super::fracture::{conductivity, faces, grid, voxelize, Rock};
 use super::landmarks::{landmarks, Landmarks};
 use crate::proppant::{self, PackRun};
 use crate::units::{pa_to_psi, LB_PER_FT2_KG_M2};
@@ -23,7 +23,7 @@ pub struct Sweep {
     /// Seating and the stresses, ascending.
     pub programme: Programme,
     pub rock: Rock,
-    /// Voxel size, mm.
+    /// Voxel size asked for, mm (adjusted to a whole number across the face, see [`grid`]).
     pub voxel_mm: f64,
     pub perm: PermeabilityConfig,
 }
@@ -112,9 +112,9 @@ pub fn run(
             progress(&format!(
                 "{c_lb} lb/ft² at {s_psi:.0} psi: embedment, voxels, flow"
             ));
-            let n = columns(area_mm, sw.voxel_mm);
+            let (n, voxel_mm) = grid(area_mm, sw.voxel_mm);
             let f = faces(&sw.rock, st, &grains, area_mm, periodic, n)?;
-            let vox = voxelize(&st.rows, area_mm, periodic, &f, sw.voxel_mm)?;
+            let vox = voxelize(&st.rows, area_mm, periodic, &f, voxel_mm)?;
             let w = f.width_mm();
             let k = conductivity(&vox, w, !periodic, &sw.perm)
                 .map_err(|e| anyhow!("{c_lb} lb/ft² at {s_psi:.0} psi: {e}"))?;
@@ -135,7 +135,7 @@ pub fn run(
                 conductivity_md_ft: k.md_ft(),
                 de_mm: k.de_mm,
                 k_over_de2: k_mean / (k.de_mm * 1e-3).powi(2),
-                voxel_mm: sw.voxel_mm,
+                voxel_mm,
                 voxels: k.voxels,
                 lbm_seconds: k.seconds,
                 dem_seconds: res.seconds,
@@ -156,16 +156,59 @@ fn sort(p: &mut [Point]) {
     });
 }
 
-/// The full-monolayer concentration of a sweep's grains (mass-weighted over its components of
-/// the diameter of mean volume, (mean d³)^{1/3}, and the density), lb/ft².
-pub fn full_monolayer_lb_ft2(spec: &PackSpec) -> f64 {
+/// The grains' diameter of mean volume, (mean d³)^{1/3}, and density, each weighted by the
+/// components' mass shares: m, kg/m³.
+pub fn mean_grain(spec: &PackSpec) -> (f64, f64) {
     let (mut d, mut rho, mut w) = (0.0, 0.0, 0.0);
     for c in &spec.components {
         d += c.mass_share * c.diameters.mean_cube().cbrt();
         rho += c.mass_share * spec.materials[c.material].density;
         w += c.mass_share;
     }
-    full_monolayer_concentration(d / w, rho / w) / LB_PER_FT2_KG_M2
+    (d / w, rho / w)
+}
+
+/// The full-monolayer concentration of a sweep's grains ([`mean_grain`]), lb/ft².
+pub fn full_monolayer_lb_ft2(spec: &PackSpec) -> f64 {
+    let (d, rho) = mean_grain(spec);
+    full_monolayer_concentration(d, rho) / LB_PER_FT2_KG_M2
+}
+
+/// Resolution presets, by use, as voxels per mean grain diameter. Measured on 20/40 ceramic
+/// (docs/conductivity.md, "The resolution trade"): against 32 voxels per diameter, 12 was within
+/// 6 % and 20 within 1 %.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Preset {
+    Screening,
+    Design,
+    Publication,
+}
+
+impl Preset {
+    pub fn voxels_per_diameter(self) -> f64 {
+        match self {
+            Preset::Screening => 12.0,
+            Preset::Design => 20.0,
+            Preset::Publication => 32.0,
+        }
+    }
+    /// The voxel size for `spec`'s grains, mm.
+    pub fn voxel_mm(self, spec: &PackSpec) -> f64 {
+        mean_grain(spec).0 * 1e3 / self.voxels_per_diameter()
+    }
+}
+
+impl std::str::FromStr for Preset {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s {
+            "screening" => Ok(Preset::Screening),
+            "design" => Ok(Preset::Design),
+            "publication" => Ok(Preset::Publication),
+            o => Err(format!("preset '{o}' must be screening, design or publication")),
+        }
+    }
 }
 
 /// Landmarks per stress: `(stress psi, landmarks)`.
