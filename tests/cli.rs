@@ -23,11 +23,52 @@ fn fails(dir: &Path, args: &[&str], needle: &str) {
     assert!(err.contains(needle), "rockvox {args:?}: '{needle}' not in: {err}");
 }
 
+/// The default scene: a DEM proppant fracture, its conductivity at two stresses.
 #[test]
-fn default_scene_writes_its_report() {
+fn default_scene_is_a_proppant_fracture_with_its_conductivity() {
     let d = tempfile::tempdir().unwrap();
     let t = std::time::Instant::now();
     let out = ok(d.path(), &["run"]);
+    assert!(out.contains("report written"), "{out}");
+    let dir = d.path().join("rockvox-out");
+    let html = std::fs::read_to_string(dir.join("report.html")).unwrap();
+    for s in ["Porosity", "Fracture conductivity", "Two-phase flow", "<svg"] {
+        assert!(html.contains(s), "report lacks {s}");
+    }
+    let j: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.join("report.json")).unwrap()).unwrap();
+    let pts = j["stages"]["conductivity"]["points"].as_array().unwrap();
+    assert_eq!(pts.len(), 2);
+    let c: Vec<f64> = pts.iter().map(|p| p["conductivity_md_ft"].as_f64().unwrap()).collect();
+    // 20/40 ceramic at 1 lb/ft²: thousands of md-ft, falling with stress as the faces close in.
+    assert!(c[0] > 1000.0 && c[1] < c[0], "{c:?}");
+    assert!(pts[1]["embedment_mm"][0].as_f64().unwrap() > pts[0]["embedment_mm"][0].as_f64().unwrap());
+    // The exported fracture is the volume the stages saw.
+    let phi = j["stages"]["porosity"]["total"].as_f64().unwrap();
+    let i: serde_json::Value = serde_json::from_str(&ok(d.path(), &["info", "rockvox-out/fracture.tif", "--json"])).unwrap();
+    assert!((i["porosity"]["total"].as_f64().unwrap() - phi).abs() < 1e-12);
+    // About 30 s alone on 2 cores (docs/conductivity.md); the bound is for a gross regression
+    // with the other tests running beside it.
+    assert!(t.elapsed().as_secs() < 300, "{} s", t.elapsed().as_secs());
+    ok(d.path(), &["run"]);
+    let j2: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.join("report.json")).unwrap()).unwrap();
+    let physics = |j: &serde_json::Value| -> Vec<serde_json::Value> {
+        j["stages"]["conductivity"]["points"].as_array().unwrap().iter().map(|p| {
+            let mut p = p.clone();
+            let o = p.as_object_mut().unwrap();
+            o.remove("lbm_seconds");
+            o.remove("dem_seconds");
+            p
+        }).collect()
+    };
+    assert_eq!(physics(&j), physics(&j2), "deterministic");
+}
+
+#[test]
+fn random_pack_scene_writes_its_report() {
+    let d = tempfile::tempdir().unwrap();
+    let scene = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("data-synthetic/scenes/random-pack.toml");
+    std::fs::copy(&scene, d.path().join("s.toml")).unwrap();
+    let out = ok(d.path(), &["run", "s.toml"]);
     assert!(out.contains("report written"), "{out}");
     let dir = d.path().join("rockvox-out");
     let html = std::fs::read_to_string(dir.join("report.html")).unwrap();
@@ -45,7 +86,6 @@ fn default_scene_writes_its_report() {
     let i: serde_json::Value = serde_json::from_str(&info).unwrap();
     assert!((i["porosity"]["total"].as_f64().unwrap() - phi).abs() < 1e-12);
     assert_eq!(i["metadata"]["voxel_size"]["x"].as_f64(), Some(5.0));
-    assert!(t.elapsed().as_secs() < 60);
     // Structure, network and REV stages ran; the pore space of a pack of separate spheres has no
     // tunnels, so its Euler characteristic is 1 + the spheres it encloses (≥ 1).
     let st = &j["stages"];
@@ -58,10 +98,7 @@ fn default_scene_writes_its_report() {
     // The pack's spheres are known, so the walls are placed at their surfaces.
     assert_eq!(st["permeability"]["result"]["bounce_back"], "interpolated");
     assert!(st["permeability"]["result"]["axes"][0]["interpolated_links"].as_u64().unwrap() > 0);
-    // Running again replaces the earlier output; deterministic numbers.
-    ok(d.path(), &["run"]);
-    let j2: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.join("report.json")).unwrap()).unwrap();
-    assert_eq!(j["stages"]["porosity"], j2["stages"]["porosity"]);
+    // Rerunning (replacing the output, the same numbers) is checked on the default scene.
 }
 
 #[test]

@@ -344,8 +344,25 @@ fn imagej_description(vol: &Volume) -> String {
         d += &format!("min={lo}\nmax={hi}\n");
     }
     d += "loop=false\n";
-    d += &format!("rockvox={}\n", serde_json::to_string(&vol.meta).expect("metadata serializes"));
+    d += &format!("rockvox={}\n", ascii_json(&serde_json::to_string(&vol.meta).expect("metadata serializes")));
     d
+}
+
+/// JSON with every non-ASCII character written as a \u escape: TIFF ASCII tags refuse other bytes,
+/// and provenance carries units such as µm and names such as ν.
+fn ascii_json(json: &str) -> String {
+    let mut out = String::with_capacity(json.len());
+    for c in json.chars() {
+        if c.is_ascii() {
+            out.push(c);
+        } else {
+            let mut buf = [0u16; 2];
+            for u in c.encode_utf16(&mut buf) {
+                out += &format!("\\u{u:04x}");
+            }
+        }
+    }
+    out
 }
 
 /// Pixels per unit as a TIFF rational (exact to 1e-6 of the unit).
@@ -414,7 +431,14 @@ pub fn write_tiff(path: &Path, vol: &Volume, compression: TiffCompression) -> Re
 
 #[cfg(test)]
 mod tests {
-    use super::natural_cmp;
+    use super::{ascii_json, natural_cmp};
+    #[test]
+    fn provenance_json_is_ascii_and_reads_back() {
+        let j = serde_json::to_string(&serde_json::json!({"op": "voxels 30 µm, ν 0.25, 𝜏"})).unwrap();
+        let a = ascii_json(&j);
+        assert!(a.is_ascii());
+        assert_eq!(serde_json::from_str::<serde_json::Value>(&a).unwrap(), serde_json::from_str::<serde_json::Value>(&j).unwrap());
+    }
     #[test]
     fn natural_order() {
         let mut v = vec!["s10.tif", "s2.tif", "s1.tif", "s02b.tif"];

@@ -3,14 +3,10 @@
 
 use anyhow::{anyhow, bail, Result};
 use clap::Args;
-use rockvox::conductivity::fracture::Rock;
-use rockvox::conductivity::sweep::{self, full_monolayer_lb_ft2, landmarks_per_stress, Point, Sweep};
-use rockvox::proppant;
-use rockvox::units::{parse_concentration, parse_length_m, parse_pressure};
-use rockvox_dem::compaction::Programme;
-use rockvox_dem::proppant_pack::{Amount, PackSpec};
+use rockvox::conductivity::spec::SweepSpec;
+use rockvox::conductivity::sweep::{self, full_monolayer_lb_ft2, landmarks_per_stress, Point};
 use rockvox_io::atomic::write_file;
-use rockvox_lbm::permeability::{Fidelity, PermeabilityConfig};
+use rockvox_lbm::permeability::Fidelity;
 use std::io::{IsTerminal, Write};
 use std::path::{Path, PathBuf};
 
@@ -65,49 +61,22 @@ pub struct ConductivityArgs {
 }
 
 impl ConductivityArgs {
-    fn sweep(&self) -> Result<Sweep> {
-        fn e(flag: &'static str) -> impl Fn(String) -> anyhow::Error {
-            move |m| anyhow!("{flag}: {m}")
-        }
-        let dist = proppant::parse_dist(&self.dist).map_err(e("--dist"))?;
-        let grain = proppant::material(&self.material, None, None, None, None).map_err(e("--material"))?;
-        let concentrations = self.concentration.iter().map(|s| parse_concentration(s)).collect::<Result<Vec<_>, _>>().map_err(e("--concentration"))?;
-        let area = rockvox::units::parse_area_m(&self.area).map_err(e("--area"))?;
-        let stresses = self.stress.iter().map(|s| parse_pressure(s)).collect::<Result<Vec<_>, _>>().map_err(e("--stress"))?;
-        let seating = parse_pressure(&self.seating).map_err(e("--seating"))?;
-        let rock = Rock::parse(&self.rock).map_err(e("--rock"))?;
-        let programme = Programme { seating, stresses, ..Programme::default() };
-        programme.validate().map_err(e("--stress/--seating"))?;
-        let (tol, precision) = self.fidelity.settings();
-        let perm = PermeabilityConfig { tol, precision, auto_tau: true, fidelity: Some(self.fidelity), ..Default::default() };
-        let spec = PackSpec {
-            components: proppant::components(&dist, 0),
-            materials: vec![grain],
-            wall: rock.dem_face(),
-            amount: Amount::Count(0),
-            area,
-            lateral: proppant::lateral(&self.lateral).map_err(e("--lateral"))?,
-            law: proppant::law(&self.law).map_err(e("--law"))?,
+    fn spec(&self) -> SweepSpec {
+        SweepSpec {
+            dist: self.dist.clone(),
+            material: self.material.clone(),
+            concentration: self.concentration.clone(),
+            area: self.area.clone(),
+            stress: self.stress.clone(),
+            seating: self.seating.clone(),
+            preset: self.preset,
+            resolution: self.resolution.clone(),
+            rock: self.rock.clone(),
+            lateral: self.lateral.clone(),
+            law: self.law.clone(),
+            fidelity: self.fidelity,
             seed: self.seed,
-            growth_rate: 2e-5,
-        };
-        let voxel_mm = match &self.resolution {
-            Some(r) => parse_length_m(r).map_err(e("--resolution"))? * 1e3,
-            None => self.preset.voxel_mm(&spec),
-        };
-        if !(voxel_mm > 0.0 && voxel_mm.is_finite()) {
-            bail!("--resolution {:?}: must be a positive length, e.g. 0.03mm", self.resolution);
         }
-        Ok(Sweep { spec, concentrations, programme, rock, voxel_mm, perm })
-    }
-
-    /// What makes two runs' points interchangeable: everything but the concentration list.
-    fn settings(&self) -> serde_json::Value {
-        serde_json::json!({
-            "dist": self.dist, "material": self.material, "area": self.area, "stress": self.stress,
-            "seating": self.seating, "resolution": self.resolution, "preset": self.preset, "rock": self.rock,
-            "lateral": self.lateral, "law": self.law, "fidelity": format!("{:?}", self.fidelity), "seed": self.seed,
-        })
     }
 }
 
@@ -165,8 +134,10 @@ fn write_curves(dir: &Path, settings: &serde_json::Value, points: &[Point], full
 }
 
 pub fn conductivity(args: ConductivityArgs) -> Result<()> {
-    let sw = args.sweep()?;
-    let settings = args.settings();
+    let spec = args.spec();
+    // Errors name the field; on the command line it is the flag of the same name.
+    let sw = spec.resolve().map_err(|e| anyhow!("--{e}"))?;
+    let settings = spec.settings();
     let dir = &args.output;
     if dir.exists() && !dir.is_dir() {
         bail!("-o {}: exists and is not a folder; choose a folder path for the output", dir.display());

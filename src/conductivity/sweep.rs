@@ -5,7 +5,7 @@
 
 use super::fracture::{conductivity, faces, grid, voxelize, Rock};
 use super::landmarks::{landmarks, Landmarks};
-use crate::proppant::{self, PackRun};
+use crate::proppant::{self, PackResult, PackRun, Stage};
 use crate::units::{pa_to_psi, LB_PER_FT2_KG_M2};
 use anyhow::{anyhow, Result};
 use rockvox_dem::compaction::Programme;
@@ -72,80 +72,83 @@ impl Point {
 /// Run the sweep. `done` holds points from an earlier run of the same settings; `on_point` sees
 /// each point as it is finished (to write the curves as they grow); `progress` a status line.
 /// Returns every point, earlier ones included, sorted by stress then concentration.
-pub fn run(
-    sw: &Sweep,
-    done: &[Point],
-    mut progress: impl FnMut(&str),
-    mut on_point: impl FnMut(&[Point]) -> Result<()>,
-) -> Result<Vec<Point>> {
+pub fn run(sw: &Sweep, done: &[Point], mut progress: impl FnMut(&str), mut on_point: impl FnMut(&[Point]) -> Result<()>) -> Result<Vec<Point>> {
     sw.programme.validate().map_err(anyhow::Error::msg)?;
     let mut points: Vec<Point> = done.to_vec();
-    let grains = sw.spec.materials.clone();
-    let periodic = sw.spec.lateral == Lateral::Periodic;
-    let area_mm = [sw.spec.area[0] * 1e3, sw.spec.area[1] * 1e3];
     for &c in &sw.concentrations {
         let c_lb = c / LB_PER_FT2_KG_M2;
-        let missing = sw
-            .programme
-            .stresses
-            .iter()
-            .any(|&s| !points.iter().any(|p| p.is(c_lb, pa_to_psi(s))));
+        let missing = sw.programme.stresses.iter().any(|&s| !points.iter().any(|p| p.is(c_lb, pa_to_psi(s))));
         if !missing {
             continue;
         }
-        let spec = PackSpec {
-            amount: Amount::Concentration(c),
-            wall: sw.rock.dem_face(),
-            ..sw.spec.clone()
-        };
-        let job = PackRun {
-            spec,
-            programme: sw.programme.clone(),
-        };
-        let res = proppant::run(&job, |m| progress(&format!("{c_lb} lb/ft²: {m}")))
-            .map_err(|m| anyhow!("{c_lb} lb/ft²: {m}"))?;
+        let (res, job) = pack(sw, c, |m| progress(&format!("{c_lb} lb/ft²: {m}"))).map_err(|m| anyhow!("{c_lb} lb/ft²: {m}"))?;
+        let facts = PackFacts { grains: res.grains, monolayer: res.monolayer, dem_seconds: res.seconds };
         for st in res.snapshots.iter().skip(1) {
             let s_psi = pa_to_psi(st.record.target);
             if points.iter().any(|p| p.is(c_lb, s_psi)) {
                 continue;
             }
-            progress(&format!(
-                "{c_lb} lb/ft² at {s_psi:.0} psi: embedment, voxels, flow"
-            ));
-            let (n, voxel_mm) = grid(area_mm, sw.voxel_mm);
-            let f = faces(&sw.rock, st, &grains, area_mm, periodic, n)?;
-            let vox = voxelize(&st.rows, area_mm, periodic, &f, voxel_mm)?;
-            let w = f.width_mm();
-            let k = conductivity(&vox, w, !periodic, &sw.perm)
-                .map_err(|e| anyhow!("{c_lb} lb/ft² at {s_psi:.0} psi: {e}"))?;
-            let k_mean = 0.5 * (k.k_darcy[0] + k.k_darcy[1]) * crate::units::DARCY_M2;
-            points.push(Point {
-                concentration_lb_ft2: c_lb,
-                stress_psi: s_psi,
-                grains: res.grains,
-                monolayer: res.monolayer,
-                dem_porosity: st.record.porosity,
-                height_mm: st.record.height * 1e3,
-                embedment_mm: f.embedment_mm,
-                interaction_mm: f.interaction_mm,
-                width_mm: w,
-                porosity: vox.porosity,
-                k_darcy: k.k_darcy,
-                conductivity_xy_md_ft: k.c_md_ft,
-                conductivity_md_ft: k.md_ft(),
-                de_mm: k.de_mm,
-                k_over_de2: k_mean / (k.de_mm * 1e-3).powi(2),
-                voxel_mm,
-                voxels: k.voxels,
-                lbm_seconds: k.seconds,
-                dem_seconds: res.seconds,
-            });
+            progress(&format!("{c_lb} lb/ft² at {s_psi:.0} psi: embedment, voxels, flow"));
+            points.push(point(sw, &job.spec, st, &facts).map_err(|e| anyhow!("{c_lb} lb/ft² at {s_psi:.0} psi: {e}"))?);
             sort(&mut points);
             on_point(&points)?;
         }
     }
     sort(&mut points);
     Ok(points)
+}
+
+/// Pack and compact the sweep's grains at concentration `c` (kg/m²) against the rock's faces.
+pub fn pack(sw: &Sweep, c: f64, progress: impl FnMut(&str)) -> Result<(PackResult, PackRun), String> {
+    let spec = PackSpec { amount: Amount::Concentration(c), wall: sw.rock.dem_face(), ..sw.spec.clone() };
+    let job = PackRun { spec, programme: sw.programme.clone() };
+    proppant::run(&job, progress).map(|r| (r, job))
+}
+
+/// What a point records of its pack.
+#[derive(Clone, Copy, Debug)]
+pub struct PackFacts {
+    pub grains: usize,
+    pub monolayer: bool,
+    pub dem_seconds: f64,
+}
+
+/// One point: the fracture of compaction stage `st` of the pack `spec` embedded, voxelized and
+/// flowed through.
+pub fn point(sw: &Sweep, spec: &PackSpec, st: &Stage, facts: &PackFacts) -> Result<Point> {
+    let periodic = spec.lateral == Lateral::Periodic;
+    let area_mm = [spec.area[0] * 1e3, spec.area[1] * 1e3];
+    let (n, voxel_mm) = grid(area_mm, sw.voxel_mm);
+    let f = faces(&sw.rock, st, &spec.materials, area_mm, periodic, n)?;
+    let vox = voxelize(&st.rows, area_mm, periodic, &f, voxel_mm)?;
+    let w = f.width_mm();
+    let k = conductivity(&vox, w, !periodic, &sw.perm)?;
+    let k_mean = 0.5 * (k.k_darcy[0] + k.k_darcy[1]) * crate::units::DARCY_M2;
+    let concentration_lb_ft2 = match spec.amount {
+        Amount::Concentration(c) => c / LB_PER_FT2_KG_M2,
+        _ => f64::NAN,
+    };
+    Ok(Point {
+        concentration_lb_ft2,
+        stress_psi: pa_to_psi(st.record.target),
+        grains: facts.grains,
+        monolayer: facts.monolayer,
+        dem_porosity: st.record.porosity,
+        height_mm: st.record.height * 1e3,
+        embedment_mm: f.embedment_mm,
+        interaction_mm: f.interaction_mm,
+        width_mm: w,
+        porosity: vox.porosity,
+        k_darcy: k.k_darcy,
+        conductivity_xy_md_ft: k.c_md_ft,
+        conductivity_md_ft: k.md_ft(),
+        de_mm: k.de_mm,
+        k_over_de2: k_mean / (k.de_mm * 1e-3).powi(2),
+        voxel_mm,
+        voxels: k.voxels,
+        lbm_seconds: k.seconds,
+        dem_seconds: facts.dem_seconds,
+    })
 }
 
 fn sort(p: &mut [Point]) {

@@ -87,6 +87,9 @@ pub struct GeneratedInfo {
     /// interpolated bounce-back needs (not in reports: a pack has thousands).
     #[serde(skip)]
     pub surface: Option<SphereSurface>,
+    /// A proppant fracture's DEM state, for the conductivity stage.
+    #[serde(skip)]
+    pub fracture: Option<std::sync::Arc<crate::conductivity::FractureState>>,
 }
 
 /// The solid surface of a generated sphere medium, in voxel coordinates.

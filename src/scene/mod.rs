@@ -44,6 +44,9 @@ pub struct Input {
     pub path: Option<PathBuf>,
     /// Or a generator.
     pub generate: Option<GeneratorSpec>,
+    /// Or a DEM proppant pack compacted between fracture faces (one concentration; the volume is
+    /// the fracture at the last stress, voxelized at the spec's resolution).
+    pub proppant: Option<crate::conductivity::spec::SweepSpec>,
     /// Voxel size with unit, e.g. "5.345um"; overrides the file's.
     pub voxel_size: Option<String>,
     /// Label map for files with other conventions, e.g. "0=pore,255=solid".
@@ -63,8 +66,11 @@ pub struct Output {
 impl Scene {
     pub fn parse(text: &str, origin: &str) -> Result<Scene> {
         let s: Scene = toml::from_str(text).map_err(|e| anyhow!("{origin}: {e}"))?;
-        if s.input.path.is_some() == s.input.generate.is_some() {
-            bail!("{origin}: [input] needs exactly one of `path` or `generate`");
+        if [s.input.path.is_some(), s.input.generate.is_some(), s.input.proppant.is_some()].iter().filter(|&&b| b).count() != 1 {
+            bail!("{origin}: [input] needs exactly one of `path`, `generate` or `proppant`");
+        }
+        if s.input.proppant.is_some() && s.input.voxel_size.is_some() {
+            bail!("{origin}: [input] a proppant fracture takes its voxel size from its `preset` or `resolution`, not `voxel_size`");
         }
         for name in s.stages.keys() {
             if !STAGES.iter().any(|st| st.name == name) {
@@ -160,7 +166,10 @@ pub fn load_input(input: &Input, base: &Path) -> Result<(Volume, Option<Generate
         }
         None => None,
     };
-    let (mut vol, mut info) = if let Some(spec) = &input.generate {
+    let (mut vol, mut info) = if let Some(spec) = &input.proppant {
+        let (v, i) = crate::progress::step("packing, compacting and voxelizing the fracture", || crate::conductivity::fracture_volume(spec, |_| {})).map_err(|e| anyhow!("[input.proppant] {e}"))?;
+        (v, Some(i))
+    } else if let Some(spec) = &input.generate {
         let (v, i) = crate::progress::step("generating", || spec.generate(vs.unwrap_or_default()))
             .map_err(|e| anyhow!("[input.generate] {}: {e}", spec.name()))?;
         (v, Some(i))

@@ -28,6 +28,7 @@ pub const STAGES: &[StageDef] = &[
     StageDef { name: "structure", about: "Minkowski functionals, Crofton specific surface, D_e, two-point correlation, porosity profiles", run: structure },
     StageDef { name: "skeleton", about: "medial axis and pore network: bodies, throats, coordination", run: skeleton },
     StageDef { name: "permeability", about: "single-phase LBM permeability (axis or full tensor)", run: permeability },
+    StageDef { name: "conductivity", about: "fracture conductivity (md-ft) of a proppant input at each of its stresses", run: conductivity },
     StageDef { name: "two-phase", about: "one two-phase colour-gradient LBM run from a morphological state at a target S_w", run: two_phase },
     StageDef { name: "rev", about: "REV and sREV of the porosity, or of the permeability from the flow field", run: rev },
     StageDef { name: "slices", about: "PNG pictures of middle slices", run: slices },
@@ -867,5 +868,41 @@ fn segment_stage(ctx: &mut Context, p: &toml::Value, report: &mut Report) -> Res
     report.json.insert("segment".into(), serde_json::to_value(&rep)?);
     // The gray image stays available (as a CT picture) to later stages; the labels replace the input.
     ctx.gray = Some(std::mem::replace(&mut ctx.volume, labels).data);
+    Ok(())
+}
+
+fn conductivity(ctx: &mut Context, p: &toml::Value, report: &mut Report) -> Result<()> {
+    let _: NoParams = params(p)?;
+    let fr = ctx.generated.as_ref().and_then(|g| g.fracture.clone()).ok_or_else(|| anyhow!("[stages.conductivity] needs a proppant fracture as input ([input.proppant])"))?;
+    let mut points = Vec::new();
+    for st in fr.stages.iter().skip(1) {
+        let pt = crate::progress::step(&format!("conductivity at {:.0} psi", crate::units::pa_to_psi(st.record.target)), || crate::conductivity::sweep::point(&fr.sweep, &fr.pack, st, &fr.facts))?;
+        points.push(pt);
+    }
+    let mut s = Section::new("Fracture conductivity");
+    s.paragraphs.push(format!(
+        "{} grains, {}; voxels {:.4} mm; LBM along x and y with interpolated walls on grains and faces. C = k_f W_f (docs/conductivity.md).",
+        fr.facts.grains,
+        fr.sweep.rock.label(),
+        points.first().map_or(fr.sweep.voxel_mm, |p| p.voxel_mm)
+    ));
+    let mut t = Table::new(&["stress (psi)", "width W_f (mm)", "embedment per face (µm)", "porosity", "k_f x, y (D)", "C x, y (md-ft)", "C (md-ft)", "LBM (s)"]);
+    for p in &points {
+        t.row(vec![
+            format!("{:.0}", p.stress_psi),
+            format!("{:.4}", p.width_mm),
+            format!("{:.1}, {:.1}", p.embedment_mm[0] * 1e3, p.embedment_mm[1] * 1e3),
+            format!("{:.4}", p.porosity),
+            format!("{:.1}, {:.1}", p.k_darcy[0], p.k_darcy[1]),
+            format!("{:.0}, {:.0}", p.conductivity_xy_md_ft[0], p.conductivity_xy_md_ft[1]),
+            format!("{:.0}", p.conductivity_md_ft),
+            format!("{:.1}", p.lbm_seconds),
+        ]);
+    }
+    s.tables.push(t);
+    let series = vec![("conductivity", points.iter().map(|p| (p.stress_psi, p.conductivity_md_ft)).collect::<Vec<_>>())];
+    s.figures.push(Figure::Svg { caption: "conductivity against closure stress".into(), svg: crate::plots::lines_svg(&series, "conductivity", "closure stress (psi)", "C (md-ft)") });
+    report.sections.push(s);
+    report.json.insert("conductivity".into(), serde_json::json!({ "points": points, "rock": fr.sweep.rock.label() }));
     Ok(())
 }

@@ -1,0 +1,129 @@
+//! A conductivity sweep as users write it (strings with units), shared by `rockvox sim
+//! conductivity` and the scene input `[input.proppant]`, and its resolution into a [`Sweep`].
+
+use super::fracture::Rock;
+use super::sweep::{Preset, Sweep};
+use crate::proppant;
+use crate::units::{parse_concentration, parse_length_m, parse_pressure};
+use anyhow::{anyhow, bail, Result};
+use rockvox_dem::compaction::Programme;
+use rockvox_dem::proppant_pack::{Amount, PackSpec};
+use rockvox_lbm::permeability::{Fidelity, PermeabilityConfig};
+use serde::{Deserialize, Serialize};
+
+fn d_dist() -> String {
+    "uniform:20/40mesh".into()
+}
+fn d_material() -> String {
+    "ceramic".into()
+}
+fn d_area() -> String {
+    "5mmx5mm".into()
+}
+fn d_stress() -> Vec<String> {
+    vec!["2000psi".into(), "6000psi".into()]
+}
+fn d_seating() -> String {
+    "100psi".into()
+}
+fn d_rock() -> String {
+    "steel".into()
+}
+fn d_lateral() -> String {
+    "periodic".into()
+}
+fn d_law() -> String {
+    "hertz".into()
+}
+fn d_preset() -> Preset {
+    Preset::Design
+}
+fn d_fidelity() -> Fidelity {
+    Fidelity::Draft
+}
+fn d_seed() -> u64 {
+    1
+}
+
+/// Everything a sweep needs, as text with units. Defaults: 20/40 ceramic on 5 × 5 mm, 2 000 and
+/// 6 000 psi after 100 psi seating, rigid faces, periodic sides, Hertz, the design preset, LBM
+/// draft, seed 1.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SweepSpec {
+    #[serde(default = "d_dist")]
+    pub dist: String,
+    #[serde(default = "d_material")]
+    pub material: String,
+    pub concentration: Vec<String>,
+    #[serde(default = "d_area")]
+    pub area: String,
+    #[serde(default = "d_stress")]
+    pub stress: Vec<String>,
+    #[serde(default = "d_seating")]
+    pub seating: String,
+    #[serde(default = "d_preset")]
+    pub preset: Preset,
+    #[serde(default)]
+    pub resolution: Option<String>,
+    #[serde(default = "d_rock")]
+    pub rock: String,
+    #[serde(default = "d_lateral")]
+    pub lateral: String,
+    #[serde(default = "d_law")]
+    pub law: String,
+    #[serde(default = "d_fidelity")]
+    pub fidelity: Fidelity,
+    #[serde(default = "d_seed")]
+    pub seed: u64,
+}
+
+impl SweepSpec {
+    /// Parse every field; errors name the field and the fix.
+    pub fn resolve(&self) -> Result<Sweep> {
+        fn e(field: &'static str) -> impl Fn(String) -> anyhow::Error {
+            move |m| anyhow!("{field}: {m}")
+        }
+        let dist = proppant::parse_dist(&self.dist).map_err(e("dist"))?;
+        let grain = proppant::material(&self.material, None, None, None, None).map_err(e("material"))?;
+        if self.concentration.is_empty() {
+            bail!("concentration: give at least one, e.g. 1lb/ft2");
+        }
+        let concentrations = self.concentration.iter().map(|s| parse_concentration(s)).collect::<Result<Vec<_>, _>>().map_err(e("concentration"))?;
+        let area = crate::units::parse_area_m(&self.area).map_err(e("area"))?;
+        let stresses = self.stress.iter().map(|s| parse_pressure(s)).collect::<Result<Vec<_>, _>>().map_err(e("stress"))?;
+        let seating = parse_pressure(&self.seating).map_err(e("seating"))?;
+        let rock = Rock::parse(&self.rock).map_err(e("rock"))?;
+        let programme = Programme { seating, stresses, ..Programme::default() };
+        programme.validate().map_err(e("stress/seating"))?;
+        let (tol, precision) = self.fidelity.settings();
+        let perm = PermeabilityConfig { tol, precision, auto_tau: true, fidelity: Some(self.fidelity), ..Default::default() };
+        let spec = PackSpec {
+            components: proppant::components(&dist, 0),
+            materials: vec![grain],
+            wall: rock.dem_face(),
+            amount: Amount::Count(0),
+            area,
+            lateral: proppant::lateral(&self.lateral).map_err(e("lateral"))?,
+            law: proppant::law(&self.law).map_err(e("law"))?,
+            seed: self.seed,
+            growth_rate: 2e-5,
+        };
+        let voxel_mm = match &self.resolution {
+            Some(r) => parse_length_m(r).map_err(e("resolution"))? * 1e3,
+            None => self.preset.voxel_mm(&spec),
+        };
+        if !(voxel_mm > 0.0 && voxel_mm.is_finite()) {
+            bail!("resolution {:?}: must be a positive length, e.g. 0.03mm", self.resolution);
+        }
+        Ok(Sweep { spec, concentrations, programme, rock, voxel_mm, perm })
+    }
+
+    /// What makes two runs' points interchangeable: every field but the concentrations (each is
+    /// its own pack).
+    pub fn settings(&self) -> serde_json::Value {
+        let mut v = serde_json::to_value(self).expect("plain fields serialize");
+        v.as_object_mut().expect("an object").remove("concentration");
+        v
+    }
+}
