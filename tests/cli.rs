@@ -146,6 +146,13 @@ fn scene_errors() {
     let p = d.path();
     let write = |name: &str, text: &str| std::fs::write(p.join(name), text).unwrap();
     write("bad_stage.toml", "[input]\ngenerate = { kind = \"duct\", side = 4, length = 4 }\n[stages.permeabilty]\n");
+    // A proppant fracture names its errors by field, and refuses what does not apply to it.
+    write("prop_crop.toml", "[input]\ncrop = \"0:4,0:4,0:4\"\n[input.proppant]\nconcentration = [\"1lb/ft2\"]\n[stages.conductivity]\n");
+    fails(p, &["run", "prop_crop.toml", "-o", "pc"], "smaller `area`");
+    write("prop_rock.toml", "[input.proppant]\nconcentration = [\"1lb/ft2\"]\nrock = \"granite\"\n");
+    fails(p, &["run", "prop_rock.toml", "-o", "pr"], "rock");
+    write("no_fracture.toml", "[input]\ngenerate = { kind = \"duct\", side = 4, length = 4 }\n[stages.conductivity]\n");
+    fails(p, &["run", "no_fracture.toml", "-o", "nf"], "[input.proppant]");
     fails(p, &["run", "bad_stage.toml"], "unknown stage 'permeabilty'");
     write("bad_param.toml", "[input]\ngenerate = { kind = \"duct\", side = 4, length = 4 }\n[stages.histogram]\nbins = \"many\"\n");
     fails(p, &["run", "bad_param.toml", "-o", "o1"], "histogram");

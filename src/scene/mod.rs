@@ -72,6 +72,9 @@ impl Scene {
         if s.input.proppant.is_some() && s.input.voxel_size.is_some() {
             bail!("{origin}: [input] a proppant fracture takes its voxel size from its `preset` or `resolution`, not `voxel_size`");
         }
+        if s.input.proppant.is_some() && s.input.crop.is_some() {
+            bail!("{origin}: [input] a proppant fracture is not cropped (its conductivity stage sees the whole fracture): choose a smaller `area` instead");
+        }
         for name in s.stages.keys() {
             if !STAGES.iter().any(|st| st.name == name) {
                 let known: Vec<&str> = STAGES.iter().map(|s| s.name).collect();
