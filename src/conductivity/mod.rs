@@ -40,11 +40,8 @@ pub fn fracture_volume(spec: &spec::SweepSpec, progress: impl FnMut(&str)) -> Re
     }
     let (res, job) = sweep::pack(&sw, sw.concentrations[0], progress).map_err(anyhow::Error::msg)?;
     let last = res.snapshots.last().ok_or_else(|| anyhow!("the compaction left no stage"))?;
-    let periodic = job.spec.lateral == rockvox_dem::proppant_pack::Lateral::Periodic;
-    let area_mm = [job.spec.area[0] * 1e3, job.spec.area[1] * 1e3];
-    let (n, voxel_mm) = fracture::grid(area_mm, sw.voxel_mm);
-    let f = fracture::faces(&sw.rock, last, &job.spec.materials, area_mm, periodic, n)?;
-    let vox = fracture::voxelize(&last.rows, area_mm, periodic, &f, voxel_mm)?;
+    let (_, vox) = sweep::fracture(&sw, &job.spec, last)?;
+    let voxel_mm = vox.voxel_mm;
     let labels = vox.pore.mapv(|p| if p { 0u8 } else { 1u8 });
     let meta = Metadata {
         voxel_size: VoxelSize::isotropic(voxel_mm * 1e3, LengthUnit::Um),

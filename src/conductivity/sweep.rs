@@ -3,7 +3,7 @@
 //! computed. Points already computed (from an earlier, interrupted run) are passed in and kept; a
 //! concentration whose stresses are all done is not packed again.
 
-use super::fracture::{conductivity, faces, grid, voxelize, Rock};
+use super::fracture::{conductivity, faces, grid, voxelize, Faces, Rock, Voxels};
 use super::landmarks::{landmarks, Landmarks};
 use crate::proppant::{self, PackResult, PackRun, Stage};
 use crate::units::{pa_to_psi, LB_PER_FT2_KG_M2};
@@ -105,6 +105,17 @@ pub fn pack(sw: &Sweep, c: f64, progress: impl FnMut(&str)) -> Result<(PackResul
     proppant::run(&job, progress).map(|r| (r, job))
 }
 
+/// The faces of stage `st` after embedment and the fracture between them as voxels, at the
+/// sweep's resolution fitted to the face.
+pub fn fracture(sw: &Sweep, spec: &PackSpec, st: &Stage) -> Result<(Faces, Voxels)> {
+    let periodic = spec.lateral == Lateral::Periodic;
+    let area_mm = [spec.area[0] * 1e3, spec.area[1] * 1e3];
+    let (n, voxel_mm) = grid(area_mm, sw.voxel_mm);
+    let f = faces(&sw.rock, st, &spec.materials, area_mm, periodic, n)?;
+    let vox = voxelize(&st.rows, area_mm, periodic, &f, voxel_mm)?;
+    Ok((f, vox))
+}
+
 /// What a point records of its pack.
 #[derive(Clone, Copy, Debug)]
 pub struct PackFacts {
@@ -116,11 +127,8 @@ pub struct PackFacts {
 /// One point: the fracture of compaction stage `st` of the pack `spec` embedded, voxelized and
 /// flowed through.
 pub fn point(sw: &Sweep, spec: &PackSpec, st: &Stage, facts: &PackFacts) -> Result<Point> {
+    let (f, vox) = fracture(sw, spec, st)?;
     let periodic = spec.lateral == Lateral::Periodic;
-    let area_mm = [spec.area[0] * 1e3, spec.area[1] * 1e3];
-    let (n, voxel_mm) = grid(area_mm, sw.voxel_mm);
-    let f = faces(&sw.rock, st, &spec.materials, area_mm, periodic, n)?;
-    let vox = voxelize(&st.rows, area_mm, periodic, &f, voxel_mm)?;
     let w = f.width_mm();
     let k = conductivity(&vox, w, !periodic, &sw.perm)?;
     let k_mean = 0.5 * (k.k_darcy[0] + k.k_darcy[1]) * crate::units::DARCY_M2;
@@ -144,7 +152,7 @@ pub fn point(sw: &Sweep, spec: &PackSpec, st: &Stage, facts: &PackFacts) -> Resu
         conductivity_md_ft: k.md_ft(),
         de_mm: k.de_mm,
         k_over_de2: k_mean / (k.de_mm * 1e-3).powi(2),
-        voxel_mm,
+        voxel_mm: vox.voxel_mm,
         voxels: k.voxels,
         lbm_seconds: k.seconds,
         dem_seconds: facts.dem_seconds,
