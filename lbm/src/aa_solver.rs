@@ -124,6 +124,29 @@ impl<T: Real> AaSolver<T> {
         (0..n).into_par_iter().map(|k| node_fields(&self.f, st, k, force)).unzip()
     }
 
+    /// The least and the largest node density (natural layout: between step pairs). Their
+    /// spread is the flow's compressibility error: a Darcy or Forchheimer measurement assumes
+    /// an incompressible fluid.
+    pub fn density_range(&self) -> (f64, f64) {
+        let st = self.lattice.stride;
+        (0..self.lattice.len())
+            .into_par_iter()
+            .map(|k| {
+                let r = 1.0 + (0..Q).map(|i| self.f[i * st + k].f64()).sum::<f64>();
+                (r, r)
+            })
+            .reduce(|| (f64::INFINITY, f64::NEG_INFINITY), |a, b| (a.0.min(b.0), a.1.max(b.1)))
+    }
+
+    /// Add `dm` to every node's density through its rest population (which does not stream,
+    /// so any step's layout holds it in slot (0, n)): puts back mass that interpolated links
+    /// leaked, spread evenly.
+    pub fn add_rest_mass(&mut self, dm: f64) {
+        let n = self.lattice.len();
+        let d = T::c(dm);
+        self.f[..n].par_iter_mut().for_each(|g| *g = *g + d);
+    }
+
     /// Total mass Σρ (natural layout, any step: mass per slot is order-free).
     pub fn mass(&self) -> f64 {
         self.lattice.len() as f64 + self.f.par_iter().map(|v| v.f64()).sum::<f64>()

@@ -18,3 +18,8 @@ pub fn permeability(k_lattice: f64, voxel_m: Option<f64>) -> PermeabilityUnits {
     let m2 = voxel_m.map(|dx| k_lattice * dx * dx).unwrap_or(f64::NAN);
     PermeabilityUnits { lattice: k_lattice, m2, darcy: m2 / DARCY_M2, millidarcy: m2 / DARCY_M2 * 1e3 }
 }
+
+/// A coefficient per unit length (Forchheimer's β) from per voxel to per metre.
+pub fn per_metre(per_voxel: f64, voxel_m: Option<f64>) -> Option<f64> {
+    voxel_m.map(|dx| per_voxel / dx)
+}

@@ -6,7 +6,6 @@
 //! - [`d3q19`]: the D3Q19 constants the single-phase kernels are written against;
 //! - [`geometry`]: spheres and tubes, and where a link meets their surface;
 //! - [`collision`]: BGK, TRT and MRT collision with Guo forcing (the method);
-//! - [`collision`]: BGK, TRT and MRT collision with Guo forcing (the method);
 //! - [`sparse_lattice`]: fluid-node list and neighbour table encoding bounce-back (the geometry);
 //! - [`interpolated_bounce_back`]: walls at their true distance along each link, where the
 //!   geometry knows it (generated media);
@@ -14,6 +13,7 @@
 //! - [`lane_io`]: a batch's populations moved through the table: contiguous runs or gathers;
 //! - [`dense_solver`]: the same streaming on the whole box, index-free, for high porosity;
 //! - [`permeability`]: the protocol (driving, convergence, Darcy's law) and its report;
+//! - [`forchheimer`]: non-Darcy flow, β from runs at rising Reynolds number;
 //! - [`lattice_units`]: lattice ↔ physical units;
 //! - [`color_gradient`]: the two-phase colour-gradient model at one node (D3Q19 MRT momentum
 //!   with the interfacial stress, two D3Q7 mass lattices);
@@ -40,6 +40,7 @@ pub mod color_solver;
 pub mod contact_angle;
 pub mod d3q19;
 pub mod dense_solver;
+pub mod forchheimer;
 pub mod geometry;
 pub mod interpolated_bounce_back;
 pub mod lane_io;

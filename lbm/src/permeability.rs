@@ -10,7 +10,7 @@
 
 use super::aa_solver::AaSolver;
 use super::collision::{Bgk, Collide, Mrt, Operator, Real, Trt};
-use super::d3q19::viscosity;
+use super::d3q19::{viscosity, Q, W};
 use super::geometry::{Mirrored, WallDistance};
 use super::interpolated_bounce_back::CurvedLinks;
 use super::lattice_units::{permeability, PermeabilityUnits};
@@ -207,6 +207,11 @@ pub struct PermeabilityConfig {
     pub walls: bool,
     /// Stop as diverged above this Mach number.
     pub mach_limit: f64,
+    /// Put the mass that interpolated links leak back at every check, spread over the rest
+    /// populations. The leak grows with the velocity: −2.3 % of the mass over 19 000 steps at
+    /// Re 20 on a sphere array, which moved k (μ = ρ̄ν) as much; in creeping flow it is
+    /// 10⁻⁴–10⁻³. Without interpolated links it does nothing (halfway walls conserve mass).
+    pub conserve_mass: bool,
     /// Where and how often to checkpoint; `None`: never.
     pub checkpoint: Option<CheckpointConfig>,
     /// The preset these settings came from, if any.
@@ -239,6 +244,7 @@ impl Default for PermeabilityConfig {
             mirror: false,
             walls: false,
             mach_limit: 0.3,
+            conserve_mass: false,
             checkpoint: None,
             fidelity: None,
         }
@@ -277,6 +283,9 @@ pub struct AxisRun {
     /// Relative mass change from the start: round-off with halfway bounce-back; with
     /// interpolated links also their leak (see [`super::interpolated_bounce_back`]).
     pub mass_drift: f64,
+    /// (ρ_max − ρ_min)/ρ̄ over the fluid nodes at the end: the weak compressibility of the LBM
+    /// fluid, which must stay small (≲ 1 %) for k, and for a Forchheimer β, to mean anything.
+    pub density_variation: f64,
     /// Wall links with interpolated bounce-back (0: all halfway).
     pub interpolated_links: usize,
     /// The Darcy velocity along the driven axis at each convergence check: `[step, v]`.
@@ -314,6 +323,66 @@ pub struct PermeabilityResult {
     pub expected_convergence_error: f64,
 }
 
+/// A run's final populations (zero-centred, natural layout), to start another run on the same
+/// voxels and axis from: a warm start.
+#[derive(Clone, Debug)]
+pub struct FlowState {
+    axis: usize,
+    nodes: usize,
+    populations: Populations,
+}
+
+#[derive(Clone, Debug)]
+enum Populations {
+    F32(Vec<f32>),
+    F64(Vec<f64>),
+}
+
+impl FlowState {
+    pub fn axis(&self) -> usize {
+        self.axis
+    }
+    pub fn bytes(&self) -> usize {
+        match &self.populations {
+            Populations::F32(v) => v.len() * 4,
+            Populations::F64(v) => v.len() * 8,
+        }
+    }
+    /// The populations scaled about the mean density, in `T`, when they fit a lattice of
+    /// `nodes` nodes and `len` slots: g_i ← s (g_i − w_i δ̄), δ̄ = Σg/N the mean density
+    /// deviation. Scaling g alone would scale the mass too (interpolated links leak a little of
+    /// it), and the run's k, μ = ρ̄ν, with it: a 3× warm start moved k by 0.75 % on a sphere
+    /// array. This way the new run starts, like a run from rest, at ρ̄ = 1.
+    fn scaled<T: Real>(&self, nodes: usize, len: usize, scale: f64) -> Option<Vec<T>> {
+        let g: Vec<f64> = match &self.populations {
+            Populations::F32(v) => v.iter().map(|&g| g as f64).collect(),
+            Populations::F64(v) => v.clone(),
+        };
+        if nodes != self.nodes || g.len() != len || nodes == 0 {
+            return None;
+        }
+        // Slots beyond the nodes (padding) hold zeros and stay so.
+        let stride = len / Q;
+        let mean = (0..Q).map(|i| g[i * stride..i * stride + nodes].iter().sum::<f64>()).sum::<f64>() / nodes as f64;
+        let mut out = vec![T::zero(); len];
+        for i in 0..Q {
+            for k in 0..nodes {
+                out[i * stride + k] = T::c(scale * (g[i * stride + k] - W[i] * mean));
+            }
+        }
+        Some(out)
+    }
+}
+
+/// Where a run starts: from an earlier run's state, every population deviation g = f − w times
+/// `scale`. In creeping flow the state is linear in the force, so the ratio of the new force to
+/// the old gives nearly the new steady state; with inertia it is still closer than rest.
+#[derive(Clone, Copy, Debug)]
+pub struct Start<'a> {
+    pub state: &'a FlowState,
+    pub scale: f64,
+}
+
 /// The solid–pore interface area, by counting faces (voxel² units). Periodic faces included.
 pub fn interface_faces(pore: &Array3<bool>) -> usize {
     let (nz, ny, nx) = pore.dim();
@@ -349,13 +418,18 @@ fn run_axis<T: Real, C: Collide<T>>(
     dh: f64,
     porosity: f64,
     want_fields: bool,
-) -> Result<(AxisRun, Option<(SparseLattice, Vec<f32>, Vec<[f32; 3]>)>)> {
+    start: Option<Start>,
+    keep_state: bool,
+) -> Result<(AxisRun, Option<(SparseLattice, Vec<f32>, Vec<[f32; 3]>)>, Option<FlowState>)> {
     let n = lattice.len();
     let interpolated_links = curved.as_ref().map_or(0, |c| c.len());
     let bytes_per_node = lattice.bytes_per_node(std::mem::size_of::<T>()) + curved.as_ref().map_or(0, |c| c.bytes()) as f64 / n as f64;
     let memory_bytes = (bytes_per_node * n as f64).round() as u64;
     let mut s = AaSolver::<T>::new(lattice);
     s.curved = curved;
+    if let Some(g) = start.filter(|st| st.state.axis == axis).and_then(|st| st.state.scaled::<T>(n, s.f.len(), st.scale)) {
+        s.f = g;
+    }
     let mut fvec = [0.0f64; 3];
     let force_value = cfg.force.expect("force resolved by permeability_tensor");
     fvec[axis] = force_value;
@@ -405,6 +479,9 @@ fn run_axis<T: Real, C: Collide<T>>(
         }
         let v = sm.momentum[axis] / total_voxels as f64;
         history.push([s.step as f64, v]);
+        if cfg.conserve_mass && interpolated_links > 0 {
+            s.add_rest_mass((mass0 - s.mass()) / n as f64);
+        }
         let mut plain_ok = false;
         if history.len() > CHECK_WINDOW {
             // The change per check interval, averaged over the window.
@@ -448,6 +525,7 @@ fn run_axis<T: Real, C: Collide<T>>(
     let scale = limit.map_or(1.0, |e| e / v[axis]);
     let k_column = v.map(|vi| rho_mean * nu * vi * scale / force_value);
     let mass_drift = (s.mass() - mass0) / mass0;
+    let (rho_min, rho_max) = s.density_range();
     let run = AxisRun {
         axis,
         k_column,
@@ -466,16 +544,26 @@ fn run_axis<T: Real, C: Collide<T>>(
         memory_bytes,
         bytes_per_node,
         mass_drift,
+        density_variation: (rho_max - rho_min) / rho_mean,
         interpolated_links,
         history,
     };
+    let state = keep_state.then(|| FlowState {
+        axis,
+        nodes: n,
+        populations: if std::mem::size_of::<T>() == 4 {
+            Populations::F32(s.f.iter().map(|g| g.f64() as f32).collect())
+        } else {
+            Populations::F64(s.f.iter().map(|g| g.f64()).collect())
+        },
+    });
     let fields = if want_fields {
         let (rho, u) = s.fields(fvec);
         Some((s.lattice, rho, u))
     } else {
         None
     };
-    Ok((run, fields))
+    Ok((run, fields, state))
 }
 
 /// Compute permeability along each of `axes` (0 = x, 1 = y, 2 = z) of a pore mask (`[z][y][x]`,
@@ -522,6 +610,36 @@ pub fn permeability_tensor_with_walls(
     cfg: &PermeabilityConfig,
     want_fields: bool,
 ) -> Result<(PermeabilityResult, Option<Fields>)> {
+    tensor(pore, walls, axes, voxel_m, cfg, want_fields, None, false).map(|(r, f, _)| (r, f))
+}
+
+/// One axis of [`permeability_tensor_with_walls`], started from an earlier run's state (a
+/// start whose axis or lattice does not match is ignored: the run starts at rest), returning
+/// its own final state for the next. Series of runs on the same voxels (the Forchheimer sweep)
+/// use it to skip most of each run's start-up.
+pub fn permeability_run(
+    pore: &Array3<bool>,
+    walls: Option<&dyn WallDistance>,
+    axis: usize,
+    voxel_m: Option<f64>,
+    cfg: &PermeabilityConfig,
+    start: Option<Start>,
+) -> Result<(PermeabilityResult, FlowState)> {
+    let (r, _, s) = tensor(pore, walls, &[axis], voxel_m, cfg, false, start, true)?;
+    Ok((r, s.expect("state kept")))
+}
+
+#[allow(clippy::too_many_arguments)]
+fn tensor(
+    pore: &Array3<bool>,
+    walls: Option<&dyn WallDistance>,
+    axes: &[usize],
+    voxel_m: Option<f64>,
+    cfg: &PermeabilityConfig,
+    want_fields: bool,
+    start: Option<Start>,
+    keep_state: bool,
+) -> Result<(PermeabilityResult, Option<Fields>, Option<FlowState>)> {
     let (nz, ny, nx) = pore.dim();
     let total_voxels = pore.len();
     let phi = pore.iter().filter(|&&p| p).count() as f64 / total_voxels as f64;
@@ -552,6 +670,7 @@ pub fn permeability_tensor_with_walls(
     let mut runs = Vec::new();
     let mut phic = Vec::new();
     let mut fields = None;
+    let mut state = None;
     for (idx, &axis) in axes.iter().enumerate() {
         let ax_nd = 2 - axis;
         let domain = if cfg.mirror { mirrored(pore, ax_nd) } else { pore.clone() };
@@ -579,14 +698,15 @@ pub fn permeability_tensor_with_walls(
         });
         let last = want_fields && idx + 1 == axes.len();
         let tv = domain.len();
-        let (mut run, f) = match (cfg.precision, cfg.operator) {
-            (Precision::F32, Operator::Trt { tau, magic }) => run_axis::<f32, _>(&Trt::new(tau, magic), lattice, curved, axis, cfg, nu, tv, dh, phi, last)?,
-            (Precision::F64, Operator::Trt { tau, magic }) => run_axis::<f64, _>(&Trt::new(tau, magic), lattice, curved, axis, cfg, nu, tv, dh, phi, last)?,
-            (Precision::F32, Operator::Bgk { tau }) => run_axis::<f32, _>(&Bgk::new(tau), lattice, curved, axis, cfg, nu, tv, dh, phi, last)?,
-            (Precision::F64, Operator::Bgk { tau }) => run_axis::<f64, _>(&Bgk::new(tau), lattice, curved, axis, cfg, nu, tv, dh, phi, last)?,
-            (Precision::F32, Operator::Mrt { tau }) => run_axis::<f32, _>(&Mrt::new(tau), lattice, curved, axis, cfg, nu, tv, dh, phi, last)?,
-            (Precision::F64, Operator::Mrt { tau }) => run_axis::<f64, _>(&Mrt::new(tau), lattice, curved, axis, cfg, nu, tv, dh, phi, last)?,
+        let (mut run, f, st) = match (cfg.precision, cfg.operator) {
+            (Precision::F32, Operator::Trt { tau, magic }) => run_axis::<f32, _>(&Trt::new(tau, magic), lattice, curved, axis, cfg, nu, tv, dh, phi, last, start, keep_state)?,
+            (Precision::F64, Operator::Trt { tau, magic }) => run_axis::<f64, _>(&Trt::new(tau, magic), lattice, curved, axis, cfg, nu, tv, dh, phi, last, start, keep_state)?,
+            (Precision::F32, Operator::Bgk { tau }) => run_axis::<f32, _>(&Bgk::new(tau), lattice, curved, axis, cfg, nu, tv, dh, phi, last, start, keep_state)?,
+            (Precision::F64, Operator::Bgk { tau }) => run_axis::<f64, _>(&Bgk::new(tau), lattice, curved, axis, cfg, nu, tv, dh, phi, last, start, keep_state)?,
+            (Precision::F32, Operator::Mrt { tau }) => run_axis::<f32, _>(&Mrt::new(tau), lattice, curved, axis, cfg, nu, tv, dh, phi, last, start, keep_state)?,
+            (Precision::F64, Operator::Mrt { tau }) => run_axis::<f64, _>(&Mrt::new(tau), lattice, curved, axis, cfg, nu, tv, dh, phi, last, start, keep_state)?,
         };
+        state = st.or(state);
         run.k = permeability(run.k_column[axis], voxel_m);
         if let Some((lat, rho, u)) = f {
             let mut vel = lat.to_dense(&u, [0.0f32; 3]);
@@ -639,6 +759,7 @@ pub fn permeability_tensor_with_walls(
             shape_xyz: [nx, ny, nz],
         },
         fields,
+        state,
     ))
 }
 
