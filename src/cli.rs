@@ -5,6 +5,7 @@ use clap::{Args, Parser, Subcommand, ValueEnum};
 
 mod capillary;
 mod conductivity;
+mod forchheimer;
 mod pack;
 use rockvox::generate::random_pack::Diameters;
 use rockvox::generate::sphere_array::Lattice;
@@ -240,6 +241,9 @@ enum SimCmd {
     /// Fracture conductivity (md-ft) of DEM proppant packs against areal concentration and
     /// closure stress: pack, compact, embed, voxelize, LBM; curves, landmarks and plots, resumable.
     Conductivity(conductivity::ConductivityArgs),
+    /// Non-Darcy (Forchheimer) flow: single-phase runs at rising Reynolds number, β and k from
+    /// 1/k_app = 1/k + βρ|v|/μ; points.csv, forchheimer.json, plots.
+    Forchheimer(forchheimer::ForchheimerArgs),
     /// Single-phase permeability (D3Q19 LBM, body force, periodic).
     Perm {
         file: PathBuf,
@@ -984,6 +988,7 @@ pub fn main() -> Result<()> {
         Cmd::Pack(args) => pack::pack(args),
         Cmd::Sim { what } => match what {
             SimCmd::Conductivity(args) => conductivity::conductivity(args),
+            SimCmd::Forchheimer(args) => forchheimer::forchheimer(args),
             SimCmd::Perm { file, read, axis, collision, tau, magic, tol, convergence, precision, fidelity, force, mirror, walls, max_steps, fields, checkpoint_minutes, resume, output, json } => {
                 let opts = rockvox::lbm::permeability::PermOptions {
                     axis: Some(axis), collision: Some(collision), tau, magic, tol, convergence, precision, fidelity, force, mirror, walls, max_steps, check_interval: None, fields, bounce_back: None,

@@ -450,3 +450,20 @@ fn sim_conductivity_sweeps_resumes_and_refuses_other_settings() {
     fails(d.path(), &bad, "--rock");
     assert!(!d.path().join("g").exists(), "a refused run leaves no folder");
 }
+
+#[test]
+fn sim_forchheimer_fits_beta_and_writes_its_plots() {
+    let d = tempfile::tempdir().unwrap();
+    ok(d.path(), &["generate", "--voxel-size", "10um", "-o", "sc.tif", "sphere-array", "--cell", "12", "--solid-fraction", "0.3"]);
+    let out = ok(d.path(), &["sim", "forchheimer", "sc.tif", "--re", "0.2:10", "--points", "4", "-o", "nd"]);
+    assert!(out.contains("β = ") && out.contains("1/m"), "{out}");
+    for f in ["points.csv", "forchheimer.json", "k_app_re.png", "non_darcy_re.png", "forchheimer_fit.png"] {
+        assert!(d.path().join("nd").join(f).exists(), "{f} missing");
+    }
+    let j: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(d.path().join("nd/forchheimer.json")).unwrap()).unwrap();
+    assert!(j["beta_per_m"].as_f64().unwrap() > 0.0);
+    assert_eq!(j["forchheimer"]["points"].as_array().unwrap().len(), 4);
+    fails(d.path(), &["sim", "forchheimer", "sc.tif", "--re", "10:0.1", "-o", "bad"], "ascending");
+    fails(d.path(), &["sim", "forchheimer", "sc.tif", "--re", "fast", "-o", "bad"], "FROM:TO");
+    assert!(!d.path().join("bad").exists());
+}

@@ -229,6 +229,17 @@ pub fn forchheimer(
     voxel_m: Option<f64>,
     cfg: &ForchheimerConfig,
 ) -> Result<ForchheimerResult> {
+    forchheimer_with_progress(pore, walls, voxel_m, cfg, &mut |_, _, _| {})
+}
+
+/// [`forchheimer`], calling `progress(i, n, point)` after each run (for a progress line).
+pub fn forchheimer_with_progress(
+    pore: &ndarray::Array3<bool>,
+    walls: Option<&dyn WallDistance>,
+    voxel_m: Option<f64>,
+    cfg: &ForchheimerConfig,
+    progress: &mut dyn FnMut(usize, usize, &ForchheimerPoint),
+) -> Result<ForchheimerResult> {
     let [re0, re1] = cfg.reynolds;
     if !(re0 > 0.0 && re1 >= re0 && re1.is_finite()) {
         bail!("the Reynolds range {re0}:{re1} must be positive and ascending, e.g. 0.01:100");
@@ -366,6 +377,7 @@ pub fn forchheimer(
             fitted: a.converged && under_mach && dense && reynolds >= cfg.fit_min_reynolds,
             wall_time_s: a.wall_time_s,
         });
+        progress(points.len(), targets.len(), points.last().unwrap());
         if !a.converged {
             stopped = Some(format!("no steady state at Re {reynolds:.3} within {} steps (τ {tau:.4}): the flow may be unsteady there, or needs more steps", a.steps));
             break;

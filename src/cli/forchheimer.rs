@@ -1,0 +1,180 @@
+//! `rockvox sim forchheimer`: non-Darcy flow of a pore space, β from single-phase runs at rising
+//! Reynolds number; points.csv, forchheimer.json and the seed's three plots.
+
+use super::ReadArgs;
+use anyhow::{anyhow, bail, Context, Result};
+use clap::Args;
+use rockvox::lbm::collision::Operator;
+use rockvox::lbm::forchheimer::{forchheimer_with_progress, ForchheimerConfig, ForchheimerPoint, ForchheimerResult, TauChoice};
+use rockvox::lbm::permeability::Precision;
+use std::io::IsTerminal;
+use std::path::PathBuf;
+
+#[derive(Args)]
+pub struct ForchheimerArgs {
+    pub file: PathBuf,
+    #[command(flatten)]
+    pub read: ReadArgs,
+    /// The first and last target Reynolds numbers, Re = ρ D_e |v| / μ with D_e = 6(1 − φ)V/S
+    /// and v the superficial velocity; the runs are spaced geometrically between them.
+    #[arg(long, default_value = "0.01:100")]
+    pub re: String,
+    #[arg(long, default_value_t = 12)]
+    pub points: usize,
+    /// x, y or z.
+    #[arg(long, default_value = "x")]
+    pub axis: String,
+    /// trt, mrt or bgk.
+    #[arg(long, default_value = "trt")]
+    pub collision: String,
+    /// One relaxation time for every run (default: the largest that keeps the last target's
+    /// peak Mach number at 0.07, from a pilot run; see docs/flow.md).
+    #[arg(long)]
+    pub tau: Option<f64>,
+    #[arg(long, default_value = "f64")]
+    pub precision: Precision,
+    /// Convergence tolerance of each run.
+    #[arg(long, default_value_t = 1e-6)]
+    pub tol: f64,
+    /// Peak Mach number that ends the sweep.
+    #[arg(long, default_value_t = 0.1)]
+    pub mach: f64,
+    #[arg(long, default_value_t = 200_000)]
+    pub max_steps: u64,
+    /// Mirror the sample along the flow axis (a non-periodic sample).
+    #[arg(long)]
+    pub mirror: bool,
+    #[arg(short, long)]
+    pub output: PathBuf,
+    #[arg(long)]
+    pub json: bool,
+}
+
+fn parse_range(s: &str) -> Result<[f64; 2]> {
+    let (a, b) = s.split_once(':').ok_or_else(|| anyhow!("--re '{s}' must be FROM:TO, e.g. 0.01:100"))?;
+    let p = |t: &str| t.trim().parse::<f64>().map_err(|_| anyhow!("--re '{s}': '{t}' is not a number; give FROM:TO, e.g. 0.01:100"));
+    Ok([p(a)?, p(b)?])
+}
+
+impl ForchheimerArgs {
+    pub fn config(&self) -> Result<ForchheimerConfig> {
+        let mut c = ForchheimerConfig { reynolds: parse_range(&self.re)?, points: self.points, mach_limit: self.mach, ..Default::default() };
+        c.axis = match self.axis.as_str() {
+            "x" => 0,
+            "y" => 1,
+            "z" => 2,
+            o => bail!("--axis '{o}' must be x, y or z"),
+        };
+        let tau = self.tau.unwrap_or(c.run.operator.tau());
+        if self.tau.is_some() {
+            if !(tau > 0.5) {
+                bail!("--tau {tau} must exceed 0.5 (ν = (2τ − 1)/6 > 0)");
+            }
+            c.tau = TauChoice::Fixed;
+        }
+        c.run.operator = match self.collision.as_str() {
+            "trt" => Operator::Trt { tau, magic: 3.0 / 16.0 },
+            "mrt" => Operator::Mrt { tau },
+            "bgk" => Operator::Bgk { tau },
+            o => bail!("--collision '{o}' must be trt, mrt or bgk"),
+        };
+        if !(self.tol > 0.0) {
+            bail!("--tol {} must be positive", self.tol);
+        }
+        c.run.precision = self.precision;
+        c.run.tol = self.tol;
+        c.run.max_steps = self.max_steps;
+        c.run.mirror = self.mirror;
+        Ok(c)
+    }
+}
+
+fn csv(points: &[ForchheimerPoint], de: f64, voxel_m: Option<f64>) -> String {
+    let mut s = String::from("target_re,re,tau,force_lattice,darcy_velocity_lattice,k_app_voxel2,k_app_m2,k_app_over_de2,k_ratio,non_darcy_e,inertial_exponent,max_mach,density_variation,steps,converged,fitted,seconds\n");
+    for p in points {
+        let m2 = voxel_m.map(|d| (p.k_apparent * d * d).to_string()).unwrap_or_default();
+        s += &format!(
+            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}\n",
+            p.target_reynolds, p.reynolds, p.tau, p.force, p.darcy_velocity, p.k_apparent, m2, p.k_apparent / (de * de), p.k_ratio, p.non_darcy,
+            p.inertial_exponent.map(|e| e.to_string()).unwrap_or_default(), p.max_mach, p.density_variation, p.steps, p.converged, p.fitted, p.wall_time_s
+        );
+    }
+    s
+}
+
+fn plots(r: &ForchheimerResult) -> Vec<(&'static str, Vec<u8>)> {
+    let lre = |p: &ForchheimerPoint| p.reynolds.log10();
+    let kd: Vec<(f64, f64)> = r.points.iter().map(|p| (lre(p), p.k_apparent_over_de2)).collect();
+    let e: Vec<(f64, f64)> = r.points.iter().filter(|p| p.non_darcy.is_finite()).map(|p| (lre(p), p.non_darcy)).collect();
+    // The fit in its own axes: F/(μv) against ρ|v|/μ, points and line.
+    let de = r.equivalent_diameter;
+    let pts: Vec<(f64, f64)> = r.points.iter().filter(|p| p.fitted).map(|p| (p.reynolds / de, 1.0 / p.k_apparent)).collect();
+    let mut series = vec![("runs", pts.clone())];
+    let line: Vec<(f64, f64)>;
+    if let Some(f) = &r.fit {
+        let xmax = pts.iter().map(|p| p.0).fold(0.0, f64::max);
+        line = (0..=20).map(|i| xmax * i as f64 / 20.0).map(|x| (x, 1.0 / f.k + f.beta * x)).collect();
+        series.push(("1/k + βρ|v|/μ", line));
+    }
+    vec![
+        ("k_app_re.png", rockvox::plots::lines_png(&[("k_app / D_e²", kd)], "Apparent permeability against Reynolds number", "log10 Re (D_e, superficial velocity)", "k_app / D_e²")),
+        ("non_darcy_re.png", rockvox::plots::lines_png(&[("E", e)], "Non-Darcy share E = βρv|v|/(−∇p)", "log10 Re (D_e, superficial velocity)", "E")),
+        ("forchheimer_fit.png", rockvox::plots::lines_png(&series, "Forchheimer fit", "ρ|v|/μ (1/voxel)", "F/(μv) = 1/k_app (1/voxel²)")),
+    ]
+}
+
+pub fn forchheimer(args: ForchheimerArgs) -> Result<()> {
+    let cfg = args.config()?;
+    let vol = args.read.read(&args.file)?;
+    let pore = rockvox::metrics::pore_mask(&vol).with_context(|| args.file.display().to_string())?;
+    let voxel_m = rockvox::flow_output::voxel_metres(&vol.meta)?;
+    let dir = rockvox::io::atomic::OutputDir::create(&args.output)?;
+    let tty = std::io::stderr().is_terminal() && !args.json;
+    let r = forchheimer_with_progress(&pore, None, voxel_m, &cfg, &mut |i, n, p| {
+        if tty {
+            eprintln!("run {i}/{n}: Re {:.3}, k_app {:.5e} voxel² ({} steps, Mach {:.3}, {:.1} s)", p.reynolds, p.k_apparent, p.steps, p.max_mach, p.wall_time_s);
+        }
+    })
+    .with_context(|| args.file.display().to_string())?;
+    let de = r.equivalent_diameter;
+    let doc = serde_json::json!({
+        "input": args.file.display().to_string(),
+        "voxel_size": vol.meta.voxel_size,
+        "equivalent_diameter_m": voxel_m.map(|d| de * d),
+        "beta_per_m": r.beta_per_m,
+        "k": r.k,
+        "forchheimer": r,
+    });
+    dir.write("points.csv", csv(&r.points, de, voxel_m).as_bytes())?;
+    dir.write("forchheimer.json", serde_json::to_string_pretty(&doc)?.as_bytes())?;
+    for (name, png) in plots(&r) {
+        dir.write(name, &png)?;
+    }
+    dir.commit()?;
+    if args.json {
+        println!("{}", serde_json::to_string_pretty(&doc)?);
+        return Ok(());
+    }
+    println!("{:>9} {:>7} {:>12} {:>9} {:>8} {:>7} {:>9} {:>7}", "Re", "τ", "k_app/D_e²", "k/k₀", "E", "Mach", "Δρ/ρ", "steps");
+    for p in &r.points {
+        println!("{:>9.4} {:>7.4} {:>12.5e} {:>9.5} {:>8.4} {:>7.3} {:>9.1e} {:>7}{}", p.reynolds, p.tau, p.k_apparent_over_de2, p.k_ratio, p.non_darcy, p.max_mach, p.density_variation, p.steps, if p.fitted { "" } else { "  (not fitted)" });
+    }
+    match &r.fit {
+        Some(f) => {
+            let phys = match (r.k, r.beta_per_m) {
+                (Some(k), Some(b)) => format!("; k = {:.4e} m² ({:.1} mD), β = {:.4e} 1/m", k.m2, k.millidarcy, b),
+                _ => " (no voxel size: give --voxel-size for physical units)".into(),
+            };
+            println!("β = {:.4e} ± {:.1e} per voxel, k = {:.5e} voxel², β√k = {:.4}, R² {:.4} over {} runs{phys}", f.beta, f.beta_stderr, f.k, f.beta_sqrt_k, f.r2, f.points);
+        }
+        None => println!("no fit: fewer than 3 usable runs"),
+    }
+    if let Some(o) = r.onset_reynolds {
+        println!("k_app 1 % below the first run's at Re {o:.3}");
+    }
+    if let Some(s) = &r.stopped {
+        println!("the sweep stopped early: {s}");
+    }
+    println!("D_e {:.3} voxels, porosity {:.4}, {:.1} s; wrote {}", de, r.porosity, r.wall_time_s, args.output.display());
+    Ok(())
+}
