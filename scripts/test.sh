@@ -1,6 +1,8 @@
 #!/usr/bin/env bash
 # Set up, then run every test of the workspace (unit, integration and doc tests).
+# Release mode: the physics tests run solvers to convergence (faster optimized), and
+# scripts/demo.sh then reuses the same build instead of compiling the workspace a second time.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/setup.sh
-cargo test --workspace "$@"
+cargo test --workspace --release "$@"

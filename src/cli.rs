@@ -5,6 +5,7 @@ use clap::{Args, Parser, Subcommand, ValueEnum};
 
 mod capillary;
 mod conductivity;
+mod fines;
 mod forchheimer;
 mod pack;
 use rockvox::generate::random_pack::Diameters;
@@ -244,6 +245,10 @@ enum SimCmd {
     /// Non-Darcy (Forchheimer) flow: single-phase runs at rising Reynolds number, β and k from
     /// 1/k_app = 1/k + βρ|v|/μ; points.csv, forchheimer.json, plots.
     Forchheimer(forchheimer::ForchheimerArgs),
+    /// Fines migration: Monte Carlo particles (advection, Stokes settling, Brownian motion)
+    /// through the creeping-flow field, deposition rate λ against particle diameter, with the
+    /// Rajagopalan–Tien correlation beside it.
+    Fines(fines::FinesArgs),
     /// Single-phase permeability (D3Q19 LBM, body force, periodic).
     Perm {
         file: PathBuf,
@@ -989,6 +994,7 @@ pub fn main() -> Result<()> {
         Cmd::Sim { what } => match what {
             SimCmd::Conductivity(args) => conductivity::conductivity(args),
             SimCmd::Forchheimer(args) => forchheimer::forchheimer(args),
+            SimCmd::Fines(args) => fines::fines(args),
             SimCmd::Perm { file, read, axis, collision, tau, magic, tol, convergence, precision, fidelity, force, mirror, walls, max_steps, fields, checkpoint_minutes, resume, output, json } => {
                 let opts = rockvox::lbm::permeability::PermOptions {
                     axis: Some(axis), collision: Some(collision), tau, magic, tol, convergence, precision, fidelity, force, mirror, walls, max_steps, check_interval: None, fields, bounce_back: None,

@@ -40,4 +40,5 @@ pub mod proppant;
 pub mod report;
 pub mod scene;
 pub mod segment;
+pub mod transport;
 pub mod units;
