@@ -8,6 +8,7 @@ mod conductivity;
 mod fines;
 mod forchheimer;
 mod pack;
+mod velocity;
 use rockvox::generate::random_pack::Diameters;
 use rockvox::generate::sphere_array::Lattice;
 use rockvox::generate::synthetic_ct::{synthetic_ct, CtParams};
@@ -357,6 +358,9 @@ enum SimCmd {
 
 #[derive(Subcommand)]
 enum AnalyzeCmd {
+    /// Pore-velocity and transit-time statistics of a flow field (`sim perm --fields h5`):
+    /// PDFs, the power-law tail exponent of transit times, a slice map of |u|.
+    Velocity(velocity::VelocityArgs),
     /// Total, connected and per-phase porosity of a label volume.
     Porosity {
         file: PathBuf,
@@ -1017,6 +1021,7 @@ pub fn main() -> Result<()> {
             }
         },
         Cmd::Analyze { what } => match what {
+            AnalyzeCmd::Velocity(args) => velocity::velocity(args),
             AnalyzeCmd::Porosity { file, read, json } => {
                 let vol = read.read(&file)?;
                 let mask = rockvox::metrics::pore_mask(&vol).with_context(|| file.display().to_string())?;

@@ -467,3 +467,38 @@ fn sim_forchheimer_fits_beta_and_writes_its_plots() {
     fails(d.path(), &["sim", "forchheimer", "sc.tif", "--re", "fast", "-o", "bad"], "FROM:TO");
     assert!(!d.path().join("bad").exists());
 }
+
+#[test]
+fn sim_fines_sweeps_diameters_against_the_correlation() {
+    let d = tempfile::tempdir().unwrap();
+    ok(d.path(), &["generate", "--voxel-size", "20um", "-o", "sc.tif", "sphere-array", "--cell", "12", "--solid-fraction", "0.4"]);
+    let out = ok(d.path(), &["sim", "fines", "sc.tif", "--diameters", "0.1um:10um", "--count", "3", "--particles", "300", "-o", "f"]);
+    assert!(out.contains("least deposition at"), "{out}");
+    for f in ["fines.csv", "fines.json", "lambda_diameter.png", "migration_cdf.png"] {
+        assert!(d.path().join("f").join(f).exists(), "{f} missing");
+    }
+    let j: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(d.path().join("f/fines.json")).unwrap()).unwrap();
+    let pts = j["points"].as_array().unwrap();
+    assert_eq!(pts.len(), 3);
+    assert!(pts.iter().all(|p| p["correlation"]["lambda_per_m"].as_f64().unwrap() > 0.0));
+    fails(d.path(), &["sim", "fines", "sc.tif", "--diameters", "10um:1um", "-o", "bad"], "ascending");
+    ok(d.path(), &["generate", "-o", "novox.tif", "sphere-array", "--cell", "12", "--solid-fraction", "0.4"]);
+    fails(d.path(), &["sim", "fines", "novox.tif", "-o", "bad"], "voxel size");
+    assert!(!d.path().join("bad").exists());
+}
+
+#[test]
+fn analyze_velocity_reads_a_written_field() {
+    let d = tempfile::tempdir().unwrap();
+    ok(d.path(), &["generate", "-o", "sc.tif", "sphere-array", "--cell", "16", "--solid-fraction", "0.3"]);
+    ok(d.path(), &["sim", "perm", "sc.tif", "--fields", "h5", "-o", "perm"]);
+    let out = ok(d.path(), &["analyze", "velocity", "perm", "-o", "vel"]);
+    assert!(out.contains("α ="), "{out}");
+    for f in ["velocity.json", "speed_pdf.png", "components_pdf.png", "transit_pdf.png", "speed_slice.png"] {
+        assert!(d.path().join("vel").join(f).exists(), "{f} missing");
+    }
+    let j: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(d.path().join("vel/velocity.json")).unwrap()).unwrap();
+    let phi = j["velocity"]["pore_voxels"].as_f64().unwrap() / 4096.0;
+    assert!((phi - 0.7).abs() < 0.01, "pore fraction {phi} from the pressure mask");
+    fails(d.path(), &["analyze", "velocity", "sc.tif", "-o", "bad"], "not a folder");
+}

@@ -271,8 +271,9 @@ pub fn forchheimer_with_progress(
     let mut stopped = None;
     let mut fluid_nodes = 0;
     let base_tau = cfg.run.operator.tau();
-    let run_at = |tau: f64, force: Option<f64>, reynolds_target: f64, start: Option<Start>| {
+    let run_at = |tau: f64, force: Option<f64>, reynolds_target: f64, start: Option<Start>, tol: f64| {
         let mut run = cfg.run.clone();
+        run.tol = tol;
         run.auto_tau = false;
         run.operator = match run.operator {
             Operator::Trt { magic, .. } => Operator::Trt { tau, magic },
@@ -296,7 +297,7 @@ pub fn forchheimer_with_progress(
     let mut pilot_k = None;
     let sweep_tau = match cfg.tau {
         TauChoice::Sweep { mach, min, max } => {
-            let (pilot, state) = run_at(base_tau, None, pore_re(re0), None)?;
+            let (pilot, state) = run_at(base_tau, None, pore_re(re0), None, cfg.run.tol)?;
             let pk = ratio(&pilot);
             peak = Some(pk);
             // The pilot's creeping flow, rescaled, starts the first run: at a smaller τ from
@@ -337,9 +338,12 @@ pub fn forchheimer_with_progress(
         let nu = (2.0 * tau - 1.0) / 6.0;
         let v_target = target * nu / de;
         let start = last.as_ref().filter(|_| cfg.warm_start).map(|(st, v)| Start { state: st, scale: v_target / v });
+        // The first run is the reference k₀ of every ratio: converged ten times tighter (at the
+        // run tolerance it was 2·10⁻⁴ off, as large as the inertial effect at Re 0.3).
+        let tol = if points.is_empty() { 0.1 * cfg.run.tol } else { cfg.run.tol };
         let run = match k_est {
-            Some(k) => run_at(tau, Some(nu * v_target / k + beta_est * v_target * v_target), 0.0, start),
-            None => run_at(tau, None, pore_re(target), start),
+            Some(k) => run_at(tau, Some(nu * v_target / k + beta_est * v_target * v_target), 0.0, start, tol),
+            None => run_at(tau, None, pore_re(target), start, tol),
         };
         let (res, state) = match run {
             Ok(r) => r,

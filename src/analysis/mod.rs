@@ -8,6 +8,7 @@
 //! - [`two_phase`]: initial fluid distributions and the files of a two-phase run.
 //! - [`fits`]: Corey and LET fits of relative-permeability points (Levenberg–Marquardt).
 //! - [`relperm`]: steady-state relative-permeability points from two-phase runs.
+//! - [`velocity`]: PDFs of pore velocity and transit time, with the power-law tail exponent.
 
 pub mod fits;
 pub mod network;
@@ -16,6 +17,7 @@ pub mod relperm;
 pub mod rev;
 pub mod structure;
 pub mod two_phase;
+pub mod velocity;
 
 /// Voxel spacing `[x, y, z]` in µm and the unit lengths are printed in: "µm", or spacing 1 and
 /// "voxels" where the volume carries no physical voxel size.
