@@ -299,6 +299,11 @@ enum SimCmd {
         /// Continue from the checkpoint in the output folder.
         #[arg(long)]
         resume: bool,
+        /// Also run the first axis on the labels refined by these factors (each voxel split into
+        /// f³), e.g. 2 or 2,3, and extrapolate k to zero voxel size (Richardson): the native
+        /// run's resolution error. Memory is checked before each.
+        #[arg(long, value_delimiter = ',')]
+        refine: Vec<usize>,
         /// Output folder.
         #[arg(short, long)]
         output: PathBuf,
@@ -999,11 +1004,11 @@ pub fn main() -> Result<()> {
             SimCmd::Conductivity(args) => conductivity::conductivity(args),
             SimCmd::Forchheimer(args) => forchheimer::forchheimer(args),
             SimCmd::Fines(args) => fines::fines(args),
-            SimCmd::Perm { file, read, axis, collision, tau, magic, tol, convergence, precision, fidelity, force, mirror, walls, max_steps, fields, checkpoint_minutes, resume, output, json } => {
+            SimCmd::Perm { file, read, axis, collision, tau, magic, tol, convergence, precision, fidelity, force, mirror, walls, max_steps, fields, checkpoint_minutes, resume, refine, output, json } => {
                 let opts = rockvox::lbm::permeability::PermOptions {
                     axis: Some(axis), collision: Some(collision), tau, magic, tol, convergence, precision, fidelity, force, mirror, walls, max_steps, check_interval: None, fields, bounce_back: None,
                 };
-                sim_perm(&file, &read, &opts, checkpoint_minutes, resume, &output, json)
+                sim_perm(&file, &read, &opts, checkpoint_minutes, resume, &refine, &output, json)
             }
             SimCmd::Relperm { file, read, sw, run, sigma, output, json } => {
                 let (cfg, init) = run.resolve()?;
@@ -1300,9 +1305,11 @@ fn sim_perm(
     opts: &rockvox::lbm::permeability::PermOptions,
     checkpoint_minutes: f64,
     resume: bool,
+    refine: &[usize],
     output: &Path,
     json: bool,
 ) -> Result<()> {
+    rockvox::analysis::resolution::check_factors(refine).map_err(|e| anyhow!("--refine: {e}"))?;
     let axes = opts.axes()?;
     let cfg = opts.config()?;
     let vol = read.read(file)?;
@@ -1310,7 +1317,7 @@ fn sim_perm(
     let voxel_m = rockvox::flow_output::voxel_metres(&vol.meta)?;
     let created = !output.exists();
     std::fs::create_dir_all(output).with_context(|| format!("{}: cannot create the output folder", output.display()))?;
-    let result = sim_perm_into(output, file, &vol, &mask, voxel_m, &axes, cfg, opts, checkpoint_minutes, resume, json);
+    let result = sim_perm_into(output, file, &vol, &mask, voxel_m, &axes, cfg, opts, checkpoint_minutes, resume, refine, json);
     if result.is_err() && created {
         // Nothing partial: a folder this run made is removed when the run fails before writing.
         if std::fs::read_dir(output).map(|mut d| d.next().is_none()).unwrap_or(false) {
@@ -1332,6 +1339,7 @@ fn sim_perm_into(
     opts: &rockvox::lbm::permeability::PermOptions,
     checkpoint_minutes: f64,
     resume: bool,
+    refine: &[usize],
     json: bool,
 ) -> Result<()> {
     use rockvox::lbm::permeability::{permeability_tensor, CheckpointConfig};
@@ -1339,13 +1347,46 @@ fn sim_perm_into(
         cfg.checkpoint = Some(CheckpointConfig { path: output.join("checkpoint"), every_s: checkpoint_minutes.max(0.01) * 60.0, every_steps: None, resume });
     }
     let want_fields = !opts.fields.is_empty();
+    cfg.node_flux = true;
     let (res, fields) = rockvox::progress::step("simulating flow", || permeability_tensor(mask, axes, voxel_m, &cfg, want_fields))?;
+    let throats = res.axes.last().and_then(|a| a.node_flux.as_ref().map(|f| (a.axis, f))).map(|(axis, f)| {
+        let (nz, ny, nx) = mask.dim();
+        let n = [nx, ny, nz];
+        // Voxels of the mirrored domain map back onto the sample.
+        let mut m = n;
+        if res.config.mirror {
+            m[axis] *= 2;
+        }
+        let back = move |i: usize| {
+            let mut c = [i % m[0], (i / m[0]) % m[1], i / (m[0] * m[1])];
+            if c[axis] >= n[axis] {
+                c[axis] = 2 * n[axis] - 1 - c[axis];
+            }
+            (c[2] * n[1] + c[1]) * n[0] + c[0]
+        };
+        let periodic = if res.config.walls { let mut p = [false; 3]; p[axis] = true; p } else { [true; 3] };
+        rockvox::analysis::resolution::throat_indicator(mask.view(), periodic, None, f.voxel.iter().zip(&f.u).map(|(&v, &u)| (back(v as usize), u)))
+    });
     let mut written = Vec::new();
     if let Some(f) = &fields {
         let drive = res.axes.last().zip(res.config.force).map(|(a, force)| (a.axis, force));
         written = rockvox::flow_output::write_fields(output, f, &vol.meta, &opts.fields, drive, None)?;
     }
-    let doc = serde_json::json!({ "input": file.display().to_string(), "voxel_size": vol.meta.voxel_size, "permeability": res, "field_files": written });
+    let refinement = if refine.is_empty() {
+        None
+    } else {
+        let tty = std::io::IsTerminal::is_terminal(&std::io::stderr()) && !json;
+        let mut plain = cfg.clone();
+        plain.checkpoint = None;
+        plain.node_flux = false;
+        let st = rockvox::analysis::resolution::refinement_study(mask, axes[0], refine, voxel_m, &plain, Some(&res), |r| {
+            if tty {
+                eprintln!("refined ×{}: k {:.5e} native voxel² ({} steps, {:.1} s)", r.factor, r.k_native_voxel2, r.steps, r.wall_time_s);
+            }
+        })?;
+        Some(st)
+    };
+    let doc = serde_json::json!({ "input": file.display().to_string(), "voxel_size": vol.meta.voxel_size, "permeability": res, "throats": throats, "refinement": refinement, "field_files": written });
     rockvox::io::atomic::write_bytes(&output.join("permeability.json"), serde_json::to_string_pretty(&doc)?.as_bytes())?;
     // A finished run needs no checkpoint.
     for a in ["x", "y", "z"] {
@@ -1360,6 +1401,26 @@ fn sim_perm_into(
         match voxel_m {
             Some(_) => println!("k_{ax}{ax} = {:.4e} m² = {:.2} mD ({} steps, residual {:.1e}{}{}, {:.1} s, {:.0} MLUPS)", a.k.m2, a.k.millidarcy, a.steps, a.residual, if a.extrapolated { " of the extrapolated limit" } else { "" }, if a.converged { "" } else { ", NOT converged" }, a.wall_time_s, a.mlups),
             None => println!("k_{ax}{ax} = {:.5e} voxel² (no voxel size: give --voxel-size for physical units; {} steps)", a.k.lattice, a.steps),
+        }
+    }
+    if let Some(t) = &throats {
+        println!("flux-weighted pore width: median {} voxels; {:.1} % of the flux through pores under {} voxels", t.median_width, 100.0 * t.narrow_fraction, rockvox::analysis::resolution::NARROW_VOXELS);
+        if let Some(w) = &t.warning {
+            println!("warning: {w}");
+        }
+    }
+    if let Some(st) = &refinement {
+        println!("{:>7} {:>14} {:>8} {:>10} {:>9}", "refine", "k (voxel²)", "steps", "memory", "seconds");
+        for r in &st.runs {
+            println!("{:>6}× {:>14.6e} {:>8} {:>10} {:>9.1}", r.factor, r.k_native_voxel2, r.steps, rockvox_io::memory::human_bytes(r.memory_bytes), r.wall_time_s);
+        }
+        if let Some(e) = &st.extrapolation {
+            println!(
+                "extrapolated to zero voxel size: k = {:.6e} voxel²{} (order {:.2}, {}); between {:.6e} (order 1) and {:.6e} (order 2); the native k is {:+.1} % off it",
+                e.k, st.k_extrapolated_m2.map(|m| format!(" = {:.2} mD", m / rockvox::lbm::lattice_units::DARCY_M2 * 1e3)).unwrap_or_default(),
+                e.order, match e.order_observed { Some(p) if (p - e.order).abs() < 1e-9 => "observed".to_string(), Some(p) => format!("observed {p:.2}, clamped"), None => "assumed: give two factors to observe it".into() },
+                e.bracket[0], e.bracket[1], 100.0 * e.native_error.unwrap_or(f64::NAN)
+            );
         }
     }
     let c = &res.config;

@@ -72,10 +72,11 @@ fn random_pack_scene_writes_its_report() {
     assert!(out.contains("report written"), "{out}");
     let dir = d.path().join("rockvox-out");
     let html = std::fs::read_to_string(dir.join("report.html")).unwrap();
-    for s in ["Porosity", "Histogram", "Slices", "<svg", "data:image/png;base64", "Two-phase flow"] {
+    for s in ["Porosity", "Histogram", "Slices", "<svg", "data:image/png;base64", "Two-phase flow", "Resolution indicator"] {
         assert!(html.contains(s), "report lacks {s}");
     }
     let j: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.join("report.json")).unwrap()).unwrap();
+    assert!(j["stages"]["permeability"]["throats"]["median_width"].as_f64().unwrap() >= 2.0);
     let phi = j["stages"]["porosity"]["total"].as_f64().unwrap();
     let continuum = j["stages"]["input"]["generated"]["analytic_porosity"].as_f64().unwrap();
     // The voxelized pack agrees with its spheres' continuum porosity to the shell bound (< 1 %).
@@ -501,4 +502,28 @@ fn analyze_velocity_reads_a_written_field() {
     let phi = j["velocity"]["pore_voxels"].as_f64().unwrap() / 4096.0;
     assert!((phi - 0.7).abs() < 0.01, "pore fraction {phi} from the pressure mask");
     fails(d.path(), &["analyze", "velocity", "sc.tif", "-o", "bad"], "not a folder");
+}
+
+#[test]
+fn sim_perm_refine_extrapolates_the_resolution_error() {
+    let d = tempfile::tempdir().unwrap();
+    let p = d.path();
+    ok(p, &["generate", "duct", "--side", "3", "--length", "2", "-o", "duct.tif", "--voxel-size", "10um"]);
+    let out = ok(p, &["sim", "perm", "duct.tif", "--refine", "2,3", "-o", "perm", "--tol", "1e-8"]);
+    assert!(out.contains("extrapolated to zero voxel size") && out.contains("observed"), "{out}");
+    let j: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(p.join("perm/permeability.json")).unwrap()).unwrap();
+    let r = &j["refinement"];
+    assert_eq!(r["runs"].as_array().unwrap().len(), 3);
+    // The native run is reused, not run again.
+    assert_eq!(r["runs"][0]["steps"], j["permeability"]["axes"][0]["steps"]);
+    assert!(r["k_extrapolated_m2"].as_f64().unwrap() > 0.0);
+    // Every run reports its resolution indicator: a duct 3 voxels wide has no pore under 3.
+    assert_eq!(j["throats"]["narrow_fraction"].as_f64().unwrap(), 0.0);
+    assert_eq!(j["throats"]["median_width"].as_f64().unwrap(), 4.0);
+    fails(p, &["sim", "perm", "duct.tif", "--refine", "3,2", "-o", "bad"], "ascending");
+    assert!(!p.join("bad").exists());
+    // A refinement that cannot fit is refused before it is allocated.
+    let o = Command::new(env!("CARGO_BIN_EXE_rockvox")).current_dir(p).env("ROCKVOX_MEMORY_LIMIT", "2000000").args(["sim", "perm", "duct.tif", "--refine", "40", "-o", "big"]).output().unwrap();
+    assert_eq!(o.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("refining"), "{}", String::from_utf8_lossy(&o.stderr));
 }

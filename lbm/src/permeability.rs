@@ -212,6 +212,9 @@ pub struct PermeabilityConfig {
     /// Re 20 on a sphere array, which moved k (μ = ρ̄ν) as much; in creeping flow it is
     /// 10⁻⁴–10⁻³. Without interpolated links it does nothing (halfway walls conserve mass).
     pub conserve_mass: bool,
+    /// Keep each axis's velocity along the drive per fluid node ([`AxisRun::node_flux`]): 8
+    /// bytes per node, for flux-weighted statistics without the dense fields.
+    pub node_flux: bool,
     /// Where and how often to checkpoint; `None`: never.
     pub checkpoint: Option<CheckpointConfig>,
     /// The preset these settings came from, if any.
@@ -245,6 +248,7 @@ impl Default for PermeabilityConfig {
             walls: false,
             mach_limit: 0.3,
             conserve_mass: false,
+            node_flux: false,
             checkpoint: None,
             fidelity: None,
         }
@@ -290,6 +294,17 @@ pub struct AxisRun {
     pub interpolated_links: usize,
     /// The Darcy velocity along the driven axis at each convergence check: `[step, v]`.
     pub history: Vec<[f64; 2]>,
+    /// With [`PermeabilityConfig::node_flux`]: the velocity along the drive at each fluid node.
+    #[serde(skip)]
+    pub node_flux: Option<NodeFlux>,
+}
+
+/// The velocity along the drive per fluid node, with the node's voxel: linear index
+/// `(z·ny + y)·nx + x` of the simulated domain (the mirrored one when mirrored).
+#[derive(Clone, Debug, Default)]
+pub struct NodeFlux {
+    pub voxel: Vec<u32>,
+    pub u: Vec<f32>,
 }
 
 /// Dense fields of the last driven axis: velocity (solid 0) and pressure deviation p − p̄ (solid NaN),
@@ -547,6 +562,10 @@ fn run_axis<T: Real, C: Collide<T>>(
         density_variation: (rho_max - rho_min) / rho_mean,
         interpolated_links,
         history,
+        node_flux: cfg.node_flux.then(|| NodeFlux {
+            voxel: s.lattice.nodes().to_vec(),
+            u: (0..n).map(|k| super::aa_solver::node_fields(&s.f, s.lattice.stride, k, fvec).1[axis]).collect(),
+        }),
     };
     let state = keep_state.then(|| FlowState {
         axis,

@@ -8,12 +8,14 @@
 //! - [`two_phase`]: initial fluid distributions and the files of a two-phase run.
 //! - [`fits`]: Corey and LET fits of relative-permeability points (Levenberg–Marquardt).
 //! - [`relperm`]: steady-state relative-permeability points from two-phase runs.
+//! - [`resolution`]: the resolution error of k, by refining the labels and extrapolating.
 //! - [`velocity`]: PDFs of pore velocity and transit time, with the power-law tail exponent.
 
 pub mod fits;
 pub mod network;
 pub mod pore_size;
 pub mod relperm;
+pub mod resolution;
 pub mod rev;
 pub mod structure;
 pub mod two_phase;

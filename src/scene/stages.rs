@@ -282,13 +282,28 @@ fn permeability(ctx: &mut Context, p: &toml::Value, report: &mut Report) -> Resu
         ctx.flow = Some(super::FlowField { axis: a, u: f.velocity.mapv(|v| v[a]), k_md: last.k.millidarcy, k_lattice: last.k.lattice });
     }
     let mut s = crate::flow_output::permeability_section(&res, voxel_m);
+    let throats = match (&fields, res.axes.last()) {
+        (Some(f), Some(last)) => {
+            let a = last.axis;
+            let periodic = if res.config.walls { let mut p = [false; 3]; p[a] = true; p } else { [true; 3] };
+            let (pore, _, lt) = ctx.pore_distance_thickness(rockvox_morphology::thickness::Radii::Integer)?;
+            let flux = pore.iter().zip(f.velocity.iter()).enumerate().filter(|(_, (&p, _))| p).map(|(i, (_, v))| (i, v[a]));
+            let t = crate::analysis::resolution::throat_indicator(pore.view(), periodic, Some(lt), flux);
+            s.paragraphs.push(format!(
+                "Resolution indicator: half the flux passes pores under {} voxels wide (local thickness), {:.1} % through pores under {} voxels.{}",
+                t.median_width, 100.0 * t.narrow_fraction, crate::analysis::resolution::NARROW_VOXELS, t.warning.as_ref().map(|w| format!(" Warning: {w}.")).unwrap_or_default()
+            ));
+            Some(t)
+        }
+        _ => None,
+    };
     let mut files = Vec::new();
     if let Some(f) = &fields {
         let drive = res.axes.last().zip(res.config.force).map(|(a, force)| (a.axis, force));
         files = crate::flow_output::write_fields(&out, f, &meta, &o.fields, drive, Some(&mut s))?;
     }
     report.sections.push(s);
-    report.json.insert("permeability".into(), serde_json::json!({ "result": res, "field_files": files }));
+    report.json.insert("permeability".into(), serde_json::json!({ "result": res, "throats": throats, "field_files": files }));
     Ok(())
 }
 
