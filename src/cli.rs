@@ -597,12 +597,7 @@ struct TwoPhaseArgs {
 impl TwoPhaseArgs {
     /// The model's configuration and how a target S_w's state is made.
     fn resolve(&self) -> Result<(rockvox::lbm::two_phase::TwoPhaseConfig, rockvox::analysis::two_phase::InitMethod)> {
-        let a = match self.axis.as_str() {
-            "x" => 0,
-            "y" => 1,
-            "z" => 2,
-            o => bail!("--axis {o}: use x, y or z"),
-        };
+        let a = rockvox::units::parse_axis(&self.axis).map_err(|e| anyhow!("--axis: {e}"))?;
         let mut force = [0.0; 3];
         force[a] = self.force;
         let mixed = match &self.contact_angle_range {

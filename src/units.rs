@@ -145,3 +145,13 @@ mod concentration_tests {
         assert!(parse_area_m("10mm").is_err());
     }
 }
+
+/// An axis by name: x, y or z → 0, 1, 2.
+pub fn parse_axis(s: &str) -> Result<usize, String> {
+    match s {
+        "x" => Ok(0),
+        "y" => Ok(1),
+        "z" => Ok(2),
+        o => Err(format!("axis '{o}' must be x, y or z")),
+    }
+}

@@ -483,6 +483,7 @@ fn sim_fines_sweeps_diameters_against_the_correlation() {
     assert_eq!(pts.len(), 3);
     assert!(pts.iter().all(|p| p["correlation"]["lambda_per_m"].as_f64().unwrap() > 0.0));
     fails(d.path(), &["sim", "fines", "sc.tif", "--diameters", "10um:1um", "-o", "bad"], "ascending");
+    fails(d.path(), &["sim", "fines", "sc.tif", "--particles", "0", "-o", "bad"], "must be positive");
     ok(d.path(), &["generate", "-o", "novox.tif", "sphere-array", "--cell", "12", "--solid-fraction", "0.4"]);
     fails(d.path(), &["sim", "fines", "novox.tif", "-o", "bad"], "voxel size");
     assert!(!d.path().join("bad").exists());

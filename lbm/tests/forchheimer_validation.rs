@@ -31,8 +31,8 @@ fn simple_cubic(n: usize, c: f64, re: [f64; 2], points: usize) -> ForchheimerRes
 /// Simple-cubic arrays, 16³ cells (sphere radius 5 and 7 voxels).
 /// - Mei & Auriault (1991): in the weak-inertia regime the correction to Darcy's law is cubic in
 ///   the velocity, so 1/k_app − 1/k grows as Re²; then the Forchheimer regime, as Re¹. Measured:
-///   a local exponent 2.02 and 1.93 on the first two intervals, falling to 1.0 by Re 15–30.
-/// - The 1 % fall of k_app at Re = 2.6 (c 0.125) and 1.6 (c 0.35), inside the 1–10 that Bear
+///   a local exponent 2.11 and 1.98 at Re 0.7 and 1.7, falling to 0.92 by Re 30.
+/// - The 1 % fall of k_app at Re = 2.5 (c 0.125) and 1.6 (c 0.35), inside the 1–10 that Bear
 ///   (1972, §5.11) gives as the grain-diameter Reynolds number where Darcy's law stops holding.
 /// - β > 0, many standard errors from 0, and larger at the larger solid fraction.
 #[test]

@@ -57,12 +57,10 @@ fn diameters(s: &str, n: usize) -> Result<Vec<f64>> {
 
 pub fn fines(args: FinesArgs) -> Result<()> {
     let ds = diameters(&args.diameters, args.count)?;
-    let axis = match args.axis.as_str() {
-        "x" => 0,
-        "y" => 1,
-        "z" => 2,
-        o => bail!("--axis '{o}' must be x, y or z"),
-    };
+    let axis = rockvox::units::parse_axis(&args.axis).map_err(|e| anyhow!("--axis: {e}"))?;
+    if args.particles == 0 || !(args.lengths > 0.0) {
+        bail!("--particles ({}) and --lengths ({}) must be positive", args.particles, args.lengths);
+    }
     if !(args.darcy_velocity > 0.0) {
         bail!("--darcy-velocity {} must be positive (m/s)", args.darcy_velocity);
     }

@@ -59,12 +59,7 @@ fn parse_range(s: &str) -> Result<[f64; 2]> {
 impl ForchheimerArgs {
     pub fn config(&self) -> Result<ForchheimerConfig> {
         let mut c = ForchheimerConfig { reynolds: parse_range(&self.re)?, points: self.points, mach_limit: self.mach, ..Default::default() };
-        c.axis = match self.axis.as_str() {
-            "x" => 0,
-            "y" => 1,
-            "z" => 2,
-            o => bail!("--axis '{o}' must be x, y or z"),
-        };
+        c.axis = rockvox::units::parse_axis(&self.axis).map_err(|e| anyhow!("--axis: {e}"))?;
         let tau = self.tau.unwrap_or(c.run.operator.tau());
         if self.tau.is_some() {
             if !(tau > 0.5) {

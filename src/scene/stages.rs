@@ -352,12 +352,7 @@ fn two_phase(ctx: &mut Context, p: &toml::Value, report: &mut Report) -> Result<
     use crate::analysis::two_phase::{initial_state, phase_slice_png, write_two_phase};
     use crate::lbm::two_phase::{simulate, TwoPhaseConfig};
     let o: TwoPhaseStage = params(p)?;
-    let a = match o.axis.as_str() {
-        "x" => 0,
-        "y" => 1,
-        "z" => 2,
-        v => bail!("two-phase: axis '{v}': use x, y or z"),
-    };
+    let a = crate::units::parse_axis(&o.axis).map_err(|e| anyhow!("two-phase: {e}"))?;
     let d = TwoPhaseConfig::default();
     let mut force = [0.0; 3];
     force[a] = o.force;

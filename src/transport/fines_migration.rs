@@ -215,7 +215,6 @@ impl Medium<'_> {
 
 /// Draw the start positions (voxel units, x y z).
 fn starts(m: &Medium, cfg: &TrackConfig, rng: &mut ChaCha8Rng, r_m: f64) -> Result<Vec<[f64; 3]>> {
-    let dims = m.dims();
     let ax = cfg.flow_axis;
     // Candidate voxels and their weights.
     let mut cand: Vec<([usize; 3], f64)> = Vec::new();
@@ -259,7 +258,6 @@ fn starts(m: &Medium, cfg: &TrackConfig, rng: &mut ChaCha8Rng, r_m: f64) -> Resu
                 // On the face itself, but not on the wrap-around edge.
                 p[ax] = 1e-9;
             }
-            let _ = dims;
             p
         })
         .collect())
@@ -270,6 +268,9 @@ pub fn track(m: &Medium, particle: &Particle, fluid: &Fluid, cfg: &TrackConfig) 
     let dims = m.dims();
     if m.wall_distance.dim() != m.velocity.dim() {
         bail!("the wall-distance map ({:?}) and the velocity field ({:?}) differ in shape", m.wall_distance.dim(), m.velocity.dim());
+    }
+    if cfg.flow_axis > 2 {
+        bail!("flow axis {} must be 0, 1 or 2 (x, y, z)", cfg.flow_axis);
     }
     if !(m.voxel_m > 0.0) || !(particle.diameter_m > 0.0) || !(fluid.viscosity_pa_s > 0.0) || !(cfg.step_voxels > 0.0) {
         bail!("voxel size, particle diameter, viscosity and step must be positive");
