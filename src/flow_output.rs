@@ -1,6 +1,7 @@
 //! Presenting flow results: the permeability table in physical units for reports and the
 //! terminal, and velocity/pressure fields written as VTI, HDF5 and PNG slice maps.
 
+use crate::lbm::forchheimer::{ForchheimerPoint, ForchheimerResult};
 use crate::lbm::permeability::{Fields, PermeabilityResult};
 use crate::report::{Figure, Section, Table};
 use anyhow::{bail, Result};
@@ -197,3 +198,129 @@ pub fn write_fields(dir: &Path, f: &Fields, meta: &Metadata, formats: &[String],
     }
     Ok(written)
 }
+
+/// A velocity field on the voxel grid, read from files: `[z][y][x]` vectors (x y z) and the pore
+/// mask they live in.
+pub struct VelocityField {
+    pub velocity: Array3<[f32; 3]>,
+    /// From the pressure volume where it is there (NaN in solid, as `sim perm --fields h5` writes
+    /// it); otherwise where |u| > 0.
+    pub pore: Array3<bool>,
+}
+
+/// Read a velocity field written by `rockvox sim perm --fields h5`, or by another solver:
+/// - a folder holding `ux`, `uy`, `uz` (and optionally `pressure`) as `.h5` (dataset of the same
+///   name) or `.tif` volumes of f32 samples; or
+/// - one HDF5 file holding datasets `ux`, `uy`, `uz` (and optionally `pressure`).
+pub fn read_velocity_field(path: &Path) -> Result<VelocityField> {
+    use rockvox_io::{read_volume, ReadOptions};
+    let single = path.is_file() && path.extension().is_some_and(|e| e == "h5" || e == "hdf5");
+    if !single && !path.is_dir() {
+        bail!("{}: not a folder or an HDF5 file; give the folder `rockvox sim perm --fields h5` wrote (ux.h5, uy.h5, uz.h5), or one .h5 file with datasets ux, uy, uz", path.display());
+    }
+    let component = |name: &str| -> Result<Option<Array3<f32>>> {
+        let read = |p: &Path, dataset: Option<String>| -> Result<Array3<f32>> {
+            let v = read_volume(p, &ReadOptions { dataset, ..Default::default() })?;
+            match v.data {
+                VoxelData::F32(a) => Ok(a),
+                _ => bail!("{}: {name} must hold f32 samples (velocity in any consistent unit)", p.display()),
+            }
+        };
+        if single {
+            let has = rockvox_io::hdf5_file::dataset_names(path)?.iter().any(|d| d == name);
+            return if has { read(path, Some(name.into())).map(Some) } else { Ok(None) };
+        }
+        for ext in ["h5", "tif", "tiff"] {
+            let p = path.join(format!("{name}.{ext}"));
+            if p.exists() {
+                return read(&p, (ext == "h5").then(|| name.to_string())).map(Some);
+            }
+        }
+        Ok(None)
+    };
+    let get = |n: &str| component(n)?.ok_or_else(|| anyhow::anyhow!("{}: no {n} ({}); write the field with `rockvox sim perm --fields h5`", path.display(), if single { "dataset" } else { "file .h5 or .tif" }));
+    let (ux, uy, uz) = (get("ux")?, get("uy")?, get("uz")?);
+    if ux.dim() != uy.dim() || ux.dim() != uz.dim() {
+        bail!("{}: ux {:?}, uy {:?} and uz {:?} differ in shape", path.display(), ux.dim(), uy.dim(), uz.dim());
+    }
+    let velocity = ndarray::Zip::from(&ux).and(&uy).and(&uz).map_collect(|&a, &b, &c| [a, b, c]);
+    if velocity.iter().any(|u| u.iter().any(|c| !c.is_finite())) {
+        bail!("{}: the velocity holds NaN or infinite values; solid voxels must hold 0", path.display());
+    }
+    let pore = match component("pressure")? {
+        Some(p) if p.dim() == ux.dim() => p.mapv(|v| v.is_finite()),
+        _ => velocity.mapv(|v| v != [0.0; 3]),
+    };
+    Ok(VelocityField { velocity, pore })
+}
+
+/// The velocity-statistics figures: PDFs of |u| and of each component, the transit-time PDF with
+/// its fitted tail, and |u| on the middle z slice (log scale).
+pub fn velocity_figures(st: &crate::analysis::velocity::VelocityStats, velocity: ndarray::ArrayView3<[f32; 3]>, pore: ndarray::ArrayView3<bool>) -> Vec<(&'static str, Vec<u8>)> {
+    use crate::analysis::velocity::Pdf;
+    use crate::plots::field_map::{field_map_png, Scale};
+    let series = |p: &Pdf, log: bool| -> Vec<(f64, f64)> {
+        p.centres().into_iter().zip(&p.density).filter(|(_, &d)| !log || d > 0.0).map(|(x, &d)| if log { (x.log10(), d.log10()) } else { (x, d) }).collect()
+    };
+    let comps: Vec<(&str, Vec<(f64, f64)>)> = ["u_x", "u_y", "u_z"].iter().zip(&st.components).map(|(n, p)| (*n, series(p, false))).collect();
+    let mut transit = vec![("φ(t*)", series(&st.transit, true))];
+    if let Some(t) = &st.transit_tail {
+        // The fitted tail drawn through the histogram's density at t_min.
+        let pts = &transit[0].1;
+        let lt = t.t_min.log10();
+        if let Some(&(_, d0)) = pts.iter().min_by(|a, b| (a.0 - lt).abs().total_cmp(&(b.0 - lt).abs())) {
+            let xmax = pts.iter().map(|p| p.0).fold(lt, f64::max);
+            transit.push(("fitted tail t*^−α", vec![(lt, d0), (xmax, d0 - t.alpha * (xmax - lt))]));
+        }
+    }
+    let (nz, ny, nx) = velocity.dim();
+    let z = nz / 2;
+    let vals: Vec<f64> = (0..ny)
+        .rev()
+        .flat_map(|y| (0..nx).map(move |x| (x, y)))
+        .map(|(x, y)| if pore[[z, y, x]] { let v = velocity[[z, y, x]]; ((v[0] * v[0] + v[1] * v[1] + v[2] * v[2]) as f64).sqrt() } else { f64::NAN })
+        .collect();
+    vec![
+        ("speed_pdf.png", crate::plots::lines_png(&[("|u|/⟨|u|⟩", series(&st.speed, false))], "Pore-velocity magnitude", "|u| / ⟨|u|⟩", "probability density")),
+        ("components_pdf.png", crate::plots::lines_png(&comps, "Velocity components", "u_i / ⟨|u|⟩", "probability density")),
+        ("transit_pdf.png", crate::plots::lines_png(&transit, "Transit time t* = ⟨|u|⟩/|u| per voxel", "log10 t*", "log10 probability density")),
+        ("speed_slice.png", field_map_png(&vals, nx, ny, &format!("|u| on slice z = {z}"), "|u| (field units)", Scale::Log)),
+    ]
+}
+
+/// One row per Forchheimer run.
+pub fn forchheimer_csv(points: &[ForchheimerPoint], de: f64, voxel_m: Option<f64>) -> String {
+    let mut s = String::from("target_re,re,tau,force_lattice,darcy_velocity_lattice,k_app_voxel2,k_app_m2,k_app_over_de2,k_ratio,non_darcy_e,inertial_exponent,max_mach,density_variation,steps,converged,fitted,seconds\n");
+    for p in points {
+        let m2 = voxel_m.map(|d| (p.k_apparent * d * d).to_string()).unwrap_or_default();
+        s += &format!(
+            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}\n",
+            p.target_reynolds, p.reynolds, p.tau, p.force, p.darcy_velocity, p.k_apparent, m2, p.k_apparent / (de * de), p.k_ratio, p.non_darcy,
+            p.inertial_exponent.map(|e| e.to_string()).unwrap_or_default(), p.max_mach, p.density_variation, p.steps, p.converged, p.fitted, p.wall_time_s
+        );
+    }
+    s
+}
+
+/// The seed's three plots (Figs. 3.11–3.13): k_app/D_e² and E against Re, and the fit in its own axes.
+pub fn forchheimer_figures(r: &ForchheimerResult) -> Vec<(&'static str, Vec<u8>)> {
+    let lre = |p: &ForchheimerPoint| p.reynolds.log10();
+    let kd: Vec<(f64, f64)> = r.points.iter().map(|p| (lre(p), p.k_apparent_over_de2)).collect();
+    let e: Vec<(f64, f64)> = r.points.iter().filter(|p| p.non_darcy.is_finite()).map(|p| (lre(p), p.non_darcy)).collect();
+    // The fit in its own axes: F/(μv) against ρ|v|/μ, points and line.
+    let de = r.equivalent_diameter;
+    let pts: Vec<(f64, f64)> = r.points.iter().filter(|p| p.fitted).map(|p| (p.reynolds / de, 1.0 / p.k_apparent)).collect();
+    let mut series = vec![("runs", pts.clone())];
+    let line: Vec<(f64, f64)>;
+    if let Some(f) = &r.fit {
+        let xmax = pts.iter().map(|p| p.0).fold(0.0, f64::max);
+        line = (0..=20).map(|i| xmax * i as f64 / 20.0).map(|x| (x, 1.0 / f.k + f.beta * x)).collect();
+        series.push(("1/k + βρ|v|/μ", line));
+    }
+    vec![
+        ("k_app_re.png", crate::plots::lines_png(&[("k_app / D_e²", kd)], "Apparent permeability against Reynolds number", "log10 Re (D_e, superficial velocity)", "k_app / D_e²")),
+        ("non_darcy_re.png", crate::plots::lines_png(&[("E", e)], "Non-Darcy share E = βρv|v|/(−∇p)", "log10 Re (D_e, superficial velocity)", "E")),
+        ("forchheimer_fit.png", crate::plots::lines_png(&series, "Forchheimer fit", "ρ|v|/μ (1/voxel)", "F/(μv) = 1/k_app (1/voxel²)")),
+    ]
+}
+

@@ -479,9 +479,21 @@ fn sim_fines_sweeps_diameters_against_the_correlation() {
         assert!(d.path().join("f").join(f).exists(), "{f} missing");
     }
     let j: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(d.path().join("f/fines.json")).unwrap()).unwrap();
-    let pts = j["points"].as_array().unwrap();
+    let pts = j["fines"]["points"].as_array().unwrap();
     assert_eq!(pts.len(), 3);
     assert!(pts.iter().all(|p| p["correlation"]["lambda_per_m"].as_f64().unwrap() > 0.0));
+    // Another solver's field (here `sim perm`'s, written to files): the same flow, so the same
+    // tracks (same seed) up to the two runs' convergence: λ within a few per cent.
+    ok(d.path(), &["sim", "perm", "sc.tif", "--fields", "h5", "-o", "perm", "--tol", "1e-7"]);
+    ok(d.path(), &["sim", "fines", "sc.tif", "--diameters", "0.1um:10um", "--count", "3", "--particles", "300", "--field", "perm", "-o", "g"]);
+    let g: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(d.path().join("g/fines.json")).unwrap()).unwrap();
+    assert!(g["field"].as_str().unwrap().ends_with("perm"));
+    for (a, b) in pts.iter().zip(g["fines"]["points"].as_array().unwrap()) {
+        let (la, lb) = (a["lambda_mc_per_m"].as_f64().unwrap(), b["lambda_mc_per_m"].as_f64().unwrap());
+        assert!((la / lb - 1.0).abs() < 0.05, "λ {la} (own run) against {lb} (field read)");
+    }
+    ok(d.path(), &["generate", "--voxel-size", "20um", "-o", "other.tif", "sphere-array", "--cell", "10", "--solid-fraction", "0.4"]);
+    fails(d.path(), &["sim", "fines", "other.tif", "--field", "perm", "-o", "bad"], "differs from");
     fails(d.path(), &["sim", "fines", "sc.tif", "--diameters", "10um:1um", "-o", "bad"], "ascending");
     fails(d.path(), &["sim", "fines", "sc.tif", "--particles", "0", "-o", "bad"], "must be positive");
     ok(d.path(), &["generate", "-o", "novox.tif", "sphere-array", "--cell", "12", "--solid-fraction", "0.4"]);
@@ -503,6 +515,62 @@ fn analyze_velocity_reads_a_written_field() {
     let phi = j["velocity"]["pore_voxels"].as_f64().unwrap() / 4096.0;
     assert!((phi - 0.7).abs() < 0.01, "pore fraction {phi} from the pressure mask");
     fails(d.path(), &["analyze", "velocity", "sc.tif", "-o", "bad"], "not a folder");
+}
+
+/// The scene stages of the flow analyses: Forchheimer, velocity statistics and fines from the
+/// permeability run's field, in the report and its JSON.
+#[test]
+fn flow_analysis_scene_stages_report_beta_velocity_and_fines() {
+    let d = tempfile::tempdir().unwrap();
+    let scene = r#"
+[input]
+voxel_size = "20um"
+generate = { kind = "sphere-array", lattice = "sc", cell = 12, solid_fraction = 0.4 }
+[stages.permeability]
+axis = "x"
+[stages.forchheimer]
+re = "0.2:10"
+points = 4
+[stages.velocity]
+[stages.fines]
+diameters = "0.1um:10um"
+count = 3
+particles = 300
+"#;
+    std::fs::write(d.path().join("s.toml"), scene).unwrap();
+    ok(d.path(), &["run", "s.toml"]);
+    let dir = d.path().join("rockvox-out");
+    let html = std::fs::read_to_string(dir.join("report.html")).unwrap();
+    for s in ["Non-Darcy (Forchheimer) flow", "Pore-velocity statistics", "Fines migration (Monte Carlo)", "Rajagopalan"] {
+        assert!(html.contains(s), "report lacks {s}");
+    }
+    let j: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.join("report.json")).unwrap()).unwrap();
+    let st = &j["stages"];
+    assert!(st["forchheimer"]["beta_per_m"].as_f64().unwrap() > 0.0, "an SC array has inertial loss");
+    assert_eq!(st["forchheimer"]["points"].as_array().unwrap().len(), 4);
+    // The velocity statistics see the pore voxels of the volume (φ 0.6 of 12³).
+    let n = st["velocity"]["pore_voxels"].as_f64().unwrap();
+    assert!((n / 1728.0 - 0.6).abs() < 0.02, "{n} pore voxels");
+    assert!(st["velocity"]["mean_velocity"][0].as_f64().unwrap() > 0.0);
+    assert_eq!(st["fines"]["result"]["points"].as_array().unwrap().len(), 3);
+    for f in ["forchheimer.csv", "fines.csv"] {
+        assert!(dir.join(f).is_file(), "{f} missing");
+    }
+    // Without the permeability stage, velocity and fines say what they need.
+    std::fs::write(d.path().join("t.toml"), "[input]\nvoxel_size = \"20um\"\ngenerate = { kind = \"sphere-array\", lattice = \"sc\", cell = 12, solid_fraction = 0.4 }\n[stages.velocity]\n").unwrap();
+    fails(d.path(), &["run", "t.toml", "-o", "bad"], "add [stages.permeability]");
+    assert!(!d.path().join("bad").exists());
+}
+
+/// The shipped flow-analyses scene parses, with every stage it names known.
+#[test]
+fn flow_analyses_scene_parses() {
+    let p = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("data-synthetic/scenes/flow-analyses.toml");
+    let text = std::fs::read_to_string(&p).unwrap();
+    let s = rockvox::scene::Scene::parse(&text, "flow-analyses.toml").unwrap();
+    for k in ["forchheimer", "velocity", "fines"] {
+        assert!(s.stages.contains_key(k));
+    }
 }
 
 #[test]

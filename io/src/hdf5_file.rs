@@ -43,7 +43,13 @@ fn f64x3_attr(ds: &hdf5::Dataset, name: &str) -> Option<[f64; 3]> {
     (v.len() == 3).then(|| [v[0], v[1], v[2]])
 }
 
-/// Read the 3-D dataset `dataset` of an HDF5 file.
+/// The top-level member names of an HDF5 file.
+pub fn dataset_names(path: &Path) -> Result<Vec<String>> {
+    let file = hdf5::File::open(path).map_err(herr(path, "cannot open as HDF5"))?;
+    file.member_names().map_err(herr(path, "listing members"))
+}
+
+/// Read the 3-D dataset `dataset` of an HDF5 file (float64 is read as f32).
 pub fn read_hdf5(path: &Path, dataset: Option<&str>) -> Result<Volume> {
     let name = dataset.unwrap_or(DEFAULT_DATASET);
     let file = hdf5::File::open(path).map_err(herr(path, "cannot open as HDF5"))?;
@@ -60,15 +66,18 @@ pub fn read_hdf5(path: &Path, dataset: Option<&str>) -> Result<Volume> {
         TypeDescriptor::Unsigned(IntSize::U1) | TypeDescriptor::Boolean => 1,
         TypeDescriptor::Unsigned(IntSize::U2) => 2,
         TypeDescriptor::Float(FloatSize::U4) => 4,
+        // Other solvers write float64 fields; they are read as f32 (the sample types rockvox holds).
+        TypeDescriptor::Float(FloatSize::U8) => 8,
         other => {
-            return Err(Error::new(path, format!("dataset '{name}' has type {other:?}; store it as uint8, uint16 or float32")))
+            return Err(Error::new(path, format!("dataset '{name}' has type {other:?}; store it as uint8, uint16, float32 or float64")))
         }
     };
     memory::check_shape(&shape, elem, &format!("HDF5 dataset '{name}'")).map_err(|e| e.at(path))?;
     let data = match elem {
         1 => VoxelData::U8(ds.read::<u8, Ix3>().map_err(herr(path, "reading dataset"))?),
         2 => VoxelData::U16(ds.read::<u16, Ix3>().map_err(herr(path, "reading dataset"))?),
-        _ => VoxelData::F32(ds.read::<f32, Ix3>().map_err(herr(path, "reading dataset"))?),
+        4 => VoxelData::F32(ds.read::<f32, Ix3>().map_err(herr(path, "reading dataset"))?),
+        _ => VoxelData::F32(ds.read::<f64, Ix3>().map_err(herr(path, "reading dataset"))?.mapv(|v| v as f32)),
     };
     let mut meta = match string_attr(&ds, "rockvox_meta").and_then(|j| serde_json::from_str::<Metadata>(&j).ok()) {
         Some(m) => m,

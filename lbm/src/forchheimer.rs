@@ -108,6 +108,73 @@ impl Default for ForchheimerConfig {
     }
 }
 
+/// The user-facing options of a Forchheimer sweep, shared by `rockvox sim forchheimer` and the
+/// scene stage `forchheimer`; unset values take [`ForchheimerConfig::default`]'s.
+#[derive(Clone, Debug, Default, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ForchheimerOptions {
+    /// "FROM:TO", the first and last target Reynolds numbers.
+    pub re: Option<String>,
+    pub points: Option<usize>,
+    /// x, y or z.
+    pub axis: Option<String>,
+    /// trt (default), mrt or bgk.
+    pub collision: Option<String>,
+    /// One τ for every run (default: the sweep's choice, [`SWEEP_TAU`]).
+    pub tau: Option<f64>,
+    pub precision: Option<super::permeability::Precision>,
+    pub tol: Option<f64>,
+    /// The peak Mach number that ends the sweep.
+    pub mach: Option<f64>,
+    pub max_steps: Option<u64>,
+    #[serde(default)]
+    pub mirror: bool,
+}
+
+impl ForchheimerOptions {
+    pub fn config(&self) -> Result<ForchheimerConfig> {
+        let mut c = ForchheimerConfig::default();
+        if let Some(s) = &self.re {
+            let (a, b) = s.split_once(':').ok_or_else(|| anyhow::anyhow!("re '{s}' must be FROM:TO, e.g. 0.01:100"))?;
+            let p = |t: &str| t.trim().parse::<f64>().map_err(|_| anyhow::anyhow!("re '{s}': '{t}' is not a number; give FROM:TO, e.g. 0.01:100"));
+            c.reynolds = [p(a)?, p(b)?];
+        }
+        c.points = self.points.unwrap_or(c.points);
+        c.mach_limit = self.mach.unwrap_or(c.mach_limit);
+        if let Some(a) = &self.axis {
+            c.axis = match a.as_str() {
+                "x" => 0,
+                "y" => 1,
+                "z" => 2,
+                o => bail!("axis '{o}' must be x, y or z"),
+            };
+        }
+        let tau = self.tau.unwrap_or(c.run.operator.tau());
+        if self.tau.is_some() {
+            if !(tau > 0.5) {
+                bail!("tau {tau} must exceed 0.5 (ν = (2τ − 1)/6 > 0)");
+            }
+            c.tau = TauChoice::Fixed;
+        }
+        c.run.operator = match self.collision.as_deref().unwrap_or("trt") {
+            "trt" => Operator::Trt { tau, magic: 3.0 / 16.0 },
+            "mrt" => Operator::Mrt { tau },
+            "bgk" => Operator::Bgk { tau },
+            o => bail!("collision '{o}' must be trt, mrt or bgk"),
+        };
+        if let Some(t) = self.tol {
+            if !(t > 0.0) {
+                bail!("tol {t} must be positive");
+            }
+            c.run.tol = t;
+        }
+        c.run.precision = self.precision.unwrap_or(c.run.precision);
+        c.run.max_steps = self.max_steps.unwrap_or(200_000);
+        c.run.mirror = self.mirror;
+        Ok(c)
+    }
+}
+
 /// One run of the sweep (lattice units unless named).
 #[derive(Clone, Debug, Serialize)]
 pub struct ForchheimerPoint {

@@ -2,10 +2,10 @@
 //! Reynolds number; points.csv, forchheimer.json and the seed's three plots.
 
 use super::ReadArgs;
-use anyhow::{anyhow, bail, Context, Result};
+use anyhow::{anyhow, Context, Result};
 use clap::Args;
-use rockvox::lbm::collision::Operator;
-use rockvox::lbm::forchheimer::{forchheimer_with_progress, ForchheimerConfig, ForchheimerPoint, ForchheimerResult, TauChoice};
+use rockvox::flow_output::{forchheimer_csv, forchheimer_figures};
+use rockvox::lbm::forchheimer::{forchheimer_with_progress, ForchheimerConfig, ForchheimerOptions};
 use rockvox::lbm::permeability::Precision;
 use std::io::IsTerminal;
 use std::path::PathBuf;
@@ -50,72 +50,22 @@ pub struct ForchheimerArgs {
     pub json: bool,
 }
 
-fn parse_range(s: &str) -> Result<[f64; 2]> {
-    let (a, b) = s.split_once(':').ok_or_else(|| anyhow!("--re '{s}' must be FROM:TO, e.g. 0.01:100"))?;
-    let p = |t: &str| t.trim().parse::<f64>().map_err(|_| anyhow!("--re '{s}': '{t}' is not a number; give FROM:TO, e.g. 0.01:100"));
-    Ok([p(a)?, p(b)?])
-}
-
 impl ForchheimerArgs {
     pub fn config(&self) -> Result<ForchheimerConfig> {
-        let mut c = ForchheimerConfig { reynolds: parse_range(&self.re)?, points: self.points, mach_limit: self.mach, ..Default::default() };
-        c.axis = rockvox::units::parse_axis(&self.axis).map_err(|e| anyhow!("--axis: {e}"))?;
-        let tau = self.tau.unwrap_or(c.run.operator.tau());
-        if self.tau.is_some() {
-            if !(tau > 0.5) {
-                bail!("--tau {tau} must exceed 0.5 (ν = (2τ − 1)/6 > 0)");
-            }
-            c.tau = TauChoice::Fixed;
-        }
-        c.run.operator = match self.collision.as_str() {
-            "trt" => Operator::Trt { tau, magic: 3.0 / 16.0 },
-            "mrt" => Operator::Mrt { tau },
-            "bgk" => Operator::Bgk { tau },
-            o => bail!("--collision '{o}' must be trt, mrt or bgk"),
+        let o = ForchheimerOptions {
+            re: Some(self.re.clone()),
+            points: Some(self.points),
+            axis: Some(self.axis.clone()),
+            collision: Some(self.collision.clone()),
+            tau: self.tau,
+            precision: Some(self.precision),
+            tol: Some(self.tol),
+            mach: Some(self.mach),
+            max_steps: Some(self.max_steps),
+            mirror: self.mirror,
         };
-        if !(self.tol > 0.0) {
-            bail!("--tol {} must be positive", self.tol);
-        }
-        c.run.precision = self.precision;
-        c.run.tol = self.tol;
-        c.run.max_steps = self.max_steps;
-        c.run.mirror = self.mirror;
-        Ok(c)
+        o.config().map_err(|e| anyhow!("--{e}"))
     }
-}
-
-fn csv(points: &[ForchheimerPoint], de: f64, voxel_m: Option<f64>) -> String {
-    let mut s = String::from("target_re,re,tau,force_lattice,darcy_velocity_lattice,k_app_voxel2,k_app_m2,k_app_over_de2,k_ratio,non_darcy_e,inertial_exponent,max_mach,density_variation,steps,converged,fitted,seconds\n");
-    for p in points {
-        let m2 = voxel_m.map(|d| (p.k_apparent * d * d).to_string()).unwrap_or_default();
-        s += &format!(
-            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}\n",
-            p.target_reynolds, p.reynolds, p.tau, p.force, p.darcy_velocity, p.k_apparent, m2, p.k_apparent / (de * de), p.k_ratio, p.non_darcy,
-            p.inertial_exponent.map(|e| e.to_string()).unwrap_or_default(), p.max_mach, p.density_variation, p.steps, p.converged, p.fitted, p.wall_time_s
-        );
-    }
-    s
-}
-
-fn plots(r: &ForchheimerResult) -> Vec<(&'static str, Vec<u8>)> {
-    let lre = |p: &ForchheimerPoint| p.reynolds.log10();
-    let kd: Vec<(f64, f64)> = r.points.iter().map(|p| (lre(p), p.k_apparent_over_de2)).collect();
-    let e: Vec<(f64, f64)> = r.points.iter().filter(|p| p.non_darcy.is_finite()).map(|p| (lre(p), p.non_darcy)).collect();
-    // The fit in its own axes: F/(μv) against ρ|v|/μ, points and line.
-    let de = r.equivalent_diameter;
-    let pts: Vec<(f64, f64)> = r.points.iter().filter(|p| p.fitted).map(|p| (p.reynolds / de, 1.0 / p.k_apparent)).collect();
-    let mut series = vec![("runs", pts.clone())];
-    let line: Vec<(f64, f64)>;
-    if let Some(f) = &r.fit {
-        let xmax = pts.iter().map(|p| p.0).fold(0.0, f64::max);
-        line = (0..=20).map(|i| xmax * i as f64 / 20.0).map(|x| (x, 1.0 / f.k + f.beta * x)).collect();
-        series.push(("1/k + βρ|v|/μ", line));
-    }
-    vec![
-        ("k_app_re.png", rockvox::plots::lines_png(&[("k_app / D_e²", kd)], "Apparent permeability against Reynolds number", "log10 Re (D_e, superficial velocity)", "k_app / D_e²")),
-        ("non_darcy_re.png", rockvox::plots::lines_png(&[("E", e)], "Non-Darcy share E = βρv|v|/(−∇p)", "log10 Re (D_e, superficial velocity)", "E")),
-        ("forchheimer_fit.png", rockvox::plots::lines_png(&series, "Forchheimer fit", "ρ|v|/μ (1/voxel)", "F/(μv) = 1/k_app (1/voxel²)")),
-    ]
 }
 
 pub fn forchheimer(args: ForchheimerArgs) -> Result<()> {
@@ -140,9 +90,9 @@ pub fn forchheimer(args: ForchheimerArgs) -> Result<()> {
         "k": r.k,
         "forchheimer": r,
     });
-    dir.write("points.csv", csv(&r.points, de, voxel_m).as_bytes())?;
+    dir.write("points.csv", forchheimer_csv(&r.points, de, voxel_m).as_bytes())?;
     dir.write("forchheimer.json", serde_json::to_string_pretty(&doc)?.as_bytes())?;
-    for (name, png) in plots(&r) {
+    for (name, png) in forchheimer_figures(&r) {
         dir.write(name, &png)?;
     }
     dir.commit()?;

@@ -105,11 +105,12 @@ pub struct Context {
     pub flow: Option<FlowField>,
 }
 
-/// The velocity component along the driven axis, with the sample's k along it: a window's
-/// permeability is k · ⟨u⟩_window / ⟨u⟩_sample (Darcy's law at the same force).
+/// The velocity field of the last driven axis (lattice units, `[z][y][x]`, x y z), with the
+/// sample's k along it: a window's permeability is k · ⟨u⟩_window / ⟨u⟩_sample (Darcy's law at
+/// the same force).
 pub struct FlowField {
     pub axis: usize,
-    pub u: Array3<f32>,
+    pub velocity: Array3<[f32; 3]>,
     pub k_md: f64,
     pub k_lattice: f64,
 }

@@ -28,6 +28,9 @@ pub const STAGES: &[StageDef] = &[
     StageDef { name: "structure", about: "Minkowski functionals, Crofton specific surface, D_e, two-point correlation, porosity profiles", run: structure },
     StageDef { name: "skeleton", about: "medial axis and pore network: bodies, throats, coordination", run: skeleton },
     StageDef { name: "permeability", about: "single-phase LBM permeability (axis or full tensor)", run: permeability },
+    StageDef { name: "forchheimer", about: "non-Darcy flow: single-phase runs at rising Re, β and k_app/D_e² against Re", run: forchheimer },
+    StageDef { name: "velocity", about: "pore-velocity and transit-time statistics of the permeability stage's flow field", run: velocity },
+    StageDef { name: "fines", about: "Monte Carlo fines migration in the permeability stage's flow field: λ against particle diameter", run: fines },
     StageDef { name: "conductivity", about: "fracture conductivity (md-ft) of a proppant input at each of its stresses", run: conductivity },
     StageDef { name: "two-phase", about: "one two-phase colour-gradient LBM run from a morphological state at a target S_w", run: two_phase },
     StageDef { name: "rev", about: "REV and sREV of the porosity, or of the permeability from the flow field", run: rev },
@@ -279,7 +282,7 @@ fn permeability(ctx: &mut Context, p: &toml::Value, report: &mut Report) -> Resu
     let (res, fields) = permeability_tensor_with_walls(mask, walls.as_ref().map(|w| w as &dyn WallDistance), &axes, voxel_m, &cfg, true)?;
     if let (Some(f), Some(last)) = (&fields, res.axes.last()) {
         let a = last.axis;
-        ctx.flow = Some(super::FlowField { axis: a, u: f.velocity.mapv(|v| v[a]), k_md: last.k.millidarcy, k_lattice: last.k.lattice });
+        ctx.flow = Some(super::FlowField { axis: a, velocity: f.velocity.clone(), k_md: last.k.millidarcy, k_lattice: last.k.lattice });
     }
     let mut s = crate::flow_output::permeability_section(&res, voxel_m);
     let throats = match (&fields, res.axes.last()) {
@@ -537,10 +540,11 @@ fn rev_of(ctx: &mut Context, o: &RevStage, field_name: &str, report: &mut Report
         "porosity" => (ndarray::CowArray::from(ctx.pore_mask()?.mapv(|p| p as u8 as f32)), "porosity".to_string(), 1.0),
         "permeability" => {
             let f = ctx.flow.as_ref().ok_or_else(|| anyhow!("rev: field = \"permeability\" needs the permeability stage in the scene"))?;
-            let mean = f.u.iter().map(|&v| v as f64).sum::<f64>() / f.u.len().max(1) as f64;
+            let ua = f.velocity.mapv(|v| v[f.axis]);
+            let mean = ua.iter().map(|&v| v as f64).sum::<f64>() / ua.len().max(1) as f64;
             let (k, u) = if f.k_md.is_finite() { (f.k_md, "mD") } else { (f.k_lattice, "voxels²") };
             let ax = ["x", "y", "z"][f.axis];
-            (ndarray::CowArray::from(f.u.view()), format!("k_{ax}{ax} ({u})"), k / mean)
+            (ndarray::CowArray::from(ua), format!("k_{ax}{ax} ({u})"), k / mean)
         }
         o => bail!("rev: field = '{o}': use \"porosity\" or \"permeability\""),
     };
@@ -914,5 +918,183 @@ fn conductivity(ctx: &mut Context, p: &toml::Value, report: &mut Report) -> Resu
     s.figures.push(Figure::Svg { caption: "conductivity against closure stress".into(), svg: crate::plots::lines_svg(&series, "conductivity", "closure stress (psi)", "C (md-ft)") });
     report.sections.push(s);
     report.json.insert("conductivity".into(), serde_json::json!({ "points": points, "rock": fr.sweep.rock.label() }));
+    Ok(())
+}
+
+fn forchheimer(ctx: &mut Context, p: &toml::Value, report: &mut Report) -> Result<()> {
+    use crate::lbm::forchheimer::{forchheimer as sweep, ForchheimerOptions};
+    let o: ForchheimerOptions = params(p)?;
+    let cfg = o.config()?;
+    let voxel_m = crate::flow_output::voxel_metres(&ctx.volume.meta)?;
+    let r = sweep(ctx.pore_mask()?, None, voxel_m, &cfg)?;
+    let de = r.equivalent_diameter;
+    let mut s = Section::new("Non-Darcy (Forchheimer) flow");
+    let fit = match &r.fit {
+        Some(f) => {
+            let phys = match (r.k, r.beta_per_m) {
+                (Some(k), Some(b)) => format!(" In physical units k = {:.4e} m² ({:.1} mD), β = {:.4e} 1/m.", k.m2, k.millidarcy, b),
+                _ => " The volume has no voxel size, so β and k stay in voxel units.".into(),
+            };
+            format!("Fit 1/k_app = 1/k + βρ|v|/μ over {} runs: β = {:.4e} ± {:.1e} per voxel, k = {:.5e} voxel², β√k = {:.4}, R² {:.4}.{phys}", f.points, f.beta, f.beta_stderr, f.k, f.beta_sqrt_k, f.r2)
+        }
+        None => "No fit: fewer than 3 usable runs.".into(),
+    };
+    s.paragraphs.push(format!(
+        "Single-phase runs at {} target Reynolds numbers from {} to {} along {} (Re = ρ D_e |v|/μ, D_e = 6(1 − φ)V/S = {de:.3} voxels, v superficial), {} collision in {}, each from the previous run's state. {fit}{}{}",
+        cfg.points, cfg.reynolds[0], cfg.reynolds[1], ["x", "y", "z"][cfg.axis], cfg.run.operator.name(), if cfg.run.precision == crate::lbm::permeability::Precision::F64 { "f64" } else { "f32" },
+        r.onset_reynolds.map(|o| format!(" k_app falls 1 % below the first run's at Re {o:.3}.")).unwrap_or_default(),
+        r.stopped.as_ref().map(|m| format!(" The sweep stopped early: {m}.")).unwrap_or_default(),
+    ));
+    let mut t = Table::new(&["Re", "τ", "k_app/D_e²", "k/k₀", "E", "inertial exponent", "peak Mach", "Δρ/ρ", "steps", "fitted"]);
+    for p in &r.points {
+        t.row(vec![
+            format!("{:.4}", p.reynolds), format!("{:.4}", p.tau), format!("{:.5e}", p.k_apparent_over_de2), format!("{:.5}", p.k_ratio), format!("{:.4}", p.non_darcy),
+            p.inertial_exponent.map(|e| format!("{e:.2}")).unwrap_or_default(), format!("{:.3}", p.max_mach), format!("{:.1e}", p.density_variation), p.steps.to_string(), if p.fitted { "yes" } else { "no" }.into(),
+        ]);
+    }
+    s.tables.push(t);
+    for (name, png) in crate::flow_output::forchheimer_figures(&r) {
+        s.figures.push(Figure::Png { caption: name.trim_end_matches(".png").replace('_', " "), png });
+    }
+    std::fs::write(ctx.out.join("forchheimer.csv"), crate::flow_output::forchheimer_csv(&r.points, de, voxel_m))?;
+    s.paragraphs.push("The runs are in forchheimer.csv.".into());
+    report.sections.push(s);
+    report.json.insert("forchheimer".into(), serde_json::to_value(&r)?);
+    Ok(())
+}
+
+fn flow_of<'a>(ctx: &'a Context, stage: &str) -> Result<&'a super::FlowField> {
+    ctx.flow.as_ref().ok_or_else(|| anyhow!("{stage} needs the flow field of the permeability stage: add [stages.permeability] to the scene"))
+}
+
+fn velocity(ctx: &mut Context, p: &toml::Value, report: &mut Report) -> Result<()> {
+    let _: NoParams = params(p)?;
+    ctx.pore_mask()?;
+    let f = flow_of(ctx, "velocity")?;
+    let pore = ctx.pore_mask.as_ref().unwrap();
+    let st = crate::analysis::velocity::velocity_statistics(f.velocity.view(), pore.view());
+    let mut s = Section::new("Pore-velocity statistics");
+    s.paragraphs.push(format!(
+        "The flow field of the permeability run along {ax}: {n} pore voxels ({st0} stagnant). PDFs of |u| and of each component normalized by ⟨|u|⟩, and of the transit time t* = ⟨|u|⟩/|u| per voxel (t = δx/|u| in units of δx/⟨|u|⟩). {tail}",
+        ax = ["x", "y", "z"][f.axis], n = st.pore_voxels, st0 = st.stagnant_voxels,
+        tail = match &st.transit_tail {
+            Some(t) => format!("Its power-law tail φ(t*) ∝ t*^−α (maximum likelihood above t_min chosen by the Kolmogorov–Smirnov distance): α = {:.3} ± {:.3} above t* = {:.3} ({} voxels, KS {:.3}); the seed reports α ≈ 2.38–2.55 for compacted proppant packs.", t.alpha, t.alpha_stderr, t.t_min, t.count, t.ks),
+            None => "Too few voxels to fit the transit-time tail.".into(),
+        }
+    ));
+    for (name, png) in crate::flow_output::velocity_figures(&st, f.velocity.view(), pore.view()) {
+        s.figures.push(Figure::Png { caption: name.trim_end_matches(".png").replace('_', " "), png });
+    }
+    report.sections.push(s);
+    report.json.insert("velocity".into(), serde_json::to_value(&st)?);
+    Ok(())
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct FinesStage {
+    /// "FROM:TO" with units, spaced geometrically.
+    #[serde(default = "d_diameters")]
+    diameters: String,
+    #[serde(default = "d_count")]
+    count: usize,
+    #[serde(default = "d_particles")]
+    particles: usize,
+    /// m/s.
+    #[serde(default = "d_darcy")]
+    darcy_velocity: f64,
+    #[serde(default = "d_rho_p")]
+    particle_density: f64,
+    #[serde(default = "d_hamaker")]
+    hamaker: f64,
+    #[serde(default = "d_lengths")]
+    lengths: f64,
+    #[serde(default = "d_seed")]
+    seed: u64,
+}
+fn d_diameters() -> String {
+    "0.01um:10um".into()
+}
+fn d_count() -> usize {
+    9
+}
+fn d_particles() -> usize {
+    10_000
+}
+fn d_darcy() -> f64 {
+    1e-4
+}
+fn d_rho_p() -> f64 {
+    2650.0
+}
+fn d_hamaker() -> f64 {
+    1e-20
+}
+fn d_lengths() -> f64 {
+    10.0
+}
+fn d_seed() -> u64 {
+    1
+}
+
+fn fines(ctx: &mut Context, p: &toml::Value, report: &mut Report) -> Result<()> {
+    use crate::transport::deposition_sweep::{geometric_diameters, scale_to_darcy, sweep, SweepConfig};
+    use crate::transport::fines_migration::{wall_distance, Medium, TrackConfig};
+    let o: FinesStage = params(p)?;
+    let (a, b) = o.diameters.split_once(':').ok_or_else(|| anyhow!("fines: diameters '{}' must be FROM:TO with units, e.g. \"0.01um:10um\"", o.diameters))?;
+    let len = |t: &str| crate::units::parse_length_m(t).map_err(|e| anyhow!("fines: diameters '{}': {e}", o.diameters));
+    let (a, b) = (len(a)?, len(b)?);
+    if !(a > 0.0 && b >= a) || o.count == 0 || o.particles == 0 || !(o.darcy_velocity > 0.0) || !(o.lengths > 0.0) {
+        bail!("fines: diameters must be positive and ascending, and count, particles, darcy_velocity and lengths positive");
+    }
+    let voxel_m = crate::flow_output::voxel_metres(&ctx.volume.meta)?.ok_or_else(|| anyhow!("fines need physical lengths: give [input] voxel_size, e.g. \"5um\""))?;
+    ctx.pore_mask()?;
+    let f = flow_of(ctx, "fines")?;
+    let pore = ctx.pore_mask.as_ref().unwrap();
+    let faces = crate::lbm::permeability::interface_faces(pore);
+    if faces == 0 {
+        bail!("fines: the volume has no solid surface to deposit on");
+    }
+    let phi = pore.iter().filter(|&&p| p).count() as f64 / pore.len() as f64;
+    let grain = 6.0 * (1.0 - phi) * pore.len() as f64 / faces as f64 * voxel_m;
+    let axis = f.axis;
+    let velocity = scale_to_darcy(f.velocity.view(), axis, o.darcy_velocity)?;
+    let wd = wall_distance(pore.view(), voxel_m, [true; 3]);
+    let medium = Medium { velocity: velocity.view(), wall_distance: wd.view(), voxel_m, periodic: [true; 3] };
+    let cfg = SweepConfig {
+        diameters_m: geometric_diameters(a, b, o.count),
+        particle_density_kg_m3: o.particle_density,
+        hamaker_j: o.hamaker,
+        darcy_velocity_m_s: o.darcy_velocity,
+        lengths: o.lengths,
+        track: TrackConfig { particles: o.particles, flow_axis: axis, seed: o.seed, ..Default::default() },
+        ..Default::default()
+    };
+    let r = sweep(&medium, pore.view(), grain, &cfg)?;
+    let mut s = Section::new("Fines migration (Monte Carlo)");
+    s.paragraphs.push(format!(
+        "{n} particles of each diameter injected on the {ax}− face in proportion to the local flux of the permeability run's field, scaled to a Darcy velocity of {u:e} m/s (water at 20 °C, particles of {rho} kg/m³, gravity along −z), advected, settling and diffusing until their surface touches a grain or they have travelled {l} sample lengths ({lm:.3} mm). λ is the maximum-likelihood rate of C = C₀e^(−λx) with the passed particles censored; the correlation is Rajagopalan–Tien (seed eq. 7.13) with d_m = D_e = {dm:.1} µm, φ = {phi:.4}, A = {h:e} J. {min}",
+        n = o.particles, ax = ["x", "y", "z"][axis], u = o.darcy_velocity, rho = o.particle_density, l = o.lengths, lm = r.sample_length_m * o.lengths * 1e3, dm = grain * 1e6, h = o.hamaker,
+        min = match (r.minimum_deposition_diameter_m, r.minimum_correlation_diameter_m) {
+            (Some(m), Some(c)) => format!("Least deposition at d_p = {:.3} µm (correlation: {:.3} µm), on the diameters swept.", m * 1e6, c * 1e6),
+            _ => "No particle of some diameter deposited, so no minimum is given.".into(),
+        }
+    ));
+    let mut t = Table::new(&["d_p (µm)", "λ Monte Carlo (1/m)", "λ Rajagopalan–Tien (1/m)", "deposited", "mean distance (mm)", "timed out"]);
+    for q in &r.points {
+        t.row(vec![
+            format!("{:.4}", q.diameter_m * 1e6),
+            match (q.lambda_mc_per_m, q.lambda_mc_stderr_per_m) { (Some(l), Some(e)) => format!("{l:.4e} ± {e:.1e}"), _ => "—".into() },
+            format!("{:.4e}", q.correlation.lambda_per_m), format!("{:.1} %", 100.0 * q.deposited_fraction), format!("{:.3}", q.mean_distance_m * 1e3), q.timed_out.to_string(),
+        ]);
+    }
+    s.tables.push(t);
+    for (name, png) in r.figures() {
+        s.figures.push(Figure::Png { caption: name.trim_end_matches(".png").replace('_', " "), png });
+    }
+    std::fs::write(ctx.out.join("fines.csv"), r.csv())?;
+    s.paragraphs.push("The sweep is in fines.csv.".into());
+    report.sections.push(s);
+    report.json.insert("fines".into(), serde_json::json!({ "config": cfg, "result": r }));
     Ok(())
 }
