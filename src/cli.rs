@@ -195,6 +195,32 @@ enum BenchCmd {
         #[arg(long)]
         json: bool,
     },
+    /// Fines-tracking speed: particle-steps per second through a pore space's creeping flow
+    /// (docs/flow.md).
+    Fines {
+        /// A segmented rock (e.g. the Berea 400³ TIFF); default: overlapping spheres 128³, φ 0.3.
+        #[arg(long)]
+        rock: Option<PathBuf>,
+        #[arg(long, default_value = "0=pore,255=solid")]
+        rock_labels: String,
+        /// Voxel edge with unit (a rock file's own size is used when it has one).
+        #[arg(long, default_value = "5.345um")]
+        voxel_size: String,
+        /// A flow field of the rock (`sim perm --fields h5` output); default: a creeping-flow
+        /// run (f32, tolerance 1e-4), timed apart.
+        #[arg(long)]
+        field: Option<PathBuf>,
+        #[arg(long, default_value_t = 10_000)]
+        particles: usize,
+        /// Particle diameters with units.
+        #[arg(long, value_delimiter = ',', default_value = "0.1um,1um,10um")]
+        diameters: Vec<String>,
+        /// Sample lengths a particle travels before it counts as passed.
+        #[arg(long, default_value_t = 10.0)]
+        lengths: f64,
+        #[arg(long)]
+        json: bool,
+    },
     /// Morphology speed: distance map, local thickness, drainage (docs/benchmarks.md).
     Morphology {
         /// Edge of the generated blobs volume (porosity 0.6, blobiness 1, seed 7).
@@ -304,6 +330,15 @@ enum SimCmd {
         /// run's resolution error. Memory is checked before each.
         #[arg(long, value_delimiter = ',')]
         refine: Vec<usize>,
+        /// The gray image the labels were segmented from (same shape): its partial-volume values
+        /// place the walls between voxel centres (interpolated bounce-back), and `--refine`
+        /// smooths the refined labels from it. Needs --gray-levels.
+        #[arg(long)]
+        gray: Option<PathBuf>,
+        /// The gray levels of pure pore and pure solid, PORE:SOLID (e.g. the two histogram peaks,
+        /// 40:200): s = (g − pore)/(solid − pore) is the solid fraction of a voxel.
+        #[arg(long)]
+        gray_levels: Option<String>,
         /// Output folder.
         #[arg(short, long)]
         output: PathBuf,
@@ -999,11 +1034,12 @@ pub fn main() -> Result<()> {
             SimCmd::Conductivity(args) => conductivity::conductivity(args),
             SimCmd::Forchheimer(args) => forchheimer::forchheimer(args),
             SimCmd::Fines(args) => fines::fines(args),
-            SimCmd::Perm { file, read, axis, collision, tau, magic, tol, convergence, precision, fidelity, force, mirror, walls, max_steps, fields, checkpoint_minutes, resume, refine, output, json } => {
+            SimCmd::Perm { file, read, axis, collision, tau, magic, tol, convergence, precision, fidelity, force, mirror, walls, max_steps, fields, checkpoint_minutes, resume, refine, gray, gray_levels, output, json } => {
                 let opts = rockvox::lbm::permeability::PermOptions {
                     axis: Some(axis), collision: Some(collision), tau, magic, tol, convergence, precision, fidelity, force, mirror, walls, max_steps, check_interval: None, fields, bounce_back: None,
                 };
-                sim_perm(&file, &read, &opts, checkpoint_minutes, resume, &refine, &output, json)
+                let gray = gray_image(gray.as_deref(), gray_levels.as_deref())?;
+                sim_perm(&file, &read, &opts, checkpoint_minutes, resume, &refine, gray, &output, json)
             }
             SimCmd::Relperm { file, read, sw, run, sigma, output, json } => {
                 let (cfg, init) = run.resolve()?;
@@ -1089,6 +1125,7 @@ pub fn main() -> Result<()> {
         Cmd::Bench { what: BenchCmd::Lbm { box_size, steps, rock, rock_labels, converge, json } } => bench_lbm(box_size, steps, rock, &rock_labels, converge, json),
         Cmd::Bench { what: BenchCmd::Color { steps, rock, rock_labels, pack_size, json } } => bench_color(steps, rock, &rock_labels, pack_size, json),
         Cmd::Bench { what: BenchCmd::Segment { size, save_npy, reps } } => bench_segment(size, save_npy, reps),
+        Cmd::Bench { what: BenchCmd::Fines { rock, rock_labels, voxel_size, field, particles, diameters, lengths, json } } => bench_fines(rock, &rock_labels, &voxel_size, field, particles, &diameters, lengths, json),
         Cmd::Bench { what: BenchCmd::Dem { grains, ratio, steps, json } } => {
             let mut rows = Vec::new();
             if !json {
@@ -1294,6 +1331,23 @@ fn generate(kind: GenKind, output: Option<PathBuf>, voxel_size: Option<String>, 
     Ok(())
 }
 
+/// The solid fraction of `--gray` by `--gray-levels`, with the file's name for messages.
+fn gray_image(gray: Option<&Path>, levels: Option<&str>) -> Result<Option<(PathBuf, ndarray::Array3<f32>)>> {
+    let (g, l) = match (gray, levels) {
+        (None, None) => return Ok(None),
+        (Some(g), Some(l)) => (g, l),
+        (Some(_), None) => bail!("--gray needs --gray-levels PORE:SOLID, the gray levels of pure pore and pure solid (e.g. 40:200)"),
+        (None, Some(_)) => bail!("--gray-levels needs --gray FILE, the gray image the labels came from"),
+    };
+    let (a, b) = l.split_once(':').ok_or_else(|| anyhow!("--gray-levels '{l}' must be PORE:SOLID, e.g. 40:200"))?;
+    let p = |t: &str| t.trim().parse::<f64>().map_err(|_| anyhow!("--gray-levels '{l}': '{t}' is not a number"));
+    let v = read_volume(g, &ReadOptions::default())?;
+    let f = rockvox_io::with_data!(&v.data, a => a.mapv(|x| x as f32));
+    let s = rockvox::analysis::resolution::solid_fraction(f.view(), p(a)?, p(b)?).map_err(|e| anyhow!("--gray-levels: {e}"))?;
+    Ok(Some((g.to_path_buf(), s)))
+}
+
+#[allow(clippy::too_many_arguments)]
 fn sim_perm(
     file: &Path,
     read: &ReadArgs,
@@ -1301,6 +1355,7 @@ fn sim_perm(
     checkpoint_minutes: f64,
     resume: bool,
     refine: &[usize],
+    gray: Option<(PathBuf, ndarray::Array3<f32>)>,
     output: &Path,
     json: bool,
 ) -> Result<()> {
@@ -1310,9 +1365,14 @@ fn sim_perm(
     let vol = read.read(file)?;
     let mask = rockvox::metrics::pore_mask(&vol).with_context(|| file.display().to_string())?;
     let voxel_m = rockvox::flow_output::voxel_metres(&vol.meta)?;
+    if let Some((g, s)) = &gray {
+        if s.dim() != mask.dim() {
+            bail!("--gray {}: its shape {:?} (z, y, x) differs from {}'s {:?}; give the gray image the labels were segmented from", g.display(), s.dim(), file.display(), mask.dim());
+        }
+    }
     let created = !output.exists();
     std::fs::create_dir_all(output).with_context(|| format!("{}: cannot create the output folder", output.display()))?;
-    let result = sim_perm_into(output, file, &vol, &mask, voxel_m, &axes, cfg, opts, checkpoint_minutes, resume, refine, json);
+    let result = sim_perm_into(output, file, &vol, &mask, voxel_m, &axes, cfg, opts, checkpoint_minutes, resume, refine, gray.as_ref().map(|g| &g.1), json);
     if result.is_err() && created {
         // Nothing partial: a folder this run made is removed when the run fails before writing.
         if std::fs::read_dir(output).map(|mut d| d.next().is_none()).unwrap_or(false) {
@@ -1335,15 +1395,21 @@ fn sim_perm_into(
     checkpoint_minutes: f64,
     resume: bool,
     refine: &[usize],
+    solid: Option<&ndarray::Array3<f32>>,
     json: bool,
 ) -> Result<()> {
-    use rockvox::lbm::permeability::{permeability_tensor, CheckpointConfig};
+    use rockvox::lbm::geometry::{PartialVolumeWalls, WallDistance};
+    use rockvox::lbm::permeability::{permeability_tensor_with_walls, CheckpointConfig};
     if checkpoint_minutes > 0.0 || resume {
         cfg.checkpoint = Some(CheckpointConfig { path: output.join("checkpoint"), every_s: checkpoint_minutes.max(0.01) * 60.0, every_steps: None, resume });
     }
     let want_fields = !opts.fields.is_empty();
     cfg.node_flux = true;
-    let (res, fields) = rockvox::progress::step("simulating flow", || permeability_tensor(mask, axes, voxel_m, &cfg, want_fields))?;
+    // Lateral walls (--walls) meet no solid voxel of the image across the edge, so they keep
+    // halfway bounce-back with the image wrapping too.
+    let periodic = [true; 3];
+    let pv = solid.map(|s| PartialVolumeWalls::new(s.view(), periodic));
+    let (res, fields) = rockvox::progress::step("simulating flow", || permeability_tensor_with_walls(mask, pv.as_ref().map(|w| w as &dyn WallDistance), axes, voxel_m, &cfg, want_fields))?;
     let throats = res.axes.last().and_then(|a| a.node_flux.as_ref().map(|f| (a.axis, f))).map(|(axis, f)| {
         let (nz, ny, nx) = mask.dim();
         let n = [nx, ny, nz];
@@ -1374,7 +1440,10 @@ fn sim_perm_into(
         let mut plain = cfg.clone();
         plain.checkpoint = None;
         plain.node_flux = false;
-        let st = rockvox::analysis::resolution::refinement_study(mask, axes[0], refine, voxel_m, &plain, Some(&res), |r| {
+        // With gray walls the native run is not the halfway run the refinements extend, so the
+        // study makes its own.
+        let native = if solid.is_some() { None } else { Some(&res) };
+        let st = rockvox::analysis::resolution::refinement_study(mask, axes[0], refine, voxel_m, &plain, native, solid.map(|s| (s.view(), periodic)), |r| {
             if tty {
                 eprintln!("refined ×{}: k {:.5e} native voxel² ({} steps, {:.1} s)", r.factor, r.k_native_voxel2, r.steps, r.wall_time_s);
             }
@@ -1588,6 +1657,66 @@ fn bench_color(steps: u64, rock: Option<PathBuf>, rock_labels: &str, pack_size: 
     for r in &rows {
         let roof = bw * 1e9 / r.bytes_per_update / 1e6;
         println!("| {} | {} | {} | {} | {:.1} | {:.0} | {:.1} | {:.0} | {:.0} % |", r.case, r.layout, r.precision, r.fluid_nodes, r.mlups, r.bytes_per_update, r.bandwidth_gbs, roof, 100.0 * r.mlups / roof);
+    }
+    Ok(())
+}
+
+#[allow(clippy::too_many_arguments)]
+fn bench_fines(rock: Option<PathBuf>, rock_labels: &str, voxel_size: &str, field: Option<PathBuf>, particles: usize, diameters: &[String], lengths: f64, json: bool) -> Result<()> {
+    use rockvox::transport::deposition_sweep::{scale_to_darcy, sweep, SweepConfig};
+    use rockvox::transport::fines_migration::{wall_distance, Medium, TrackConfig};
+    let threads = rayon::current_num_threads();
+    let ds = diameters.iter().map(|d| rockvox::units::parse_length_m(d).map_err(|e| anyhow!("--diameters '{d}': {e}"))).collect::<Result<Vec<f64>>>()?;
+    let mut voxel_m = rockvox::units::parse_length_m(voxel_size).map_err(|e| anyhow!("--voxel-size: {e}"))?;
+    let (name, pore) = match &rock {
+        Some(p) => {
+            let map: LabelMap = rock_labels.parse().map_err(|e| anyhow!("--rock-labels: {e}"))?;
+            let v = read_volume(p, &ReadOptions { labels: Some(map), ..Default::default() })?;
+            if let Some(m) = rockvox::flow_output::voxel_metres(&v.meta)? {
+                voxel_m = m;
+            }
+            (p.file_name().unwrap().to_string_lossy().into_owned(), rockvox::metrics::pore_mask(&v)?)
+        }
+        None => {
+            let spec = GeneratorSpec::OverlappingSpheres { size: [128; 3], radius: 8.0, porosity: 0.3, seed: 1 };
+            let (v, _) = spec.generate(VoxelSize::default()).map_err(|e| anyhow!(e))?;
+            ("overlapping spheres 128³, φ 0.3".to_string(), rockvox::metrics::pore_mask(&v)?)
+        }
+    };
+    let t = std::time::Instant::now();
+    let (u, flow) = match &field {
+        Some(f) => (rockvox::flow_output::read_velocity_field(f)?.velocity, serde_json::json!({"read": f.display().to_string(), "seconds": t.elapsed().as_secs_f64()})),
+        None => {
+            let cfg = rockvox::lbm::permeability::PermeabilityConfig { precision: rockvox::lbm::permeability::Precision::F32, tol: 1e-4, ..Default::default() };
+            let (r, f) = rockvox::progress::step("simulating flow", || rockvox::lbm::permeability::permeability_tensor(&pore, &[0], Some(voxel_m), &cfg, true))?;
+            (f.expect("fields asked for").velocity, serde_json::json!({"steps": r.axes[0].steps, "mlups": r.axes[0].mlups, "seconds": t.elapsed().as_secs_f64()}))
+        }
+    };
+    if u.dim() != pore.dim() {
+        bail!("--field: its shape {:?} differs from the rock's {:?}", u.dim(), pore.dim());
+    }
+    let u = scale_to_darcy(u.view(), 0, 1e-4)?;
+    let wd = wall_distance(pore.view(), voxel_m, [true; 3]);
+    let medium = Medium { velocity: u.view(), wall_distance: wd.view(), voxel_m, periodic: [true; 3] };
+    let faces = rockvox::lbm::permeability::interface_faces(&pore).max(1);
+    let phi = pore.iter().filter(|&&p| p).count() as f64 / pore.len() as f64;
+    let grain = 6.0 * (1.0 - phi) * pore.len() as f64 / faces as f64 * voxel_m;
+    let cfg = SweepConfig { diameters_m: ds, lengths, track: TrackConfig { particles, ..Default::default() }, ..Default::default() };
+    let r = sweep(&medium, pore.view(), grain, &cfg)?;
+    let rows: Vec<serde_json::Value> = r.points.iter().map(|p| serde_json::json!({
+        "diameter_m": p.diameter_m, "particles": particles, "seconds": p.seconds, "particle_steps": p.particle_steps,
+        "particle_steps_per_s": p.particle_steps as f64 / p.seconds, "steps_per_particle": p.particle_steps as f64 / particles as f64,
+        "deposited_fraction": p.deposited_fraction, "timed_out": p.timed_out,
+    })).collect();
+    if json {
+        println!("{}", serde_json::to_string_pretty(&serde_json::json!({"case": name, "shape": pore.dim(), "voxel_m": voxel_m, "threads": threads, "flow": flow, "lengths": lengths, "timings": rows}))?);
+        return Ok(());
+    }
+    println!("{name}: {} voxels, φ {phi:.3}, voxel {:.3} µm, {threads} threads; flow field {:.1} s; passed after {lengths} sample lengths", pore.len(), voxel_m * 1e6, flow["seconds"].as_f64().unwrap_or(0.0));
+    println!("| d_p (µm) | particles | s | particle-steps | particle-steps/s | steps/particle | deposited |");
+    println!("|---|---|---|---|---|---|---|");
+    for (p, row) in r.points.iter().zip(&rows) {
+        println!("| {:.3} | {particles} | {:.2} | {:.3e} | {:.3e} | {:.0} | {:.1} % |", p.diameter_m * 1e6, p.seconds, p.particle_steps as f64, row["particle_steps_per_s"].as_f64().unwrap(), row["steps_per_particle"].as_f64().unwrap(), 100.0 * p.deposited_fraction);
     }
     Ok(())
 }

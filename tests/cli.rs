@@ -590,6 +590,21 @@ fn sim_perm_refine_extrapolates_the_resolution_error() {
     assert_eq!(j["throats"]["narrow_fraction"].as_f64().unwrap(), 0.0);
     assert_eq!(j["throats"]["median_width"].as_f64().unwrap(), 4.0);
     fails(p, &["sim", "perm", "duct.tif", "--refine", "3,2", "-o", "bad"], "ascending");
+    // A binary image as the gray (solid fraction 0 or 1): every wall is at the halfway point, so
+    // the walls from the image give the halfway k.
+    let out = ok(p, &["sim", "perm", "duct.tif", "--gray", "duct.tif", "--gray-levels", "0:1", "-o", "pv", "--tol", "1e-8", "--json"]);
+    let g: serde_json::Value = serde_json::from_str(&out).unwrap();
+    let (kg, kh) = (g["permeability"]["axes"][0]["k_column"][0].as_f64().unwrap(), j["permeability"]["axes"][0]["k_column"][0].as_f64().unwrap());
+    assert!((kg / kh - 1.0).abs() < 1e-6, "binary gray {kg} against halfway {kh}");
+    // Levels 0:2 make the solid voxels half solid (s = ½): the walls move to the solid voxels'
+    // centres (q = 1), the duct widens by a voxel, and k rises.
+    let out = ok(p, &["sim", "perm", "duct.tif", "--gray", "duct.tif", "--gray-levels", "0:2", "-o", "pv2", "--tol", "1e-8", "--json"]);
+    let g2: serde_json::Value = serde_json::from_str(&out).unwrap();
+    let kw = g2["permeability"]["axes"][0]["k_column"][0].as_f64().unwrap();
+    assert!(kw > 1.3 * kh && g2["permeability"]["axes"][0]["interpolated_links"].as_u64().unwrap() > 0, "walls at q = 1: {kw} against halfway {kh}");
+    fails(p, &["sim", "perm", "duct.tif", "--gray", "duct.tif", "-o", "bad"], "--gray-levels");
+    ok(p, &["generate", "duct", "--side", "3", "--length", "4", "-o", "long.tif"]);
+    fails(p, &["sim", "perm", "duct.tif", "--gray", "long.tif", "--gray-levels", "0:1", "-o", "bad"], "differs from");
     assert!(!p.join("bad").exists());
     // A refinement that cannot fit is refused before it is allocated.
     let o = Command::new(env!("CARGO_BIN_EXE_rockvox")).current_dir(p).env("ROCKVOX_MEMORY_LIMIT", "2000000").args(["sim", "perm", "duct.tif", "--refine", "40", "-o", "big"]).output().unwrap();

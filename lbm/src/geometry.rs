@@ -138,6 +138,60 @@ impl WallDistance for TubeWall {
     }
 }
 
+/// Walls from a partial-volume image: `solid` holds each voxel's solid fraction s ∈ [0, 1]
+/// (`[z][y][x]`; from a gray CT, s = (g − g_pore)/(g_solid − g_pore) clamped). Along a link
+/// from a pore voxel (s_i < ½) to a solid one (s_j ≥ ½) the pore length from i's centre is read
+/// off the two fractions as if the wall were a plane across the link: the pore part of i's half
+/// beyond its centre and of j's voxel, q = 3/2 − s_i − s_j (a wall inside voxel j leaves i all
+/// pore, s_i = 0, and s_j = 3/2 − q; one inside voxel i leaves j all solid and s_i = ½ − q). A
+/// link whose ends the image does not put on either side of ½ (the labels and the gray
+/// disagree) keeps halfway bounce-back.
+///
+/// It is exact for a plane wall normal to the link and approximate for curved and oblique walls
+/// (see docs/flow.md for the tube and the sphere array).
+pub struct PartialVolumeWalls<'a> {
+    solid: ndarray::ArrayView3<'a, f32>,
+    periodic: [bool; 3],
+}
+
+impl<'a> PartialVolumeWalls<'a> {
+    /// `periodic` (x y z): whether a link leaving the volume wraps; one that leaves a non-periodic
+    /// face keeps halfway bounce-back.
+    pub fn new(solid: ndarray::ArrayView3<'a, f32>, periodic: [bool; 3]) -> Self {
+        PartialVolumeWalls { solid, periodic }
+    }
+
+    fn at(&self, p: [f64; 3]) -> Option<f64> {
+        let (nz, ny, nx) = self.solid.dim();
+        let n = [nx, ny, nz];
+        let mut i = [0usize; 3];
+        for a in 0..3 {
+            let c = p[a].floor() as isize;
+            let m = n[a] as isize;
+            i[a] = if (0..m).contains(&c) {
+                c as usize
+            } else if self.periodic[a] {
+                c.rem_euclid(m) as usize
+            } else {
+                return None;
+            };
+        }
+        Some(self.solid[[i[2], i[1], i[0]]] as f64)
+    }
+}
+
+impl WallDistance for PartialVolumeWalls<'_> {
+    fn link_fraction(&self, x: [f64; 3], e: [f64; 3]) -> Option<f64> {
+        let si = self.at(x)?;
+        let sj = self.at([x[0] + e[0], x[1] + e[1], x[2] + e[2]])?;
+        if !(si < 0.5 && sj >= 0.5) {
+            return None;
+        }
+        // q ∈ (0, 1] by the test above; the floor keeps a wall on a node off it.
+        Some((1.5 - si - sj).clamp(1e-3, 1.0))
+    }
+}
+
 /// A geometry seen through the sample mirrored along `axis` (0 = x): the domain is the sample
 /// (length `n`) followed by its reflection. Links that cross a mirror plane keep halfway
 /// bounce-back.

@@ -31,6 +31,48 @@ pub fn refine(mask: ArrayView3<bool>, f: usize) -> Array3<bool> {
     Array3::from_shape_fn((nz * f, ny * f, nx * f), |(z, y, x)| mask[[z / f, y / f, x / f]])
 }
 
+/// A partial-volume image (solid fraction per voxel, `[z][y][x]`) refined `f`×: the fraction
+/// interpolated trilinearly between voxel centres (`periodic` axes x y z wrap, the others hold
+/// their edge value) at each fine voxel's centre, pore where it is under ½. Unlike [`refine`]
+/// the walls move towards the shape the image blurs, so the refined runs approach the
+/// permeability of that shape rather than of the staircase.
+pub fn refine_partial_volume(solid: ArrayView3<f32>, f: usize, periodic: [bool; 3]) -> Array3<bool> {
+    let (nz, ny, nx) = solid.dim();
+    let n = [nx, ny, nz];
+    // Coarse index pair and weight of the upper one, per axis, at fine index k.
+    let taps = |a: usize, k: usize| -> (usize, usize, f64) {
+        let x = (k as f64 + 0.5) / f as f64 - 0.5;
+        let lo = x.floor();
+        let w = x - lo;
+        let m = n[a] as isize;
+        let wrap = |c: isize| if periodic[a] { c.rem_euclid(m) as usize } else { c.clamp(0, m - 1) as usize };
+        (wrap(lo as isize), wrap(lo as isize + 1), w)
+    };
+    let tx: Vec<_> = (0..nx * f).map(|k| taps(0, k)).collect();
+    let ty: Vec<_> = (0..ny * f).map(|k| taps(1, k)).collect();
+    let tz: Vec<_> = (0..nz * f).map(|k| taps(2, k)).collect();
+    Array3::from_shape_fn((nz * f, ny * f, nx * f), |(z, y, x)| {
+        let ((x0, x1, wx), (y0, y1, wy), (z0, z1, wz)) = (tx[x], ty[y], tz[z]);
+        let g = |zz: usize, yy: usize, xx: usize| solid[[zz, yy, xx]] as f64;
+        let lerp = |a: f64, b: f64, w: f64| a + (b - a) * w;
+        let v = lerp(
+            lerp(lerp(g(z0, y0, x0), g(z0, y0, x1), wx), lerp(g(z0, y1, x0), g(z0, y1, x1), wx), wy),
+            lerp(lerp(g(z1, y0, x0), g(z1, y0, x1), wx), lerp(g(z1, y1, x0), g(z1, y1, x1), wx), wy),
+            wz,
+        );
+        v < 0.5
+    })
+}
+
+/// The solid fraction of a gray image by linear partial volume between the pore and solid gray
+/// levels: s = (g − pore)/(solid − pore), clamped to [0, 1].
+pub fn solid_fraction(gray: ArrayView3<f32>, pore_level: f64, solid_level: f64) -> Result<Array3<f32>> {
+    if !(pore_level.is_finite() && solid_level.is_finite()) || pore_level == solid_level {
+        bail!("the pore ({pore_level}) and solid ({solid_level}) gray levels must be two different numbers");
+    }
+    Ok(gray.mapv(|g| ((g as f64 - pore_level) / (solid_level - pore_level)).clamp(0.0, 1.0) as f32))
+}
+
 /// The extrapolated limit of runs `(h, k)`, h the voxel size relative to the native one.
 #[derive(Clone, Copy, Debug, Serialize)]
 pub struct Extrapolation {
@@ -128,6 +170,10 @@ pub struct RefinementStudy {
 ///
 /// `native`: a run already made on `mask` with `cfg` (its axis `axis`), used as the factor-1 run
 /// instead of running it again.
+///
+/// `partial_volume`: the image's solid fraction (and which axes wrap); the refined labels are
+/// then [`refine_partial_volume`]'s, smoothed from it, instead of nearest-neighbour copies. Every
+/// run keeps halfway walls, so the runs differ only in resolution.
 pub fn refinement_study(
     mask: &Array3<bool>,
     axis: usize,
@@ -135,6 +181,7 @@ pub fn refinement_study(
     voxel_m: Option<f64>,
     cfg: &PermeabilityConfig,
     native: Option<&PermeabilityResult>,
+    partial_volume: Option<(ArrayView3<f32>, [bool; 3])>,
     mut progress: impl FnMut(&RefinedRun),
 ) -> Result<RefinementStudy> {
     check_factors(factors)?;
@@ -152,7 +199,10 @@ pub fn refinement_study(
             let need = 2 * voxels + (bytes_per_node * (native.fluid_nodes * f * f * f) as f64) as u64;
             let (nz, ny, nx) = mask.dim();
             rockvox_io::memory::ensure_fits(need, &format!("refining {nx} × {ny} × {nz} by {f} (to {} × {} × {}) and its flow solve", nx * f, ny * f, nz * f))?;
-            fine = refine(mask.view(), f);
+            fine = match partial_volume {
+                Some((s, periodic)) => refine_partial_volume(s, f, periodic),
+                None => refine(mask.view(), f),
+            };
             &fine
         };
         let owned;
