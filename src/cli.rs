@@ -1468,7 +1468,7 @@ fn sim_perm_into(
         }
     }
     if let Some(t) = &throats {
-        println!("flux-weighted pore width: median {} voxels; {:.1} % of the flux through pores under {} voxels", t.median_width, 100.0 * t.narrow_fraction, rockvox::analysis::resolution::NARROW_VOXELS);
+        println!("flux-weighted pore width: median {} voxels; {:.1} % of the flux through pores under {} voxels, {:.1} % through edge-only contacts", t.median_width, 100.0 * t.narrow_fraction, rockvox::analysis::resolution::NARROW_VOXELS, 100.0 * t.edge_contact_fraction);
         if let Some(w) = &t.warning {
             println!("warning: {w}");
         }

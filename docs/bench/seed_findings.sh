@@ -3,7 +3,8 @@
 # β, the transit-time tail exponent and fines capture against the COV of the grain diameters
 # and the closure stress. Each case is one scene: a DEM pack of 0.63 mm ceramic grains (normal
 # diameters of the given COV) at 1 lb/ft² on 2.5 × 2.5 mm, compacted between sandstone faces to
-# the stress, voxelized at the screening preset, then permeability, Forchheimer, velocity and
+# the stress, voxelized at 35 µm (18 voxels per mean diameter; the smallest grains of COV 0.35,
+# cut at a quarter of the mean, are 4.5 voxels across), then permeability, Forchheimer, velocity and
 # fines stages. Usage: docs/bench/seed_findings.sh OUTDIR [ROCKVOX]
 set -euo pipefail
 out=${1:?usage: seed_findings.sh OUTDIR [ROCKVOX]}
@@ -21,7 +22,7 @@ concentration = ["1lb/ft2"]
 area = "2.5mmx2.5mm"
 stress = ["${stress}psi"]
 rock = "sandstone"
-preset = "screening"
+resolution = "0.035mm"
 seed = 1
 [stages.porosity]
 [stages.permeability]
@@ -36,7 +37,7 @@ diameters = "0.01um:10um"
 count = 7
 particles = 5000
 TOML
-    "$rv" run "$out/$name.toml" -o "$out/$name" > "$out/$name.log" 2>&1
+    "$rv" run "$out/$name.toml" -o "$out/$name" > "$out/$name.log" 2>&1 || echo "$name failed: see $out/$name.log" >&2
   done
 done
 python3 - "$out" <<'PY'

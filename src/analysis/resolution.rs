@@ -251,8 +251,47 @@ pub struct ThroatIndicator {
     /// The share of the flux through widths under [`NARROW_VOXELS`] (integer radius 1: pores one
     /// or two voxels across).
     pub narrow_fraction: f64,
-    /// Set when that share passes [`NARROW_FLUX_WARNING`].
+    /// The share of the flux through pore voxels that touch another pore voxel only along an
+    /// edge (a diagonal neighbour whose two shared face neighbours are solid): D3Q19's diagonal
+    /// link conducts there, where the continuum has a line of contact that carries nothing.
+    /// Refinement shrinks that link's share, so this flux is resolution error in the making.
+    pub edge_contact_fraction: f64,
+    /// Set when the narrow share passes [`NARROW_FLUX_WARNING`], or the edge-contact share
+    /// passes [`EDGE_FLUX_WARNING`].
     pub warning: Option<String>,
+}
+
+/// The share of the flux through edge-contact voxels above which a report warns.
+pub const EDGE_FLUX_WARNING: f64 = 0.1;
+
+/// Whether pore voxel (z, y, x) has a diagonal pore neighbour that it touches only along an
+/// edge (both voxels sharing a face with the two are solid).
+fn edge_contact(pore: &ArrayView3<bool>, periodic: [bool; 3], z: usize, y: usize, x: usize) -> bool {
+    let (nz, ny, nx) = pore.dim();
+    let n = [nx, ny, nz];
+    let at = |c: [isize; 3]| -> Option<bool> {
+        let mut i = [0usize; 3];
+        for a in 0..3 {
+            let m = n[a] as isize;
+            i[a] = if (0..m).contains(&c[a]) { c[a] as usize } else if periodic[a] { c[a].rem_euclid(m) as usize } else { return None };
+        }
+        Some(pore[[i[2], i[1], i[0]]])
+    };
+    let p = [x as isize, y as isize, z as isize];
+    for (a, b) in [(0, 1), (0, 2), (1, 2)] {
+        for (sa, sb) in [(1, 1), (1, -1), (-1, 1), (-1, -1)] {
+            let mut d = p;
+            d[a] += sa;
+            d[b] += sb;
+            let (mut fa, mut fb) = (p, p);
+            fa[a] += sa;
+            fb[b] += sb;
+            if at(d) == Some(true) && at(fa) != Some(true) && at(fb) != Some(true) {
+                return true;
+            }
+        }
+    }
+    false
 }
 
 /// The indicator from the velocity along the drive at pore voxels: `flux` yields (linear voxel
@@ -273,11 +312,16 @@ pub fn throat_indicator(pore: ArrayView3<bool>, periodic: [bool; 3], thickness: 
     let lts = lt.as_slice().expect("standard layout");
     let mut by: std::collections::BTreeMap<u32, f64> = Default::default();
     let mut total = 0.0;
+    let mut edge = 0.0;
+    let (_, ny, nx) = pore.dim();
     for (i, u) in flux {
         if let Some(&r) = lts.get(i) {
             let w = (u as f64).abs();
             *by.entry((2.0 * r).round() as u32).or_insert(0.0) += w;
             total += w;
+            if edge_contact(&pore, periodic, i / (nx * ny), (i / nx) % ny, i % nx) {
+                edge += w;
+            }
         }
     }
     let total = if total > 0.0 { total } else { 1.0 };
@@ -288,11 +332,16 @@ pub fn throat_indicator(pore: ArrayView3<bool>, periodic: [bool; 3], thickness: 
         acc >= 0.5
     }).map_or(f64::NAN, |p| p.0);
     let narrow_fraction: f64 = flux_by_width.iter().filter(|(w, _)| *w < NARROW_VOXELS).map(|p| p.1).sum();
-    let warning = (narrow_fraction > NARROW_FLUX_WARNING).then(|| format!(
-        "{:.0} % of the flux passes pores under {NARROW_VOXELS} voxels wide (median width {median_width} voxels): k is likely resolution-limited; estimate the error with `rockvox sim perm --refine 2,3`",
-        100.0 * narrow_fraction
-    ));
-    ThroatIndicator { flux_by_width, median_width, narrow_fraction, warning }
+    let edge_contact_fraction = edge / total;
+    let mut why = Vec::new();
+    if narrow_fraction > NARROW_FLUX_WARNING {
+        why.push(format!("{:.0} % of the flux passes pores under {NARROW_VOXELS} voxels wide (median width {median_width} voxels)", 100.0 * narrow_fraction));
+    }
+    if edge_contact_fraction > EDGE_FLUX_WARNING {
+        why.push(format!("{:.0} % of the flux passes voxels that touch another pore voxel only along an edge, where the lattice's diagonal links conduct and the continuum does not", 100.0 * edge_contact_fraction));
+    }
+    let warning = (!why.is_empty()).then(|| format!("{}: k is likely resolution-limited; estimate the error with `rockvox sim perm --refine 2,3`", why.join("; and ")));
+    ThroatIndicator { flux_by_width, median_width, narrow_fraction, edge_contact_fraction, warning }
 }
 
 #[cfg(test)]
@@ -316,6 +365,31 @@ mod tests {
         let k = |h: f64| 3.0 + 2.0 * h * h;
         let e = richardson(&[(1.0, k(1.0)), (0.5, k(0.5)), (0.25, k(0.25))]).unwrap();
         assert!((e.order_observed.unwrap() - 2.0).abs() < 1e-6 && (e.order - 2.0).abs() < 1e-6 && (e.k - 3.0).abs() < 1e-9);
+    }
+
+    #[test]
+    fn edge_contacts_are_found_and_weighed() {
+        // Two pore voxels touching along an edge (x, y diagonal), and a third joined by a face.
+        let mut pore = Array3::from_elem((1, 4, 4), false);
+        pore[[0, 0, 0]] = true;
+        pore[[0, 1, 1]] = true;
+        pore[[0, 3, 3]] = true;
+        pore[[0, 3, 2]] = true;
+        let idx = |y: usize, x: usize| y * 4 + x;
+        let flux = [(idx(0, 0), 1.0f32), (idx(1, 1), 1.0), (idx(3, 3), 1.0), (idx(3, 2), 1.0)];
+        let t = throat_indicator(pore.view(), [false; 3], None, flux.into_iter());
+        assert!((t.edge_contact_fraction - 0.5).abs() < 1e-12, "{t:?}");
+        // Filling one of the two shared face neighbours joins them by faces: no edge contact.
+        pore[[0, 0, 1]] = true;
+        let t = throat_indicator(pore.view(), [false; 3], None, flux.into_iter());
+        assert_eq!(t.edge_contact_fraction, 0.0);
+        // Periodic wrap: voxels at opposite corners touch along an edge across the boundary.
+        let mut p = Array3::from_elem((1, 4, 4), false);
+        p[[0, 0, 0]] = true;
+        p[[0, 3, 3]] = true;
+        let t = throat_indicator(p.view(), [true; 3], None, [(0, 1.0f32)].into_iter());
+        assert_eq!(t.edge_contact_fraction, 1.0);
+        assert!(t.warning.as_deref().is_some_and(|w| w.contains("edge")), "{t:?}");
     }
 
     #[test]
