@@ -603,9 +603,13 @@ struct TwoPhaseArgs {
     /// M = μ_n/μ_w.
     #[arg(long, default_value_t = 1.0)]
     viscosity_ratio: f64,
-    /// Body-force density on both fluids along --axis, lattice units.
+    /// Body-force density on both fluids along --axis, lattice units (with --ca: the start).
     #[arg(long, default_value_t = 1e-5)]
     force: f64,
+    /// Target capillary number μ_n u_t/σ: the force is adjusted between checks until Ca is
+    /// within 5 % of it (a run that cannot get there says so).
+    #[arg(long)]
+    ca: Option<f64>,
     /// x, y or z.
     #[arg(long, default_value = "x")]
     axis: String,
@@ -655,8 +659,10 @@ impl TwoPhaseArgs {
             check_interval: self.check_interval,
             tol: self.tol,
             precision: self.precision,
+            ca_control: self.ca.map(|target| rockvox::lbm::ca_control::CaControl { target, ..Default::default() }),
             ..Default::default()
         };
+        cfg.check().map_err(|e| anyhow!("{e}"))?;
         let init = match self.init {
             InitArg::Invasion => rockvox::analysis::two_phase::InitMethod::Invasion(vec![rockvox::morphology::drainage::Face::min_of_axis(a)]),
             InitArg::Opening => rockvox::analysis::two_phase::InitMethod::Opening,
@@ -1516,7 +1522,7 @@ fn sim_relperm(file: &Path, read: &ReadArgs, targets: Option<Vec<f64>>, init: &r
     if tty {
         eprintln!("reference: k = {:.4e} voxel²{} ({} steps)", rf.k_lattice, k_md.map(|k| format!(" = {k:.1} mD")).unwrap_or_default(), rf.steps);
     }
-    let mut csv = String::from("target_s_w,s_w_start,s_w,k_rw,k_rn,p_c_lattice,p_c_pa,ca,steps,converged,seconds\n");
+    let mut csv = String::from("target_s_w,s_w_start,s_w,k_rw,k_rn,p_c_lattice,p_c_pa,ca,force_lattice,ca_status,steps,converged,seconds\n");
     let mut points = Vec::new();
     let t0 = std::time::Instant::now();
     for (i, (t, st)) in states.iter().enumerate() {
@@ -1524,7 +1530,7 @@ fn sim_relperm(file: &Path, read: &ReadArgs, targets: Option<Vec<f64>>, init: &r
         if let Some(dx) = voxel_m {
             rockvox::analysis::relperm::with_physical_pc(&mut p, sigma, dx);
         }
-        csv += &format!("{},{},{},{},{},{},{},{},{},{},{}\n", t.map(|v| v.to_string()).unwrap_or_default(), p.s_w_start, p.s_w, p.k_rw, p.k_rn, p.p_c_lattice, p.p_c_pa.map(|v| v.to_string()).unwrap_or_default(), p.ca, p.steps, p.converged, p.seconds);
+        csv += &format!("{},{},{},{},{},{},{},{},{},{},{},{},{}\n", t.map(|v| v.to_string()).unwrap_or_default(), p.s_w_start, p.s_w, p.k_rw, p.k_rn, p.p_c_lattice, p.p_c_pa.map(|v| v.to_string()).unwrap_or_default(), p.ca, p.force_lattice, p.ca_status.clone().unwrap_or_default(), p.steps, p.converged, p.seconds);
         rockvox::io::atomic::write_bytes(&dir.path("points.csv"), csv.as_bytes())?;
         if tty {
             let left = t0.elapsed().as_secs_f64() / (i + 1) as f64 * (states.len() - i - 1) as f64;
@@ -1552,7 +1558,7 @@ fn sim_relperm(file: &Path, read: &ReadArgs, targets: Option<Vec<f64>>, init: &r
     } else {
         println!("| S_w | k_rw | k_rn | P_c (lattice) | P_c (kPa) | Ca | steps | steady |\n|---|---|---|---|---|---|---|---|");
         for p in &points {
-            println!("| {:.4} | {:.4} | {:.4} | {:.3e} | {} | {:.2e} | {} | {} |", p.s_w, p.k_rw, p.k_rn, p.p_c_lattice, p.p_c_pa.map(|v| format!("{:.3}", v / 1e3)).unwrap_or("—".into()), p.ca, p.steps, p.converged);
+            println!("| {:.4} | {:.4} | {:.4} | {:.3e} | {} | {:.2e}{} | {} | {} |", p.s_w, p.k_rw, p.k_rn, p.p_c_lattice, p.p_c_pa.map(|v| format!("{:.3}", v / 1e3)).unwrap_or("—".into()), p.ca, p.ca_status.as_ref().map(|s| format!(" ({s})")).unwrap_or_default(), p.steps, p.converged);
         }
         println!("written to {}", output.display());
     }
@@ -1611,6 +1617,14 @@ fn sim_color(file: &Path, read: &ReadArgs, sw: Option<f64>, init: &rockvox::anal
             "S_w {:.4} (start {:.4}: {}), Ca {:.2e}, P_c {:.3e} (lattice), θ {:.1}° (φ_s {:.3}); {} steps{}, {:.1} s, {:.1} MLUPS; written to {}",
             last.s_w, init.s_w, init.method, last.ca, last.p_c, r.calibrated_angle_deg, r.phi_s, r.steps, if r.steady { ", steady" } else { ", NOT steady" }, r.seconds, r.mlups, output.display()
         );
+        if let Some(c) = &r.ca_control {
+            let fa = last.force.iter().map(|f| f * f).sum::<f64>().sqrt();
+            if c.unreachable {
+                println!("Ca target {:.2e} is below what this run resolves (the flow stopped scaling with the force: spurious currents or capillary-held fluid); kept force {fa:.3e}. Raise --ca, or lower --alpha to shrink the spurious currents", c.control.target);
+            } else {
+                println!("Ca target {:.2e}: {} at force {fa:.3e} after {} force changes", c.control.target, if (last.ca / c.control.target - 1.0).abs() < c.control.tolerance { "reached" } else { "NOT reached" }, c.updates);
+            }
+        }
     }
     Ok(())
 }

@@ -352,7 +352,13 @@ fn sim_relperm_runs_points() {
         assert!(p.join("rp").join(f).is_file(), "{f}");
     }
     fails(p, &["sim", "relperm", "pk.tif", "--sw", "0.2:1.4:0.2", "-o", "bad"], "S_w 1.2 must lie between 0 and 1");
+    fails(p, &["sim", "relperm", "pk.tif", "--ca=0", "-o", "bad"], "must be positive");
     assert!(!p.join("bad").exists());
+    // With a target Ca the points carry the controller's force and status.
+    let j: serde_json::Value = serde_json::from_str(&ok(p, &["sim", "relperm", "pk.tif", "--sw", "0.5", "--ca", "1e-3", "--max-steps", "600", "--check-interval", "200", "--json", "-o", "rc"])).unwrap();
+    let q = &j["points"][0];
+    assert_eq!(q["ca_target"].as_f64(), Some(1e-3));
+    assert!(q["ca_status"].is_string() && q["force_lattice"].as_f64().unwrap() > 0.0, "{q}");
 }
 
 #[test]

@@ -37,3 +37,39 @@ fn layered_slit_through_the_protocol() {
         assert!((p.k_rn - en).abs() / en < 0.03, "k_rn {} vs {en}", p.k_rn);
     }
 }
+
+/// Capillary-number control on the layered slit: started at 4× the force that gives the target
+/// Ca, the controller settles the flow, steps the force down and holds it; the point is steady
+/// (the test fires before the step cap) with the k_r of the run made at the target's force.
+#[test]
+fn capillary_number_control_reaches_the_target_and_keeps_k_r() {
+    use rockvox::lbm::ca_control::CaControl;
+    let h = 32;
+    let shape = (h + 2, 2, 2);
+    let pore = Array3::from_shape_fn(shape, |(z, _, _)| z >= 1 && z <= h);
+    let core = Array3::from_shape_fn(shape, |(z, _, _)| z > 8 && z <= h - 8);
+    let base = TwoPhaseConfig {
+        contact_angle_deg: 0.0,
+        viscosity_ratio: 0.5,
+        force: [1e-6, 0.0, 0.0],
+        periodic: [true, true, false],
+        max_steps: 400_000,
+        check_interval: 1000,
+        tol: 1e-6,
+        ..Default::default()
+    };
+    let rf = reference(&pore, &base).unwrap();
+    let plain = point(&pore, &core, &base, &rf, None, "layers", |_| {}).unwrap();
+    assert!(plain.converged && plain.ca_status.is_none());
+    let controlled = TwoPhaseConfig { force: [4e-6, 0.0, 0.0], ca_control: Some(CaControl { target: plain.ca, tolerance: 0.01, ..Default::default() }), ..base.clone() };
+    let mut forces = Vec::new();
+    let p = point(&pore, &core, &controlled, &rf, None, "layers", |c| forces.push(c.force[0])).unwrap();
+    forces.dedup();
+    eprintln!("target Ca {:.4e}: reached {:.4e} at force {:.4e} after forces {forces:?}, {} steps (plain {}); k_rw {:.5} / {:.5}, k_rn {:.5} / {:.5}", plain.ca, p.ca, p.force_lattice, p.steps, plain.steps, p.k_rw, plain.k_rw, p.k_rn, plain.k_rn);
+    assert_eq!(p.ca_status.as_deref(), Some("reached"));
+    assert!(p.converged, "not steady in {} steps", p.steps);
+    assert!((p.force_lattice / 1e-6 - 1.0).abs() < 0.02, "force {}", p.force_lattice);
+    assert!(forces.len() <= 6, "the force changed {} times: {forces:?}", forces.len() - 1);
+    // The same point at the same force: k_r agree to the steady tolerance's effect.
+    assert!((p.k_rw / plain.k_rw - 1.0).abs() < 0.01 && (p.k_rn / plain.k_rn - 1.0).abs() < 0.01, "{} {} vs {} {}", p.k_rw, p.k_rn, plain.k_rw, plain.k_rn);
+}

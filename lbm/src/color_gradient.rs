@@ -222,6 +222,12 @@ impl<T: Real> ColorCollision<T> {
     }
 
     /// Collide one node's zero-centred momentum populations `g` (g = f − w) at phase value
+    /// Change the body force (the capillary-number controller does, between checks).
+    pub fn set_force(&mut self, force: [f64; 3]) {
+        self.params.force = force;
+        self.force = force.map(T::c);
+    }
+
     /// `phi` with colour gradient `c`; returns ρ and the half-force velocity.
     #[inline]
     pub fn collide(&self, g: &mut [T; Q], phi: T, c: [T; 3]) -> NodeMoments<T> {

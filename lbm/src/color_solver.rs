@@ -176,6 +176,10 @@ impl<T: Real> ColorSolver<T> {
     pub fn params(&self) -> &ColorParams {
         &self.op.params
     }
+    /// Change the body force from the next step on.
+    pub fn set_force(&mut self, force: [f64; 3]) {
+        self.op.set_force(force);
+    }
     pub fn steps(&self) -> u64 {
         self.step
     }

@@ -33,6 +33,7 @@
 //! ```
 
 pub mod aa_solver;
+pub mod ca_control;
 pub mod checkpoint;
 pub mod collision;
 pub mod color_gradient;

@@ -54,6 +54,11 @@ pub struct TwoPhaseConfig {
     /// consecutive check intervals; 0: run `max_steps`.
     pub tol: f64,
     pub precision: Precision,
+    /// Capillary-number control: `force` is the starting force (its direction is kept) and is
+    /// adjusted between checks until Ca reaches the target ([`crate::ca_control`]); the run is
+    /// steady only once it has.
+    #[serde(default)]
+    pub ca_control: Option<crate::ca_control::CaControl>,
 }
 
 impl Default for TwoPhaseConfig {
@@ -72,6 +77,7 @@ impl Default for TwoPhaseConfig {
             check_interval: 500,
             tol: 1e-4,
             precision: Precision::F64,
+            ca_control: None,
         }
     }
 }
@@ -161,6 +167,12 @@ impl TwoPhaseConfig {
         if !(self.alpha > 0.0) {
             return Err(format!("alpha = {}: a two-phase run needs an interfacial tension, alpha > 0", self.alpha));
         }
+        if let Some(c) = &self.ca_control {
+            c.check()?;
+            if self.force.iter().all(|&f| f == 0.0) {
+                return Err("capillary-number control needs a starting force (its direction is kept)".into());
+            }
+        }
         if let Some(m) = &self.mixed {
             if !(0.0..=180.0).contains(&m.min_deg) || !(0.0..=180.0).contains(&m.max_deg) || m.min_deg > m.max_deg {
                 return Err(format!("contact-angle range {}–{}°: needs 0 ≤ min ≤ max ≤ 180", m.min_deg, m.max_deg));
@@ -204,6 +216,9 @@ pub struct Check {
     pub mass_n: f64,
     #[serde(deserialize_with = "nan_if_null")]
     pub mass_w: f64,
+    /// The body force during the interval that ended here (x y z).
+    #[serde(default)]
+    pub force: [f64; 3],
 }
 
 /// Dense fields at the end (`[z][y][x]`; φ is NaN in solid).
@@ -224,6 +239,9 @@ pub struct TwoPhaseResult {
     pub sigma: f64,
     pub checks: Vec<Check>,
     pub steady: bool,
+    /// The capillary-number controller at the end (its force, updates, and whether the target
+    /// was found unreachable); `None` without control.
+    pub ca_control: Option<crate::ca_control::Controller>,
     pub steps: u64,
     pub seconds: f64,
     /// Million pore-node updates per second.
@@ -313,12 +331,18 @@ fn run<T: Real>(pore: ArrayView3<bool>, nonwetting: ArrayView3<bool>, cfg: &TwoP
     let dir = if fmag > 0.0 { cfg.force.map(|f| f / fmag) } else { [0.0; 3] };
     let mut checks: Vec<Check> = Vec::new();
     let mut calm = 0;
+    let mut control = cfg.ca_control.map(|c| crate::ca_control::Controller::new(c, fmag));
     let key = run_key(pore, nonwetting, cfg);
     if let Some(cp) = checkpoint.filter(|c| c.resume) {
         if let Some((step, _, extra, state)) = crate::checkpoint::load_with::<T>(&cp.path, &key, s.state_len()).map_err(|e| format!("{e:#}"))? {
             s.restore(step, &state)?;
             checks = serde_json::from_value(extra["checks"].clone()).map_err(|e| format!("{}: checkpoint checks unreadable ({e}); remove it or drop --resume", cp.path.display()))?;
             calm = extra["calm"].as_u64().unwrap_or(0) as usize;
+            if control.is_some() {
+                let c: crate::ca_control::Controller = serde_json::from_value(extra["controller"].clone()).map_err(|e| format!("{}: checkpoint controller unreadable ({e}); remove it or drop --resume", cp.path.display()))?;
+                s.set_force(dir.map(|d| d * c.force));
+                control = Some(c);
+            }
         }
     }
     let (mut saved_step, mut saved_at) = (s.steps(), Instant::now());
@@ -371,6 +395,7 @@ fn run<T: Real>(pore: ArrayView3<bool>, nonwetting: ArrayView3<bool>, cfg: &TwoP
             ca: mu_n * ut / sigma,
             mass_n: sums.mass_n,
             mass_w: sums.mass_w,
+            force: s.params().force,
         };
         if cfg.tol > 0.0 {
             if let Some(prev) = checks.last() {
@@ -383,13 +408,29 @@ fn run<T: Real>(pore: ArrayView3<bool>, nonwetting: ArrayView3<bool>, cfg: &TwoP
                 calm = if moving < cfg.tol && (c.s_w - prev.s_w).abs() < cfg.tol { calm + 1 } else { 0 };
             }
         }
+        if let Some(ctl) = control.as_mut() {
+            use crate::ca_control::Decision;
+            let ut = c.ca * sigma / mu_n;
+            let settled = checks.last().is_some_and(|p| {
+                let ut0 = p.ca * sigma / mu_n;
+                (ut - ut0).abs() <= ctl.control.settle * ut.abs().max(1e-300)
+            });
+            match ctl.update(c.ca, settled) {
+                Decision::Force(f) => {
+                    s.set_force(dir.map(|d| d * f));
+                    calm = 0;
+                }
+                Decision::Wait => calm = 0,
+                Decision::Reached | Decision::Unreachable => {}
+            }
+        }
         on_check(&c);
         checks.push(c);
         steady = calm >= 3;
         if let Some(cp) = checkpoint {
             let due = cp.every_steps.is_some_and(|n| s.steps() - saved_step >= n) || saved_at.elapsed().as_secs_f64() >= cp.every_s;
             if due && !steady {
-                let extra = serde_json::json!({ "checks": checks, "calm": calm });
+                let extra = serde_json::json!({ "checks": checks, "calm": calm, "controller": control });
                 crate::checkpoint::save_with(&cp.path, &key, s.steps(), &[], extra, &s.state()).map_err(|e| format!("{e:#}"))?;
                 (saved_step, saved_at) = (s.steps(), Instant::now());
             }
@@ -410,6 +451,7 @@ fn run<T: Real>(pore: ArrayView3<bool>, nonwetting: ArrayView3<bool>, cfg: &TwoP
         sigma,
         checks,
         steady,
+        ca_control: control,
         steps: s.steps(),
         seconds,
         mlups: nodes * (s.steps() - first_step) as f64 / seconds.max(1e-9) / 1e6,

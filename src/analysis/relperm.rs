@@ -8,7 +8,10 @@
 //! k_ri = q_w / q₁ and k_rn = M q_n / q₁ with q₁ that run's flux and M = μ_n/μ_w: the operator,
 //! the walls and the resolution error of k cancel in the ratio.
 //!
-//! Not yet: capillary-number control, extrapolation of the steady state, continuation from the
+//! With capillary-number control (`TwoPhaseConfig::ca_control`) each point ends at its own
+//! force F_i, and the reference flux is scaled to it (q₁ ∝ F for one fluid in creeping flow).
+//!
+//! Not yet: extrapolation of the steady state, continuation from the
 //! previous point, per-point checkpoints, directions and sub-volumes (see docs/relperm.md).
 
 use anyhow::{anyhow, Result};
@@ -35,6 +38,13 @@ pub struct PointResult {
     pub p_c_pa: Option<f64>,
     /// Capillary number μ_n u_t / σ at the last check.
     pub ca: f64,
+    /// The body force at the last check (lattice units, along the axis): the controller's, or
+    /// the configured one.
+    pub force_lattice: f64,
+    /// With capillary-number control: the target, and "reached", "unreachable" (below what the
+    /// run resolves: see `rockvox_lbm::ca_control`) or "not reached" (the step cap came first).
+    pub ca_target: Option<f64>,
+    pub ca_status: Option<String>,
     pub steps: u64,
     pub converged: bool,
     pub seconds: f64,
@@ -46,6 +56,8 @@ pub struct PointResult {
 #[derive(Clone, Copy, Debug, Serialize)]
 pub struct Reference {
     pub flux: f64,
+    /// The force it ran at (along the axis); its flux scales linearly with the force.
+    pub force: f64,
     pub k_lattice: f64,
     pub steps: u64,
     pub converged: bool,
@@ -59,15 +71,17 @@ fn axis_of(cfg: &TwoPhaseConfig) -> Result<usize> {
     }
 }
 
-/// The one-fluid run at `cfg`'s force: q₁ and k = ν_w q₁ / F.
+/// The one-fluid run at `cfg`'s force (without capillary-number control: one fluid has no
+/// capillary number): q₁ and k = ν_w q₁ / F.
 pub fn reference(pore: &Array3<bool>, cfg: &TwoPhaseConfig) -> Result<Reference> {
     let a = axis_of(cfg)?;
     let none = Array3::from_elem(pore.dim(), false);
+    let cfg = &TwoPhaseConfig { ca_control: None, ..cfg.clone() };
     let r = simulate(pore.view(), none.view(), cfg, |_| {}).map_err(|e| anyhow!("single-fluid reference: {e}"))?;
     let c = r.checks.last().ok_or_else(|| anyhow!("single-fluid reference: no check"))?;
     let nu_w = (cfg.tau_w - 0.5) / 3.0;
     let flux = c.q_w[a] + c.q_n[a];
-    Ok(Reference { flux, k_lattice: nu_w * flux / cfg.force[a], steps: r.steps, converged: r.steady })
+    Ok(Reference { flux, force: cfg.force[a], k_lattice: nu_w * flux / cfg.force[a], steps: r.steps, converged: r.steady })
 }
 
 /// One point from the non-wetting start `nonwetting`, against `reference`.
@@ -77,16 +91,26 @@ pub fn point(pore: &Array3<bool>, nonwetting: &Array3<bool>, cfg: &TwoPhaseConfi
     let s_w_start = 1.0 - ndarray::Zip::from(pore).and(nonwetting).fold(0usize, |acc, &p, &w| acc + usize::from(p && w)) as f64 / n;
     let r = simulate(pore.view(), nonwetting.view(), cfg, on_check).map_err(|e| anyhow!("S_w {s_w_start:.3}: {e}"))?;
     let c = r.checks.last().ok_or_else(|| anyhow!("no check"))?;
+    // The reference's flux at this point's force (Stokes flow is linear in the force).
+    let force = if c.force[a] != 0.0 { c.force[a] } else { cfg.force[a] };
+    let q1 = reference.flux * force / reference.force;
+    let ca_status = r.ca_control.as_ref().map(|ctl| {
+        let reached = cfg.ca_control.is_some_and(|cc| (c.ca / cc.target - 1.0).abs() < cc.tolerance);
+        if ctl.unreachable { "unreachable" } else if reached { "reached" } else { "not reached" }.to_string()
+    });
     Ok(PointResult {
         target_s_w,
         s_w_start,
         s_w: c.s_w,
-        k_rw: c.q_w[a] / reference.flux,
-        k_rn: cfg.viscosity_ratio * c.q_n[a] / reference.flux,
+        k_rw: c.q_w[a] / q1,
+        k_rn: cfg.viscosity_ratio * c.q_n[a] / q1,
         p_c_lattice: c.p_c,
         sigma_lattice: r.sigma,
         p_c_pa: None,
         ca: c.ca,
+        force_lattice: force,
+        ca_target: cfg.ca_control.map(|c| c.target),
+        ca_status,
         steps: r.steps,
         converged: r.steady,
         seconds: r.seconds,
