@@ -1474,7 +1474,10 @@ fn sim_perm_into(
         }
     }
     if let Some(t) = &throats {
-        println!("flux-weighted pore width: median {} voxels; {:.1} % of the flux through pores under {} voxels, {:.1} % through edge-only contacts", t.median_width, 100.0 * t.narrow_fraction, rockvox::analysis::resolution::NARROW_VOXELS, 100.0 * t.edge_contact_fraction);
+        println!(
+            "pore widths: median {} voxels by flux, {} by viscous resistance; under {} voxels: {:.1} % of the flux, {:.1} % of the resistance; {:.1} % of the flux through edge-only contacts",
+            t.median_width, t.median_resistance_width, rockvox::analysis::resolution::NARROW_VOXELS, 100.0 * t.narrow_fraction, 100.0 * t.narrow_resistance_fraction, 100.0 * t.edge_contact_fraction
+        );
         if let Some(w) = &t.warning {
             println!("warning: {w}");
         }

@@ -251,12 +251,21 @@ pub struct ThroatIndicator {
     /// The share of the flux through widths under [`NARROW_VOXELS`] (integer radius 1: pores one
     /// or two voxels across).
     pub narrow_fraction: f64,
+    /// The share of the viscous resistance in pores under [`NARROW_VOXELS`]: Σu² over their
+    /// voxels over Σu² over all (u the velocity along the drive; the dissipation, and so the
+    /// pressure drop, goes as u²). The flux share counts each voxel a path crosses once, so a
+    /// short narrow throat that every path must pass weighs little in it; the resistance share
+    /// weighs the throat by what it costs the flow.
+    pub narrow_resistance_fraction: f64,
+    /// The width below which half the resistance lies.
+    pub median_resistance_width: f64,
     /// The share of the flux through pore voxels that touch another pore voxel only along an
     /// edge (a diagonal neighbour whose two shared face neighbours are solid): D3Q19's diagonal
     /// link conducts there, where the continuum has a line of contact that carries nothing.
     /// Refinement shrinks that link's share, so this flux is resolution error in the making.
     pub edge_contact_fraction: f64,
-    /// Set when the narrow share passes [`NARROW_FLUX_WARNING`], or the edge-contact share
+    /// Set when the narrow share of the flux or of the resistance passes
+    /// [`NARROW_FLUX_WARNING`], or the edge-contact share
     /// passes [`EDGE_FLUX_WARNING`].
     pub warning: Option<String>,
 }
@@ -311,14 +320,18 @@ pub fn throat_indicator(pore: ArrayView3<bool>, periodic: [bool; 3], thickness: 
     };
     let lts = lt.as_slice().expect("standard layout");
     let mut by: std::collections::BTreeMap<u32, f64> = Default::default();
+    let mut by2: std::collections::BTreeMap<u32, f64> = Default::default();
     let mut total = 0.0;
+    let mut total2 = 0.0;
     let mut edge = 0.0;
     let (_, ny, nx) = pore.dim();
     for (i, u) in flux {
         if let Some(&r) = lts.get(i) {
             let w = (u as f64).abs();
             *by.entry((2.0 * r).round() as u32).or_insert(0.0) += w;
+            *by2.entry((2.0 * r).round() as u32).or_insert(0.0) += w * w;
             total += w;
+            total2 += w * w;
             if edge_contact(&pore, periodic, i / (nx * ny), (i / nx) % ny, i % nx) {
                 edge += w;
             }
@@ -332,16 +345,27 @@ pub fn throat_indicator(pore: ArrayView3<bool>, periodic: [bool; 3], thickness: 
         acc >= 0.5
     }).map_or(f64::NAN, |p| p.0);
     let narrow_fraction: f64 = flux_by_width.iter().filter(|(w, _)| *w < NARROW_VOXELS).map(|p| p.1).sum();
+    let total2 = if total2 > 0.0 { total2 } else { 1.0 };
+    let narrow_resistance_fraction: f64 = by2.iter().filter(|(&w, _)| (w as f64) < NARROW_VOXELS).map(|(_, f)| f / total2).sum();
+    let mut acc2 = 0.0;
+    let median_resistance_width = by2.iter().find(|(_, &f)| {
+        acc2 += f / total2;
+        acc2 >= 0.5
+    }).map_or(f64::NAN, |(&w, _)| w as f64);
     let edge_contact_fraction = edge / total;
     let mut why = Vec::new();
-    if narrow_fraction > NARROW_FLUX_WARNING {
-        why.push(format!("{:.0} % of the flux passes pores under {NARROW_VOXELS} voxels wide (median width {median_width} voxels)", 100.0 * narrow_fraction));
+    if narrow_fraction.max(narrow_resistance_fraction) > NARROW_FLUX_WARNING {
+        why.push(format!(
+            "{:.0} % of the flux and {:.0} % of the viscous resistance lie in pores under {NARROW_VOXELS} voxels wide (median widths {median_width} and {median_resistance_width} voxels)",
+            100.0 * narrow_fraction,
+            100.0 * narrow_resistance_fraction
+        ));
     }
     if edge_contact_fraction > EDGE_FLUX_WARNING {
         why.push(format!("{:.0} % of the flux passes voxels that touch another pore voxel only along an edge, where the lattice's diagonal links conduct and the continuum does not", 100.0 * edge_contact_fraction));
     }
     let warning = (!why.is_empty()).then(|| format!("{}: k is likely resolution-limited; estimate the error with `rockvox sim perm --refine 2,3`", why.join("; and ")));
-    ThroatIndicator { flux_by_width, median_width, narrow_fraction, edge_contact_fraction, warning }
+    ThroatIndicator { flux_by_width, median_width, narrow_fraction, narrow_resistance_fraction, median_resistance_width, edge_contact_fraction, warning }
 }
 
 #[cfg(test)]
@@ -365,6 +389,21 @@ mod tests {
         let k = |h: f64| 3.0 + 2.0 * h * h;
         let e = richardson(&[(1.0, k(1.0)), (0.5, k(0.5)), (0.25, k(0.25))]).unwrap();
         assert!((e.order_observed.unwrap() - 2.0).abs() < 1e-6 && (e.order - 2.0).abs() < 1e-6 && (e.k - 3.0).abs() < 1e-9);
+    }
+
+    #[test]
+    fn a_throat_in_series_weighs_by_its_resistance() {
+        // A channel along x (slab in y): bodies 8 voxels high and 6 long, throats 2 high and 2
+        // long, one flux Q per cross-section: plug speeds Q/8 and Q/2. Flux share of the throat
+        // voxels 2·2·½ / (2·2·½ + 8·6/8) = 0.25; resistance share 2·2·¼ / (2·2·¼ + 8·6/64) = 4/7.
+        let (nz, nx) = (10, 8);
+        let throat = |x: usize| x >= 6;
+        let pore = Array3::from_shape_fn((nz, 1, nx), |(z, _, x)| if throat(x) { (4..6).contains(&z) } else { (1..9).contains(&z) });
+        let flux: Vec<(usize, f32)> = pore.indexed_iter().filter(|(_, &p)| p).map(|((z, _, x), _)| (z * nx + x, if throat(x) { 0.5 } else { 0.125 })).collect();
+        let t = throat_indicator(pore.view(), [true, true, false], None, flux.into_iter());
+        assert!((t.narrow_fraction - 0.25).abs() < 1e-6, "{t:?}");
+        assert!((t.narrow_resistance_fraction - 4.0 / 7.0).abs() < 1e-6, "{t:?}");
+        assert!(t.warning.is_some());
     }
 
     #[test]

@@ -293,8 +293,8 @@ fn permeability(ctx: &mut Context, p: &toml::Value, report: &mut Report) -> Resu
             let flux = pore.iter().zip(f.velocity.iter()).enumerate().filter(|(_, (&p, _))| p).map(|(i, (_, v))| (i, v[a]));
             let t = crate::analysis::resolution::throat_indicator(pore.view(), periodic, Some(lt), flux);
             s.paragraphs.push(format!(
-                "Resolution indicator: half the flux passes pores under {} voxels wide (local thickness), {:.1} % through pores under {} voxels, {:.1} % through voxels that touch another pore voxel only along an edge.{}",
-                t.median_width, 100.0 * t.narrow_fraction, crate::analysis::resolution::NARROW_VOXELS, 100.0 * t.edge_contact_fraction, t.warning.as_ref().map(|w| format!(" Warning: {w}.")).unwrap_or_default()
+                "Resolution indicator: half the flux passes pores under {} voxels wide (local thickness), half the viscous resistance lies in pores under {}; under {} voxels lie {:.1} % of the flux and {:.1} % of the resistance; {:.1} % of the flux passes voxels that touch another pore voxel only along an edge.{}",
+                t.median_width, t.median_resistance_width, crate::analysis::resolution::NARROW_VOXELS, 100.0 * t.narrow_fraction, 100.0 * t.narrow_resistance_fraction, 100.0 * t.edge_contact_fraction, t.warning.as_ref().map(|w| format!(" Warning: {w}.")).unwrap_or_default()
             ));
             Some(t)
         }
