@@ -1508,7 +1508,6 @@ fn sim_perm_into(
 #[allow(clippy::too_many_arguments)]
 #[allow(clippy::too_many_arguments)]
 fn sim_relperm(file: &Path, read: &ReadArgs, targets: Option<Vec<f64>>, init: &rockvox::analysis::two_phase::InitMethod, cfg: &rockvox::lbm::two_phase::TwoPhaseConfig, sigma: f64, output: &Path, json: bool) -> Result<()> {
-    use rockvox::analysis::relperm::{point, reference};
     cfg.check().map_err(|e| anyhow!("{e}"))?;
     let vol = read.read(file)?;
     let pore = rockvox::metrics::pore_mask(&vol).with_context(|| file.display().to_string())?;
@@ -1519,40 +1518,26 @@ fn sim_relperm(file: &Path, read: &ReadArgs, targets: Option<Vec<f64>>, init: &r
     };
     let tty = std::io::IsTerminal::is_terminal(&std::io::stderr());
     let dir = rockvox::io::atomic::OutputDir::create(output)?;
-    let rf = rockvox::progress::step("one-fluid reference", || reference(&pore, cfg)).with_context(|| file.display().to_string())?;
     let voxel_m = vol.meta.voxel_size.metres().map(|m| m[0]);
-    let k_md = voxel_m.map(|d| rf.k_lattice * d * d / rockvox::lbm::lattice_units::DARCY_M2 * 1e3);
-    if tty {
-        eprintln!("reference: k = {:.4e} voxel²{} ({} steps)", rf.k_lattice, k_md.map(|k| format!(" = {k:.1} mD")).unwrap_or_default(), rf.steps);
-    }
-    let mut csv = String::from("target_s_w,s_w_start,s_w,k_rw,k_rn,p_c_lattice,p_c_pa,ca,force_lattice,ca_status,steps,converged,seconds\n");
-    let mut points = Vec::new();
     let t0 = std::time::Instant::now();
-    for (i, (t, st)) in states.iter().enumerate() {
-        let mut p = point(&pore, &st.nonwetting, cfg, &rf, *t, &st.method, |_| {}).with_context(|| file.display().to_string())?;
-        if let Some(dx) = voxel_m {
-            rockvox::analysis::relperm::with_physical_pc(&mut p, sigma, dx);
-        }
-        csv += &format!("{},{},{},{},{},{},{},{},{},{},{},{},{}\n", t.map(|v| v.to_string()).unwrap_or_default(), p.s_w_start, p.s_w, p.k_rw, p.k_rn, p.p_c_lattice, p.p_c_pa.map(|v| v.to_string()).unwrap_or_default(), p.ca, p.force_lattice, p.ca_status.clone().unwrap_or_default(), p.steps, p.converged, p.seconds);
-        rockvox::io::atomic::write_bytes(&dir.path("points.csv"), csv.as_bytes())?;
+    let mut done = Vec::new();
+    let c = rockvox::analysis::relperm::curve(&pore, &states, cfg, voxel_m, sigma, |i, n, p| {
+        done.push(p.clone());
+        rockvox::io::atomic::write_bytes(&dir.path("points.csv"), rockvox::analysis::relperm::Curve::csv(&done).as_bytes())?;
         if tty {
-            let left = t0.elapsed().as_secs_f64() / (i + 1) as f64 * (states.len() - i - 1) as f64;
-            eprintln!("point {}/{}: S_w {:.4} k_rw {:.4} k_rn {:.4} ({} steps{}), ETA {:.0} s", i + 1, states.len(), p.s_w, p.k_rw, p.k_rn, p.steps, if p.converged { "" } else { ", NOT steady" }, left);
+            let left = t0.elapsed().as_secs_f64() / i as f64 * (n - i) as f64;
+            eprintln!("point {i}/{n}: S_w {:.4} k_rw {:.4} k_rn {:.4} ({} steps{}), ETA {:.0} s", p.s_w, p.k_rw, p.k_rn, p.steps, if p.converged { "" } else { ", NOT steady" }, left);
         }
-        points.push(p);
+        Ok(())
+    })
+    .with_context(|| file.display().to_string())?;
+    if tty {
+        eprintln!("reference: k = {:.4e} voxel²{} ({} steps)", c.reference.k_lattice, c.k_md.map(|k| format!(" = {k:.1} mD")).unwrap_or_default(), c.reference.steps);
     }
-    let pts: Vec<rockvox::analysis::fits::RelpermPoint> = points.iter().map(|p| rockvox::analysis::fits::RelpermPoint { s_w: p.s_w, k_rw: p.k_rw, k_rn: p.k_rn }).collect();
-    let corey = if pts.len() >= 4 { rockvox::analysis::fits::fit_relperm(rockvox::analysis::fits::Model::Corey, &pts, &[]).ok() } else { None };
-    if let Some(f) = &corey {
-        let (lo, hi) = (f.fit.params[0], 1.0 - f.fit.params[1]);
-        let curve: Vec<(f64, f64, f64)> = (0..=200).map(|i| {
-            let s = lo + (hi - lo) * i as f64 / 200.0;
-            let (w, n) = f.eval(s);
-            (s, w, n)
-        }).collect();
-        let png = rockvox::plots::relperm_png(&pts.iter().map(|p| (p.s_w, p.k_rw, p.k_rn)).collect::<Vec<_>>(), &curve, "relative permeability, Corey fit");
-        rockvox::io::atomic::write_bytes(&dir.path("relperm.png"), &png)?;
+    if c.corey.is_some() {
+        rockvox::io::atomic::write_bytes(&dir.path("relperm.png"), &c.figure())?;
     }
+    let (rf, k_md, points, corey) = (&c.reference, c.k_md, &c.points, &c.corey);
     let doc = serde_json::json!({ "input": file.display().to_string(), "config": cfg, "reference": rf, "k_md": k_md, "points": points, "corey": corey });
     rockvox::io::atomic::write_bytes(&dir.path("relperm.json"), serde_json::to_string_pretty(&doc)?.as_bytes())?;
     dir.commit()?;
@@ -1560,7 +1545,7 @@ fn sim_relperm(file: &Path, read: &ReadArgs, targets: Option<Vec<f64>>, init: &r
         println!("{}", serde_json::to_string_pretty(&doc)?);
     } else {
         println!("| S_w | k_rw | k_rn | P_c (lattice) | P_c (kPa) | Ca | steps | steady |\n|---|---|---|---|---|---|---|---|");
-        for p in &points {
+        for p in points {
             println!("| {:.4} | {:.4} | {:.4} | {:.3e} | {} | {:.2e}{} | {} | {} |", p.s_w, p.k_rw, p.k_rn, p.p_c_lattice, p.p_c_pa.map(|v| format!("{:.3}", v / 1e3)).unwrap_or("—".into()), p.ca, p.ca_status.as_ref().map(|s| format!(" ({s})")).unwrap_or_default(), p.steps, p.converged);
         }
         println!("written to {}", output.display());

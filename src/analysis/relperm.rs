@@ -4,9 +4,9 @@
 //! labels), drives both fluids with the same body force F along one axis, fully periodic, and
 //! runs the colour-gradient model until its steady test holds or the step cap. Then
 //! k_ri = μ_i q_i / (k F) with q_i phase i's superficial velocity along the axis. The reference
-//! k is the same model with one fluid (S_w = 1) on the same voxels at the same force, so
-//! k_ri = q_w / q₁ and k_rn = M q_n / q₁ with q₁ that run's flux and M = μ_n/μ_w: the operator,
-//! the walls and the resolution error of k cancel in the ratio.
+//! k is the same momentum operator with one fluid (S_w = 1) on the same voxels at the same force
+//! ([`reference`]), so k_ri = q_w / q₁ and k_rn = M q_n / q₁ with q₁ that run's flux and
+//! M = μ_n/μ_w: the operator, the walls and the resolution error of k cancel in the ratio.
 //!
 //! With capillary-number control (`TwoPhaseConfig::ca_control`) each point ends at its own
 //! force F_i, and the reference flux is scaled to it (q₁ ∝ F for one fluid in creeping flow).
@@ -71,17 +71,33 @@ fn axis_of(cfg: &TwoPhaseConfig) -> Result<usize> {
     }
 }
 
-/// The one-fluid run at `cfg`'s force (without capillary-number control: one fluid has no
-/// capillary number): q₁ and k = ν_w q₁ / F.
+/// The one-fluid reference at `cfg`'s force: q₁ and k = ν_w q₁ / F, from the single-phase
+/// solver with the colour model's momentum operator (D3Q19 MRT at τ_w, halfway walls), which a
+/// one-fluid colour run steps exactly as (to 10⁻¹⁰ per step, `lbm/tests/color_validation.rs`),
+/// converged by its extrapolated test: faster than a colour run, and free of the wall colour
+/// gradient a one-fluid colour run feels at a contact angle other than 0°.
 pub fn reference(pore: &Array3<bool>, cfg: &TwoPhaseConfig) -> Result<Reference> {
+    use rockvox_lbm::collision::Operator;
+    use rockvox_lbm::permeability::{permeability_tensor, PermeabilityConfig};
     let a = axis_of(cfg)?;
-    let none = Array3::from_elem(pore.dim(), false);
-    let cfg = &TwoPhaseConfig { ca_control: None, ..cfg.clone() };
-    let r = simulate(pore.view(), none.view(), cfg, |_| {}).map_err(|e| anyhow!("single-fluid reference: {e}"))?;
-    let c = r.checks.last().ok_or_else(|| anyhow!("single-fluid reference: no check"))?;
+    if !cfg.periodic[a] {
+        return Err(anyhow!("relative permeability drives the fluids along {}, which must be periodic", ["x", "y", "z"][a]));
+    }
+    // A non-periodic lateral face is a halfway wall in the colour model: a solid layer beyond it
+    // puts the single-phase wall in the same place.
+    let (nz, ny, nx) = pore.dim();
+    let pad = [0, 1, 2].map(|b| usize::from(b != a && !cfg.periodic[b]));
+    let padded = Array3::from_shape_fn((nz + 2 * pad[2], ny + 2 * pad[1], nx + 2 * pad[0]), |(z, y, x)| {
+        let (z, y, x) = (z as isize - pad[2] as isize, y as isize - pad[1] as isize, x as isize - pad[0] as isize);
+        (0..nz as isize).contains(&z) && (0..ny as isize).contains(&y) && (0..nx as isize).contains(&x) && pore[[z as usize, y as usize, x as usize]]
+    });
+    let pc = PermeabilityConfig { operator: Operator::Mrt { tau: cfg.tau_w }, precision: cfg.precision, tol: 1e-6, force: Some(cfg.force[a]), ..Default::default() };
+    let (r, _) = permeability_tensor(&padded, &[a], None, &pc, false).map_err(|e| anyhow!("single-fluid reference: {e:#}"))?;
+    let run = &r.axes[0];
     let nu_w = (cfg.tau_w - 0.5) / 3.0;
-    let flux = c.q_w[a] + c.q_n[a];
-    Ok(Reference { flux, force: cfg.force[a], k_lattice: nu_w * flux / cfg.force[a], steps: r.steps, converged: r.steady })
+    // k per voxel of the given box, not of the padded one.
+    let k_lattice = run.k_column[a] * padded.len() as f64 / pore.len() as f64;
+    Ok(Reference { flux: k_lattice * cfg.force[a] / nu_w, force: cfg.force[a], k_lattice, steps: run.steps, converged: run.converged })
 }
 
 /// One point from the non-wetting start `nonwetting`, against `reference`.
@@ -122,6 +138,73 @@ pub fn point(pore: &Array3<bool>, nonwetting: &Array3<bool>, cfg: &TwoPhaseConfi
 /// capillary pressure scales as σ/length, so P_c = (p_c_lattice / σ_lattice) · σ / Δx.
 pub fn with_physical_pc(p: &mut PointResult, sigma: f64, dx: f64) {
     p.p_c_pa = Some(p.p_c_lattice / p.sigma_lattice * sigma / dx);
+}
+
+/// A curve: the reference, one point per state, and a Corey fit (from 4 points on).
+#[derive(Clone, Debug, Serialize)]
+pub struct Curve {
+    pub reference: Reference,
+    /// k of the reference in mD, with a voxel size.
+    pub k_md: Option<f64>,
+    pub points: Vec<PointResult>,
+    pub corey: Option<crate::analysis::fits::RelpermFit>,
+}
+
+/// Run a curve: the one-fluid reference, then one point per state in order (`states`: the
+/// target S_w, if any, and the initial state), calling `progress(i, n, point)` after each, so
+/// a caller can write the points as they come. P_c is given in Pa with `voxel_m` and the
+/// interfacial tension `sigma` (N/m).
+pub fn curve(
+    pore: &Array3<bool>,
+    states: &[(Option<f64>, crate::analysis::two_phase::InitialState)],
+    cfg: &TwoPhaseConfig,
+    voxel_m: Option<f64>,
+    sigma: f64,
+    mut progress: impl FnMut(usize, usize, &PointResult) -> Result<()>,
+) -> Result<Curve> {
+    cfg.check().map_err(|e| anyhow!("{e}"))?;
+    let rf = crate::progress::step("one-fluid reference", || reference(pore, cfg))?;
+    let k_md = voxel_m.map(|d| rf.k_lattice * d * d / rockvox_lbm::lattice_units::DARCY_M2 * 1e3);
+    let mut points = Vec::new();
+    for (i, (t, st)) in states.iter().enumerate() {
+        let mut p = point(pore, &st.nonwetting, cfg, &rf, *t, &st.method, |_| {})?;
+        if let Some(dx) = voxel_m {
+            with_physical_pc(&mut p, sigma, dx);
+        }
+        progress(i + 1, states.len(), &p)?;
+        points.push(p);
+    }
+    let pts: Vec<crate::analysis::fits::RelpermPoint> = points.iter().map(|p| crate::analysis::fits::RelpermPoint { s_w: p.s_w, k_rw: p.k_rw, k_rn: p.k_rn }).collect();
+    let corey = if pts.len() >= 4 { crate::analysis::fits::fit_relperm(crate::analysis::fits::Model::Corey, &pts, &[]).ok() } else { None };
+    Ok(Curve { reference: rf, k_md, points, corey })
+}
+
+impl Curve {
+    /// The points as CSV, one row each.
+    pub fn csv(points: &[PointResult]) -> String {
+        let mut csv = String::from("target_s_w,s_w_start,s_w,k_rw,k_rn,p_c_lattice,p_c_pa,ca,force_lattice,ca_status,steps,converged,seconds\n");
+        for p in points {
+            csv += &format!(
+                "{},{},{},{},{},{},{},{},{},{},{},{},{}\n",
+                p.target_s_w.map(|v| v.to_string()).unwrap_or_default(), p.s_w_start, p.s_w, p.k_rw, p.k_rn, p.p_c_lattice, p.p_c_pa.map(|v| v.to_string()).unwrap_or_default(),
+                p.ca, p.force_lattice, p.ca_status.clone().unwrap_or_default(), p.steps, p.converged, p.seconds
+            );
+        }
+        csv
+    }
+
+    /// k_rw and k_rn against S_w with the Corey fit where there is one (linear and log k_r).
+    pub fn figure(&self) -> Vec<u8> {
+        let pts: Vec<(f64, f64, f64)> = self.points.iter().map(|p| (p.s_w, p.k_rw, p.k_rn)).collect();
+        let curve: Vec<(f64, f64, f64)> = match &self.corey {
+            Some(f) => {
+                let (lo, hi) = (f.fit.params[0], 1.0 - f.fit.params[1]);
+                (0..=200).map(|i| lo + (hi - lo) * i as f64 / 200.0).map(|s| { let (w, n) = f.eval(s); (s, w, n) }).collect()
+            }
+            None => Vec::new(),
+        };
+        crate::plots::relperm_png(&pts, &curve, if self.corey.is_some() { "relative permeability, Corey fit" } else { "relative permeability" })
+    }
 }
 
 /// Targets from "A:B:STEP" (inclusive, to within a hundredth of a step) or "A,B,C".

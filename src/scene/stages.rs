@@ -33,6 +33,7 @@ pub const STAGES: &[StageDef] = &[
     StageDef { name: "fines", about: "Monte Carlo fines migration in the permeability stage's flow field: λ against particle diameter", run: fines },
     StageDef { name: "conductivity", about: "fracture conductivity (md-ft) of a proppant input at each of its stresses", run: conductivity },
     StageDef { name: "two-phase", about: "one two-phase colour-gradient LBM run from a morphological state at a target S_w", run: two_phase },
+    StageDef { name: "relperm", about: "steady-state relative permeability: one two-phase point per target S_w, k_rw, k_rn, P_c, Corey fit", run: relperm },
     StageDef { name: "rev", about: "REV and sREV of the porosity, or of the permeability from the flow field", run: rev },
     StageDef { name: "slices", about: "PNG pictures of middle slices", run: slices },
     StageDef { name: "export", about: "write the volume (and gray image) to files", run: export },
@@ -1096,5 +1097,115 @@ fn fines(ctx: &mut Context, p: &toml::Value, report: &mut Report) -> Result<()> 
     s.paragraphs.push("The sweep is in fines.csv.".into());
     report.sections.push(s);
     report.json.insert("fines".into(), serde_json::json!({ "config": cfg, "result": r }));
+    Ok(())
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RelpermStage {
+    /// Targets "FROM:TO:STEP" or "A,B,C".
+    sw: String,
+    /// "sequence" (the last capillary stage's invasion sequence, the default when there is one)
+    /// or "invasion" (drainage from the axis's inlet face).
+    init: Option<String>,
+    #[serde(default = "d_angle")]
+    contact_angle: f64,
+    #[serde(default = "d_one")]
+    viscosity_ratio: f64,
+    #[serde(default = "d_force")]
+    force: f64,
+    /// Target capillary number (the force is then the start).
+    ca: Option<f64>,
+    #[serde(default = "d_axis")]
+    axis: String,
+    /// Interfacial tension with its unit, for P_c in Pa.
+    #[serde(default = "d_sigma_relperm")]
+    sigma: String,
+    alpha: Option<f64>,
+    beta: Option<f64>,
+    tau_w: Option<f64>,
+    max_steps: Option<u64>,
+    check_interval: Option<u64>,
+    tol: Option<f64>,
+    precision: Option<crate::lbm::permeability::Precision>,
+}
+fn d_sigma_relperm() -> String {
+    "30mN/m".into()
+}
+
+fn relperm(ctx: &mut Context, p: &toml::Value, report: &mut Report) -> Result<()> {
+    use crate::analysis::relperm::{curve, parse_targets, Curve};
+    use crate::lbm::two_phase::TwoPhaseConfig;
+    let o: RelpermStage = params(p)?;
+    let targets = parse_targets(&o.sw).map_err(|e| anyhow!("relperm: sw {e}"))?;
+    let a = crate::units::parse_axis(&o.axis).map_err(|e| anyhow!("relperm: {e}"))?;
+    let sigma = crate::units::parse_tension(&o.sigma).map_err(|e| anyhow!("relperm: sigma: {e}"))?;
+    let d = TwoPhaseConfig::default();
+    let mut force = [0.0; 3];
+    force[a] = o.force;
+    let cfg = TwoPhaseConfig {
+        alpha: o.alpha.unwrap_or(d.alpha),
+        beta: o.beta.unwrap_or(d.beta),
+        tau_w: o.tau_w.unwrap_or(d.tau_w),
+        viscosity_ratio: o.viscosity_ratio,
+        contact_angle_deg: o.contact_angle,
+        force,
+        max_steps: o.max_steps.unwrap_or(d.max_steps),
+        check_interval: o.check_interval.unwrap_or(d.check_interval),
+        tol: o.tol.unwrap_or(d.tol),
+        precision: o.precision.unwrap_or(d.precision),
+        ca_control: o.ca.map(|target| crate::lbm::ca_control::CaControl { target, ..Default::default() }),
+        ..d
+    };
+    cfg.check().map_err(|e| anyhow!("relperm: {e}"))?;
+    let kind = o.init.clone().unwrap_or_else(|| if ctx.invasion.is_some() { "sequence".into() } else { "invasion".into() });
+    ctx.pore_mask()?;
+    let states: Vec<(Option<f64>, crate::analysis::two_phase::InitialState)> = match kind.as_str() {
+        "sequence" => {
+            let Some((what, seq)) = &ctx.invasion else { bail!("relperm: init = \"sequence\" needs an earlier drainage, imbibition or cycle stage") };
+            targets.iter().map(|&t| (Some(t), crate::analysis::two_phase::state_from_sequence(seq, t, what))).collect()
+        }
+        "invasion" => {
+            let method = crate::analysis::two_phase::InitMethod::Invasion(vec![rockvox_morphology::drainage::Face::min_of_axis(a)]);
+            ctx.solid_distance2()?;
+            let st = crate::analysis::two_phase::initial_states(ctx.pore_mask.as_ref().unwrap(), &targets, &method, ctx.solid_distance2.as_ref())?;
+            targets.iter().copied().map(Some).zip(st).collect()
+        }
+        v => bail!("relperm: init '{v}': use sequence or invasion"),
+    };
+    let voxel_m = crate::flow_output::voxel_metres(&ctx.volume.meta)?;
+    let pore = ctx.pore_mask.as_ref().unwrap();
+    let c = curve(pore, &states, &cfg, voxel_m, sigma, |_, _, _| Ok(())).map_err(|e| anyhow!("relperm: {e:#}"))?;
+    let mut s = Section::new("Relative permeability (steady state)");
+    let steady = c.points.iter().filter(|p| p.converged).count();
+    s.paragraphs.push(format!(
+        "One colour-gradient run per target S_w from the {} state, fully periodic, body force along {} on both fluids{}; k_ri = μ_i q_i/(k F) against a one-fluid run of the same model on the same voxels (k = {:.4e} voxel²{}), so the operator and the resolution error of k cancel. θ = {}° through the wetting fluid, M = μ_n/μ_w = {}, α = {}. {steady} of {} points steady (tolerance {:e} over three checks of {} steps){}.",
+        kind, o.axis,
+        o.ca.map(|t| format!(", adjusted between checks to Ca = {t:.1e}")).unwrap_or_else(|| format!(" of {:.1e} (lattice)", o.force)),
+        c.reference.k_lattice, c.k_md.map(|k| format!(", {k:.1} mD")).unwrap_or_default(),
+        o.contact_angle, o.viscosity_ratio, cfg.alpha, c.points.len(), cfg.tol, cfg.check_interval,
+        if steady < c.points.len() { "; a point that is not steady gives its last check, which can still carry the capillary transient" } else { "" }
+    ));
+    let mut t = Table::new(&["target S_w", "S_w", "k_rw", "k_rn", "P_c (kPa)", "Ca", "steps", "steady"]);
+    for q in &c.points {
+        t.row(vec![
+            q.target_s_w.map(|v| format!("{v:.3}")).unwrap_or_default(), format!("{:.4}", q.s_w), format!("{:.4}", q.k_rw), format!("{:.4}", q.k_rn),
+            q.p_c_pa.map(|v| format!("{:.3}", v / 1e3)).unwrap_or("—".into()),
+            format!("{:.2e}{}", q.ca, q.ca_status.as_ref().map(|s| format!(" ({s})")).unwrap_or_default()), q.steps.to_string(), if q.converged { "yes" } else { "no" }.into(),
+        ]);
+    }
+    s.tables.push(t);
+    if let Some(f) = &c.corey {
+        let mut t = Table::new(&["Corey parameter", "value", "standard error"]);
+        for (i, n) in f.names.iter().enumerate() {
+            t.row(vec![n.to_string(), format!("{:.4}", f.fit.params[i]), format!("{:.4}", f.fit.std_errors[i])]);
+        }
+        s.tables.push(t);
+    }
+    s.figures.push(Figure::Png { caption: "k_rw and k_rn against S_w".into(), png: c.figure() });
+    std::fs::write(ctx.out.join("relperm.csv"), Curve::csv(&c.points))?;
+    s.paragraphs.push("The points are in relperm.csv.".into());
+    report.sections.push(s);
+    report.json.insert("relperm".into(), serde_json::json!({ "config": cfg, "curve": c }));
     Ok(())
 }
