@@ -36,6 +36,9 @@ pub struct PointResult {
     pub sigma_lattice: f64,
     /// P_c in Pa for the interfacial tension and voxel size given to [`with_physical_pc`].
     pub p_c_pa: Option<f64>,
+    /// The effective pore diameter 4σ/P_c (voxels; Young–Laplace for a tube at θ = 0), to set
+    /// beside the pore-size distribution (seed Fig. 2.12); `None` where P_c ≤ 0.
+    pub effective_diameter_voxels: Option<f64>,
     /// Capillary number μ_n u_t / σ at the last check.
     pub ca: f64,
     /// The body force at the last check (lattice units, along the axis): the controller's, or
@@ -123,6 +126,7 @@ pub fn point(pore: &Array3<bool>, nonwetting: &Array3<bool>, cfg: &TwoPhaseConfi
         p_c_lattice: c.p_c,
         sigma_lattice: r.sigma,
         p_c_pa: None,
+        effective_diameter_voxels: (c.p_c > 0.0).then(|| 4.0 * r.sigma / c.p_c),
         ca: c.ca,
         force_lattice: force,
         ca_target: cfg.ca_control.map(|c| c.target),
@@ -182,11 +186,12 @@ pub fn curve(
 impl Curve {
     /// The points as CSV, one row each.
     pub fn csv(points: &[PointResult]) -> String {
-        let mut csv = String::from("target_s_w,s_w_start,s_w,k_rw,k_rn,p_c_lattice,p_c_pa,ca,force_lattice,ca_status,steps,converged,seconds\n");
+        let mut csv = String::from("target_s_w,s_w_start,s_w,k_rw,k_rn,p_c_lattice,p_c_pa,effective_diameter_voxels,ca,force_lattice,ca_status,steps,converged,seconds\n");
         for p in points {
             csv += &format!(
-                "{},{},{},{},{},{},{},{},{},{},{},{},{}\n",
+                "{},{},{},{},{},{},{},{},{},{},{},{},{},{}\n",
                 p.target_s_w.map(|v| v.to_string()).unwrap_or_default(), p.s_w_start, p.s_w, p.k_rw, p.k_rn, p.p_c_lattice, p.p_c_pa.map(|v| v.to_string()).unwrap_or_default(),
+                p.effective_diameter_voxels.map(|v| v.to_string()).unwrap_or_default(),
                 p.ca, p.force_lattice, p.ca_status.clone().unwrap_or_default(), p.steps, p.converged, p.seconds
             );
         }
@@ -205,6 +210,18 @@ impl Curve {
         };
         crate::plots::relperm_png(&pts, &curve, if self.corey.is_some() { "relative permeability, Corey fit" } else { "relative permeability" })
     }
+}
+
+/// The morphological counterpart of the points' 4σ/P_c: the share of the pore volume in pores
+/// wider than d (local thickness `thickness`, radii in voxels, 0 in solid), at `n` diameters from
+/// 0 to the widest. Drainage at P_c fills the pores wider than 4σ/P_c, so a point's
+/// (4σ/P_c, 1 − S_w) lies on this curve where the LBM and the morphology agree.
+pub fn wider_than(thickness: &Array3<f32>, pore: &Array3<bool>, n: usize) -> Vec<(f64, f64)> {
+    let mut d: Vec<f64> = thickness.iter().zip(pore.iter()).filter(|(_, &p)| p).map(|(&r, _)| 2.0 * r as f64).collect();
+    d.sort_by(f64::total_cmp);
+    let max = d.last().copied().unwrap_or(0.0);
+    let m = d.len().max(1) as f64;
+    (0..=n).map(|i| max * i as f64 / n.max(1) as f64).map(|x| (x, (d.len() - d.partition_point(|&v| v <= x)) as f64 / m)).collect()
 }
 
 /// Targets from "A:B:STEP" (inclusive, to within a hundredth of a step) or "A,B,C".
@@ -232,6 +249,15 @@ pub fn parse_targets(s: &str) -> Result<Vec<f64>, String> {
 
 #[cfg(test)]
 mod tests {
+    #[test]
+    fn the_wider_share_counts_pore_volume_above_each_diameter() {
+        // Radii 1, 1, 3 (diameters 2, 2, 6) and one solid voxel.
+        let lt = ndarray::Array3::from_shape_vec((1, 1, 4), vec![1.0f32, 1.0, 3.0, 0.0]).unwrap();
+        let pore = ndarray::Array3::from_shape_vec((1, 1, 4), vec![true, true, true, false]).unwrap();
+        let w = super::wider_than(&lt, &pore, 3);
+        assert_eq!(w, vec![(0.0, 1.0), (2.0, 1.0 / 3.0), (4.0, 1.0 / 3.0), (6.0, 0.0)]);
+    }
+
     #[test]
     fn targets_parse() {
         assert_eq!(super::parse_targets("0.2:0.9:0.1").unwrap(), vec![0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9]);

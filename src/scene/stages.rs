@@ -1186,11 +1186,13 @@ fn relperm(ctx: &mut Context, p: &toml::Value, report: &mut Report) -> Result<()
         o.contact_angle, o.viscosity_ratio, cfg.alpha, c.points.len(), cfg.tol, cfg.check_interval,
         if steady < c.points.len() { "; a point that is not steady gives its last check, which can still carry the capillary transient" } else { "" }
     ));
-    let mut t = Table::new(&["target S_w", "S_w", "k_rw", "k_rn", "P_c (kPa)", "Ca", "steps", "steady"]);
+    let (scale, unit) = match voxel_m { Some(d) => (d * 1e6, "µm"), None => (1.0, "voxels") };
+    let mut t = Table::new(&["target S_w", "S_w", "k_rw", "k_rn", "P_c (kPa)", &format!("4σ/P_c ({unit})"), "Ca", "steps", "steady"]);
     for q in &c.points {
         t.row(vec![
             q.target_s_w.map(|v| format!("{v:.3}")).unwrap_or_default(), format!("{:.4}", q.s_w), format!("{:.4}", q.k_rw), format!("{:.4}", q.k_rn),
             q.p_c_pa.map(|v| format!("{:.3}", v / 1e3)).unwrap_or("—".into()),
+            q.effective_diameter_voxels.map(|v| format!("{:.1}", v * scale)).unwrap_or("—".into()),
             format!("{:.2e}{}", q.ca, q.ca_status.as_ref().map(|s| format!(" ({s})")).unwrap_or_default()), q.steps.to_string(), if q.converged { "yes" } else { "no" }.into(),
         ]);
     }
@@ -1203,6 +1205,14 @@ fn relperm(ctx: &mut Context, p: &toml::Value, report: &mut Report) -> Result<()
         s.tables.push(t);
     }
     s.figures.push(Figure::Png { caption: "k_rw and k_rn against S_w".into(), png: c.figure() });
+    // 4σ/P_c against the pore sizes (seed Fig. 2.12).
+    let pts: Vec<(f64, f64)> = c.points.iter().filter_map(|q| Some((q.effective_diameter_voxels? * scale, 1.0 - q.s_w))).collect();
+    if !pts.is_empty() {
+        let (pore, _, lt) = ctx.pore_distance_thickness(rockvox_morphology::thickness::Radii::Exact)?;
+        let wider: Vec<(f64, f64)> = crate::analysis::relperm::wider_than(lt, pore, 100).into_iter().map(|(d, f)| (d * scale, f)).collect();
+        let png = crate::plots::lines_png(&[("pore volume in pores wider than d (local thickness)", wider), ("LBM points: S_n at d = 4σ/P_c", pts)], "Capillary pressure against pore size", &format!("pore diameter d ({unit})"), "fraction of the pore volume");
+        s.figures.push(Figure::Png { caption: "each point's 4σ/P_c and non-wetting saturation beside the share of the pore volume in wider pores: drainage at P_c fills the pores wider than 4σ/P_c, so the points lie on the curve where the LBM and the morphology agree".into(), png });
+    }
     std::fs::write(ctx.out.join("relperm.csv"), Curve::csv(&c.points))?;
     s.paragraphs.push("The points are in relperm.csv.".into());
     report.sections.push(s);
