@@ -361,6 +361,16 @@ enum SimCmd {
         /// Interfacial tension, for P_c in Pa (with the voxel size), e.g. 30mN/m.
         #[arg(long, default_value = "30mN/m")]
         sigma: String,
+        /// Flow directions, each a curve: "all" (±x, ±y, ±z) or a list such as +x,-x; the
+        /// drainage enters from the face the flow comes in through. Default: +--axis.
+        #[arg(long)]
+        directions: Option<String>,
+        /// Also cut the sample into N slabs along --subvolume-axis (3: bottom, middle and top
+        /// thirds) and run a curve on each.
+        #[arg(long)]
+        subvolumes: Option<usize>,
+        #[arg(long, default_value = "z")]
+        subvolume_axis: String,
         #[arg(short, long)]
         output: PathBuf,
         #[arg(long)]
@@ -1047,14 +1057,26 @@ pub fn main() -> Result<()> {
                 let gray = gray_image(gray.as_deref(), gray_levels.as_deref())?;
                 sim_perm(&file, &read, &opts, checkpoint_minutes, resume, &refine, gray, &output, json)
             }
-            SimCmd::Relperm { file, read, sw, run, sigma, output, json } => {
+            SimCmd::Relperm { file, read, sw, run, sigma, directions, subvolumes, subvolume_axis, output, json } => {
                 let (cfg, init) = run.resolve()?;
                 let targets = match &sw {
                     Some(s) => Some(rockvox::analysis::relperm::parse_targets(s).map_err(|e| anyhow!("--sw {e}"))?),
                     None => None,
                 };
                 let sigma = rockvox::units::parse_tension(&sigma).map_err(|e| anyhow!("--sigma: {e}"))?;
-                sim_relperm(&file, &read, targets, &init, &cfg, sigma, &output, json)
+                let dirs = match &directions {
+                    Some(d) => rockvox::analysis::relperm::parse_directions(d).map_err(|e| anyhow!("--directions: {e}"))?,
+                    None => vec![rockvox::analysis::relperm::Direction { axis: rockvox::units::parse_axis(&run.axis).map_err(|e| anyhow!("--axis: {e}"))?, positive: true }],
+                };
+                let sub = match subvolumes {
+                    Some(n) => Some((n, rockvox::units::parse_axis(&subvolume_axis).map_err(|e| anyhow!("--subvolume-axis: {e}"))?)),
+                    None => None,
+                };
+                if sub.is_some() && targets.is_none() {
+                    bail!("--subvolumes needs --sw: the fluid labels of the whole volume are not a state of each slab");
+                }
+                let _ = init;
+                sim_relperm(&file, &read, targets, &run, &cfg, &dirs, sub, sigma, &output, json)
             }
             SimCmd::Color { file, read, sw, run, fields, checkpoint_minutes, resume, output, json } => {
                 let (cfg, init) = run.resolve()?;
@@ -1507,46 +1529,104 @@ fn sim_perm_into(
 
 #[allow(clippy::too_many_arguments)]
 #[allow(clippy::too_many_arguments)]
-fn sim_relperm(file: &Path, read: &ReadArgs, targets: Option<Vec<f64>>, init: &rockvox::analysis::two_phase::InitMethod, cfg: &rockvox::lbm::two_phase::TwoPhaseConfig, sigma: f64, output: &Path, json: bool) -> Result<()> {
+fn sim_relperm(
+    file: &Path,
+    read: &ReadArgs,
+    targets: Option<Vec<f64>>,
+    run: &TwoPhaseArgs,
+    cfg: &rockvox::lbm::two_phase::TwoPhaseConfig,
+    dirs: &[rockvox::analysis::relperm::Direction],
+    sub: Option<(usize, usize)>,
+    sigma: f64,
+    output: &Path,
+    json: bool,
+) -> Result<()> {
+    use rockvox::analysis::relperm::{curve, subvolumes, Curve};
+    use rockvox::analysis::two_phase::{initial_states, labelled_state, InitMethod, InitialState};
     cfg.check().map_err(|e| anyhow!("{e}"))?;
     let vol = read.read(file)?;
     let pore = rockvox::metrics::pore_mask(&vol).with_context(|| file.display().to_string())?;
-    // The states first, so that bad input fails before any simulation; one drainage for all.
-    let states: Vec<(Option<f64>, rockvox::analysis::two_phase::InitialState)> = match &targets {
-        None => vec![(None, rockvox::analysis::two_phase::labelled_state(&vol, &pore).with_context(|| file.display().to_string())?)],
-        Some(ts) => ts.iter().copied().map(Some).zip(rockvox::analysis::two_phase::initial_states(&pore, ts, init, None)?).collect(),
+    let fmag = cfg.force.iter().map(|f| f * f).sum::<f64>().sqrt();
+    // The cases (sample or slab, direction) and their states first, so that bad input fails
+    // before any simulation; one drainage per case serves all its targets.
+    let pieces: Vec<(String, ndarray::Array3<bool>)> = match sub {
+        Some((n, axis)) => subvolumes(&pore, n, axis)?,
+        None => vec![(String::new(), pore.clone())],
     };
+    type Case = (String, ndarray::Array3<bool>, rockvox::lbm::two_phase::TwoPhaseConfig, Vec<(Option<f64>, InitialState)>);
+    let mut cases: Vec<Case> = Vec::new();
+    for (pname, p) in &pieces {
+        for d in dirs {
+            let c = rockvox::lbm::two_phase::TwoPhaseConfig { force: d.force(fmag), ..cfg.clone() };
+            let init = match run.init {
+                InitArg::Invasion => InitMethod::Invasion(vec![d.inlet()]),
+                InitArg::Opening => InitMethod::Opening,
+            };
+            let states: Vec<(Option<f64>, InitialState)> = match &targets {
+                None => vec![(None, labelled_state(&vol, p).with_context(|| file.display().to_string())?)],
+                Some(ts) => ts.iter().copied().map(Some).zip(initial_states(p, ts, &init, None)?).collect(),
+            };
+            let name = if pname.is_empty() { d.name() } else { format!("{pname}, {}", d.name()) };
+            cases.push((name, p.clone(), c, states));
+        }
+    }
     let tty = std::io::IsTerminal::is_terminal(&std::io::stderr());
     let dir = rockvox::io::atomic::OutputDir::create(output)?;
     let voxel_m = vol.meta.voxel_size.metres().map(|m| m[0]);
     let t0 = std::time::Instant::now();
-    let mut done = Vec::new();
-    let c = rockvox::analysis::relperm::curve(&pore, &states, cfg, voxel_m, sigma, |i, n, p| {
-        done.push(p.clone());
-        rockvox::io::atomic::write_bytes(&dir.path("points.csv"), rockvox::analysis::relperm::Curve::csv(&done).as_bytes())?;
+    let total: usize = cases.iter().map(|c| c.3.len()).sum();
+    let many = cases.len() > 1;
+    let mut curves: Vec<(String, Curve)> = Vec::new();
+    let mut finished = 0usize;
+    for (name, p, c, states) in &cases {
+        let mut done = Vec::new();
+        let file_name = if many { format!("points_{}.csv", name.replace([' ', ',', ':'], "_").replace('−', "-").replace('+', "p")) } else { "points.csv".into() };
+        let cv = curve(p, states, c, voxel_m, sigma, |i, n, q| {
+            done.push(q.clone());
+            rockvox::io::atomic::write_bytes(&dir.path(&file_name), Curve::csv(&done).as_bytes())?;
+            finished += 1;
+            if tty {
+                let left = t0.elapsed().as_secs_f64() / finished as f64 * (total - finished) as f64;
+                eprintln!("{name} point {i}/{n}: S_w {:.4} k_rw {:.4} k_rn {:.4} ({} steps{}), ETA {:.0} s", q.s_w, q.k_rw, q.k_rn, q.steps, if q.converged { "" } else { ", NOT steady" }, left);
+            }
+            Ok(())
+        })
+        .with_context(|| format!("{}{}", file.display(), if many { format!(" ({name})") } else { String::new() }))?;
         if tty {
-            let left = t0.elapsed().as_secs_f64() / i as f64 * (n - i) as f64;
-            eprintln!("point {i}/{n}: S_w {:.4} k_rw {:.4} k_rn {:.4} ({} steps{}), ETA {:.0} s", p.s_w, p.k_rw, p.k_rn, p.steps, if p.converged { "" } else { ", NOT steady" }, left);
+            eprintln!("{name} reference: k = {:.4e} voxel²{} ({} steps)", cv.reference.k_lattice, cv.k_md.map(|k| format!(" = {k:.1} mD")).unwrap_or_default(), cv.reference.steps);
         }
-        Ok(())
-    })
-    .with_context(|| file.display().to_string())?;
-    if tty {
-        eprintln!("reference: k = {:.4e} voxel²{} ({} steps)", c.reference.k_lattice, c.k_md.map(|k| format!(" = {k:.1} mD")).unwrap_or_default(), c.reference.steps);
+        curves.push((name.clone(), cv));
     }
-    if c.corey.is_some() {
+    let (_, c) = &curves[0];
+    if !many && c.corey.is_some() {
         rockvox::io::atomic::write_bytes(&dir.path("relperm.png"), &c.figure())?;
     }
-    let (rf, k_md, points, corey) = (&c.reference, c.k_md, &c.points, &c.corey);
-    let doc = serde_json::json!({ "input": file.display().to_string(), "config": cfg, "reference": rf, "k_md": k_md, "points": points, "corey": corey });
+    if many {
+        // The curves overlaid: k_rw and k_rn of each case against S_w.
+        let mut series = Vec::new();
+        for (name, cv) in &curves {
+            series.push((format!("k_rw {name}"), cv.points.iter().map(|q| (q.s_w, q.k_rw)).collect::<Vec<_>>()));
+            series.push((format!("k_rn {name}"), cv.points.iter().map(|q| (q.s_w, q.k_rn)).collect::<Vec<_>>()));
+        }
+        let refs: Vec<(&str, Vec<(f64, f64)>)> = series.iter().map(|(n, v)| (n.as_str(), v.clone())).collect();
+        rockvox::io::atomic::write_bytes(&dir.path("relperm_cases.png"), &rockvox::plots::lines_png(&refs, "relative permeability by direction and sub-volume", "S_w", "k_r"))?;
+    }
+    let cases_json: Vec<serde_json::Value> = curves.iter().map(|(n, cv)| serde_json::json!({ "case": n, "reference": cv.reference, "k_md": cv.k_md, "points": cv.points, "corey": cv.corey })).collect();
+    let doc = serde_json::json!({ "input": file.display().to_string(), "config": cfg, "reference": c.reference, "k_md": c.k_md, "points": c.points, "corey": c.corey, "cases": cases_json });
     rockvox::io::atomic::write_bytes(&dir.path("relperm.json"), serde_json::to_string_pretty(&doc)?.as_bytes())?;
     dir.commit()?;
     if json {
         println!("{}", serde_json::to_string_pretty(&doc)?);
     } else {
-        println!("| S_w | k_rw | k_rn | P_c (lattice) | P_c (kPa) | Ca | steps | steady |\n|---|---|---|---|---|---|---|---|");
-        for p in points {
-            println!("| {:.4} | {:.4} | {:.4} | {:.3e} | {} | {:.2e}{} | {} | {} |", p.s_w, p.k_rw, p.k_rn, p.p_c_lattice, p.p_c_pa.map(|v| format!("{:.3}", v / 1e3)).unwrap_or("—".into()), p.ca, p.ca_status.as_ref().map(|s| format!(" ({s})")).unwrap_or_default(), p.steps, p.converged);
+        println!("| {}S_w | k_rw | k_rn | P_c (lattice) | P_c (kPa) | Ca | steps | steady |\n|{}---|---|---|---|---|---|---|---|", if many { "case | " } else { "" }, if many { "---|" } else { "" });
+        for (name, cv) in &curves {
+            for p in &cv.points {
+                println!(
+                    "| {}{:.4} | {:.4} | {:.4} | {:.3e} | {} | {:.2e}{} | {} | {} |",
+                    if many { format!("{name} | ") } else { String::new() }, p.s_w, p.k_rw, p.k_rn, p.p_c_lattice, p.p_c_pa.map(|v| format!("{:.3}", v / 1e3)).unwrap_or("—".into()), p.ca,
+                    p.ca_status.as_ref().map(|s| format!(" ({s})")).unwrap_or_default(), p.steps, p.converged
+                );
+            }
         }
         println!("written to {}", output.display());
     }

@@ -32,7 +32,7 @@ fn default_scene_is_a_proppant_fracture_with_its_conductivity() {
     assert!(out.contains("report written"), "{out}");
     let dir = d.path().join("rockvox-out");
     let html = std::fs::read_to_string(dir.join("report.html")).unwrap();
-    for s in ["Porosity", "Fracture conductivity", "Two-phase flow", "<svg"] {
+    for s in ["Porosity", "Fracture conductivity", "Two-phase flow", "Relative permeability", "4σ/P_c", "<svg"] {
         assert!(html.contains(s), "report lacks {s}");
     }
     let j: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.join("report.json")).unwrap()).unwrap();
@@ -359,6 +359,23 @@ fn sim_relperm_runs_points() {
     let q = &j["points"][0];
     assert_eq!(q["ca_target"].as_f64(), Some(1e-3));
     assert!(q["ca_status"].is_string() && q["force_lattice"].as_f64().unwrap() > 0.0, "{q}");
+    // Directions and sub-volumes: a curve per (slab, direction), each state drained from the
+    // face its flow enters by; −x runs at a negative force. (Points this short can carry the
+    // capillary transient, even against the force, so only finite k_r are checked.)
+    let j: serde_json::Value = serde_json::from_str(&ok(p, &["sim", "relperm", "pk.tif", "--sw", "0.6", "--directions", "+x,-x", "--subvolumes", "2", "--max-steps", "400", "--check-interval", "200", "--json", "-o", "rd"])).unwrap();
+    let cases = j["cases"].as_array().unwrap();
+    let names: Vec<&str> = cases.iter().map(|c| c["case"].as_str().unwrap()).collect();
+    assert_eq!(names, ["z 0:16, +x", "z 0:16, −x", "z 16:32, +x", "z 16:32, −x"]);
+    for c in cases {
+        let q = &c["points"][0];
+        assert!(c["reference"]["k_lattice"].as_f64().unwrap() > 0.0, "{c}");
+        assert!((q["s_w_start"].as_f64().unwrap() - 0.6).abs() < 0.01, "{q}");
+        assert!(q["force_lattice"].as_f64().unwrap().abs() > 0.0 && q["k_rw"].as_f64().unwrap().is_finite(), "{q}");
+    }
+    assert!(cases[1]["points"][0]["force_lattice"].as_f64().unwrap() < 0.0);
+    assert!(p.join("rd/relperm_cases.png").is_file() && p.join("rd/points_z_0_16__px.csv").is_file());
+    fails(p, &["sim", "relperm", "pk.tif", "--subvolumes", "2", "-o", "bad"], "--subvolumes needs --sw");
+    fails(p, &["sim", "relperm", "pk.tif", "--sw", "0.5", "--directions", "up", "-o", "bad"], "--directions");
 }
 
 #[test]

@@ -73,3 +73,21 @@ fn capillary_number_control_reaches_the_target_and_keeps_k_r() {
     // The same point at the same force: k_r agree to the steady tolerance's effect.
     assert!((p.k_rw / plain.k_rw - 1.0).abs() < 0.01 && (p.k_rn / plain.k_rn - 1.0).abs() < 0.01, "{} {} vs {} {}", p.k_rw, p.k_rn, plain.k_rw, plain.k_rn);
 }
+
+/// The slit is the same seen from −x: driven the other way, its k_r (signed fluxes over the
+/// signed reference flux) are the same to round-off.
+#[test]
+fn reversed_drive_gives_the_same_k_r() {
+    let h = 24;
+    let shape = (h + 2, 2, 2);
+    let pore = Array3::from_shape_fn(shape, |(z, _, _)| z >= 1 && z <= h);
+    let core = Array3::from_shape_fn(shape, |(z, _, _)| z > 6 && z <= h - 6);
+    let run = |f: f64| {
+        let cfg = TwoPhaseConfig { contact_angle_deg: 0.0, viscosity_ratio: 0.5, force: [f, 0.0, 0.0], periodic: [true, true, false], max_steps: 20_000, check_interval: 1000, tol: 0.0, ..Default::default() };
+        let rf = reference(&pore, &cfg).unwrap();
+        point(&pore, &core, &cfg, &rf, None, "layers", |_| {}).unwrap()
+    };
+    let (a, b) = (run(1e-6), run(-1e-6));
+    assert!(a.k_rw > 0.2 && a.k_rn > 0.1, "{} {}", a.k_rw, a.k_rn);
+    assert!((a.k_rw - b.k_rw).abs() < 1e-9 && (a.k_rn - b.k_rn).abs() < 1e-9, "+x {} {}, −x {} {}", a.k_rw, a.k_rn, b.k_rw, b.k_rn);
+}

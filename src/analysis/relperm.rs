@@ -94,7 +94,8 @@ pub fn reference(pore: &Array3<bool>, cfg: &TwoPhaseConfig) -> Result<Reference>
         let (z, y, x) = (z as isize - pad[2] as isize, y as isize - pad[1] as isize, x as isize - pad[0] as isize);
         (0..nz as isize).contains(&z) && (0..ny as isize).contains(&y) && (0..nx as isize).contains(&x) && pore[[z as usize, y as usize, x as usize]]
     });
-    let pc = PermeabilityConfig { operator: Operator::Mrt { tau: cfg.tau_w }, precision: cfg.precision, tol: 1e-6, force: Some(cfg.force[a]), ..Default::default() };
+    // Stokes flow is odd in the force: the run at |F| gives k for either sign.
+    let pc = PermeabilityConfig { operator: Operator::Mrt { tau: cfg.tau_w }, precision: cfg.precision, tol: 1e-6, force: Some(cfg.force[a].abs()), ..Default::default() };
     let (r, _) = permeability_tensor(&padded, &[a], None, &pc, false).map_err(|e| anyhow!("single-fluid reference: {e:#}"))?;
     let run = &r.axes[0];
     let nu_w = (cfg.tau_w - 0.5) / 3.0;
@@ -224,6 +225,69 @@ pub fn wider_than(thickness: &Array3<f32>, pore: &Array3<bool>, n: usize) -> Vec
     (0..=n).map(|i| max * i as f64 / n.max(1) as f64).map(|x| (x, (d.len() - d.partition_point(|&v| v <= x)) as f64 / m)).collect()
 }
 
+/// A flow direction of a curve: the axis and the sign of the body force. The drainage that makes
+/// the initial states enters from the face the flow comes in through (x− for +x), so +x and −x
+/// differ in their states (seed chapter 6: the heterogeneity of a sample shows between them).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+pub struct Direction {
+    pub axis: usize,
+    pub positive: bool,
+}
+
+impl Direction {
+    pub fn name(self) -> String {
+        format!("{}{}", if self.positive { "+" } else { "−" }, ["x", "y", "z"][self.axis])
+    }
+    /// The inlet face of the drainage.
+    pub fn inlet(self) -> rockvox_morphology::drainage::Face {
+        use rockvox_morphology::drainage::Face::*;
+        [[XMax, XMin], [YMax, YMin], [ZMax, ZMin]][self.axis][usize::from(self.positive)]
+    }
+    /// The body force of magnitude `f` along this direction.
+    pub fn force(self, f: f64) -> [f64; 3] {
+        let mut v = [0.0; 3];
+        v[self.axis] = if self.positive { f.abs() } else { -f.abs() };
+        v
+    }
+}
+
+/// Directions from "all" (±x, ±y, ±z), or a list such as "+x,-x,z" (no sign: +).
+pub fn parse_directions(s: &str) -> Result<Vec<Direction>, String> {
+    if s.trim() == "all" {
+        return Ok((0..3).flat_map(|axis| [true, false].map(|positive| Direction { axis, positive })).collect());
+    }
+    s.split(',')
+        .map(|t| {
+            let t = t.trim();
+            let (positive, a) = match t.chars().next() {
+                Some('-') | Some('−') => (false, t.trim_start_matches(['-', '−'])),
+                Some('+') => (true, &t[1..]),
+                _ => (true, t),
+            };
+            let axis = ["x", "y", "z"].iter().position(|n| *n == a).ok_or_else(|| format!("direction '{t}': use +x, -x, +y, -y, +z, -z, or all"))?;
+            Ok(Direction { axis, positive })
+        })
+        .collect()
+}
+
+/// `pore` cut into `n` equal slabs along `axis` (the last takes the remainder), each named by
+/// its index range, e.g. "z 0:33"; for three along z these are the bottom, middle and top thirds.
+pub fn subvolumes(pore: &Array3<bool>, n: usize, axis: usize) -> Result<Vec<(String, Array3<bool>)>> {
+    use ndarray::Axis;
+    let len = [pore.dim().2, pore.dim().1, pore.dim().0][axis];
+    if n == 0 || len / n.max(1) < 4 {
+        return Err(anyhow!("{n} sub-volumes along {} of {len} voxels: each needs at least 4 voxels", ["x", "y", "z"][axis]));
+    }
+    let ax = Axis(2 - axis);
+    Ok((0..n)
+        .map(|i| {
+            let (a, b) = (i * len / n, if i + 1 == n { len } else { (i + 1) * len / n });
+            let v = pore.slice_axis(ax, ndarray::Slice::from(a..b)).to_owned();
+            (format!("{} {a}:{b}", ["x", "y", "z"][axis]), v)
+        })
+        .collect())
+}
+
 /// Targets from "A:B:STEP" (inclusive, to within a hundredth of a step) or "A,B,C".
 pub fn parse_targets(s: &str) -> Result<Vec<f64>, String> {
     let num = |v: &str| v.trim().parse::<f64>().map_err(|_| format!("'{v}' is not a saturation"));
@@ -256,6 +320,24 @@ mod tests {
         let pore = ndarray::Array3::from_shape_vec((1, 1, 4), vec![true, true, true, false]).unwrap();
         let w = super::wider_than(&lt, &pore, 3);
         assert_eq!(w, vec![(0.0, 1.0), (2.0, 1.0 / 3.0), (4.0, 1.0 / 3.0), (6.0, 0.0)]);
+    }
+
+    #[test]
+    fn directions_and_subvolumes() {
+        use super::*;
+        let d = parse_directions("all").unwrap();
+        assert_eq!(d.len(), 6);
+        assert_eq!(d[1].name(), "−x");
+        assert_eq!(d[1].inlet(), rockvox_morphology::drainage::Face::XMax);
+        assert_eq!(d[1].force(2e-5), [-2e-5, 0.0, 0.0]);
+        assert_eq!(parse_directions("+y, -z,x").unwrap(), vec![Direction { axis: 1, positive: true }, Direction { axis: 2, positive: false }, Direction { axis: 0, positive: true }]);
+        assert!(parse_directions("w").is_err());
+        let pore = Array3::from_shape_fn((14, 2, 3), |(z, _, _)| z % 2 == 0);
+        let s = subvolumes(&pore, 3, 2).unwrap();
+        assert_eq!(s.iter().map(|v| v.0.as_str()).collect::<Vec<_>>(), ["z 0:4", "z 4:9", "z 9:14"]);
+        assert_eq!(s[2].1.dim(), (5, 2, 3));
+        assert!(s[1].1[[0, 0, 0]] == pore[[4, 0, 0]] && s[2].1[[0, 0, 0]] == pore[[9, 0, 0]]);
+        assert!(subvolumes(&pore, 3, 0).is_err(), "3 voxels along x");
     }
 
     #[test]
