@@ -371,6 +371,14 @@ enum SimCmd {
         subvolumes: Option<usize>,
         #[arg(long, default_value = "z")]
         subvolume_axis: String,
+        /// Save the running point's state this often (minutes; 0: never); finished points are
+        /// kept as they finish. Both live in the output folder until the curve is written.
+        #[arg(long, default_value_t = 10.0)]
+        checkpoint_minutes: f64,
+        /// Continue a killed curve from the progress in the output folder (finished points kept,
+        /// the running one resumed bit for bit).
+        #[arg(long)]
+        resume: bool,
         #[arg(short, long)]
         output: PathBuf,
         #[arg(long)]
@@ -1057,7 +1065,7 @@ pub fn main() -> Result<()> {
                 let gray = gray_image(gray.as_deref(), gray_levels.as_deref())?;
                 sim_perm(&file, &read, &opts, checkpoint_minutes, resume, &refine, gray, &output, json)
             }
-            SimCmd::Relperm { file, read, sw, run, sigma, directions, subvolumes, subvolume_axis, output, json } => {
+            SimCmd::Relperm { file, read, sw, run, sigma, directions, subvolumes, subvolume_axis, checkpoint_minutes, resume, output, json } => {
                 let (cfg, init) = run.resolve()?;
                 let targets = match &sw {
                     Some(s) => Some(rockvox::analysis::relperm::parse_targets(s).map_err(|e| anyhow!("--sw {e}"))?),
@@ -1076,7 +1084,8 @@ pub fn main() -> Result<()> {
                     bail!("--subvolumes needs --sw: the fluid labels of the whole volume are not a state of each slab");
                 }
                 let _ = init;
-                sim_relperm(&file, &read, targets, &run, &cfg, &dirs, sub, sigma, &output, json)
+                let cp = (checkpoint_minutes > 0.0 || resume).then_some((checkpoint_minutes.max(0.0) * 60.0, resume));
+                sim_relperm(&file, &read, targets, &run, &cfg, &dirs, sub, cp, sigma, &output, json)
             }
             SimCmd::Color { file, read, sw, run, fields, checkpoint_minutes, resume, output, json } => {
                 let (cfg, init) = run.resolve()?;
@@ -1537,11 +1546,12 @@ fn sim_relperm(
     cfg: &rockvox::lbm::two_phase::TwoPhaseConfig,
     dirs: &[rockvox::analysis::relperm::Direction],
     sub: Option<(usize, usize)>,
+    checkpoint: Option<(f64, bool)>,
     sigma: f64,
     output: &Path,
     json: bool,
 ) -> Result<()> {
-    use rockvox::analysis::relperm::{curve, subvolumes, Curve};
+    use rockvox::analysis::relperm::{curve_with, subvolumes, Curve, CurveCheckpoint};
     use rockvox::analysis::two_phase::{initial_states, labelled_state, InitMethod, InitialState};
     cfg.check().map_err(|e| anyhow!("{e}"))?;
     let vol = read.read(file)?;
@@ -1578,10 +1588,18 @@ fn sim_relperm(
     let many = cases.len() > 1;
     let mut curves: Vec<(String, Curve)> = Vec::new();
     let mut finished = 0usize;
-    for (name, p, c, states) in &cases {
+    let mut checkpoints = Vec::new();
+    for (k, (name, p, c, states)) in cases.iter().enumerate() {
+        let cp = match checkpoint {
+            Some((every_s, resume)) => {
+                std::fs::create_dir_all(output).with_context(|| format!("{}: cannot create the output folder for the checkpoints", output.display()))?;
+                Some(CurveCheckpoint { dir: output.to_path_buf(), tag: if many { format!("-{k}") } else { String::new() }, every_s: if every_s > 0.0 { every_s } else { f64::INFINITY }, resume })
+            }
+            None => None,
+        };
         let mut done = Vec::new();
         let file_name = if many { format!("points_{}.csv", name.replace([' ', ',', ':'], "_").replace('−', "-").replace('+', "p")) } else { "points.csv".into() };
-        let cv = curve(p, states, c, voxel_m, sigma, |i, n, q| {
+        let cv = curve_with(p, states, c, voxel_m, sigma, cp.as_ref(), |i, n, q| {
             done.push(q.clone());
             rockvox::io::atomic::write_bytes(&dir.path(&file_name), Curve::csv(&done).as_bytes())?;
             finished += 1;
@@ -1595,6 +1613,7 @@ fn sim_relperm(
         if tty {
             eprintln!("{name} reference: k = {:.4e} voxel²{} ({} steps)", cv.reference.k_lattice, cv.k_md.map(|k| format!(" = {k:.1} mD")).unwrap_or_default(), cv.reference.steps);
         }
+        checkpoints.extend(cp.map(|c| (c, states.len())));
         curves.push((name.clone(), cv));
     }
     let (_, c) = &curves[0];
@@ -1615,6 +1634,10 @@ fn sim_relperm(
     let doc = serde_json::json!({ "input": file.display().to_string(), "config": cfg, "reference": c.reference, "k_md": c.k_md, "points": c.points, "corey": c.corey, "cases": cases_json });
     rockvox::io::atomic::write_bytes(&dir.path("relperm.json"), serde_json::to_string_pretty(&doc)?.as_bytes())?;
     dir.commit()?;
+    // The curve is written: its progress is no longer needed.
+    for (c, n) in &checkpoints {
+        c.clear(*n);
+    }
     if json {
         println!("{}", serde_json::to_string_pretty(&doc)?);
     } else {

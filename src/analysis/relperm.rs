@@ -16,11 +16,11 @@
 
 use anyhow::{anyhow, Result};
 use ndarray::Array3;
-use rockvox_lbm::two_phase::{simulate, Check, TwoPhaseConfig};
+use rockvox_lbm::two_phase::{simulate_with, Check, ColorCheckpoint, TwoPhaseConfig};
 use serde::Serialize;
 
 /// One point of a curve.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, serde::Deserialize)]
 pub struct PointResult {
     /// The target S_w of the initial state (none: given labels).
     pub target_s_w: Option<f64>,
@@ -56,7 +56,7 @@ pub struct PointResult {
 }
 
 /// The single-fluid reference: its flux along the axis and k in lattice units (voxel²).
-#[derive(Clone, Copy, Debug, Serialize)]
+#[derive(Clone, Copy, Debug, Serialize, serde::Deserialize)]
 pub struct Reference {
     pub flux: f64,
     /// The force it ran at (along the axis); its flux scales linearly with the force.
@@ -106,10 +106,25 @@ pub fn reference(pore: &Array3<bool>, cfg: &TwoPhaseConfig) -> Result<Reference>
 
 /// One point from the non-wetting start `nonwetting`, against `reference`.
 pub fn point(pore: &Array3<bool>, nonwetting: &Array3<bool>, cfg: &TwoPhaseConfig, reference: &Reference, target_s_w: Option<f64>, initial_state: &str, on_check: impl FnMut(&Check)) -> Result<PointResult> {
+    point_with(pore, nonwetting, cfg, reference, target_s_w, initial_state, None, on_check)
+}
+
+/// [`point`] with a checkpoint of its run (resumed bit for bit, `rockvox_lbm::two_phase`).
+#[allow(clippy::too_many_arguments)]
+pub fn point_with(
+    pore: &Array3<bool>,
+    nonwetting: &Array3<bool>,
+    cfg: &TwoPhaseConfig,
+    reference: &Reference,
+    target_s_w: Option<f64>,
+    initial_state: &str,
+    checkpoint: Option<&ColorCheckpoint>,
+    on_check: impl FnMut(&Check),
+) -> Result<PointResult> {
     let a = axis_of(cfg)?;
     let n = pore.iter().filter(|&&p| p).count().max(1) as f64;
     let s_w_start = 1.0 - ndarray::Zip::from(pore).and(nonwetting).fold(0usize, |acc, &p, &w| acc + usize::from(p && w)) as f64 / n;
-    let r = simulate(pore.view(), nonwetting.view(), cfg, on_check).map_err(|e| anyhow!("S_w {s_w_start:.3}: {e}"))?;
+    let r = simulate_with(pore.view(), nonwetting.view(), cfg, checkpoint, on_check).map_err(|e| anyhow!("S_w {s_w_start:.3}: {e}"))?;
     let c = r.checks.last().ok_or_else(|| anyhow!("no check"))?;
     // The reference's flux at this point's force (Stokes flow is linear in the force).
     let force = if c.force[a] != 0.0 { c.force[a] } else { cfg.force[a] };
@@ -165,19 +180,97 @@ pub fn curve(
     cfg: &TwoPhaseConfig,
     voxel_m: Option<f64>,
     sigma: f64,
+    progress: impl FnMut(usize, usize, &PointResult) -> Result<()>,
+) -> Result<Curve> {
+    curve_with(pore, states, cfg, voxel_m, sigma, None, progress)
+}
+
+/// Where a curve keeps its progress: the finished points (`relperm-progress{tag}.json`) and the
+/// running point's checkpoint (`checkpoint-point{tag}-{i}`, every `every_s` seconds) in `dir`.
+/// Resumed, the finished points are taken as they were and the running one continues bit for
+/// bit, so a killed curve ends as the uninterrupted one would. The progress is keyed by the
+/// geometry, every state and every setting; another run's is refused.
+#[derive(Clone, Debug)]
+pub struct CurveCheckpoint {
+    pub dir: std::path::PathBuf,
+    pub tag: String,
+    pub every_s: f64,
+    pub resume: bool,
+}
+
+impl CurveCheckpoint {
+    fn progress_path(&self) -> std::path::PathBuf {
+        self.dir.join(format!("relperm-progress{}.json", self.tag))
+    }
+    fn point_path(&self, i: usize) -> std::path::PathBuf {
+        self.dir.join(format!("checkpoint-point{}-{i}", self.tag))
+    }
+    /// Remove what the curve left (after it has finished and its results are written).
+    pub fn clear(&self, points: usize) {
+        let _ = std::fs::remove_file(self.progress_path());
+        for i in 0..points {
+            let _ = std::fs::remove_file(self.point_path(i));
+        }
+    }
+}
+
+/// FNV-1a of what decides a curve's points.
+fn curve_key(pore: &Array3<bool>, states: &[(Option<f64>, crate::analysis::two_phase::InitialState)], cfg: &TwoPhaseConfig, voxel_m: Option<f64>, sigma: f64) -> String {
+    let mut h: u64 = 0xcbf29ce484222325;
+    let mut eat = |b: u8| {
+        h ^= b as u64;
+        h = h.wrapping_mul(0x100000001b3);
+    };
+    for d in pore.shape() {
+        (*d as u64).to_le_bytes().into_iter().for_each(&mut eat);
+    }
+    pore.iter().for_each(|&p| eat(p as u8));
+    for (t, st) in states {
+        t.unwrap_or(-1.0).to_le_bytes().into_iter().for_each(&mut eat);
+        st.nonwetting.iter().for_each(|&p| eat(p as u8));
+    }
+    serde_json::json!({ "config": cfg, "voxel_m": voxel_m, "sigma": sigma }).to_string().bytes().for_each(&mut eat);
+    format!("relperm-{h:016x}")
+}
+
+/// [`curve`], with its progress kept in `checkpoint` (see [`CurveCheckpoint`]).
+pub fn curve_with(
+    pore: &Array3<bool>,
+    states: &[(Option<f64>, crate::analysis::two_phase::InitialState)],
+    cfg: &TwoPhaseConfig,
+    voxel_m: Option<f64>,
+    sigma: f64,
+    checkpoint: Option<&CurveCheckpoint>,
     mut progress: impl FnMut(usize, usize, &PointResult) -> Result<()>,
 ) -> Result<Curve> {
     cfg.check().map_err(|e| anyhow!("{e}"))?;
+    let key = curve_key(pore, states, cfg, voxel_m, sigma);
+    let mut points: Vec<PointResult> = Vec::new();
+    if let Some(cp) = checkpoint.filter(|c| c.resume && c.progress_path().is_file()) {
+        let path = cp.progress_path();
+        let v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&path)?).map_err(|e| anyhow!("{}: unreadable ({e}); remove it or drop --resume", path.display()))?;
+        if v["key"].as_str() != Some(key.as_str()) {
+            return Err(anyhow!("{}: the progress of another curve (geometry, states or settings differ); remove it or drop --resume", path.display()));
+        }
+        points = serde_json::from_value(v["points"].clone()).map_err(|e| anyhow!("{}: unreadable points ({e}); remove it or drop --resume", path.display()))?;
+    }
     let rf = crate::progress::step("one-fluid reference", || reference(pore, cfg))?;
     let k_md = voxel_m.map(|d| rf.k_lattice * d * d / rockvox_lbm::lattice_units::DARCY_M2 * 1e3);
-    let mut points = Vec::new();
-    for (i, (t, st)) in states.iter().enumerate() {
-        let mut p = point(pore, &st.nonwetting, cfg, &rf, *t, &st.method, |_| {})?;
+    for (i, p) in points.iter().enumerate() {
+        progress(i + 1, states.len(), p)?;
+    }
+    for (i, (t, st)) in states.iter().enumerate().skip(points.len()) {
+        let ccp = checkpoint.map(|c| ColorCheckpoint { path: c.point_path(i), every_steps: None, every_s: c.every_s, resume: c.resume });
+        let mut p = point_with(pore, &st.nonwetting, cfg, &rf, *t, &st.method, ccp.as_ref(), |_| {})?;
         if let Some(dx) = voxel_m {
             with_physical_pc(&mut p, sigma, dx);
         }
-        progress(i + 1, states.len(), &p)?;
         points.push(p);
+        if let Some(c) = checkpoint {
+            rockvox_io::atomic::write_bytes(&c.progress_path(), serde_json::to_string(&serde_json::json!({ "key": key, "points": points }))?.as_bytes())?;
+            let _ = std::fs::remove_file(c.point_path(i));
+        }
+        progress(i + 1, states.len(), points.last().unwrap())?;
     }
     let pts: Vec<crate::analysis::fits::RelpermPoint> = points.iter().map(|p| crate::analysis::fits::RelpermPoint { s_w: p.s_w, k_rw: p.k_rw, k_rn: p.k_rn }).collect();
     let corey = if pts.len() >= 4 { crate::analysis::fits::fit_relperm(crate::analysis::fits::Model::Corey, &pts, &[]).ok() } else { None };
