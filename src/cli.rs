@@ -647,6 +647,10 @@ struct TwoPhaseArgs {
     /// Steady-state tolerance on S_w and the phase fluxes between checks (0: run max-steps).
     #[arg(long, default_value_t = 1e-4)]
     tol: f64,
+    /// extrapolated (the steady test also on the fluxes' Aitken limits, which then give k_r;
+    /// about half the steps on the layered slit, docs/relperm.md) or plain.
+    #[arg(long, default_value = "extrapolated")]
+    convergence: rockvox::lbm::permeability::Convergence,
     #[arg(long, default_value = "f64")]
     precision: rockvox::lbm::permeability::Precision,
 }
@@ -678,6 +682,7 @@ impl TwoPhaseArgs {
             tol: self.tol,
             precision: self.precision,
             ca_control: self.ca.map(|target| rockvox::lbm::ca_control::CaControl { target, ..Default::default() }),
+            convergence: self.convergence,
             ..Default::default()
         };
         cfg.check().map_err(|e| anyhow!("{e}"))?;

@@ -91,3 +91,39 @@ fn reversed_drive_gives_the_same_k_r() {
     assert!(a.k_rw > 0.2 && a.k_rn > 0.1, "{} {}", a.k_rw, a.k_rn);
     assert!((a.k_rw - b.k_rw).abs() < 1e-9 && (a.k_rn - b.k_rn).abs() < 1e-9, "+x {} {}, −x {} {}", a.k_rw, a.k_rn, b.k_rw, b.k_rn);
 }
+
+/// Extrapolated convergence on the layered slit (48 nodes, M 0.25, the film of the first test):
+/// the steady test on the fluxes' Aitken limits fires before the test on the measured fluxes,
+/// and the limits give the k_r of a run converged ten times tighter.
+#[test]
+fn extrapolated_steady_state_is_sooner_and_as_close() {
+    use rockvox::lbm::permeability::Convergence;
+    let h = 48;
+    let shape = (h + 2, 2, 2);
+    let pore = Array3::from_shape_fn(shape, |(z, _, _)| z >= 1 && z <= h);
+    let core = Array3::from_shape_fn(shape, |(z, _, _)| z > 16 && z <= h - 16);
+    let cfg = |tol: f64, convergence| TwoPhaseConfig {
+        contact_angle_deg: 0.0,
+        viscosity_ratio: 0.25,
+        force: [1e-6, 0.0, 0.0],
+        periodic: [true, true, false],
+        max_steps: 400_000,
+        check_interval: 500,
+        tol,
+        convergence,
+        ..Default::default()
+    };
+    let base = cfg(1e-5, Convergence::Plain);
+    let rf = reference(&pore, &base).unwrap();
+    let plain = point(&pore, &core, &base, &rf, None, "layers", |_| {}).unwrap();
+    let extra = point(&pore, &core, &cfg(1e-5, Convergence::Extrapolated), &rf, None, "layers", |_| {}).unwrap();
+    let tight = point(&pore, &core, &cfg(1e-6, Convergence::Plain), &rf, None, "layers", |_| {}).unwrap();
+    let err = |p: &rockvox::analysis::relperm::PointResult| ((p.k_rw / tight.k_rw - 1.0).abs()).max((p.k_rn / tight.k_rn - 1.0).abs());
+    eprintln!(
+        "plain {} steps (k_r off by {:.2e}), extrapolated {} steps (off by {:.2e}, gap {:?}), tight {} steps",
+        plain.steps, err(&plain), extra.steps, err(&extra), extra.extrapolation_gap, tight.steps
+    );
+    assert!(plain.converged && extra.converged && tight.converged);
+    assert!(extra.steps < plain.steps, "extrapolated {} steps against plain {}", extra.steps, plain.steps);
+    assert!(err(&extra) <= err(&plain).max(1e-4), "extrapolated k_r off by {} against plain {}", err(&extra), err(&plain));
+}

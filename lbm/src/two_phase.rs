@@ -20,7 +20,7 @@ use crate::collision::Real;
 use crate::color_gradient::{ColorParams, ViscosityMixing, SIGMA_PER_ALPHA};
 use crate::color_solver::{ColorSolver, PhaseSums, Wetting};
 use crate::contact_angle::{angle_for_phi_s, phi_s_for_angle};
-use crate::permeability::Precision;
+use crate::permeability::{Convergence, Precision};
 use ndarray::{Array3, ArrayView3};
 use serde::Serialize;
 use std::time::Instant;
@@ -59,6 +59,39 @@ pub struct TwoPhaseConfig {
     /// steady only once it has.
     #[serde(default)]
     pub ca_control: Option<crate::ca_control::CaControl>,
+    /// `plain`: the steady test on the measured fluxes. `extrapolated`: also on their Aitken
+    /// limits (three checks, a monotone contracting approach with a gap under 1 %), whichever
+    /// passes first, the point's fluxes then taken from the limits ([`TwoPhaseResult::extrapolated`]).
+    #[serde(default = "plain")]
+    pub convergence: Convergence,
+}
+
+fn plain() -> Convergence {
+    Convergence::Plain
+}
+
+/// The Aitken Δ² limit of three equally spaced values, if their approach is monotone and
+/// contracting (0 < r < 0.9) and the limit lies within `max_gap` (of `scale`) of the last.
+fn aitken3(a: f64, b: f64, c: f64, scale: f64, max_gap: f64) -> Option<f64> {
+    let (d1, d2) = (b - a, c - b);
+    if d2 == 0.0 {
+        return Some(c);
+    }
+    let r = d2 / d1;
+    if !(r > 0.0 && r < 0.9) {
+        return None;
+    }
+    let e = c + d2 * r / (1.0 - r);
+    ((e - c).abs() < max_gap * scale).then_some(e)
+}
+
+/// The phase fluxes along the force extrapolated to steady state, and the gap from the last
+/// measured ones (relative to the total flux).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, serde::Deserialize)]
+pub struct ExtrapolatedFlux {
+    pub q_w: f64,
+    pub q_n: f64,
+    pub gap: f64,
 }
 
 impl Default for TwoPhaseConfig {
@@ -78,6 +111,7 @@ impl Default for TwoPhaseConfig {
             tol: 1e-4,
             precision: Precision::F64,
             ca_control: None,
+            convergence: Convergence::Plain,
         }
     }
 }
@@ -242,6 +276,8 @@ pub struct TwoPhaseResult {
     /// The capillary-number controller at the end (its force, updates, and whether the target
     /// was found unreachable); `None` without control.
     pub ca_control: Option<crate::ca_control::Controller>,
+    /// With extrapolated convergence, the fluxes' limits at the last check where valid.
+    pub extrapolated: Option<ExtrapolatedFlux>,
     pub steps: u64,
     pub seconds: f64,
     /// Million pore-node updates per second.
@@ -404,7 +440,12 @@ fn run<T: Real>(pore: ArrayView3<bool>, nonwetting: ArrayView3<bool>, cfg: &TwoP
                 let dq = ((along(&c.q_n) - along(&prev.q_n)).abs() / scale).max((along(&c.q_w) - along(&prev.q_w)).abs() / scale);
                 // Without a force nothing flows through: the relaxing interface is followed by
                 // its largest velocity instead.
-                let moving = if fmag > 0.0 { dq } else { (c.max_u - prev.max_u).abs() / c.max_u.max(1e-300) };
+                let mut moving = if fmag > 0.0 { dq } else { (c.max_u - prev.max_u).abs() / c.max_u.max(1e-300) };
+                if cfg.convergence == Convergence::Extrapolated && fmag > 0.0 {
+                    if let Some((e, e0)) = limits(&checks, &c, &dir).zip(checks.len().checked_sub(1).and_then(|m| limits(&checks[..m], &checks[m], &dir))) {
+                        moving = moving.min(((e.q_w - e0.q_w).abs().max((e.q_n - e0.q_n).abs())) / scale);
+                    }
+                }
                 calm = if moving < cfg.tol && (c.s_w - prev.s_w).abs() < cfg.tol { calm + 1 } else { 0 };
             }
         }
@@ -437,6 +478,10 @@ fn run<T: Real>(pore: ArrayView3<bool>, nonwetting: ArrayView3<bool>, cfg: &TwoP
         }
     }
     let seconds = t0.elapsed().as_secs_f64();
+    let extrapolated = match (cfg.convergence, checks.split_last()) {
+        (Convergence::Extrapolated, Some((last, rest))) if fmag > 0.0 => limits(rest, last, &dir),
+        _ => None,
+    };
     let f = s.fields();
     let lat = s.lattice();
     let fields = TwoPhaseFields {
@@ -452,6 +497,7 @@ fn run<T: Real>(pore: ArrayView3<bool>, nonwetting: ArrayView3<bool>, cfg: &TwoP
         checks,
         steady,
         ca_control: control,
+        extrapolated,
         steps: s.steps(),
         seconds,
         mlups: nodes * (s.steps() - first_step) as f64 / seconds.max(1e-9) / 1e6,
@@ -459,6 +505,21 @@ fn run<T: Real>(pore: ArrayView3<bool>, nonwetting: ArrayView3<bool>, cfg: &TwoP
         bytes_per_node: s.bytes_per_node(),
         fields: Some(fields),
     })
+}
+
+/// The Aitken limits of both phase fluxes along `dir` from the last two checks of `before` and
+/// `c`; `None` unless both are valid and the force did not change over the three.
+fn limits(before: &[Check], c: &Check, dir: &[f64; 3]) -> Option<ExtrapolatedFlux> {
+    let [.., a, b] = before else { return None };
+    if a.force != c.force || b.force != c.force {
+        return None;
+    }
+    let along = |q: &[f64; 3]| (0..3).map(|k| q[k] * dir[k]).sum::<f64>();
+    let scale = (along(&c.q_n).abs() + along(&c.q_w).abs()).max(1e-300);
+    let q_w = aitken3(along(&a.q_w), along(&b.q_w), along(&c.q_w), scale, 1e-2)?;
+    let q_n = aitken3(along(&a.q_n), along(&b.q_n), along(&c.q_n), scale, 1e-2)?;
+    let gap = (q_w - along(&c.q_w)).abs().max((q_n - along(&c.q_n)).abs()) / scale;
+    Some(ExtrapolatedFlux { q_w, q_n, gap })
 }
 
 impl TwoPhaseResult {

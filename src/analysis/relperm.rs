@@ -44,6 +44,10 @@ pub struct PointResult {
     /// The body force at the last check (lattice units, along the axis): the controller's, or
     /// the configured one.
     pub force_lattice: f64,
+    /// With extrapolated convergence and a valid limit: k_rw and k_rn are the limits', and this
+    /// is their gap from the last measured fluxes (relative to the total).
+    #[serde(default)]
+    pub extrapolation_gap: Option<f64>,
     /// With capillary-number control: the target, and "reached", "unreachable" (below what the
     /// run resolves: see `rockvox_lbm::ca_control`) or "not reached" (the step cap came first).
     pub ca_target: Option<f64>,
@@ -129,6 +133,8 @@ pub fn point_with(
     // The reference's flux at this point's force (Stokes flow is linear in the force).
     let force = if c.force[a] != 0.0 { c.force[a] } else { cfg.force[a] };
     let q1 = reference.flux * force / reference.force;
+    // The extrapolated fluxes are along the force, whose sign the controller keeps.
+    let sign = cfg.force[a].signum();
     let ca_status = r.ca_control.as_ref().map(|ctl| {
         let reached = cfg.ca_control.is_some_and(|cc| (c.ca / cc.target - 1.0).abs() < cc.tolerance);
         if ctl.unreachable { "unreachable" } else if reached { "reached" } else { "not reached" }.to_string()
@@ -137,8 +143,9 @@ pub fn point_with(
         target_s_w,
         s_w_start,
         s_w: c.s_w,
-        k_rw: c.q_w[a] / q1,
-        k_rn: cfg.viscosity_ratio * c.q_n[a] / q1,
+        k_rw: r.extrapolated.map_or(c.q_w[a], |e| e.q_w * sign) / q1,
+        k_rn: cfg.viscosity_ratio * r.extrapolated.map_or(c.q_n[a], |e| e.q_n * sign) / q1,
+        extrapolation_gap: r.extrapolated.map(|e| e.gap),
         p_c_lattice: c.p_c,
         sigma_lattice: r.sigma,
         p_c_pa: None,

@@ -1128,6 +1128,12 @@ struct RelpermStage {
     check_interval: Option<u64>,
     tol: Option<f64>,
     precision: Option<crate::lbm::permeability::Precision>,
+    /// "extrapolated" (default) or "plain".
+    #[serde(default = "d_extrapolated")]
+    convergence: crate::lbm::permeability::Convergence,
+}
+fn d_extrapolated() -> crate::lbm::permeability::Convergence {
+    crate::lbm::permeability::Convergence::Extrapolated
 }
 fn d_sigma_relperm() -> String {
     "30mN/m".into()
@@ -1155,6 +1161,7 @@ fn relperm(ctx: &mut Context, p: &toml::Value, report: &mut Report) -> Result<()
         tol: o.tol.unwrap_or(d.tol),
         precision: o.precision.unwrap_or(d.precision),
         ca_control: o.ca.map(|target| crate::lbm::ca_control::CaControl { target, ..Default::default() }),
+        convergence: o.convergence,
         ..d
     };
     cfg.check().map_err(|e| anyhow!("relperm: {e}"))?;
