@@ -95,8 +95,11 @@ mod partial_volume {
     ///
     /// Refinement, for contrast: nearest-neighbour refinement keeps the staircase, so its runs go
     /// to the staircase's k (−15.0, −19.0, −20.1 % at ×1, 2, 3), not the tube's; refining from the
-    /// image moves the walls but not monotonically at this size (−15.0, −10.4, −12.4 %), so
-    /// Richardson on it is no better. On a curved wall this coarse, the image's walls are the fix.
+    /// image moves the walls but not monotonically at this size (−15.0, −10.4, −12.4 %), and
+    /// further out (×4, 6, 8, 12: −4.9, −8.8, −9.4, −8.2 %) it settles near −8 %: the ½ level of
+    /// the trilinearly interpolated image is a smaller circle than the tube, so refinement from
+    /// the image converges to the image's shape, not the tube's. On a curved wall this coarse the
+    /// image's walls are the fix.
     #[test]
     fn tube_walls_from_the_partial_volume_image() {
         let (r, n) = (3.3, 10usize);
