@@ -1808,9 +1808,8 @@ fn bench_fines(rock: Option<PathBuf>, rock_labels: &str, voxel_size: &str, field
     let u = scale_to_darcy(u.view(), 0, 1e-4)?;
     let wd = wall_distance(pore.view(), voxel_m, [true; 3]);
     let medium = Medium { velocity: u.view(), wall_distance: wd.view(), voxel_m, periodic: [true; 3] };
-    let faces = rockvox::lbm::permeability::interface_faces(&pore).max(1);
     let phi = pore.iter().filter(|&&p| p).count() as f64 / pore.len() as f64;
-    let grain = 6.0 * (1.0 - phi) * pore.len() as f64 / faces as f64 * voxel_m;
+    let grain = rockvox::transport::deposition_sweep::collector_diameter(&pore, voxel_m)?;
     let cfg = SweepConfig { diameters_m: ds, lengths, track: TrackConfig { particles, ..Default::default() }, ..Default::default() };
     let r = sweep(&medium, pore.view(), grain, &cfg)?;
     let rows: Vec<serde_json::Value> = r.points.iter().map(|p| serde_json::json!({

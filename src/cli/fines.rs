@@ -4,7 +4,7 @@
 use super::ReadArgs;
 use anyhow::{anyhow, bail, Context, Result};
 use clap::Args;
-use rockvox::transport::deposition_sweep::{geometric_diameters, scale_to_darcy, sweep_with_progress, SweepConfig};
+use rockvox::transport::deposition_sweep::{collector_diameter, geometric_diameters, scale_to_darcy, sweep_with_progress, SweepConfig};
 use rockvox::transport::fines_migration::{wall_distance, Medium, TrackConfig};
 use std::io::IsTerminal;
 use std::path::PathBuf;
@@ -93,12 +93,7 @@ pub fn fines(args: FinesArgs) -> Result<()> {
     let velocity = scale_to_darcy(raw.view(), axis, args.darcy_velocity).with_context(|| args.field.as_ref().unwrap_or(&args.file).display().to_string())?;
     let wd = wall_distance(pore.view(), voxel_m, [true; 3]);
     let medium = Medium { velocity: velocity.view(), wall_distance: wd.view(), voxel_m, periodic: [true; 3] };
-    let faces = rockvox::lbm::permeability::interface_faces(&pore);
-    if faces == 0 {
-        bail!("{}: the volume has no solid surface; fines deposit on grains", args.file.display());
-    }
-    let phi = pore.iter().filter(|&&p| p).count() as f64 / pore.len() as f64;
-    let grain = 6.0 * (1.0 - phi) * pore.len() as f64 / faces as f64 * voxel_m;
+    let grain = collector_diameter(&pore, voxel_m).with_context(|| args.file.display().to_string())?;
     let cfg = SweepConfig {
         diameters_m: ds,
         particle_density_kg_m3: args.particle_density,

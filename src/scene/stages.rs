@@ -1052,12 +1052,7 @@ fn fines(ctx: &mut Context, p: &toml::Value, report: &mut Report) -> Result<()> 
     ctx.pore_mask()?;
     let f = flow_of(ctx, "fines")?;
     let pore = ctx.pore_mask.as_ref().unwrap();
-    let faces = crate::lbm::permeability::interface_faces(pore);
-    if faces == 0 {
-        bail!("fines: the volume has no solid surface to deposit on");
-    }
-    let phi = pore.iter().filter(|&&p| p).count() as f64 / pore.len() as f64;
-    let grain = 6.0 * (1.0 - phi) * pore.len() as f64 / faces as f64 * voxel_m;
+    let grain = crate::transport::deposition_sweep::collector_diameter(pore, voxel_m).map_err(|e| anyhow!("fines: {e}"))?;
     let axis = f.axis;
     let velocity = scale_to_darcy(f.velocity.view(), axis, o.darcy_velocity)?;
     let wd = wall_distance(pore.view(), voxel_m, [true; 3]);
@@ -1074,7 +1069,7 @@ fn fines(ctx: &mut Context, p: &toml::Value, report: &mut Report) -> Result<()> 
     let r = sweep(&medium, pore.view(), grain, &cfg)?;
     let mut s = Section::new("Fines migration (Monte Carlo)");
     s.paragraphs.push(format!(
-        "{n} particles of each diameter injected on the {ax}− face in proportion to the local flux of the permeability run's field, scaled to a Darcy velocity of {u:e} m/s (water at 20 °C, particles of {rho} kg/m³, gravity along −z), advected, settling and diffusing until their surface touches a grain or they have travelled {l} sample lengths ({lm:.3} mm). λ is the maximum-likelihood rate of C = C₀e^(−λx) with the passed particles censored; the correlation is Rajagopalan–Tien (seed eq. 7.13) with d_m = D_e = {dm:.1} µm, φ = {phi:.4}, A = {h:e} J. {min}",
+        "{n} particles of each diameter injected on the {ax}− face in proportion to the local flux of the permeability run's field, scaled to a Darcy velocity of {u:e} m/s (water at 20 °C, particles of {rho} kg/m³, gravity along −z), advected, settling and diffusing until their surface touches a grain or they have travelled {l} sample lengths ({lm:.3} mm). λ is the maximum-likelihood rate of C = C₀e^(−λx) with the passed particles censored; the correlation is Rajagopalan–Tien (seed eq. 7.13) with d_m = D_e = {dm:.1} µm, φ = {phi:.4}, A = {h:e} J. {min}", phi = r.porosity,
         n = o.particles, ax = ["x", "y", "z"][axis], u = o.darcy_velocity, rho = o.particle_density, l = o.lengths, lm = r.sample_length_m * o.lengths * 1e3, dm = grain * 1e6, h = o.hamaker,
         min = match (r.minimum_deposition_diameter_m, r.minimum_correlation_diameter_m) {
             (Some(m), Some(c)) => format!("Least deposition at d_p = {:.3} µm (correlation: {:.3} µm), on the diameters swept.", m * 1e6, c * 1e6),

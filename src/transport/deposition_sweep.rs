@@ -55,6 +55,17 @@ pub fn scale_to_darcy(velocity: ArrayView3<[f32; 3]>, axis: usize, darcy_m_s: f6
     Ok(velocity.mapv(|u| u.map(|c| c * s)))
 }
 
+/// The collector (grain) diameter of the correlation: D_e = 6(1 − φ)V/S of a pore mask, S by
+/// counting pore–solid faces, in m. Refuses a volume with no solid surface (nothing to deposit on).
+pub fn collector_diameter(pore: &Array3<bool>, voxel_m: f64) -> Result<f64> {
+    let faces = rockvox_lbm::permeability::interface_faces(pore);
+    if faces == 0 {
+        bail!("the volume has no solid surface: fines deposit on grains");
+    }
+    let phi = pore.iter().filter(|&&p| p).count() as f64 / pore.len() as f64;
+    Ok(6.0 * (1.0 - phi) * pore.len() as f64 / faces as f64 * voxel_m)
+}
+
 #[derive(Clone, Debug, Serialize)]
 pub struct SweepConfig {
     pub diameters_m: Vec<f64>,
