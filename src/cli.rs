@@ -207,7 +207,7 @@ enum BenchCmd {
         #[arg(long, default_value = "5.345um")]
         voxel_size: String,
         /// A flow field of the rock (`sim perm --fields h5` output); default: a creeping-flow
-        /// run (f32, tolerance 1e-4), timed apart.
+        /// run (`sim perm`'s settings at f32, tolerance 1e-4), timed apart.
         #[arg(long)]
         field: Option<PathBuf>,
         #[arg(long, default_value_t = 10_000)]
@@ -1797,7 +1797,8 @@ fn bench_fines(rock: Option<PathBuf>, rock_labels: &str, voxel_size: &str, field
     let (u, flow) = match &field {
         Some(f) => (rockvox::flow_output::read_velocity_field(f)?.velocity, serde_json::json!({"read": f.display().to_string(), "seconds": t.elapsed().as_secs_f64()})),
         None => {
-            let cfg = rockvox::lbm::permeability::PermeabilityConfig { precision: rockvox::lbm::permeability::Precision::F32, tol: 1e-4, ..Default::default() };
+            // `sim perm`'s defaults (τ chosen from the geometry) at a looser tolerance.
+            let cfg = rockvox::lbm::permeability::PermOptions { tol: Some(1e-4), precision: Some(rockvox::lbm::permeability::Precision::F32), ..Default::default() }.config()?;
             let (r, f) = rockvox::progress::step("simulating flow", || rockvox::lbm::permeability::permeability_tensor(&pore, &[0], Some(voxel_m), &cfg, true))?;
             (f.expect("fields asked for").velocity, serde_json::json!({"steps": r.axes[0].steps, "mlups": r.axes[0].mlups, "seconds": t.elapsed().as_secs_f64()}))
         }

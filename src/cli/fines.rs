@@ -84,7 +84,8 @@ pub fn fines(args: FinesArgs) -> Result<()> {
             field.velocity
         }
         None => {
-            let cfg = rockvox::lbm::permeability::PermeabilityConfig::default();
+            // `sim perm`'s defaults (TRT, τ chosen from the geometry, extrapolated convergence).
+            let cfg = rockvox::lbm::permeability::PermOptions::default().config()?;
             let (_, fields) = rockvox::progress::step("simulating flow", || rockvox::lbm::permeability::permeability_tensor(&pore, &[axis], Some(voxel_m), &cfg, true))
                 .with_context(|| args.file.display().to_string())?;
             fields.expect("fields asked for").velocity
