@@ -221,13 +221,13 @@ impl<T: Real> ColorCollision<T> {
         T::c(8.0) * (T::c(2.0) - sv) / (T::c(8.0) - sv)
     }
 
-    /// Collide one node's zero-centred momentum populations `g` (g = f − w) at phase value
     /// Change the body force (the capillary-number controller does, between checks).
     pub fn set_force(&mut self, force: [f64; 3]) {
         self.params.force = force;
         self.force = force.map(T::c);
     }
 
+    /// Collide one node's zero-centred momentum populations `g` (g = f − w) at phase value
     /// `phi` with colour gradient `c`; returns ρ and the half-force velocity.
     #[inline]
     pub fn collide(&self, g: &mut [T; Q], phi: T, c: [T; 3]) -> NodeMoments<T> {

@@ -134,6 +134,13 @@ pub fn aitken_limit(history: &[[f64; 2]], n: usize) -> Option<f64> {
         return None;
     }
     let (a, b, c) = (history[n - 2 * s][1], history[n - s][1], history[n][1]);
+    let e = aitken(a, b, c)?;
+    (((c - e) / e).abs() < 1e-2).then_some(e)
+}
+
+/// Aitken's Δ² limit of three equally spaced values a, b, c of v∞ + A rᵏ, when their approach
+/// is monotone and contracting (0 < r < 0.9); c itself when the last step did not move.
+pub fn aitken(a: f64, b: f64, c: f64) -> Option<f64> {
     let (d1, d2) = (b - a, c - b);
     if d2 == 0.0 && d1 != 0.0 {
         return Some(c);
@@ -142,8 +149,7 @@ pub fn aitken_limit(history: &[[f64; 2]], n: usize) -> Option<f64> {
     if !(r > 0.0 && r < 0.9) {
         return None;
     }
-    let e = c + d2 * r / (1.0 - r);
-    (((c - e) / e).abs() < 1e-2).then_some(e)
+    Some(c + d2 * r / (1.0 - r))
 }
 
 /// The extrapolated limit at the last check and its relative change per check interval over

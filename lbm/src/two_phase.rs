@@ -20,7 +20,7 @@ use crate::collision::Real;
 use crate::color_gradient::{ColorParams, ViscosityMixing, SIGMA_PER_ALPHA};
 use crate::color_solver::{ColorSolver, PhaseSums, Wetting};
 use crate::contact_angle::{angle_for_phi_s, phi_s_for_angle};
-use crate::permeability::{Convergence, Precision};
+use crate::permeability::{aitken, Convergence, Precision};
 use ndarray::{Array3, ArrayView3};
 use serde::Serialize;
 use std::time::Instant;
@@ -70,19 +70,10 @@ fn plain() -> Convergence {
     Convergence::Plain
 }
 
-/// The Aitken Δ² limit of three equally spaced values, if their approach is monotone and
-/// contracting (0 < r < 0.9) and the limit lies within `max_gap` (of `scale`) of the last.
+/// [`aitken`]'s limit of three equally spaced values, kept when it lies within `max_gap` (of
+/// `scale`) of the last.
 fn aitken3(a: f64, b: f64, c: f64, scale: f64, max_gap: f64) -> Option<f64> {
-    let (d1, d2) = (b - a, c - b);
-    if d2 == 0.0 {
-        return Some(c);
-    }
-    let r = d2 / d1;
-    if !(r > 0.0 && r < 0.9) {
-        return None;
-    }
-    let e = c + d2 * r / (1.0 - r);
-    ((e - c).abs() < max_gap * scale).then_some(e)
+    aitken(a, b, c).filter(|e| (e - c).abs() < max_gap * scale)
 }
 
 /// The phase fluxes along the force extrapolated to steady state, and the gap from the last
