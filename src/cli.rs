@@ -346,8 +346,9 @@ enum SimCmd {
         json: bool,
     },
     /// Steady-state relative permeability: one two-phase run per target S_w (states from the
-    /// invasion sequence) against a one-fluid run on the same voxels; points.csv, relperm.json,
-    /// a Corey fit and its plot. No capillary-number control yet (a fixed body force).
+    /// invasion sequence, or continued from the previous point) against a one-fluid run on the
+    /// same voxels; points.csv, relperm.json, a Corey fit and its plot, each point's phases and
+    /// convergence.
     Relperm {
         file: PathBuf,
         #[command(flatten)]
@@ -371,6 +372,11 @@ enum SimCmd {
         subvolumes: Option<usize>,
         #[arg(long, default_value = "z")]
         subvolume_axis: String,
+        /// Where each point after the first starts: "previous" (the previous point's steady
+        /// distribution, brought to the next S_w by invasion from its interfaces) or "fresh"
+        /// (its own drainage state).
+        #[arg(long, default_value = "fresh")]
+        continuation: rockvox::analysis::relperm::Continuation,
         /// Save the running point's state this often (minutes; 0: never); finished points are
         /// kept as they finish. Both live in the output folder until the curve is written.
         #[arg(long, default_value_t = 10.0)]
@@ -1070,7 +1076,7 @@ pub fn main() -> Result<()> {
                 let gray = gray_image(gray.as_deref(), gray_levels.as_deref())?;
                 sim_perm(&file, &read, &opts, checkpoint_minutes, resume, &refine, gray, &output, json)
             }
-            SimCmd::Relperm { file, read, sw, run, sigma, directions, subvolumes, subvolume_axis, checkpoint_minutes, resume, output, json } => {
+            SimCmd::Relperm { file, read, sw, run, sigma, directions, subvolumes, subvolume_axis, continuation, checkpoint_minutes, resume, output, json } => {
                 let (cfg, init) = run.resolve()?;
                 let targets = match &sw {
                     Some(s) => Some(rockvox::analysis::relperm::parse_targets(s).map_err(|e| anyhow!("--sw {e}"))?),
@@ -1090,7 +1096,7 @@ pub fn main() -> Result<()> {
                 }
                 let _ = init;
                 let cp = (checkpoint_minutes > 0.0 || resume).then_some((checkpoint_minutes.max(0.0) * 60.0, resume));
-                sim_relperm(&file, &read, targets, &run, &cfg, &dirs, sub, cp, sigma, &output, json)
+                sim_relperm(&file, &read, targets, &run, &cfg, &dirs, sub, cp, continuation, sigma, &output, json)
             }
             SimCmd::Color { file, read, sw, run, fields, checkpoint_minutes, resume, output, json } => {
                 let (cfg, init) = run.resolve()?;
@@ -1552,11 +1558,12 @@ fn sim_relperm(
     dirs: &[rockvox::analysis::relperm::Direction],
     sub: Option<(usize, usize)>,
     checkpoint: Option<(f64, bool)>,
+    continuation: rockvox::analysis::relperm::Continuation,
     sigma: f64,
     output: &Path,
     json: bool,
 ) -> Result<()> {
-    use rockvox::analysis::relperm::{curve_with, subvolumes, Curve, CurveCheckpoint};
+    use rockvox::analysis::relperm::{curve_with, subvolumes, Curve, CurveCheckpoint, CurveOptions};
     use rockvox::analysis::two_phase::{initial_states, labelled_state, InitMethod, InitialState};
     cfg.check().map_err(|e| anyhow!("{e}"))?;
     let vol = read.read(file)?;
@@ -1604,7 +1611,8 @@ fn sim_relperm(
         };
         let mut done = Vec::new();
         let file_name = if many { format!("points_{}.csv", name.replace([' ', ',', ':'], "_").replace('−', "-").replace('+', "p")) } else { "points.csv".into() };
-        let cv = curve_with(p, states, c, voxel_m, sigma, cp.as_ref(), |i, n, q| {
+        let opts = CurveOptions { checkpoint: cp.clone(), continuation, ..CurveOptions::new(voxel_m, sigma) };
+        let cv = curve_with(p, states, c, &opts, |i, n, q| {
             done.push(q.clone());
             rockvox::io::atomic::write_bytes(&dir.path(&file_name), Curve::csv(&done).as_bytes())?;
             finished += 1;
@@ -1619,6 +1627,14 @@ fn sim_relperm(
             eprintln!("{name} reference: k = {:.4e} voxel²{} ({} steps)", cv.reference.k_lattice, cv.k_md.map(|k| format!(" = {k:.1} mD")).unwrap_or_default(), cv.reference.steps);
         }
         checkpoints.extend(cp.map(|c| (c, states.len())));
+        // Each point's phases and convergence, named after the case where there are several.
+        let case = if many { format!("{}_", file_name.trim_start_matches("points_").trim_end_matches(".csv")) } else { String::new() };
+        for (i, png) in cv.phase_slices.iter().enumerate() {
+            if let Some(png) = png {
+                rockvox::io::atomic::write_bytes(&dir.path(&format!("{case}point{}_phases.png", i + 1)), png)?;
+            }
+        }
+        rockvox::io::atomic::write_bytes(&dir.path(&format!("{case}convergence.png")), &cv.convergence_figure())?;
         curves.push((name.clone(), cv));
     }
     let (_, c) = &curves[0];

@@ -348,9 +348,12 @@ fn sim_relperm_runs_points() {
         assert!((q["p_c_pa"].as_f64().unwrap() - pa).abs() <= 1e-9 * pa.abs(), "{q}");
     }
     assert!(j["reference"]["k_lattice"].as_f64().unwrap() > 0.0 && j["k_md"].as_f64().unwrap() > 0.0);
-    for f in ["points.csv", "relperm.json"] {
+    for f in ["points.csv", "relperm.json", "convergence.png", "point1_phases.png", "point2_phases.png"] {
         assert!(p.join("rp").join(f).is_file(), "{f}");
     }
+    // Every check is in the point's history, at the check interval.
+    let h = pts[0]["history"].as_array().unwrap();
+    assert_eq!(h.iter().map(|r| r[0].as_f64().unwrap()).collect::<Vec<_>>(), [200.0, 400.0, 600.0]);
     fails(p, &["sim", "relperm", "pk.tif", "--sw", "0.2:1.4:0.2", "-o", "bad"], "S_w 1.2 must lie between 0 and 1");
     fails(p, &["sim", "relperm", "pk.tif", "--ca=0", "-o", "bad"], "must be positive");
     assert!(!p.join("bad").exists());
@@ -374,6 +377,7 @@ fn sim_relperm_runs_points() {
     }
     assert!(cases[1]["points"][0]["force_lattice"].as_f64().unwrap() < 0.0);
     assert!(p.join("rd/relperm_cases.png").is_file() && p.join("rd/points_z_0_16__px.csv").is_file());
+    assert!(p.join("rd/z_0_16__px_point1_phases.png").is_file() && p.join("rd/z_0_16__px_convergence.png").is_file());
     fails(p, &["sim", "relperm", "pk.tif", "--subvolumes", "2", "-o", "bad"], "--subvolumes needs --sw");
     fails(p, &["sim", "relperm", "pk.tif", "--sw", "0.5", "--directions", "up", "-o", "bad"], "--directions");
 }
@@ -637,53 +641,58 @@ fn sim_perm_refine_extrapolates_the_resolution_error() {
 
 /// A relative-permeability curve killed (SIGKILL) at several moments and resumed ends with the
 /// uninterrupted curve's points, bit for bit (finished points kept, the running one resumed from
-/// its checkpoint), and its progress files are gone once the curve is written.
+/// its checkpoint), and its progress files are gone once the curve is written. With continuation
+/// the second point starts from the first's last state (here by imbibition, S_w 0.4 → 0.7), so a
+/// resumed curve must also find that state on disk.
 #[test]
 fn sim_relperm_killed_and_resumed_is_bit_identical() {
     let d = tempfile::tempdir().unwrap();
     let p = d.path();
     ok(p, &["generate", "random-pack", "--size", "32", "--porosity", "0.6", "--diameters", "uniform:8:12", "--seed", "3", "-o", "pk.tif"]);
-    let args = ["sim", "relperm", "pk.tif", "--sw", "0.4,0.7", "--max-steps", "600", "--check-interval", "100", "--precision", "f32", "--json"];
-    let physics = |s: &str| -> Vec<serde_json::Value> {
-        let j: serde_json::Value = serde_json::from_str(s).unwrap();
-        j["points"].as_array().unwrap().iter().map(|q| {
-            let mut q = q.clone();
-            q.as_object_mut().unwrap().remove("seconds");
-            q
-        }).collect()
-    };
-    let full = physics(&ok(p, &[&args[..], &["-o", "full"]].concat()));
-    let saved = |out: &str| -> Vec<String> {
-        std::fs::read_dir(p.join(out)).map(|r| r.map(|e| e.unwrap().file_name().to_string_lossy().into_owned()).filter(|n| n.starts_with("relperm-progress") || n.starts_with("checkpoint-point")).collect()).unwrap_or_default()
-    };
-    let mut interrupted = 0;
-    // Kill the first run when its first point has a checkpoint, the second once the first point
-    // is finished (its progress on disk), the third at a fixed moment.
-    for k in 0..3 {
-        let out = format!("killed{k}");
-        let cp = ["--checkpoint-minutes", "0.00001", "-o", out.as_str()];
-        let mut child = Command::new(env!("CARGO_BIN_EXE_rockvox")).current_dir(p).args([&args[..], &cp[..]].concat()).stdout(std::process::Stdio::null()).stderr(std::process::Stdio::null()).spawn().unwrap();
-        let t = std::time::Instant::now();
-        loop {
-            let s = saved(&out);
-            let due = match k {
-                0 => s.iter().any(|n| n.starts_with("checkpoint-point")),
-                1 => s.iter().any(|n| n.starts_with("relperm-progress")),
-                _ => t.elapsed().as_millis() > 1500,
-            };
-            if due || t.elapsed().as_secs() > 60 || child.try_wait().unwrap().is_some() {
-                break;
+    for continuation in ["fresh", "previous"] {
+        let args = ["sim", "relperm", "pk.tif", "--sw", "0.4,0.7", "--max-steps", "600", "--check-interval", "100", "--precision", "f32", "--continuation", continuation, "--json"];
+        let physics = |s: &str| -> Vec<serde_json::Value> {
+            let j: serde_json::Value = serde_json::from_str(s).unwrap();
+            j["points"].as_array().unwrap().iter().map(|q| {
+                let mut q = q.clone();
+                q.as_object_mut().unwrap().remove("seconds");
+                q
+            }).collect()
+        };
+        let full = physics(&ok(p, &[&args[..], &["-o", &format!("full-{continuation}")]].concat()));
+        assert_eq!(full[1]["initial_state"].as_str().unwrap().starts_with("continued"), continuation == "previous", "{}", full[1]["initial_state"]);
+        let saved = |out: &str| -> Vec<String> {
+            std::fs::read_dir(p.join(out)).map(|r| r.map(|e| e.unwrap().file_name().to_string_lossy().into_owned()).filter(|n| n.starts_with("relperm-") || n.starts_with("checkpoint-point")).collect()).unwrap_or_default()
+        };
+        let mut interrupted = 0;
+        // Kill the first run when its first point has a checkpoint, the second once the first point
+        // is finished (its progress on disk), the third at a fixed moment.
+        for k in 0..3 {
+            let out = format!("killed-{continuation}-{k}");
+            let cp = ["--checkpoint-minutes", "0.00001", "-o", out.as_str()];
+            let mut child = Command::new(env!("CARGO_BIN_EXE_rockvox")).current_dir(p).args([&args[..], &cp[..]].concat()).stdout(std::process::Stdio::null()).stderr(std::process::Stdio::null()).spawn().unwrap();
+            let t = std::time::Instant::now();
+            loop {
+                let s = saved(&out);
+                let due = match k {
+                    0 => s.iter().any(|n| n.starts_with("checkpoint-point")),
+                    1 => s.iter().any(|n| n.starts_with("relperm-progress")),
+                    _ => t.elapsed().as_millis() > 1500,
+                };
+                if due || t.elapsed().as_secs() > 60 || child.try_wait().unwrap().is_some() {
+                    break;
+                }
+                std::thread::sleep(std::time::Duration::from_millis(10));
             }
-            std::thread::sleep(std::time::Duration::from_millis(10));
+            let after_ms = t.elapsed().as_millis();
+            let _ = child.kill();
+            let _ = child.wait();
+            assert!(!p.join(&out).join("relperm.json").exists() || p.join(&out).join("points.csv").exists(), "no half-written result");
+            interrupted += usize::from(!saved(&out).is_empty());
+            let resumed = physics(&ok(p, &[&args[..], &cp[..], &["--resume"]].concat()));
+            assert_eq!(resumed, full, "killed after {after_ms} ms and resumed");
+            assert!(saved(&out).is_empty(), "left behind: {:?}", saved(&out));
         }
-        let after_ms = t.elapsed().as_millis();
-        let _ = child.kill();
-        let _ = child.wait();
-        assert!(!p.join(&out).join("relperm.json").exists() || p.join(&out).join("points.csv").exists(), "no half-written result");
-        interrupted += usize::from(!saved(&out).is_empty());
-        let resumed = physics(&ok(p, &[&args[..], &cp[..], &["--resume"]].concat()));
-        assert_eq!(resumed, full, "killed after {after_ms} ms and resumed");
-        assert!(saved(&out).is_empty(), "left behind: {:?}", saved(&out));
+        assert!(interrupted > 0, "no kill landed while a checkpoint was on disk: the test did not test resuming");
     }
-    assert!(interrupted > 0, "no kill landed while a checkpoint was on disk: the test did not test resuming");
 }

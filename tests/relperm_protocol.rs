@@ -127,3 +127,32 @@ fn extrapolated_steady_state_is_sooner_and_as_close() {
     assert!(extra.steps < plain.steps, "extrapolated {} steps against plain {}", extra.steps, plain.steps);
     assert!(err(&extra) <= err(&plain).max(1e-4), "extrapolated k_r off by {} against plain {}", err(&extra), err(&plain));
 }
+
+/// Continuation's state: from a drainage state at S_w 0.7 of an overlapping-sphere pack, a drier
+/// target keeps every non-wetting voxel and adds the change next to it (drainage from the
+/// interfaces), a wetter one only removes non-wetting voxels (imbibition from the interfaces),
+/// and each reaches its target to within the invasion's step.
+#[test]
+fn continued_state_places_only_the_change_of_saturation() {
+    use rockvox::analysis::two_phase::{continued_state, initial_states, InitMethod};
+    let (labels, _) = rockvox::generate::porous_media::overlapping_spheres([40, 40, 40], 5.0, 0.4, 7).unwrap();
+    let pore = labels.mapv(|v| v == 0);
+    let start = initial_states(&pore, &[0.7], &InitMethod::Invasion(vec![rockvox_morphology::drainage::Face::XMin]), None).unwrap().remove(0);
+    let n = pore.iter().filter(|&&p| p).count() as f64;
+    let s_w = |m: &Array3<bool>| 1.0 - m.iter().zip(pore.iter()).filter(|(&w, &p)| w && p).count() as f64 / n;
+    for target in [0.5, 0.85, 0.7] {
+        let c = continued_state(&pore, &start.nonwetting, target, None, None).unwrap();
+        let got = s_w(&c.nonwetting);
+        assert!((got - target).abs() < 0.005, "target {target}: S_w {got}");
+        let kept = start.nonwetting.iter().zip(c.nonwetting.iter()).filter(|(&a, &b)| a && !b).count();
+        let added = start.nonwetting.iter().zip(c.nonwetting.iter()).filter(|(&a, &b)| !a && b).count();
+        if target < 0.7 {
+            assert_eq!(kept, 0, "drainage removed non-wetting voxels");
+        } else if target > 0.7 {
+            assert_eq!(added, 0, "imbibition added non-wetting voxels");
+        }
+        // What changed is the change of saturation (no voxel swapped both ways).
+        assert!(((kept + added) as f64 / n - (got - start.s_w).abs()).abs() < 1e-9, "target {target}: {kept} removed, {added} added");
+        assert!(c.method.starts_with("continued"), "{}", c.method);
+    }
+}

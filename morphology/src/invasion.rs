@@ -560,11 +560,19 @@ impl Front<'_> {
 }
 
 /// The queue: invasion percolation over pore voxels by rank (lowest first), from the pore voxels
-/// on the inlet faces, through the voxels `held` from the start as if already invaded. Returns
-/// the voxels in the order they are taken and the end of each step in that list.
-fn percolate(dims: (usize, usize, usize), pore: &[bool], rank: &[u32], nranks: usize, inlets: &[Face], held: Option<&[bool]>) -> (Vec<u32>, Vec<u32>) {
+/// on the inlet faces, through the voxels `held` from the start as if already invaded (with
+/// `from_held`, every held voxel is part of the invader from the start, reached from a face or
+/// not). Returns the voxels in the order they are taken and the end of each step in that list.
+fn percolate(dims: (usize, usize, usize), pore: &[bool], rank: &[u32], nranks: usize, inlets: &[Face], held: Option<&[bool]>, from_held: bool) -> (Vec<u32>, Vec<u32>) {
     let (nz, ny, nx) = dims;
     let mut f = Front { dims, rank, held, seen: pore.iter().map(|&p| !p).collect(), buckets: vec![Vec::new(); nranks], best: usize::MAX, flood: Vec::new() };
+    if let (true, Some(h)) = (from_held, held) {
+        for (i, (&hi, &p)) in h.iter().zip(pore).enumerate() {
+            if hi && p {
+                f.offer(i);
+            }
+        }
+    }
     for z in 0..nz {
         for y in 0..ny {
             for x in 0..nx {
@@ -695,12 +703,38 @@ fn flat<T: Copy>(a: ArrayView3<'_, T>) -> std::borrow::Cow<'_, [T]> {
 /// before the first step (a secondary drainage starts from the residual of an imbibition).
 /// Outlets and trapping: [`Invasion::trap`].
 pub fn drainage_sequence(pore: ArrayView3<bool>, dist2: &Array3<f32>, inlets: &[Face], held: Option<ArrayView3<bool>>) -> Invasion {
+    drainage(pore, dist2, inlets, held, false)
+}
+
+/// Drainage that goes on from a given non-wetting region `held` wherever it is (no inlet face):
+/// each step takes the voxels next to the invaded region whose inscribed ball is largest, as in
+/// [`drainage_sequence`]. This lowers the saturation of a fluid state that another process made
+/// (a flow simulation's steady state) by the rule of drainage, from its own interfaces.
+///
+/// ```
+/// use ndarray::Array3;
+/// use rockvox_morphology::{distance::squared_distance, invasion::drainage_from_held};
+/// // A slab pore, thick for x ≥ 10: a non-wetting seed where the thin part meets the thick part
+/// // grows into the thick part first.
+/// let pore = Array3::from_shape_fn((12, 12, 20), |(z, _, x)| if x >= 10 { (2..10).contains(&z) } else { (5..7).contains(&z) });
+/// let d2 = squared_distance(pore.mapv(|p| !p).view(), [1.0; 3], [false; 3]);
+/// let held = Array3::from_shape_fn(pore.dim(), |(z, _, x)| pore[[z, 0, x]] && (9..11).contains(&x) && (5..7).contains(&z));
+/// let seq = drainage_from_held(pore.view(), &d2, held.view());
+/// let thin = seq.step_of(5, 3, 2).unwrap();
+/// assert!(seq.step_of(5, 3, 15).unwrap() < thin, "the thick part first");
+/// assert_eq!(seq.s_w(0), 1.0 - held.iter().filter(|&&h| h).count() as f64 / pore.iter().filter(|&&p| p).count() as f64);
+/// ```
+pub fn drainage_from_held(pore: ArrayView3<bool>, dist2: &Array3<f32>, held: ArrayView3<bool>) -> Invasion {
+    drainage(pore, dist2, &[], Some(held), true)
+}
+
+fn drainage(pore: ArrayView3<bool>, dist2: &Array3<f32>, inlets: &[Face], held: Option<ArrayView3<bool>>, from_held: bool) -> Invasion {
     let dims = pore.dim();
     let pore = flat(pore);
     let d2 = flat(dist2.view());
     let held = held.map(flat);
     let (rank, values) = ranks(&pore, &d2, true);
-    let (order, ends) = percolate(dims, &pore, &rank, values.len(), inlets, held.as_deref());
+    let (order, ends) = percolate(dims, &pore, &rank, values.len(), inlets, held.as_deref(), from_held);
     drop(rank);
     let (mut code, np, nh) = initial_codes(&pore, held.as_deref());
     let rmax = order.iter().map(|&i| floor_sqrt(d2[i as usize])).max().unwrap_or(0);
@@ -748,12 +782,24 @@ pub fn drainage_sequence(pore: ArrayView3<bool>, dist2: &Array3<f32>, inlets: &[
 /// (after a drainage: those it kept). Outlets and trapping of the non-wetting fluid:
 /// [`Invasion::trap`].
 pub fn imbibition_sequence(pore: ArrayView3<bool>, thickness: &Array3<f32>, inlets: &[Face], held: Option<ArrayView3<bool>>) -> Invasion {
+    imbibition(pore, thickness, inlets, held, false)
+}
+
+/// Imbibition that goes on from a given wetting region `held` wherever it is (no inlet face):
+/// each step takes the voxels next to the wetting region of smallest local thickness, as in
+/// [`imbibition_sequence`]. This raises the saturation of a fluid state that another process
+/// made, from its own interfaces.
+pub fn imbibition_from_held(pore: ArrayView3<bool>, thickness: &Array3<f32>, held: ArrayView3<bool>) -> Invasion {
+    imbibition(pore, thickness, &[], Some(held), true)
+}
+
+fn imbibition(pore: ArrayView3<bool>, thickness: &Array3<f32>, inlets: &[Face], held: Option<ArrayView3<bool>>, from_held: bool) -> Invasion {
     let dims = pore.dim();
     let pore = flat(pore);
     let lt = flat(thickness.view());
     let held = held.map(flat);
     let (rank, values) = ranks(&pore, &lt, false);
-    let (order, ends) = percolate(dims, &pore, &rank, values.len(), inlets, held.as_deref());
+    let (order, ends) = percolate(dims, &pore, &rank, values.len(), inlets, held.as_deref(), from_held);
     let (mut code, np, nh) = initial_codes(&pore, held.as_deref());
     let mut count = vec![0u64; ends.len()];
     let mut radius = Vec::with_capacity(ends.len());

@@ -11,8 +11,11 @@
 //! With capillary-number control (`TwoPhaseConfig::ca_control`) each point ends at its own
 //! force F_i, and the reference flux is scaled to it (q₁ ∝ F for one fluid in creeping flow).
 //!
-//! Not yet: extrapolation of the steady state, continuation from the
-//! previous point, per-point checkpoints, directions and sub-volumes (see docs/relperm.md).
+//! With [`Continuation::Previous`] each point after the first starts from the previous point's
+//! steady fluid distribution, brought to its target S_w by invasion from its own interfaces
+//! ([`crate::analysis::two_phase::continued_state`]) instead of a fresh morphological state:
+//! the fluids keep the arrangement the flow gave them (docs/relperm.md measures the steps saved
+//! and the change of k_r).
 
 use anyhow::{anyhow, Result};
 use ndarray::Array3;
@@ -57,6 +60,10 @@ pub struct PointResult {
     pub seconds: f64,
     /// How the initial state was made.
     pub initial_state: String,
+    /// Every check: (step, S_w, k_rw, k_rn) from the measured fluxes, to show how the point
+    /// converged.
+    #[serde(default)]
+    pub history: Vec<[f64; 4]>,
 }
 
 /// The single-fluid reference: its flux along the axis and k in lattice units (voxel²).
@@ -125,6 +132,21 @@ pub fn point_with(
     checkpoint: Option<&ColorCheckpoint>,
     on_check: impl FnMut(&Check),
 ) -> Result<PointResult> {
+    Ok(run_point(pore, nonwetting, cfg, reference, target_s_w, initial_state, checkpoint, on_check)?.0)
+}
+
+/// [`point_with`], with the run's result (its final fields).
+#[allow(clippy::too_many_arguments)]
+fn run_point(
+    pore: &Array3<bool>,
+    nonwetting: &Array3<bool>,
+    cfg: &TwoPhaseConfig,
+    reference: &Reference,
+    target_s_w: Option<f64>,
+    initial_state: &str,
+    checkpoint: Option<&ColorCheckpoint>,
+    on_check: impl FnMut(&Check),
+) -> Result<(PointResult, rockvox_lbm::two_phase::TwoPhaseResult)> {
     let a = axis_of(cfg)?;
     let n = pore.iter().filter(|&&p| p).count().max(1) as f64;
     let s_w_start = 1.0 - ndarray::Zip::from(pore).and(nonwetting).fold(0usize, |acc, &p, &w| acc + usize::from(p && w)) as f64 / n;
@@ -139,7 +161,9 @@ pub fn point_with(
         let reached = cfg.ca_control.is_some_and(|cc| (c.ca / cc.target - 1.0).abs() < cc.tolerance);
         if ctl.unreachable { "unreachable" } else if reached { "reached" } else { "not reached" }.to_string()
     });
-    Ok(PointResult {
+    let q1_at = |f: f64| reference.flux * if f != 0.0 { f } else { cfg.force[a] } / reference.force;
+    let history = r.checks.iter().map(|c| [c.step as f64, c.s_w, c.q_w[a] / q1_at(c.force[a]), cfg.viscosity_ratio * c.q_n[a] / q1_at(c.force[a])]).collect();
+    let p = PointResult {
         target_s_w,
         s_w_start,
         s_w: c.s_w,
@@ -158,7 +182,9 @@ pub fn point_with(
         converged: r.steady,
         seconds: r.seconds,
         initial_state: initial_state.to_string(),
-    })
+        history,
+    };
+    Ok((p, r))
 }
 
 /// Sets `p_c_pa` from the physical interfacial tension `sigma` (N/m) and voxel size `dx` (m):
@@ -175,6 +201,56 @@ pub struct Curve {
     pub k_md: Option<f64>,
     pub points: Vec<PointResult>,
     pub corey: Option<crate::analysis::fits::RelpermFit>,
+    /// Each point's phases on the middle z slice at its last check (PNG: grey solid, blue
+    /// wetting, red non-wetting); `None` for a point taken from a resumed curve's progress.
+    #[serde(skip)]
+    pub phase_slices: Vec<Option<Vec<u8>>>,
+}
+
+/// Where each point after the first starts.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Continuation {
+    /// Each point from its own state, as given.
+    #[default]
+    Fresh,
+    /// From the previous point's last distribution, brought to this point's target S_w by
+    /// invasion from its interfaces ([`crate::analysis::two_phase::continued_state`]); a point
+    /// without a target starts from its own state. A previous point that was not steady still
+    /// hands on the arrangement its flow reached, which a fresh state would have to rebuild.
+    Previous,
+}
+
+impl std::str::FromStr for Continuation {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s {
+            "fresh" => Ok(Self::Fresh),
+            "previous" => Ok(Self::Previous),
+            v => Err(format!("'{v}': use fresh or previous")),
+        }
+    }
+}
+
+/// How a curve runs, besides the model's settings.
+#[derive(Clone, Debug)]
+pub struct CurveOptions<'a> {
+    /// The voxel size (m), for k in mD and P_c in Pa.
+    pub voxel_m: Option<f64>,
+    /// The interfacial tension (N/m), for P_c in Pa.
+    pub sigma: f64,
+    pub checkpoint: Option<CurveCheckpoint>,
+    pub continuation: Continuation,
+    /// The squared distance to solid and the exact local thickness of the pore space, where the
+    /// caller has them (continuation needs them; they are computed once otherwise).
+    pub dist2: Option<&'a Array3<f32>>,
+    pub thickness: Option<&'a Array3<f32>>,
+}
+
+impl CurveOptions<'_> {
+    pub fn new(voxel_m: Option<f64>, sigma: f64) -> Self {
+        Self { voxel_m, sigma, checkpoint: None, continuation: Continuation::Fresh, dist2: None, thickness: None }
+    }
 }
 
 /// Run a curve: the one-fluid reference, then one point per state in order (`states`: the
@@ -189,10 +265,11 @@ pub fn curve(
     sigma: f64,
     progress: impl FnMut(usize, usize, &PointResult) -> Result<()>,
 ) -> Result<Curve> {
-    curve_with(pore, states, cfg, voxel_m, sigma, None, progress)
+    curve_with(pore, states, cfg, &CurveOptions::new(voxel_m, sigma), progress)
 }
 
-/// Where a curve keeps its progress: the finished points (`relperm-progress{tag}.json`) and the
+/// Where a curve keeps its progress: the finished points (`relperm-progress{tag}.json`), the
+/// finished points' fluid distributions for continuation (`relperm-state{tag}-{i}.bin`) and the
 /// running point's checkpoint (`checkpoint-point{tag}-{i}`, every `every_s` seconds) in `dir`.
 /// Resumed, the finished points are taken as they were and the running one continues bit for
 /// bit, so a killed curve ends as the uninterrupted one would. The progress is keyed by the
@@ -209,6 +286,9 @@ impl CurveCheckpoint {
     fn progress_path(&self) -> std::path::PathBuf {
         self.dir.join(format!("relperm-progress{}.json", self.tag))
     }
+    fn state_path(&self, i: usize) -> std::path::PathBuf {
+        self.dir.join(format!("relperm-state{}-{i}.bin", self.tag))
+    }
     fn point_path(&self, i: usize) -> std::path::PathBuf {
         self.dir.join(format!("checkpoint-point{}-{i}", self.tag))
     }
@@ -216,13 +296,28 @@ impl CurveCheckpoint {
     pub fn clear(&self, points: usize) {
         let _ = std::fs::remove_file(self.progress_path());
         for i in 0..points {
+            let _ = std::fs::remove_file(self.state_path(i));
             let _ = std::fs::remove_file(self.point_path(i));
         }
     }
 }
 
+/// A mask as bits, eight voxels a byte.
+fn pack_bits(m: &Array3<bool>) -> Vec<u8> {
+    let v: Vec<bool> = m.iter().copied().collect();
+    v.chunks(8).map(|c| c.iter().enumerate().fold(0u8, |b, (k, &on)| b | (u8::from(on) << k))).collect()
+}
+
+fn unpack_bits(bytes: &[u8], dim: (usize, usize, usize)) -> Option<Array3<bool>> {
+    let n = dim.0 * dim.1 * dim.2;
+    (bytes.len() == n.div_ceil(8)).then(|| Array3::from_shape_fn(dim, |(z, y, x)| {
+        let i = (z * dim.1 + y) * dim.2 + x;
+        bytes[i / 8] >> (i % 8) & 1 == 1
+    }))
+}
+
 /// FNV-1a of what decides a curve's points.
-fn curve_key(pore: &Array3<bool>, states: &[(Option<f64>, crate::analysis::two_phase::InitialState)], cfg: &TwoPhaseConfig, voxel_m: Option<f64>, sigma: f64) -> String {
+fn curve_key(pore: &Array3<bool>, states: &[(Option<f64>, crate::analysis::two_phase::InitialState)], cfg: &TwoPhaseConfig, opts: &CurveOptions) -> String {
     let mut h: u64 = 0xcbf29ce484222325;
     let mut eat = |b: u8| {
         h ^= b as u64;
@@ -236,23 +331,27 @@ fn curve_key(pore: &Array3<bool>, states: &[(Option<f64>, crate::analysis::two_p
         t.unwrap_or(-1.0).to_le_bytes().into_iter().for_each(&mut eat);
         st.nonwetting.iter().for_each(|&p| eat(p as u8));
     }
-    serde_json::json!({ "config": cfg, "voxel_m": voxel_m, "sigma": sigma }).to_string().bytes().for_each(&mut eat);
+    // Fresh curves keep the key they had before continuation existed.
+    let cont = (opts.continuation != Continuation::Fresh).then_some(opts.continuation);
+    serde_json::json!({ "config": cfg, "voxel_m": opts.voxel_m, "sigma": opts.sigma, "continuation": cont }).to_string().bytes().for_each(&mut eat);
     format!("relperm-{h:016x}")
 }
 
-/// [`curve`], with its progress kept in `checkpoint` (see [`CurveCheckpoint`]).
+/// [`curve`] with options: progress kept in a checkpoint (see [`CurveCheckpoint`]) and
+/// continuation from point to point ([`Continuation`]).
 pub fn curve_with(
     pore: &Array3<bool>,
     states: &[(Option<f64>, crate::analysis::two_phase::InitialState)],
     cfg: &TwoPhaseConfig,
-    voxel_m: Option<f64>,
-    sigma: f64,
-    checkpoint: Option<&CurveCheckpoint>,
+    opts: &CurveOptions,
     mut progress: impl FnMut(usize, usize, &PointResult) -> Result<()>,
 ) -> Result<Curve> {
     cfg.check().map_err(|e| anyhow!("{e}"))?;
-    let key = curve_key(pore, states, cfg, voxel_m, sigma);
+    let key = curve_key(pore, states, cfg, opts);
+    let checkpoint = opts.checkpoint.as_ref();
     let mut points: Vec<PointResult> = Vec::new();
+    // The last finished point's distribution (the start of the next point under continuation).
+    let mut last: Option<Array3<bool>> = None;
     if let Some(cp) = checkpoint.filter(|c| c.resume && c.progress_path().is_file()) {
         let path = cp.progress_path();
         let v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&path)?).map_err(|e| anyhow!("{}: unreadable ({e}); remove it or drop --resume", path.display()))?;
@@ -260,28 +359,70 @@ pub fn curve_with(
             return Err(anyhow!("{}: the progress of another curve (geometry, states or settings differ); remove it or drop --resume", path.display()));
         }
         points = serde_json::from_value(v["points"].clone()).map_err(|e| anyhow!("{}: unreadable points ({e}); remove it or drop --resume", path.display()))?;
+        if opts.continuation == Continuation::Previous && !points.is_empty() {
+            let sp = cp.state_path(points.len() - 1);
+            let bytes = std::fs::read(&sp).map_err(|e| anyhow!("{}: the last point's fluid state is missing ({e}), so the next point cannot continue from it; remove {} or drop --resume", sp.display(), path.display()))?;
+            last = Some(unpack_bits(&bytes, pore.dim()).ok_or_else(|| anyhow!("{}: not this geometry's fluid state; remove it and {} or drop --resume", sp.display(), path.display()))?);
+        }
     }
     let rf = crate::progress::step("one-fluid reference", || reference(pore, cfg))?;
-    let k_md = voxel_m.map(|d| rf.k_lattice * d * d / rockvox_lbm::lattice_units::DARCY_M2 * 1e3);
+    let k_md = opts.voxel_m.map(|d| rf.k_lattice * d * d / rockvox_lbm::lattice_units::DARCY_M2 * 1e3);
+    let mut phase_slices = vec![None; points.len()];
     for (i, p) in points.iter().enumerate() {
         progress(i + 1, states.len(), p)?;
     }
+    let (mut own_d2, mut own_lt): (Option<Array3<f32>>, Option<Array3<f32>>) = (None, None);
     for (i, (t, st)) in states.iter().enumerate().skip(points.len()) {
         let ccp = checkpoint.map(|c| ColorCheckpoint { path: c.point_path(i), every_steps: None, every_s: c.every_s, resume: c.resume });
-        let mut p = point_with(pore, &st.nonwetting, cfg, &rf, *t, &st.method, ccp.as_ref(), |_| {})?;
-        if let Some(dx) = voxel_m {
-            with_physical_pc(&mut p, sigma, dx);
+        let continued = match (&last, t) {
+            (Some(prev), Some(target)) => {
+                // Drier targets need the distance map, wetter ones the thickness too: each is
+                // the caller's or made once.
+                let d2: &Array3<f32> = match opts.dist2 {
+                    Some(d) => d,
+                    None => own_d2.get_or_insert_with(|| crate::analysis::pore_size::solid_distance2(pore)),
+                };
+                let s_prev = 1.0 - ndarray::Zip::from(pore).and(prev).fold(0usize, |n, &p, &w| n + usize::from(p && w)) as f64 / pore.iter().filter(|&&p| p).count().max(1) as f64;
+                let lt = match opts.thickness {
+                    Some(t) => Some(t),
+                    None if *target > s_prev => Some(&*own_lt.get_or_insert_with(|| rockvox_morphology::thickness::local_thickness(pore.view(), d2, rockvox_morphology::thickness::Radii::Exact, [false; 3]))),
+                    None => None,
+                };
+                Some(crate::analysis::two_phase::continued_state(pore, prev, *target, Some(d2), lt)?)
+            }
+            _ => None,
+        };
+        let (nw, method) = match &continued {
+            Some(c) => (&c.nonwetting, c.method.as_str()),
+            None => (&st.nonwetting, st.method.as_str()),
+        };
+        let (mut p, r) = run_point(pore, nw, cfg, &rf, *t, method, ccp.as_ref(), |_| {})?;
+        if let Some(dx) = opts.voxel_m {
+            with_physical_pc(&mut p, opts.sigma, dx);
         }
+        phase_slices.push(crate::analysis::two_phase::phase_slice_png(&r, &rockvox_io::Metadata::default()).ok().flatten().map(|(_, png)| png));
         points.push(p);
+        last = match (opts.continuation, &r.fields) {
+            (Continuation::Previous, Some(f)) => Some(f.phi.mapv(|v| v > 0.0)),
+            _ => None,
+        };
         if let Some(c) = checkpoint {
+            // Written before the progress that names its point, so a kill between the two
+            // leaves a state file the resumed curve does not read.
+            if let Some(m) = &last {
+                rockvox_io::atomic::write_bytes(&c.state_path(i), &pack_bits(m))?;
+            }
             rockvox_io::atomic::write_bytes(&c.progress_path(), serde_json::to_string(&serde_json::json!({ "key": key, "points": points }))?.as_bytes())?;
             let _ = std::fs::remove_file(c.point_path(i));
+            if i > 0 {
+                let _ = std::fs::remove_file(c.state_path(i - 1));
+            }
         }
         progress(i + 1, states.len(), points.last().unwrap())?;
     }
     let pts: Vec<crate::analysis::fits::RelpermPoint> = points.iter().map(|p| crate::analysis::fits::RelpermPoint { s_w: p.s_w, k_rw: p.k_rw, k_rn: p.k_rn }).collect();
     let corey = if pts.len() >= 4 { crate::analysis::fits::fit_relperm(crate::analysis::fits::Model::Corey, &pts, &[]).ok() } else { None };
-    Ok(Curve { reference: rf, k_md, points, corey })
+    Ok(Curve { reference: rf, k_md, points, corey, phase_slices })
 }
 
 impl Curve {
@@ -310,6 +451,18 @@ impl Curve {
             None => Vec::new(),
         };
         crate::plots::relperm_png(&pts, &curve, if self.corey.is_some() { "relative permeability, Corey fit" } else { "relative permeability" })
+    }
+
+    /// Each point's k_rw and k_rn at every check against the step (PNG): how each converged.
+    pub fn convergence_figure(&self) -> Vec<u8> {
+        let mut series = Vec::new();
+        for p in &self.points {
+            let at = p.target_s_w.map(|t| format!("S_w {t:.2}")).unwrap_or_else(|| format!("S_w {:.3}", p.s_w_start));
+            series.push((format!("k_rw, {at}"), p.history.iter().map(|h| (h[0], h[2])).collect::<Vec<_>>()));
+            series.push((format!("k_rn, {at}"), p.history.iter().map(|h| (h[0], h[3])).collect::<Vec<_>>()));
+        }
+        let refs: Vec<(&str, Vec<(f64, f64)>)> = series.iter().map(|(n, v)| (n.as_str(), v.clone())).collect();
+        crate::plots::lines_png(&refs, "convergence of each point (measured fluxes)", "step", "k_r")
     }
 }
 

@@ -101,6 +101,50 @@ pub fn state_from_sequence(seq: &Invasion, target_sw: f64, what: &str) -> Initia
     InitialState { nonwetting: l.mapv(|v| v == 3), s_w: got, method: format!("{what}, step {step}: S_w = {got:.4}, target {target_sw}") }
 }
 
+/// The state at `target_sw` reached from another state (`nonwetting`, a previous point's steady
+/// distribution) by invasion from its own interfaces: drainage from the non-wetting region
+/// (largest inscribed balls first) when the target is drier, imbibition from the wetting region
+/// (thinnest places first) when it is wetter ([`rockvox_morphology::invasion::drainage_from_held`],
+/// [`rockvox_morphology::invasion::imbibition_from_held`]). The fluids keep the arrangement the
+/// flow gave them, and only the change of saturation is placed by the rule. `dist2` (squared
+/// distance to solid) and `thickness` (exact local thickness) are computed where not given.
+pub fn continued_state(pore: &Array3<bool>, nonwetting: &Array3<bool>, target_sw: f64, dist2: Option<&Array3<f32>>, thickness: Option<&Array3<f32>>) -> Result<InitialState> {
+    use rockvox_morphology::invasion::{drainage_from_held, imbibition_from_held};
+    if !(0.0..=1.0).contains(&target_sw) {
+        bail!("--sw {target_sw}: a saturation must lie between 0 and 1");
+    }
+    let n = pore.iter().filter(|&&p| p).count();
+    if n == 0 {
+        bail!("no pore voxel: a two-phase run needs pore space");
+    }
+    let nw = ndarray::Zip::from(pore).and(nonwetting).map_collect(|&p, &w| p && w);
+    let s_w = 1.0 - nw.iter().filter(|&&v| v).count() as f64 / n as f64;
+    let own_d2;
+    let d2 = match dist2 {
+        Some(d) => d,
+        None => {
+            own_d2 = solid_distance2(pore);
+            &own_d2
+        }
+    };
+    if target_sw <= s_w {
+        let seq = drainage_from_held(pore.view(), d2, nw.view());
+        Ok(state_from_sequence(&seq, target_sw, &format!("continued from the previous point's state (S_w = {s_w:.4}) by drainage from its interfaces")))
+    } else {
+        let own_lt;
+        let lt = match thickness {
+            Some(t) => t,
+            None => {
+                own_lt = rockvox_morphology::thickness::local_thickness(pore.view(), d2, rockvox_morphology::thickness::Radii::Exact, [false; 3]);
+                &own_lt
+            }
+        };
+        let wet = ndarray::Zip::from(pore).and(&nw).map_collect(|&p, &w| p && !w);
+        let seq = imbibition_from_held(pore.view(), lt, wet.view());
+        Ok(state_from_sequence(&seq, target_sw, &format!("continued from the previous point's state (S_w = {s_w:.4}) by imbibition from its interfaces")))
+    }
+}
+
 /// The phase labels of a result: 1 solid, 2 wetting (φ < 0), 3 non-wetting.
 pub fn phase_labels(r: &TwoPhaseResult) -> Option<Array3<u8>> {
     let f = r.fields.as_ref()?;

@@ -1126,6 +1126,10 @@ struct RelpermStage {
     /// "extrapolated" (default) or "plain".
     #[serde(default = "d_extrapolated")]
     convergence: crate::lbm::permeability::Convergence,
+    /// "fresh" (default: each point from its own state) or "previous" (from the previous
+    /// point's steady distribution).
+    #[serde(default)]
+    continuation: crate::analysis::relperm::Continuation,
 }
 fn d_extrapolated() -> crate::lbm::permeability::Convergence {
     crate::lbm::permeability::Convergence::Extrapolated
@@ -1135,7 +1139,7 @@ fn d_sigma_relperm() -> String {
 }
 
 fn relperm(ctx: &mut Context, p: &toml::Value, report: &mut Report) -> Result<()> {
-    use crate::analysis::relperm::{curve, parse_targets, Curve};
+    use crate::analysis::relperm::{curve_with, parse_targets, Continuation, Curve, CurveOptions};
     use crate::lbm::two_phase::TwoPhaseConfig;
     let o: RelpermStage = params(p)?;
     let targets = parse_targets(&o.sw).map_err(|e| anyhow!("relperm: sw {e}"))?;
@@ -1176,8 +1180,14 @@ fn relperm(ctx: &mut Context, p: &toml::Value, report: &mut Report) -> Result<()
         v => bail!("relperm: init '{v}': use sequence or invasion"),
     };
     let voxel_m = crate::flow_output::voxel_metres(&ctx.volume.meta)?;
-    let pore = ctx.pore_mask.as_ref().unwrap();
-    let c = curve(pore, &states, &cfg, voxel_m, sigma, |_, _, _| Ok(())).map_err(|e| anyhow!("relperm: {e:#}"))?;
+    let c = if o.continuation == Continuation::Fresh {
+        curve_with(ctx.pore_mask.as_ref().unwrap(), &states, &cfg, &CurveOptions::new(voxel_m, sigma), |_, _, _| Ok(()))
+    } else {
+        // Continuation invades from each steady state: the scene's maps serve it.
+        let (pore, d2, lt) = ctx.pore_distance_thickness(rockvox_morphology::thickness::Radii::Exact)?;
+        curve_with(pore, &states, &cfg, &CurveOptions { continuation: o.continuation, dist2: Some(d2), thickness: Some(lt), ..CurveOptions::new(voxel_m, sigma) }, |_, _, _| Ok(()))
+    }
+    .map_err(|e| anyhow!("relperm: {e:#}"))?;
     let mut s = Section::new("Relative permeability (steady state)");
     let steady = c.points.iter().filter(|p| p.converged).count();
     s.paragraphs.push(format!(
@@ -1214,6 +1224,12 @@ fn relperm(ctx: &mut Context, p: &toml::Value, report: &mut Report) -> Result<()
         let wider: Vec<(f64, f64)> = crate::analysis::relperm::wider_than(lt, pore, 100).into_iter().map(|(d, f)| (d * scale, f)).collect();
         let png = crate::plots::lines_png(&[("pore volume in pores wider than d (local thickness)", wider), ("LBM points: S_n at d = 4σ/P_c", pts)], "Capillary pressure against pore size", &format!("pore diameter d ({unit})"), "fraction of the pore volume");
         s.figures.push(Figure::Png { caption: "each point's 4σ/P_c and non-wetting saturation beside the share of the pore volume in wider pores: drainage at P_c fills the pores wider than 4σ/P_c, so the points lie on the curve where the LBM and the morphology agree".into(), png });
+    }
+    s.figures.push(Figure::Png { caption: "each point's k_rw and k_rn at every check (measured fluxes; an extrapolated point reports the limit of the last checks)".into(), png: c.convergence_figure() });
+    for (q, png) in c.points.iter().zip(&c.phase_slices) {
+        if let Some(png) = png {
+            s.figures.push(Figure::Png { caption: format!("S_w {:.3} ({}): the phases on the middle z slice at the last check, grey solid, blue wetting, red non-wetting; started from {}", q.s_w, if q.converged { "steady" } else { "not steady" }, q.initial_state), png: png.clone() });
+        }
     }
     std::fs::write(ctx.out.join("relperm.csv"), Curve::csv(&c.points))?;
     s.paragraphs.push("The points are in relperm.csv.".into());
