@@ -268,3 +268,84 @@ fn skeleton_equals_scikit_image() {
     let total = want.iter().filter(|&&v| v).count();
     assert!(face_diff * 1000 <= total, "{face_diff} face voxels differ (of {total})");
 }
+
+/// A wetting drop (a sphere of radius r) meeting a flat solid z < 8 at θ: its centre lies
+/// r cos θ below the surface plane z = 7.5.
+fn cap_on_flat(r: f64, theta_deg: f64) -> Array3<u8> {
+    let t = theta_deg.to_radians();
+    let cz = 7.5 - r * t.cos();
+    let w = (2.0 * r + 12.0) as usize;
+    let h = (8.0 + r * (1.0 - t.cos()) + 8.0) as usize;
+    let c = (w as f64 - 1.0) / 2.0;
+    Array3::from_shape_fn((h, w, w), |(z, y, x)| {
+        let (dx, dy, dz) = (x as f64 - c, y as f64 - c, z as f64 - cz);
+        if z < 8 {
+            1
+        } else if dx * dx + dy * dy + dz * dz < r * r {
+            2
+        } else {
+            3
+        }
+    })
+}
+
+/// A wetting drop of radius r on a solid sphere of radius rs at θ: the centres lie
+/// d = √(rs² + r² − 2 rs r cos θ) apart (cos θ = n_s·n_wn at the contact circle).
+fn cap_on_sphere(rs: f64, r: f64, theta_deg: f64) -> Array3<u8> {
+    let d = (rs * rs + r * r - 2.0 * rs * r * theta_deg.to_radians().cos()).sqrt();
+    let n = (2.0 * r + 16.0) as usize;
+    let c = (n as f64 - 1.0) / 2.0;
+    // The solid's centre below the box, the drop's centre d above it.
+    let zs = 8.0 - rs;
+    let zd = zs + d;
+    let nz = (zd + r + 6.0).ceil() as usize;
+    Array3::from_shape_fn((nz, n, n), |(z, y, x)| {
+        let (dx, dy) = (x as f64 - c, y as f64 - c);
+        let (ds, dd) = (z as f64 - zs, z as f64 - zd);
+        if dx * dx + dy * dy + ds * ds < rs * rs {
+            1
+        } else if dx * dx + dy * dy + dd * dd < r * r {
+            2
+        } else {
+            3
+        }
+    })
+}
+
+/// Contact angles of voxelized spherical caps at known angles, on a flat and on a spherical
+/// solid. The error of the mean, measured per drop radius (voxels):
+///
+/// | solid | R | 45° | 90° | 135° | 160° |
+/// |---|---|---|---|---|---|
+/// | flat | 10 | — | −2.9 | +0.7 | −3.9 |
+/// | flat | 16 | — | +0.9 | −2.4 | −2.8 |
+/// | flat | 24 | +1.3 | −1.7 | +0.1 | −0.5 |
+///
+/// and on a solid sphere of radius 40 with R 20: −0.8 (60°), +1.3 (90°), −0.4 (120°).
+///
+/// "—": the cap rises less than about 3σ + 2 voxels (6 at the default σ) above the solid, so no
+/// point is measured: small or flat drops are not resolved. The bound here is 4°, the largest
+/// error above with its margin of half a degree; the spread of single points is 1–9°.
+#[test]
+fn contact_angles_of_spherical_caps() {
+    use rockvox::morphology::contact_angle::{contact_angles, ContactAngleOptions};
+    let o = ContactAngleOptions::default();
+    let mut cases: Vec<(String, Array3<u8>, f64)> = Vec::new();
+    for (r, thetas) in [(10.0, &[90.0, 135.0, 160.0][..]), (16.0, &[90.0, 135.0, 160.0]), (24.0, &[45.0, 90.0, 135.0, 160.0])] {
+        for &t in thetas {
+            cases.push((format!("flat, R {r}"), cap_on_flat(r, t), t));
+        }
+    }
+    for t in [60.0, 90.0, 120.0] {
+        cases.push(("sphere 40, R 20".into(), cap_on_sphere(40.0, 20.0, t), t));
+    }
+    for (what, labels, t) in &cases {
+        let m = contact_angles(labels.view(), [1, 2, 3], &o);
+        eprintln!("{what}, θ {t}: mean {:.2}, median {:.2}, sd {:.2}, {} points", m.mean_deg, m.median_deg, m.std_deg, m.count);
+        assert!(m.count >= 50, "{what}, θ {t}: {} points", m.count);
+        assert!((m.mean_deg - t).abs() < 4.0, "{what}, θ {t}: mean {}", m.mean_deg);
+    }
+    // Too flat a drop is not measured at all rather than measured wrong.
+    let m = contact_angles(cap_on_flat(10.0, 30.0).view(), [1, 2, 3], &o);
+    assert_eq!(m.count, 0, "mean {}", m.mean_deg);
+}

@@ -15,6 +15,7 @@
 //! - [`minkowski`]: volume, Crofton surface area, mean curvature integral, Euler characteristic.
 //! - [`correlation`]: two-point correlation, porosity profiles.
 //! - [`rev`]: REV and statistical REV of any per-voxel field.
+//! - [`contact_angle`]: contact angles along the three-phase contact line of a three-phase image.
 
 pub mod connectivity;
 
@@ -30,3 +31,4 @@ pub mod network;
 pub mod minkowski;
 pub mod correlation;
 pub mod rev;
+pub mod contact_angle;
