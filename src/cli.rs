@@ -5,6 +5,7 @@ use clap::{Args, Parser, Subcommand, ValueEnum};
 
 mod capillary;
 mod conductivity;
+mod contact_angle;
 mod fines;
 mod forchheimer;
 mod pack;
@@ -425,6 +426,26 @@ enum AnalyzeCmd {
     /// Pore-velocity and transit-time statistics of a flow field (`sim perm --fields h5`):
     /// PDFs, the power-law tail exponent of transit times, a slice map of |u|.
     Velocity(velocity::VelocityArgs),
+    /// Contact angles along the three-phase contact line of a solid / wetting / non-wetting
+    /// label volume: mean, median, spread and histogram (through the wetting fluid). Each point
+    /// needs the interface to rise 3σ + 2 voxels above the solid; mean within 4° on voxelized
+    /// caps of radius 10–24 voxels (docs/morphology.md).
+    ContactAngle {
+        file: PathBuf,
+        #[command(flatten)]
+        read: ReadArgs,
+        /// Gaussian σ of the fluid indicator, voxels.
+        #[arg(long, default_value_t = 1.25)]
+        sigma: f64,
+        /// Periodic along x, y and z.
+        #[arg(long)]
+        periodic: bool,
+        /// Folder for contact_angle.json, contact_points.csv and the histogram.
+        #[arg(short, long)]
+        output: Option<PathBuf>,
+        #[arg(long)]
+        json: bool,
+    },
     /// Total, connected and per-phase porosity of a label volume.
     Porosity {
         file: PathBuf,
@@ -1106,6 +1127,10 @@ pub fn main() -> Result<()> {
         },
         Cmd::Analyze { what } => match what {
             AnalyzeCmd::Velocity(args) => velocity::velocity(args),
+            AnalyzeCmd::ContactAngle { file, read, sigma, periodic, output, json } => {
+                let vol = read.read(&file)?;
+                contact_angle::contact_angle(&file, &vol, sigma, [periodic; 3], output.as_deref(), json)
+            }
             AnalyzeCmd::Porosity { file, read, json } => {
                 let vol = read.read(&file)?;
                 let mask = rockvox::metrics::pore_mask(&vol).with_context(|| file.display().to_string())?;

@@ -696,3 +696,29 @@ fn sim_relperm_killed_and_resumed_is_bit_identical() {
         assert!(interrupted > 0, "no kill landed while a checkpoint was on disk: the test did not test resuming");
     }
 }
+
+/// `analyze contact-angle`: a wetting drop at 135° on a flat solid, voxelized, written with the
+/// fluids' legend, measures 135° within the validation's 4° (tests/morphology_validation.rs), and
+/// writes its points and histogram; a volume without fluid labels is refused with the fix.
+#[test]
+fn analyze_contact_angle_of_a_cap() {
+    use rockvox::io::{write_volume, Legend, Volume, VoxelSize, WriteOptions};
+    let d = tempfile::tempdir().unwrap();
+    let p = d.path();
+    let (r, t) = (16.0f64, 135f64.to_radians());
+    let cz = 7.5 - r * t.cos();
+    let labels = ndarray::Array3::from_shape_fn((36, 44, 44), |(z, y, x)| {
+        let (dx, dy, dz) = (x as f64 - 21.5, y as f64 - 21.5, z as f64 - cz);
+        if z < 8 { 1u8 } else if dx * dx + dy * dy + dz * dz < r * r { 2 } else { 3 }
+    });
+    write_volume(&p.join("cap.tif"), &Volume::labels(labels, Legend::fluids(), VoxelSize::default()), &WriteOptions::default()).unwrap();
+    let j: serde_json::Value = serde_json::from_str(&ok(p, &["analyze", "contact-angle", "cap.tif", "--json", "-o", "ca"])).unwrap();
+    let mean = j["mean_deg"].as_f64().unwrap();
+    assert!((mean - 135.0).abs() < 4.0 && j["count"].as_u64().unwrap() > 50, "{j}");
+    for f in ["contact_angle.json", "contact_points.csv", "contact_angle.png"] {
+        assert!(p.join("ca").join(f).is_file(), "{f}");
+    }
+    ok(p, &["generate", "slit", "--aperture", "6", "--length", "8", "-o", "slit.tif"]);
+    fails(p, &["analyze", "contact-angle", "slit.tif", "-o", "bad"], "--labels 0=nonwetting,1=wetting,2=solid");
+    assert!(!p.join("bad").exists());
+}
