@@ -378,6 +378,15 @@ enum SimCmd {
         /// (its own drainage state).
         #[arg(long, default_value = "fresh")]
         continuation: rockvox::analysis::relperm::Continuation,
+        /// A three-phase image of the same sample (solid, wetting, non-wetting: a segmented CT)
+        /// to compare with: one point at its S_w, from the --init state, then per-phase Dice,
+        /// the pore sizes each fluid occupies in both, and a slice of both (compare_ct.*).
+        #[arg(long)]
+        compare_ct: Option<PathBuf>,
+        /// Labels of the --compare-ct image where it has no fluid legend, e.g.
+        /// 0=nonwetting,1=wetting,2=solid.
+        #[arg(long)]
+        compare_ct_labels: Option<String>,
         /// Save the running point's state this often (minutes; 0: never); finished points are
         /// kept as they finish. Both live in the output folder until the curve is written.
         #[arg(long, default_value_t = 10.0)]
@@ -1097,10 +1106,21 @@ pub fn main() -> Result<()> {
                 let gray = gray_image(gray.as_deref(), gray_levels.as_deref())?;
                 sim_perm(&file, &read, &opts, checkpoint_minutes, resume, &refine, gray, &output, json)
             }
-            SimCmd::Relperm { file, read, sw, run, sigma, directions, subvolumes, subvolume_axis, continuation, checkpoint_minutes, resume, output, json } => {
+            SimCmd::Relperm { file, read, sw, run, sigma, directions, subvolumes, subvolume_axis, continuation, compare_ct, compare_ct_labels, checkpoint_minutes, resume, output, json } => {
                 let (cfg, init) = run.resolve()?;
-                let targets = match &sw {
+                let mut targets = match &sw {
                     Some(s) => Some(rockvox::analysis::relperm::parse_targets(s).map_err(|e| anyhow!("--sw {e}"))?),
+                    None => None,
+                };
+                let compare = match &compare_ct {
+                    Some(ct) => {
+                        if sw.is_some() || directions.is_some() || subvolumes.is_some() {
+                            bail!("--compare-ct runs one point at the image's S_w: drop --sw, --directions and --subvolumes");
+                        }
+                        let c = ct_state(&file, &read, ct, compare_ct_labels.as_deref())?;
+                        targets = Some(vec![c.1]);
+                        Some(c)
+                    }
                     None => None,
                 };
                 let sigma = rockvox::units::parse_tension(&sigma).map_err(|e| anyhow!("--sigma: {e}"))?;
@@ -1117,7 +1137,7 @@ pub fn main() -> Result<()> {
                 }
                 let _ = init;
                 let cp = (checkpoint_minutes > 0.0 || resume).then_some((checkpoint_minutes.max(0.0) * 60.0, resume));
-                sim_relperm(&file, &read, targets, &run, &cfg, &dirs, sub, cp, continuation, sigma, &output, json)
+                sim_relperm(&file, &read, targets, &run, &cfg, &dirs, sub, cp, continuation, compare.as_ref(), sigma, &output, json)
             }
             SimCmd::Color { file, read, sw, run, fields, checkpoint_minutes, resume, output, json } => {
                 let (cfg, init) = run.resolve()?;
@@ -1584,6 +1604,7 @@ fn sim_relperm(
     sub: Option<(usize, usize)>,
     checkpoint: Option<(f64, bool)>,
     continuation: rockvox::analysis::relperm::Continuation,
+    compare: Option<&CtState>,
     sigma: f64,
     output: &Path,
     json: bool,
@@ -1663,6 +1684,22 @@ fn sim_relperm(
         curves.push((name.clone(), cv));
     }
     let (_, c) = &curves[0];
+    let comparison = match compare {
+        Some((ct_path, _, ct_nw)) => {
+            let Some(sim_nw) = &c.last_nonwetting else { bail!("--compare-ct: the point came from a resumed curve's progress, so its fluids are gone; run it again without --resume") };
+            let pore = &cases[0].1;
+            let d2 = rockvox::analysis::pore_size::solid_distance2(pore);
+            let lt = rockvox::morphology::thickness::local_thickness(pore.view(), &d2, rockvox::morphology::thickness::Radii::Exact, [false; 3]);
+            let cmp = rockvox::analysis::two_phase::compare_states(pore, ct_nw, sim_nw, &lt, 12).with_context(|| ct_path.display().to_string())?;
+            rockvox::io::atomic::write_bytes(&dir.path("compare_ct.png"), &rockvox::analysis::two_phase::compare_slice_png(pore, ct_nw, sim_nw)?)?;
+            let ct_line: Vec<(f64, f64)> = cmp.occupancy.iter().map(|b| ((b.diameter_lo + b.diameter_hi) / 2.0, b.nonwetting_ct)).collect();
+            let sim_line: Vec<(f64, f64)> = cmp.occupancy.iter().map(|b| ((b.diameter_lo + b.diameter_hi) / 2.0, b.nonwetting_sim)).collect();
+            rockvox::io::atomic::write_bytes(&dir.path("compare_ct_occupancy.png"), &rockvox::plots::lines_png(&[("image", ct_line), ("simulation", sim_line)], "non-wetting fluid by pore size", "pore diameter, local thickness (voxels)", "share of the voxels non-wetting"))?;
+            rockvox::io::atomic::write_bytes(&dir.path("compare_ct.json"), serde_json::to_string_pretty(&serde_json::json!({ "image": ct_path.display().to_string(), "comparison": cmp }))?.as_bytes())?;
+            Some(cmp)
+        }
+        None => None,
+    };
     if !many && c.corey.is_some() {
         rockvox::io::atomic::write_bytes(&dir.path("relperm.png"), &c.figure())?;
     }
@@ -1677,7 +1714,7 @@ fn sim_relperm(
         rockvox::io::atomic::write_bytes(&dir.path("relperm_cases.png"), &rockvox::plots::lines_png(&refs, "relative permeability by direction and sub-volume", "S_w", "k_r"))?;
     }
     let cases_json: Vec<serde_json::Value> = curves.iter().map(|(n, cv)| serde_json::json!({ "case": n, "reference": cv.reference, "k_md": cv.k_md, "points": cv.points, "corey": cv.corey })).collect();
-    let doc = serde_json::json!({ "input": file.display().to_string(), "config": cfg, "reference": c.reference, "k_md": c.k_md, "points": c.points, "corey": c.corey, "cases": cases_json });
+    let doc = serde_json::json!({ "input": file.display().to_string(), "config": cfg, "reference": c.reference, "k_md": c.k_md, "points": c.points, "corey": c.corey, "cases": cases_json, "compare_ct": comparison });
     rockvox::io::atomic::write_bytes(&dir.path("relperm.json"), serde_json::to_string_pretty(&doc)?.as_bytes())?;
     dir.commit()?;
     // The curve is written: its progress is no longer needed.
@@ -1697,9 +1734,28 @@ fn sim_relperm(
                 );
             }
         }
+        if let Some(m) = &comparison {
+            println!("against the image: S_w {:.4} (image {:.4}), Dice wetting {:.3}, non-wetting {:.3}, {:.1} % of the pore voxels agree", m.s_w_sim, m.s_w_ct, m.dice_wetting, m.dice_nonwetting, 100.0 * m.agreement);
+        }
         println!("written to {}", output.display());
     }
     Ok(())
+}
+
+/// An image's non-wetting fluid for `sim relperm --compare-ct`: (path, S_w, mask on the input's
+/// pore space).
+type CtState = (PathBuf, f64, ndarray::Array3<bool>);
+
+fn ct_state(input: &Path, read: &ReadArgs, ct: &Path, labels: Option<&str>) -> Result<CtState> {
+    let r = ReadArgs { labels: labels.map(str::to_string), ..read.clone() };
+    let img = r.read(ct)?;
+    let vol = read.read(input)?;
+    let pore = rockvox::metrics::pore_mask(&vol).with_context(|| input.display().to_string())?;
+    if img.shape() != vol.shape() {
+        bail!("{}: {:?} voxels, but {} is {:?}: the image to compare must be the same sample", ct.display(), img.shape(), input.display(), vol.shape());
+    }
+    let st = rockvox::analysis::two_phase::labelled_state(&img, &pore).with_context(|| format!("{}: give its fluid labels with --compare-ct-labels, e.g. 0=nonwetting,1=wetting,2=solid", ct.display()))?;
+    Ok((ct.to_path_buf(), st.s_w, st.nonwetting))
 }
 
 fn sim_color(file: &Path, read: &ReadArgs, sw: Option<f64>, init: &rockvox::analysis::two_phase::InitMethod, cfg: &rockvox::lbm::two_phase::TwoPhaseConfig, cp: Option<&rockvox::lbm::two_phase::ColorCheckpoint>, fields: &[String], output: &Path, json: bool) -> Result<()> {

@@ -722,3 +722,28 @@ fn analyze_contact_angle_of_a_cap() {
     fails(p, &["analyze", "contact-angle", "slit.tif", "-o", "bad"], "--labels 0=nonwetting,1=wetting,2=solid");
     assert!(!p.join("bad").exists());
 }
+
+/// `sim relperm --compare-ct`: an "image" made by the same drainage (`analyze drainage --at-sw`,
+/// from x−, as `--init invasion` along x) gives one point at its S_w that starts from the image's
+/// own distribution, so after a short run the two still overlap closely; the comparison files are
+/// written, and a mismatched image or an --sw beside it is refused.
+#[test]
+fn sim_relperm_compares_with_an_image() {
+    let d = tempfile::tempdir().unwrap();
+    let p = d.path();
+    ok(p, &["generate", "random-pack", "--size", "32", "--porosity", "0.6", "--diameters", "uniform:8:12", "--seed", "3", "-o", "pk.tif"]);
+    ok(p, &["analyze", "drainage", "pk.tif", "--at-sw", "0.6", "--labels-out", "ct3.tif"]);
+    let j: serde_json::Value = serde_json::from_str(&ok(p, &["sim", "relperm", "pk.tif", "--compare-ct", "ct3.tif", "--max-steps", "300", "--check-interval", "100", "--json", "-o", "cmp"])).unwrap();
+    let c = &j["compare_ct"];
+    assert!((c["s_w_ct"].as_f64().unwrap() - 0.6).abs() < 0.01, "{c}");
+    assert!((j["points"][0]["s_w_start"].as_f64().unwrap() - c["s_w_ct"].as_f64().unwrap()).abs() < 1e-9, "{c}");
+    assert!(c["dice_nonwetting"].as_f64().unwrap() > 0.8 && c["dice_wetting"].as_f64().unwrap() > 0.8, "{c}");
+    assert!(!c["occupancy"].as_array().unwrap().is_empty());
+    for f in ["compare_ct.json", "compare_ct.png", "compare_ct_occupancy.png"] {
+        assert!(p.join("cmp").join(f).is_file(), "{f}");
+    }
+    ok(p, &["generate", "random-pack", "--size", "24", "--porosity", "0.6", "--diameters", "uniform:8:12", "-o", "small.tif"]);
+    fails(p, &["sim", "relperm", "small.tif", "--compare-ct", "ct3.tif", "-o", "bad"], "must be the same sample");
+    fails(p, &["sim", "relperm", "pk.tif", "--compare-ct", "ct3.tif", "--sw", "0.5", "-o", "bad"], "drop --sw");
+    assert!(!p.join("bad").exists());
+}

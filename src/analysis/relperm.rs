@@ -205,6 +205,10 @@ pub struct Curve {
     /// wetting, red non-wetting); `None` for a point taken from a resumed curve's progress.
     #[serde(skip)]
     pub phase_slices: Vec<Option<Vec<u8>>>,
+    /// The last point's non-wetting fluid at its last check (φ > 0), to compare with an image;
+    /// `None` when that point came from a resumed curve's progress.
+    #[serde(skip)]
+    pub last_nonwetting: Option<Array3<bool>>,
 }
 
 /// Where each point after the first starts.
@@ -372,6 +376,8 @@ pub fn curve_with(
         progress(i + 1, states.len(), p)?;
     }
     let (mut own_d2, mut own_lt): (Option<Array3<f32>>, Option<Array3<f32>>) = (None, None);
+    // The last run point's distribution, where continuation does not hold it in `last`.
+    let mut final_nw: Option<Array3<bool>> = None;
     for (i, (t, st)) in states.iter().enumerate().skip(points.len()) {
         let ccp = checkpoint.map(|c| ColorCheckpoint { path: c.point_path(i), every_steps: None, every_s: c.every_s, resume: c.resume });
         let continued = match (&last, t) {
@@ -397,15 +403,16 @@ pub fn curve_with(
             None => (&st.nonwetting, st.method.as_str()),
         };
         let (mut p, r) = run_point(pore, nw, cfg, &rf, *t, method, ccp.as_ref(), |_| {})?;
+        final_nw = None;
         if let Some(dx) = opts.voxel_m {
             with_physical_pc(&mut p, opts.sigma, dx);
         }
         phase_slices.push(crate::analysis::two_phase::phase_slice_png(&r, &rockvox_io::Metadata::default()).ok().flatten().map(|(_, png)| png));
         points.push(p);
-        last = match (opts.continuation, &r.fields) {
-            (Continuation::Previous, Some(f)) => Some(f.phi.mapv(|v| v > 0.0)),
-            _ => None,
-        };
+        last = r.fields.as_ref().map(|f| f.phi.mapv(|v| v > 0.0));
+        if opts.continuation == Continuation::Fresh {
+            final_nw = last.take();
+        }
         if let Some(c) = checkpoint {
             // Written before the progress that names its point, so a kill between the two
             // leaves a state file the resumed curve does not read.
@@ -422,7 +429,9 @@ pub fn curve_with(
     }
     let pts: Vec<crate::analysis::fits::RelpermPoint> = points.iter().map(|p| crate::analysis::fits::RelpermPoint { s_w: p.s_w, k_rw: p.k_rw, k_rn: p.k_rn }).collect();
     let corey = if pts.len() >= 4 { crate::analysis::fits::fit_relperm(crate::analysis::fits::Model::Corey, &pts, &[]).ok() } else { None };
-    Ok(Curve { reference: rf, k_md, points, corey, phase_slices })
+    let ran = phase_slices.last().is_some_and(|s| s.is_some());
+    let last_nonwetting = if ran { final_nw.or(last) } else { None };
+    Ok(Curve { reference: rf, k_md, points, corey, phase_slices, last_nonwetting })
 }
 
 impl Curve {

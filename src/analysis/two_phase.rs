@@ -158,7 +158,7 @@ pub fn phase_slice_png(r: &TwoPhaseResult, meta: &Metadata) -> Result<Option<(us
     let v = Volume::labels(labels, Legend::fluids(), meta.voxel_size);
     let mid = v.shape()[0] / 2;
     let img = rockvox_io::png_slice::render_slice(&v, rockvox_io::Axis::Z, mid, rockvox_io::Colormap::Labels)?;
-    Ok(Some((mid, rockvox_io::png_slice::png_bytes(&img))))
+    Ok(Some((mid, rockvox_io::png_slice::png_bytes(&upscaled(&img)))))
 }
 
 /// Write a run's files into `dir`: `checks.csv`, `two_phase.json` (settings and checks, with
@@ -198,4 +198,102 @@ pub fn write_two_phase(dir: &std::path::Path, r: &TwoPhaseResult, meta: &Metadat
         }
     }
     Ok(written)
+}
+
+/// `img` with whole pixels per voxel, at least 256 wide, so that a small sample is still seen.
+fn upscaled(img: &image::RgbImage) -> image::RgbImage {
+    let k = (256 / img.width().max(1)).max(1);
+    image::RgbImage::from_fn(img.width() * k, img.height() * k, |x, y| *img.get_pixel(x / k, y / k))
+}
+
+/// A simulated fluid distribution against an imaged one (a three-phase CT) on the same pore
+/// space.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct StateComparison {
+    pub s_w_ct: f64,
+    pub s_w_sim: f64,
+    /// Dice overlap 2|A ∩ B| / (|A| + |B|) of each fluid's voxels.
+    pub dice_wetting: f64,
+    pub dice_nonwetting: f64,
+    /// The share of pore voxels holding the same fluid in both.
+    pub agreement: f64,
+    /// Which pore sizes each fluid occupies: per bin of local thickness (diameter 2r, voxels).
+    pub occupancy: Vec<OccupancyBin>,
+}
+
+/// One pore-size bin of a [`StateComparison`].
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct OccupancyBin {
+    /// The bin's diameters, voxels: [lo, hi).
+    pub diameter_lo: f64,
+    pub diameter_hi: f64,
+    pub pore_voxels: u64,
+    /// The share of the bin's voxels holding the non-wetting fluid, in the image and simulated.
+    pub nonwetting_ct: f64,
+    pub nonwetting_sim: f64,
+}
+
+/// Compare `sim` with `ct` (true: non-wetting) on `pore`, with the pore sizes from `thickness`
+/// (local thickness radii, voxels) in `bins` equal bins of diameter.
+pub fn compare_states(pore: &Array3<bool>, ct: &Array3<bool>, sim: &Array3<bool>, thickness: &Array3<f32>, bins: usize) -> Result<StateComparison> {
+    if ct.dim() != pore.dim() || sim.dim() != pore.dim() || thickness.dim() != pore.dim() {
+        bail!("the image to compare is {:?} voxels, the simulation's {:?}: they must be the same sample", ct.dim(), pore.dim());
+    }
+    let (mut n, mut nn_ct, mut nn_sim, mut both_n, mut both_w, mut same) = (0u64, 0u64, 0u64, 0u64, 0u64, 0u64);
+    let dmax = ndarray::Zip::from(thickness).and(pore).fold(0f32, |m, &t, &p| if p { m.max(2.0 * t) } else { m }) as f64;
+    let w = (dmax / bins.max(1) as f64).max(1e-9);
+    let mut occ = vec![(0u64, 0u64, 0u64); bins.max(1)];
+    ndarray::Zip::from(pore).and(ct).and(sim).and(thickness).for_each(|&p, &c, &s, &t| {
+        if !p {
+            return;
+        }
+        n += 1;
+        nn_ct += c as u64;
+        nn_sim += s as u64;
+        both_n += (c && s) as u64;
+        both_w += (!c && !s) as u64;
+        same += (c == s) as u64;
+        let b = ((2.0 * t as f64 / w) as usize).min(occ.len() - 1);
+        occ[b].0 += 1;
+        occ[b].1 += c as u64;
+        occ[b].2 += s as u64;
+    });
+    if n == 0 {
+        bail!("no pore voxel to compare");
+    }
+    let dice = |ab: u64, a: u64, b: u64| if a + b == 0 { 1.0 } else { 2.0 * ab as f64 / (a + b) as f64 };
+    let occupancy = occ
+        .iter()
+        .enumerate()
+        .filter(|(_, o)| o.0 > 0)
+        .map(|(i, o)| OccupancyBin { diameter_lo: i as f64 * w, diameter_hi: (i + 1) as f64 * w, pore_voxels: o.0, nonwetting_ct: o.1 as f64 / o.0 as f64, nonwetting_sim: o.2 as f64 / o.0 as f64 })
+        .collect();
+    Ok(StateComparison {
+        s_w_ct: 1.0 - nn_ct as f64 / n as f64,
+        s_w_sim: 1.0 - nn_sim as f64 / n as f64,
+        dice_wetting: dice(both_w, n - nn_ct, n - nn_sim),
+        dice_nonwetting: dice(both_n, nn_ct, nn_sim),
+        agreement: same as f64 / n as f64,
+        occupancy,
+    })
+}
+
+/// The middle z slice of the imaged (left) and the simulated (right) phases, side by side as a
+/// PNG (grey solid, blue wetting, red non-wetting).
+pub fn compare_slice_png(pore: &Array3<bool>, ct: &Array3<bool>, sim: &Array3<bool>) -> Result<Vec<u8>> {
+    let render = |nw: &Array3<bool>| -> Result<image::RgbImage> {
+        let l = ndarray::Zip::from(pore).and(nw).map_collect(|&p, &n| if !p { 1u8 } else if n { 3 } else { 2 });
+        let v = Volume::labels(l, Legend::fluids(), Default::default());
+        let mid = v.shape()[0] / 2;
+        Ok(rockvox_io::png_slice::render_slice(&v, rockvox_io::Axis::Z, mid, rockvox_io::Colormap::Labels)?)
+    };
+    let (a, b) = (upscaled(&render(ct)?), upscaled(&render(sim)?));
+    let gap = 8;
+    let mut out = image::RgbImage::from_pixel(a.width() * 2 + gap, a.height(), image::Rgb([255, 255, 255]));
+    for (off, img) in [(0, &a), (a.width() + gap, &b)] {
+        for (x, y, p) in img.enumerate_pixels() {
+            out.put_pixel(off + x, y, *p);
+        }
+    }
+    Ok(rockvox_io::png_slice::png_bytes(&out))
 }
