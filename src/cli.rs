@@ -3,6 +3,7 @@
 use anyhow::{anyhow, bail, Context, Result};
 use clap::{Args, Parser, Subcommand, ValueEnum};
 
+mod bench_relperm;
 mod capillary;
 mod conductivity;
 mod contact_angle;
@@ -172,6 +173,10 @@ enum BenchCmd {
         #[arg(long)]
         json: bool,
     },
+    /// The cost of a relative-permeability curve: a drainage curve on an overlapping-sphere
+    /// pack, steps and wall time per point, against the peer's defaults; `--coarse` adds the
+    /// same spheres at half the resolution (docs/relperm.md).
+    Relperm(bench_relperm::BenchRelpermArgs),
     /// Segmentation speed: median (r 1), Otsu, multi-Otsu (3), labelling (6, 26) on a u16 CT.
     Segment {
         /// Edge of the generated CT volume (blobs, porosity 0.3, blobiness 0.5, SNR 8).
@@ -1218,6 +1223,7 @@ pub fn main() -> Result<()> {
         Cmd::Bench { what: BenchCmd::Lbm { box_size, steps, rock, rock_labels, converge, json } } => bench_lbm(box_size, steps, rock, &rock_labels, converge, json),
         Cmd::Bench { what: BenchCmd::Color { steps, rock, rock_labels, pack_size, json } } => bench_color(steps, rock, &rock_labels, pack_size, json),
         Cmd::Bench { what: BenchCmd::Segment { size, save_npy, reps } } => bench_segment(size, save_npy, reps),
+        Cmd::Bench { what: BenchCmd::Relperm(args) } => bench_relperm::bench_relperm(args),
         Cmd::Bench { what: BenchCmd::Fines { rock, rock_labels, voxel_size, field, particles, diameters, lengths, json } } => bench_fines(rock, &rock_labels, &voxel_size, field, particles, &diameters, lengths, json),
         Cmd::Bench { what: BenchCmd::Dem { grains, ratio, steps, json } } => {
             let mut rows = Vec::new();

@@ -432,6 +432,21 @@ fn bench_dem_reports_step_rates() {
     }
 }
 
+/// `bench relperm` runs its curve at both resolutions and reports steps, time and speed (the
+/// cost figures themselves are docs/relperm.md's, from the full-size run).
+#[test]
+fn bench_relperm_reports_cost_at_two_resolutions() {
+    let d = tempfile::tempdir().unwrap();
+    let j: serde_json::Value = serde_json::from_str(&ok(d.path(), &["bench", "relperm", "--size", "24", "--radius", "3", "--sw", "0.6", "--max-steps", "200", "--check-interval", "100", "--coarse", "--json"])).unwrap();
+    let runs = j["runs"].as_array().unwrap();
+    assert_eq!(runs.iter().map(|r| r["edge"].as_u64().unwrap()).collect::<Vec<_>>(), [24, 12]);
+    for r in runs {
+        assert_eq!(r["steps"].as_u64(), Some(200), "{r}");
+        assert!(r["mlups"].as_f64().unwrap() > 0.0 && r["pore_nodes"].as_u64().unwrap() > 0, "{r}");
+        assert!((r["points"][0]["s_w_start"].as_f64().unwrap() - 0.6).abs() < 0.02, "{r}");
+    }
+}
+
 #[test]
 fn sim_conductivity_sweeps_resumes_and_refuses_other_settings() {
     let d = tempfile::tempdir().unwrap();
