@@ -144,15 +144,34 @@ fn continued_state_places_only_the_change_of_saturation() {
         let c = continued_state(&pore, &start.nonwetting, target, None, None).unwrap();
         let got = s_w(&c.nonwetting);
         assert!((got - target).abs() < 0.005, "target {target}: S_w {got}");
-        let kept = start.nonwetting.iter().zip(c.nonwetting.iter()).filter(|(&a, &b)| a && !b).count();
+        let removed = start.nonwetting.iter().zip(c.nonwetting.iter()).filter(|(&a, &b)| a && !b).count();
         let added = start.nonwetting.iter().zip(c.nonwetting.iter()).filter(|(&a, &b)| !a && b).count();
         if target < 0.7 {
-            assert_eq!(kept, 0, "drainage removed non-wetting voxels");
+            assert_eq!(removed, 0, "drainage removed non-wetting voxels");
         } else if target > 0.7 {
             assert_eq!(added, 0, "imbibition added non-wetting voxels");
         }
         // What changed is the change of saturation (no voxel swapped both ways).
-        assert!(((kept + added) as f64 / n - (got - start.s_w).abs()).abs() < 1e-9, "target {target}: {kept} removed, {added} added");
+        assert!(((removed + added) as f64 / n - (got - start.s_w).abs()).abs() < 1e-9, "target {target}: {removed} removed, {added} added");
         assert!(c.method.starts_with("continued"), "{}", c.method);
     }
+}
+
+/// Continuation that cannot reach its target falls back to the point's own state: after a point
+/// at S_w 1 there is no non-wetting fluid to grow from, so the S_w 0.6 point starts from its
+/// drainage state; the next one (0.4) continues from the 0.6 point's fluids.
+#[test]
+fn continuation_falls_back_where_it_cannot_reach() {
+    use rockvox::analysis::relperm::{curve_with, Continuation, CurveOptions};
+    use rockvox::analysis::two_phase::{initial_states, InitMethod};
+    let (labels, _) = rockvox::generate::porous_media::overlapping_spheres([20, 20, 20], 3.0, 0.45, 2).unwrap();
+    let pore = labels.mapv(|v| v == 0);
+    let targets = [1.0, 0.6, 0.4];
+    let states: Vec<_> = targets.iter().copied().map(Some).zip(initial_states(&pore, &targets, &InitMethod::Invasion(vec![rockvox_morphology::drainage::Face::XMin]), None).unwrap()).collect();
+    let cfg = TwoPhaseConfig { force: [1e-5, 0.0, 0.0], periodic: [true; 3], max_steps: 200, check_interval: 100, tol: 0.0, precision: rockvox::lbm::permeability::Precision::F32, ..Default::default() };
+    let c = curve_with(&pore, &states, &cfg, &CurveOptions { continuation: Continuation::Previous, ..CurveOptions::new(None, 0.03) }, |_, _, _| Ok(())).unwrap();
+    let how: Vec<&str> = c.points.iter().map(|p| p.initial_state.as_str()).collect();
+    assert!(!how[1].starts_with("continued") && how[2].starts_with("continued"), "{how:?}");
+    assert!((c.points[1].s_w_start - 0.6).abs() < 0.01 && (c.points[2].s_w_start - 0.4).abs() < 0.01, "{:?}", c.points.iter().map(|p| p.s_w_start).collect::<Vec<_>>());
+    assert!(c.last_nonwetting.is_some() && c.phase_slices.iter().all(|s| s.is_some()));
 }

@@ -19,8 +19,9 @@
 //! read at h = 0 gives θ₀, the angle through the wetting fluid (a wetting drop of angle θ on a
 //! flat solid: n_wn makes the angle θ with n_s at the contact line). A seed is dropped where the
 //! interface rises less than 3σ_f + 2 voxels above the wall (too small or too flat a drop to
-//! resolve: such angles are missing from the distribution, not wrong in it) or the point lies
-//! within two voxels of a non-periodic face.
+//! resolve: such angles are missing from the distribution, not wrong in it), where it meets the
+//! wall within about 6° of 0° or 180° (it then barely rises: the same censoring), or the point
+//! lies within two voxels of a non-periodic face.
 //!
 //! **Accuracy** (`tests/morphology_validation.rs`, voxelized spherical caps at known angles on
 //! a flat and on a spherical solid): the mean is within 4° for drop radii of 10–24 voxels and
@@ -157,7 +158,7 @@ pub fn contact_angles(labels: ArrayView3<u8>, codes: [u8; 3], opts: &ContactAngl
     drop((to_solid, to_fluid));
     let sd = gaussian(&sd, [opts.sigma_solid; 3], per);
     // The fluid indicator smoothed over the fluid alone (normalised convolution), so that the
-    // solid adds no step of its own: unbiased from about 2σ off the wall.
+    // solid adds no step of its own: blind to the wall from about 3σ off it.
     let ind = labels.mapv(|v| if v == nonwet { 1.0f32 } else if v == wet { -1.0 } else { 0.0 });
     let num = gaussian(&ind, [opts.sigma_fluid; 3], per);
     let den = gaussian(&is_fluid.mapv(f32::from), [opts.sigma_fluid; 3], per);
@@ -239,10 +240,11 @@ const FIRST_HEIGHT_SIGMAS: f64 = 3.0;
 const SAMPLES: usize = 6;
 
 /// The angle at the contact line next to `seed` (array index space), with the contact point.
-/// The interface is sampled at heights h ≥ 3 voxels, where its normals are unbiased; with θᵢ =
-/// ∠(n_s, nᵢ) fitted by a line θ₁ + κ s in the arc length s along the interface (κ: the rate the
-/// normal turns), an interface of constant curvature meets the wall at cos θ₀ = cos θ₁ + κ h₁
-/// (from h(s) = ∫ sin θ ds), which is exact for a spherical cap on a flat solid.
+/// The interface is followed up from the wall and sampled from FIRST_HEIGHT_SIGMAS·σ on, where
+/// its normals are unbiased; with θᵢ = ∠(n_s, nᵢ) and hᵢ the samples' heights, a least-squares
+/// line cos θ = c₀ + b h read at h = 0 gives cos θ₀. A spherical interface against a flat wall
+/// has exactly that form (cos θ(h) = cos θ₀ + h/R for a wetting drop of radius R, cos θ₀ − h/R
+/// for a non-wetting one: the fit takes either).
 fn angle_at(
     seed: [f64; 3],
     sd: &Array3<f32>,
@@ -296,7 +298,8 @@ fn angle_at(
     let sxx: f64 = got.iter().map(|g| (g.1 - hm).powi(2)).sum();
     let sxy: f64 = got.iter().map(|g| (g.1 - hm) * (g.2.cos() - cm)).sum();
     let c0 = cm - sxy / sxx * hm;
-    (c0.abs() <= 1.0).then(|| (c0.acos().to_degrees(), p0))
+    // A fit just past ±1 is an angle at the end of the range, not a failed point.
+    (c0.abs() <= 1.05).then(|| (c0.clamp(-1.0, 1.0).acos().to_degrees(), p0))
 }
 
 fn summarise(angles: Vec<f32>, points: Vec<[f32; 3]>) -> ContactAngles {

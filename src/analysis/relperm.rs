@@ -236,6 +236,10 @@ impl std::str::FromStr for Continuation {
     }
 }
 
+/// How close to its target a continued state must come; a point whose previous fluids cannot be
+/// grown or shrunk that far starts from its own state.
+const CONTINUATION_REACH: f64 = 0.01;
+
 /// How a curve runs, besides the model's settings.
 #[derive(Clone, Debug)]
 pub struct CurveOptions<'a> {
@@ -336,8 +340,11 @@ fn curve_key(pore: &Array3<bool>, states: &[(Option<f64>, crate::analysis::two_p
         st.nonwetting.iter().for_each(|&p| eat(p as u8));
     }
     // Fresh curves keep the key they had before continuation existed.
-    let cont = (opts.continuation != Continuation::Fresh).then_some(opts.continuation);
-    serde_json::json!({ "config": cfg, "voxel_m": opts.voxel_m, "sigma": opts.sigma, "continuation": cont }).to_string().bytes().for_each(&mut eat);
+    let mut what = serde_json::json!({ "config": cfg, "voxel_m": opts.voxel_m, "sigma": opts.sigma });
+    if opts.continuation != Continuation::Fresh {
+        what["continuation"] = serde_json::json!(opts.continuation);
+    }
+    what.to_string().bytes().for_each(&mut eat);
     format!("relperm-{h:016x}")
 }
 
@@ -378,6 +385,7 @@ pub fn curve_with(
     let (mut own_d2, mut own_lt): (Option<Array3<f32>>, Option<Array3<f32>>) = (None, None);
     // The last run point's distribution, where continuation does not hold it in `last`.
     let mut final_nw: Option<Array3<bool>> = None;
+    let mut last_ran = false;
     for (i, (t, st)) in states.iter().enumerate().skip(points.len()) {
         let ccp = checkpoint.map(|c| ColorCheckpoint { path: c.point_path(i), every_steps: None, every_s: c.every_s, resume: c.resume });
         let continued = match (&last, t) {
@@ -394,7 +402,10 @@ pub fn curve_with(
                     None if *target > s_prev => Some(&*own_lt.get_or_insert_with(|| rockvox_morphology::thickness::local_thickness(pore.view(), d2, rockvox_morphology::thickness::Radii::Exact, [false; 3]))),
                     None => None,
                 };
-                Some(crate::analysis::two_phase::continued_state(pore, prev, *target, Some(d2), lt)?)
+                let c = crate::analysis::two_phase::continued_state(pore, prev, *target, Some(d2), lt)?;
+                // Growth from the previous fluids cannot always get there (no non-wetting fluid
+                // left to grow from, or pore clusters it never touches): the fresh state then.
+                (((c.s_w - target).abs() <= CONTINUATION_REACH)).then_some(c)
             }
             _ => None,
         };
@@ -404,6 +415,7 @@ pub fn curve_with(
         };
         let (mut p, r) = run_point(pore, nw, cfg, &rf, *t, method, ccp.as_ref(), |_| {})?;
         final_nw = None;
+        last_ran = i + 1 == states.len();
         if let Some(dx) = opts.voxel_m {
             with_physical_pc(&mut p, opts.sigma, dx);
         }
@@ -429,8 +441,7 @@ pub fn curve_with(
     }
     let pts: Vec<crate::analysis::fits::RelpermPoint> = points.iter().map(|p| crate::analysis::fits::RelpermPoint { s_w: p.s_w, k_rw: p.k_rw, k_rn: p.k_rn }).collect();
     let corey = if pts.len() >= 4 { crate::analysis::fits::fit_relperm(crate::analysis::fits::Model::Corey, &pts, &[]).ok() } else { None };
-    let ran = phase_slices.last().is_some_and(|s| s.is_some());
-    let last_nonwetting = if ran { final_nw.or(last) } else { None };
+    let last_nonwetting = if last_ran { final_nw.or(last) } else { None };
     Ok(Curve { reference: rf, k_md, points, corey, phase_slices, last_nonwetting })
 }
 

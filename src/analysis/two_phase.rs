@@ -202,7 +202,7 @@ pub fn write_two_phase(dir: &std::path::Path, r: &TwoPhaseResult, meta: &Metadat
 
 /// `img` with whole pixels per voxel, at least 256 wide, so that a small sample is still seen.
 fn upscaled(img: &image::RgbImage) -> image::RgbImage {
-    let k = (256 / img.width().max(1)).max(1);
+    let k = 256u32.div_ceil(img.width().max(1)).max(1);
     image::RgbImage::from_fn(img.width() * k, img.height() * k, |x, y| *img.get_pixel(x / k, y / k))
 }
 

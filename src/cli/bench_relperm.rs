@@ -49,6 +49,11 @@ pub struct BenchRelpermArgs {
     pub json: bool,
 }
 
+/// A JSON number, NaN where serde wrote a non-finite value as null.
+fn num(v: &serde_json::Value) -> f64 {
+    v.as_f64().unwrap_or(f64::NAN)
+}
+
 /// The peer's default steps per point (its steady test never fires, so every point runs to it).
 const PEER_STEPS: [f64; 2] = [1e5, 1e6];
 
@@ -56,6 +61,9 @@ pub fn bench_relperm(a: BenchRelpermArgs) -> Result<()> {
     let targets = rockvox::analysis::relperm::parse_targets(&a.sw).map_err(|e| anyhow!("--sw {e}"))?;
     let (_, spheres) = rockvox::generate::porous_media::overlapping_spheres([a.size; 3], a.radius, a.porosity, a.seed).map_err(|e| anyhow!(e))?;
     let mut scales = vec![1.0];
+    if a.coarse && a.size % 2 == 1 {
+        anyhow::bail!("--coarse needs an even --size (the half-resolution box must hold the same periodic spheres); {} is odd", a.size);
+    }
     if a.coarse {
         scales.push(0.5);
     }
@@ -118,7 +126,7 @@ pub fn bench_relperm(a: BenchRelpermArgs) -> Result<()> {
         for p in r["points"].as_array().unwrap() {
             println!(
                 "| {:.2} | {:.3} | {:.4} | {:.4} | {:.2e} | {} | {:.0} | {} |",
-                p["target_s_w"].as_f64().unwrap_or(f64::NAN), p["s_w"].as_f64().unwrap(), p["k_rw"].as_f64().unwrap(), p["k_rn"].as_f64().unwrap(), p["ca"].as_f64().unwrap(), p["steps"], p["seconds"].as_f64().unwrap(), p["converged"]
+                p["target_s_w"].as_f64().unwrap_or(f64::NAN), num(&p["s_w"]), num(&p["k_rw"]), num(&p["k_rn"]), num(&p["ca"]), p["steps"], num(&p["seconds"]), p["converged"]
             );
         }
     }
@@ -126,7 +134,7 @@ pub fn bench_relperm(a: BenchRelpermArgs) -> Result<()> {
         println!("\n| target S_w | Δk_rw (half − full) | Δk_rn |\n|---|---|---|");
         let (f, h) = (runs[0]["points"].as_array().unwrap(), runs[1]["points"].as_array().unwrap());
         for (p, q) in f.iter().zip(h) {
-            println!("| {:.2} | {:+.4} | {:+.4} |", p["target_s_w"].as_f64().unwrap_or(f64::NAN), q["k_rw"].as_f64().unwrap() - p["k_rw"].as_f64().unwrap(), q["k_rn"].as_f64().unwrap() - p["k_rn"].as_f64().unwrap());
+            println!("| {:.2} | {:+.4} | {:+.4} |", p["target_s_w"].as_f64().unwrap_or(f64::NAN), num(&q["k_rw"]) - num(&p["k_rw"]), num(&q["k_rn"]) - num(&p["k_rn"]));
         }
     }
     Ok(())
