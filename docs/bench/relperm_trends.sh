@@ -17,10 +17,11 @@ for force in 1e-5 4e-5; do
   "$rv" sim relperm "$out/pack48.tif" "${common[@]}" --contact-angle 45 --force "$force" --json -o "$out/force$force" > "$out/force$force.json"
 done
 python3 - "$out" <<'PY'
-import json, sys, os
+import json, sys
 out = sys.argv[1]
 print("| case | S_w | k_rw | k_rn | Ca | steps | steady |\n|---|---|---|---|---|---|---|")
-for name in ["theta20", "theta45", "theta70", "force1e-5", "force2e-5" if os.path.exists(f"{out}/force2e-5.json") else "theta45", "force4e-5"]:
+# theta45 is also the force 2e-5 case of the capillary-number row.
+for name in ["theta20", "theta45", "theta70", "force1e-5", "force4e-5"]:
     d = json.load(open(f"{out}/{name}.json"))
     for p in d["points"]:
         print(f"| {name} | {p['s_w']:.3f} | {p['k_rw']:.4f} | {p['k_rn']:.4f} | {p['ca']:.2e} | {p['steps']} | {p['converged']} |")
