@@ -174,7 +174,7 @@ enum BenchCmd {
         json: bool,
     },
     /// The cost of a relative-permeability curve: a drainage curve on an overlapping-sphere
-    /// pack, steps and wall time per point, against the peer's defaults; `--coarse` adds the
+    /// pack, steps and wall time per point, against the peer's defaults; `--scales 1,0.5` adds the
     /// same spheres at half the resolution (docs/relperm.md).
     Relperm(bench_relperm::BenchRelpermArgs),
     /// Segmentation speed: median (r 1), Otsu, multi-Otsu (3), labelling (6, 26) on a u16 CT.

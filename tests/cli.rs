@@ -436,10 +436,14 @@ fn bench_dem_reports_step_rates() {
 /// cost figures themselves are docs/relperm.md's, from the full-size run).
 #[test]
 fn bench_relperm_reports_cost_at_two_resolutions() {
+    let d0 = tempfile::tempdir().unwrap();
+    fails(d0.path(), &["bench", "relperm", "--size", "25", "--scales", "1,0.5"], "whole edge");
     let d = tempfile::tempdir().unwrap();
-    let j: serde_json::Value = serde_json::from_str(&ok(d.path(), &["bench", "relperm", "--size", "24", "--radius", "3", "--sw", "0.6", "--max-steps", "200", "--check-interval", "100", "--coarse", "--json"])).unwrap();
+    let j: serde_json::Value = serde_json::from_str(&ok(d.path(), &["bench", "relperm", "--size", "24", "--radius", "3", "--sw", "0.6", "--max-steps", "200", "--check-interval", "100", "--scales", "1,0.5", "--json"])).unwrap();
     let runs = j["runs"].as_array().unwrap();
     assert_eq!(runs.iter().map(|r| r["edge"].as_u64().unwrap()).collect::<Vec<_>>(), [24, 12]);
+    // The half resolution runs at 4× the force: the same capillary number.
+    assert!((runs[1]["force"].as_f64().unwrap() / runs[0]["force"].as_f64().unwrap() - 4.0).abs() < 1e-12);
     for r in runs {
         assert_eq!(r["steps"].as_u64(), Some(200), "{r}");
         assert!(r["mlups"].as_f64().unwrap() > 0.0 && r["pore_nodes"].as_u64().unwrap() > 0, "{r}");
@@ -761,4 +765,48 @@ fn sim_relperm_compares_with_an_image() {
     fails(p, &["sim", "relperm", "small.tif", "--compare-ct", "ct3.tif", "-o", "bad"], "must be the same sample");
     fails(p, &["sim", "relperm", "pk.tif", "--compare-ct", "ct3.tif", "--sw", "0.5", "-o", "bad"], "drop --sw");
     assert!(!p.join("bad").exists());
+}
+
+/// `sim perm` killed with SIGKILL at 20 moments spread over an uninterrupted run's duration
+/// (seeded, so the same moments every time) and resumed each time gives the uninterrupted k bit
+/// for bit; `permeability.json` is never visible half-written (it is absent or whole), and no
+/// checkpoint is left once the run has finished.
+#[test]
+fn sim_perm_killed_twenty_times_and_resumed_is_bit_identical() {
+    let d = tempfile::tempdir().unwrap();
+    let p = d.path();
+    ok(p, &["generate", "random-pack", "--size", "40", "--porosity", "0.5", "--diameters", "uniform:8:12", "--seed", "5", "-o", "pk.tif"]);
+    let args = ["sim", "perm", "pk.tif", "--axis", "x", "--tol", "1e-7", "--precision", "f32", "--json"];
+    let k_of = |s: &str| -> Vec<serde_json::Value> {
+        let j: serde_json::Value = serde_json::from_str(s).unwrap();
+        j["permeability"]["axes"].as_array().unwrap().iter().map(|a| serde_json::json!([a["k_column"], a["steps"]])).collect()
+    };
+    let t = std::time::Instant::now();
+    let full = k_of(&ok(p, &[&args[..], &["-o", "full"]].concat()));
+    let run_ms = t.elapsed().as_millis() as u64;
+    let checkpoints = |out: &str| -> Vec<String> {
+        std::fs::read_dir(p.join(out)).map(|r| r.map(|e| e.unwrap().file_name().to_string_lossy().into_owned()).filter(|n| n.starts_with("checkpoint")).collect()).unwrap_or_default()
+    };
+    let mut interrupted = 0;
+    let mut s: u64 = 17;
+    for k in 0..20 {
+        s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        let at = run_ms * (5 + (s >> 33) % 90) / 100;
+        let out = format!("killed{k}");
+        let cp = ["--checkpoint-minutes", "0.00001", "-o", out.as_str()];
+        let mut child = Command::new(env!("CARGO_BIN_EXE_rockvox")).current_dir(p).args([&args[..], &cp[..]].concat()).stdout(std::process::Stdio::null()).stderr(std::process::Stdio::null()).spawn().unwrap();
+        std::thread::sleep(std::time::Duration::from_millis(at));
+        let _ = child.kill();
+        let _ = child.wait();
+        let result = p.join(&out).join("permeability.json");
+        if result.exists() {
+            let text = std::fs::read_to_string(&result).unwrap();
+            assert!(serde_json::from_str::<serde_json::Value>(&text).is_ok(), "half-written result after a kill at {at} ms");
+        }
+        interrupted += usize::from(!checkpoints(&out).is_empty());
+        let resumed = k_of(&ok(p, &[&args[..], &cp[..], &["--resume"]].concat()));
+        assert_eq!(resumed, full, "killed at {at} ms of {run_ms} and resumed");
+        assert!(checkpoints(&out).is_empty(), "left behind: {:?}", checkpoints(&out));
+    }
+    assert!(interrupted >= 5, "only {interrupted} of 20 kills left a checkpoint: the test hardly tested resuming");
 }

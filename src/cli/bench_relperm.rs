@@ -1,6 +1,6 @@
 //! `rockvox bench relperm`: the cost of a relative-permeability curve (docs/relperm.md, "Cost"):
 //! a drainage curve on an overlapping-sphere pack, its steps and wall time per point against the
-//! peer defaults, and optionally the same spheres at half the resolution beside it.
+//! peer defaults, and optionally the same spheres at other resolutions beside it.
 
 use anyhow::{anyhow, Result};
 use clap::Args;
@@ -42,9 +42,11 @@ pub struct BenchRelpermArgs {
     pub precision: rockvox::lbm::permeability::Precision,
     #[arg(long, default_value = "fresh")]
     pub continuation: Continuation,
-    /// Also run the same spheres at half the resolution (the accuracy/cost trade).
-    #[arg(long)]
-    pub coarse: bool,
+    /// Resolutions to run, as factors of --size: the same spheres voxelized at each (e.g. 1,0.5
+    /// for the accuracy/cost trade). The force scales as 1/factor², so each resolution runs at
+    /// the same capillary number (u ∝ F k/ν and k in voxels² scales as the factor²).
+    #[arg(long, value_delimiter = ',', default_value = "1")]
+    pub scales: Vec<f64>,
     #[arg(long)]
     pub json: bool,
 }
@@ -60,12 +62,12 @@ const PEER_STEPS: [f64; 2] = [1e5, 1e6];
 pub fn bench_relperm(a: BenchRelpermArgs) -> Result<()> {
     let targets = rockvox::analysis::relperm::parse_targets(&a.sw).map_err(|e| anyhow!("--sw {e}"))?;
     let (_, spheres) = rockvox::generate::porous_media::overlapping_spheres([a.size; 3], a.radius, a.porosity, a.seed).map_err(|e| anyhow!(e))?;
-    let mut scales = vec![1.0];
-    if a.coarse && a.size % 2 == 1 {
-        anyhow::bail!("--coarse needs an even --size (the half-resolution box must hold the same periodic spheres); {} is odd", a.size);
-    }
-    if a.coarse {
-        scales.push(0.5);
+    let scales = a.scales.clone();
+    for &s in &scales {
+        let n = a.size as f64 * s;
+        if !(s > 0.0 && s <= 1.0) || (n - n.round()).abs() > 1e-9 || n < 4.0 {
+            anyhow::bail!("--scales {s}: each factor must lie in (0, 1] and give a whole edge of at least 4 voxels ({} × {s} = {n}), so the box holds the same periodic spheres", a.size);
+        }
     }
     let cfg = TwoPhaseConfig {
         contact_angle_deg: a.contact_angle,
@@ -84,6 +86,7 @@ pub fn bench_relperm(a: BenchRelpermArgs) -> Result<()> {
     let mut runs = Vec::new();
     for &s in &scales {
         let n = ((a.size as f64) * s).round() as usize;
+        let cfg = TwoPhaseConfig { force: [a.force / (s * s), 0.0, 0.0], ..cfg.clone() };
         let scaled: Vec<_> = spheres.iter().map(|sp| rockvox::generate::voxelize::Sphere { centre: sp.centre.map(|c| c * s), radius: sp.radius * s }).collect();
         let pore = rockvox::generate::voxelize::spheres_mask([n; 3], &scaled, [true; 3]).mapv(|solid| !solid);
         let nodes = pore.iter().filter(|&&p| p).count();
@@ -104,7 +107,7 @@ pub fn bench_relperm(a: BenchRelpermArgs) -> Result<()> {
         let mlups = nodes as f64 * steps as f64 / run_s.max(1e-9) / 1e6;
         let per_step = run_s / steps.max(1) as f64;
         runs.push(serde_json::json!({
-            "edge": n, "grain_radius": a.radius * s, "porosity": phi, "pore_nodes": nodes, "threads": threads,
+            "edge": n, "grain_radius": a.radius * s, "force": a.force / (s * s), "porosity": phi, "pore_nodes": nodes, "threads": threads,
             "wall_s": wall, "points_s": run_s, "reference_steps": c.reference.steps, "mlups": mlups,
             "steady_points": c.points.iter().filter(|p| p.converged).count(), "steps": steps,
             "peer_curve_hours": PEER_STEPS.map(|k| k * per_step * targets.len() as f64 / 3600.0),
@@ -118,8 +121,8 @@ pub fn bench_relperm(a: BenchRelpermArgs) -> Result<()> {
     println!("{} points, θ {}°, M {}, force {:.1e}, tolerance {:e}, ≤ {} steps a point, {:?}, {threads} threads", targets.len(), a.contact_angle, a.viscosity_ratio, a.force, a.tol, a.max_steps, a.precision);
     for r in &runs {
         println!(
-            "\n{}³ pack (grain radius {}, φ {:.3}, {} pore nodes): {:.0} s wall ({:.0} s in the points, {:.1} MLUPS), {} of {} points steady; at the peer's 10⁵–10⁶ steps a point the curve would take {:.2}–{:.1} h",
-            r["edge"], r["grain_radius"], r["porosity"].as_f64().unwrap(), r["pore_nodes"], r["wall_s"].as_f64().unwrap(), r["points_s"].as_f64().unwrap(), r["mlups"].as_f64().unwrap(),
+            "\n{}³ pack (grain radius {}, force {:.1e}, φ {:.3}, {} pore nodes): {:.0} s wall ({:.0} s in the points, {:.1} MLUPS), {} of {} points steady; at the peer's 10⁵–10⁶ steps a point the curve would take {:.2}–{:.1} h",
+            r["edge"], r["grain_radius"], num(&r["force"]), r["porosity"].as_f64().unwrap(), r["pore_nodes"], r["wall_s"].as_f64().unwrap(), r["points_s"].as_f64().unwrap(), r["mlups"].as_f64().unwrap(),
             r["steady_points"], targets.len(), r["peer_curve_hours"][0].as_f64().unwrap(), r["peer_curve_hours"][1].as_f64().unwrap()
         );
         println!("| target S_w | S_w | k_rw | k_rn | Ca | steps | s | steady |\n|---|---|---|---|---|---|---|---|");
@@ -131,7 +134,7 @@ pub fn bench_relperm(a: BenchRelpermArgs) -> Result<()> {
         }
     }
     if runs.len() == 2 {
-        println!("\n| target S_w | Δk_rw (half − full) | Δk_rn |\n|---|---|---|");
+        println!("\n| target S_w | Δk_rw (second − first) | Δk_rn |\n|---|---|---|");
         let (f, h) = (runs[0]["points"].as_array().unwrap(), runs[1]["points"].as_array().unwrap());
         for (p, q) in f.iter().zip(h) {
             println!("| {:.2} | {:+.4} | {:+.4} |", p["target_s_w"].as_f64().unwrap_or(f64::NAN), num(&q["k_rw"]) - num(&p["k_rw"]), num(&q["k_rn"]) - num(&p["k_rn"]));
