@@ -775,7 +775,7 @@ fn sim_relperm_compares_with_an_image() {
 fn sim_perm_killed_twenty_times_and_resumed_is_bit_identical() {
     let d = tempfile::tempdir().unwrap();
     let p = d.path();
-    ok(p, &["generate", "random-pack", "--size", "40", "--porosity", "0.5", "--diameters", "uniform:8:12", "--seed", "5", "-o", "pk.tif"]);
+    ok(p, &["generate", "random-pack", "--size", "40", "--porosity", "0.6", "--diameters", "uniform:8:12", "--seed", "5", "-o", "pk.tif"]);
     let args = ["sim", "perm", "pk.tif", "--axis", "x", "--tol", "1e-7", "--precision", "f32", "--json"];
     let k_of = |s: &str| -> Vec<serde_json::Value> {
         let j: serde_json::Value = serde_json::from_str(s).unwrap();
