@@ -15,7 +15,7 @@
 //! steady fluid distribution, brought to its target S_w by invasion from its own interfaces
 //! ([`crate::analysis::two_phase::continued_state`]) instead of a fresh morphological state:
 //! the fluids keep the arrangement the flow gave them. On a sphere pack it saved no steps and
-//! moved k_r by 5–21 % (path dependence; docs/relperm.md), so `Fresh` is the default.
+//! moved k_r by 4–21 % (path dependence; docs/relperm.md), so `Fresh` is the default.
 
 use anyhow::{anyhow, Result};
 use ndarray::Array3;
