@@ -1113,21 +1113,14 @@ pub fn main() -> Result<()> {
             }
             SimCmd::Relperm { file, read, sw, run, sigma, directions, subvolumes, subvolume_axis, continuation, compare_ct, compare_ct_labels, checkpoint_minutes, resume, output, json } => {
                 let (cfg, init) = run.resolve()?;
-                let mut targets = match &sw {
+                let targets = match &sw {
                     Some(s) => Some(rockvox::analysis::relperm::parse_targets(s).map_err(|e| anyhow!("--sw {e}"))?),
                     None => None,
                 };
-                let compare = match &compare_ct {
-                    Some(ct) => {
-                        if sw.is_some() || directions.is_some() || subvolumes.is_some() {
-                            bail!("--compare-ct runs one point at the image's S_w: drop --sw, --directions and --subvolumes");
-                        }
-                        let c = ct_state(&file, &read, ct, compare_ct_labels.as_deref())?;
-                        targets = Some(vec![c.1]);
-                        Some(c)
-                    }
-                    None => None,
-                };
+                if compare_ct.is_some() && (sw.is_some() || directions.is_some() || subvolumes.is_some()) {
+                    bail!("--compare-ct runs one point at the image's S_w: drop --sw, --directions and --subvolumes");
+                }
+                let compare = compare_ct.as_deref().map(|ct| (ct, compare_ct_labels.as_deref()));
                 let sigma = rockvox::units::parse_tension(&sigma).map_err(|e| anyhow!("--sigma: {e}"))?;
                 let dirs = match &directions {
                     Some(d) => rockvox::analysis::relperm::parse_directions(d).map_err(|e| anyhow!("--directions: {e}"))?,
@@ -1142,7 +1135,7 @@ pub fn main() -> Result<()> {
                 }
                 let _ = init;
                 let cp = (checkpoint_minutes > 0.0 || resume).then_some((checkpoint_minutes.max(0.0) * 60.0, resume));
-                sim_relperm(&file, &read, targets, &run, &cfg, &dirs, sub, cp, continuation, compare.as_ref(), sigma, &output, json)
+                sim_relperm(&file, &read, targets, &run, &cfg, &dirs, sub, cp, continuation, compare, sigma, &output, json)
             }
             SimCmd::Color { file, read, sw, run, fields, checkpoint_minutes, resume, output, json } => {
                 let (cfg, init) = run.resolve()?;
@@ -1610,7 +1603,7 @@ fn sim_relperm(
     sub: Option<(usize, usize)>,
     checkpoint: Option<(f64, bool)>,
     continuation: rockvox::analysis::relperm::Continuation,
-    compare: Option<&CtState>,
+    compare: Option<(&Path, Option<&str>)>,
     sigma: f64,
     output: &Path,
     json: bool,
@@ -1620,6 +1613,15 @@ fn sim_relperm(
     cfg.check().map_err(|e| anyhow!("{e}"))?;
     let vol = read.read(file)?;
     let pore = rockvox::metrics::pore_mask(&vol).with_context(|| file.display().to_string())?;
+    // With an image to compare, one point at its S_w.
+    let compare = match compare {
+        Some((ct, labels)) => Some(ct_state(file, &vol, &pore, read, ct, labels)?),
+        None => None,
+    };
+    let targets = match &compare {
+        Some((_, s_w, _)) => Some(vec![*s_w]),
+        None => targets,
+    };
     let fmag = cfg.force.iter().map(|f| f * f).sum::<f64>().sqrt();
     // The cases (sample or slab, direction) and their states first, so that bad input fails
     // before any simulation; one drainage per case serves all its targets.
@@ -1690,7 +1692,7 @@ fn sim_relperm(
         curves.push((name.clone(), cv));
     }
     let (_, c) = &curves[0];
-    let comparison = match compare {
+    let comparison = match &compare {
         Some((ct_path, _, ct_nw)) => {
             let Some(sim_nw) = &c.last_nonwetting else { bail!("--compare-ct: the point came from a resumed curve's progress, so its fluids are gone; run it again without --resume") };
             let pore = &cases[0].1;
@@ -1752,15 +1754,13 @@ fn sim_relperm(
 /// pore space).
 type CtState = (PathBuf, f64, ndarray::Array3<bool>);
 
-fn ct_state(input: &Path, read: &ReadArgs, ct: &Path, labels: Option<&str>) -> Result<CtState> {
+fn ct_state(input: &Path, vol: &Volume, pore: &ndarray::Array3<bool>, read: &ReadArgs, ct: &Path, labels: Option<&str>) -> Result<CtState> {
     let r = ReadArgs { labels: labels.map(str::to_string), ..read.clone() };
     let img = r.read(ct)?;
-    let vol = read.read(input)?;
-    let pore = rockvox::metrics::pore_mask(&vol).with_context(|| input.display().to_string())?;
     if img.shape() != vol.shape() {
         bail!("{}: {:?} voxels, but {} is {:?}: the image to compare must be the same sample", ct.display(), img.shape(), input.display(), vol.shape());
     }
-    let st = rockvox::analysis::two_phase::labelled_state(&img, &pore).with_context(|| format!("{}: give its fluid labels with --compare-ct-labels, e.g. 0=nonwetting,1=wetting,2=solid", ct.display()))?;
+    let st = rockvox::analysis::two_phase::labelled_state(&img, pore).with_context(|| format!("{}: give its fluid labels with --compare-ct-labels, e.g. 0=nonwetting,1=wetting,2=solid", ct.display()))?;
     Ok((ct.to_path_buf(), st.s_w, st.nonwetting))
 }
 

@@ -206,7 +206,8 @@ pub struct Curve {
     #[serde(skip)]
     pub phase_slices: Vec<Option<Vec<u8>>>,
     /// The last point's non-wetting fluid at its last check (φ > 0), to compare with an image;
-    /// `None` when that point came from a resumed curve's progress.
+    /// `None` when that point came from the progress of a resumed fresh curve (only continued
+    /// curves keep their fluids on disk).
     #[serde(skip)]
     pub last_nonwetting: Option<Array3<bool>>,
 }
@@ -361,7 +362,8 @@ pub fn curve_with(
     let key = curve_key(pore, states, cfg, opts);
     let checkpoint = opts.checkpoint.as_ref();
     let mut points: Vec<PointResult> = Vec::new();
-    // The last finished point's distribution (the start of the next point under continuation).
+    // The last finished point's distribution: the start of the next point under continuation,
+    // and the curve's `last_nonwetting`.
     let mut last: Option<Array3<bool>> = None;
     if let Some(cp) = checkpoint.filter(|c| c.resume && c.progress_path().is_file()) {
         let path = cp.progress_path();
@@ -383,13 +385,10 @@ pub fn curve_with(
         progress(i + 1, states.len(), p)?;
     }
     let (mut own_d2, mut own_lt): (Option<Array3<f32>>, Option<Array3<f32>>) = (None, None);
-    // The last run point's distribution, where continuation does not hold it in `last`.
-    let mut final_nw: Option<Array3<bool>> = None;
-    let mut last_ran = false;
     for (i, (t, st)) in states.iter().enumerate().skip(points.len()) {
         let ccp = checkpoint.map(|c| ColorCheckpoint { path: c.point_path(i), every_steps: None, every_s: c.every_s, resume: c.resume });
         let continued = match (&last, t) {
-            (Some(prev), Some(target)) => {
+            (Some(prev), Some(target)) if opts.continuation == Continuation::Previous => {
                 // Drier targets need the distance map, wetter ones the thickness too: each is
                 // the caller's or made once.
                 let d2: &Array3<f32> = match opts.dist2 {
@@ -414,21 +413,16 @@ pub fn curve_with(
             None => (&st.nonwetting, st.method.as_str()),
         };
         let (mut p, r) = run_point(pore, nw, cfg, &rf, *t, method, ccp.as_ref(), |_| {})?;
-        final_nw = None;
-        last_ran = i + 1 == states.len();
         if let Some(dx) = opts.voxel_m {
             with_physical_pc(&mut p, opts.sigma, dx);
         }
         phase_slices.push(crate::analysis::two_phase::phase_slice_png(&r, &rockvox_io::Metadata::default()).ok().flatten().map(|(_, png)| png));
         points.push(p);
         last = r.fields.as_ref().map(|f| f.phi.mapv(|v| v > 0.0));
-        if opts.continuation == Continuation::Fresh {
-            final_nw = last.take();
-        }
         if let Some(c) = checkpoint {
             // Written before the progress that names its point, so a kill between the two
             // leaves a state file the resumed curve does not read.
-            if let Some(m) = &last {
+            if let Some(m) = last.as_ref().filter(|_| opts.continuation == Continuation::Previous) {
                 rockvox_io::atomic::write_bytes(&c.state_path(i), &pack_bits(m))?;
             }
             rockvox_io::atomic::write_bytes(&c.progress_path(), serde_json::to_string(&serde_json::json!({ "key": key, "points": points }))?.as_bytes())?;
@@ -441,8 +435,7 @@ pub fn curve_with(
     }
     let pts: Vec<crate::analysis::fits::RelpermPoint> = points.iter().map(|p| crate::analysis::fits::RelpermPoint { s_w: p.s_w, k_rw: p.k_rw, k_rn: p.k_rn }).collect();
     let corey = if pts.len() >= 4 { crate::analysis::fits::fit_relperm(crate::analysis::fits::Model::Corey, &pts, &[]).ok() } else { None };
-    let last_nonwetting = if last_ran { final_nw.or(last) } else { None };
-    Ok(Curve { reference: rf, k_md, points, corey, phase_slices, last_nonwetting })
+    Ok(Curve { reference: rf, k_md, points, corey, phase_slices, last_nonwetting: last })
 }
 
 impl Curve {
