@@ -8,7 +8,7 @@ use ndarray::Array3;
 use rayon::prelude::*;
 use std::time::Instant;
 
-/// Best-of-`reps` bandwidth of a[i] = b[i] + s·c[i] over `n` f64 (STREAM counts 24 B per
+/// Best-of-`reps` bandwidth of `a[i] = b[i] + s·c[i]` over `n` f64 (STREAM counts 24 B per
 /// element), in GB/s, using all rayon threads.
 pub fn stream_triad(n: usize, reps: usize) -> f64 {
     let b = vec![1.0f64; n];

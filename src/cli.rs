@@ -1318,7 +1318,7 @@ fn info(file: &Path, read: &ReadArgs, json: bool) -> Result<()> {
     // A compact histogram: the most populated values for u8, else 8 coarse bins.
     if let rockvox::io::VoxelData::U8(_) = vol.data {
         let mut v: Vec<(usize, u64)> = hist.counts.iter().copied().enumerate().filter(|(_, c)| *c > 0).collect();
-        v.sort_by(|a, b| b.1.cmp(&a.1));
+        v.sort_by_key(|&(_, c)| std::cmp::Reverse(c));
         let s: Vec<String> = v.iter().take(8).map(|(k, c)| format!("{k}: {c}")).collect();
         println!("values       {}{}", s.join(", "), if v.len() > 8 { format!(" (+{} more)", v.len() - 8) } else { String::new() });
     } else {
@@ -1434,6 +1434,8 @@ fn gray_image(gray: Option<&Path>, levels: Option<&str>) -> Result<Option<(PathB
     let (a, b) = l.split_once(':').ok_or_else(|| anyhow!("--gray-levels '{l}' must be PORE:SOLID, e.g. 40:200"))?;
     let p = |t: &str| t.trim().parse::<f64>().map_err(|_| anyhow!("--gray-levels '{l}': '{t}' is not a number"));
     let v = read_volume(g, &ReadOptions::default())?;
+    // The macro expands for every voxel type, f32 among them.
+    #[allow(clippy::unnecessary_cast)]
     let f = rockvox_io::with_data!(&v.data, a => a.mapv(|x| x as f32));
     let s = rockvox::analysis::resolution::solid_fraction(f.view(), p(a)?, p(b)?).map_err(|e| anyhow!("--gray-levels: {e}"))?;
     Ok(Some((g.to_path_buf(), s)))
@@ -1591,7 +1593,6 @@ fn sim_perm_into(
     Ok(())
 }
 
-#[allow(clippy::too_many_arguments)]
 #[allow(clippy::too_many_arguments)]
 fn sim_relperm(
     file: &Path,
@@ -1764,6 +1765,7 @@ fn ct_state(input: &Path, vol: &Volume, pore: &ndarray::Array3<bool>, read: &Rea
     Ok((ct.to_path_buf(), st.s_w, st.nonwetting))
 }
 
+#[allow(clippy::too_many_arguments)]
 fn sim_color(file: &Path, read: &ReadArgs, sw: Option<f64>, init: &rockvox::analysis::two_phase::InitMethod, cfg: &rockvox::lbm::two_phase::TwoPhaseConfig, cp: Option<&rockvox::lbm::two_phase::ColorCheckpoint>, fields: &[String], output: &Path, json: bool) -> Result<()> {
     use rockvox::analysis::two_phase::{initial_state, write_two_phase};
     for f in fields {

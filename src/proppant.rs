@@ -136,7 +136,7 @@ pub fn run(job: &PackRun, mut progress: impl FnMut(&str)) -> Result<PackResult, 
 }
 
 fn psi(pa: f64) -> f64 {
-    pa / 6894.757_293_168
+    pa / 6_894.757_293_168
 }
 
 /// The per-stage summary users read: stress, porosity, height, closure, coordination.

@@ -159,7 +159,7 @@ fn cycle_shows_hysteresis_and_a_residual() {
     let pore = chain();
     let d2 = solid_distance2(&pore);
     let lt = thickness(&pore, &d2, Radii::Exact);
-    let c = capillary_cycle(&pore, &d2, &lt, &[Face::XMin], &[Face::XMax], 0, Some(1e-6), 0.03, 0.0).unwrap();
+    let c = capillary_cycle(&pore, &d2, &lt, &rockvox::analysis::pore_size::InvasionOptions { inlets: vec![Face::XMin], outlets: vec![Face::XMax], points: 0, voxel_m: Some(1e-6), sigma: 0.03, theta: 0.0 }).unwrap();
     // Drainage through throats needs a higher pressure (smaller radius) than imbibition
     // through bodies gives back: at equal S_w the drainage radius is the smaller.
     let r_at = |pts: &[rockvox::analysis::pore_size::CurvePoint], sw: f64, drain: bool| -> f64 {

@@ -167,7 +167,7 @@ fn skeleton_of_a_tube_is_one_thin_line() {
     let c = label(s.view(), Connectivity::TwentySix, [false; 3]);
     assert_eq!(c.count, 1);
     // One voxel per x along most of the length (the ends retract by about the radius).
-    assert!(n >= 30 && n <= 40, "{n} voxels");
+    assert!((30..=40).contains(&n), "{n} voxels");
     let counts = neighbour_counts(&s);
     assert!(counts.iter().all(|&k| k <= 2), "a branch point on a tube's skeleton");
     for x in 0..40 {
@@ -190,7 +190,10 @@ fn channel_lattice_network() {
     let inside = |v: usize| (v % period) >= (period - w) / 2 && (v % period) < (period - w) / 2 + w;
     let pore = Array3::from_shape_fn((n, n, n), |(z, y, x)| {
         let (a, b, c) = (inside(x), inside(y), inside(z));
-        (a && b) || (b && c) || (a && c)
+        // At least two of the three coordinates inside: the three crossing bars.
+        #[allow(clippy::nonminimal_bool)]
+        let on = (a && b) || (b && c) || (a && c);
+        on
     });
     let s = skeletonize(pore.view());
     let d = squared_distance(pore.mapv(|p| !p).view(), [1.0; 3], [false; 3]).mapv(f32::sqrt);

@@ -211,5 +211,5 @@ fn masks_the_outside_of_a_cylindrical_core() {
     assert!((rep.porosity_total - phi_true).abs() < 0.01, "masked porosity {} against {phi_true}", rep.porosity_total);
     assert!(hit as f64 / tot as f64 > 0.97, "accuracy inside the core {}", hit as f64 / tot as f64);
     assert!(plain.porosity_total > phi_true + 0.1, "unmasked {} should count the air", plain.porosity_total);
-    assert!(seg.legend().unwrap().0.get(&rockvox::segment::OUTSIDE_CORE).is_some());
+    assert!(seg.legend().unwrap().0.contains_key(&rockvox::segment::OUTSIDE_CORE));
 }

@@ -194,12 +194,12 @@ pub fn compact(
             sys.step()?;
             let inertial = v.abs() / h * d_mean * (rho / target).sqrt();
             let n = sys.steps - stage_start;
-            if n % prog.record_every == 0 {
+            if n.is_multiple_of(prog.record_every) {
                 let r = record(sys, cell, target, reference, inertial);
                 on_record(&r);
                 out.records.push(r);
             }
-            if n % 20 == 0 {
+            if n.is_multiple_of(20) {
                 let close = (st / target - 1.0).abs() < prog.stress_tolerance && (sb / target - 1.0).abs() < 2.0 * prog.stress_tolerance;
                 if close && sys.unbalanced_force_ratio() < prog.balance {
                     at_rest += 1;

@@ -73,7 +73,7 @@ impl HuittMcGlothlin {
 #[cfg(test)]
 mod tests {
     use super::*;
-    const PSI: f64 = 6894.757_293_168;
+    const PSI: f64 = 6_894.757_293_168;
 
     #[test]
     fn limits_and_monotonicity() {

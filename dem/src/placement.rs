@@ -69,8 +69,8 @@ pub fn rsa(d: &[f64], lo: [f64; 3], hi: [f64; 3], periodic: [bool; 3], floor: Op
         for _ in 0..attempts {
             let mut x = [0.0; 3];
             for a in 0..3 {
-                x[a] = if a == 2 && floor.is_some() {
-                    floor.unwrap() + r
+                x[a] = if let (2, Some(f)) = (a, floor) {
+                    f + r
                 } else if periodic[a] {
                     rng.random_range(lo[a]..hi[a])
                 } else {

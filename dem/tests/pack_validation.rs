@@ -5,7 +5,7 @@ use rockvox_dem::proppant_pack::{build, draw_grains, full_monolayer_concentratio
 use rockvox_dem::size_distribution::{Component, Diameters};
 use rockvox_dem::{Law, Material};
 
-const PSI: f64 = 6894.757_293_168;
+const PSI: f64 = 6_894.757_293_168;
 const LB_FT2: f64 = 4.882_427_636;
 
 fn spec(components: Vec<Component>, materials: Vec<Material>, amount: Amount, area_mm: f64) -> PackSpec {

@@ -78,7 +78,7 @@ impl OutputDir {
         self.staging.join(name)
     }
     pub fn write(&self, name: &str, bytes: &[u8]) -> Result<()> {
-        std::fs::write(self.path(name), bytes).map_err(|e| Error::io(&self.target.join(name), e))
+        std::fs::write(self.path(name), bytes).map_err(|e| Error::io(self.target.join(name), e))
     }
     /// Move every staged file into the target folder.
     pub fn commit(mut self) -> Result<()> {

@@ -87,6 +87,9 @@ impl<T: Real> AaSolver<T> {
         let curved = self.curved.as_ref().filter(|c| !c.is_empty());
         // Even step: local.
         (0..nchunks).into_par_iter().for_each(|c| {
+            // The whole Send wrapper moves in: a 2021 closure would otherwise capture only
+            // its raw-pointer field, which is not Send.
+            #[allow(clippy::redundant_locals)]
             let p = p;
             let (lo, hi) = (c * CHUNK, ((c + 1) * CHUNK).min(n));
             // SAFETY: chunks are disjoint and node k touches only slots (i, k).
@@ -95,6 +98,9 @@ impl<T: Real> AaSolver<T> {
         // Odd step: through the table.
         let table = &self.lattice.table;
         let run_odd = |c: usize| -> StepSums {
+            // The whole Send wrapper moves in: a 2021 closure would otherwise capture only
+            // its raw-pointer field, which is not Send.
+            #[allow(clippy::redundant_locals)]
             let p = p;
             let (lo, hi) = (c * CHUNK, ((c + 1) * CHUNK).min(n));
             // SAFETY: each slot node k touches is touched by no other node in this step.

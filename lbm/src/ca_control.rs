@@ -50,7 +50,7 @@ impl CaControl {
         if !(self.target > 0.0 && self.target.is_finite()) {
             return Err(format!("target capillary number {}: must be positive", self.target));
         }
-        if !(self.tolerance > 0.0 && self.tolerance < 1.0) || !(self.max_factor > 1.0) || !(self.settle > 0.0) {
+        if !(self.tolerance > 0.0 && self.tolerance < 1.0 && self.max_factor > 1.0 && self.settle > 0.0) {
             return Err(format!("Ca control: tolerance {} must be in (0, 1), max_factor {} above 1, settle {} positive", self.tolerance, self.max_factor, self.settle));
         }
         Ok(())

@@ -51,13 +51,18 @@ pub fn save_with<T: Real>(path: &Path, key: &str, step: u64, history: &[[f64; 2]
     Ok(())
 }
 
+/// A loaded checkpoint: the step, the convergence history and the populations.
+pub type Loaded<T> = (u64, Vec<[f64; 2]>, Vec<T>);
+/// [`Loaded`] with the model's own state between the history and the populations.
+pub type LoadedWith<T> = (u64, Vec<[f64; 2]>, serde_json::Value, Vec<T>);
+
 /// Load a checkpoint made by the same run (same key and size); `None` if there is none.
-pub fn load<T: Real>(path: &Path, key: &str, len: usize) -> Result<Option<(u64, Vec<[f64; 2]>, Vec<T>)>> {
+pub fn load<T: Real>(path: &Path, key: &str, len: usize) -> Result<Option<Loaded<T>>> {
     Ok(load_with(path, key, len)?.map(|(s, h, _, f)| (s, h, f)))
 }
 
 /// [`load`], with the model's own state saved by [`save_with`].
-pub fn load_with<T: Real>(path: &Path, key: &str, len: usize) -> Result<Option<(u64, Vec<[f64; 2]>, serde_json::Value, Vec<T>)>> {
+pub fn load_with<T: Real>(path: &Path, key: &str, len: usize) -> Result<Option<LoadedWith<T>>> {
     if !path.is_file() {
         return Ok(None);
     }

@@ -152,6 +152,46 @@ fn interpolate(table: impl Iterator<Item = (f64, f64)>, x: f64) -> f64 {
     if x < t[0].0 { t[0].1 } else { t[t.len() - 1].1 }
 }
 
+/// Relax a 2D sessile drop of the wetting fluid (radius `radius` at 90°) on a wall of phase value
+/// `phi_s` and return its contact angle (degrees) and the steps taken: blocks of 1 000 steps
+/// until the angle moves by less than 0.1° (at most `max_steps`).
+pub fn simulate_sessile_drop<T: crate::collision::Real>(phi_s: f64, params: crate::color_gradient::ColorParams, radius: f64, max_steps: u64) -> Result<(f64, u64), String> {
+    use crate::color_solver::{ColorSolver, Wetting};
+    let nx = (6.0 * radius) as usize;
+    let nz = (2.5 * radius) as usize;
+    let shape = (nz, 2, nx);
+    let fluid = ndarray::Array3::from_elem(shape, true);
+    let c = nx as f64 / 2.0;
+    let outside = ndarray::Array3::from_shape_fn(shape, |(z, _, x)| (x as f64 + 0.5 - c).hypot(z as f64 + 0.5) >= radius);
+    let p = crate::color_gradient::ColorParams { force: [0.0; 3], ..params };
+    let mut s = ColorSolver::<T>::new(fluid.view(), outside.view(), [true, true, false], &Wetting::Uniform(phi_s), p)?;
+    let angle = |s: &ColorSolver<T>| -> Option<f64> {
+        let f = s.fields();
+        let lat = s.lattice();
+        let mut phi = vec![vec![0f32; nx]; nz];
+        for (k, &v) in lat.nodes.iter().enumerate() {
+            let v = v as usize;
+            let (x, y, z) = (v % nx, (v / nx) % 2, v / (2 * nx));
+            if y == 0 {
+                phi[z][x] = f.phi[k];
+            }
+        }
+        sessile_angle(&phi)
+    };
+    let mut last = f64::NAN;
+    while s.steps() < max_steps {
+        for _ in 0..1000 {
+            s.step(false);
+        }
+        let a = angle(&s).ok_or_else(|| format!("φ_s = {phi_s}: no drop contour found after {} steps (the drop spread or detached)", s.steps()))?;
+        if (a - last).abs() < 0.1 {
+            return Ok((a, s.steps()));
+        }
+        last = a;
+    }
+    Ok((last, s.steps()))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -196,44 +236,4 @@ mod tests {
         }
         assert!(phi_s_for_angle(181.0).is_err());
     }
-}
-
-/// Relax a 2D sessile drop of the wetting fluid (radius `radius` at 90°) on a wall of phase value
-/// `phi_s` and return its contact angle (degrees) and the steps taken: blocks of 1 000 steps
-/// until the angle moves by less than 0.1° (at most `max_steps`).
-pub fn simulate_sessile_drop<T: crate::collision::Real>(phi_s: f64, params: crate::color_gradient::ColorParams, radius: f64, max_steps: u64) -> Result<(f64, u64), String> {
-    use crate::color_solver::{ColorSolver, Wetting};
-    let nx = (6.0 * radius) as usize;
-    let nz = (2.5 * radius) as usize;
-    let shape = (nz, 2, nx);
-    let fluid = ndarray::Array3::from_elem(shape, true);
-    let c = nx as f64 / 2.0;
-    let outside = ndarray::Array3::from_shape_fn(shape, |(z, _, x)| (x as f64 + 0.5 - c).hypot(z as f64 + 0.5) >= radius);
-    let p = crate::color_gradient::ColorParams { force: [0.0; 3], ..params };
-    let mut s = ColorSolver::<T>::new(fluid.view(), outside.view(), [true, true, false], &Wetting::Uniform(phi_s), p)?;
-    let angle = |s: &ColorSolver<T>| -> Option<f64> {
-        let f = s.fields();
-        let lat = s.lattice();
-        let mut phi = vec![vec![0f32; nx]; nz];
-        for (k, &v) in lat.nodes.iter().enumerate() {
-            let v = v as usize;
-            let (x, y, z) = (v % nx, (v / nx) % 2, v / (2 * nx));
-            if y == 0 {
-                phi[z][x] = f.phi[k];
-            }
-        }
-        sessile_angle(&phi)
-    };
-    let mut last = f64::NAN;
-    while s.steps() < max_steps {
-        for _ in 0..1000 {
-            s.step(false);
-        }
-        let a = angle(&s).ok_or_else(|| format!("φ_s = {phi_s}: no drop contour found after {} steps (the drop spread or detached)", s.steps()))?;
-        if (a - last).abs() < 0.1 {
-            return Ok((a, s.steps()));
-        }
-        last = a;
-    }
-    Ok((last, s.steps()))
 }

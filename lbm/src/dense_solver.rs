@@ -89,11 +89,17 @@ impl<T: Real> DenseSolver<T> {
         let isa = Isa::detect();
         // Even step: local, row by row.
         (0..nz * ny).into_par_iter().for_each(|r| {
+            // The whole Send wrapper moves in: a 2021 closure would otherwise capture only
+            // its raw-pointer field, which is not Send.
+            #[allow(clippy::redundant_locals)]
             let p = p;
             // SAFETY: rows are disjoint and node v touches only slots (i, v).
             unsafe { isa.dense_even(p.0, n, r * nx, nx, wall, op, &force) }
         });
         let run_row = |r: usize| -> StepSums {
+            // The whole Send wrapper moves in: a 2021 closure would otherwise capture only
+            // its raw-pointer field, which is not Send.
+            #[allow(clippy::redundant_locals)]
             let p = p;
             // SAFETY: in the odd step every slot is read and written by one node only.
             unsafe { isa.dense_odd(p.0, wall, shape, r, op, &force, measure) }
@@ -242,6 +248,7 @@ isa_variant!(even_avx512, odd_avx512, "avx512f,avx2,fma");
 
 impl Isa {
     #[inline(always)]
+    #[allow(clippy::too_many_arguments)]
     unsafe fn dense_even<T: Real, C: Collide<T>>(self, p: *mut T, n: usize, v0: usize, nx: usize, wall: &[u32], op: &C, force: &[T; 3]) {
         match self {
             Isa::Generic => even_row(p, n, v0, nx, wall, op, force),

@@ -12,7 +12,7 @@
 //! **The relaxation time of each run.** TRT with Λ = 3/16 gives a k that does not depend on τ, so
 //! each run may use the τ that suits it: in creeping flow a large ν starts the flow fastest, while
 //! at high Re the velocity, Re ν / D_e, must stay below the Mach limit, which needs a small ν. The
-//! adaptive choice ([`TauChoice::Adaptive`]) takes the largest ν whose predicted peak Mach number
+//! adaptive choice ([`TauChoice::PerRun`]) takes the largest ν whose predicted peak Mach number
 //! (from the previous run's ratio of peak to mean velocity) is the design value, within bounds; a
 //! target that would need τ below the lower bound is beyond what this resolution resolves, and the
 //! sweep stops there and says so. A fixed τ ([`TauChoice::Fixed`]) is the other way to sweep: it

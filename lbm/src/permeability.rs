@@ -324,7 +324,7 @@ pub struct Fields {
 #[derive(Clone, Debug, Serialize)]
 pub struct PermeabilityResult {
     pub axes: Vec<AxisRun>,
-    /// Full tensor (lattice units) when all three axes ran; k[i][j] = k_ij.
+    /// Full tensor (lattice units) when all three axes ran; `k[i][j]` = k_ij.
     pub tensor: Option<[[f64; 3]; 3]>,
     pub porosity_total: f64,
     /// Per driven axis, the porosity of the percolating clusters kept.
@@ -428,6 +428,10 @@ fn mirrored(a: &Array3<bool>, ax: usize) -> Array3<bool> {
     concatenate(NdAxis(ax), &[a.view(), r.view()]).unwrap()
 }
 
+/// The lattice of a run with its per-node density and velocity.
+type NodeFields = (SparseLattice, Vec<f32>, Vec<[f32; 3]>);
+
+#[allow(clippy::too_many_arguments)]
 fn run_axis<T: Real, C: Collide<T>>(
     op: &C,
     lattice: SparseLattice,
@@ -441,7 +445,7 @@ fn run_axis<T: Real, C: Collide<T>>(
     want_fields: bool,
     start: Option<Start>,
     keep_state: bool,
-) -> Result<(AxisRun, Option<(SparseLattice, Vec<f32>, Vec<[f32; 3]>)>, Option<FlowState>)> {
+) -> Result<(AxisRun, Option<NodeFields>, Option<FlowState>)> {
     let n = lattice.len();
     let interpolated_links = curved.as_ref().map_or(0, |c| c.len());
     let bytes_per_node = lattice.bytes_per_node(std::mem::size_of::<T>()) + curved.as_ref().map_or(0, |c| c.bytes()) as f64 / n as f64;

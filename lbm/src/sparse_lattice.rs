@@ -266,7 +266,7 @@ mod tests {
         // +x from (x=4,y=0,z=0) wraps to x=0.
         let k = 4;
         let st = l.stride;
-        assert_eq!(l.table.slot(1, k) as usize, 1 * st + 0);
+        assert_eq!(l.table.slot(1, k) as usize, st);
         // +z from the top layer bounces (z is walled).
         let top = 2 * 20;
         assert_eq!(l.table.slot(5, top) as usize, 6 * st + top);
@@ -285,7 +285,7 @@ mod tests {
         let per = [true, false, true];
         let l = SparseLattice::new(fluid.view(), per).unwrap();
         let n = l.len();
-        assert!(n % LANES != 0, "want a partial batch");
+        assert!(!n.is_multiple_of(LANES), "want a partial batch");
         let m = fluid.as_standard_layout();
         let m = m.as_slice().unwrap();
         let node_of: std::collections::HashMap<usize, usize> = l.nodes.iter().enumerate().map(|(k, &v)| (v as usize, k)).collect();

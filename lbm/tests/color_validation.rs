@@ -154,7 +154,7 @@ fn laplace_law() {
 /// A small walled box with a solid block, a non-wetting drop and a driving force.
 fn mixed_box() -> (Array3<bool>, Array3<bool>) {
     let shape = (8, 8, 10);
-    let fluid = Array3::from_shape_fn(shape, |(z, y, x)| !(z >= 2 && z < 5 && y >= 3 && y < 6 && x >= 4 && x < 7));
+    let fluid = Array3::from_shape_fn(shape, |(z, y, x)| !((2..5).contains(&z) && (3..6).contains(&y) && (4..7).contains(&x)));
     let nw = Array3::from_shape_fn(shape, |(z, y, x)| {
         let (dx, dy, dz) = (x as f64 - 2.0, y as f64 - 4.0, z as f64 - 5.0);
         dx * dx + dy * dy + dz * dz < 6.0

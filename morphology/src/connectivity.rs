@@ -153,6 +153,7 @@ fn row_offsets(conn: Connectivity) -> &'static [(isize, isize, u32)] {
 }
 
 /// Join the runs of rows `ra` and `rb` that touch. `base` is the first run id held by `parent`.
+#[allow(clippy::too_many_arguments)]
 fn join_rows(runs: &Runs, parent: &mut [u32], base: u32, ra: usize, rb: usize, d: u32, xwrap: bool, nx: u32) {
     let (a0, a1) = (runs.start[ra] as usize, runs.start[ra + 1] as usize);
     let (b0, b1) = (runs.start[rb] as usize, runs.start[rb + 1] as usize);

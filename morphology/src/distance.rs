@@ -88,6 +88,7 @@ fn dt1d_arg(f: &[f32], out: &mut [f32], w2: f64, v: &mut Vec<usize>, z: &mut Vec
 }
 
 /// Run the 1-D transform on one line (periodic lines on three copies, keeping the middle).
+#[allow(clippy::too_many_arguments)]
 fn line(src: &[f32], out: &mut [f32], w2: f64, periodic: bool, v: &mut Vec<usize>, z: &mut Vec<f64>, ext: &mut Vec<f32>, eout: &mut Vec<f32>) {
     let n = src.len();
     if periodic && n > 1 {

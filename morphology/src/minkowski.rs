@@ -2,7 +2,7 @@
 //! Euler characteristic.
 //!
 //! - **Volume:** voxel count × voxel volume.
-//! - **Surface area (Crofton):** S_V = 2 E[P_L], the surface per volume is twice the mean number of
+//! - **Surface area (Crofton):** S_V = 2 E\[P_L\], the surface per volume is twice the mean number of
 //!   boundary crossings per unit length of a test line in an isotropic random direction. P_L is
 //!   counted on the 13 lattice directions (3 axes, 6 face and 4 body diagonals, in physical
 //!   space) and averaged with the solid angle each direction stands for (its Voronoi cell on the

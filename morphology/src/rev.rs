@@ -217,7 +217,7 @@ mod tests {
         let mut r: u64 = 5;
         let f = Array3::from_shape_fn((24, 24, 24), |_| {
             r = r.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
-            u8::from((r >> 33) % 20 == 0)
+            u8::from((r >> 33).is_multiple_of(20))
         });
         let st = Sampler::new(f.view()).srev(2, Window::Cube, 6);
         assert!(st.mean - st.std < 0.0, "{st:?}");

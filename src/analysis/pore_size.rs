@@ -189,10 +189,45 @@ pub fn invasion_curve(seq: &Invasion, inlets: &[Face], outlets: &[Face], points:
     }
 }
 
-/// Drainage as an invasion sequence from `inlets`, trapping wetting fluid cut off from every
-/// `outlets` face (none: no trapping), starting with the non-wetting fluid in `held` (none: a
-/// primary drainage).
-pub fn invasion_drainage(pore: &Array3<bool>, dist2: &Array3<f32>, inlets: &[Face], outlets: &[Face], held: Option<&Array3<bool>>, points: usize, voxel_m: Option<f64>, sigma: f64, theta: f64) -> Result<InvasionResult> {
+/// How an invasion runs and is reported: the faces the invading fluid enters by, the faces the
+/// defending fluid leaves by (defending fluid cut off from all of them is trapped; none: no
+/// trapping), the points of its curve (evenly in log P_c), and what turns an inscribed radius
+/// into a capillary pressure, P_c = 2σ cos θ / r (no voxel size: no P_c, the curve is in 1/r).
+#[derive(Clone, Debug, PartialEq)]
+pub struct InvasionOptions {
+    pub inlets: Vec<Face>,
+    pub outlets: Vec<Face>,
+    pub points: usize,
+    /// Voxel edge (m).
+    pub voxel_m: Option<f64>,
+    /// Interfacial tension (N/m).
+    pub sigma: f64,
+    /// Contact angle through the wetting fluid (radians).
+    pub theta: f64,
+}
+
+impl Default for InvasionOptions {
+    /// Entry at x−, no trapping, 40 points, water–air (72 mN/m), fully wetting.
+    fn default() -> Self {
+        InvasionOptions { inlets: vec![Face::XMin], outlets: Vec::new(), points: 40, voxel_m: None, sigma: 0.072, theta: 0.0 }
+    }
+}
+
+/// Drainage as an invasion sequence from `o.inlets`, trapping wetting fluid cut off from every
+/// `o.outlets` face, starting with the non-wetting fluid in `held` (none: a primary drainage).
+///
+/// ```
+/// use rockvox::analysis::pore_size::{invasion_drainage, InvasionOptions};
+/// use rockvox_morphology::distance::squared_distance;
+/// // A straight 5×5 channel along x through solid: the drainage front crosses it in one step.
+/// let pore = ndarray::Array3::from_shape_fn((9, 9, 12), |(z, y, _)| (2..7).contains(&z) && (2..7).contains(&y));
+/// let d2 = squared_distance(pore.mapv(|p| !p).view(), [1.0; 3], [false; 3]);
+/// let r = invasion_drainage(&pore, &d2, None, &InvasionOptions::default()).unwrap();
+/// assert!(r.sequence.s_w(r.sequence.steps()) < 0.5);
+/// ```
+pub fn invasion_drainage(pore: &Array3<bool>, dist2: &Array3<f32>, held: Option<&Array3<bool>>, o: &InvasionOptions) -> Result<InvasionResult> {
+    let InvasionOptions { inlets, outlets, points, voxel_m, sigma, theta } = o;
+    let (inlets, outlets, points, voxel_m, sigma, theta) = (&inlets[..], &outlets[..], *points, *voxel_m, *sigma, *theta);
     if !pore.iter().any(|&p| p) {
         bail!("no pore space: nothing to drain");
     }
@@ -205,11 +240,13 @@ pub fn invasion_drainage(pore: &Array3<bool>, dist2: &Array3<f32>, inlets: &[Fac
     Ok(InvasionResult { sequence, curve })
 }
 
-/// Imbibition as an invasion sequence: the wetting fluid enters at `inlets` and takes the
+/// Imbibition as an invasion sequence: the wetting fluid enters at `o.inlets` and takes the
 /// smallest accessible pores first (exact local thickness `lt`); non-wetting fluid cut off from
-/// every `outlets` face is trapped. `held`: the voxels wetting at the start (after a drainage,
+/// every `o.outlets` face is trapped. `held`: the voxels wetting at the start (after a drainage,
 /// those it did not invade); none: a pore space full of non-wetting fluid.
-pub fn invasion_imbibition(pore: &Array3<bool>, lt: &Array3<f32>, inlets: &[Face], outlets: &[Face], held: Option<&Array3<bool>>, points: usize, voxel_m: Option<f64>, sigma: f64, theta: f64) -> Result<InvasionResult> {
+pub fn invasion_imbibition(pore: &Array3<bool>, lt: &Array3<f32>, held: Option<&Array3<bool>>, o: &InvasionOptions) -> Result<InvasionResult> {
+    let InvasionOptions { inlets, outlets, points, voxel_m, sigma, theta } = o;
+    let (inlets, outlets, points, voxel_m, sigma, theta) = (&inlets[..], &outlets[..], *points, *voxel_m, *sigma, *theta);
     if !pore.iter().any(|&p| p) {
         bail!("no pore space: nothing to imbibe");
     }
@@ -244,19 +281,18 @@ pub struct Cycle {
     pub s_nr: f64,
 }
 
-/// The drainage–imbibition cycle: the non-wetting fluid enters at `inlets` with the wetting fluid
-/// leaving through `outlets`, then the wetting fluid is injected at the same `inlets` with the
-/// non-wetting fluid leaving through `outlets`, then the non-wetting fluid again. Trapping in
+/// The drainage–imbibition cycle: the non-wetting fluid enters at `o.inlets` with the wetting
+/// fluid leaving through `o.outlets`, then the wetting fluid is injected at the same inlets with
+/// the non-wetting fluid leaving through the outlets, then the non-wetting fluid again. Trapping in
 /// every branch (none without outlets).
 /// `dist2` is the squared distance to solid and `lt` the exact local thickness, which a caller
 /// that has them (a scene) passes on.
-#[allow(clippy::too_many_arguments)]
-pub fn capillary_cycle(pore: &Array3<bool>, dist2: &Array3<f32>, lt: &Array3<f32>, inlets: &[Face], outlets: &[Face], points: usize, voxel_m: Option<f64>, sigma: f64, theta: f64) -> Result<Cycle> {
-    let primary = invasion_drainage(pore, dist2, inlets, outlets, None, points, voxel_m, sigma, theta)?;
+pub fn capillary_cycle(pore: &Array3<bool>, dist2: &Array3<f32>, lt: &Array3<f32>, o: &InvasionOptions) -> Result<Cycle> {
+    let primary = invasion_drainage(pore, dist2, None, o)?;
     let wet = primary.sequence.defending_at_end();
-    let imbibition = invasion_imbibition(pore, lt, inlets, outlets, Some(&wet), points, voxel_m, sigma, theta)?;
+    let imbibition = invasion_imbibition(pore, lt, Some(&wet), o)?;
     let nw = imbibition.sequence.defending_at_end();
-    let secondary = invasion_drainage(pore, dist2, inlets, outlets, Some(&nw), points, voxel_m, sigma, theta)?;
+    let secondary = invasion_drainage(pore, dist2, Some(&nw), o)?;
     let s_wi = primary.sequence.s_w(primary.sequence.steps());
     let s_nr = 1.0 - imbibition.sequence.s_w(imbibition.sequence.steps());
     Ok(Cycle { primary, imbibition, secondary, s_wi, s_nr })

@@ -5,7 +5,7 @@
 //! runs the colour-gradient model until its steady test holds or the step cap. Then
 //! k_ri = μ_i q_i / (k F) with q_i phase i's superficial velocity along the axis. The reference
 //! k is the same momentum operator with one fluid (S_w = 1) on the same voxels at the same force
-//! ([`reference`]), so k_ri = q_w / q₁ and k_rn = M q_n / q₁ with q₁ that run's flux and
+//! ([`reference()`]), so k_ri = q_w / q₁ and k_rn = M q_n / q₁ with q₁ that run's flux and
 //! M = μ_n/μ_w: the operator, the walls and the resolution error of k cancel in the ratio.
 //!
 //! With capillary-number control (`TwoPhaseConfig::ca_control`) each point ends at its own
@@ -404,7 +404,7 @@ pub fn curve_with(
                 let c = crate::analysis::two_phase::continued_state(pore, prev, *target, Some(d2), lt)?;
                 // Growth from the previous fluids cannot always get there (no non-wetting fluid
                 // left to grow from, or pore clusters it never touches): the fresh state then.
-                (((c.s_w - target).abs() <= CONTINUATION_REACH)).then_some(c)
+                ((c.s_w - target).abs() <= CONTINUATION_REACH).then_some(c)
             }
             _ => None,
         };

@@ -174,6 +174,7 @@ pub struct RefinementStudy {
 /// `partial_volume`: the image's solid fraction (and which axes wrap); the refined labels are
 /// then [`refine_partial_volume`]'s, smoothed from it, instead of nearest-neighbour copies. Every
 /// run keeps halfway walls, so the runs differ only in resolution.
+#[allow(clippy::too_many_arguments)]
 pub fn refinement_study(
     mask: &Array3<bool>,
     axis: usize,
@@ -441,7 +442,7 @@ mod tests {
         let pore = Array3::from_shape_fn((nz, 1, 4), |(z, _, _)| (1..=w1).contains(&z) || (w1 + 2..=w1 + 1 + w2).contains(&z));
         let flux = pore.indexed_iter().filter(|(_, &p)| p).map(|((z, y, x), _)| {
             let w = if z <= w1 { w1 } else { w2 };
-            (((z * 1 + y) * 4 + x), (w * w) as f32 / 12.0)
+            (((z + y) * 4 + x), (w * w) as f32 / 12.0)
         });
         let t = throat_indicator(pore.view(), [true, true, false], None, flux);
         let expect = (w1 * w1 * w1) as f64 / ((w1 * w1 * w1) + (w2 * w2 * w2)) as f64;

@@ -17,11 +17,7 @@ fn parse_faces(list: &[String], flag: &str) -> Result<Vec<Face>> {
 struct Setup {
     vol: Volume,
     pore: ndarray::Array3<bool>,
-    inlets: Vec<Face>,
-    outlets: Vec<Face>,
-    voxel_m: Option<f64>,
-    sigma: f64,
-    theta: f64,
+    invasion: pore_size::InvasionOptions,
 }
 
 fn setup(file: &Path, read: &ReadArgs, cap: &CapillaryArgs, default_outlets: &[Face]) -> Result<Setup> {
@@ -43,7 +39,7 @@ fn setup(file: &Path, read: &ReadArgs, cap: &CapillaryArgs, default_outlets: &[F
     let vol = read.read(file)?;
     let pore = rockvox::metrics::pore_mask(&vol).map_err(|e| anyhow!("{}: {e}", file.display()))?;
     let voxel_m = vol.meta.voxel_size.metres().map(|m| m[0]);
-    Ok(Setup { vol, pore, inlets, outlets, voxel_m, sigma, theta })
+    Ok(Setup { vol, pore, invasion: pore_size::InvasionOptions { inlets, outlets, points: cap.points, voxel_m, sigma, theta } })
 }
 
 fn write_csv(path: &Path, curves: &[&CapillaryCurve]) -> Result<()> {
@@ -104,7 +100,7 @@ fn write_state(s: &Setup, cap: &CapillaryArgs, r: &InvasionResult, what: &str) -
     }
     eprintln!("wrote {} at S_w = {got:.4}", lo.display());
     let r = r.sequence.curve_radius_at(step) as f64;
-    let pc = s.voxel_m.map(|m| 2.0 * s.sigma * s.theta.cos() / (r * m));
+    let pc = s.invasion.voxel_m.map(|m| 2.0 * s.invasion.sigma * s.invasion.theta.cos() / (r * m));
     Ok(Some(json!({ "target_s_w": target, "s_w": got, "step": step, "radius_voxels": r, "p_c_pa": pc, "file": lo.display().to_string(), "branch": what })))
 }
 
@@ -147,8 +143,8 @@ pub(super) fn drainage(file: &Path, read: &ReadArgs, sweep: bool, free: bool, ca
         if cap.sequence_out.is_some() {
             bail!("--sequence-out needs --method invasion (a radius sweep has no sequence)");
         }
-        let inlets = if free { Vec::new() } else { s.inlets.clone() };
-        let (inv, curve) = rockvox::progress::step("drainage (radius sweep)", || pore_size::drainage_curve_with_outlets(&s.pore, &d2, &inlets, &s.outlets, s.voxel_m, s.sigma, s.theta))?;
+        let inlets = if free { Vec::new() } else { s.invasion.inlets.clone() };
+        let (inv, curve) = rockvox::progress::step("drainage (radius sweep)", || pore_size::drainage_curve_with_outlets(&s.pore, &d2, &inlets, &s.invasion.outlets, s.invasion.voxel_m, s.invasion.sigma, s.invasion.theta))?;
         let mut state = None;
         if let (Some(sw), Some(lo)) = (cap.at_sw, &cap.labels_out) {
             let (l, got) = pore_size::labels_at_saturation(&s.pore, &inv, sw);
@@ -162,7 +158,7 @@ pub(super) fn drainage(file: &Path, read: &ReadArgs, sweep: bool, free: bool, ca
         return finish(cap, &[("drainage", &curve)], state, json!({}));
     }
     let t = std::time::Instant::now();
-    let r = rockvox::progress::step("drainage (invasion sequence)", || pore_size::invasion_drainage(&s.pore, &d2, &s.inlets, &s.outlets, None, cap.points, s.voxel_m, s.sigma, s.theta))?;
+    let r = rockvox::progress::step("drainage (invasion sequence)", || pore_size::invasion_drainage(&s.pore, &d2, None, &s.invasion))?;
     let secs = t.elapsed().as_secs_f64();
     write_sequence(&s, cap, &r)?;
     let state = write_state(&s, cap, &r, "drainage")?;
@@ -173,7 +169,7 @@ pub(super) fn imbibition(file: &Path, read: &ReadArgs, cap: &CapillaryArgs) -> R
     let s = setup(file, read, cap, &[])?;
     let d2 = pore_size::solid_distance2(&s.pore);
     let lt = pore_size::thickness(&s.pore, &d2, rockvox::morphology::thickness::Radii::Exact);
-    let r = rockvox::progress::step("imbibition (invasion sequence)", || pore_size::invasion_imbibition(&s.pore, &lt, &s.inlets, &s.outlets, None, cap.points, s.voxel_m, s.sigma, s.theta))?;
+    let r = rockvox::progress::step("imbibition (invasion sequence)", || pore_size::invasion_imbibition(&s.pore, &lt, None, &s.invasion))?;
     write_sequence(&s, cap, &r)?;
     let state = write_state(&s, cap, &r, "imbibition")?;
     finish(cap, &[("imbibition", &r.curve)], state, json!({ "steps": r.sequence.nonempty_steps(), "residual_non_wetting": r.sequence.trapped_voxels() as f64 / r.sequence.pore_voxels().max(1) as f64 }))
@@ -186,7 +182,7 @@ pub(super) fn cycle(file: &Path, read: &ReadArgs, cap: &CapillaryArgs, branch: B
     }
     let d2 = pore_size::solid_distance2(&s.pore);
     let lt = pore_size::thickness(&s.pore, &d2, rockvox::morphology::thickness::Radii::Exact);
-    let c = rockvox::progress::step("drainage–imbibition cycle", || pore_size::capillary_cycle(&s.pore, &d2, &lt, &s.inlets, &s.outlets, cap.points, s.voxel_m, s.sigma, s.theta))?;
+    let c = rockvox::progress::step("drainage–imbibition cycle", || pore_size::capillary_cycle(&s.pore, &d2, &lt, &s.invasion))?;
     let chosen = match branch {
         Branch::Primary => &c.primary,
         Branch::Imbibition => &c.imbibition,

@@ -48,9 +48,12 @@ where
     s
 }
 
+/// A named series of `(x, centre, band low, band high)`.
+pub type BandSeries<'a> = (&'a str, Vec<(f64, f64, f64, f64)>);
+
 /// A curve with a band, per series: `(name, [(x, centre, band low, band high)])` (no band where
 /// low = high everywhere).
-pub fn draw_bands<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, series: &[(&str, Vec<(f64, f64, f64, f64)>)], title: &str, xlabel: &str, ylabel: &str) {
+pub fn draw_bands<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, series: &[BandSeries], title: &str, xlabel: &str, ylabel: &str) {
     root.fill(&WHITE).ok();
     let (mut x0, mut x1, mut y0, mut y1) = (f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY);
     for &(x, m, lo, hi) in series.iter().flat_map(|s| s.1.iter()) {

@@ -555,7 +555,7 @@ fn rev_of(ctx: &mut Context, o: &RevStage, field_name: &str, report: &mut Report
         p.mean *= scale;
         p.std *= scale.abs();
     }
-    let mut s = Section::new(&format!("REV and sREV of {quantity}"));
+    let mut s = Section::new(format!("REV and sREV of {quantity}"));
     s.paragraphs.push(format!(
         "REV: the {w} window centred in the domain, of growing diameter. sREV: {w} windows of each diameter on a grid of up to {n}³ centres over the whole domain: their mean, std and (the band) 10th–90th percentiles; the sREV size is the smallest diameter from which on std/mean < {t}. {res}{extra}",
         w = st.window,
@@ -670,23 +670,17 @@ fn d_theta() -> String {
     "0deg".into()
 }
 
-struct CapillarySetup {
-    inlets: Vec<rockvox_morphology::drainage::Face>,
-    outlets: Vec<rockvox_morphology::drainage::Face>,
-    voxel_m: Option<f64>,
-    sigma: f64,
-    theta: f64,
-}
 
-fn capillary_setup(ctx: &Context, d: &CapillaryStage, default_outlets: &[&str]) -> Result<CapillarySetup> {
+fn capillary_setup(ctx: &Context, d: &CapillaryStage, default_outlets: &[&str]) -> Result<crate::analysis::pore_size::InvasionOptions> {
     let faces = |v: &[String], what: &str| -> Result<Vec<rockvox_morphology::drainage::Face>> { v.iter().map(|f| f.parse().map_err(|e: String| anyhow!("{what}: {e}"))).collect() };
     let outlets = match &d.outlet {
         Some(o) => faces(o, "outlet")?,
         None => faces(&default_outlets.iter().map(|s| s.to_string()).collect::<Vec<_>>(), "outlet")?,
     };
-    Ok(CapillarySetup {
+    Ok(crate::analysis::pore_size::InvasionOptions {
         inlets: faces(&d.inlet, "inlet")?,
         outlets,
+        points: d.points,
         voxel_m: ctx.volume.meta.voxel_size.metres().map(|m| m[0]),
         sigma: crate::units::parse_tension(&d.sigma).map_err(|e| anyhow!("sigma: {e}"))?,
         theta: crate::units::parse_angle(&d.theta).map_err(|e| anyhow!("theta: {e}"))?,
@@ -750,8 +744,8 @@ fn drainage(ctx: &mut Context, p: &toml::Value, report: &mut Report) -> Result<(
         (dr, im, intro)
     } else {
         let (pore, d2, lt) = ctx.pore_distance_thickness(Radii::Exact)?;
-        let dr = invasion_drainage(pore, d2, &c.inlets, &c.outlets, None, d.points, c.voxel_m, c.sigma, c.theta)?;
-        let im = invasion_imbibition(pore, lt, &c.inlets, &c.outlets, None, d.points, c.voxel_m, c.sigma, c.theta)?;
+        let dr = invasion_drainage(pore, d2, None, &c)?;
+        let im = invasion_imbibition(pore, lt, None, &c)?;
         let intro = format!(
             "Invasion sequences from {:?}{}: drainage takes the accessible front voxels of largest inscribed ball (exact distance map) and fills their balls, {} steps; imbibition (from a pore space full of non-wetting fluid) the accessible voxels of smallest exact local thickness, {} steps. Curves: pressure raised (drainage) or lowered (imbibition) step by step. σ = {} N/m, θ = {:.1}°, P_c = 2σ cos θ / r.",
             c.inlets,
@@ -774,7 +768,7 @@ fn imbibition(ctx: &mut Context, p: &toml::Value, report: &mut Report) -> Result
     let d: CapillaryStage = params(p)?;
     let c = capillary_setup(ctx, &d, &[])?;
     let (pore, _, lt) = ctx.pore_distance_thickness(rockvox_morphology::thickness::Radii::Exact)?;
-    let im = crate::analysis::pore_size::invasion_imbibition(pore, lt, &c.inlets, &c.outlets, None, d.points, c.voxel_m, c.sigma, c.theta)?;
+    let im = crate::analysis::pore_size::invasion_imbibition(pore, lt, None, &c)?;
     let intro = format!(
         "Imbibition as an invasion sequence from {:?} into a pore space full of non-wetting fluid: the accessible voxels of smallest exact local thickness first, {} steps{}. σ = {} N/m, θ = {:.1}°.",
         c.inlets,
@@ -793,7 +787,7 @@ fn cycle(ctx: &mut Context, p: &toml::Value, report: &mut Report) -> Result<()> 
     let d: CapillaryStage = params(p)?;
     let c = capillary_setup(ctx, &d, &["x+"])?;
     let (pore, d2, lt) = ctx.pore_distance_thickness(rockvox_morphology::thickness::Radii::Exact)?;
-    let cy = crate::analysis::pore_size::capillary_cycle(pore, d2, lt, &c.inlets, &c.outlets, d.points, c.voxel_m, c.sigma, c.theta)?;
+    let cy = crate::analysis::pore_size::capillary_cycle(pore, d2, lt, &c)?;
     let intro = format!(
         "Primary drainage, imbibition and secondary drainage as invasion sequences, each from the end state of the one before: fluids enter at {:?} and leave at {:?}, where the defending fluid cut off from every outlet is trapped. Left after primary drainage S_wi = {:.4}; residual non-wetting after imbibition S_nr = {:.4}. The gap between the drainage and imbibition curves is the hysteresis (throats control drainage, bodies imbibition).",
         c.inlets, c.outlets, cy.s_wi, cy.s_nr

@@ -30,7 +30,7 @@ pub struct Fit {
     pub converged: bool,
 }
 
-/// Fit `p` (starting values; `fixed[i]` keeps p[i]) within `bounds` to residuals `r(p, out)`,
+/// Fit `p` (starting values; `fixed[i]` keeps `p[i]`) within `bounds` to residuals `r(p, out)`,
 /// which writes one residual per data value into `out` (length `m`).
 pub fn fit(r: &dyn Fn(&[f64], &mut [f64]), m: usize, p0: &[f64], fixed: &[bool], bounds: &[(f64, f64)]) -> Fit {
     let n = p0.len();

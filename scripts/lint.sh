@@ -1,0 +1,7 @@
+#!/usr/bin/env bash
+# The house checks: clippy on every target with warnings as errors, and the docs without
+# warnings (broken intra-doc links included). Run before a commit that touches many files.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+cargo clippy --workspace --all-targets -- -D warnings
+RUSTDOCFLAGS="-D warnings" cargo doc --workspace --no-deps
