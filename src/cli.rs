@@ -2249,11 +2249,8 @@ fn analyze_rev(a: &RevArgs, srev_first: bool) -> Result<()> {
             (arr, format!("mean of {}", f.file_name().map(|n| n.to_string_lossy().to_string()).unwrap_or_default()))
         }
     };
-    if let Some(&bad) = a.diameters.iter().find(|&&d| d == 0 || d > field.dim().0.min(field.dim().1).min(field.dim().2)) {
-        bail!("--diameters: {bad} voxels does not fit in the volume {:?} (z, y, x)", field.dim());
-    }
     let o = RevOptions { diameters: a.diameters.clone(), window: if a.cube { rockvox::morphology::rev::Window::Cube } else { rockvox::morphology::rev::Window::Sphere }, per_axis: a.per_axis, threshold: a.threshold };
-    let st = rockvox::progress::step("REV / sREV", || rev_study(field.view(), &o, sp[0]));
+    let st = rockvox::progress::step("REV / sREV", || rev_study(field.view(), &o, sp[0])).map_err(|e| anyhow!("--diameters/--per-axis/--threshold: {e}"))?;
     if let Some(out) = &a.output {
         let files = rockvox::io::atomic::OutputDir::create(out)?;
         files.write("rev.csv", st.csv().as_bytes())?;

@@ -268,9 +268,40 @@ fn checkpoint_resume_is_bit_identical() {
     assert_eq!(resumed.axes[0].steps, full.axes[0].steps);
     assert_eq!(resumed.axes[0].k_column[0].to_bits(), full.axes[0].k_column[0].to_bits(), "{} vs {}", resumed.axes[0].k_column[0], full.axes[0].k_column[0]);
     // A checkpoint of another run is refused, not silently used.
-    let other = PermeabilityConfig { force: Some(2e-5), checkpoint: Some(CheckpointConfig { path: d.path().join("ck"), every_s: 1e9, every_steps: Some(200), resume: true }), ..base };
+    let ck = || Some(CheckpointConfig { path: d.path().join("ck"), every_s: 1e9, every_steps: Some(200), resume: true });
+    let other = PermeabilityConfig { force: Some(2e-5), checkpoint: ck(), ..base.clone() };
     let e = permeability_tensor(&p, &[0], None, &other, false).unwrap_err().to_string();
     assert!(e.contains("another run"), "{e}");
+    // Nor one of the same size on other voxels: the periodic sample shifted by one voxel along y
+    // has the same number of nodes, at other places.
+    let _ = std::fs::remove_file(d.path().join("ck-x"));
+    permeability_tensor(&p, &[0], None, &part, false).unwrap();
+    let ny = p.dim().1;
+    let moved = ndarray::Array3::from_shape_fn(p.dim(), |(z, y, x)| p[[z, (y + 1) % ny, x]]);
+    let e = permeability_tensor(&moved, &[0], None, &PermeabilityConfig { checkpoint: ck(), ..base.clone() }, false).unwrap_err().to_string();
+    assert!(e.contains("another run"), "{e}");
+    // Nor with the lateral walls switched on.
+    let e = permeability_tensor(&p, &[0], None, &PermeabilityConfig { walls: true, checkpoint: ck(), ..base.clone() }, false).unwrap_err().to_string();
+    assert!(e.contains("another run"), "{e}");
+    // A checkpoint at or past the step limit is an error, not k = 0.
+    let e = permeability_tensor(&p, &[0], None, &PermeabilityConfig { max_steps: 400, ..part.clone() }, false).unwrap_err().to_string();
+    assert!(e.contains("max_steps 400"), "{e}");
+    // A tighter tolerance resumes the same checkpoint (the stopping rule is not in the key).
+    let tight = PermeabilityConfig { tol: 1e-8, checkpoint: ck(), ..base.clone() };
+    assert!(permeability_tensor(&p, &[0], None, &tight, false).unwrap().0.axes[0].steps >= full.axes[0].steps);
+}
+
+/// Settings that would measure nothing are refused before any work.
+#[test]
+fn unmeasurable_settings_are_errors() {
+    let (l, _) = sphere_array(Lattice::Sc, 8, [1, 1, 1], SphereSize::SolidFraction(0.2)).unwrap();
+    let p = pore(&l);
+    let base = cfg(trt(1.0), Precision::F32, 1e-4);
+    let e = permeability_tensor(&p, &[3], None, &base, false).unwrap_err().to_string();
+    assert!(e.contains("axis 3"), "{e}");
+    assert!(permeability_tensor(&p, &[], None, &base, false).unwrap_err().to_string().contains("no flow axis"));
+    let e = permeability_tensor(&p, &[0], None, &PermeabilityConfig { max_steps: 0, ..base.clone() }, false).unwrap_err().to_string();
+    assert!(e.contains("max_steps 0"), "{e}");
 }
 
 /// Determinism: the same run twice gives the same bits.

@@ -7,6 +7,46 @@ use anyhow::{bail, Context, Result};
 use std::io::{BufRead, Read, Write};
 use std::path::Path;
 
+/// FNV-1a over the bytes that decide a run's answer: what a checkpoint (or a curve's progress)
+/// is keyed by, so a resume into another geometry or setting is refused. Fast enough to hash a
+/// lattice's every node (1 ns a byte), and stable across builds and machines, unlike `std`'s
+/// hasher.
+#[derive(Clone, Copy, Debug)]
+pub struct RunKey(u64);
+
+impl Default for RunKey {
+    fn default() -> Self {
+        RunKey(0xcbf29ce484222325)
+    }
+}
+
+impl RunKey {
+    pub fn new() -> Self {
+        Self::default()
+    }
+    pub fn byte(&mut self, b: u8) {
+        self.0 ^= b as u64;
+        self.0 = self.0.wrapping_mul(0x100000001b3);
+    }
+    pub fn bytes(&mut self, b: &[u8]) {
+        b.iter().for_each(|&b| self.byte(b));
+    }
+    pub fn u64(&mut self, v: u64) {
+        self.bytes(&v.to_le_bytes());
+    }
+    pub fn f64(&mut self, v: f64) {
+        self.bytes(&v.to_le_bytes());
+    }
+    /// A value's JSON text (settings structs).
+    pub fn json(&mut self, v: &serde_json::Value) {
+        self.bytes(v.to_string().as_bytes());
+    }
+    /// `prefix-` and the hash in 16 hex digits.
+    pub fn finish(&self, prefix: &str) -> String {
+        format!("{prefix}-{:016x}", self.0)
+    }
+}
+
 #[derive(serde::Serialize, serde::Deserialize)]
 struct Header {
     key: String,

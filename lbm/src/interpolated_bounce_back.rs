@@ -104,6 +104,10 @@ impl CurvedLinks {
     pub fn len(&self) -> usize {
         self.links.len()
     }
+    /// The number of batches the links are grouped by.
+    pub fn batches(&self) -> usize {
+        self.start.len().saturating_sub(1)
+    }
     pub fn is_empty(&self) -> bool {
         self.links.is_empty()
     }

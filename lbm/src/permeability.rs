@@ -428,6 +428,34 @@ fn mirrored(a: &Array3<bool>, ax: usize) -> Array3<bool> {
     concatenate(NdAxis(ax), &[a.view(), r.view()]).unwrap()
 }
 
+/// A checkpoint's key: the fluid nodes and their wall links (the geometry), the axis, the
+/// precision and every setting that changes the populations at a given step. The stopping rule
+/// (`tol`, `convergence`, `max_steps`) is left out: a run may be resumed to a tighter tolerance
+/// or a higher step limit.
+fn checkpoint_key<T: Real>(s: &AaSolver<T>, axis: usize, cfg: &PermeabilityConfig) -> String {
+    let mut h = super::checkpoint::RunKey::new();
+    let lat = s.lattice();
+    lat.shape().iter().for_each(|&d| h.u64(d as u64));
+    lat.periodic().iter().for_each(|&p| h.byte(p as u8));
+    lat.nodes().iter().for_each(|&v| h.bytes(&v.to_le_bytes()));
+    if let Some(c) = &s.curved {
+        for b in 0..c.batches() {
+            for l in c.batch(b) {
+                h.u64(b as u64);
+                h.bytes(&[l.lane, l.dir, l.before as u8]);
+                h.f64(l.a);
+            }
+        }
+    }
+    h.u64(axis as u64);
+    h.u64(std::mem::size_of::<T>() as u64);
+    h.json(&serde_json::json!({
+        "operator": cfg.operator, "force": cfg.force, "mirror": cfg.mirror, "walls": cfg.walls,
+        "check_interval": cfg.check_interval, "conserve_mass": cfg.conserve_mass, "layout": 2,
+    }));
+    h.finish("perm")
+}
+
 /// The lattice of a run with its per-node density and velocity.
 type NodeFields = (SparseLattice, Vec<f32>, Vec<[f32; 3]>);
 
@@ -462,15 +490,20 @@ fn run_axis<T: Real, C: Collide<T>>(
     let mass0 = s.mass();
     let t0 = Instant::now();
     let mut history: Vec<[f64; 2]> = Vec::new();
-    let key = format!("{axis}:{n}:{}:{:?}:{}:{}:{interpolated_links}", std::mem::size_of::<T>(), cfg.operator, force_value, cfg.mirror);
+    let key = checkpoint_key(&s, axis, cfg);
     // One checkpoint file per driven axis.
     let cp_path = cfg.checkpoint.as_ref().map(|c| {
         let name = c.path.file_name().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "checkpoint".into());
         c.path.with_file_name(format!("{name}-{}", ["x", "y", "z"][axis]))
     });
-    if let (Some(cp), Some(path)) = (cfg.checkpoint.as_ref().filter(|c| c.resume), cp_path.as_ref()) {
-        let _ = cp;
+    if let (Some(_), Some(path)) = (cfg.checkpoint.as_ref().filter(|c| c.resume), cp_path.as_ref()) {
         if let Some((step, h, f)) = super::checkpoint::load::<T>(path, &key, s.f.len())? {
+            if step >= cfg.max_steps {
+                bail!(
+                    "{}: this checkpoint is at step {step}, at or past max_steps {}: raise the step limit to continue the run, or remove the checkpoint",
+                    path.display(), cfg.max_steps
+                );
+            }
             s.step = step;
             history = h;
             s.f = f;
@@ -669,6 +702,16 @@ fn tensor(
     start: Option<Start>,
     keep_state: bool,
 ) -> Result<(PermeabilityResult, Option<Fields>, Option<FlowState>)> {
+    if let Some(&a) = axes.iter().find(|&&a| a > 2) {
+        bail!("axis {a}: the flow axis is 0 (x), 1 (y) or 2 (z)");
+    }
+    if axes.is_empty() {
+        bail!("no flow axis given: drive at least one of 0 (x), 1 (y), 2 (z)");
+    }
+    let interval = cfg.check_interval.max(2) & !1;
+    if cfg.max_steps < interval {
+        bail!("max_steps {} is below one convergence check ({interval} steps): no velocity would be measured; raise it", cfg.max_steps);
+    }
     let (nz, ny, nx) = pore.dim();
     let total_voxels = pore.len();
     let phi = pore.iter().filter(|&&p| p).count() as f64 / total_voxels as f64;

@@ -308,28 +308,19 @@ pub fn simulate_with(pore: ArrayView3<bool>, nonwetting: ArrayView3<bool>, cfg: 
     }
 }
 
-/// FNV-1a over the bytes that decide a run's answer.
+/// The checkpoint key: the geometry, the initial state and every setting but `max_steps`.
 fn run_key(pore: ArrayView3<bool>, nonwetting: ArrayView3<bool>, cfg: &TwoPhaseConfig) -> String {
-    let mut h: u64 = 0xcbf29ce484222325;
-    let mut eat = |b: u8| {
-        h ^= b as u64;
-        h = h.wrapping_mul(0x100000001b3);
-    };
+    let mut h = crate::checkpoint::RunKey::new();
     for d in pore.shape() {
-        for b in (*d as u64).to_le_bytes() {
-            eat(b);
-        }
+        h.u64(*d as u64);
     }
     for (&p, &n) in pore.iter().zip(nonwetting.iter()) {
-        eat(p as u8 | (n as u8) << 1);
+        h.byte(p as u8 | (n as u8) << 1);
     }
     let c = TwoPhaseConfig { max_steps: 0, ..cfg.clone() };
     // The settings, the calibration that turns angles into φ_s, and the checkpoint's layout.
-    let what = serde_json::json!({ "config": c, "calibration": crate::contact_angle::CALIBRATION, "layout": 1 });
-    for b in what.to_string().bytes() {
-        eat(b);
-    }
-    format!("colour-{h:016x}")
+    h.json(&serde_json::json!({ "config": c, "calibration": crate::contact_angle::CALIBRATION, "layout": 1 }));
+    h.finish("colour")
 }
 
 fn run<T: Real>(pore: ArrayView3<bool>, nonwetting: ArrayView3<bool>, cfg: &TwoPhaseConfig, checkpoint: Option<&ColorCheckpoint>, mut on_check: impl FnMut(&Check)) -> Result<TwoPhaseResult, String> {

@@ -325,28 +325,24 @@ fn unpack_bits(bytes: &[u8], dim: (usize, usize, usize)) -> Option<Array3<bool>>
     }))
 }
 
-/// FNV-1a of what decides a curve's points.
+/// The progress key: what decides a curve's points.
 fn curve_key(pore: &Array3<bool>, states: &[(Option<f64>, crate::analysis::two_phase::InitialState)], cfg: &TwoPhaseConfig, opts: &CurveOptions) -> String {
-    let mut h: u64 = 0xcbf29ce484222325;
-    let mut eat = |b: u8| {
-        h ^= b as u64;
-        h = h.wrapping_mul(0x100000001b3);
-    };
+    let mut h = rockvox_lbm::checkpoint::RunKey::new();
     for d in pore.shape() {
-        (*d as u64).to_le_bytes().into_iter().for_each(&mut eat);
+        h.u64(*d as u64);
     }
-    pore.iter().for_each(|&p| eat(p as u8));
+    pore.iter().for_each(|&p| h.byte(p as u8));
     for (t, st) in states {
-        t.unwrap_or(-1.0).to_le_bytes().into_iter().for_each(&mut eat);
-        st.nonwetting.iter().for_each(|&p| eat(p as u8));
+        h.f64(t.unwrap_or(-1.0));
+        st.nonwetting.iter().for_each(|&p| h.byte(p as u8));
     }
     // Fresh curves keep the key they had before continuation existed.
     let mut what = serde_json::json!({ "config": cfg, "voxel_m": opts.voxel_m, "sigma": opts.sigma });
     if opts.continuation != Continuation::Fresh {
         what["continuation"] = serde_json::json!(opts.continuation);
     }
-    what.to_string().bytes().for_each(&mut eat);
-    format!("relperm-{h:016x}")
+    h.json(&what);
+    h.finish("relperm")
 }
 
 /// [`curve`] with options: progress kept in a checkpoint (see [`CurveCheckpoint`]) and

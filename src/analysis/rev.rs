@@ -6,7 +6,7 @@
 //! use rockvox::analysis::rev::{rev_study, RevOptions};
 //! let pore = Array3::from_shape_fn((24, 24, 24), |(z, y, x)| (x + 2 * y + 3 * z) % 5 < 2);
 //! let field = pore.mapv(|p| p as u8 as f32);
-//! let r = rev_study(field.view(), &RevOptions { diameters: vec![5, 10, 20], ..Default::default() }, 1.0);
+//! let r = rev_study(field.view(), &RevOptions { diameters: vec![5, 10, 20], ..Default::default() }, 1.0).unwrap();
 //! assert!((r.srev[2].mean - 0.4).abs() < 0.01);
 //! ```
 
@@ -70,8 +70,20 @@ pub fn default_diameters(dim: (usize, usize, usize)) -> Vec<usize> {
     d
 }
 
-/// REV and sREV of `field` (`[z][y][x]`), `voxel_um` µm per voxel.
-pub fn rev_study(field: ArrayView3<f32>, o: &RevOptions, voxel_um: f64) -> RevStudy {
+/// REV and sREV of `field` (`[z][y][x]`), `voxel_um` µm per voxel. Every diameter must fit in
+/// the volume (1 to its smallest side), so that each has both an REV and an sREV point.
+pub fn rev_study(field: ArrayView3<f32>, o: &RevOptions, voxel_um: f64) -> anyhow::Result<RevStudy> {
+    let (nz, ny, nx) = field.dim();
+    let side = nz.min(ny).min(nx);
+    if let Some(&bad) = o.diameters.iter().find(|&&d| d == 0 || d > side) {
+        anyhow::bail!("REV window diameter {bad} voxels does not fit in the volume {nx}×{ny}×{nz} (x, y, z): use 1 to {side}");
+    }
+    if o.per_axis == 0 {
+        anyhow::bail!("sREV: per_axis 0 places no windows; use 1 or more (default 6)");
+    }
+    if !(o.threshold > 0.0 && o.threshold.is_finite()) {
+        anyhow::bail!("sREV threshold {} on std/mean must be positive (default 0.03)", o.threshold);
+    }
     let s = Sampler::new(field);
     let ds = if o.diameters.is_empty() { default_diameters(field.dim()) } else { o.diameters.clone() };
     let rev = s
@@ -81,14 +93,14 @@ pub fn rev_study(field: ArrayView3<f32>, o: &RevOptions, voxel_um: f64) -> RevSt
         .collect();
     let stats: Vec<_> = ds.iter().map(|&d| s.srev(d, o.window, o.per_axis)).filter(|w| w.windows > 0).collect();
     let size = srev_size(&stats, o.threshold);
-    RevStudy {
+    Ok(RevStudy {
         window: if o.window == Window::Sphere { "sphere" } else { "cube" },
         rev,
         srev: stats.iter().map(|w| RevPoint { diameter_voxels: w.diameter, diameter_um: w.diameter as f64 * voxel_um, mean: w.mean, std: w.std, p10: w.p10, p90: w.p90, windows: w.windows }).collect(),
         threshold: o.threshold,
         srev_diameter_voxels: size,
         srev_diameter_um: size.map(|d| d as f64 * voxel_um),
-    }
+    })
 }
 
 impl RevStudy {
@@ -115,5 +127,26 @@ impl RevStudy {
             crate::plots::png((640, 360), |r| crate::plots::draw_bands(r, &series, &title, xl, quantity)),
             crate::plots::svg((640, 360), |r| crate::plots::draw_bands(r, &series, &title, xl, quantity)),
         )
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Every diameter gets both an REV and an sREV point, or the study is refused: a diameter of
+    /// 0 or one wider than the volume would leave the two lists of unequal length.
+    #[test]
+    fn diameters_outside_the_volume_are_refused() {
+        let field = ndarray::Array3::from_shape_fn((10, 12, 14), |(z, y, x)| ((x + y + z) % 3) as f32);
+        let ok = rev_study(field.view(), &RevOptions { diameters: vec![1, 4, 10], ..Default::default() }, 2.0).unwrap();
+        assert_eq!(ok.rev.len(), 3);
+        assert_eq!(ok.srev.len(), 3);
+        for d in [0, 11] {
+            let e = rev_study(field.view(), &RevOptions { diameters: vec![4, d], ..Default::default() }, 2.0).unwrap_err().to_string();
+            assert!(e.contains(&format!("diameter {d} voxels")) && e.contains("1 to 10"), "{e}");
+        }
+        assert!(rev_study(field.view(), &RevOptions { per_axis: 0, ..Default::default() }, 1.0).is_err());
+        assert!(rev_study(field.view(), &RevOptions { threshold: f64::NAN, ..Default::default() }, 1.0).is_err());
     }
 }

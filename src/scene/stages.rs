@@ -550,7 +550,7 @@ fn rev_of(ctx: &mut Context, o: &RevStage, field_name: &str, report: &mut Report
         o => bail!("rev: field = '{o}': use \"porosity\" or \"permeability\""),
     };
     let ro = RevOptions { diameters: o.diameters.clone(), window: if o.cube { rockvox_morphology::rev::Window::Cube } else { rockvox_morphology::rev::Window::Sphere }, per_axis: o.per_axis, threshold: o.threshold };
-    let mut st = rev_study(field.view(), &ro, sp[0]);
+    let mut st = rev_study(field.view(), &ro, sp[0]).map_err(|e| anyhow!("rev: {e}"))?;
     for p in st.rev.iter_mut().chain(st.srev.iter_mut()) {
         p.mean *= scale;
         p.std *= scale.abs();
