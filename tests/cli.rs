@@ -810,3 +810,88 @@ fn sim_perm_killed_twenty_times_and_resumed_is_bit_identical() {
     }
     assert!(interrupted >= 5, "only {interrupted} of 20 kills left a checkpoint: the test hardly tested resuming");
 }
+
+/// Every file under `dir`, by relative path: bytes, with the timing and thread-count fields of
+/// JSON and CSV files (which measure the machine, not the result) removed.
+fn outputs(dir: &Path) -> std::collections::BTreeMap<String, Vec<u8>> {
+    let timing = |k: &str| k.contains("seconds") || k.contains("wall") || k.contains("mlups") || k.ends_with("_s") || k == "threads" || k.contains("elapsed");
+    fn strip(v: &mut serde_json::Value, timing: &dyn Fn(&str) -> bool) {
+        match v {
+            serde_json::Value::Object(o) => {
+                o.retain(|k, _| !timing(k));
+                o.values_mut().for_each(|v| strip(v, timing));
+            }
+            serde_json::Value::Array(a) => a.iter_mut().for_each(|v| strip(v, timing)),
+            _ => {}
+        }
+    }
+    let mut m = std::collections::BTreeMap::new();
+    let mut stack = vec![dir.to_path_buf()];
+    while let Some(d) = stack.pop() {
+        for e in std::fs::read_dir(&d).unwrap() {
+            let p = e.unwrap().path();
+            if p.is_dir() {
+                stack.push(p);
+                continue;
+            }
+            let mut bytes = std::fs::read(&p).unwrap();
+            if p.extension().is_some_and(|e| e == "json") {
+                let mut v: serde_json::Value = serde_json::from_slice(&bytes).unwrap();
+                strip(&mut v, &timing);
+                bytes = v.to_string().into_bytes();
+            }
+            if p.extension().is_some_and(|e| e == "csv") {
+                let text = String::from_utf8(bytes).unwrap();
+                let keep: Vec<bool> = text.lines().next().unwrap_or("").split(',').map(|h| !timing(h)).collect();
+                bytes = text.lines().map(|l| l.split(',').zip(&keep).filter(|(_, &k)| k).map(|(c, _)| c).collect::<Vec<_>>().join(",") + "\n").collect::<String>().into_bytes();
+            }
+            m.insert(p.strip_prefix(dir).unwrap().display().to_string(), bytes);
+        }
+    }
+    m
+}
+
+/// Every command that takes a seed writes the same bytes on two runs, on one thread and on two
+/// (timings aside): the generators, the synthetic CT, the DEM pack, a mixed-wettability
+/// two-phase run and the fines Monte Carlo.
+#[test]
+fn seeded_commands_give_the_same_bytes_on_one_and_two_threads() {
+    let d = tempfile::tempdir().unwrap();
+    let p = d.path();
+    ok(p, &["generate", "blobs", "--size", "20", "--porosity", "0.5", "--seed", "3", "-o", "base.tif"]);
+    ok(p, &["generate", "--voxel-size", "20um", "-o", "sc.tif", "sphere-array", "--cell", "12", "--solid-fraction", "0.4"]);
+    ok(p, &["generate", "random-pack", "--size", "24", "--porosity", "0.6", "--diameters", "uniform:6:9", "--seed", "3", "-o", "pk.tif"]);
+    let cases: &[&[&str]] = &[
+        &["generate", "blobs", "--size", "24", "--porosity", "0.4", "--blobiness", "1.5", "--seed", "9", "-o", "OUT/b.tif"],
+        &["generate", "overlapping-spheres", "--size", "24", "--radius", "4", "--porosity", "0.5", "--seed", "9", "-o", "OUT/o.tif"],
+        &["generate", "random-pack", "--size", "32", "--porosity", "0.6", "--diameters", "normal:8:2", "--seed", "9", "-o", "OUT/r.tif"],
+        &["generate", "ct", "base.tif", "--snr", "6", "--blur", "1", "--rings", "0.1", "--seed", "9", "-o", "OUT/ct.tif"],
+        &["pack", "--dist", "20/40mesh", "--material", "ceramic", "--count", "60", "--area", "2mmx2mm", "--stress", "1000psi", "--seed", "9", "-o", "OUT"],
+        &["sim", "color", "pk.tif", "--sw", "0.6", "--contact-angle-range", "20:120", "--wettability-per", "voxel", "--seed", "9", "--max-steps", "200", "--check-interval", "100", "-o", "OUT"],
+        &["sim", "fines", "sc.tif", "--diameters", "0.1um:10um", "--count", "2", "--particles", "200", "--seed", "9", "-o", "OUT"],
+    ];
+    for (i, args) in cases.iter().enumerate() {
+        let mut first = None;
+        for (run, threads) in ["1", "2", "2"].iter().enumerate() {
+            let out = format!("c{i}-{run}");
+            let a: Vec<String> = args.iter().map(|s| s.replace("OUT", &out)).collect();
+            let a: Vec<&str> = a.iter().map(|s| s.as_str()).collect();
+            if a.contains(&"generate") {
+                std::fs::create_dir(p.join(&out)).unwrap();
+            }
+            let o = Command::new(env!("CARGO_BIN_EXE_rockvox")).current_dir(p).args(&a).env("RAYON_NUM_THREADS", threads).output().unwrap();
+            assert!(o.status.success(), "rockvox {a:?}: {}", String::from_utf8_lossy(&o.stderr));
+            let files = outputs(&p.join(&out));
+            assert!(!files.is_empty(), "{a:?} wrote nothing");
+            match &first {
+                None => first = Some(files),
+                Some(f) => {
+                    assert_eq!(f.keys().collect::<Vec<_>>(), files.keys().collect::<Vec<_>>(), "{args:?}: other files");
+                    for (k, v) in f {
+                        assert!(*v == files[k], "{args:?}: {k} differs between run 0 (1 thread) and run {run} ({threads} threads)");
+                    }
+                }
+            }
+        }
+    }
+}

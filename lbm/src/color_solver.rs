@@ -708,3 +708,30 @@ unsafe fn isa_collide<T: Real>(isa: Isa, cx: &Ctx<T>, lo: usize, hi: usize, meas
         Isa::Avx512 => collide_avx512(cx, lo, hi, measure),
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use ndarray::Array3;
+
+    /// Both steps of the colour model, with walls, a solid block, a wetting wall and a drop:
+    /// every unsafe path of the solver (the shared population and φ arrays, the table-driven
+    /// odd step) on a box small enough for Miri, and each fluid's mass conserved to round-off.
+    #[test]
+    fn a_few_steps_on_a_walled_box_conserve_each_fluid() {
+        let shape = (5, 4, 6);
+        let fluid = Array3::from_shape_fn(shape, |(z, y, x)| !(z == 2 && y == 1 && (2..4).contains(&x)));
+        let nw = Array3::from_shape_fn(shape, |(z, _, x)| z >= 3 && x < 3);
+        let p = ColorParams { force: [1e-5, 0.0, 0.0], ..Default::default() };
+        let mut s = ColorSolver::<f64>::new(fluid.view(), nw.view(), [true, true, false], &Wetting::Uniform(0.3), p).unwrap();
+        let (n0, w0) = s.masses();
+        let mut sums = None;
+        for k in 0..if cfg!(miri) { 2 } else { 20 } {
+            sums = s.step(k % 2 == 1);
+        }
+        let (n1, w1) = s.masses();
+        assert!(((n1 - n0) / n0).abs() < 1e-12 && ((w1 - w0) / w0).abs() < 1e-12, "{n0} → {n1}, {w0} → {w1}");
+        assert!(sums.is_some());
+        assert!(s.fields().phi.iter().all(|v| v.is_finite() && v.abs() <= 1.0 + 1e-6));
+    }
+}
