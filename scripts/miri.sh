@@ -10,8 +10,10 @@ cd "$(dirname "$0")/.."
 rustup component list --toolchain nightly --installed 2>/dev/null | grep -q '^miri' \
   || rustup component add --toolchain nightly miri rust-src
 # Isolation off: rayon asks the OS for the CPU count. Two threads, so the parallel writes
-# through the shared pointers really interleave.
-export MIRIFLAGS="${MIRIFLAGS:--Zmiri-disable-isolation}"
+# through the shared pointers really interleave. Tree Borrows, because rayon's crossbeam-epoch
+# fails Stacked Borrows inside its own thread registration (a retag of its `Local` entry, before
+# any rockvox code runs); under Tree Borrows it passes and our code is checked.
+export MIRIFLAGS="${MIRIFLAGS:--Zmiri-disable-isolation -Zmiri-tree-borrows}"
 export RAYON_NUM_THREADS=2
 cargo +nightly miri test -p rockvox-lbm --lib -- \
   lane_io::tests::portable sparse_lattice:: dense_solver:: color_solver:: \

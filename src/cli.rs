@@ -1015,8 +1015,34 @@ impl ReadArgs {
     }
 }
 
+/// The path given with `-o`/`--output` (every command names its output so), if any.
+fn output_arg() -> Option<PathBuf> {
+    let args: Vec<std::ffi::OsString> = std::env::args_os().skip(1).collect();
+    for (i, a) in args.iter().enumerate() {
+        let s = a.to_string_lossy();
+        if s == "--" {
+            break;
+        }
+        if s == "-o" || s == "--output" {
+            return args.get(i + 1).map(PathBuf::from);
+        }
+        if let Some(v) = s.strip_prefix("--output=") {
+            return Some(PathBuf::from(v));
+        }
+        if let Some(v) = s.strip_prefix("-o").filter(|v| !v.is_empty() && !s.starts_with("--")) {
+            return Some(PathBuf::from(v));
+        }
+    }
+    None
+}
+
 pub fn main() -> Result<()> {
     let cli = Cli::parse();
+    // One run per output at a time; the scene runner locks the folder it resolves itself.
+    let _lock = match (&cli.cmd, output_arg()) {
+        (Cmd::Run { .. }, _) | (_, None) => None,
+        (_, Some(o)) => rockvox::io::atomic::OutputLock::acquire(&o)?,
+    };
     match cli.cmd {
         Cmd::Info { file, read, json } => info(&file, &read, json),
         Cmd::Convert { input, output, read, crop, compression, slice, colormap, out_dataset } => {

@@ -895,3 +895,29 @@ fn seeded_commands_give_the_same_bytes_on_one_and_two_threads() {
         }
     }
 }
+
+/// Two runs given one output folder: while the first runs, the second is refused with one line
+/// (exit 1) and writes nothing; the first finishes whole. After it, the folder is free again.
+#[test]
+fn a_second_run_into_a_busy_output_folder_is_refused() {
+    let d = tempfile::tempdir().unwrap();
+    let p = d.path();
+    ok(p, &["generate", "random-pack", "--size", "40", "--porosity", "0.6", "--diameters", "uniform:8:12", "--seed", "5", "-o", "pk.tif"]);
+    let args = ["sim", "perm", "pk.tif", "--axis", "x", "--tol", "1e-7", "--precision", "f32", "--json", "-o", "same"];
+    let first = Command::new(env!("CARGO_BIN_EXE_rockvox")).current_dir(p).args(args).stdout(std::process::Stdio::piped()).stderr(std::process::Stdio::piped()).spawn().unwrap();
+    // The lock file appears as soon as the first run has parsed its arguments.
+    let t = std::time::Instant::now();
+    while !p.join(".same.lock").exists() {
+        assert!(t.elapsed().as_secs() < 30, "the first run took no lock");
+        std::thread::sleep(std::time::Duration::from_millis(5));
+    }
+    fails(p, &["sim", "perm", "pk.tif", "--axis", "x", "-o", "same"], "another rockvox run is writing this output");
+    let o = first.wait_with_output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let j: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let written: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(p.join("same/permeability.json")).unwrap()).unwrap();
+    assert!(j["permeability"]["axes"][0]["k_column"].is_array(), "{j}");
+    assert_eq!(written["permeability"]["axes"][0]["k_column"], j["permeability"]["axes"][0]["k_column"]);
+    assert!(!p.join(".same.lock").exists(), "the lock outlived its run");
+    ok(p, &["sim", "perm", "pk.tif", "--axis", "x", "--tol", "1e-3", "-o", "same"]);
+}

@@ -53,6 +53,69 @@ pub fn write_bytes(target: &Path, bytes: &[u8]) -> Result<()> {
     write_file(target, |w| w.write_all(bytes).map_err(|e| Error::io(target, e)))
 }
 
+/// Exclusive use of an output path (a folder or a file) for one run: a second run given the same
+/// output while the first holds it is refused, instead of both staging and renaming files into
+/// it in turn. The lock is an advisory `flock` on a hidden `.NAME.lock` file beside the output,
+/// which the operating system releases when the process ends in any way, SIGKILL included, so
+/// a killed run never leaves the output locked (only the empty lock file, which the next run
+/// takes over). A finished run removes the file while still holding its lock; a run that locked
+/// the removed file in between sees that the path no longer names it and tries again.
+#[derive(Debug)]
+pub struct OutputLock {
+    file: File,
+    path: PathBuf,
+}
+
+impl Drop for OutputLock {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_file(&self.path);
+        let _ = self.file.unlock();
+    }
+}
+
+/// Whether `path` still names the open `file` (not a file created after it was removed).
+fn names(path: &Path, file: &File) -> bool {
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::MetadataExt;
+        match (std::fs::metadata(path), file.metadata()) {
+            (Ok(a), Ok(b)) => a.dev() == b.dev() && a.ino() == b.ino(),
+            _ => false,
+        }
+    }
+    #[cfg(not(unix))]
+    {
+        let _ = file;
+        path.exists()
+    }
+}
+
+impl OutputLock {
+    /// Lock `target`. Where its parent folder does not exist yet nothing can be written there
+    /// by anyone, and no lock is taken (`None`); the run creates the folder or reports it.
+    pub fn acquire(target: &Path) -> Result<Option<OutputLock>> {
+        let parent = target.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(Path::new("."));
+        if !parent.is_dir() {
+            return Ok(None);
+        }
+        let name = target.file_name().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "output".into());
+        let lock = parent.join(format!(".{name}.lock"));
+        loop {
+            let file = std::fs::OpenOptions::new().create(true).truncate(false).write(true).open(&lock).map_err(|e| Error::io(&lock, e))?;
+            match file.try_lock() {
+                Ok(()) if names(&lock, &file) => return Ok(Some(OutputLock { file, path: lock })),
+                Ok(()) => continue,
+                Err(std::fs::TryLockError::WouldBlock) => {
+                    return Err(Error::new(target, "another rockvox run is writing this output now; wait for it to finish, or give this run another output path"))
+                }
+                // A filesystem without locks (some network mounts) runs unguarded rather than not at all.
+                Err(std::fs::TryLockError::Error(e)) if e.kind() == std::io::ErrorKind::Unsupported => return Ok(None),
+                Err(std::fs::TryLockError::Error(e)) => return Err(Error::io(&lock, e)),
+            }
+        }
+    }
+}
+
 /// An output folder filled as a whole: files go into a hidden staging folder beside the target
 /// and move into the target only at [`OutputDir::commit`]; dropped uncommitted (an error on the
 /// way), the staging folder is removed and the target is untouched. Files already in the target
@@ -99,5 +162,32 @@ impl Drop for OutputDir {
         if !self.committed {
             let _ = std::fs::remove_dir_all(&self.staging);
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A second lock on the same output is refused while the first is held (two opens of the
+    /// lock file conflict even within one process), and taken once it is released; the lock
+    /// file goes with the lock.
+    #[test]
+    fn an_output_is_locked_by_one_holder_at_a_time() {
+        let d = tempfile::tempdir().unwrap();
+        let out = d.path().join("out");
+        let a = OutputLock::acquire(&out).unwrap().expect("the parent exists");
+        let e = OutputLock::acquire(&out).unwrap_err().to_string();
+        assert!(e.contains("another rockvox run") && e.contains("out"), "{e}");
+        drop(a);
+        assert!(!d.path().join(".out.lock").exists());
+        let b = OutputLock::acquire(&out).unwrap();
+        assert!(b.is_some());
+        // A stale lock file (a killed run's) is taken over.
+        drop(b);
+        std::fs::write(d.path().join(".out.lock"), b"").unwrap();
+        assert!(OutputLock::acquire(&out).unwrap().is_some());
+        // No parent folder: nothing to guard.
+        assert!(OutputLock::acquire(&d.path().join("missing/out")).unwrap().is_none());
     }
 }
