@@ -921,3 +921,43 @@ fn a_second_run_into_a_busy_output_folder_is_refused() {
     assert!(!p.join(".same.lock").exists(), "the lock outlived its run");
     ok(p, &["sim", "perm", "pk.tif", "--axis", "x", "--tol", "1e-3", "-o", "same"]);
 }
+
+/// Runs `args` with `full/` a 64 KiB filesystem and `ro/` a read-only one, in a private mount
+/// namespace (`unshare`, so no root is needed and nothing outlives the test). Returns the exit
+/// code, stderr and what was left on both mounts; `None` where namespaces are not allowed.
+fn on_small_mounts(dir: &Path, args: &[&str]) -> Option<(i32, String, String)> {
+    std::fs::create_dir_all(dir.join("full")).unwrap();
+    std::fs::create_dir_all(dir.join("ro")).unwrap();
+    let script = "mount -t tmpfs -o size=64k tmpfs full && mount -t tmpfs -o ro,size=64k tmpfs ro || exit 99; \"$@\" 2>err; echo $? >rc; ls -A full ro >left";
+    let st = Command::new("unshare").current_dir(dir).args(["-rm", "sh", "-c", script, "sh", env!("CARGO_BIN_EXE_rockvox")]).args(args).status().ok()?;
+    if !st.success() {
+        return None;
+    }
+    let read = |f: &str| std::fs::read_to_string(dir.join(f)).unwrap();
+    Some((read("rc").trim().parse().unwrap(), read("err"), read("left")))
+}
+
+/// A full disk and a read-only folder: one clear line naming the path, exit 1, and nothing
+/// partial left on either (no staging folder, temporary file or lock).
+#[test]
+fn full_disk_and_read_only_folders_fail_cleanly() {
+    let d = tempfile::tempdir().unwrap();
+    let p = d.path();
+    ok(p, &["generate", "sphere-array", "--cell", "24", "--solid-fraction", "0.4", "-o", "sc.tif"]);
+    let cases: &[(&[&str], &str, &str)] = &[
+        (&["generate", "blobs", "--size", "64", "--porosity", "0.5", "-o", "full/b.tif"], "full/b.tif", "No space left"),
+        (&["sim", "perm", "sc.tif", "--tol", "1e-3", "--fields", "vti", "-o", "full/perm"], "full/perm", "No space left"),
+        (&["generate", "blobs", "--size", "16", "--porosity", "0.5", "-o", "ro/b.tif"], "ro/b.tif", "Read-only"),
+        (&["sim", "perm", "sc.tif", "--tol", "1e-3", "-o", "ro/perm"], "ro/perm", "Read-only"),
+    ];
+    for (args, path, what) in cases {
+        let Some((rc, err, left)) = on_small_mounts(p, args) else {
+            eprintln!("skipped: this machine allows no private mount namespace (unshare -rm), so no small or read-only filesystem can be made");
+            return;
+        };
+        assert_eq!(rc, 1, "{args:?}: {err}");
+        assert_eq!(err.trim_end().lines().count(), 1, "{args:?}: {err}");
+        assert!(err.contains(path) && err.contains(what), "{args:?}: {err}");
+        assert!(left.lines().all(|l| l.is_empty() || l.ends_with(':')), "{args:?} left: {left}");
+    }
+}

@@ -302,6 +302,12 @@ fn unmeasurable_settings_are_errors() {
     assert!(permeability_tensor(&p, &[], None, &base, false).unwrap_err().to_string().contains("no flow axis"));
     let e = permeability_tensor(&p, &[0], None, &PermeabilityConfig { max_steps: 0, ..base.clone() }, false).unwrap_err().to_string();
     assert!(e.contains("max_steps 0"), "{e}");
+    // No solid and no walls: nothing resists the flow (it would run into the Mach limit).
+    let open = ndarray::Array3::from_elem((6, 6, 6), true);
+    let e = permeability_tensor(&open, &[0], None, &base, false).unwrap_err().to_string();
+    assert!(e.contains("no solid") && e.contains("unbounded"), "{e}");
+    let walled = PermeabilityConfig { walls: true, ..base };
+    assert!(permeability_tensor(&open, &[0], None, &walled, false).is_ok());
 }
 
 /// Determinism: the same run twice gives the same bits.

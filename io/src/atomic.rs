@@ -101,7 +101,12 @@ impl OutputLock {
         let name = target.file_name().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "output".into());
         let lock = parent.join(format!(".{name}.lock"));
         loop {
-            let file = std::fs::OpenOptions::new().create(true).truncate(false).write(true).open(&lock).map_err(|e| Error::io(&lock, e))?;
+            let file = std::fs::OpenOptions::new()
+                .create(true)
+                .truncate(false)
+                .write(true)
+                .open(&lock)
+                .map_err(|e| Error::new(target, format!("cannot write in {} ({e}); choose a writable output folder", parent.display())))?;
             match file.try_lock() {
                 Ok(()) if names(&lock, &file) => return Ok(Some(OutputLock { file, path: lock })),
                 Ok(()) => continue,

@@ -716,6 +716,9 @@ fn tensor(
     let total_voxels = pore.len();
     let phi = pore.iter().filter(|&&p| p).count() as f64 / total_voxels as f64;
     let faces = interface_faces(pore);
+    if faces == 0 && !cfg.walls && pore.iter().all(|&p| p) {
+        bail!("the sample has no solid (every voxel is pore): between periodic faces nothing resists a driven flow, so k is unbounded; check the segmentation and its label map, or add side walls (--walls)");
+    }
     let de = if faces > 0 { 6.0 * (1.0 - phi) * total_voxels as f64 / faces as f64 } else { f64::NAN };
     let dh = if faces > 0 { 4.0 * phi * total_voxels as f64 / faces as f64 } else { pore.dim().0.min(pore.dim().1).min(pore.dim().2) as f64 };
     let mut operator = cfg.operator;
