@@ -1604,7 +1604,7 @@ fn sim_perm_into(
         if let Some(e) = &st.extrapolation {
             println!(
                 "extrapolated to zero voxel size: k = {:.6e} voxel²{} (order {:.2}, {}); between {:.6e} (order 1) and {:.6e} (order 2); the native k is {:+.1} % off it",
-                e.k, st.k_extrapolated_m2.map(|m| format!(" = {:.2} mD", m / rockvox::lbm::lattice_units::DARCY_M2 * 1e3)).unwrap_or_default(),
+                e.k, st.k_extrapolated_m2.map(|m| format!(" = {:.2} mD", rockvox::units::m2_to_md(m))).unwrap_or_default(),
                 e.order, match e.order_observed { Some(p) if (p - e.order).abs() < 1e-9 => "observed".to_string(), Some(p) => format!("observed {p:.2}, clamped"), None => "assumed: give two factors to observe it".into() },
                 e.bracket[0], e.bracket[1], 100.0 * e.native_error.unwrap_or(f64::NAN)
             );

@@ -72,7 +72,7 @@ pub fn permeability_section(r: &PermeabilityResult, voxel_m: Option<f64>) -> Sec
     s.tables.push(t);
     if let Some(k) = r.tensor {
         let mut t = Table::new(&["k_ij (mD)", "x", "y", "z"]);
-        let f = voxel_m.map(|dx| dx * dx / crate::units::DARCY_M2 * 1e3).unwrap_or(1.0);
+        let f = voxel_m.map(|dx| crate::units::m2_to_md(dx * dx)).unwrap_or(1.0);
         for i in 0..3 {
             t.row(vec![AXES[i].into(), format!("{:.3}", k[i][0] * f), format!("{:.3}", k[i][1] * f), format!("{:.3}", k[i][2] * f)]);
         }

@@ -1,18 +1,28 @@
 //! # rockvox
 //!
-//! Digital rock physics from voxel volumes: read and segment CT stacks, generate synthetic media,
-//! measure porosity and pore sizes, and simulate single- and two-phase flow. The CLI `rockvox` is a
-//! thin layer over this library.
+//! Digital rock physics from voxel volumes: read and segment CT stacks, generate synthetic media
+//! and DEM proppant packs, measure porosity and pore sizes, and simulate single- and two-phase
+//! flow, fracture conductivity and fines migration. The CLI `rockvox` is a thin layer over this
+//! library.
 //!
 //! The API is grouped by purpose:
 //! - [`io`] (the `rockvox-io` crate): the volume model and its file formats;
 //! - [`morphology`] (the `rockvox-morphology` crate): algorithms on plain arrays;
-//! - [`lbm`] (the `rockvox-lbm` crate): the lattice Boltzmann engine and its models;
-//! - [`analysis`]: pore sizes, networks, structure, REV, two-phase initial states, in physical units;
+//! - [`lbm`] (the `rockvox-lbm` crate): the lattice Boltzmann engine and its models
+//!   (single-phase permeability, Forchheimer, colour-gradient two-phase);
+//! - [`dem`] (the `rockvox-dem` crate): grains, contact laws, walls and compaction;
+//! - [`analysis`]: pore sizes and capillary pressure, networks, structure, REV, resolution
+//!   studies, two-phase initial states, relative permeability and its fits, velocity statistics;
 //! - [`segment`]: gray CT to labels;
-//! - [`generate`]: synthetic geometries with known answers, and synthetic CT images;
+//! - [`generate`]: synthetic geometries with known answers, voxelized DEM packs, synthetic CT;
+//! - [`proppant`]: proppant size distributions, materials and packs in field units;
+//! - [`conductivity`]: fracture conductivity of a proppant pack against closure stress;
+//! - [`transport`]: fines migration and deposition (Monte Carlo against Rajagopalan–Tien);
 //! - [`metrics`]: histograms and porosities;
-//! - [`scene`]: a whole run described in TOML, its stages, and the [`report`] they write;
+//! - [`flow_output`], [`plots`], [`report`]: what the flow runs write, figures, the HTML report;
+//! - [`scene`]: a whole run described in TOML and its stages;
+//! - [`bench`](mod@bench): the benchmark drivers behind `rockvox bench`;
+//! - [`progress`]: progress lines on stderr;
 //! - [`units`]: physical units at the boundaries.
 //!
 //! ```
@@ -25,6 +35,7 @@
 //! ```
 
 pub use rockvox_io as io;
+pub use rockvox_dem as dem;
 pub use rockvox_lbm as lbm;
 pub use rockvox_morphology as morphology;
 

@@ -4,8 +4,8 @@
 //! written, the mask read), and a batch of 16 nodes along x whose neighbourhood is all fluid and
 //! away from the x faces streams with contiguous (vectorized) loads and stores.
 //!
-//! Kept as the benchmark reference for the sparse lattice, which streams runs of consecutive
-//! slots index-free too and now beats this layout on every medium measured (docs/benchmarks.md);
+//! The benchmark reference for the sparse lattice, which streams runs of consecutive slots
+//! index-free too and is faster than this layout on every medium measured (docs/benchmarks.md);
 //! permeability runs do not use it.
 //!
 //! The streaming is the same AA pattern as [`super::aa_solver`] (see there), with the slot of

@@ -86,9 +86,9 @@ pub const DEFAULT_TAU: f64 = 1.5;
 /// Check intervals over which the change of the Darcy velocity is averaged before it is compared
 /// with the tolerance. A single interval can sit at a turning point of a wandering velocity: a
 /// 160³ Berea crop at τ 0.55 stopped at step 1 400, 0.03 % off the end value. Most of that wander
-/// (10⁻⁴ in f32) was the rounding of ρ − 1 fixed in session 4 (see `collision::batch_moments`);
-/// weakly damped sound waves at small τ remain, and the mean over ten intervals is the rate of a
-/// smooth approach with such oscillation averaged out.
+/// (10⁻⁴ in f32) came from rounding ρ − 1, which `collision::batch_moments` avoids; weakly
+/// damped sound waves at small τ remain, and the mean over ten intervals is the rate of a smooth
+/// approach with such oscillation averaged out.
 pub const CHECK_WINDOW: usize = 10;
 
 /// Check intervals between the three Darcy velocities of an Aitken extrapolation.
@@ -825,8 +825,8 @@ fn tensor(
             bounce_back,
             viscosity: nu,
             expected_convergence_error: match cfg.precision {
-                // A bound, not a floor since the session-4 f32 fix: Berea 400³ at tol 1e-5 ended 6e-5
-                // from its limit (docs/lbm.md, presets).
+                // A bound, not a floor: Berea 400³ at tol 1e-5 in f32 ended 6e-5 from its limit
+                // (docs/lbm.md, presets).
                 Precision::F32 => cfg.tol.max(1e-4),
                 Precision::F64 => cfg.tol,
             },

@@ -375,7 +375,7 @@ pub fn curve_with(
         }
     }
     let rf = crate::progress::step("one-fluid reference", || reference(pore, cfg))?;
-    let k_md = opts.voxel_m.map(|d| rf.k_lattice * d * d / rockvox_lbm::lattice_units::DARCY_M2 * 1e3);
+    let k_md = opts.voxel_m.map(|d| crate::units::m2_to_md(rf.k_lattice * d * d));
     let mut phase_slices = vec![None; points.len()];
     for (i, p) in points.iter().enumerate() {
         progress(i + 1, states.len(), p)?;

@@ -225,7 +225,7 @@ pub fn histogram_in<S: Data<Elem = T>, T: Copy + Into<f64>>(a: &ArrayBase<S, Ix3
     if !(hi > lo) {
         bail!("the image is constant (every voxel is {lo}): no threshold exists; check the file or the crop");
     }
-    // Bin edges as the f32 arithmetic of earlier versions computed them, so thresholds are unchanged.
+    // Bin edges in f32 arithmetic: the thresholds the tests and the docs quote depend on them.
     let (lo, hi) = (lo as f32, hi as f32);
     let bins = bins.max(2);
     let width = (hi - lo) as f64 / bins as f64;
