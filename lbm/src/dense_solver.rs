@@ -306,7 +306,9 @@ mod tests {
     #[test]
     fn dense_equals_sparse() {
         let mut s: u64 = 11;
-        let fluid = Array3::from_shape_fn((9, 7, 40), |(z, y, x)| {
+        // Under Miri a smaller box: still a full and a partial batch along x, and walls in y.
+        let shape = if cfg!(miri) { (4, 4, 20) } else { (9, 7, 40) };
+        let fluid = Array3::from_shape_fn(shape, |(z, y, x)| {
             s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
             // Mostly fluid, with solid sprinkled in and one all-fluid band of rows.
             (2..5).contains(&z) && (2..5).contains(&y) || (s >> 33) % 100 < 80 || x < 2

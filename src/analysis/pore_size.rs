@@ -31,6 +31,42 @@ pub struct PoreSizeDistribution {
     pub radii: &'static str,
 }
 
+impl PoreSizeDistribution {
+    /// `radius_voxels,radius_um,volume_fraction` per bin (µm empty without a voxel size).
+    pub fn csv(&self) -> String {
+        let mut csv = String::from("radius_voxels,radius_um,volume_fraction\n");
+        for (i, r) in self.radius_voxels.iter().enumerate() {
+            let ru = self.radius_um.as_ref().map(|v| v[i].to_string()).unwrap_or_default();
+            csv += &format!("{r},{ru},{}\n", self.volume_fraction[i]);
+        }
+        csv
+    }
+    /// Bars of the volume fraction at the bin centres, in µm when the voxel size (`voxel_um`) is
+    /// known, else in voxels (PNG).
+    pub fn bars_png(&self, voxel_um: Option<f64>) -> Vec<u8> {
+        let w = self.bin_width_voxels;
+        let (scale, xl) = match voxel_um {
+            Some(u) => (u, "local thickness radius (µm)"),
+            None => (1.0, "local thickness radius (voxels)"),
+        };
+        let x: Vec<f64> = self.radius_voxels.iter().map(|r| (r + w / 2.0) * scale).collect();
+        crate::plots::bars_png(&x, &self.volume_fraction, &format!("Pore-size distribution (volume-weighted, {} radii)", self.radii), xl, "fraction of pore volume per bin")
+    }
+}
+
+/// Capillary-pressure curves as CSV, a row per point:
+/// `process,step,radius_voxels,radius_um,s_w,p_c_pa,p_c_psi` (empty where unknown).
+pub fn capillary_csv(curves: &[&CapillaryCurve]) -> String {
+    let mut csv = String::from("process,step,radius_voxels,radius_um,s_w,p_c_pa,p_c_psi\n");
+    let f = |v: Option<f64>| v.map(|x| x.to_string()).unwrap_or_default();
+    for c in curves {
+        for p in &c.points {
+            csv += &format!("{},{},{},{},{},{},{}\n", c.process, p.step.map(|s| s.to_string()).unwrap_or_default(), p.radius_voxels, f(p.radius_um), p.s_w, f(p.pc_pa), f(p.pc_psi));
+        }
+    }
+    csv
+}
+
 /// Volume-weighted pore-size distribution from local thickness.
 pub fn pore_size_distribution(lt: &Array3<f32>, pore: &Array3<bool>, voxel_um: Option<f64>, radii: Radii) -> PoreSizeDistribution {
     let vals: Vec<f32> = lt.iter().zip(pore.iter()).filter(|(_, &p)| p).map(|(&v, _)| v).collect();

@@ -43,14 +43,7 @@ fn setup(file: &Path, read: &ReadArgs, cap: &CapillaryArgs, default_outlets: &[F
 }
 
 fn write_csv(path: &Path, curves: &[&CapillaryCurve]) -> Result<()> {
-    let mut csv = String::from("process,step,radius_voxels,radius_um,s_w,p_c_pa,p_c_psi\n");
-    let f = |v: Option<f64>| v.map(|x| x.to_string()).unwrap_or_default();
-    for c in curves {
-        for p in &c.points {
-            csv += &format!("{},{},{},{},{},{},{}\n", c.process, p.step.map(|s| s.to_string()).unwrap_or_default(), p.radius_voxels, f(p.radius_um), p.s_w, f(p.pc_pa), f(p.pc_psi));
-        }
-    }
-    rockvox::io::atomic::write_bytes(path, csv.as_bytes())?;
+    rockvox::io::atomic::write_bytes(path, pore_size::capillary_csv(curves).as_bytes())?;
     Ok(())
 }
 

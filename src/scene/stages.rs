@@ -840,16 +840,17 @@ fn segment_stage(ctx: &mut Context, p: &toml::Value, report: &mut Report) -> Res
     if let Some(g) = ctx.generated.as_mut() {
         g.surface = None;
     }
-    let mut core_mask = None;
-    match sp.core.as_deref() {
-        None => {}
-        Some("crop") => {
-            let c = crate::segment::detect_core(&ctx.volume)?;
-            let b = crate::segment::core_box(&c, ctx.volume.shape());
-            ctx.volume = ctx.volume.crop(&b).map_err(|e| anyhow!("core crop: {e}"))?;
-        }
-        Some("mask") => core_mask = Some(crate::segment::detect_core(&ctx.volume)?),
+    use crate::segment::CoreRegion;
+    let how = match sp.core.as_deref() {
+        None => CoreRegion::Whole,
+        Some("crop") => CoreRegion::Crop,
+        Some("mask") => CoreRegion::Mask,
         Some(o) => bail!("segment: core = '{o}': use \"crop\" or \"mask\""),
+    };
+    let applied = crate::segment::apply_core(&ctx.volume, how)?;
+    let core_mask = applied.mask();
+    if let Some((cropped, _)) = applied.cropped {
+        ctx.volume = cropped;
     }
     let params = crate::segment::SegmentParams {
         denoise: sp.denoise.iter().map(|d| d.parse().map_err(|e: String| anyhow!("denoise: {e}"))).collect::<Result<_>>()?,

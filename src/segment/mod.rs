@@ -509,6 +509,47 @@ pub fn detect_core(gray: &Volume) -> Result<Core> {
     Ok(core)
 }
 
+/// What to do with the region outside a cylindrical core imaged along z.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum CoreRegion {
+    /// Segment the whole image.
+    #[default]
+    Whole,
+    /// Crop to the largest box inside the core ([`core_box`]).
+    Crop,
+    /// Keep the whole core and label its outside [`OUTSIDE_CORE`] (pass the core as
+    /// [`SegmentParams::core_mask`]).
+    Mask,
+}
+
+/// The core of a gray image as [`CoreRegion`] asks for it: the core found (none for
+/// [`CoreRegion::Whole`]) and, for a crop, the cropped image and its box.
+pub struct CoreApplied {
+    pub core: Option<Core>,
+    pub cropped: Option<(Volume, rockvox_io::CropBox)>,
+}
+
+impl CoreApplied {
+    /// The core to pass as [`SegmentParams::core_mask`] (masking only).
+    pub fn mask(&self) -> Option<Core> {
+        self.core.filter(|_| self.cropped.is_none())
+    }
+}
+
+/// Find the core of `gray` and crop to it, or only find it (for a mask), as `how` says.
+pub fn apply_core(gray: &Volume, how: CoreRegion) -> Result<CoreApplied> {
+    Ok(match how {
+        CoreRegion::Whole => CoreApplied { core: None, cropped: None },
+        CoreRegion::Mask => CoreApplied { core: Some(detect_core(gray)?), cropped: None },
+        CoreRegion::Crop => {
+            let c = detect_core(gray)?;
+            let b = core_box(&c, gray.shape());
+            let g = gray.crop(&b).map_err(|e| anyhow::anyhow!("core crop: {e}"))?;
+            CoreApplied { core: Some(c), cropped: Some((g, b)) }
+        }
+    })
+}
+
 /// The largest box inside the core cylinder (all of z): its square cross-section has half-side r/√2.
 pub fn core_box(core: &Core, shape: [usize; 3]) -> rockvox_io::CropBox {
     let [nz, ny, nx] = shape;

@@ -1,0 +1,410 @@
+//! `rockvox sim perm|color|relperm`: the flow commands over the lattice library.
+
+use super::*;
+
+/// The solid fraction of `--gray` by `--gray-levels`, with the file's name for messages.
+pub(super) fn gray_image(gray: Option<&Path>, levels: Option<&str>) -> Result<Option<(PathBuf, ndarray::Array3<f32>)>> {
+    let (g, l) = match (gray, levels) {
+        (None, None) => return Ok(None),
+        (Some(g), Some(l)) => (g, l),
+        (Some(_), None) => bail!("--gray needs --gray-levels PORE:SOLID, the gray levels of pure pore and pure solid (e.g. 40:200)"),
+        (None, Some(_)) => bail!("--gray-levels needs --gray FILE, the gray image the labels came from"),
+    };
+    let (a, b) = l.split_once(':').ok_or_else(|| anyhow!("--gray-levels '{l}' must be PORE:SOLID, e.g. 40:200"))?;
+    let p = |t: &str| t.trim().parse::<f64>().map_err(|_| anyhow!("--gray-levels '{l}': '{t}' is not a number"));
+    let v = read_volume(g, &ReadOptions::default())?;
+    // The macro expands for every voxel type, f32 among them.
+    #[allow(clippy::unnecessary_cast)]
+    let f = rockvox_io::with_data!(&v.data, a => a.mapv(|x| x as f32));
+    let s = rockvox::analysis::resolution::solid_fraction(f.view(), p(a)?, p(b)?).map_err(|e| anyhow!("--gray-levels: {e}"))?;
+    Ok(Some((g.to_path_buf(), s)))
+}
+
+#[allow(clippy::too_many_arguments)]
+pub(super) fn sim_perm(
+    file: &Path,
+    read: &ReadArgs,
+    opts: &rockvox::lbm::permeability::PermOptions,
+    checkpoint_minutes: f64,
+    resume: bool,
+    refine: &[usize],
+    gray: Option<(PathBuf, ndarray::Array3<f32>)>,
+    output: &Path,
+    json: bool,
+) -> Result<()> {
+    rockvox::analysis::resolution::check_factors(refine).map_err(|e| anyhow!("--refine: {e}"))?;
+    let axes = opts.axes()?;
+    let cfg = opts.config()?;
+    let vol = read.read(file)?;
+    let mask = rockvox::metrics::pore_mask(&vol).with_context(|| file.display().to_string())?;
+    let voxel_m = rockvox::flow_output::voxel_metres(&vol.meta)?;
+    if let Some((g, s)) = &gray {
+        if s.dim() != mask.dim() {
+            bail!("--gray {}: its shape {:?} (z, y, x) differs from {}'s {:?}; give the gray image the labels were segmented from", g.display(), s.dim(), file.display(), mask.dim());
+        }
+    }
+    let created = !output.exists();
+    std::fs::create_dir_all(output).with_context(|| format!("{}: cannot create the output folder", output.display()))?;
+    let result = sim_perm_into(output, file, &vol, &mask, voxel_m, &axes, cfg, opts, checkpoint_minutes, resume, refine, gray.as_ref().map(|g| &g.1), json);
+    if result.is_err() && created {
+        // Nothing partial: a folder this run made is removed when the run fails before writing.
+        if std::fs::read_dir(output).map(|mut d| d.next().is_none()).unwrap_or(false) {
+            let _ = std::fs::remove_dir(output);
+        }
+    }
+    result
+}
+
+#[allow(clippy::too_many_arguments)]
+pub(super) fn sim_perm_into(
+    output: &Path,
+    file: &Path,
+    vol: &Volume,
+    mask: &ndarray::Array3<bool>,
+    voxel_m: Option<f64>,
+    axes: &[usize],
+    mut cfg: rockvox::lbm::permeability::PermeabilityConfig,
+    opts: &rockvox::lbm::permeability::PermOptions,
+    checkpoint_minutes: f64,
+    resume: bool,
+    refine: &[usize],
+    solid: Option<&ndarray::Array3<f32>>,
+    json: bool,
+) -> Result<()> {
+    use rockvox::lbm::geometry::{PartialVolumeWalls, WallDistance};
+    use rockvox::lbm::permeability::{permeability_tensor_with_walls, CheckpointConfig};
+    if checkpoint_minutes > 0.0 || resume {
+        cfg.checkpoint = Some(CheckpointConfig { path: output.join("checkpoint"), every_s: checkpoint_minutes.max(0.01) * 60.0, every_steps: None, resume });
+    }
+    let want_fields = !opts.fields.is_empty();
+    cfg.node_flux = true;
+    // Lateral walls (--walls) meet no solid voxel of the image across the edge, so they keep
+    // halfway bounce-back with the image wrapping too.
+    let periodic = [true; 3];
+    let pv = solid.map(|s| PartialVolumeWalls::new(s.view(), periodic));
+    let (res, fields) = rockvox::progress::step("simulating flow", || permeability_tensor_with_walls(mask, pv.as_ref().map(|w| w as &dyn WallDistance), axes, voxel_m, &cfg, want_fields))?;
+    let throats = res.axes.last().and_then(|a| a.node_flux.as_ref().map(|f| (a.axis, f))).map(|(axis, f)| {
+        let (nz, ny, nx) = mask.dim();
+        let n = [nx, ny, nz];
+        // Voxels of the mirrored domain map back onto the sample.
+        let mut m = n;
+        if res.config.mirror {
+            m[axis] *= 2;
+        }
+        let back = move |i: usize| {
+            let mut c = [i % m[0], (i / m[0]) % m[1], i / (m[0] * m[1])];
+            if c[axis] >= n[axis] {
+                c[axis] = 2 * n[axis] - 1 - c[axis];
+            }
+            (c[2] * n[1] + c[1]) * n[0] + c[0]
+        };
+        let periodic = if res.config.walls { let mut p = [false; 3]; p[axis] = true; p } else { [true; 3] };
+        rockvox::analysis::resolution::throat_indicator(mask.view(), periodic, None, f.voxel.iter().zip(&f.u).map(|(&v, &u)| (back(v as usize), u)))
+    });
+    let mut written = Vec::new();
+    if let Some(f) = &fields {
+        let drive = res.axes.last().zip(res.config.force).map(|(a, force)| (a.axis, force));
+        written = rockvox::flow_output::write_fields(output, f, &vol.meta, &opts.fields, drive, None)?;
+    }
+    let refinement = if refine.is_empty() {
+        None
+    } else {
+        let tty = std::io::IsTerminal::is_terminal(&std::io::stderr()) && !json;
+        let mut plain = cfg.clone();
+        plain.checkpoint = None;
+        plain.node_flux = false;
+        // With gray walls the native run is not the halfway run the refinements extend, so the
+        // study makes its own.
+        let native = if solid.is_some() { None } else { Some(&res) };
+        let st = rockvox::analysis::resolution::refinement_study(mask, axes[0], refine, voxel_m, &plain, native, solid.map(|s| (s.view(), periodic)), |r| {
+            if tty {
+                eprintln!("refined ×{}: k {:.5e} native voxel² ({} steps, {:.1} s)", r.factor, r.k_native_voxel2, r.steps, r.wall_time_s);
+            }
+        })?;
+        Some(st)
+    };
+    let doc = serde_json::json!({ "input": file.display().to_string(), "voxel_size": vol.meta.voxel_size, "permeability": res, "throats": throats, "refinement": refinement, "field_files": written });
+    rockvox::io::atomic::write_bytes(&output.join("permeability.json"), serde_json::to_string_pretty(&doc)?.as_bytes())?;
+    // A finished run needs no checkpoint.
+    for a in ["x", "y", "z"] {
+        let _ = std::fs::remove_file(output.join(format!("checkpoint-{a}")));
+    }
+    if json {
+        println!("{}", serde_json::to_string_pretty(&doc)?);
+        return Ok(());
+    }
+    for a in &res.axes {
+        let ax = ["x", "y", "z"][a.axis];
+        match voxel_m {
+            Some(_) => println!("k_{ax}{ax} = {:.4e} m² = {:.2} mD ({} steps, residual {:.1e}{}{}, {:.1} s, {:.0} MLUPS)", a.k.m2, a.k.millidarcy, a.steps, a.residual, if a.extrapolated { " of the extrapolated limit" } else { "" }, if a.converged { "" } else { ", NOT converged" }, a.wall_time_s, a.mlups),
+            None => println!("k_{ax}{ax} = {:.5e} voxel² (no voxel size: give --voxel-size for physical units; {} steps)", a.k.lattice, a.steps),
+        }
+    }
+    if let Some(t) = &throats {
+        println!(
+            "pore widths: median {} voxels by flux, {} by viscous resistance; under {} voxels: {:.1} % of the flux, {:.1} % of the resistance; {:.1} % of the flux through edge-only contacts",
+            t.median_width, t.median_resistance_width, rockvox::analysis::resolution::NARROW_VOXELS, 100.0 * t.narrow_fraction, 100.0 * t.narrow_resistance_fraction, 100.0 * t.edge_contact_fraction
+        );
+        if let Some(w) = &t.warning {
+            println!("warning: {w}");
+        }
+    }
+    if let Some(st) = &refinement {
+        println!("{:>7} {:>14} {:>8} {:>10} {:>9}", "refine", "k (voxel²)", "steps", "memory", "seconds");
+        for r in &st.runs {
+            println!("{:>6}× {:>14.6e} {:>8} {:>10} {:>9.1}", r.factor, r.k_native_voxel2, r.steps, rockvox_io::memory::human_bytes(r.memory_bytes), r.wall_time_s);
+        }
+        if let Some(e) = &st.extrapolation {
+            println!(
+                "extrapolated to zero voxel size: k = {:.6e} voxel²{} (order {:.2}, {}); between {:.6e} (order 1) and {:.6e} (order 2); the native k is {:+.1} % off it",
+                e.k, st.k_extrapolated_m2.map(|m| format!(" = {:.2} mD", rockvox::units::m2_to_md(m))).unwrap_or_default(),
+                e.order, match e.order_observed { Some(p) if (p - e.order).abs() < 1e-9 => "observed".to_string(), Some(p) => format!("observed {p:.2}, clamped"), None => "assumed: give two factors to observe it".into() },
+                e.bracket[0], e.bracket[1], 100.0 * e.native_error.unwrap_or(f64::NAN)
+            );
+        }
+    }
+    let c = &res.config;
+    println!(
+        "{} τ {:.3}{}, porosity {:.4}, D_e {:.2} voxels; report in {}",
+        c.operator.name().to_uppercase(), c.operator.tau(), if c.auto_tau { " (chosen from the geometry)" } else { "" },
+        res.porosity_total, res.equivalent_diameter, output.join("permeability.json").display()
+    );
+    Ok(())
+}
+
+#[allow(clippy::too_many_arguments)]
+pub(super) fn sim_relperm(
+    file: &Path,
+    read: &ReadArgs,
+    targets: Option<Vec<f64>>,
+    run: &TwoPhaseArgs,
+    cfg: &rockvox::lbm::two_phase::TwoPhaseConfig,
+    dirs: &[rockvox::analysis::relperm::Direction],
+    sub: Option<(usize, usize)>,
+    checkpoint: Option<(f64, bool)>,
+    continuation: rockvox::analysis::relperm::Continuation,
+    compare: Option<(&Path, Option<&str>)>,
+    sigma: f64,
+    output: &Path,
+    json: bool,
+) -> Result<()> {
+    use rockvox::analysis::relperm::{curve_with, subvolumes, Curve, CurveCheckpoint, CurveOptions};
+    use rockvox::analysis::two_phase::{initial_states, labelled_state, InitMethod, InitialState};
+    cfg.check().map_err(|e| anyhow!("{e}"))?;
+    let vol = read.read(file)?;
+    let pore = rockvox::metrics::pore_mask(&vol).with_context(|| file.display().to_string())?;
+    // With an image to compare, one point at its S_w.
+    let compare = match compare {
+        Some((ct, labels)) => Some(ct_state(file, &vol, &pore, read, ct, labels)?),
+        None => None,
+    };
+    let targets = match &compare {
+        Some((_, s_w, _)) => Some(vec![*s_w]),
+        None => targets,
+    };
+    let fmag = cfg.force.iter().map(|f| f * f).sum::<f64>().sqrt();
+    // The cases (sample or slab, direction) and their states first, so that bad input fails
+    // before any simulation; one drainage per case serves all its targets.
+    let pieces: Vec<(String, ndarray::Array3<bool>)> = match sub {
+        Some((n, axis)) => subvolumes(&pore, n, axis)?,
+        None => vec![(String::new(), pore.clone())],
+    };
+    type Case = (String, ndarray::Array3<bool>, rockvox::lbm::two_phase::TwoPhaseConfig, Vec<(Option<f64>, InitialState)>);
+    let mut cases: Vec<Case> = Vec::new();
+    for (pname, p) in &pieces {
+        for d in dirs {
+            let c = rockvox::lbm::two_phase::TwoPhaseConfig { force: d.force(fmag), ..cfg.clone() };
+            let init = match run.init {
+                InitArg::Invasion => InitMethod::Invasion(vec![d.inlet()]),
+                InitArg::Opening => InitMethod::Opening,
+            };
+            let states: Vec<(Option<f64>, InitialState)> = match &targets {
+                None => vec![(None, labelled_state(&vol, p).with_context(|| file.display().to_string())?)],
+                Some(ts) => ts.iter().copied().map(Some).zip(initial_states(p, ts, &init, None)?).collect(),
+            };
+            let name = if pname.is_empty() { d.name() } else { format!("{pname}, {}", d.name()) };
+            cases.push((name, p.clone(), c, states));
+        }
+    }
+    let tty = std::io::IsTerminal::is_terminal(&std::io::stderr());
+    let dir = rockvox::io::atomic::OutputDir::create(output)?;
+    let voxel_m = vol.meta.voxel_size.metres().map(|m| m[0]);
+    let t0 = std::time::Instant::now();
+    let total: usize = cases.iter().map(|c| c.3.len()).sum();
+    let many = cases.len() > 1;
+    let mut curves: Vec<(String, Curve)> = Vec::new();
+    let mut finished = 0usize;
+    let mut checkpoints = Vec::new();
+    for (k, (name, p, c, states)) in cases.iter().enumerate() {
+        let cp = match checkpoint {
+            Some((every_s, resume)) => {
+                std::fs::create_dir_all(output).with_context(|| format!("{}: cannot create the output folder for the checkpoints", output.display()))?;
+                Some(CurveCheckpoint { dir: output.to_path_buf(), tag: if many { format!("-{k}") } else { String::new() }, every_s: if every_s > 0.0 { every_s } else { f64::INFINITY }, resume })
+            }
+            None => None,
+        };
+        let mut done = Vec::new();
+        let file_name = if many { format!("points_{}.csv", name.replace([' ', ',', ':'], "_").replace('−', "-").replace('+', "p")) } else { "points.csv".into() };
+        let opts = CurveOptions { checkpoint: cp.clone(), continuation, ..CurveOptions::new(voxel_m, sigma) };
+        let cv = curve_with(p, states, c, &opts, |i, n, q| {
+            done.push(q.clone());
+            rockvox::io::atomic::write_bytes(&dir.path(&file_name), Curve::csv(&done).as_bytes())?;
+            finished += 1;
+            if tty {
+                let left = t0.elapsed().as_secs_f64() / finished as f64 * (total - finished) as f64;
+                eprintln!("{name} point {i}/{n}: S_w {:.4} k_rw {:.4} k_rn {:.4} ({} steps{}), ETA {:.0} s", q.s_w, q.k_rw, q.k_rn, q.steps, if q.converged { "" } else { ", NOT steady" }, left);
+            }
+            Ok(())
+        })
+        .with_context(|| format!("{}{}", file.display(), if many { format!(" ({name})") } else { String::new() }))?;
+        if tty {
+            eprintln!("{name} reference: k = {:.4e} voxel²{} ({} steps)", cv.reference.k_lattice, cv.k_md.map(|k| format!(" = {k:.1} mD")).unwrap_or_default(), cv.reference.steps);
+        }
+        checkpoints.extend(cp.map(|c| (c, states.len())));
+        // Each point's phases and convergence, named after the case where there are several.
+        let case = if many { format!("{}_", file_name.trim_start_matches("points_").trim_end_matches(".csv")) } else { String::new() };
+        for (i, png) in cv.phase_slices.iter().enumerate() {
+            if let Some(png) = png {
+                rockvox::io::atomic::write_bytes(&dir.path(&format!("{case}point{}_phases.png", i + 1)), png)?;
+            }
+        }
+        rockvox::io::atomic::write_bytes(&dir.path(&format!("{case}convergence.png")), &cv.convergence_figure())?;
+        curves.push((name.clone(), cv));
+    }
+    let (_, c) = &curves[0];
+    let comparison = match &compare {
+        Some((ct_path, _, ct_nw)) => {
+            let Some(sim_nw) = &c.last_nonwetting else { bail!("--compare-ct: the point came from a resumed curve's progress, so its fluids are gone; run it again without --resume") };
+            let pore = &cases[0].1;
+            let d2 = rockvox::analysis::pore_size::solid_distance2(pore);
+            let lt = rockvox::morphology::thickness::local_thickness(pore.view(), &d2, rockvox::morphology::thickness::Radii::Exact, [false; 3]);
+            let cmp = rockvox::analysis::two_phase::compare_states(pore, ct_nw, sim_nw, &lt, 12).with_context(|| ct_path.display().to_string())?;
+            rockvox::io::atomic::write_bytes(&dir.path("compare_ct.png"), &rockvox::analysis::two_phase::compare_slice_png(pore, ct_nw, sim_nw)?)?;
+            let ct_line: Vec<(f64, f64)> = cmp.occupancy.iter().map(|b| ((b.diameter_lo + b.diameter_hi) / 2.0, b.nonwetting_ct)).collect();
+            let sim_line: Vec<(f64, f64)> = cmp.occupancy.iter().map(|b| ((b.diameter_lo + b.diameter_hi) / 2.0, b.nonwetting_sim)).collect();
+            rockvox::io::atomic::write_bytes(&dir.path("compare_ct_occupancy.png"), &rockvox::plots::lines_png(&[("image", ct_line), ("simulation", sim_line)], "non-wetting fluid by pore size", "pore diameter, local thickness (voxels)", "share of the voxels non-wetting"))?;
+            rockvox::io::atomic::write_bytes(&dir.path("compare_ct.json"), serde_json::to_string_pretty(&serde_json::json!({ "image": ct_path.display().to_string(), "comparison": cmp }))?.as_bytes())?;
+            Some(cmp)
+        }
+        None => None,
+    };
+    if !many && c.corey.is_some() {
+        rockvox::io::atomic::write_bytes(&dir.path("relperm.png"), &c.figure())?;
+    }
+    if many {
+        // The curves overlaid: k_rw and k_rn of each case against S_w.
+        let mut series = Vec::new();
+        for (name, cv) in &curves {
+            series.push((format!("k_rw {name}"), cv.points.iter().map(|q| (q.s_w, q.k_rw)).collect::<Vec<_>>()));
+            series.push((format!("k_rn {name}"), cv.points.iter().map(|q| (q.s_w, q.k_rn)).collect::<Vec<_>>()));
+        }
+        let refs: Vec<(&str, Vec<(f64, f64)>)> = series.iter().map(|(n, v)| (n.as_str(), v.clone())).collect();
+        rockvox::io::atomic::write_bytes(&dir.path("relperm_cases.png"), &rockvox::plots::lines_png(&refs, "relative permeability by direction and sub-volume", "S_w", "k_r"))?;
+    }
+    let cases_json: Vec<serde_json::Value> = curves.iter().map(|(n, cv)| serde_json::json!({ "case": n, "reference": cv.reference, "k_md": cv.k_md, "points": cv.points, "corey": cv.corey })).collect();
+    let doc = serde_json::json!({ "input": file.display().to_string(), "config": cfg, "reference": c.reference, "k_md": c.k_md, "points": c.points, "corey": c.corey, "cases": cases_json, "compare_ct": comparison });
+    rockvox::io::atomic::write_bytes(&dir.path("relperm.json"), serde_json::to_string_pretty(&doc)?.as_bytes())?;
+    dir.commit()?;
+    // The curve is written: its progress is no longer needed.
+    for (c, n) in &checkpoints {
+        c.clear(*n);
+    }
+    if json {
+        println!("{}", serde_json::to_string_pretty(&doc)?);
+    } else {
+        println!("| {}S_w | k_rw | k_rn | P_c (lattice) | P_c (kPa) | Ca | steps | steady |\n|{}---|---|---|---|---|---|---|---|", if many { "case | " } else { "" }, if many { "---|" } else { "" });
+        for (name, cv) in &curves {
+            for p in &cv.points {
+                println!(
+                    "| {}{:.4} | {:.4} | {:.4} | {:.3e} | {} | {:.2e}{} | {} | {} |",
+                    if many { format!("{name} | ") } else { String::new() }, p.s_w, p.k_rw, p.k_rn, p.p_c_lattice, p.p_c_pa.map(|v| format!("{:.3}", v / 1e3)).unwrap_or("—".into()), p.ca,
+                    p.ca_status.as_ref().map(|s| format!(" ({s})")).unwrap_or_default(), p.steps, p.converged
+                );
+            }
+        }
+        if let Some(m) = &comparison {
+            println!("against the image: S_w {:.4} (image {:.4}), Dice wetting {:.3}, non-wetting {:.3}, {:.1} % of the pore voxels agree", m.s_w_sim, m.s_w_ct, m.dice_wetting, m.dice_nonwetting, 100.0 * m.agreement);
+        }
+        println!("written to {}", output.display());
+    }
+    Ok(())
+}
+
+/// An image's non-wetting fluid for `sim relperm --compare-ct`: (path, S_w, mask on the input's
+/// pore space).
+pub(super) type CtState = (PathBuf, f64, ndarray::Array3<bool>);
+
+pub(super) fn ct_state(input: &Path, vol: &Volume, pore: &ndarray::Array3<bool>, read: &ReadArgs, ct: &Path, labels: Option<&str>) -> Result<CtState> {
+    let r = ReadArgs { labels: labels.map(str::to_string), ..read.clone() };
+    let img = r.read(ct)?;
+    if img.shape() != vol.shape() {
+        bail!("{}: {:?} voxels, but {} is {:?}: the image to compare must be the same sample", ct.display(), img.shape(), input.display(), vol.shape());
+    }
+    let st = rockvox::analysis::two_phase::labelled_state(&img, pore).with_context(|| format!("{}: give its fluid labels with --compare-ct-labels, e.g. 0=nonwetting,1=wetting,2=solid", ct.display()))?;
+    Ok((ct.to_path_buf(), st.s_w, st.nonwetting))
+}
+
+#[allow(clippy::too_many_arguments)]
+pub(super) fn sim_color(file: &Path, read: &ReadArgs, sw: Option<f64>, init: &rockvox::analysis::two_phase::InitMethod, cfg: &rockvox::lbm::two_phase::TwoPhaseConfig, cp: Option<&rockvox::lbm::two_phase::ColorCheckpoint>, fields: &[String], output: &Path, json: bool) -> Result<()> {
+    use rockvox::analysis::two_phase::{initial_state, write_two_phase};
+    for f in fields {
+        if !["vti", "h5", "png"].contains(&f.as_str()) {
+            bail!("--fields {f}: use vti, h5 or png");
+        }
+    }
+    cfg.check().map_err(|e| anyhow!("{e}"))?;
+    let vol = read.read(file)?;
+    let pore = rockvox::metrics::pore_mask(&vol).with_context(|| file.display().to_string())?;
+    let init = initial_state(&vol, &pore, sw, init, None).with_context(|| file.display().to_string())?;
+    // Progress lines only on a terminal (as the spinners): pipes and logs get the one-line
+    // summary or error, and checks.csv has every check.
+    let tty = std::io::IsTerminal::is_terminal(&std::io::stderr());
+    if tty {
+        eprintln!("initial state: {}", init.method);
+    }
+    let dir = rockvox::io::atomic::OutputDir::create(output)?;
+    let created = !output.exists();
+    if cp.is_some() {
+        std::fs::create_dir_all(output).with_context(|| format!("{}: cannot create the output folder", output.display()))?;
+    }
+    let r = rockvox::progress::step("two-phase flow", || {
+        rockvox::lbm::two_phase::simulate_with(pore.view(), init.nonwetting.view(), cfg, cp, |c| {
+            if tty && !json {
+                eprintln!("step {:>7}  S_w {:.4}  q_w {:+.3e}  q_n {:+.3e}  P_c {:+.3e}  Ca {:.2e}  max|u| {:.2e}", c.step, c.s_w, c.q_w.iter().sum::<f64>(), c.q_n.iter().sum::<f64>(), c.p_c, c.ca, c.max_u);
+            }
+        })
+    })
+    .map_err(|e| {
+        // Nothing partial: a folder this run made for its checkpoint goes when the run fails
+        // before saving one (a saved checkpoint stays, to resume from).
+        if created && std::fs::read_dir(output).map(|mut d| d.next().is_none()).unwrap_or(false) {
+            let _ = std::fs::remove_dir(output);
+        }
+        anyhow!("{}: {e}", file.display())
+    })?;
+    let extra = serde_json::json!({ "input": file.display().to_string(), "voxel_size": vol.meta.voxel_size, "initial_state": init });
+    let written = write_two_phase(&dir.path(""), &r, &vol.meta, fields, extra)?;
+    dir.commit()?;
+    // A finished run needs no checkpoint.
+    if let Some(c) = cp {
+        let _ = std::fs::remove_file(&c.path);
+    }
+    let last = r.checks.last().expect("at least one check");
+    if json {
+        println!("{}", serde_json::to_string_pretty(&serde_json::json!({ "two_phase": r, "initial_state": init, "field_files": written }))?);
+    } else {
+        println!(
+            "S_w {:.4} (start {:.4}: {}), Ca {:.2e}, P_c {:.3e} (lattice), θ {:.1}° (φ_s {:.3}); {} steps{}, {:.1} s, {:.1} MLUPS; written to {}",
+            last.s_w, init.s_w, init.method, last.ca, last.p_c, r.calibrated_angle_deg, r.phi_s, r.steps, if r.steady { ", steady" } else { ", NOT steady" }, r.seconds, r.mlups, output.display()
+        );
+        if let Some(c) = &r.ca_control {
+            let fa = last.force.iter().map(|f| f * f).sum::<f64>().sqrt();
+            if c.unreachable {
+                println!("Ca target {:.2e} is below what this run resolves (the flow stopped scaling with the force: spurious currents or capillary-held fluid); kept force {fa:.3e}. Raise --ca, or lower --alpha to shrink the spurious currents", c.control.target);
+            } else {
+                println!("Ca target {:.2e}: {} at force {fa:.3e} after {} force changes", c.control.target, if (last.ca / c.control.target - 1.0).abs() < c.control.tolerance { "reached" } else { "NOT reached" }, c.updates);
+            }
+        }
+    }
+    Ok(())
+}
