@@ -43,16 +43,74 @@ fn f64x3_attr(ds: &hdf5::Dataset, name: &str) -> Option<[f64; 3]> {
     (v.len() == 3).then(|| [v[0], v[1], v[2]])
 }
 
+/// Refuse a file whose superblock (at the start of the file) places the end of the file or the
+/// driver information block beyond the file's length, before the HDF5 library reads it: the
+/// library trusts those addresses and allocates for them (the fuzzer found a 62-byte file that
+/// made it allocate 4 GiB). A superblock found elsewhere (after a user block) is left to the
+/// library.
+fn check_superblock(path: &Path) -> Result<()> {
+    use std::io::Read;
+    let len = std::fs::metadata(path).map_err(|e| Error::io(path, e))?.len();
+    let mut b = Vec::with_capacity(96);
+    std::fs::File::open(path).map_err(|e| Error::io(path, e))?.take(96).read_to_end(&mut b).map_err(|e| Error::io(path, e))?;
+    if b.len() < 16 || &b[..8] != b"\x89HDF\r\n\x1a\n" {
+        return Ok(());
+    }
+    let corrupt = |what: &str| Error::new(path, format!("is not a readable HDF5 file: {what}; the file is truncated or corrupt"));
+    let version = b[8];
+    let size_of_offsets = if version < 2 { b[13] } else { b[9] } as usize;
+    if ![2, 4, 8].contains(&size_of_offsets) {
+        return Err(corrupt(&format!("its superblock gives {size_of_offsets}-byte addresses")));
+    }
+    let address = |at: usize| -> Option<u64> {
+        let s = b.get(at..at + size_of_offsets)?;
+        let v = s.iter().rev().fold(0u64, |v, &x| (v << 8) | x as u64);
+        // All ones: the undefined address.
+        (v != u64::MAX >> (64 - 8 * size_of_offsets)).then_some(v)
+    };
+    // Versions 0 and 1: base, free-space, end-of-file and driver-information addresses after
+    // 24 bytes (28 in version 1); versions 2 and 3: base, extension and end-of-file after 12.
+    let (eof, driver) = match version {
+        0 | 1 => {
+            let at = if version == 0 { 24 } else { 28 };
+            (address(at + 2 * size_of_offsets), address(at + 3 * size_of_offsets))
+        }
+        2 | 3 => (address(12 + 2 * size_of_offsets), None),
+        v => return Err(corrupt(&format!("superblock version {v} is unknown"))),
+    };
+    let base = match version {
+        0 | 1 => address(if version == 0 { 24 } else { 28 }).unwrap_or(0),
+        _ => address(12).unwrap_or(0),
+    };
+    if let Some(e) = eof {
+        if base.checked_add(e).is_none_or(|end| end > len) {
+            return Err(corrupt(&format!("its superblock says the file ends at byte {e} (base {base}) but it has {len} bytes")));
+        }
+    }
+    if let Some(d) = driver {
+        if base.checked_add(d).is_none_or(|at| at >= len) {
+            return Err(corrupt(&format!("its driver information block is at byte {d}, past the file's {len} bytes")));
+        }
+    }
+    Ok(())
+}
+
+/// Open an HDF5 file after [`check_superblock`].
+fn open(path: &Path) -> Result<hdf5::File> {
+    check_superblock(path)?;
+    hdf5::File::open(path).map_err(herr(path, "cannot open as HDF5"))
+}
+
 /// The top-level member names of an HDF5 file.
 pub fn dataset_names(path: &Path) -> Result<Vec<String>> {
-    let file = hdf5::File::open(path).map_err(herr(path, "cannot open as HDF5"))?;
+    let file = open(path)?;
     file.member_names().map_err(herr(path, "listing members"))
 }
 
 /// Read the 3-D dataset `dataset` of an HDF5 file (float64 is read as f32).
 pub fn read_hdf5(path: &Path, dataset: Option<&str>) -> Result<Volume> {
     let name = dataset.unwrap_or(DEFAULT_DATASET);
-    let file = hdf5::File::open(path).map_err(herr(path, "cannot open as HDF5"))?;
+    let file = open(path)?;
     let ds = file.dataset(name).map_err(|_| {
         let members = file.member_names().unwrap_or_default().join(", ");
         Error::new(path, format!("has no dataset '{name}' (top-level members: {members}); choose one with --dataset"))

@@ -170,9 +170,13 @@ fn read_pages(
     inverted: &mut bool,
 ) -> Result<usize> {
     let file = File::open(path).map_err(|e| Error::io(path, e))?;
+    // The decoder's buffers may be as large as memory allows (a page of a big volume), and no
+    // larger: the same limit caps the tag values a corrupt header claims (the fuzzer found a
+    // resolution tag whose count asked for 128 GB, which aborted the process).
+    let cap = crate::memory::available_bytes().map_or(usize::MAX, |b| usize::try_from(b).unwrap_or(usize::MAX));
     let mut limits = Limits::default();
-    limits.decoding_buffer_size = usize::MAX;
-    limits.intermediate_buffer_size = usize::MAX;
+    limits.decoding_buffer_size = cap;
+    limits.intermediate_buffer_size = cap;
     let mut dec = Decoder::new(BufReader::new(file))
         .map_err(|e| Error::new(path, format!("not a readable TIFF: {e}")))?
         .with_limits(limits);
