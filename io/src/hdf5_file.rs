@@ -82,14 +82,31 @@ fn check_superblock(path: &Path) -> Result<()> {
         0 | 1 => address(if version == 0 { 24 } else { 28 }).unwrap_or(0),
         _ => address(12).unwrap_or(0),
     };
+    // The superblock itself: the fields above, then (versions 0 and 1) the root group's symbol
+    // table entry, or (versions 2 and 3) the root object header address and a checksum.
+    let o = size_of_offsets as u64;
+    let superblock = match version {
+        0 => 24 + 4 * o + 2 * o + 24,
+        1 => 28 + 4 * o + 2 * o + 24,
+        _ => 12 + 4 * o + 4,
+    };
     if let Some(e) = eof {
-        if base.checked_add(e).is_none_or(|end| end > len) {
+        if base.checked_add(e).is_none_or(|end| end > len || end < superblock) {
             return Err(corrupt(&format!("its superblock says the file ends at byte {e} (base {base}) but it has {len} bytes")));
         }
     }
     if let Some(d) = driver {
-        if base.checked_add(d).is_none_or(|at| at >= len) {
-            return Err(corrupt(&format!("its driver information block is at byte {d}, past the file's {len} bytes")));
+        // The block's 16-byte header holds the size of the information that follows it.
+        let at = base.checked_add(d).filter(|&at| at >= superblock && at + 16 <= len);
+        let size = at.and_then(|at| b.get(at as usize + 4..at as usize + 8)).map(|s| u32::from_le_bytes(s.try_into().unwrap()) as u64);
+        let fits = match (at, size) {
+            (Some(at), Some(size)) => at + 16 + size <= len,
+            // Past the bytes read here: the header is still inside the file.
+            (Some(_), None) => true,
+            _ => false,
+        };
+        if !fits {
+            return Err(corrupt(&format!("its driver information block (at byte {d}) does not fit in the file's {len} bytes")));
         }
     }
     Ok(())
