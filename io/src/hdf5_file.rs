@@ -97,10 +97,10 @@ fn check_superblock(path: &Path) -> Result<()> {
     }
     if let Some(d) = driver {
         // The block's 16-byte header holds the size of the information that follows it.
-        let at = base.checked_add(d).filter(|&at| at >= superblock && at + 16 <= len);
+        let at = base.checked_add(d).filter(|&at| at >= superblock && at.checked_add(16).is_some_and(|h| h <= len));
         let size = at.and_then(|at| b.get(at as usize + 4..at as usize + 8)).map(|s| u32::from_le_bytes(s.try_into().unwrap()) as u64);
         let fits = match (at, size) {
-            (Some(at), Some(size)) => at + 16 + size <= len,
+            (Some(at), Some(size)) => at + 16 + size <= len, // at + 16 ≤ len and size < 2³²: no overflow
             // Past the bytes read here: the header is still inside the file.
             (Some(_), None) => true,
             _ => false,
