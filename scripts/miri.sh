@@ -4,7 +4,8 @@
 # first-touch allocation and the portable lane moves. Only rockvox-lbm holds `unsafe`; its unit
 # tests shrink to a few steps under cfg(miri). The AVX-512 paths are not interpreted by Miri
 # (it sees no such CPU): the portable path they are tested equal to is what runs.
-# Needs the nightly toolchain with its miri component (added here when missing). About 10 min.
+# Needs the nightly toolchain with its miri component (added here when missing). About 40 min
+# on 2 cores (the two sparse-lattice table tests take most of it).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 rustup component list --toolchain nightly --installed 2>/dev/null | grep -q '^miri' \
