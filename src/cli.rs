@@ -991,7 +991,8 @@ fn output_arg() -> Option<PathBuf> {
             return Some(PathBuf::from(v));
         }
         if let Some(v) = s.strip_prefix("-o").filter(|v| !v.is_empty() && !s.starts_with("--")) {
-            return Some(PathBuf::from(v));
+            // clap reads `-o=out` as `out`.
+            return Some(PathBuf::from(v.strip_prefix('=').unwrap_or(v)));
         }
     }
     None

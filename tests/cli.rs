@@ -911,6 +911,8 @@ fn a_second_run_into_a_busy_output_folder_is_refused() {
         assert!(t.elapsed().as_secs() < 30, "the first run took no lock");
         std::thread::sleep(std::time::Duration::from_millis(5));
     }
+    // The file exists a moment before it is locked; the run itself lasts seconds.
+    std::thread::sleep(std::time::Duration::from_millis(300));
     fails(p, &["sim", "perm", "pk.tif", "--axis", "x", "-o", "same"], "another rockvox run is writing this output");
     let o = first.wait_with_output().unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));

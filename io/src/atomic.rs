@@ -101,11 +101,14 @@ impl OutputLock {
         let name = target.file_name().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "output".into());
         let lock = parent.join(format!(".{name}.lock"));
         loop {
+            // A lock file left by another user's killed run may not be writable by this one:
+            // flock needs only a readable descriptor.
             let file = std::fs::OpenOptions::new()
                 .create(true)
                 .truncate(false)
                 .write(true)
                 .open(&lock)
+                .or_else(|e| if lock.is_file() { File::open(&lock) } else { Err(e) })
                 .map_err(|e| Error::new(target, format!("cannot write in {} ({e}); choose a writable output folder", parent.display())))?;
             match file.try_lock() {
                 Ok(()) if names(&lock, &file) => return Ok(Some(OutputLock { file, path: lock })),
@@ -113,9 +116,9 @@ impl OutputLock {
                 Err(std::fs::TryLockError::WouldBlock) => {
                     return Err(Error::new(target, "another rockvox run is writing this output now; wait for it to finish, or give this run another output path"))
                 }
-                // A filesystem without locks (some network mounts) runs unguarded rather than not at all.
-                Err(std::fs::TryLockError::Error(e)) if e.kind() == std::io::ErrorKind::Unsupported => return Ok(None),
-                Err(std::fs::TryLockError::Error(e)) => return Err(Error::io(&lock, e)),
+                // A filesystem without locks (some network mounts: ENOLCK, EOPNOTSUPP) runs
+                // unguarded rather than not at all.
+                Err(std::fs::TryLockError::Error(_)) => return Ok(None),
             }
         }
     }
