@@ -715,7 +715,7 @@ mod tests {
     use ndarray::Array3;
 
     /// Both steps of the colour model, with walls, a solid block, a wetting wall and a drop:
-    /// every unsafe path of the solver (the shared population and φ arrays, the table-driven
+    /// every raw-pointer path of the solver (the shared population and φ arrays, the table-driven
     /// odd step) on a box small enough for Miri, and each fluid's mass conserved to round-off.
     #[test]
     fn a_few_steps_on_a_walled_box_conserve_each_fluid() {

@@ -319,7 +319,7 @@ mod tests {
         let mut a = AaSolver::<f64>::new(SparseLattice::new(fluid.view(), per).unwrap());
         let mut d = DenseSolver::<f64>::new(fluid.view(), per).unwrap();
         let (mut sa, mut sd) = (None, None);
-        // Under Miri (scripts/miri.sh) a few steps cover every unsafe path at 10⁶× the cost.
+        // Under Miri (scripts/miri.sh) a few steps cover every raw-pointer path at 10⁶× the cost.
         for _ in 0..if cfg!(miri) { 2 } else { 100 } {
             sa = a.step_pair(&op, f, true);
             sd = d.step_pair(&op, f, true);

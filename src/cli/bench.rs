@@ -3,6 +3,23 @@
 
 use super::*;
 
+/// The rock a flow benchmark times: the labelled image `rock` (with its label map), or else
+/// overlapping spheres of `side`³ voxels at φ 0.2. Returns its name and pore mask.
+fn bench_rock(rock: Option<&Path>, rock_labels: &str, side: usize) -> Result<(String, ndarray::Array3<bool>)> {
+    Ok(match rock {
+        Some(p) => {
+            let map: LabelMap = rock_labels.parse().map_err(|e| anyhow!("--rock-labels: {e}"))?;
+            let v = read_volume(p, &ReadOptions { labels: Some(map), ..Default::default() })?;
+            (p.file_name().unwrap().to_string_lossy().into_owned(), rockvox::metrics::pore_mask(&v)?)
+        }
+        None => {
+            let spec = GeneratorSpec::OverlappingSpheres { size: [side; 3], radius: 8.0, porosity: 0.2, seed: 1 };
+            let (v, _) = spec.generate(VoxelSize::default()).map_err(|e| anyhow!(e))?;
+            (format!("overlapping spheres {side}³, φ 0.2"), rockvox::metrics::pore_mask(&v)?)
+        }
+    })
+}
+
 pub(super) fn bench_color(steps: u64, rock: Option<PathBuf>, rock_labels: &str, pack_size: usize, json: bool) -> Result<()> {
     use rockvox::bench::{color_mlups, stream_triad};
     let threads = rayon::current_num_threads();
@@ -11,18 +28,7 @@ pub(super) fn bench_color(steps: u64, rock: Option<PathBuf>, rock_labels: &str, 
     let spec = GeneratorSpec::OverlappingSpheres { size: [pack_size; 3], radius: 6.0, porosity: 0.4, seed: 1 };
     let (v, _) = spec.generate(VoxelSize::default()).map_err(|e| anyhow!(e))?;
     let pack = rockvox::metrics::pore_mask(&v)?;
-    let (name, mask) = match &rock {
-        Some(p) => {
-            let map: LabelMap = rock_labels.parse().map_err(|e| anyhow!("--rock-labels: {e}"))?;
-            let v = read_volume(p, &ReadOptions { labels: Some(map), ..Default::default() })?;
-            (p.file_name().unwrap().to_string_lossy().into_owned(), rockvox::metrics::pore_mask(&v)?)
-        }
-        None => {
-            let spec = GeneratorSpec::OverlappingSpheres { size: [160, 160, 160], radius: 8.0, porosity: 0.2, seed: 1 };
-            let (v, _) = spec.generate(VoxelSize::default()).map_err(|e| anyhow!(e))?;
-            ("overlapping spheres 160³, φ 0.2".to_string(), rockvox::metrics::pore_mask(&v)?)
-        }
-    };
+    let (name, mask) = bench_rock(rock.as_deref(), rock_labels, 160)?;
     let perc = |m: &ndarray::Array3<bool>| rockvox::morphology::percolating_mask(m.view(), 0, rockvox::morphology::Connectivity::Eighteen, [true; 3]);
     let (pack, mask) = (perc(&pack), perc(&mask));
     let pname = format!("overlapping spheres {pack_size}³, φ 0.4");
@@ -121,18 +127,7 @@ pub(super) fn bench_lbm(box_size: usize, steps: u64, rock: Option<PathBuf>, rock
     rows.push(lbm_mlups::<f64>(&format!("empty box {box_size}³"), &boxm, steps));
     rows.push(lbm_mlups_dense::<f64>(&format!("empty box {box_size}³"), &boxm, steps));
     drop(boxm);
-    let (name, mask) = match &rock {
-        Some(p) => {
-            let map: LabelMap = rock_labels.parse().map_err(|e| anyhow!("--rock-labels: {e}"))?;
-            let v = read_volume(p, &ReadOptions { labels: Some(map), ..Default::default() })?;
-            (p.file_name().unwrap().to_string_lossy().into_owned(), rockvox::metrics::pore_mask(&v)?)
-        }
-        None => {
-            let spec = GeneratorSpec::OverlappingSpheres { size: [200, 200, 200], radius: 8.0, porosity: 0.2, seed: 1 };
-            let (v, _) = spec.generate(VoxelSize::default()).map_err(|e| anyhow!(e))?;
-            ("overlapping spheres 200³, φ 0.2".to_string(), rockvox::metrics::pore_mask(&v)?)
-        }
-    };
+    let (name, mask) = bench_rock(rock.as_deref(), rock_labels, 200)?;
     // Time only the percolating pore space, as a permeability run stores it.
     let fluid = rockvox::morphology::percolating_mask(mask.view(), 0, rockvox::morphology::Connectivity::Eighteen, [true; 3]);
     rows.push(lbm_mlups::<f32>(&name, &fluid, steps));
