@@ -490,7 +490,8 @@ fn run_axis<T: Real, C: Collide<T>>(
     let mass0 = s.mass();
     let t0 = Instant::now();
     let mut history: Vec<[f64; 2]> = Vec::new();
-    let key = checkpoint_key(&s, axis, cfg);
+    // Hashing every node is needed only to match a checkpoint.
+    let key = if cfg.checkpoint.is_some() { checkpoint_key(&s, axis, cfg) } else { String::new() };
     // One checkpoint file per driven axis.
     let cp_path = cfg.checkpoint.as_ref().map(|c| {
         let name = c.path.file_name().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "checkpoint".into());
