@@ -1,6 +1,7 @@
 //! Benchmarks run by `rockvox bench`: measured here, in one run, against this machine's memory
 //! bandwidth (a STREAM-like triad). Results and how to rerun them are in docs/benchmarks.md.
 
+use crate::error::Result;
 use crate::lbm::aa_solver::AaSolver;
 use crate::lbm::collision::{Real, Trt};
 use crate::lbm::sparse_lattice::SparseLattice;
@@ -203,7 +204,7 @@ pub struct DemTiming {
 /// number mixture of 0.63 mm and 0.63/`size_ratio` mm) placed by RSA, grown at once to a solid
 /// fraction of 0.62 (overlaps of a few percent, so every grain is in contact and moving), then
 /// `steps` Hertz–Mindlin steps timed after 200 untimed ones.
-pub fn dem_throughput(grains: usize, size_ratio: f64, steps: u64) -> Result<DemTiming, String> {
+pub fn dem_throughput(grains: usize, size_ratio: f64, steps: u64) -> Result<DemTiming> {
     use rockvox_dem::{placement::rsa, Domain, Law, Material, Settings, System};
     let d0 = 0.63e-3;
     let d: Vec<f64> = (0..grains).map(|i| if i % 2 == 1 && size_ratio > 1.0 { d0 / size_ratio } else { d0 }).collect();

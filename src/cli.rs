@@ -1010,7 +1010,7 @@ pub fn main() -> Result<()> {
         Cmd::Convert { input, output, read, crop, compression, slice, colormap, out_dataset } => {
             let mut vol = read.read(&input)?;
             if let Some(c) = crop {
-                let b: CropBox = c.parse().map_err(|e: String| anyhow!("--crop: {e}"))?;
+                let b: CropBox = c.parse().context("--crop")?;
                 vol = vol.crop(&b).map_err(|e| anyhow!("--crop: {e}"))?;
             }
             let png_slice = match slice {

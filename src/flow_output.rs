@@ -1,10 +1,10 @@
 //! Presenting flow results: the permeability table in physical units for reports and the
 //! terminal, and velocity/pressure fields written as VTI, HDF5 and PNG slice maps.
 
+use crate::error::{fail, Error, Result};
 use crate::lbm::forchheimer::{ForchheimerPoint, ForchheimerResult};
 use crate::lbm::permeability::{Fields, PermeabilityResult};
 use crate::report::{Figure, Section, Table};
-use anyhow::{bail, Result};
 use ndarray::Array3;
 use rockvox_io::{Axis, Metadata, Volume, VoxelData, WriteOptions};
 use std::path::Path;
@@ -15,7 +15,7 @@ const AXES: [&str; 3] = ["x", "y", "z"];
 pub fn voxel_metres(meta: &Metadata) -> Result<Option<f64>> {
     let vs = meta.voxel_size;
     if !vs.is_isotropic() {
-        bail!("the lattice needs cubic voxels, but the voxel size is {vs}; resample the volume first");
+        fail!("the lattice needs cubic voxels, but the voxel size is {vs}; resample the volume first");
     }
     Ok(vs.metres().map(|m| m[0]))
 }
@@ -180,7 +180,7 @@ pub fn write_fields(dir: &Path, f: &Fields, meta: &Metadata, formats: &[String],
                 }
             }
             "png" => {}
-            o => bail!("field format '{o}': use vti, h5 or png"),
+            o => fail!("field format '{o}': use vti, h5 or png"),
         }
     }
     if formats.iter().any(|f| f == "png") || report.is_some() {
@@ -216,14 +216,14 @@ pub fn read_velocity_field(path: &Path) -> Result<VelocityField> {
     use rockvox_io::{read_volume, ReadOptions};
     let single = path.is_file() && path.extension().is_some_and(|e| e == "h5" || e == "hdf5");
     if !single && !path.is_dir() {
-        bail!("{}: not a folder or an HDF5 file; give the folder `rockvox sim perm --fields h5` wrote (ux.h5, uy.h5, uz.h5), or one .h5 file with datasets ux, uy, uz", path.display());
+        fail!("{}: not a folder or an HDF5 file; give the folder `rockvox sim perm --fields h5` wrote (ux.h5, uy.h5, uz.h5), or one .h5 file with datasets ux, uy, uz", path.display());
     }
     let component = |name: &str| -> Result<Option<Array3<f32>>> {
         let read = |p: &Path, dataset: Option<String>| -> Result<Array3<f32>> {
             let v = read_volume(p, &ReadOptions { dataset, ..Default::default() })?;
             match v.data {
                 VoxelData::F32(a) => Ok(a),
-                _ => bail!("{}: {name} must hold f32 samples (velocity in any consistent unit)", p.display()),
+                _ => fail!("{}: {name} must hold f32 samples (velocity in any consistent unit)", p.display()),
             }
         };
         if single {
@@ -238,14 +238,14 @@ pub fn read_velocity_field(path: &Path) -> Result<VelocityField> {
         }
         Ok(None)
     };
-    let get = |n: &str| component(n)?.ok_or_else(|| anyhow::anyhow!("{}: no {n} ({}); write the field with `rockvox sim perm --fields h5`", path.display(), if single { "dataset" } else { "file .h5 or .tif" }));
+    let get = |n: &str| component(n)?.ok_or_else(|| Error::Invalid(format!("{}: no {n} ({}); write the field with `rockvox sim perm --fields h5`", path.display(), if single { "dataset" } else { "file .h5 or .tif" })));
     let (ux, uy, uz) = (get("ux")?, get("uy")?, get("uz")?);
     if ux.dim() != uy.dim() || ux.dim() != uz.dim() {
-        bail!("{}: ux {:?}, uy {:?} and uz {:?} differ in shape", path.display(), ux.dim(), uy.dim(), uz.dim());
+        fail!("{}: ux {:?}, uy {:?} and uz {:?} differ in shape", path.display(), ux.dim(), uy.dim(), uz.dim());
     }
     let velocity = ndarray::Zip::from(&ux).and(&uy).and(&uz).map_collect(|&a, &b, &c| [a, b, c]);
     if velocity.iter().any(|u| u.iter().any(|c| !c.is_finite())) {
-        bail!("{}: the velocity holds NaN or infinite values; solid voxels must hold 0", path.display());
+        fail!("{}: the velocity holds NaN or infinite values; solid voxels must hold 0", path.display());
     }
     let pore = match component("pressure")? {
         Some(p) if p.dim() == ux.dim() => p.mapv(|v| v.is_finite()),

@@ -23,7 +23,8 @@
 //! - [`scene`]: a whole run described in TOML and its stages;
 //! - [`bench`](mod@bench): the benchmark drivers behind `rockvox bench`;
 //! - [`progress`]: progress lines on stderr;
-//! - [`units`]: physical units at the boundaries.
+//! - [`units`]: physical units at the boundaries;
+//! - [`error`]: the library's one error type, [`Error`].
 //!
 //! ```
 //! use rockvox::generate::GeneratorSpec;
@@ -42,6 +43,7 @@ pub use rockvox_morphology as morphology;
 pub mod analysis;
 pub mod bench;
 pub mod conductivity;
+pub mod error;
 pub mod flow_output;
 pub mod generate;
 pub mod metrics;
@@ -53,3 +55,5 @@ pub mod scene;
 pub mod segment;
 pub mod transport;
 pub mod units;
+
+pub use error::{Error, Result};

@@ -2,6 +2,7 @@
 //! a DEM pack compacted stage by stage, and its records, snapshots and plots. A thin layer over
 //! [`rockvox_dem`], shared by `rockvox pack` and the scene's `pack` stage.
 
+use crate::error::{fail, Error, Result};
 use crate::units;
 use rockvox_dem::compaction::{self, Outcome, Programme, Record};
 use rockvox_dem::mesh;
@@ -13,20 +14,20 @@ use std::path::Path;
 
 /// Parse one distribution: `uniform:20/40mesh`, `uniform:0.4mm:0.8mm`, `normal:0.63mm:cov=0.19`,
 /// `lognormal:0.63mm:cov=0.2`, `constant:0.63mm`, or a bare mesh cut `20/40mesh`.
-pub fn parse_diameters(s: &str) -> Result<Diameters, String> {
+pub fn parse_diameters(s: &str) -> Result<Diameters> {
     let t = s.trim();
     if let Some(cut) = t.strip_suffix("mesh") {
         let cut = cut.strip_prefix("uniform:").unwrap_or(cut);
-        let (a, b) = cut.split_once('/').ok_or_else(|| format!("mesh cut '{s}' must read COARSE/FINEmesh, e.g. 20/40mesh"))?;
-        let (a, b): (u32, u32) = (a.trim().parse().map_err(|_| format!("'{a}' in '{s}' is not a mesh number"))?, b.trim().parse().map_err(|_| format!("'{b}' in '{s}' is not a mesh number"))?);
+        let (a, b) = cut.split_once('/').ok_or_else(|| Error::Invalid(format!("mesh cut '{s}' must read COARSE/FINEmesh, e.g. 20/40mesh")))?;
+        let (a, b): (u32, u32) = (a.trim().parse().map_err(|_| Error::Invalid(format!("'{a}' in '{s}' is not a mesh number")))?, b.trim().parse().map_err(|_| Error::Invalid(format!("'{b}' in '{s}' is not a mesh number")))?);
         let (lo, hi) = mesh::cut_mm(a, b)?;
         return Ok(Diameters::Uniform { min: lo * 1e-3, max: hi * 1e-3 });
     }
     let parts: Vec<&str> = t.split(':').collect();
-    let cov = |p: Option<&&str>| -> Result<f64, String> {
-        let p = p.ok_or_else(|| format!("'{s}' needs cov=VALUE"))?;
-        let v = p.strip_prefix("cov=").ok_or_else(|| format!("'{p}' in '{s}' must read cov=VALUE"))?;
-        let v: f64 = v.trim_end_matches('%').parse().map_err(|_| format!("cov '{v}' is not a number"))?;
+    let cov = |p: Option<&&str>| -> Result<f64> {
+        let p = p.ok_or_else(|| Error::Invalid(format!("'{s}' needs cov=VALUE")))?;
+        let v = p.strip_prefix("cov=").ok_or_else(|| Error::Invalid(format!("'{p}' in '{s}' must read cov=VALUE")))?;
+        let v: f64 = v.trim_end_matches('%').parse().map_err(|_| Error::Invalid(format!("cov '{v}' is not a number")))?;
         Ok(if p.ends_with('%') { v / 100.0 } else { v })
     };
     let d = match parts[0] {
@@ -35,9 +36,9 @@ pub fn parse_diameters(s: &str) -> Result<Diameters, String> {
         "lognormal" if parts.len() == 3 => Diameters::Lognormal { mean: units::parse_length_m(parts[1])?, cov: cov(parts.get(2))? },
         "constant" if parts.len() == 2 => Diameters::Constant { d: units::parse_length_m(parts[1])? },
         _ => {
-            return Err(format!(
+            fail!(
                 "unknown diameter distribution '{s}': use uniform:20/40mesh, uniform:0.4mm:0.8mm, normal:0.63mm:cov=0.19, lognormal:0.63mm:cov=0.2 or constant:0.63mm"
-            ))
+            )
         }
     };
     d.validate()?;
@@ -45,16 +46,16 @@ pub fn parse_diameters(s: &str) -> Result<Diameters, String> {
 }
 
 /// Parse `--dist`: one distribution, or `mix:A@w1,B@w2,…` with mass weights.
-pub fn parse_dist(s: &str) -> Result<Vec<(Diameters, f64)>, String> {
+pub fn parse_dist(s: &str) -> Result<Vec<(Diameters, f64)>> {
     match s.strip_prefix("mix:") {
         None => Ok(vec![(parse_diameters(s)?, 1.0)]),
         Some(list) => list
             .split(',')
             .map(|item| {
-                let (d, w) = item.rsplit_once('@').ok_or_else(|| format!("mixture item '{item}' must read DIST@WEIGHT, e.g. 20/40mesh@1"))?;
-                let w: f64 = w.parse().map_err(|_| format!("mass weight '{w}' in '{item}' is not a number"))?;
+                let (d, w) = item.rsplit_once('@').ok_or_else(|| Error::Invalid(format!("mixture item '{item}' must read DIST@WEIGHT, e.g. 20/40mesh@1")))?;
+                let w: f64 = w.parse().map_err(|_| Error::Invalid(format!("mass weight '{w}' in '{item}' is not a number")))?;
                 if !(w > 0.0) {
-                    return Err(format!("mass weight {w} in '{item}' must be positive"));
+                    fail!("mass weight {w} in '{item}' must be positive");
                 }
                 Ok((parse_diameters(d)?, w))
             })
@@ -118,7 +119,7 @@ pub fn rows(sys: &System) -> Vec<SphereRow> {
 }
 
 /// Build, seat and compact a pack. `progress(stage text, fraction)`.
-pub fn run(job: &PackRun, mut progress: impl FnMut(&str)) -> Result<PackResult, String> {
+pub fn run(job: &PackRun, mut progress: impl FnMut(&str)) -> Result<PackResult> {
     let t0 = std::time::Instant::now();
     job.programme.validate()?;
     let mut pack = proppant_pack::build(&job.spec, job.programme.seating, |what, f| progress(&format!("{what} {:.0} %", 100.0 * f)))?;
@@ -155,9 +156,8 @@ pub fn stage_json(r: &Record) -> serde_json::Value {
 
 /// Write records.csv, stages.csv, pack.json, snapshots (CSV + VTK) and plots into `dir` as one
 /// unit (all or nothing).
-pub fn write_outputs(dir: &Path, job: &PackRun, res: &PackResult) -> Result<serde_json::Value, String> {
-    let out = rockvox_io::atomic::OutputDir::create(dir).map_err(|e| e.to_string())?;
-    let e = |x: rockvox_io::Error| x.to_string();
+pub fn write_outputs(dir: &Path, job: &PackRun, res: &PackResult) -> Result<serde_json::Value> {
+    let out = rockvox_io::atomic::OutputDir::create(dir)?;
     let mut csv = String::from("step,time_s,target_psi,height_mm,closure_mm,stress_top_psi,stress_bottom_psi,porosity,coordination,unbalanced_force_ratio,inertial_number,kinetic_energy_j\n");
     for r in &res.outcome.records {
         csv += &format!(
@@ -176,27 +176,27 @@ pub fn write_outputs(dir: &Path, job: &PackRun, res: &PackResult) -> Result<serd
             r.kinetic_energy
         );
     }
-    out.write("records.csv", csv.as_bytes()).map_err(e)?;
+    out.write("records.csv", csv.as_bytes())?;
     let mut stages = String::from("target_psi,stress_psi,porosity,height_mm,closure_mm,coordination\n");
     for r in &res.outcome.stages {
         stages += &format!("{},{},{},{},{},{}\n", psi(r.target), psi(r.stress_top), r.porosity, r.height * 1e3, r.closure * 1e3, r.coordination);
     }
-    out.write("stages.csv", stages.as_bytes()).map_err(e)?;
+    out.write("stages.csv", stages.as_bytes())?;
     let mut files = Vec::new();
     for st in &res.snapshots {
         let (r, rows) = (&st.record, &st.rows);
         let name = format!("snapshot_{:.0}psi", psi(r.target));
         let bx = sphere_list::SphereBox { size_mm: [job.spec.area[0] * 1e3, job.spec.area[1] * 1e3, r.height * 1e3], periodic: [res.periodic, res.periodic, false] };
-        sphere_list::write_csv(&out.path(&format!("{name}.csv")), rows, Some(&bx)).map_err(e)?;
-        sphere_list::write_vtk(&out.path(&format!("{name}.vtk")), rows, &format!("rockvox pack at {:.0} psi", psi(r.target))).map_err(e)?;
+        sphere_list::write_csv(&out.path(&format!("{name}.csv")), rows, Some(&bx))?;
+        sphere_list::write_vtk(&out.path(&format!("{name}.vtk")), rows, &format!("rockvox pack at {:.0} psi", psi(r.target)))?;
         files.push(name);
     }
     let sc: Vec<(f64, f64)> = res.outcome.records.iter().filter(|r| r.closure > 0.0 || r.step == 0).map(|r| (r.closure * 1e3, psi(r.stress_top))).collect();
-    out.write("stress_closure.png", &crate::plots::lines_png(&[("wall stress", sc)], "Stress against closure", "closure (mm)", "effective stress (psi)")).map_err(e)?;
+    out.write("stress_closure.png", &crate::plots::lines_png(&[("wall stress", sc)], "Stress against closure", "closure (mm)", "effective stress (psi)"))?;
     let ps: Vec<(f64, f64)> = res.outcome.stages.iter().map(|r| (psi(r.stress_top), r.porosity)).collect();
-    out.write("porosity_stress.png", &crate::plots::lines_png(&[("porosity", ps)], "Porosity against stress", "effective stress (psi)", "porosity")).map_err(e)?;
+    out.write("porosity_stress.png", &crate::plots::lines_png(&[("porosity", ps)], "Porosity against stress", "effective stress (psi)", "porosity"))?;
     let zs: Vec<(f64, f64)> = res.outcome.stages.iter().map(|r| (psi(r.stress_top), r.coordination)).collect();
-    out.write("coordination.png", &crate::plots::lines_png(&[("contacts per grain", zs)], "Coordination number against stress", "effective stress (psi)", "contacts per grain")).map_err(e)?;
+    out.write("coordination.png", &crate::plots::lines_png(&[("contacts per grain", zs)], "Coordination number against stress", "effective stress (psi)", "contacts per grain"))?;
     let summary = serde_json::json!({
         "grains": res.grains,
         "monolayer": res.monolayer,
@@ -213,8 +213,8 @@ pub fn write_outputs(dir: &Path, job: &PackRun, res: &PackResult) -> Result<serd
         "steps": res.steps,
         "seconds": res.seconds,
     });
-    out.write("pack.json", serde_json::to_string_pretty(&summary).unwrap().as_bytes()).map_err(e)?;
-    out.commit().map_err(e)?;
+    out.write("pack.json", serde_json::to_string_pretty(&summary).unwrap().as_bytes())?;
+    out.commit()?;
     Ok(summary)
 }
 
@@ -224,10 +224,10 @@ pub fn components(dist: &[(Diameters, f64)], material: usize) -> Vec<Component> 
 }
 
 /// The amount from exactly one of the flags.
-pub fn amount(count: Option<usize>, concentration: Option<&str>, height: Option<&str>, mass: Option<&str>) -> Result<Amount, String> {
+pub fn amount(count: Option<usize>, concentration: Option<&str>, height: Option<&str>, mass: Option<&str>) -> Result<Amount> {
     let given = count.is_some() as u8 + concentration.is_some() as u8 + height.is_some() as u8 + mass.is_some() as u8;
     if given != 1 {
-        return Err("give exactly one of --count, --concentration, --height or --mass".into());
+        fail!("give exactly one of --count, --concentration, --height or --mass");
     }
     Ok(if let Some(n) = count {
         Amount::Count(n)
@@ -238,33 +238,33 @@ pub fn amount(count: Option<usize>, concentration: Option<&str>, height: Option<
     } else {
         let m = mass.unwrap();
         let (v, u) = m.trim().split_at(m.trim().find(|c: char| c.is_alphabetic()).unwrap_or(m.len()));
-        let v: f64 = v.trim().parse().map_err(|_| format!("mass '{m}' must be a number with a unit (g, kg)"))?;
+        let v: f64 = v.trim().parse().map_err(|_| Error::Invalid(format!("mass '{m}' must be a number with a unit (g, kg)")))?;
         Amount::Mass(match u {
             "g" => v * 1e-3,
             "kg" => v,
-            _ => return Err(format!("mass '{m}': use g or kg")),
+            _ => fail!("mass '{m}': use g or kg"),
         })
     })
 }
 
-pub fn law(s: &str) -> Result<Law, String> {
+pub fn law(s: &str) -> Result<Law> {
     match s {
         "linear" => Ok(Law::Linear),
         "hertz" | "hertz-mindlin" => Ok(Law::HertzMindlin),
-        o => Err(format!("unknown contact law '{o}': linear or hertz")),
+        o => Err(Error::Invalid(format!("unknown contact law '{o}': linear or hertz"))),
     }
 }
 
-pub fn lateral(s: &str) -> Result<Lateral, String> {
+pub fn lateral(s: &str) -> Result<Lateral> {
     match s {
         "periodic" => Ok(Lateral::Periodic),
         "walls" => Ok(Lateral::Walls),
-        o => Err(format!("unknown lateral boundary '{o}': periodic or walls")),
+        o => Err(Error::Invalid(format!("unknown lateral boundary '{o}': periodic or walls"))),
     }
 }
 
 /// A named material with optional overrides (density kg/m³, E, ν, μ).
-pub fn material(name: &str, density: Option<f64>, youngs: Option<&str>, poisson: Option<f64>, friction: Option<f64>) -> Result<Material, String> {
+pub fn material(name: &str, density: Option<f64>, youngs: Option<&str>, poisson: Option<f64>, friction: Option<f64>) -> Result<Material> {
     let mut m = Material::named(name)?;
     if let Some(d) = density {
         m.density = d;
@@ -297,8 +297,8 @@ mod tests {
         let mix = parse_dist("mix:20/40mesh@1,40/70mesh@9").unwrap();
         assert_eq!(mix.len(), 2);
         assert_eq!(mix[1], (Diameters::Uniform { min: 0.212e-3, max: 0.425e-3 }, 9.0));
-        assert!(parse_diameters("40/20mesh").unwrap_err().contains("coarse"));
-        assert!(parse_diameters("19/40mesh").unwrap_err().contains("ASTM"));
+        assert!(parse_diameters("40/20mesh").unwrap_err().to_string().contains("coarse"));
+        assert!(parse_diameters("19/40mesh").unwrap_err().to_string().contains("ASTM"));
         assert!(parse_diameters("normal:0.63mm").is_err());
         assert!(amount(Some(10), Some("1lb/ft2"), None, None).is_err());
     }

@@ -8,7 +8,8 @@ pub use rockvox_io::units::{parse_length, LengthUnit};
 pub use rockvox_lbm::lattice_units::DARCY_M2;
 
 /// Split `"3000psi"` into `(3000.0, "psi")`.
-fn split_number(s: &str) -> Result<(f64, String), String> {
+use crate::error::{fail, Error, Result};
+fn split_number(s: &str) -> Result<(f64, String)> {
     let t = s.trim();
     let mut end = 0;
     for (i, c) in t.char_indices() {
@@ -21,12 +22,12 @@ fn split_number(s: &str) -> Result<(f64, String), String> {
             break;
         }
     }
-    let v: f64 = t[..end].parse().map_err(|_| format!("'{s}' does not start with a number"))?;
+    let v: f64 = t[..end].parse().map_err(|_| Error::Invalid(format!("'{s}' does not start with a number")))?;
     Ok((v, t[end..].trim().to_string()))
 }
 
 /// Parse a pressure with its unit (Pa, kPa, MPa, bar, atm, psi, lb/ft2), in pascal.
-pub fn parse_pressure(s: &str) -> Result<f64, String> {
+pub fn parse_pressure(s: &str) -> Result<f64> {
     let (v, u) = split_number(s)?;
     let f = match u.to_ascii_lowercase().as_str() {
         "pa" => 1.0,
@@ -36,16 +37,16 @@ pub fn parse_pressure(s: &str) -> Result<f64, String> {
         "atm" => 101_325.0,
         "psi" => 6_894.757_293_168,
         "lb/ft2" | "lb/ft²" | "psf" | "lbf/ft2" => 47.880_258_980_34,
-        "" => return Err(format!("pressure '{s}' has no unit: write e.g. {s}psi or {s}MPa")),
-        o => return Err(format!("unknown pressure unit '{o}' (Pa, kPa, MPa, bar, atm, psi, lb/ft2)")),
+        "" => fail!("pressure '{s}' has no unit: write e.g. {s}psi or {s}MPa"),
+        o => fail!("unknown pressure unit '{o}' (Pa, kPa, MPa, bar, atm, psi, lb/ft2)"),
     };
     Ok(v * f)
 }
 
 /// Parse a length with its unit, in metres.
-pub fn parse_length_m(s: &str) -> Result<f64, String> {
+pub fn parse_length_m(s: &str) -> Result<f64> {
     let (v, u) = parse_length(s)?;
-    u.metres().map(|m| v * m).ok_or_else(|| format!("'{s}' is in voxels, but a physical length is needed here"))
+    u.metres().map(|m| v * m).ok_or_else(|| Error::Invalid(format!("'{s}' is in voxels, but a physical length is needed here")))
 }
 
 /// One millidarcy-foot (fracture conductivity) in m³.
@@ -71,26 +72,26 @@ mod tests {
 }
 
 /// Parse an interfacial tension with its unit (N/m, mN/m, dyn/cm), in N/m.
-pub fn parse_tension(s: &str) -> Result<f64, String> {
+pub fn parse_tension(s: &str) -> Result<f64> {
     let (v, u) = split_number(s)?;
     let f = match u.to_ascii_lowercase().as_str() {
         "n/m" => 1.0,
         "mn/m" => 1e-3,
         "dyn/cm" | "dyne/cm" => 1e-3,
-        "" => return Err(format!("interfacial tension '{s}' has no unit: write e.g. {s}mN/m")),
-        o => return Err(format!("unknown tension unit '{o}' (N/m, mN/m, dyn/cm)")),
+        "" => fail!("interfacial tension '{s}' has no unit: write e.g. {s}mN/m"),
+        o => fail!("unknown tension unit '{o}' (N/m, mN/m, dyn/cm)"),
     };
     Ok(v * f)
 }
 
 /// Parse an angle with its unit (deg, rad), in radians.
-pub fn parse_angle(s: &str) -> Result<f64, String> {
+pub fn parse_angle(s: &str) -> Result<f64> {
     let (v, u) = split_number(s)?;
     match u.to_ascii_lowercase().as_str() {
         "deg" | "°" => Ok(v.to_radians()),
         "rad" => Ok(v),
-        "" => Err(format!("angle '{s}' has no unit: write e.g. {s}deg")),
-        o => Err(format!("unknown angle unit '{o}' (deg, rad)")),
+        "" => Err(Error::Invalid(format!("angle '{s}' has no unit: write e.g. {s}deg"))),
+        o => Err(Error::Invalid(format!("unknown angle unit '{o}' (deg, rad)"))),
     }
 }
 
@@ -103,31 +104,31 @@ pub fn pa_to_psi(p: f64) -> f64 {
 pub const LB_PER_FT2_KG_M2: f64 = 0.453_592_37 / (0.3048 * 0.3048);
 
 /// Parse a proppant areal concentration (lb/ft2, kg/m2, g/cm2), in kg/m² of fracture face.
-pub fn parse_concentration(s: &str) -> Result<f64, String> {
+pub fn parse_concentration(s: &str) -> Result<f64> {
     let (v, u) = split_number(s)?;
     let f = match u.to_ascii_lowercase().replace('²', "2").as_str() {
         "lb/ft2" | "lbm/ft2" | "psf" => LB_PER_FT2_KG_M2,
         "kg/m2" => 1.0,
         "g/cm2" => 10.0,
-        "" => return Err(format!("concentration '{s}' has no unit: write e.g. {s}lb/ft2")),
-        o => return Err(format!("unknown concentration unit '{o}' (lb/ft2, kg/m2, g/cm2)")),
+        "" => fail!("concentration '{s}' has no unit: write e.g. {s}lb/ft2"),
+        o => fail!("unknown concentration unit '{o}' (lb/ft2, kg/m2, g/cm2)"),
     };
     if !(v > 0.0) {
-        return Err(format!("concentration '{s}' must be positive"));
+        fail!("concentration '{s}' must be positive");
     }
     Ok(v * f)
 }
 
 /// Parse an area `AxB` of lengths with units (`10mmx10mm`, `1cmx5mm`), in metres.
-pub fn parse_area_m(s: &str) -> Result<[f64; 2], String> {
+pub fn parse_area_m(s: &str) -> Result<[f64; 2]> {
     let parts: Vec<&str> = s.split(['x', '×']).filter(|p| !p.is_empty()).collect();
     if parts.len() != 2 {
-        return Err(format!("area '{s}' must be two lengths joined by x, e.g. 10mmx10mm"));
+        fail!("area '{s}' must be two lengths joined by x, e.g. 10mmx10mm");
     }
     let a = parse_length_m(parts[0])?;
     let b = parse_length_m(parts[1])?;
     if !(a > 0.0 && b > 0.0) {
-        return Err(format!("area '{s}' must have positive sides"));
+        fail!("area '{s}' must have positive sides");
     }
     Ok([a, b])
 }
@@ -147,11 +148,11 @@ mod concentration_tests {
 }
 
 /// An axis by name: x, y or z → 0, 1, 2.
-pub fn parse_axis(s: &str) -> Result<usize, String> {
+pub fn parse_axis(s: &str) -> Result<usize> {
     match s {
         "x" => Ok(0),
         "y" => Ok(1),
         "z" => Ok(2),
-        o => Err(format!("axis '{o}' must be x, y or z")),
+        o => Err(Error::Invalid(format!("axis '{o}' must be x, y or z"))),
     }
 }

@@ -101,7 +101,7 @@ fn random_pack_is_seeded_non_overlapping_and_matches_its_spheres() {
     assert!(w.spheres.iter().all(|s| (0..3).all(|k| s.centre[k] >= s.radius && s.centre[k] <= 64.0 - s.radius)));
     // Impossible targets fail with advice.
     let e = random_pack(&PackParams { solid_fraction: 0.6, diameters: Diameters::Constant { d: 10.0 }, max_attempts: 200, ..p }).unwrap_err();
-    assert!(e.contains("jammed"), "{e}");
+    assert!(e.to_string().contains("jammed"), "{e}");
 }
 
 #[test]
@@ -154,7 +154,7 @@ fn generator_spec_carries_legend_and_provenance() {
     let bad = GeneratorSpec::Blobs { size: [0, 16, 16], porosity: 0.5, blobiness: 1.0, periodic: true, seed: 3 };
     assert!(bad.generate(VoxelSize::default()).is_err());
     let huge = GeneratorSpec::Blobs { size: [1 << 20, 1 << 20, 1 << 20], porosity: 0.5, blobiness: 1.0, periodic: true, seed: 3 };
-    assert!(huge.generate(VoxelSize::default()).unwrap_err().contains("large"));
+    assert!(huge.generate(VoxelSize::default()).unwrap_err().to_string().contains("large"));
 }
 
 #[test]

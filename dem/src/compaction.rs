@@ -9,6 +9,7 @@
 //! stage's state is therefore an equilibrium, which is why the speed cap changes it little
 //! (docs/dem.md measures it).
 
+use crate::error::{fail, Result};
 use crate::packing::solid_volume;
 use crate::system::System;
 use serde::{Deserialize, Serialize};
@@ -36,19 +37,19 @@ pub struct Programme {
 
 impl Programme {
     /// Check the programme before any work is done on it.
-    pub fn validate(&self) -> Result<(), String> {
+    pub fn validate(&self) -> Result<()> {
         if !(self.seating > 0.0 && self.seating.is_finite()) {
-            return Err(format!("seating stress {} Pa must be positive", self.seating));
+            fail!(Parameter, "seating stress {} Pa must be positive", self.seating);
         }
         if self.stresses.iter().any(|s| !s.is_finite()) || self.stresses.windows(2).any(|w| w[1] <= w[0]) || self.stresses.first().is_some_and(|&s| s <= self.seating) {
-            return Err(format!(
+            fail!(Parameter, 
                 "target stresses must rise, each above the seating stress ({:.0} psi): got {:?} psi",
                 self.seating / 6894.757,
                 self.stresses.iter().map(|s| (s / 6894.757).round()).collect::<Vec<_>>()
-            ));
+            );
         }
         if !(self.inertial_number > 0.0 && self.seating_inertial_number > 0.0 && self.gain > 0.0 && self.gain <= 1.0) {
-            return Err("inertial numbers must be positive and the servo gain in (0, 1]".into());
+            fail!(Parameter, "inertial numbers must be positive and the servo gain in (0, 1]");
         }
         Ok(())
     }
@@ -174,7 +175,7 @@ pub fn compact(
     prog: &Programme,
     mut on_record: impl FnMut(&Record),
     mut on_stage: impl FnMut(&System, &Record),
-) -> Result<Outcome, String> {
+) -> Result<Outcome> {
     prog.validate()?;
     sys.refresh()?;
     let dt = sys.dt();
@@ -212,14 +213,14 @@ pub fn compact(
                 }
             }
             if n > prog.max_stage_steps {
-                return Err(format!(
+                fail!(NotReached, 
                     "the pack did not come to rest at {:.1} psi in {} steps (top {:.1} psi, bottom {:.1} psi, unbalanced force ratio {:.2e}): raise max_stage_steps or loosen the tolerances",
                     target / 6894.757,
                     prog.max_stage_steps,
                     st / 6894.757,
                     sb / 6894.757,
                     sys.unbalanced_force_ratio()
-                ));
+                );
             }
         }
         sys.walls[cell.top].velocity = 0.0;

@@ -20,6 +20,7 @@
 //! stress there, and [`HuittMcGlothlin::width_ratio`] is 0 beyond it rather than imaginary.
 
 /// B and m of a rock, for X = P_e/(nD²) in Pa.
+use crate::error::{fail, Result};
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct HuittMcGlothlin {
     pub b: f64,
@@ -33,12 +34,12 @@ impl HuittMcGlothlin {
         m: 0.555,
     };
 
-    pub fn validate(&self) -> Result<(), String> {
+    pub fn validate(&self) -> Result<()> {
         if !(self.b > 0.0 && self.b.is_finite() && self.m > 0.0 && self.m.is_finite()) {
-            return Err(format!(
+            fail!(Parameter, 
                 "Huitt–McGlothlin B = {} and m = {} must be positive and finite",
                 self.b, self.m
-            ));
+            );
         }
         Ok(())
     }

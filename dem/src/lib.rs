@@ -24,6 +24,7 @@
 pub mod compaction;
 pub mod contact;
 pub mod domain;
+pub mod error;
 pub mod half_space;
 pub mod hertz_mindlin;
 pub mod huitt_mcglothlin;
@@ -40,6 +41,7 @@ pub mod system;
 pub mod wall;
 
 pub use contact::{Law, V3};
+pub use error::{Error, Result};
 pub use domain::Domain;
 pub use material::Material;
 pub use system::{Energy, Grains, Settings, System};

@@ -10,6 +10,7 @@
 //! | `rock` | 2500 | 20 | 0.25 | 0.5 | a shale or tight-sandstone fracture face (walls; embedment needs a soft face) |
 //! | `steel` | 7850 | 200 | 0.30 | 0.3 | the platens of an API/ISO conductivity cell |
 
+use crate::error::{fail, Error, Result};
 use serde::{Deserialize, Serialize};
 
 /// One material. SI units throughout.
@@ -43,19 +44,19 @@ impl Material {
     }
 
     /// A named default (`sand`, `ceramic`, `rock`, `steel`).
-    pub fn named(name: &str) -> Result<Material, String> {
+    pub fn named(name: &str) -> Result<Material> {
         Ok(match name.to_ascii_lowercase().as_str() {
             "sand" => Material::new("sand", 2650.0, 70.0, 0.25, 0.5),
             "ceramic" => Material::new("ceramic", 3200.0, 100.0, 0.25, 0.4),
             "rock" => Material::new("rock", 2500.0, 20.0, 0.25, 0.5),
             "steel" => Material::new("steel", 7850.0, 200.0, 0.30, 0.3),
-            o => return Err(format!("unknown material '{o}': use sand, ceramic, rock or steel (then override density, E, ν or μ)")),
+            o => fail!(Parameter, "unknown material '{o}': use sand, ceramic, rock or steel (then override density, E, ν or μ)"),
         })
     }
 
     /// Check the fields are physical.
-    pub fn validate(&self) -> Result<(), String> {
-        let bad = |what: &str, v: f64| Err(format!("material '{}': {what} = {v} is not physical", self.name));
+    pub fn validate(&self) -> Result<()> {
+        let bad = |what: &str, v: f64| Err(Error::Parameter(format!("material '{}': {what} = {v} is not physical", self.name)));
         if !(self.density > 0.0 && self.density.is_finite()) {
             return bad("density", self.density);
         }

@@ -2,6 +2,7 @@
 //! stays on the 40 mesh: its diameters lie between the two openings.
 
 /// (mesh number, opening in mm).
+use crate::error::{fail, Error, Result};
 pub const US_MESH_MM: &[(u32, f64)] = &[
     (6, 3.35),
     (8, 2.36),
@@ -27,18 +28,18 @@ pub const US_MESH_MM: &[(u32, f64)] = &[
 ];
 
 /// The opening of a US mesh number, mm.
-pub fn opening_mm(mesh: u32) -> Result<f64, String> {
+pub fn opening_mm(mesh: u32) -> Result<f64> {
     US_MESH_MM.iter().find(|(m, _)| *m == mesh).map(|(_, o)| *o).ok_or_else(|| {
         let list: Vec<String> = US_MESH_MM.iter().map(|(m, _)| m.to_string()).collect();
-        format!("US mesh {mesh} is not a standard sieve (ASTM E11: {})", list.join(", "))
+        Error::Parameter(format!("US mesh {mesh} is not a standard sieve (ASTM E11: {})", list.join(", ")))
     })
 }
 
 /// Diameter range (min, max) in mm of a coarse/fine mesh cut such as 20/40.
-pub fn cut_mm(coarse: u32, fine: u32) -> Result<(f64, f64), String> {
+pub fn cut_mm(coarse: u32, fine: u32) -> Result<(f64, f64)> {
     let (a, b) = (opening_mm(coarse)?, opening_mm(fine)?);
     if b >= a {
-        return Err(format!("mesh cut {coarse}/{fine}: the first (coarse) number must be the smaller, as in 20/40"));
+        fail!(Parameter, "mesh cut {coarse}/{fine}: the first (coarse) number must be the smaller, as in 20/40");
     }
     Ok((b, a))
 }

@@ -6,6 +6,7 @@
 //! Pairs come out sorted by (i, j) with i < j, built per grain in parallel and joined in grain
 //! order: the list, and everything summed over it, is the same on any thread count.
 
+use crate::error::{fail, Result};
 use crate::contact::V3;
 use crate::domain::Domain;
 use rayon::prelude::*;
@@ -23,7 +24,7 @@ pub struct PairList {
 }
 
 /// Build the pair list of grains at `pos` with radii `radius`.
-pub fn build(domain: &Domain, pos: &[V3], radius: &[f64], skin: f64) -> Result<PairList, String> {
+pub fn build(domain: &Domain, pos: &[V3], radius: &[f64], skin: f64) -> Result<PairList> {
     let n = pos.len();
     if n == 0 {
         return Ok(PairList { start: vec![0], ..Default::default() });
@@ -37,9 +38,9 @@ pub fn build(domain: &Domain, pos: &[V3], radius: &[f64], skin: f64) -> Result<P
         if domain.periodic[a] {
             let l = domain.length(a);
             if l < 2.0 * reach {
-                return Err(format!(
+                fail!(Capacity, 
                     "the periodic box is {l:.4e} m along axis {a}, less than twice the largest grain's reach {reach:.4e} m: make the box wider"
-                ));
+                );
             }
             lo[a] = domain.lo[a];
             cells[a] = ((l / reach).floor() as usize).max(1);

@@ -3,6 +3,7 @@
 //! equal spheres jam at random close packing (solid fraction ≈ 0.64); friction jams them looser.
 //! Also the solid volume of a pack with its small contact overlaps taken out, for porosities.
 
+use crate::error::{fail, Error, Result};
 use crate::love_weber;
 use crate::system::System;
 
@@ -65,9 +66,9 @@ fn mean_overlap_ratio(sys: &System) -> f64 {
 /// linear contacts, δ̄^{3/2} for Hertz), so the overlap that carries the target is known from the
 /// current state, and each block of 10 steps closes a fifth of the gap, slow enough for the stress
 /// to cross the pack between corrections. The drag quenches the motion growth causes.
-pub fn grow_to_pressure(sys: &mut System, volume: f64, g: &Growth, mut on_block: impl FnMut(f64, f64, f64)) -> Result<GrowthReport, String> {
+pub fn grow_to_pressure(sys: &mut System, volume: f64, g: &Growth, mut on_block: impl FnMut(f64, f64, f64)) -> Result<GrowthReport> {
     if !(g.pressure > 0.0) {
-        return Err(format!("target pressure {} Pa must be positive", g.pressure));
+        fail!(Parameter, "target pressure {} Pa must be positive", g.pressure);
     }
     sys.refresh()?;
     let exponent = match sys.settings.law {
@@ -103,12 +104,12 @@ pub fn grow_to_pressure(sys: &mut System, volume: f64, g: &Growth, mut on_block:
             return Ok(GrowthReport { steps: sys.steps - start, factor, pressure: p, solid_fraction: solid_volume(sys) / volume });
         }
     }
-    Err(format!(
+    Err(Error::NotReached(format!(
         "radius expansion did not reach {:.4e} Pa at rest in {} steps (p = {p:.4e} Pa, unbalanced force ratio {:.2e})",
         g.pressure,
         g.max_steps,
         sys.unbalanced_force_ratio()
-    ))
+    )))
 }
 
 /// Volume of solid, m³: the spheres, less the lenses where two overlap and the caps a wall cuts

@@ -3,6 +3,7 @@
 //! fraction of 0.55 on a floor; denser packs come from growing the grains afterwards
 //! ([`crate::packing`]).
 
+use crate::error::{fail, Error, Result};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
@@ -14,12 +15,12 @@ struct Grid {
 }
 
 impl Grid {
-    fn new(lo: [f64; 3], hi: [f64; 3], cell: f64, periodic: [bool; 3]) -> Result<Grid, String> {
+    fn new(lo: [f64; 3], hi: [f64; 3], cell: f64, periodic: [bool; 3]) -> Result<Grid> {
         let mut n = [1usize; 3];
         for a in 0..3 {
             n[a] = (((hi[a] - lo[a]) / cell).floor() as usize).max(1);
         }
-        let total = n[0].checked_mul(n[1]).and_then(|v| v.checked_mul(n[2])).filter(|&v| v <= 1 << 27).ok_or("placement grid too large: the box is too big for the grains")?;
+        let total = n[0].checked_mul(n[1]).and_then(|v| v.checked_mul(n[2])).filter(|&v| v <= 1 << 27).ok_or_else(|| Error::Capacity("placement grid too large: the box is too big for the grains".into()))?;
         // Cells (at least `cell` wide) tile each axis exactly, so periodic wrapping goes cell by cell.
         Ok(Grid { lo, n, periodic, members: vec![Vec::new(); total] })
     }
@@ -39,7 +40,7 @@ impl Grid {
 /// Place grains of diameters `d` (largest first) at random in `lo`–`hi` (m) without overlap.
 /// Walled axes keep each grain wholly inside; periodic axes wrap. With `floor = Some(z)` every
 /// grain sits on the floor z (centre at z + r): one layer. Deterministic for a seed.
-pub fn rsa(d: &[f64], lo: [f64; 3], hi: [f64; 3], periodic: [bool; 3], floor: Option<f64>, seed: u64, attempts: usize) -> Result<Vec<[f64; 3]>, String> {
+pub fn rsa(d: &[f64], lo: [f64; 3], hi: [f64; 3], periodic: [bool; 3], floor: Option<f64>, seed: u64, attempts: usize) -> Result<Vec<[f64; 3]>> {
     let dmax = d.iter().cloned().fold(0.0, f64::max);
     if d.is_empty() {
         return Ok(Vec::new());
@@ -49,7 +50,7 @@ pub fn rsa(d: &[f64], lo: [f64; 3], hi: [f64; 3], periodic: [bool; 3], floor: Op
             continue;
         }
         if hi[a] - lo[a] < dmax {
-            return Err(format!("the box is {:.4} mm along axis {a}, smaller than the largest grain ({:.4} mm)", (hi[a] - lo[a]) * 1e3, dmax * 1e3));
+            fail!(Capacity, "the box is {:.4} mm along axis {a}, smaller than the largest grain ({:.4} mm)", (hi[a] - lo[a]) * 1e3, dmax * 1e3);
         }
     }
     let mut hi_grid = hi;
@@ -124,11 +125,11 @@ pub fn rsa(d: &[f64], lo: [f64; 3], hi: [f64; 3], periodic: [bool; 3], floor: Op
         }
         if !placed {
             let what = if floor.is_some() { "one layer on the floor" } else { "the box" };
-            return Err(format!(
+            fail!(Capacity, 
                 "placed {k} of {} grains before {what} jammed (no room after {attempts} tries): use fewer grains or a larger {}",
                 d.len(),
                 if floor.is_some() { "area" } else { "box" }
-            ));
+            );
         }
     }
     Ok(out)

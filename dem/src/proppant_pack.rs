@@ -9,6 +9,7 @@
 //! drawn sizes at a steady rate while the top wall is servo-controlled to the seating stress, so
 //! the pack settles into a dense random state without ever being squeezed by an imposed height.
 
+use crate::error::{fail, Result};
 use crate::compaction::{mean_diameter_and_density, servo_velocity, Cell, Programme};
 use crate::contact::Law;
 use crate::material::Material;
@@ -72,14 +73,14 @@ pub struct Pack {
 const RSA_SHRINK: f64 = 0.77;
 
 /// Draw the grains of a spec (their number and sizes), without placing them.
-pub fn draw_grains(spec: &PackSpec) -> Result<Draw, String> {
+pub fn draw_grains(spec: &PackSpec) -> Result<Draw> {
     let densities: Vec<f64> = spec.materials.iter().map(|m| m.density).collect();
     for m in &spec.materials {
         m.validate()?;
     }
     let area = spec.area[0] * spec.area[1];
     if !(spec.area[0] > 0.0 && spec.area[1] > 0.0) {
-        return Err(format!("fracture face {} × {} m must have a positive area", spec.area[0], spec.area[1]));
+        fail!(Parameter, "fracture face {} × {} m must have a positive area", spec.area[0], spec.area[1]);
     }
     let w: f64 = spec.components.iter().map(|c| c.mass_share).sum();
     // Solid density of the mixture (mass over volume).
@@ -94,10 +95,10 @@ pub fn draw_grains(spec: &PackSpec) -> Result<Draw, String> {
 }
 
 /// Build and seat a pack at `seating` stress (Pa).
-pub fn build(spec: &PackSpec, seating: f64, mut progress: impl FnMut(&str, f64)) -> Result<Pack, String> {
+pub fn build(spec: &PackSpec, seating: f64, mut progress: impl FnMut(&str, f64)) -> Result<Pack> {
     let draw = draw_grains(spec)?;
     if draw.is_empty() {
-        return Err("the amount asked for is less than one grain".into());
+        fail!(Parameter, "the amount asked for is less than one grain");
     }
     let [lx, ly] = spec.area;
     let dmax = draw.diameters.iter().cloned().fold(0.0, f64::max);
@@ -156,7 +157,7 @@ pub fn build(spec: &PackSpec, seating: f64, mut progress: impl FnMut(&str, f64))
             grown *= f;
         }
         if sys.steps - start > 20_000_000 {
-            return Err("seating the pack took more than 2·10⁷ steps: lower the seating stress or the amount".into());
+            fail!(NotReached, "seating the pack took more than 2·10⁷ steps: lower the seating stress or the amount");
         }
         let v = servo_velocity(&sys, &cell, prog.gain, prog.seating_inertial_number, seating, dt, d_mean, rho);
         sys.walls[cell.top].velocity = v;

@@ -5,6 +5,7 @@
 //! mass reaches its share of the total: mass ratios (20:40 at 1:9, say) hold to one grain, not
 //! only on average, and the draw is the same for a seed whatever else changes.
 
+use crate::error::{fail, Error, Result};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution as _, LogNormal, Normal};
@@ -24,13 +25,13 @@ pub enum Diameters {
 }
 
 impl Diameters {
-    pub fn validate(&self) -> Result<(), String> {
+    pub fn validate(&self) -> Result<()> {
         let ok = match *self {
             Diameters::Constant { d } => d > 0.0 && d.is_finite(),
             Diameters::Uniform { min, max } => min > 0.0 && max >= min && max.is_finite(),
             Diameters::Normal { mean, cov } | Diameters::Lognormal { mean, cov } => mean > 0.0 && mean.is_finite() && (0.0..=1.0).contains(&cov),
         };
-        if ok { Ok(()) } else { Err(format!("diameter distribution {self:?} is not valid (sizes must be positive, COV in [0, 1])")) }
+        if ok { Ok(()) } else { Err(Error::Parameter(format!("diameter distribution {self:?} is not valid (sizes must be positive, COV in [0, 1])"))) }
     }
 
     pub fn sample(&self, rng: &mut ChaCha8Rng) -> f64 {
@@ -144,22 +145,22 @@ pub fn mean_grain_mass(components: &[Component], densities: &[f64]) -> f64 {
 }
 
 /// Draw grains until the solid mass reaches `total_mass` (kg), each component its share.
-pub fn draw(components: &[Component], densities: &[f64], total_mass: f64, seed: u64) -> Result<Draw, String> {
+pub fn draw(components: &[Component], densities: &[f64], total_mass: f64, seed: u64) -> Result<Draw> {
     if components.is_empty() {
-        return Err("a pack needs at least one component".into());
+        fail!(Parameter, "a pack needs at least one component");
     }
     let w: f64 = components.iter().map(|c| c.mass_share).sum();
     for c in components {
         c.diameters.validate()?;
         if !(c.mass_share > 0.0 && c.mass_share.is_finite()) {
-            return Err(format!("mass share {} must be positive", c.mass_share));
+            fail!(Parameter, "mass share {} must be positive", c.mass_share);
         }
         if c.material >= densities.len() {
-            return Err(format!("component material {} does not exist", c.material));
+            fail!(Parameter, "component material {} does not exist", c.material);
         }
     }
     if !(total_mass > 0.0 && total_mass.is_finite()) {
-        return Err(format!("pack mass {total_mass} kg must be positive"));
+        fail!(Parameter, "pack mass {total_mass} kg must be positive");
     }
     let mut out: Vec<(f64, usize)> = Vec::new();
     for (k, c) in components.iter().enumerate() {
@@ -177,7 +178,7 @@ pub fn draw(components: &[Component], densities: &[f64], total_mass: f64, seed: 
             out.push((d, c.material));
             m += mg;
             if out.len() > 50_000_000 {
-                return Err("more than 50 million grains: reduce the amount or the area".into());
+                fail!(Capacity, "more than 50 million grains: reduce the amount or the area");
             }
         }
     }

@@ -13,6 +13,7 @@
 //! sums its slots in pair order; energies and wall forces are summed in fixed chunks. The same
 //! input gives the same bits on any thread count.
 
+use crate::error::{fail, Error, Result};
 use crate::contact::{self, ContactForce, Law, PairProps, V3};
 use crate::domain::Domain;
 use crate::hertz_mindlin;
@@ -167,21 +168,21 @@ fn damp(f: &V3, v: &V3, alpha: f64) -> (V3, f64) {
 }
 
 impl System {
-    pub fn new(domain: Domain, materials: Vec<Material>, settings: Settings) -> Result<System, String> {
+    pub fn new(domain: Domain, materials: Vec<Material>, settings: Settings) -> Result<System> {
         for m in &materials {
             m.validate()?;
         }
         if materials.len() > u16::MAX as usize {
-            return Err("more than 65535 materials".into());
+            fail!(Capacity, "more than 65535 materials");
         }
         if !(0.0..1.0).contains(&settings.local_damping) {
-            return Err(format!("local damping {} must be in [0, 1)", settings.local_damping));
+            fail!(Parameter, "local damping {} must be in [0, 1)", settings.local_damping);
         }
         if !(settings.restitution > 0.0 && settings.restitution <= 1.0) {
-            return Err(format!("restitution {} must be in (0, 1]", settings.restitution));
+            fail!(Parameter, "restitution {} must be in (0, 1]", settings.restitution);
         }
         if settings.skin.is_nan() || settings.skin <= 0.0 {
-            return Err(format!("Verlet skin {} must be positive", settings.skin));
+            fail!(Parameter, "Verlet skin {} must be positive", settings.skin);
         }
         Ok(System {
             domain,
@@ -207,10 +208,10 @@ impl System {
     }
 
     /// Add a grain at rest; returns its index.
-    pub fn add_grain(&mut self, pos: [f64; 3], radius: f64, material: usize) -> Result<usize, String> {
-        let m = self.materials.get(material).ok_or_else(|| format!("material index {material} does not exist"))?;
+    pub fn add_grain(&mut self, pos: [f64; 3], radius: f64, material: usize) -> Result<usize> {
+        let m = self.materials.get(material).ok_or_else(|| Error::Parameter(format!("material index {material} does not exist")))?;
         if !(radius > 0.0 && radius.is_finite()) {
-            return Err(format!("grain radius {radius} m must be positive"));
+            fail!(Parameter, "grain radius {radius} m must be positive");
         }
         let mass = m.density * 4.0 / 3.0 * std::f64::consts::PI * radius.powi(3);
         let g = &mut self.grains;
@@ -227,9 +228,9 @@ impl System {
         Ok(g.len() - 1)
     }
 
-    pub fn add_wall(&mut self, wall: Wall) -> Result<usize, String> {
+    pub fn add_wall(&mut self, wall: Wall) -> Result<usize> {
         if wall.material >= self.materials.len() {
-            return Err(format!("wall material index {} does not exist", wall.material));
+            fail!(Parameter, "wall material index {} does not exist", wall.material);
         }
         self.walls.push(wall);
         self.dirty = true;
@@ -294,7 +295,7 @@ impl System {
         self.settings.skin * self.grains.radius.iter().cloned().fold(f64::INFINITY, f64::min)
     }
 
-    fn rebuild(&mut self) -> Result<(), String> {
+    fn rebuild(&mut self) -> Result<()> {
         let skin = self.skin();
         let list = neighbour::build(&self.domain, &self.grains.pos, &self.grains.radius, skin)?;
         let shear = neighbour::carry_state(&self.list.pairs, &self.shear, &list.pairs);
@@ -321,7 +322,7 @@ impl System {
     }
 
     /// Compute the forces for the current positions (call after changing grains by hand).
-    pub fn refresh(&mut self) -> Result<(), String> {
+    pub fn refresh(&mut self) -> Result<()> {
         self.dt();
         if self.dirty || self.list_stale() {
             self.rebuild()?;
@@ -439,7 +440,7 @@ impl System {
     }
 
     /// Advance one step.
-    pub fn step(&mut self) -> Result<(), String> {
+    pub fn step(&mut self) -> Result<()> {
         if self.dirty || self.slots.len() != self.list.pairs.len() {
             self.refresh()?;
         }
@@ -486,7 +487,7 @@ impl System {
     }
 
     /// Run `n` steps.
-    pub fn run(&mut self, n: u64) -> Result<(), String> {
+    pub fn run(&mut self, n: u64) -> Result<()> {
         for _ in 0..n {
             self.step()?;
         }

@@ -49,3 +49,15 @@ impl fmt::Display for Error {
 }
 
 impl std::error::Error for Error {}
+
+/// A value a user wrote (an option, a label map, a length with its unit) that does not parse;
+/// the message names the value and the forms that are accepted.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("{0}")]
+pub struct ParseError(pub String);
+
+impl From<ParseError> for Error {
+    fn from(e: ParseError) -> Self {
+        Error::msg(e.0)
+    }
+}

@@ -44,7 +44,7 @@ pub mod units;
 pub mod volume;
 pub mod vti;
 
-pub use error::{Error, Result};
+pub use error::{Error, ParseError, Result};
 pub use format::{read_volume, write_volume, Format, ReadOptions, WriteOptions};
 pub use png_slice::{Axis, Colormap};
 pub use raw::{Endian, RawSpec};

@@ -1,6 +1,6 @@
 //! PNG pictures of one slice, for quick looks and reports.
 
-use crate::error::{Error, Result};
+use crate::error::{Error, ParseError, Result};
 use crate::volume::{Volume, VoxelData};
 use image::{ImageFormat, RgbImage};
 use std::path::Path;
@@ -14,13 +14,13 @@ pub enum Axis {
 }
 
 impl std::str::FromStr for Axis {
-    type Err = String;
-    fn from_str(s: &str) -> std::result::Result<Self, String> {
+    type Err = ParseError;
+    fn from_str(s: &str) -> std::result::Result<Self, ParseError> {
         match s.to_ascii_lowercase().as_str() {
             "x" => Ok(Axis::X),
             "y" => Ok(Axis::Y),
             "z" => Ok(Axis::Z),
-            o => Err(format!("axis '{o}' must be x, y or z")),
+            o => Err(ParseError(format!("axis '{o}' must be x, y or z"))),
         }
     }
 }
@@ -38,13 +38,13 @@ pub enum Colormap {
 }
 
 impl std::str::FromStr for Colormap {
-    type Err = String;
-    fn from_str(s: &str) -> std::result::Result<Self, String> {
+    type Err = ParseError;
+    fn from_str(s: &str) -> std::result::Result<Self, ParseError> {
         match s.to_ascii_lowercase().as_str() {
             "gray" | "grey" => Ok(Colormap::Gray),
             "viridis" => Ok(Colormap::Viridis),
             "labels" => Ok(Colormap::Labels),
-            o => Err(format!("colour map '{o}' must be gray, viridis or labels")),
+            o => Err(ParseError(format!("colour map '{o}' must be gray, viridis or labels"))),
         }
     }
 }

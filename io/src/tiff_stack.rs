@@ -12,7 +12,7 @@
 //! that ImageJ/Fiji and tifffile see the voxel size, plus a `rockvox=` line holding the legend and
 //! provenance as JSON. Files over 4 GiB are written as BigTIFF.
 
-use crate::error::{Error, Result};
+use crate::error::{Error, ParseError, Result};
 use crate::memory;
 use crate::units::LengthUnit;
 use crate::volume::{Metadata, SampleType, Volume, VoxelData, VoxelSize};
@@ -36,14 +36,14 @@ pub enum TiffCompression {
 }
 
 impl std::str::FromStr for TiffCompression {
-    type Err = String;
-    fn from_str(s: &str) -> std::result::Result<Self, String> {
+    type Err = ParseError;
+    fn from_str(s: &str) -> std::result::Result<Self, ParseError> {
         match s.to_ascii_lowercase().as_str() {
             "none" => Ok(TiffCompression::None),
             "lzw" => Ok(TiffCompression::Lzw),
             "deflate" | "zip" => Ok(TiffCompression::Deflate),
             "packbits" => Ok(TiffCompression::PackBits),
-            o => Err(format!("unknown TIFF compression '{o}' (none, lzw, deflate, packbits)")),
+            o => Err(ParseError(format!("unknown TIFF compression '{o}' (none, lzw, deflate, packbits)"))),
         }
     }
 }

@@ -1,6 +1,7 @@
 //! Length units of voxel sizes. Values are stored in the unit the user gave, and converted to metres
 //! only where physics needs SI (the simulators do that in one place of their own).
 
+use crate::error::ParseError;
 use serde::{Deserialize, Serialize};
 use std::fmt;
 use std::str::FromStr;
@@ -68,8 +69,8 @@ impl fmt::Display for LengthUnit {
 }
 
 impl FromStr for LengthUnit {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, String> {
+    type Err = ParseError;
+    fn from_str(s: &str) -> Result<Self, ParseError> {
         let t = s.trim();
         Ok(match t {
             "nm" | "nanometer" | "nanometre" => LengthUnit::Nm,
@@ -80,14 +81,14 @@ impl FromStr for LengthUnit {
             "cm" | "centimeter" | "centimetre" => LengthUnit::Cm,
             "m" | "meter" | "metre" => LengthUnit::M,
             "pixel" | "pixels" | "voxel" | "voxels" | "px" | "" => LengthUnit::Voxel,
-            _ => return Err(format!("unknown length unit '{t}' (use nm, um, mm, cm or m)")),
+            _ => return Err(ParseError(format!("unknown length unit '{t}' (use nm, um, mm, cm or m)"))),
         })
     }
 }
 
 /// Parse a length with a unit suffix, such as `5.345um`, `0.05mm` or `12 µm`.
 /// A bare number is refused: lengths at a boundary always carry their unit.
-pub fn parse_length(s: &str) -> Result<(f64, LengthUnit), String> {
+pub fn parse_length(s: &str) -> Result<(f64, LengthUnit), ParseError> {
     let t = s.trim();
     let split = t
         .find(|c: char| !(c.is_ascii_digit() || c == '.' || c == '-' || c == '+' || c == 'e' || c == 'E'))
@@ -96,13 +97,13 @@ pub fn parse_length(s: &str) -> Result<(f64, LengthUnit), String> {
     let (num, unit) = t.split_at(split);
     let value: f64 = num
         .parse()
-        .map_err(|_| format!("'{s}' is not a length: expected a number with a unit, e.g. 5.345um"))?;
+        .map_err(|_| ParseError(format!("'{s}' is not a length: expected a number with a unit, e.g. 5.345um")))?;
     if unit.trim().is_empty() {
-        return Err(format!("'{s}' has no unit: write it as e.g. {s}um or {s}mm"));
+        return Err(ParseError(format!("'{s}' has no unit: write it as e.g. {s}um or {s}mm")));
     }
     let unit: LengthUnit = unit.parse()?;
     if !(value.is_finite() && value > 0.0) {
-        return Err(format!("length '{s}' must be positive and finite"));
+        return Err(ParseError(format!("length '{s}' must be positive and finite")));
     }
     Ok((value, unit))
 }

@@ -7,7 +7,7 @@
 //! **Labels.** A label volume is a `u8` volume with a [`Legend`]. The default legend is
 //! 0 = pore, 1 = solid; readers accept a [`LabelMap`] for other conventions (0 = pore / 255 = grain).
 
-use crate::error::{Error, Result};
+use crate::error::{Error, ParseError, Result};
 use crate::units::LengthUnit;
 use ndarray::{s, Array3};
 use serde::{Deserialize, Serialize};
@@ -45,13 +45,13 @@ impl fmt::Display for SampleType {
 }
 
 impl FromStr for SampleType {
-    type Err = String;
-    fn from_str(s: &str) -> std::result::Result<Self, String> {
+    type Err = ParseError;
+    fn from_str(s: &str) -> std::result::Result<Self, ParseError> {
         match s.trim().to_ascii_lowercase().as_str() {
             "u8" | "uint8" => Ok(SampleType::U8),
             "u16" | "uint16" => Ok(SampleType::U16),
             "f32" | "float32" | "float" => Ok(SampleType::F32),
-            o => Err(format!("unknown sample type '{o}' (use u8, u16 or f32)")),
+            o => Err(ParseError(format!("unknown sample type '{o}' (use u8, u16 or f32)"))),
         }
     }
 }
@@ -96,15 +96,15 @@ impl Phase {
 }
 
 impl FromStr for Phase {
-    type Err = String;
-    fn from_str(s: &str) -> std::result::Result<Self, String> {
+    type Err = ParseError;
+    fn from_str(s: &str) -> std::result::Result<Self, ParseError> {
         let t = s.trim();
         Ok(match t.to_ascii_lowercase().as_str() {
             "pore" | "void" | "pores" => Phase::Pore,
             "solid" | "grain" | "grains" | "rock" | "matrix" => Phase::Solid,
             "wetting" | "brine" | "water" | "w" => Phase::Wetting,
             "non-wetting" | "nonwetting" | "nw" | "oil" | "co2" | "gas" => Phase::NonWetting,
-            "" => return Err("empty phase name".into()),
+            "" => return Err(ParseError("empty phase name".into())),
             _ => Phase::Material(t.to_string()),
         })
     }
@@ -163,16 +163,16 @@ pub struct LabelMap {
 }
 
 impl FromStr for LabelMap {
-    type Err = String;
-    fn from_str(s: &str) -> std::result::Result<Self, String> {
+    type Err = ParseError;
+    fn from_str(s: &str) -> std::result::Result<Self, ParseError> {
         let mut entries = Vec::new();
         let mut next_material = 4u8;
         for item in s.split(',').map(str::trim).filter(|t| !t.is_empty()) {
             let (src, dst) = item
                 .split_once('=')
                 .or_else(|| item.split_once(':'))
-                .ok_or_else(|| format!("label map item '{item}' is not SRC=DEST (e.g. 255=solid)"))?;
-            let src: u8 = src.trim().parse().map_err(|_| format!("label map: '{src}' is not a value 0-255"))?;
+                .ok_or_else(|| ParseError(format!("label map item '{item}' is not SRC=DEST (e.g. 255=solid)")))?;
+            let src: u8 = src.trim().parse().map_err(|_| ParseError(format!("label map: '{src}' is not a value 0-255")))?;
             let dst = dst.trim();
             let (label, phase) = if let Ok(n) = dst.parse::<u8>() {
                 let phase = match n {
@@ -196,12 +196,12 @@ impl FromStr for LabelMap {
                 (label, phase)
             };
             if entries.iter().any(|(s, _, _)| *s == src) {
-                return Err(format!("label map: value {src} is mapped twice"));
+                return Err(ParseError(format!("label map: value {src} is mapped twice")));
             }
             entries.push((src, label, phase));
         }
         if entries.is_empty() {
-            return Err("empty label map".into());
+            return Err(ParseError("empty label map".into()));
         }
         Ok(LabelMap { entries })
     }
@@ -387,18 +387,18 @@ pub struct CropBox {
 }
 
 impl FromStr for CropBox {
-    type Err = String;
+    type Err = ParseError;
     /// `x0:x1,y0:y1,z0:z1` (half-open, voxels).
-    fn from_str(s: &str) -> std::result::Result<Self, String> {
+    fn from_str(s: &str) -> std::result::Result<Self, ParseError> {
         let parts: Vec<&str> = s.split(',').collect();
         if parts.len() != 3 {
-            return Err(format!("crop '{s}' must be x0:x1,y0:y1,z0:z1"));
+            return Err(ParseError(format!("crop '{s}' must be x0:x1,y0:y1,z0:z1")));
         }
         let mut r = [0usize; 6];
         for (i, p) in parts.iter().enumerate() {
-            let (a, b) = p.split_once(':').ok_or_else(|| format!("crop range '{p}' must be a:b"))?;
-            r[2 * i] = a.trim().parse().map_err(|_| format!("crop: '{a}' is not a voxel index"))?;
-            r[2 * i + 1] = b.trim().parse().map_err(|_| format!("crop: '{b}' is not a voxel index"))?;
+            let (a, b) = p.split_once(':').ok_or_else(|| ParseError(format!("crop range '{p}' must be a:b")))?;
+            r[2 * i] = a.trim().parse().map_err(|_| ParseError(format!("crop: '{a}' is not a voxel index")))?;
+            r[2 * i + 1] = b.trim().parse().map_err(|_| ParseError(format!("crop: '{b}' is not a voxel index")))?;
         }
         Ok(CropBox { x0: r[0], x1: r[1], y0: r[2], y1: r[3], z0: r[4], z1: r[5] })
     }

@@ -22,6 +22,7 @@
 //! assert_eq!(c.update(0.5, true), Decision::Reached);
 //! ```
 
+use crate::error::{fail, Result};
 use serde::Serialize;
 
 /// The response d ln Ca / d ln F under which a target counts as unreachable (a linear flow has 1).
@@ -46,12 +47,12 @@ impl Default for CaControl {
 }
 
 impl CaControl {
-    pub fn check(&self) -> Result<(), String> {
+    pub fn check(&self) -> Result<()> {
         if !(self.target > 0.0 && self.target.is_finite()) {
-            return Err(format!("target capillary number {}: must be positive", self.target));
+            fail!(Parameter, "target capillary number {}: must be positive", self.target);
         }
         if !(self.tolerance > 0.0 && self.tolerance < 1.0 && self.max_factor > 1.0 && self.settle > 0.0) {
-            return Err(format!("Ca control: tolerance {} must be in (0, 1), max_factor {} above 1, settle {} positive", self.tolerance, self.max_factor, self.settle));
+            fail!(Parameter, "Ca control: tolerance {} must be in (0, 1), max_factor {} above 1, settle {} positive", self.tolerance, self.max_factor, self.settle);
         }
         Ok(())
     }

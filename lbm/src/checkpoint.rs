@@ -3,7 +3,7 @@
 //! (temporary file, then rename), so a crash mid-write leaves the previous checkpoint.
 
 use super::collision::Real;
-use anyhow::{bail, Context, Result};
+use crate::error::{Error, Result};
 use std::io::{BufRead, Read, Write};
 use std::path::Path;
 
@@ -106,16 +106,18 @@ pub fn load_with<T: Real>(path: &Path, key: &str, len: usize) -> Result<Option<L
     if !path.is_file() {
         return Ok(None);
     }
-    let file = std::fs::File::open(path).with_context(|| format!("{}: cannot open checkpoint", path.display()))?;
+    let bad = |why: String| Error::Checkpoint { path: path.to_path_buf(), why };
+    let file = std::fs::File::open(path).map_err(|e| bad(format!("cannot open checkpoint: {e}")))?;
     let mut r = std::io::BufReader::new(file);
     let mut line = String::new();
-    r.read_line(&mut line)?;
-    let h: Header = serde_json::from_str(line.trim()).with_context(|| format!("{}: not a rockvox checkpoint, or one written by an older version; remove it or drop --resume", path.display()))?;
+    r.read_line(&mut line).map_err(|e| bad(format!("cannot read checkpoint: {e}")))?;
+    let h: Header = serde_json::from_str(line.trim())
+        .map_err(|e| bad(format!("not a rockvox checkpoint, or one written by an older version ({e}); remove it or drop --resume")))?;
     if h.key != key || h.len != len || h.bytes_per_value != std::mem::size_of::<T>() {
-        bail!("{}: this checkpoint belongs to another run (geometry, axis, precision or settings differ); remove it or drop --resume", path.display());
+        return Err(bad("this checkpoint belongs to another run (geometry, axis, precision or settings differ); remove it or drop --resume".into()));
     }
     let mut bytes = vec![0u8; len * h.bytes_per_value];
-    r.read_exact(&mut bytes).with_context(|| format!("{}: checkpoint is truncated", path.display()))?;
+    r.read_exact(&mut bytes).map_err(|_| bad("checkpoint is truncated; remove it or drop --resume".into()))?;
     let f = if h.bytes_per_value == 4 {
         bytes.chunks_exact(4).map(|c| T::c(f32::from_le_bytes([c[0], c[1], c[2], c[3]]) as f64)).collect()
     } else {

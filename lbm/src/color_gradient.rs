@@ -35,6 +35,7 @@
 //! fall from 8–10 % (τ linear in φ, which is ν linear in φ) to under 1 % (docs/color.md). The
 //! fluids have equal density, so M = μ_n/μ_w = ν_n/ν_w.
 
+use crate::error::{fail, ParseError, Result};
 use crate::collision::{batch_moments, moments, mrt_inverse, mrt_matrix, nonzeros, Batch, Real, LANES};
 use crate::d3q19::{E, Q, W};
 use crate::stencil::{Stencil, D3Q7};
@@ -76,12 +77,12 @@ impl Relaxation {
 }
 
 impl std::str::FromStr for Relaxation {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, String> {
+    type Err = ParseError;
+    fn from_str(s: &str) -> Result<Self, ParseError> {
         match s {
             "mrt" => Ok(Relaxation::Mrt),
             "trt" => Ok(Relaxation::Trt),
-            o => Err(format!("collision '{o}': use mrt or trt")),
+            o => Err(ParseError(format!("collision '{o}': use mrt or trt"))),
         }
     }
 }
@@ -132,20 +133,20 @@ impl ColorParams {
         self
     }
     /// A clear message where a parameter cannot run.
-    pub fn check(&self) -> Result<(), String> {
+    pub fn check(&self) -> Result<()> {
         for (name, t) in [("tau_n", self.tau_n), ("tau_w", self.tau_w)] {
             if !(t > 0.5 && t < 50.0) {
-                return Err(format!("{name} = {t}: relaxation times must lie in (0.5, 50); raise it towards 1"));
+                fail!(Parameter, "{name} = {t}: relaxation times must lie in (0.5, 50); raise it towards 1");
             }
         }
         if !(self.beta > 0.0 && self.beta <= 1.0) {
-            return Err(format!("beta = {}: the segregation parameter must lie in (0, 1]", self.beta));
+            fail!(Parameter, "beta = {}: the segregation parameter must lie in (0, 1]", self.beta);
         }
         if !(self.alpha >= 0.0 && self.alpha < 0.1) {
-            return Err(format!("alpha = {}: the interfacial tension parameter must lie in [0, 0.1)", self.alpha));
+            fail!(Parameter, "alpha = {}: the interfacial tension parameter must lie in [0, 0.1)", self.alpha);
         }
         if self.force.iter().any(|f| !f.is_finite()) {
-            return Err("force: not finite".into());
+            fail!(Parameter, "force: not finite");
         }
         Ok(())
     }

@@ -20,6 +20,7 @@
 //!
 //! **Reductions** are summed per chunk in chunk order: the same numbers on any thread count.
 
+use crate::error::{fail, Result};
 use crate::aa_solver::{Isa, SharedMut};
 use crate::collision::{Batch, Real, LANES};
 use crate::color_gradient::{ColorCollision, ColorParams};
@@ -107,10 +108,10 @@ pub struct ColorSolver<T: Real> {
 impl<T: Real> ColorSolver<T> {
     /// A solver at rest on the pore mask `fluid` (`[z][y][x]`), with the non-wetting fluid where
     /// `nonwetting` is true and the wetting fluid elsewhere in the pore space.
-    pub fn new(fluid: ArrayView3<bool>, nonwetting: ArrayView3<bool>, periodic: [bool; 3], wetting: &Wetting, params: ColorParams) -> Result<Self, String> {
+    pub fn new(fluid: ArrayView3<bool>, nonwetting: ArrayView3<bool>, periodic: [bool; 3], wetting: &Wetting, params: ColorParams) -> Result<Self> {
         params.check()?;
         if fluid.dim() != nonwetting.dim() {
-            return Err(format!("phase volume {:?} differs from the pore volume {:?}", nonwetting.dim(), fluid.dim()));
+            fail!(Geometry, "phase volume {:?} differs from the pore volume {:?}", nonwetting.dim(), fluid.dim());
         }
         let lattice = SparseLattice::new(fluid, periodic)?;
         let nw = nonwetting.as_standard_layout();
@@ -121,16 +122,16 @@ impl<T: Real> ColorSolver<T> {
 
     /// A solver at rest on `lattice` with the phase value `phi0[k]` at node k. Private: the kernels
     /// trust the lattice's table, so only lattices built here are accepted.
-    fn with_phase(lattice: SparseLattice, phi0: &[f64], wetting: &Wetting, params: ColorParams) -> Result<Self, String> {
+    fn with_phase(lattice: SparseLattice, phi0: &[f64], wetting: &Wetting, params: ColorParams) -> Result<Self> {
         params.check()?;
         let n = lattice.len();
         if phi0.len() != n {
-            return Err(format!("{} phase values for {n} pore nodes", phi0.len()));
+            fail!(Geometry, "{} phase values for {n} pore nodes", phi0.len());
         }
         let [nz, ny, nx] = lattice.shape;
         if let Wetting::PerVoxel { phi_s, .. } = wetting {
             if phi_s.len() != nx * ny * nz {
-                return Err(format!("wetting map of {} voxels for a {nx}x{ny}x{nz} domain", phi_s.len()));
+                fail!(Geometry, "wetting map of {} voxels for a {nx}x{ny}x{nz} domain", phi_s.len());
             }
         }
         let st = lattice.stride;
@@ -259,9 +260,9 @@ impl<T: Real> ColorSolver<T> {
         self.f.len() + self.a.len() + self.b.len()
     }
     /// Continue from a saved [`ColorSolver::state`] at `step`.
-    pub fn restore(&mut self, step: u64, state: &[T]) -> Result<(), String> {
+    pub fn restore(&mut self, step: u64, state: &[T]) -> Result<()> {
         if state.len() != self.state_len() {
-            return Err(format!("state of {} values for a solver of {}", state.len(), self.state_len()));
+            fail!(Parameter, "state of {} values for a solver of {}", state.len(), self.state_len());
         }
         let (nf, na) = (self.f.len(), self.a.len());
         self.f.copy_from_slice(&state[..nf]);

@@ -18,6 +18,7 @@
 //! 126.9° at 0.6.
 
 /// Contour points closer than this to the wall (lattice units) are left out of the circle fit.
+use crate::error::{fail, Error, Result};
 pub const WALL_BAND: f64 = 2.5;
 
 /// (φ_s, θ in degrees) with the default α = 0.005, β = 0.95, τ = 1: the large-drop limit of
@@ -134,9 +135,9 @@ pub fn angle_for_phi_s(phi_s: f64) -> f64 {
 }
 
 /// The wall value φ_s for a contact angle θ (degrees, 0–180) by the calibration.
-pub fn phi_s_for_angle(theta_deg: f64) -> Result<f64, String> {
+pub fn phi_s_for_angle(theta_deg: f64) -> Result<f64> {
     if !(0.0..=180.0).contains(&theta_deg) {
-        return Err(format!("contact angle {theta_deg}°: must lie between 0 and 180 degrees"));
+        fail!(Parameter, "contact angle {theta_deg}°: must lie between 0 and 180 degrees");
     }
     Ok(interpolate(CALIBRATION.iter().map(|&(p, t)| (t, p)), theta_deg))
 }
@@ -155,7 +156,7 @@ fn interpolate(table: impl Iterator<Item = (f64, f64)>, x: f64) -> f64 {
 /// Relax a 2D sessile drop of the wetting fluid (radius `radius` at 90°) on a wall of phase value
 /// `phi_s` and return its contact angle (degrees) and the steps taken: blocks of 1 000 steps
 /// until the angle moves by less than 0.1° (at most `max_steps`).
-pub fn simulate_sessile_drop<T: crate::collision::Real>(phi_s: f64, params: crate::color_gradient::ColorParams, radius: f64, max_steps: u64) -> Result<(f64, u64), String> {
+pub fn simulate_sessile_drop<T: crate::collision::Real>(phi_s: f64, params: crate::color_gradient::ColorParams, radius: f64, max_steps: u64) -> Result<(f64, u64)> {
     use crate::color_solver::{ColorSolver, Wetting};
     let nx = (6.0 * radius) as usize;
     let nz = (2.5 * radius) as usize;
@@ -183,7 +184,7 @@ pub fn simulate_sessile_drop<T: crate::collision::Real>(phi_s: f64, params: crat
         for _ in 0..1000 {
             s.step(false);
         }
-        let a = angle(&s).ok_or_else(|| format!("φ_s = {phi_s}: no drop contour found after {} steps (the drop spread or detached)", s.steps()))?;
+        let a = angle(&s).ok_or_else(|| Error::Diverged(format!("φ_s = {phi_s}: no drop contour found after {} steps (the drop spread or detached)", s.steps())))?;
         if (a - last).abs() < 0.1 {
             return Ok((a, s.steps()));
         }

@@ -17,6 +17,7 @@
 //! Solid voxels keep populations that are never read. Memory: 80 B per voxel in f32, so the
 //! dense layout is also the smaller one above a porosity of about 0.53.
 
+use crate::error::{Result};
 use super::aa_solver::{SharedMut, accumulate, collide_local_batch, collide_local_node, first_touch_zeros, node_fields, Isa, StepSums};
 use super::sparse_lattice::{fluid_nodes, neighbour_voxel, padded_stride};
 use super::collision::{Batch, Collide, Real, LANES};
@@ -41,7 +42,7 @@ pub struct DenseSolver<T: Real> {
 }
 
 impl<T: Real> DenseSolver<T> {
-    pub fn new(fluid: ArrayView3<bool>, periodic: [bool; 3]) -> Result<Self, String> {
+    pub fn new(fluid: ArrayView3<bool>, periodic: [bool; 3]) -> Result<Self> {
         let (nz, ny, nx) = fluid.dim();
         let fluid = fluid.as_standard_layout();
         let m = fluid.as_slice().unwrap();

@@ -38,7 +38,7 @@ use super::collision::Operator;
 use super::geometry::WallDistance;
 use super::lattice_units::{per_metre, permeability, PermeabilityUnits};
 use super::permeability::{permeability_run, FlowState, PermeabilityConfig, Start};
-use anyhow::{bail, Result};
+use crate::error::{fail, Error, Result};
 use serde::Serialize;
 
 /// How the relaxation time of the runs is chosen.
@@ -135,8 +135,8 @@ impl ForchheimerOptions {
     pub fn config(&self) -> Result<ForchheimerConfig> {
         let mut c = ForchheimerConfig::default();
         if let Some(s) = &self.re {
-            let (a, b) = s.split_once(':').ok_or_else(|| anyhow::anyhow!("re '{s}' must be FROM:TO, e.g. 0.01:100"))?;
-            let p = |t: &str| t.trim().parse::<f64>().map_err(|_| anyhow::anyhow!("re '{s}': '{t}' is not a number; give FROM:TO, e.g. 0.01:100"));
+            let (a, b) = s.split_once(':').ok_or_else(|| Error::Parameter(format!("re '{s}' must be FROM:TO, e.g. 0.01:100")))?;
+            let p = |t: &str| t.trim().parse::<f64>().map_err(|_| Error::Parameter(format!("re '{s}': '{t}' is not a number; give FROM:TO, e.g. 0.01:100")));
             c.reynolds = [p(a)?, p(b)?];
         }
         c.points = self.points.unwrap_or(c.points);
@@ -146,13 +146,13 @@ impl ForchheimerOptions {
                 "x" => 0,
                 "y" => 1,
                 "z" => 2,
-                o => bail!("axis '{o}' must be x, y or z"),
+                o => fail!(Parameter, "axis '{o}' must be x, y or z"),
             };
         }
         let tau = self.tau.unwrap_or(c.run.operator.tau());
         if self.tau.is_some() {
             if !(tau > 0.5) {
-                bail!("tau {tau} must exceed 0.5 (ν = (2τ − 1)/6 > 0)");
+                fail!(Parameter, "tau {tau} must exceed 0.5 (ν = (2τ − 1)/6 > 0)");
             }
             c.tau = TauChoice::Fixed;
         }
@@ -160,11 +160,11 @@ impl ForchheimerOptions {
             "trt" => Operator::Trt { tau, magic: 3.0 / 16.0 },
             "mrt" => Operator::Mrt { tau },
             "bgk" => Operator::Bgk { tau },
-            o => bail!("collision '{o}' must be trt, mrt or bgk"),
+            o => fail!(Parameter, "collision '{o}' must be trt, mrt or bgk"),
         };
         if let Some(t) = self.tol {
             if !(t > 0.0) {
-                bail!("tol {t} must be positive");
+                fail!(Parameter, "tol {t} must be positive");
             }
             c.run.tol = t;
         }
@@ -309,28 +309,28 @@ pub fn forchheimer_with_progress(
 ) -> Result<ForchheimerResult> {
     let [re0, re1] = cfg.reynolds;
     if !(re0 > 0.0 && re1 >= re0 && re1.is_finite()) {
-        bail!("the Reynolds range {re0}:{re1} must be positive and ascending, e.g. 0.01:100");
+        fail!(Parameter, "the Reynolds range {re0}:{re1} must be positive and ascending, e.g. 0.01:100");
     }
     if cfg.points < 3 {
-        bail!("{} points cannot fit a line with its uncertainty: give at least 3 (the seed used 12)", cfg.points);
+        fail!(Parameter, "{} points cannot fit a line with its uncertainty: give at least 3 (the seed used 12)", cfg.points);
     }
     if cfg.axis > 2 {
-        bail!("axis {} must be 0, 1 or 2 (x, y, z)", cfg.axis);
+        fail!(Parameter, "axis {} must be 0, 1 or 2 (x, y, z)", cfg.axis);
     }
     if let TauChoice::Sweep { mach, min, max } | TauChoice::PerRun { mach, min, max } = cfg.tau {
         if !(min > 0.5 && max >= min && mach > 0.0 && mach < cfg.mach_limit) {
-            bail!("the τ choice needs 0.5 < min ≤ max and 0 < design Mach < the Mach limit {} (got min {min}, max {max}, Mach {mach})", cfg.mach_limit);
+            fail!(Parameter, "the τ choice needs 0.5 < min ≤ max and 0 < design Mach < the Mach limit {} (got min {min}, max {max}, Mach {mach})", cfg.mach_limit);
         }
     }
     if matches!(cfg.tau, TauChoice::PerRun { .. }) && walls.is_some() {
-        bail!("a τ per run needs halfway walls: interpolated walls move with τ by 0.1–1 %, as much as the inertial effect at Re ≈ 1; use one τ for the sweep");
+        fail!(Parameter, "a τ per run needs halfway walls: interpolated walls move with τ by 0.1–1 %, as much as the inertial effect at Re ≈ 1; use one τ for the sweep");
     }
     let t0 = std::time::Instant::now();
     let n = pore.len() as f64;
     let phi = pore.iter().filter(|&&p| p).count() as f64 / n;
     let faces = super::permeability::interface_faces(pore);
     if faces == 0 {
-        bail!("the sample has no solid surface: there is no equivalent diameter D_e = 6(1 − φ)V/S to define Re by");
+        fail!(Geometry, "the sample has no solid surface: there is no equivalent diameter D_e = 6(1 − φ)V/S to define Re by");
     }
     let de = 6.0 * (1.0 - phi) * n / faces as f64;
     let targets: Vec<f64> = (0..cfg.points).map(|i| re0 * (re1 / re0).powf(i as f64 / (cfg.points - 1) as f64)).collect();

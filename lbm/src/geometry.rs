@@ -3,6 +3,7 @@
 //! segmentations carry no sub-voxel wall position and implement none of this.
 
 /// A sphere in voxel coordinates (x, y, z), radius in voxels.
+use crate::error::{fail, Result};
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Sphere {
     pub centre: [f64; 3],
@@ -228,15 +229,15 @@ pub struct FaceWalls {
 
 impl FaceWalls {
     /// `bottom` and `top` row-major in y then x, `n[0] · n[1]` values each, voxels.
-    pub fn new(n: [usize; 2], bottom: Vec<f64>, top: Vec<f64>) -> Result<FaceWalls, String> {
+    pub fn new(n: [usize; 2], bottom: Vec<f64>, top: Vec<f64>) -> Result<FaceWalls> {
         if n[0] == 0 || n[1] == 0 || bottom.len() != n[0] * n[1] || top.len() != n[0] * n[1] {
-            return Err(format!(
+            fail!(Geometry, 
                 "face maps must hold {} × {} values each (got {} and {})",
                 n[0],
                 n[1],
                 bottom.len(),
                 top.len()
-            ));
+            );
         }
         Ok(FaceWalls { n, bottom, top })
     }

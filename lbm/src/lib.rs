@@ -19,7 +19,8 @@
 //!   with the interfacial stress, two D3Q7 mass lattices);
 //! - [`color_solver`]: its loop, on the same sparse lattice and table, AA in place;
 //! - [`contact_angle`]: sessile-drop angles and the θ ↔ φ_s calibration;
-//! - [`two_phase`]: one two-phase run (checks, steady state, divergence, results).
+//! - [`two_phase`]: one two-phase run (checks, steady state, divergence, results);
+//! - [`error`]: the crate's one error type, [`Error`].
 //!
 //! ```
 //! use ndarray::Array3;
@@ -41,6 +42,7 @@ pub mod color_solver;
 pub mod contact_angle;
 pub mod d3q19;
 pub mod dense_solver;
+pub mod error;
 pub mod forchheimer;
 pub mod geometry;
 pub mod interpolated_bounce_back;
@@ -50,3 +52,5 @@ pub mod permeability;
 pub mod sparse_lattice;
 pub mod stencil;
 pub mod two_phase;
+
+pub use error::{Error, Result};

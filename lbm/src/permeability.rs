@@ -15,7 +15,7 @@ use super::geometry::{Mirrored, WallDistance};
 use super::interpolated_bounce_back::CurvedLinks;
 use super::lattice_units::{permeability, PermeabilityUnits};
 use super::sparse_lattice::SparseLattice;
-use anyhow::{anyhow, bail, Result};
+use crate::error::{fail, Error, ParseError, Result};
 use ndarray::{concatenate, Array3, Axis as NdAxis};
 use rockvox_morphology::connectivity::{percolating_mask, Connectivity};
 use serde::Serialize;
@@ -29,12 +29,12 @@ pub enum Precision {
 }
 
 impl std::str::FromStr for Precision {
-    type Err = String;
-    fn from_str(s: &str) -> std::result::Result<Self, String> {
+    type Err = ParseError;
+    fn from_str(s: &str) -> std::result::Result<Self, ParseError> {
         match s {
             "f32" => Ok(Precision::F32),
             "f64" => Ok(Precision::F64),
-            o => Err(format!("precision '{o}' must be f32 or f64")),
+            o => Err(ParseError(format!("precision '{o}' must be f32 or f64"))),
         }
     }
 }
@@ -49,13 +49,13 @@ pub enum Fidelity {
 }
 
 impl std::str::FromStr for Fidelity {
-    type Err = String;
-    fn from_str(s: &str) -> std::result::Result<Self, String> {
+    type Err = ParseError;
+    fn from_str(s: &str) -> std::result::Result<Self, ParseError> {
         match s {
             "draft" => Ok(Fidelity::Draft),
             "standard" => Ok(Fidelity::Standard),
             "high" => Ok(Fidelity::High),
-            o => Err(format!("fidelity '{o}' must be draft, standard or high")),
+            o => Err(ParseError(format!("fidelity '{o}' must be draft, standard or high"))),
         }
     }
 }
@@ -109,12 +109,12 @@ pub enum Convergence {
 }
 
 impl std::str::FromStr for Convergence {
-    type Err = String;
-    fn from_str(s: &str) -> std::result::Result<Self, String> {
+    type Err = ParseError;
+    fn from_str(s: &str) -> std::result::Result<Self, ParseError> {
         match s {
             "plain" => Ok(Convergence::Plain),
             "extrapolated" => Ok(Convergence::Extrapolated),
-            o => Err(format!("convergence '{o}' must be plain or extrapolated")),
+            o => Err(ParseError(format!("convergence '{o}' must be plain or extrapolated"))),
         }
     }
 }
@@ -500,10 +500,10 @@ fn run_axis<T: Real, C: Collide<T>>(
     if let (Some(_), Some(path)) = (cfg.checkpoint.as_ref().filter(|c| c.resume), cp_path.as_ref()) {
         if let Some((step, h, f)) = super::checkpoint::load::<T>(path, &key, s.f.len())? {
             if step >= cfg.max_steps {
-                bail!(
-                    "{}: this checkpoint is at step {step}, at or past max_steps {}: raise the step limit to continue the run, or remove the checkpoint",
-                    path.display(), cfg.max_steps
-                );
+                return Err(Error::Checkpoint {
+                    path: path.clone(),
+                    why: format!("this checkpoint is at step {step}, at or past max_steps {}: raise the step limit to continue the run, or remove the checkpoint", cfg.max_steps),
+                });
             }
             s.step = step;
             history = h;
@@ -525,13 +525,13 @@ fn run_axis<T: Real, C: Collide<T>>(
         let sm: super::aa_solver::StepSums = sums.unwrap();
         let mach = sm.max_u2.sqrt() * 3f64.sqrt();
         if !sm.finite {
-            bail!(
+            fail!(Diverged, 
                 "the simulation diverged (NaN) by step {}; lower the body force (now {:.2e}) or use a τ further from 0.5 (now {})",
                 s.step, force_value, cfg.operator.tau()
             );
         }
         if mach > cfg.mach_limit {
-            bail!(
+            fail!(Diverged, 
                 "the flow reached Mach {mach:.3} (limit {}) by step {}: too fast for a Darcy measurement; lower the body force (now {:.2e}) by at least {:.0}×",
                 cfg.mach_limit, s.step, force_value, (mach / (0.1 * cfg.mach_limit)).ceil()
             );
@@ -704,21 +704,21 @@ fn tensor(
     keep_state: bool,
 ) -> Result<(PermeabilityResult, Option<Fields>, Option<FlowState>)> {
     if let Some(&a) = axes.iter().find(|&&a| a > 2) {
-        bail!("axis {a}: the flow axis is 0 (x), 1 (y) or 2 (z)");
+        fail!(Parameter, "axis {a}: the flow axis is 0 (x), 1 (y) or 2 (z)");
     }
     if axes.is_empty() {
-        bail!("no flow axis given: drive at least one of 0 (x), 1 (y), 2 (z)");
+        fail!(Parameter, "no flow axis given: drive at least one of 0 (x), 1 (y), 2 (z)");
     }
     let interval = cfg.check_interval.max(2) & !1;
     if cfg.max_steps < interval {
-        bail!("max_steps {} is below one convergence check ({interval} steps): no velocity would be measured; raise it", cfg.max_steps);
+        fail!(Parameter, "max_steps {} is below one convergence check ({interval} steps): no velocity would be measured; raise it", cfg.max_steps);
     }
     let (nz, ny, nx) = pore.dim();
     let total_voxels = pore.len();
     let phi = pore.iter().filter(|&&p| p).count() as f64 / total_voxels as f64;
     let faces = interface_faces(pore);
     if faces == 0 && !cfg.walls && pore.iter().all(|&p| p) {
-        bail!("the sample has no solid (every voxel is pore): between periodic faces nothing resists a driven flow, so k is unbounded; check the segmentation and its label map, or add side walls (--walls)");
+        fail!(Geometry, "the sample has no solid (every voxel is pore): between periodic faces nothing resists a driven flow, so k is unbounded; check the segmentation and its label map, or add side walls (--walls)");
     }
     let de = if faces > 0 { 6.0 * (1.0 - phi) * total_voxels as f64 / faces as f64 } else { f64::NAN };
     let dh = if faces > 0 { 4.0 * phi * total_voxels as f64 / faces as f64 } else { pore.dim().0.min(pore.dim().1).min(pore.dim().2) as f64 };
@@ -735,12 +735,12 @@ fn tensor(
     }
     let tau = operator.tau();
     if !(tau > 0.5) {
-        bail!("τ = {tau} is unstable: it must exceed 0.5 (ν = (2τ − 1)/6 > 0); use e.g. τ = 1");
+        fail!(Parameter, "τ = {tau} is unstable: it must exceed 0.5 (ν = (2τ − 1)/6 > 0); use e.g. τ = 1");
     }
     let nu = viscosity(tau);
     let force = cfg.force.unwrap_or(32.0 * nu * nu * cfg.reynolds_target / dh.powi(3));
     if !(force > 0.0 && force.is_finite()) {
-        bail!("body force {force} must be positive and finite");
+        fail!(Parameter, "body force {force} must be positive and finite");
     }
     let cfg = &PermeabilityConfig { force: Some(force), operator, ..cfg.clone() };
     let mut runs = Vec::new();
@@ -758,13 +758,13 @@ fn tensor(
         let fluid = percolating_mask(domain.view(), axis, Connectivity::Eighteen, periodic);
         let nf = fluid.iter().filter(|&&p| p).count();
         if nf == 0 {
-            bail!(
+            fail!(Geometry, 
                 "no pore path connects the two faces normal to {}: permeability along {} is zero; check the segmentation, or drive another axis",
                 ["x", "y", "z"][axis], ["x", "y", "z"][axis]
             );
         }
         phic.push(nf as f64 / domain.len() as f64);
-        let lattice = SparseLattice::new(fluid.view(), periodic).map_err(|e| anyhow!(e))?;
+        let lattice = SparseLattice::new(fluid.view(), periodic)?;
         let curved = walls.map(|w| {
             if cfg.mirror {
                 CurvedLinks::build(&lattice, &Mirrored { inner: w, axis, n: [nx, ny, nz][axis] as f64 })
@@ -878,10 +878,10 @@ impl PermOptions {
             (None, k) => Ok(k),
             (Some("halfway"), _) => Ok(false),
             (Some("interpolated"), true) => Ok(true),
-            (Some("interpolated"), false) => bail!(
+            (Some("interpolated"), false) => fail!(Parameter, 
                 "bounce_back = \"interpolated\" needs the solid surface, which only a generated sphere medium (sphere-array or random-pack, not supersampled or cropped) provides: a segmented image has none below the voxel; use \"halfway\""
             ),
-            (Some(o), _) => bail!("bounce_back '{o}' must be halfway or interpolated"),
+            (Some(o), _) => fail!(Parameter, "bounce_back '{o}' must be halfway or interpolated"),
         }
     }
     pub fn axes(&self) -> Result<Vec<usize>> {
@@ -890,7 +890,7 @@ impl PermOptions {
             "y" => vec![1],
             "z" => vec![2],
             "all" | "xyz" => vec![0, 1, 2],
-            o => bail!("axis '{o}' must be x, y, z or all"),
+            o => fail!(Parameter, "axis '{o}' must be x, y, z or all"),
         })
     }
     pub fn config(&self) -> Result<PermeabilityConfig> {
@@ -902,7 +902,7 @@ impl PermOptions {
         }
         if let Some(t) = self.tol {
             if !(t > 0.0) {
-                bail!("tolerance {t} must be positive");
+                fail!(Parameter, "tolerance {t} must be positive");
             }
             c.tol = t;
         }
@@ -919,7 +919,7 @@ impl PermOptions {
             "trt" => Operator::Trt { tau, magic: self.magic.unwrap_or(3.0 / 16.0) },
             "bgk" => Operator::Bgk { tau },
             "mrt" => Operator::Mrt { tau },
-            o => bail!("collision '{o}' must be trt, bgk or mrt"),
+            o => fail!(Parameter, "collision '{o}' must be trt, bgk or mrt"),
         };
         if let Some(f) = self.force {
             c.force = Some(f);

@@ -19,6 +19,7 @@
 //! where none is (the explicit slots added); plus 19 populations (76 B in f32, 152 B in f64).
 //! Slots are flat u32 indices, which bounds N·19 below 2³² (about 226 M fluid nodes).
 
+use crate::error::{fail, Result};
 use super::collision::LANES;
 use super::d3q19::{E, OPP, Q};
 use ndarray::{Array3, ArrayView3};
@@ -94,14 +95,14 @@ pub fn neighbour_voxel(v: usize, j: usize, dims: [usize; 3], periodic: [bool; 3]
 
 /// The linear voxel indices of the fluid nodes of a mask (standard layout, as a slice), in
 /// increasing order; an error where the box needs more than 32-bit indices or has no fluid.
-pub fn fluid_nodes(m: &[bool]) -> Result<Vec<u32>, String> {
+pub fn fluid_nodes(m: &[bool]) -> Result<Vec<u32>> {
     let total = m.len();
     if total >= u32::MAX as usize {
-        return Err(format!("domain of {total} voxels is too large for 32-bit voxel indices"));
+        fail!(Geometry, "domain of {total} voxels is too large for 32-bit voxel indices");
     }
     let nodes: Vec<u32> = (0..total).filter(|&i| m[i]).map(|i| i as u32).collect();
     if nodes.is_empty() {
-        return Err("no fluid nodes".into());
+        fail!(Geometry, "no fluid nodes");
     }
     Ok(nodes)
 }
@@ -124,7 +125,7 @@ pub struct SparseLattice {
 
 impl SparseLattice {
     /// Build from a fluid mask (`[z][y][x]`, true = fluid node).
-    pub fn new(fluid: ArrayView3<bool>, periodic: [bool; 3]) -> Result<Self, String> {
+    pub fn new(fluid: ArrayView3<bool>, periodic: [bool; 3]) -> Result<Self> {
         let (nz, ny, nx) = fluid.dim();
         let fluid = fluid.as_standard_layout();
         let m = fluid.as_slice().unwrap();
@@ -133,7 +134,7 @@ impl SparseLattice {
         let n = nodes.len();
         let stride = padded_stride(n);
         if (stride as u64) * (Q as u64) >= u32::MAX as u64 {
-            return Err(format!("{n} fluid nodes exceed the 32-bit slot index (at most {})", u32::MAX as usize / Q - 144));
+            fail!(Geometry, "{n} fluid nodes exceed the 32-bit slot index (at most {})", u32::MAX as usize / Q - 144);
         }
         // Voxel index -> node index, only where needed: a dense u32 map (4 B per voxel) while
         // building, dropped afterwards.
@@ -170,7 +171,7 @@ impl SparseLattice {
             acc += (Q - 1) - m.count_ones() as usize;
         }
         if acc >= u32::MAX as usize {
-            return Err(format!("{n} fluid nodes need {acc} explicit table rows, beyond 32-bit row indices"));
+            fail!(Geometry, "{n} fluid nodes need {acc} explicit table rows, beyond 32-bit row indices");
         }
         let mut desc = vec![0u32; nb * (Q - 1)];
         let mut explicit = vec![0u32; acc * LANES];

@@ -16,6 +16,7 @@
 //! assert!(last.q_n[0] / (1.0 - last.s_w) > last.q_w[0] / last.s_w);
 //! ```
 
+use crate::error::{fail, Error, ParseError, Result};
 use crate::collision::Real;
 use crate::color_gradient::{ColorParams, ViscosityMixing, SIGMA_PER_ALPHA};
 use crate::color_solver::{ColorSolver, PhaseSums, Wetting};
@@ -127,12 +128,12 @@ pub enum WettabilityUnit {
 }
 
 impl std::str::FromStr for WettabilityUnit {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, String> {
+    type Err = ParseError;
+    fn from_str(s: &str) -> Result<Self, ParseError> {
         match s {
             "grain" => Ok(WettabilityUnit::Grain),
             "voxel" => Ok(WettabilityUnit::Voxel),
-            o => Err(format!("wettability unit '{o}': use grain or voxel")),
+            o => Err(ParseError(format!("wettability unit '{o}': use grain or voxel"))),
         }
     }
 }
@@ -149,9 +150,9 @@ fn unit_hash(seed: u64, i: u64) -> f64 {
 impl MixedWettability {
     /// The wall value φ_s of every voxel of `pore`'s grid (solid voxels get a drawn angle's φ_s;
     /// pore voxels 0, unused), and the mean angle over the solid voxels.
-    pub fn phi_s_map(&self, pore: ArrayView3<bool>, periodic: [bool; 3]) -> Result<(Vec<f32>, f64), String> {
+    pub fn phi_s_map(&self, pore: ArrayView3<bool>, periodic: [bool; 3]) -> Result<(Vec<f32>, f64)> {
         if !(0.0..=180.0).contains(&self.min_deg) || !(0.0..=180.0).contains(&self.max_deg) || self.min_deg > self.max_deg {
-            return Err(format!("contact-angle range {}–{}°: needs 0 ≤ min ≤ max ≤ 180", self.min_deg, self.max_deg));
+            fail!(Parameter, "contact-angle range {}–{}°: needs 0 ≤ min ≤ max ≤ 180", self.min_deg, self.max_deg);
         }
         let draw = |i: u64| self.min_deg + (self.max_deg - self.min_deg) * unit_hash(self.seed, i);
         let solid = pore.mapv(|p| !p);
@@ -181,29 +182,29 @@ impl MixedWettability {
 
 impl TwoPhaseConfig {
     /// A clear message for settings that cannot run, before anything is computed.
-    pub fn check(&self) -> Result<(), String> {
+    pub fn check(&self) -> Result<()> {
         if self.check_interval == 0 || self.max_steps == 0 {
-            return Err(format!("max_steps {} and check_interval {} must both be positive", self.max_steps, self.check_interval));
+            fail!(Parameter, "max_steps {} and check_interval {} must both be positive", self.max_steps, self.check_interval);
         }
         if !(self.viscosity_ratio > 0.0 && self.viscosity_ratio.is_finite()) {
-            return Err(format!("viscosity ratio {}: must be positive", self.viscosity_ratio));
+            fail!(Parameter, "viscosity ratio {}: must be positive", self.viscosity_ratio);
         }
         phi_s_for_angle(self.contact_angle_deg)?;
         if !(self.alpha > 0.0) {
-            return Err(format!("alpha = {}: a two-phase run needs an interfacial tension, alpha > 0", self.alpha));
+            fail!(Parameter, "alpha = {}: a two-phase run needs an interfacial tension, alpha > 0", self.alpha);
         }
         if let Some(c) = &self.ca_control {
             c.check()?;
             if self.force.iter().all(|&f| f == 0.0) {
-                return Err("capillary-number control needs a starting force (its direction is kept)".into());
+                fail!(Parameter, "capillary-number control needs a starting force (its direction is kept)");
             }
         }
         if let Some(m) = &self.mixed {
             if !(0.0..=180.0).contains(&m.min_deg) || !(0.0..=180.0).contains(&m.max_deg) || m.min_deg > m.max_deg {
-                return Err(format!("contact-angle range {}–{}°: needs 0 ≤ min ≤ max ≤ 180", m.min_deg, m.max_deg));
+                fail!(Parameter, "contact-angle range {}–{}°: needs 0 ≤ min ≤ max ≤ 180", m.min_deg, m.max_deg);
             }
         }
-        self.params().check().map_err(|e| format!("{e} (τ_n = 0.5 + M (τ_w − 0.5): for M = {} adjust tau_w)", self.viscosity_ratio))
+        self.params().check().map_err(|e| Error::Parameter(format!("{e} (τ_n = 0.5 + M (τ_w − 0.5): for M = {} adjust tau_w)", self.viscosity_ratio)))
     }
     pub fn params(&self) -> ColorParams {
         ColorParams { alpha: self.alpha, beta: self.beta, force: self.force, mixing: self.mixing, ..ColorParams::default().with_viscosity_ratio(self.tau_w, self.viscosity_ratio) }
@@ -293,7 +294,7 @@ pub struct ColorCheckpoint {
 /// Run one simulation from `nonwetting` (true: non-wetting fluid; the rest of `pore` wetting),
 /// calling `on_check` at every check. Errors name the parameter to change: a diverging run stops
 /// within one check interval.
-pub fn simulate(pore: ArrayView3<bool>, nonwetting: ArrayView3<bool>, cfg: &TwoPhaseConfig, on_check: impl FnMut(&Check)) -> Result<TwoPhaseResult, String> {
+pub fn simulate(pore: ArrayView3<bool>, nonwetting: ArrayView3<bool>, cfg: &TwoPhaseConfig, on_check: impl FnMut(&Check)) -> Result<TwoPhaseResult> {
     simulate_with(pore, nonwetting, cfg, None, on_check)
 }
 
@@ -301,7 +302,7 @@ pub fn simulate(pore: ArrayView3<bool>, nonwetting: ArrayView3<bool>, cfg: &TwoP
 /// (the populations, the checks and the steady-state counter are saved; φ and the densities are
 /// recomputed from the populations). A checkpoint is keyed by the geometry, the initial state and
 /// every setting except `max_steps`, so a run may be resumed with a higher step limit.
-pub fn simulate_with(pore: ArrayView3<bool>, nonwetting: ArrayView3<bool>, cfg: &TwoPhaseConfig, checkpoint: Option<&ColorCheckpoint>, on_check: impl FnMut(&Check)) -> Result<TwoPhaseResult, String> {
+pub fn simulate_with(pore: ArrayView3<bool>, nonwetting: ArrayView3<bool>, cfg: &TwoPhaseConfig, checkpoint: Option<&ColorCheckpoint>, on_check: impl FnMut(&Check)) -> Result<TwoPhaseResult> {
     match cfg.precision {
         Precision::F32 => run::<f32>(pore, nonwetting, cfg, checkpoint, on_check),
         Precision::F64 => run::<f64>(pore, nonwetting, cfg, checkpoint, on_check),
@@ -323,7 +324,7 @@ fn run_key(pore: ArrayView3<bool>, nonwetting: ArrayView3<bool>, cfg: &TwoPhaseC
     h.finish("colour")
 }
 
-fn run<T: Real>(pore: ArrayView3<bool>, nonwetting: ArrayView3<bool>, cfg: &TwoPhaseConfig, checkpoint: Option<&ColorCheckpoint>, mut on_check: impl FnMut(&Check)) -> Result<TwoPhaseResult, String> {
+fn run<T: Real>(pore: ArrayView3<bool>, nonwetting: ArrayView3<bool>, cfg: &TwoPhaseConfig, checkpoint: Option<&ColorCheckpoint>, mut on_check: impl FnMut(&Check)) -> Result<TwoPhaseResult> {
     cfg.check()?;
     let mut phi_s = phi_s_for_angle(cfg.contact_angle_deg)?;
     let params = cfg.params();
@@ -352,12 +353,12 @@ fn run<T: Real>(pore: ArrayView3<bool>, nonwetting: ArrayView3<bool>, cfg: &TwoP
     let mut control = cfg.ca_control.map(|c| crate::ca_control::Controller::new(c, fmag));
     let key = run_key(pore, nonwetting, cfg);
     if let Some(cp) = checkpoint.filter(|c| c.resume) {
-        if let Some((step, _, extra, state)) = crate::checkpoint::load_with::<T>(&cp.path, &key, s.state_len()).map_err(|e| format!("{e:#}"))? {
+        if let Some((step, _, extra, state)) = crate::checkpoint::load_with::<T>(&cp.path, &key, s.state_len())? {
             s.restore(step, &state)?;
-            checks = serde_json::from_value(extra["checks"].clone()).map_err(|e| format!("{}: checkpoint checks unreadable ({e}); remove it or drop --resume", cp.path.display()))?;
+            checks = serde_json::from_value(extra["checks"].clone()).map_err(|e| Error::Checkpoint { path: cp.path.clone(), why: format!("checkpoint checks unreadable ({e}); remove it or drop --resume") })?;
             calm = extra["calm"].as_u64().unwrap_or(0) as usize;
             if control.is_some() {
-                let c: crate::ca_control::Controller = serde_json::from_value(extra["controller"].clone()).map_err(|e| format!("{}: checkpoint controller unreadable ({e}); remove it or drop --resume", cp.path.display()))?;
+                let c: crate::ca_control::Controller = serde_json::from_value(extra["controller"].clone()).map_err(|e| Error::Checkpoint { path: cp.path.clone(), why: format!("checkpoint controller unreadable ({e}); remove it or drop --resume") })?;
                 s.set_force(dir.map(|d| d * c.force));
                 control = Some(c);
             }
@@ -378,12 +379,12 @@ fn run<T: Real>(pore: ArrayView3<bool>, nonwetting: ArrayView3<bool>, cfg: &TwoP
         let max_u = sums.max_u2.sqrt();
         if !sums.finite || max_u > 0.3 {
             let what = if sums.finite { format!("max |u| = {max_u:.3}, lattice units") } else { "the velocity is no longer finite".to_string() };
-            return Err(format!(
+            fail!(Diverged, 
                 "diverged by step {} ({what}): lower the force (now {fmag:.2e}), raise tau_w (now {}) or lower alpha (now {})",
                 s.steps(),
                 cfg.tau_w,
                 cfg.alpha
-            ));
+            );
         }
         let f = s.fields();
         let (mut pw, mut nw, mut pn, mut nn) = (0.0, 0usize, 0.0, 0usize);
@@ -454,7 +455,7 @@ fn run<T: Real>(pore: ArrayView3<bool>, nonwetting: ArrayView3<bool>, cfg: &TwoP
             let due = cp.every_steps.is_some_and(|n| s.steps() - saved_step >= n) || saved_at.elapsed().as_secs_f64() >= cp.every_s;
             if due && !steady {
                 let extra = serde_json::json!({ "checks": checks, "calm": calm, "controller": control });
-                crate::checkpoint::save_with(&cp.path, &key, s.steps(), &[], extra, &s.state()).map_err(|e| format!("{e:#}"))?;
+                crate::checkpoint::save_with(&cp.path, &key, s.steps(), &[], extra, &s.state())?;
                 (saved_step, saved_at) = (s.steps(), Instant::now());
             }
         }

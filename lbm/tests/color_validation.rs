@@ -288,6 +288,8 @@ fn divergence_is_caught_and_named() {
     let (fluid, nw) = mixed_box();
     let cfg = TwoPhaseConfig { force: [0.2, 0.0, 0.0], periodic: [true, true, false], max_steps: 20_000, check_interval: 50, tol: 0.0, ..Default::default() };
     let e = simulate(fluid.view(), nw.view(), &cfg, |_| {}).unwrap_err();
+    assert!(matches!(e, rockvox_lbm::Error::Diverged(_)), "{e:?}");
+    let e = e.to_string();
     eprintln!("{e}");
     assert!(e.contains("lower the force") && e.contains("tau_w") && e.contains("alpha"), "{e}");
     let step: u64 = e.split("step ").nth(1).unwrap().split(' ').next().unwrap().parse().unwrap();

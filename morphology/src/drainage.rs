@@ -30,9 +30,21 @@ pub enum Face {
     ZMax,
 }
 
+/// A face name that is none of `x-`, `x+`, `y-`, `y+`, `z-`, `z+`.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct ParseFaceError(pub String);
+
+impl std::fmt::Display for ParseFaceError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "face '{}' must be x-, x+, y-, y+, z- or z+", self.0)
+    }
+}
+
+impl std::error::Error for ParseFaceError {}
+
 impl std::str::FromStr for Face {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, String> {
+    type Err = ParseFaceError;
+    fn from_str(s: &str) -> Result<Self, ParseFaceError> {
         Ok(match s {
             "x-" | "xmin" => Face::XMin,
             "x+" | "xmax" => Face::XMax,
@@ -40,7 +52,7 @@ impl std::str::FromStr for Face {
             "y+" | "ymax" => Face::YMax,
             "z-" | "zmin" => Face::ZMin,
             "z+" | "zmax" => Face::ZMax,
-            o => return Err(format!("face '{o}' must be x-, x+, y-, y+, z- or z+")),
+            o => return Err(ParseFaceError(o.to_string())),
         })
     }
 }

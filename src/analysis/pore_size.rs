@@ -4,7 +4,7 @@
 //!   covering each pore voxel), per radius bin, in voxels and physical units.
 //! - **Drainage / imbibition:** S_w against the capillary radius r and P_c = 2σ cos θ / r.
 
-use anyhow::{bail, Result};
+use crate::error::{fail, Result};
 use ndarray::Array3;
 use rockvox_morphology::drainage::{drainage, saturation_curve, Face};
 use rockvox_morphology::invasion::{drainage_sequence, imbibition_sequence, Invasion, Process};
@@ -162,10 +162,10 @@ pub fn drainage_curve(pore: &Array3<bool>, dist2: &Array3<f32>, inlets: &[Face],
 /// trapped (see `drainage_with_trapping`, tens of times slower than without).
 pub fn drainage_curve_with_outlets(pore: &Array3<bool>, dist2: &Array3<f32>, inlets: &[Face], outlets: &[Face], voxel_m: Option<f64>, sigma: f64, theta: f64) -> Result<(Array3<f32>, CapillaryCurve)> {
     if !pore.iter().any(|&p| p) {
-        bail!("no pore space: nothing to drain");
+        fail!("no pore space: nothing to drain");
     }
     if !outlets.is_empty() && inlets.is_empty() {
-        bail!("trapping needs inlet faces as well as outlets (free drainage has no invasion path)");
+        fail!("trapping needs inlet faces as well as outlets (free drainage has no invasion path)");
     }
     let (inv, trapped) = if outlets.is_empty() {
         (drainage(pore.view(), dist2, inlets), 0)
@@ -265,10 +265,10 @@ pub fn invasion_drainage(pore: &Array3<bool>, dist2: &Array3<f32>, held: Option<
     let InvasionOptions { inlets, outlets, points, voxel_m, sigma, theta } = o;
     let (inlets, outlets, points, voxel_m, sigma, theta) = (&inlets[..], &outlets[..], *points, *voxel_m, *sigma, *theta);
     if !pore.iter().any(|&p| p) {
-        bail!("no pore space: nothing to drain");
+        fail!("no pore space: nothing to drain");
     }
     if inlets.is_empty() {
-        bail!("an invasion needs at least one inlet face");
+        fail!("an invasion needs at least one inlet face");
     }
     let mut sequence = drainage_sequence(pore.view(), dist2, inlets, held.map(|h| h.view()));
     sequence.trap(outlets);
@@ -284,10 +284,10 @@ pub fn invasion_imbibition(pore: &Array3<bool>, lt: &Array3<f32>, held: Option<&
     let InvasionOptions { inlets, outlets, points, voxel_m, sigma, theta } = o;
     let (inlets, outlets, points, voxel_m, sigma, theta) = (&inlets[..], &outlets[..], *points, *voxel_m, *sigma, *theta);
     if !pore.iter().any(|&p| p) {
-        bail!("no pore space: nothing to imbibe");
+        fail!("no pore space: nothing to imbibe");
     }
     if inlets.is_empty() {
-        bail!("an invasion needs at least one inlet face");
+        fail!("an invasion needs at least one inlet face");
     }
     let mut sequence = imbibition_sequence(pore.view(), lt, inlets, held.map(|h| h.view()));
     sequence.trap(outlets);

@@ -17,7 +17,8 @@
 //! the fluids keep the arrangement the flow gave them. On a sphere pack it saved no steps and
 //! moved k_r by 4–21 % (path dependence; docs/relperm.md), so `Fresh` is the default.
 
-use anyhow::{anyhow, Result};
+use crate::error::{fail, Error, Result, Within};
+use rockvox_io::ParseError;
 use ndarray::Array3;
 use rockvox_lbm::two_phase::{simulate_with, Check, ColorCheckpoint, TwoPhaseConfig};
 use serde::Serialize;
@@ -81,7 +82,7 @@ fn axis_of(cfg: &TwoPhaseConfig) -> Result<usize> {
     let nz: Vec<usize> = (0..3).filter(|&a| cfg.force[a] != 0.0).collect();
     match nz.as_slice() {
         [a] => Ok(*a),
-        _ => Err(anyhow!("relative permeability needs a body force along exactly one axis (got {:?})", cfg.force)),
+        _ => Err(Error::Invalid(format!("relative permeability needs a body force along exactly one axis (got {:?})", cfg.force))),
     }
 }
 
@@ -95,7 +96,7 @@ pub fn reference(pore: &Array3<bool>, cfg: &TwoPhaseConfig) -> Result<Reference>
     use rockvox_lbm::permeability::{permeability_tensor, PermeabilityConfig};
     let a = axis_of(cfg)?;
     if !cfg.periodic[a] {
-        return Err(anyhow!("relative permeability drives the fluids along {}, which must be periodic", ["x", "y", "z"][a]));
+        return Err(Error::Invalid(format!("relative permeability drives the fluids along {}, which must be periodic", ["x", "y", "z"][a])));
     }
     // A non-periodic lateral face is a halfway wall in the colour model: a solid layer beyond it
     // puts the single-phase wall in the same place.
@@ -107,7 +108,7 @@ pub fn reference(pore: &Array3<bool>, cfg: &TwoPhaseConfig) -> Result<Reference>
     });
     // Stokes flow is odd in the force: the run at |F| gives k for either sign.
     let pc = PermeabilityConfig { operator: Operator::Mrt { tau: cfg.tau_w }, precision: cfg.precision, tol: 1e-6, force: Some(cfg.force[a].abs()), ..Default::default() };
-    let (r, _) = permeability_tensor(&padded, &[a], None, &pc, false).map_err(|e| anyhow!("single-fluid reference: {e:#}"))?;
+    let (r, _) = permeability_tensor(&padded, &[a], None, &pc, false).within(|| "single-fluid reference".into())?;
     let run = &r.axes[0];
     let nu_w = (cfg.tau_w - 0.5) / 3.0;
     // k per voxel of the given box, not of the padded one.
@@ -150,8 +151,8 @@ fn run_point(
     let a = axis_of(cfg)?;
     let n = pore.iter().filter(|&&p| p).count().max(1) as f64;
     let s_w_start = 1.0 - ndarray::Zip::from(pore).and(nonwetting).fold(0usize, |acc, &p, &w| acc + usize::from(p && w)) as f64 / n;
-    let r = simulate_with(pore.view(), nonwetting.view(), cfg, checkpoint, on_check).map_err(|e| anyhow!("S_w {s_w_start:.3}: {e}"))?;
-    let c = r.checks.last().ok_or_else(|| anyhow!("no check"))?;
+    let r = simulate_with(pore.view(), nonwetting.view(), cfg, checkpoint, on_check).within(|| format!("S_w {s_w_start:.3}"))?;
+    let c = r.checks.last().ok_or_else(|| Error::Invalid(format!("no check")))?;
     // The reference's flux at this point's force (Stokes flow is linear in the force).
     let force = if c.force[a] != 0.0 { c.force[a] } else { cfg.force[a] };
     let q1 = reference.flux * force / reference.force;
@@ -227,12 +228,12 @@ pub enum Continuation {
 }
 
 impl std::str::FromStr for Continuation {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, String> {
+    type Err = ParseError;
+    fn from_str(s: &str) -> Result<Self, ParseError> {
         match s {
             "fresh" => Ok(Self::Fresh),
             "previous" => Ok(Self::Previous),
-            v => Err(format!("'{v}': use fresh or previous")),
+            v => Err(ParseError(format!("'{v}': use fresh or previous"))),
         }
     }
 }
@@ -354,7 +355,7 @@ pub fn curve_with(
     opts: &CurveOptions,
     mut progress: impl FnMut(usize, usize, &PointResult) -> Result<()>,
 ) -> Result<Curve> {
-    cfg.check().map_err(|e| anyhow!("{e}"))?;
+    cfg.check()?;
     let key = curve_key(pore, states, cfg, opts);
     let checkpoint = opts.checkpoint.as_ref();
     let mut points: Vec<PointResult> = Vec::new();
@@ -363,15 +364,15 @@ pub fn curve_with(
     let mut last: Option<Array3<bool>> = None;
     if let Some(cp) = checkpoint.filter(|c| c.resume && c.progress_path().is_file()) {
         let path = cp.progress_path();
-        let v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&path)?).map_err(|e| anyhow!("{}: unreadable ({e}); remove it or drop --resume", path.display()))?;
+        let v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&path).map_err(|e| Error::file(&path, e))?).map_err(|e| Error::Invalid(format!("{}: unreadable ({e}); remove it or drop --resume", path.display())))?;
         if v["key"].as_str() != Some(key.as_str()) {
-            return Err(anyhow!("{}: the progress of another curve (geometry, states or settings differ); remove it or drop --resume", path.display()));
+            return Err(Error::Invalid(format!("{}: the progress of another curve (geometry, states or settings differ); remove it or drop --resume", path.display())));
         }
-        points = serde_json::from_value(v["points"].clone()).map_err(|e| anyhow!("{}: unreadable points ({e}); remove it or drop --resume", path.display()))?;
+        points = serde_json::from_value(v["points"].clone()).map_err(|e| Error::Invalid(format!("{}: unreadable points ({e}); remove it or drop --resume", path.display())))?;
         if opts.continuation == Continuation::Previous && !points.is_empty() {
             let sp = cp.state_path(points.len() - 1);
-            let bytes = std::fs::read(&sp).map_err(|e| anyhow!("{}: the last point's fluid state is missing ({e}), so the next point cannot continue from it; remove {} or drop --resume", sp.display(), path.display()))?;
-            last = Some(unpack_bits(&bytes, pore.dim()).ok_or_else(|| anyhow!("{}: not this geometry's fluid state; remove it and {} or drop --resume", sp.display(), path.display()))?);
+            let bytes = std::fs::read(&sp).map_err(|e| Error::Invalid(format!("{}: the last point's fluid state is missing ({e}), so the next point cannot continue from it; remove {} or drop --resume", sp.display(), path.display())))?;
+            last = Some(unpack_bits(&bytes, pore.dim()).ok_or_else(|| Error::Invalid(format!("{}: not this geometry's fluid state; remove it and {} or drop --resume", sp.display(), path.display())))?);
         }
     }
     let rf = crate::progress::step("one-fluid reference", || reference(pore, cfg))?;
@@ -514,7 +515,7 @@ impl Direction {
 }
 
 /// Directions from "all" (±x, ±y, ±z), or a list such as "+x,-x,z" (no sign: +).
-pub fn parse_directions(s: &str) -> Result<Vec<Direction>, String> {
+pub fn parse_directions(s: &str) -> Result<Vec<Direction>> {
     if s.trim() == "all" {
         return Ok((0..3).flat_map(|axis| [true, false].map(|positive| Direction { axis, positive })).collect());
     }
@@ -526,7 +527,7 @@ pub fn parse_directions(s: &str) -> Result<Vec<Direction>, String> {
                 Some('+') => (true, &t[1..]),
                 _ => (true, t),
             };
-            let axis = ["x", "y", "z"].iter().position(|n| *n == a).ok_or_else(|| format!("direction '{t}': use +x, -x, +y, -y, +z, -z, or all"))?;
+            let axis = ["x", "y", "z"].iter().position(|n| *n == a).ok_or_else(|| Error::Invalid(format!("direction '{t}': use +x, -x, +y, -y, +z, -z, or all")))?;
             Ok(Direction { axis, positive })
         })
         .collect()
@@ -538,7 +539,7 @@ pub fn subvolumes(pore: &Array3<bool>, n: usize, axis: usize) -> Result<Vec<(Str
     use ndarray::Axis;
     let len = [pore.dim().2, pore.dim().1, pore.dim().0][axis];
     if n == 0 || len / n.max(1) < 4 {
-        return Err(anyhow!("{n} sub-volumes along {} of {len} voxels: each needs at least 4 voxels", ["x", "y", "z"][axis]));
+        return Err(Error::Invalid(format!("{n} sub-volumes along {} of {len} voxels: each needs at least 4 voxels", ["x", "y", "z"][axis])));
     }
     let ax = Axis(2 - axis);
     Ok((0..n)
@@ -551,16 +552,16 @@ pub fn subvolumes(pore: &Array3<bool>, n: usize, axis: usize) -> Result<Vec<(Str
 }
 
 /// Targets from "A:B:STEP" (inclusive, to within a hundredth of a step) or "A,B,C".
-pub fn parse_targets(s: &str) -> Result<Vec<f64>, String> {
-    let num = |v: &str| v.trim().parse::<f64>().map_err(|_| format!("'{v}' is not a saturation"));
+pub fn parse_targets(s: &str) -> Result<Vec<f64>> {
+    let num = |v: &str| v.trim().parse::<f64>().map_err(|_| Error::Invalid(format!("'{v}' is not a saturation")));
     let t: Vec<f64> = if s.contains(':') {
         let p: Vec<&str> = s.split(':').collect();
         if p.len() != 3 {
-            return Err(format!("'{s}': write FROM:TO:STEP, e.g. 0.2:0.9:0.1, or a list 0.3,0.5,0.7"));
+            fail!("'{s}': write FROM:TO:STEP, e.g. 0.2:0.9:0.1, or a list 0.3,0.5,0.7");
         }
         let (a, b, d) = (num(p[0])?, num(p[1])?, num(p[2])?);
         if !(d > 0.0) || b < a {
-            return Err(format!("'{s}': needs FROM ≤ TO and STEP > 0"));
+            fail!("'{s}': needs FROM ≤ TO and STEP > 0");
         }
         let n = ((b - a) / d + 0.01).floor() as usize;
         (0..=n).map(|i| ((a + i as f64 * d) * 1e9).round() / 1e9).collect()
@@ -568,7 +569,7 @@ pub fn parse_targets(s: &str) -> Result<Vec<f64>, String> {
         s.split(',').map(num).collect::<Result<_, _>>()?
     };
     if let Some(v) = t.iter().find(|v| !(0.0..=1.0).contains(*v)) {
-        return Err(format!("S_w {v} must lie between 0 and 1"));
+        fail!("S_w {v} must lie between 0 and 1");
     }
     Ok(t)
 }
@@ -606,7 +607,7 @@ mod tests {
     fn targets_parse() {
         assert_eq!(super::parse_targets("0.2:0.9:0.1").unwrap(), vec![0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9]);
         assert_eq!(super::parse_targets("0.3,0.6").unwrap(), vec![0.3, 0.6]);
-        assert!(super::parse_targets("0.2:1.2:0.5").unwrap_err().contains("1.2"));
+        assert!(super::parse_targets("0.2:1.2:0.5").unwrap_err().to_string().contains("1.2"));
         assert!(super::parse_targets("0.9:0.2:0.1").is_err());
     }
 }

@@ -20,7 +20,7 @@
 //! assert!(e.bracket[0] <= 2.0 + 1e-12 && 2.0 <= e.bracket[1] + 1e-12);
 //! ```
 
-use anyhow::{bail, Result};
+use crate::error::{fail, Result};
 use ndarray::{Array3, ArrayView3};
 use rockvox_lbm::permeability::{permeability_tensor, PermeabilityConfig, PermeabilityResult};
 use serde::Serialize;
@@ -68,7 +68,7 @@ pub fn refine_partial_volume(solid: ArrayView3<f32>, f: usize, periodic: [bool; 
 /// levels: s = (g − pore)/(solid − pore), clamped to [0, 1].
 pub fn solid_fraction(gray: ArrayView3<f32>, pore_level: f64, solid_level: f64) -> Result<Array3<f32>> {
     if !(pore_level.is_finite() && solid_level.is_finite()) || pore_level == solid_level {
-        bail!("the pore ({pore_level}) and solid ({solid_level}) gray levels must be two different numbers");
+        fail!("the pore ({pore_level}) and solid ({solid_level}) gray levels must be two different numbers");
     }
     Ok(gray.mapv(|g| ((g as f64 - pore_level) / (solid_level - pore_level)).clamp(0.0, 1.0) as f32))
 }
@@ -132,7 +132,7 @@ pub fn check_factors(factors: &[usize]) -> Result<()> {
     let mut last = 1;
     for &f in factors {
         if f <= last {
-            bail!("refinement factors must be ascending integers of 2 or more (got {factors:?}), e.g. 2,3");
+            fail!("refinement factors must be ascending integers of 2 or more (got {factors:?}), e.g. 2,3");
         }
         last = f;
     }

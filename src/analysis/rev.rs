@@ -10,6 +10,7 @@
 //! assert!((r.srev[2].mean - 0.4).abs() < 0.01);
 //! ```
 
+use crate::error::{fail, Result};
 use ndarray::ArrayView3;
 use rockvox_morphology::rev::{srev_size, Sampler, Window};
 use serde::Serialize;
@@ -72,17 +73,17 @@ pub fn default_diameters(dim: (usize, usize, usize)) -> Vec<usize> {
 
 /// REV and sREV of `field` (`[z][y][x]`), `voxel_um` µm per voxel. Every diameter must fit in
 /// the volume (1 to its smallest side), so that each has both an REV and an sREV point.
-pub fn rev_study(field: ArrayView3<f32>, o: &RevOptions, voxel_um: f64) -> anyhow::Result<RevStudy> {
+pub fn rev_study(field: ArrayView3<f32>, o: &RevOptions, voxel_um: f64) -> Result<RevStudy> {
     let (nz, ny, nx) = field.dim();
     let side = nz.min(ny).min(nx);
     if let Some(&bad) = o.diameters.iter().find(|&&d| d == 0 || d > side) {
-        anyhow::bail!("REV window diameter {bad} voxels does not fit in the volume {nx}×{ny}×{nz} (x, y, z): use 1 to {side}");
+        fail!("REV window diameter {bad} voxels does not fit in the volume {nx}×{ny}×{nz} (x, y, z): use 1 to {side}");
     }
     if o.per_axis == 0 {
-        anyhow::bail!("sREV: per_axis 0 places no windows; use 1 or more (default 6)");
+        fail!("sREV: per_axis 0 places no windows; use 1 or more (default 6)");
     }
     if !(o.threshold > 0.0 && o.threshold.is_finite()) {
-        anyhow::bail!("sREV threshold {} on std/mean must be positive (default 0.03)", o.threshold);
+        fail!("sREV threshold {} on std/mean must be positive (default 0.03)", o.threshold);
     }
     let s = Sampler::new(field);
     let ds = if o.diameters.is_empty() { default_diameters(field.dim()) } else { o.diameters.clone() };

@@ -2,8 +2,8 @@
 //! morphological drainage, or the wetting/non-wetting labels of the volume itself), and the
 //! files a run writes. The simulation is `rockvox_lbm::two_phase`.
 
+use crate::error::{fail, Result};
 use crate::analysis::pore_size::{labels_at_saturation, solid_distance2};
-use anyhow::{bail, Result};
 use ndarray::Array3;
 use rockvox_io::{Legend, Metadata, Phase, Volume, VoxelData, WriteOptions};
 use rockvox_lbm::two_phase::TwoPhaseResult;
@@ -46,10 +46,10 @@ pub fn initial_state(vol: &Volume, pore: &Array3<bool>, target_sw: Option<f64>, 
 /// The states at several targets from one drainage (one sequence, or one opening), in order.
 pub fn initial_states(pore: &Array3<bool>, targets: &[f64], method: &InitMethod, dist2: Option<&Array3<f32>>) -> Result<Vec<InitialState>> {
     if !pore.iter().any(|&p| p) {
-        bail!("no pore voxel: a two-phase run needs pore space");
+        fail!("no pore voxel: a two-phase run needs pore space");
     }
     if let Some(sw) = targets.iter().find(|t| !(0.0..=1.0).contains(*t)) {
-        bail!("--sw {sw}: a saturation must lie between 0 and 1");
+        fail!("--sw {sw}: a saturation must lie between 0 and 1");
     }
     let own;
     let d2 = match dist2 {
@@ -82,11 +82,11 @@ pub fn initial_states(pore: &Array3<bool>, targets: &[f64], method: &InitMethod,
 pub fn labelled_state(vol: &Volume, pore: &Array3<bool>) -> Result<InitialState> {
     let n = pore.iter().filter(|&&p| p).count();
     if n == 0 {
-        bail!("no pore voxel: a two-phase run needs pore space");
+        fail!("no pore voxel: a two-phase run needs pore space");
     }
     let legend = vol.legend()?;
     let Some(code) = legend.label_of(&Phase::NonWetting) else {
-        bail!("the volume has no non-wetting label (legend: {legend:?}); give --sw S for a morphological initial state, or label the fluids 2 = wetting, 3 = non-wetting");
+        fail!("the volume has no non-wetting label (legend: {legend:?}); give --sw S for a morphological initial state, or label the fluids 2 = wetting, 3 = non-wetting");
     };
     let a = vol.label_data()?;
     let nw = ndarray::Zip::from(a).and(pore).map_collect(|&v, &p| p && v == code);
@@ -111,11 +111,11 @@ pub fn state_from_sequence(seq: &Invasion, target_sw: f64, what: &str) -> Initia
 pub fn continued_state(pore: &Array3<bool>, nonwetting: &Array3<bool>, target_sw: f64, dist2: Option<&Array3<f32>>, thickness: Option<&Array3<f32>>) -> Result<InitialState> {
     use rockvox_morphology::invasion::{drainage_from_held, imbibition_from_held};
     if !(0.0..=1.0).contains(&target_sw) {
-        bail!("--sw {target_sw}: a saturation must lie between 0 and 1");
+        fail!("--sw {target_sw}: a saturation must lie between 0 and 1");
     }
     let n = pore.iter().filter(|&&p| p).count();
     if n == 0 {
-        bail!("no pore voxel: a two-phase run needs pore space");
+        fail!("no pore voxel: a two-phase run needs pore space");
     }
     let nw = ndarray::Zip::from(pore).and(nonwetting).map_collect(|&p, &w| p && w);
     let s_w = 1.0 - nw.iter().filter(|&&v| v).count() as f64 / n as f64;
@@ -194,7 +194,7 @@ pub fn write_two_phase(dir: &std::path::Path, r: &TwoPhaseResult, meta: &Metadat
                     written.push(file);
                 }
             }
-            o => bail!("field format '{o}': use vti, h5 or png"),
+            o => fail!("field format '{o}': use vti, h5 or png"),
         }
     }
     Ok(written)
@@ -237,7 +237,7 @@ pub struct OccupancyBin {
 /// (local thickness radii, voxels) in `bins` equal bins of diameter.
 pub fn compare_states(pore: &Array3<bool>, ct: &Array3<bool>, sim: &Array3<bool>, thickness: &Array3<f32>, bins: usize) -> Result<StateComparison> {
     if ct.dim() != pore.dim() || sim.dim() != pore.dim() || thickness.dim() != pore.dim() {
-        bail!("the image to compare is {:?} voxels, the simulation's {:?}: they must be the same sample", ct.dim(), pore.dim());
+        fail!("the image to compare is {:?} voxels, the simulation's {:?}: they must be the same sample", ct.dim(), pore.dim());
     }
     let (mut n, mut nn_ct, mut nn_sim, mut both_n, mut both_w, mut same) = (0u64, 0u64, 0u64, 0u64, 0u64, 0u64);
     let dmax = ndarray::Zip::from(thickness).and(pore).fold(0f32, |m, &t, &p| if p { m.max(2.0 * t) } else { m }) as f64;
@@ -259,7 +259,7 @@ pub fn compare_states(pore: &Array3<bool>, ct: &Array3<bool>, sim: &Array3<bool>
         occ[b].2 += s as u64;
     });
     if n == 0 {
-        bail!("no pore voxel to compare");
+        fail!("no pore voxel to compare");
     }
     let dice = |ab: u64, a: u64, b: u64| if a + b == 0 { 1.0 } else { 2.0 * ab as f64 / (a + b) as f64 };
     let occupancy = occ

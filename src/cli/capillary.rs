@@ -2,7 +2,7 @@
 //! states they pass through.
 
 use super::{Branch, CapillaryArgs, ReadArgs};
-use anyhow::{anyhow, bail, Result};
+use anyhow::{anyhow, bail, Context, Result};
 use rockvox::analysis::pore_size::{self, CapillaryCurve, InvasionResult};
 use rockvox::io::{Volume, WriteOptions};
 use rockvox::morphology::drainage::Face;
@@ -10,7 +10,7 @@ use serde_json::json;
 use std::path::Path;
 
 fn parse_faces(list: &[String], flag: &str) -> Result<Vec<Face>> {
-    list.iter().map(|f| f.parse().map_err(|e: String| anyhow!("{flag}: {e}"))).collect()
+    list.iter().map(|f| f.parse().with_context(|| format!("{flag}"))).collect()
 }
 
 /// The parsed shared arguments.

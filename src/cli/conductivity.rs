@@ -165,7 +165,7 @@ pub fn conductivity(args: ConductivityArgs) -> Result<()> {
                 eprint!("\r\x1b[2K{m}");
             }
         },
-        |pts| write_curves(dir, &settings, pts, full).map(|_| ()),
+        |pts| write_curves(dir, &settings, pts, full).map(|_| ()).map_err(|e| rockvox::Error::Invalid(format!("{e:#}"))),
     )?;
     if tty {
         eprint!("\r\x1b[2K");

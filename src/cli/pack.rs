@@ -1,6 +1,6 @@
 //! `rockvox pack`: a DEM proppant pack compacted between fracture walls.
 
-use anyhow::{anyhow, Result};
+use anyhow::{anyhow, Context, Result};
 use clap::Args;
 use rockvox::proppant::{self, PackRun};
 use rockvox_dem::compaction::Programme;
@@ -71,14 +71,13 @@ pub struct PackArgs {
 
 impl PackArgs {
     pub fn job(&self) -> Result<PackRun> {
-        fn e(flag: &'static str) -> impl Fn(String) -> anyhow::Error { move |m| anyhow!("{flag}: {m}") }
-        let dist = proppant::parse_dist(&self.dist).map_err(e("--dist"))?;
-        let grain = proppant::material(&self.material, self.density, self.youngs.as_deref(), self.poisson, self.friction).map_err(e("--material"))?;
-        let wall = rockvox_dem::Material::named(&self.wall).map_err(e("--wall"))?;
+        let dist = proppant::parse_dist(&self.dist).context("--dist")?;
+        let grain = proppant::material(&self.material, self.density, self.youngs.as_deref(), self.poisson, self.friction).context("--material")?;
+        let wall = rockvox_dem::Material::named(&self.wall).context("--wall")?;
         let amount = proppant::amount(self.count, self.concentration.as_deref(), self.height.as_deref(), self.mass.as_deref()).map_err(anyhow::Error::msg)?;
-        let area = rockvox::units::parse_area_m(&self.area).map_err(e("--area"))?;
-        let stresses = self.stress.iter().map(|s| rockvox::units::parse_pressure(s)).collect::<Result<Vec<_>, _>>().map_err(e("--stress"))?;
-        let seating = rockvox::units::parse_pressure(&self.seating).map_err(e("--seating"))?;
+        let area = rockvox::units::parse_area_m(&self.area).context("--area")?;
+        let stresses = self.stress.iter().map(|s| rockvox::units::parse_pressure(s)).collect::<Result<Vec<_>, _>>().context("--stress")?;
+        let seating = rockvox::units::parse_pressure(&self.seating).context("--seating")?;
         if !(self.inertial_number > 0.0 && self.inertial_number <= 0.1) {
             return Err(anyhow!("--inertial-number {} must be in (0, 0.1]: quasi-static compaction needs 10⁻³ or less", self.inertial_number));
         }
@@ -88,8 +87,8 @@ impl PackArgs {
             wall,
             amount,
             area,
-            lateral: proppant::lateral(&self.lateral).map_err(e("--lateral"))?,
-            law: proppant::law(&self.law).map_err(e("--law"))?,
+            lateral: proppant::lateral(&self.lateral).context("--lateral")?,
+            law: proppant::law(&self.law).context("--law")?,
             seed: self.seed,
             growth_rate: 2e-5,
         };

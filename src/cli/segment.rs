@@ -59,7 +59,7 @@ pub fn segment(args: SegmentArgs) -> Result<()> {
     let SegmentArgs { input, output, dataset, crop, denoise, method, min_cluster, keep, remove_floating_solid, connectivity, truth, truth_labels, preview, core_crop, core_mask, json } = args;
     let mut gray = ReadArgs { dataset, ..Default::default() }.read(&input)?;
     if let Some(c) = crop {
-        let b: CropBox = c.parse().map_err(|e: String| anyhow!("--crop: {e}"))?;
+        let b: CropBox = c.parse().context("--crop")?;
         gray = gray.crop(&b).map_err(|e| anyhow!("--crop: {e}"))?;
     }
     let how = if core_crop { CoreRegion::Crop } else if core_mask { CoreRegion::Mask } else { CoreRegion::Whole };
@@ -74,10 +74,10 @@ pub fn segment(args: SegmentArgs) -> Result<()> {
         gray = cropped;
     }
     let params = SegmentParams {
-        denoise: denoise.iter().map(|d| d.parse().map_err(|e: String| anyhow!("--denoise: {e}"))).collect::<Result<_>>()?,
-        method: method.parse().map_err(|e: String| anyhow!("--method: {e}"))?,
+        denoise: denoise.iter().map(|d| d.parse().context("--denoise")).collect::<Result<_>>()?,
+        method: method.parse().context("--method")?,
         min_pore_cluster: min_cluster,
-        keep: keep.parse().map_err(|e: String| anyhow!("--keep: {e}"))?,
+        keep: keep.parse().context("--keep")?,
         remove_floating_solid,
         connectivity: rockvox::morphology::Connectivity::from_count(connectivity).ok_or_else(|| anyhow!("--connectivity {connectivity}: use 6, 18 or 26"))?,
         core_mask: mask,

@@ -6,10 +6,10 @@
 //! height h (the faces' solid included), so C = k_domain · h whatever W_f is taken to be; the
 //! fracture permeability reported is C / W_f with W_f the mean distance between the faces.
 
+use crate::error::{fail, Error, Result, Within};
 use crate::generate::voxelize::spheres_mask;
 use crate::proppant::Stage;
 use crate::units::{DARCY_M2, MD_FT_M3};
-use anyhow::{bail, Result};
 use ndarray::Array3;
 use rockvox_dem::half_space::{contact_radius, surface, HalfSpace, Load};
 use rockvox_dem::hertz_mindlin::e_star;
@@ -36,7 +36,7 @@ impl Rock {
     /// `steel` (rigid), `sandstone` (E 19.3 GPa, ν 0.25, the seed's chapter 4), `shale` (its weak
     /// shale, E 2.25 GPa, ν 0.25), `tight-sandstone` (Huitt–McGlothlin B 2.92·10⁻⁵, m 0.555),
     /// `E=19.3GPa,nu=0.25`, or `B=2.92e-5,m=0.555`.
-    pub fn parse(s: &str) -> Result<Rock, String> {
+    pub fn parse(s: &str) -> Result<Rock> {
         let elastic = |e: f64, nu: f64| {
             let m = Material {
                 name: "rock".into(),
@@ -44,7 +44,7 @@ impl Rock {
                 poisson_ratio: nu,
                 ..Material::named("rock").expect("named rock")
             };
-            m.validate().map(|_| Rock::Elastic(m))
+            m.validate().map(|_| Rock::Elastic(m)).map_err(Error::from)
         };
         match s.trim().to_ascii_lowercase().as_str() {
             "steel" | "rigid" => return Ok(Rock::Rigid),
@@ -57,19 +57,18 @@ impl Rock {
         }
         let mut kv = std::collections::BTreeMap::new();
         for part in s.split(',') {
-            let (k, v) = part.split_once('=').ok_or_else(|| format!("rock '{s}': '{part}' is not key=value; use steel, sandstone, shale, tight-sandstone, E=19.3GPa,nu=0.25 or B=2.92e-5,m=0.555"))?;
+            let (k, v) = part.split_once('=').ok_or_else(|| Error::Invalid(format!("rock '{s}': '{part}' is not key=value; use steel, sandstone, shale, tight-sandstone, E=19.3GPa,nu=0.25 or B=2.92e-5,m=0.555")))?;
             kv.insert(k.trim().to_ascii_lowercase(), v.trim().to_string());
         }
-        let num = |k: &str| -> Result<f64, String> {
+        let num = |k: &str| -> Result<f64> {
             kv[k]
                 .parse::<f64>()
-                .map_err(|_| format!("rock '{s}': {k} = '{}' is not a number", kv[k]))
+                .map_err(|_| Error::Invalid(format!("rock '{s}': {k} = '{}' is not a number", kv[k])))
         };
         let keys: Vec<&str> = kv.keys().map(|k| k.as_str()).collect();
         match keys.as_slice() {
             ["e", "nu"] => elastic(
-                crate::units::parse_pressure(&kv["e"])
-                    .map_err(|m| format!("rock '{s}': E: {m}"))?,
+                crate::units::parse_pressure(&kv["e"]).within(|| format!("rock '{s}': E"))?,
                 num("nu")?,
             ),
             ["b", "m"] => {
@@ -77,11 +76,11 @@ impl Rock {
                     b: num("b")?,
                     m: num("m")?,
                 };
-                hm.validate().map(|_| Rock::HuittMcGlothlin(hm))
+                hm.validate().map(|_| Rock::HuittMcGlothlin(hm)).map_err(Error::from)
             }
-            _ => Err(format!(
+            _ => Err(Error::Invalid(format!(
                 "rock '{s}': give E and nu (elastic faces) or B and m (Huitt–McGlothlin)"
-            )),
+            ))),
         }
     }
 
@@ -160,7 +159,7 @@ pub fn faces(
                 let d = c.iter().map(|&(g, _)| 2e-3 * st.rows[g].radius_mm).sum::<f64>() / c.len() as f64;
                 let x = HuittMcGlothlin::load_per_grain_area(stress, c.len() as f64 / area, d);
                 if x >= hm.limit() {
-                    bail!(
+                    fail!(
                         "Huitt–McGlothlin (B {:e}, m {}) buries the grains at {:.0} psi: the load per grain area P_e/(nD²) on the {} face ({} grains touching) is {:.1} MPa, beyond the {:.1} MPa where the law's width reaches zero; use elastic faces (--rock E=..,nu=..), a denser pack or a lower stress",
                         hm.b, hm.m, crate::units::pa_to_psi(st.record.target), ["bottom", "top"][side], c.len(), x / 1e6, hm.limit() / 1e6
                     );
@@ -168,7 +167,7 @@ pub fn faces(
                 e[side] = hm.embedment(x, d) * 1e3;
             }
             if e[0] + e[1] >= h {
-                bail!("Huitt–McGlothlin (B {:e}, m {}) closes the fracture at {:.0} psi: embedment {:.4} + {:.4} mm exceeds the pack height {h:.4} mm", hm.b, hm.m, crate::units::pa_to_psi(st.record.target), e[0], e[1]);
+                fail!("Huitt–McGlothlin (B {:e}, m {}) closes the fracture at {:.0} psi: embedment {:.4} + {:.4} mm exceeds the pack height {h:.4} mm", hm.b, hm.m, crate::units::pa_to_psi(st.record.target), e[0], e[1]);
             }
             Ok(Faces {
                 n,
@@ -188,7 +187,7 @@ pub fn faces(
                 for &(g, f) in &st.faces[side] {
                     let r = &st.rows[g];
                     let gm = material(&r.material).ok_or_else(|| {
-                        anyhow::anyhow!("grain material '{}' unknown to the embedment", r.material)
+                        Error::Invalid(format!("grain material '{}' unknown to the embedment", r.material))
                     })?;
                     let a = contact_radius(f, r.radius_mm * 1e-3, e_star(gm, rm));
                     loads.push(Load {
@@ -257,14 +256,14 @@ pub fn voxelize(
 ) -> Result<Voxels> {
     let [nx, ny] = faces.n;
     if !(voxel_mm > 0.0 && voxel_mm.is_finite()) {
-        bail!("voxel size {voxel_mm} mm must be positive");
+        fail!("voxel size {voxel_mm} mm must be positive");
     }
     let dmin = rows
         .iter()
         .map(|r| 2.0 * r.radius_mm)
         .fold(f64::INFINITY, f64::min);
     if dmin / voxel_mm < 4.0 {
-        bail!("the smallest grain is {:.1} voxels across at {voxel_mm} mm: use a resolution below {:.4} mm (4 voxels per diameter at least)", dmin / voxel_mm, dmin / 4.0);
+        fail!("the smallest grain is {:.1} voxels across at {voxel_mm} mm: use a resolution below {:.4} mm (4 voxels per diameter at least)", dmin / voxel_mm, dmin / 4.0);
     }
     let lo = faces
         .bottom_mm
@@ -281,7 +280,7 @@ pub fn voxelize(
     let voxels = nx as u128 * ny as u128 * nz as u128;
     // Mask, lattice and two f32 population copies: about 200 bytes per voxel at the peak.
     if voxels > 1 << 34 {
-        bail!("{nx} × {ny} × {nz} voxels at {voxel_mm} mm is too many: use a coarser resolution or a smaller area");
+        fail!("{nx} × {ny} × {nz} voxels at {voxel_mm} mm is too many: use a coarser resolution or a smaller area");
     }
     rockvox_io::memory::ensure_fits(voxels as u64 * 200, &format!("the {nx} × {ny} × {nz} voxel fracture at {voxel_mm} mm and its flow solve (use a coarser resolution or a smaller area)"))?;
     // Voxel coordinates: voxel k spans z ∈ [k, k + 1); the face-space z (mm) maps to 1 + (z − lo)/v.
@@ -327,7 +326,7 @@ pub fn voxelize(
             [nx as f64, ny as f64, nz as f64],
             [periodic, periodic, false],
         ),
-        faces: FaceWalls::new([nx, ny], bottom, top).map_err(anyhow::Error::msg)?,
+        faces: FaceWalls::new([nx, ny], bottom, top)?,
         voxel_mm,
         porosity: pore_between as f64 / between.max(1e-300),
     })

@@ -14,9 +14,9 @@ pub mod landmarks;
 pub mod spec;
 pub mod sweep;
 
+use crate::error::{Error, Result};
 use crate::generate::GeneratedInfo;
 use crate::proppant::Stage;
-use anyhow::{anyhow, Result};
 use rockvox_dem::proppant_pack::PackSpec;
 use rockvox_io::{LengthUnit, Legend, Metadata, Provenance, Volume, VoxelData, VoxelSize};
 
@@ -36,10 +36,10 @@ pub struct FractureState {
 pub fn fracture_volume(spec: &spec::SweepSpec, progress: impl FnMut(&str)) -> Result<(Volume, GeneratedInfo)> {
     let sw = spec.resolve()?;
     if sw.concentrations.len() != 1 {
-        return Err(anyhow!("concentration: a fracture volume takes one, not {}", sw.concentrations.len()));
+        return Err(Error::Invalid(format!("concentration: a fracture volume takes one, not {}", sw.concentrations.len())));
     }
-    let (res, job) = sweep::pack(&sw, sw.concentrations[0], progress).map_err(anyhow::Error::msg)?;
-    let last = res.snapshots.last().ok_or_else(|| anyhow!("the compaction left no stage"))?;
+    let (res, job) = sweep::pack(&sw, sw.concentrations[0], progress)?;
+    let last = res.snapshots.last().ok_or_else(|| Error::Invalid(format!("the compaction left no stage")))?;
     let (_, vox) = sweep::fracture(&sw, &job.spec, last)?;
     let voxel_mm = vox.voxel_mm;
     let labels = vox.pore.mapv(|p| if p { 0u8 } else { 1u8 });

@@ -1,11 +1,11 @@
 //! A conductivity sweep as users write it (strings with units), shared by `rockvox sim
 //! conductivity` and the scene input `[input.proppant]`, and its resolution into a [`Sweep`].
 
+use crate::error::{fail, Result, Within};
 use super::fracture::Rock;
 use super::sweep::{Preset, Sweep};
 use crate::proppant;
 use crate::units::{parse_concentration, parse_length_m, parse_pressure};
-use anyhow::{anyhow, bail, Result};
 use rockvox_dem::compaction::Programme;
 use rockvox_dem::proppant_pack::{Amount, PackSpec};
 use rockvox_lbm::permeability::{Fidelity, PermeabilityConfig};
@@ -81,21 +81,18 @@ pub struct SweepSpec {
 impl SweepSpec {
     /// Parse every field; errors name the field and the fix.
     pub fn resolve(&self) -> Result<Sweep> {
-        fn e(field: &'static str) -> impl Fn(String) -> anyhow::Error {
-            move |m| anyhow!("{field}: {m}")
-        }
-        let dist = proppant::parse_dist(&self.dist).map_err(e("dist"))?;
-        let grain = proppant::material(&self.material, None, None, None, None).map_err(e("material"))?;
+        let dist = proppant::parse_dist(&self.dist).within(|| "dist".into())?;
+        let grain = proppant::material(&self.material, None, None, None, None).within(|| "material".into())?;
         if self.concentration.is_empty() {
-            bail!("concentration: give at least one, e.g. 1lb/ft2");
+            fail!("concentration: give at least one, e.g. 1lb/ft2");
         }
-        let concentrations = self.concentration.iter().map(|s| parse_concentration(s)).collect::<Result<Vec<_>, _>>().map_err(e("concentration"))?;
-        let area = crate::units::parse_area_m(&self.area).map_err(e("area"))?;
-        let stresses = self.stress.iter().map(|s| parse_pressure(s)).collect::<Result<Vec<_>, _>>().map_err(e("stress"))?;
-        let seating = parse_pressure(&self.seating).map_err(e("seating"))?;
-        let rock = Rock::parse(&self.rock).map_err(e("rock"))?;
+        let concentrations = self.concentration.iter().map(|s| parse_concentration(s)).collect::<Result<Vec<_>, _>>().within(|| "concentration".into())?;
+        let area = crate::units::parse_area_m(&self.area).within(|| "area".into())?;
+        let stresses = self.stress.iter().map(|s| parse_pressure(s)).collect::<Result<Vec<_>, _>>().within(|| "stress".into())?;
+        let seating = parse_pressure(&self.seating).within(|| "seating".into())?;
+        let rock = Rock::parse(&self.rock).within(|| "rock".into())?;
         let programme = Programme { seating, stresses, ..Programme::default() };
-        programme.validate().map_err(e("stress/seating"))?;
+        programme.validate().within(|| "stress/seating".into())?;
         let (tol, precision) = self.fidelity.settings();
         let perm = PermeabilityConfig { tol, precision, auto_tau: true, fidelity: Some(self.fidelity), ..Default::default() };
         let spec = PackSpec {
@@ -104,17 +101,17 @@ impl SweepSpec {
             wall: rock.dem_face(),
             amount: Amount::Count(0),
             area,
-            lateral: proppant::lateral(&self.lateral).map_err(e("lateral"))?,
-            law: proppant::law(&self.law).map_err(e("law"))?,
+            lateral: proppant::lateral(&self.lateral).within(|| "lateral".into())?,
+            law: proppant::law(&self.law).within(|| "law".into())?,
             seed: self.seed,
             growth_rate: 2e-5,
         };
         let voxel_mm = match &self.resolution {
-            Some(r) => parse_length_m(r).map_err(e("resolution"))? * 1e3,
+            Some(r) => parse_length_m(r).within(|| "resolution".into())? * 1e3,
             None => self.preset.voxel_mm(&spec),
         };
         if !(voxel_mm > 0.0 && voxel_mm.is_finite()) {
-            bail!("resolution {:?}: must be a positive length, e.g. 0.03mm", self.resolution);
+            fail!("resolution {:?}: must be a positive length, e.g. 0.03mm", self.resolution);
         }
         Ok(Sweep { spec, concentrations, programme, rock, voxel_mm, perm })
     }

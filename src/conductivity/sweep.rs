@@ -3,11 +3,12 @@
 //! computed. Points already computed (from an earlier, interrupted run) are passed in and kept; a
 //! concentration whose stresses are all done is not packed again.
 
+use crate::error::{Result, Within};
+use rockvox_io::ParseError;
 use super::fracture::{conductivity, faces, grid, voxelize, Faces, Rock, Voxels};
 use super::landmarks::{landmarks, Landmarks};
 use crate::proppant::{self, PackResult, PackRun, Stage};
 use crate::units::{pa_to_psi, LB_PER_FT2_KG_M2};
-use anyhow::{anyhow, Result};
 use rockvox_dem::compaction::Programme;
 use rockvox_dem::proppant_pack::{full_monolayer_concentration, Amount, Lateral, PackSpec};
 use rockvox_lbm::permeability::PermeabilityConfig;
@@ -73,7 +74,7 @@ impl Point {
 /// each point as it is finished (to write the curves as they grow); `progress` a status line.
 /// Returns every point, earlier ones included, sorted by stress then concentration.
 pub fn run(sw: &Sweep, done: &[Point], mut progress: impl FnMut(&str), mut on_point: impl FnMut(&[Point]) -> Result<()>) -> Result<Vec<Point>> {
-    sw.programme.validate().map_err(anyhow::Error::msg)?;
+    sw.programme.validate()?;
     let mut points: Vec<Point> = done.to_vec();
     for &c in &sw.concentrations {
         let c_lb = c / LB_PER_FT2_KG_M2;
@@ -81,7 +82,7 @@ pub fn run(sw: &Sweep, done: &[Point], mut progress: impl FnMut(&str), mut on_po
         if !missing {
             continue;
         }
-        let (res, job) = pack(sw, c, |m| progress(&format!("{c_lb} lb/ft²: {m}"))).map_err(|m| anyhow!("{c_lb} lb/ft²: {m}"))?;
+        let (res, job) = pack(sw, c, |m| progress(&format!("{c_lb} lb/ft²: {m}"))).within(|| format!("{c_lb} lb/ft²"))?;
         let facts = PackFacts { grains: res.grains, monolayer: res.monolayer, dem_seconds: res.seconds };
         for st in res.snapshots.iter().skip(1) {
             let s_psi = pa_to_psi(st.record.target);
@@ -89,7 +90,7 @@ pub fn run(sw: &Sweep, done: &[Point], mut progress: impl FnMut(&str), mut on_po
                 continue;
             }
             progress(&format!("{c_lb} lb/ft² at {s_psi:.0} psi: embedment, voxels, flow"));
-            points.push(point(sw, &job.spec, st, &facts).map_err(|e| anyhow!("{c_lb} lb/ft² at {s_psi:.0} psi: {e}"))?);
+            points.push(point(sw, &job.spec, st, &facts).within(|| format!("{c_lb} lb/ft² at {s_psi:.0} psi"))?);
             sort(&mut points);
             on_point(&points)?;
         }
@@ -99,7 +100,7 @@ pub fn run(sw: &Sweep, done: &[Point], mut progress: impl FnMut(&str), mut on_po
 }
 
 /// Pack and compact the sweep's grains at concentration `c` (kg/m²) against the rock's faces.
-pub fn pack(sw: &Sweep, c: f64, progress: impl FnMut(&str)) -> Result<(PackResult, PackRun), String> {
+pub fn pack(sw: &Sweep, c: f64, progress: impl FnMut(&str)) -> Result<(PackResult, PackRun)> {
     let spec = PackSpec { amount: Amount::Concentration(c), wall: sw.rock.dem_face(), ..sw.spec.clone() };
     let job = PackRun { spec, programme: sw.programme.clone() };
     proppant::run(&job, progress).map(|r| (r, job))
@@ -211,13 +212,13 @@ impl Preset {
 }
 
 impl std::str::FromStr for Preset {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, String> {
+    type Err = ParseError;
+    fn from_str(s: &str) -> Result<Self, ParseError> {
         match s {
             "screening" => Ok(Preset::Screening),
             "design" => Ok(Preset::Design),
             "publication" => Ok(Preset::Publication),
-            o => Err(format!("preset '{o}' must be screening, design or publication")),
+            o => Err(ParseError(format!("preset '{o}' must be screening, design or publication"))),
         }
     }
 }

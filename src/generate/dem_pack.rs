@@ -5,6 +5,7 @@
 //! uses. The wall planes fall on voxel faces when the pack height is a whole number of voxels
 //! (it is rounded to the nearest), so halfway bounce-back places them exactly there.
 
+use crate::error::{fail, Result};
 use super::spec::{GeneratedInfo, SphereSurface};
 use super::voxelize::{mask_to_labels, spheres_fraction, spheres_mask, Sphere};
 use rockvox_io::sphere_list::{SphereBox, SphereRow};
@@ -12,9 +13,9 @@ use rockvox_io::{LengthUnit, Legend, Metadata, Provenance, Volume, VoxelSize};
 
 /// Voxelize spheres in `bx` at `voxel_um`. With `supersample = Some(k)` the output is the solid
 /// fraction per voxel from k³ sub-samples.
-pub fn voxelize_pack(rows: &[SphereRow], bx: &SphereBox, voxel_um: f64, supersample: Option<usize>) -> Result<(Volume, GeneratedInfo), String> {
+pub fn voxelize_pack(rows: &[SphereRow], bx: &SphereBox, voxel_um: f64, supersample: Option<usize>) -> Result<(Volume, GeneratedInfo)> {
     if !(voxel_um > 0.0 && voxel_um.is_finite()) {
-        return Err(format!("voxel size {voxel_um} µm must be positive"));
+        fail!("voxel size {voxel_um} µm must be positive");
     }
     let v_mm = voxel_um * 1e-3;
     let nx = (bx.size_mm[0] / v_mm).round().max(1.0) as usize;
@@ -23,11 +24,11 @@ pub fn voxelize_pack(rows: &[SphereRow], bx: &SphereBox, voxel_um: f64, supersam
     let nz = nz_pack + 2;
     let voxels = nx as u128 * ny as u128 * nz as u128;
     if voxels > 1 << 34 {
-        return Err(format!("{nx} × {ny} × {nz} voxels is too many: use a coarser voxel size than {voxel_um} µm"));
+        fail!("{nx} × {ny} × {nz} voxels is too many: use a coarser voxel size than {voxel_um} µm");
     }
     let dmin = rows.iter().map(|r| 2.0 * r.radius_mm).fold(f64::INFINITY, f64::min);
     if dmin / v_mm < 2.0 {
-        return Err(format!("the smallest grain is {:.1} voxels across at {voxel_um} µm: use a voxel size below {:.1} µm", dmin / v_mm, dmin / 2.0 * 1e3));
+        fail!("the smallest grain is {:.1} voxels across at {voxel_um} µm: use a voxel size below {:.1} µm", dmin / v_mm, dmin / 2.0 * 1e3);
     }
     // Voxel coordinates: x, y scaled to the rounded grid; z shifted by the bottom wall layer.
     let sx = nx as f64 / bx.size_mm[0];

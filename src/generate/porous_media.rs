@@ -1,5 +1,6 @@
 //! Random media at a target porosity: overlapping spheres (the Boolean model) and Gaussian blobs.
 
+use crate::error::{fail, Error, Result};
 use super::voxelize::{spheres_mask, Sphere};
 use ndarray::Array3;
 use rand::{Rng, SeedableRng};
@@ -14,12 +15,12 @@ use rand_distr::{Distribution, StandardNormal};
 /// from the same law applied to the remaining ratio, measuring the voxelized porosity each time; we
 /// stop at the first batch that reaches the target. The result is within about one sphere volume of
 /// the target (|Δφ| ≲ V / N).
-pub fn overlapping_spheres(size: [usize; 3], radius: f64, porosity: f64, seed: u64) -> Result<(Array3<u8>, Vec<Sphere>), String> {
+pub fn overlapping_spheres(size: [usize; 3], radius: f64, porosity: f64, seed: u64) -> Result<(Array3<u8>, Vec<Sphere>)> {
     if !(porosity > 0.0 && porosity < 1.0) {
-        return Err(format!("porosity {porosity} must be between 0 and 1"));
+        fail!("porosity {porosity} must be between 0 and 1");
     }
     if !(radius >= 0.5) {
-        return Err(format!("sphere radius {radius} voxels is below half a voxel"));
+        fail!("sphere radius {radius} voxels is below half a voxel");
     }
     let [nx, ny, nz] = size;
     let shape = [nz, ny, nx];
@@ -45,18 +46,18 @@ pub fn overlapping_spheres(size: [usize; 3], radius: f64, porosity: f64, seed: u
         let dn = ((phi / porosity).ln() / vs * nvox * 0.5).ceil().max(1.0) as usize;
         add(dn, &mut spheres, &mut rng);
     }
-    Err("overlapping spheres did not converge to the target porosity".into())
+    Err(Error::Invalid("overlapping spheres did not converge to the target porosity".into()))
 }
 
 /// Gaussian blobs: white noise smoothed by a Gaussian of σ = mean(size) / (40·blobiness) voxels,
 /// thresholded at the `porosity` quantile, so the porosity is exact to one voxel. Low values are
 /// pore. Periodic when asked (the filter wraps).
-pub fn blobs(size: [usize; 3], porosity: f64, blobiness: f64, periodic: bool, seed: u64) -> Result<Array3<u8>, String> {
+pub fn blobs(size: [usize; 3], porosity: f64, blobiness: f64, periodic: bool, seed: u64) -> Result<Array3<u8>> {
     if !(porosity > 0.0 && porosity < 1.0) {
-        return Err(format!("porosity {porosity} must be between 0 and 1"));
+        fail!("porosity {porosity} must be between 0 and 1");
     }
     if !(blobiness > 0.0) {
-        return Err(format!("blobiness {blobiness} must be positive"));
+        fail!("blobiness {blobiness} must be positive");
     }
     let [nx, ny, nz] = size;
     let mut rng = ChaCha8Rng::seed_from_u64(seed);

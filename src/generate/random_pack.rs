@@ -5,6 +5,7 @@
 //! inside the box). RSA jams near a solid fraction of 0.38 for equal spheres; wider distributions
 //! go further. Denser packs come from the DEM packer.
 
+use crate::error::{fail, Error, Result};
 use super::voxelize::{spheres_mask, Sphere};
 use ndarray::Array3;
 use rand::{Rng, SeedableRng};
@@ -57,13 +58,13 @@ impl Diameters {
             Diameters::Lognormal { mean, .. } => 4.0 * mean,
         }
     }
-    fn validate(&self) -> Result<(), String> {
+    fn validate(&self) -> Result<()> {
         let ok = match *self {
             Diameters::Constant { d } => d > 0.0,
             Diameters::Uniform { min, max } => min > 0.0 && max >= min,
             Diameters::Normal { mean, sd } | Diameters::Lognormal { mean, sd } => mean > 0.0 && sd >= 0.0,
         };
-        if ok { Ok(()) } else { Err(format!("invalid diameter distribution {self:?}")) }
+        if ok { Ok(()) } else { Err(Error::Invalid(format!("invalid diameter distribution {self:?}"))) }
     }
 }
 
@@ -105,15 +106,15 @@ impl Grid {
 }
 
 /// Place spheres by RSA. Deterministic for a given seed.
-pub fn random_pack(p: &PackParams) -> Result<Pack, String> {
+pub fn random_pack(p: &PackParams) -> Result<Pack> {
     p.diameters.validate()?;
     if !(p.solid_fraction > 0.0 && p.solid_fraction < 0.75) {
-        return Err(format!("solid fraction {} must be in (0, 0.75)", p.solid_fraction));
+        fail!("solid fraction {} must be in (0, 0.75)", p.solid_fraction);
     }
     let size = [p.size[0] as f64, p.size[1] as f64, p.size[2] as f64];
     let volume = size[0] * size[1] * size[2];
     if p.diameters.max() >= size.iter().cloned().fold(f64::INFINITY, f64::min) {
-        return Err(format!("largest diameter {:.1} voxels does not fit the box {:?}", p.diameters.max(), p.size));
+        fail!("largest diameter {:.1} voxels does not fit the box {:?}", p.diameters.max(), p.size);
     }
     let mut rng = ChaCha8Rng::seed_from_u64(p.seed);
     let mut radii = Vec::new();
@@ -172,12 +173,12 @@ pub fn random_pack(p: &PackParams) -> Result<Pack, String> {
             }
         }
         if !ok {
-            return Err(format!(
+            fail!(
                 "random sequential addition jammed at solid fraction {:.3} (target {:.3}) after {} spheres; lower the target, widen the diameter distribution, or use the overlapping-sphere generator",
                 solid / volume,
                 p.solid_fraction,
                 placed.len()
-            ));
+            );
         }
     }
     Ok(Pack { spheres: placed, solid_fraction: solid / volume })

@@ -1,6 +1,7 @@
 //! One description of every geometry generator, shared by `rockvox generate` and by scenes, and the
 //! single function that turns it into a label volume with legend and provenance.
 
+use crate::error::{fail, Error, Result};
 use super::random_pack::{pack_labels, random_pack, Diameters, PackParams};
 use super::sphere_array::{sphere_array, Lattice, SphereSize};
 use super::{channels, porous_media};
@@ -103,15 +104,15 @@ pub struct SphereSurface {
 
 const MAX_VOXELS: usize = 1 << 34;
 
-fn check_size(size: &[usize]) -> Result<(), String> {
+fn check_size(size: &[usize]) -> Result<()> {
     let mut n: usize = 1;
     for &d in size {
         if d == 0 {
-            return Err(format!("size {size:?} has a zero dimension"));
+            fail!("size {size:?} has a zero dimension");
         }
-        n = n.checked_mul(d).filter(|&n| n <= MAX_VOXELS).ok_or_else(|| format!("size {size:?} is absurdly large"))?;
+        n = n.checked_mul(d).filter(|&n| n <= MAX_VOXELS).ok_or_else(|| Error::Invalid(format!("size {size:?} is absurdly large")))?;
     }
-    rockvox_io::memory::ensure_fits(n as u64 * 2, "generating this volume").map_err(|e| e.to_string())
+    rockvox_io::memory::ensure_fits(n as u64 * 2, "generating this volume").map_err(Error::from)
 }
 
 impl GeneratorSpec {
@@ -128,7 +129,7 @@ impl GeneratorSpec {
     }
 
     /// Generate the label volume (0 pore, 1 solid) with `voxel_size`.
-    pub fn generate(&self, voxel_size: VoxelSize) -> Result<(Volume, GeneratedInfo), String> {
+    pub fn generate(&self, voxel_size: VoxelSize) -> Result<(Volume, GeneratedInfo)> {
         let mut info = GeneratedInfo::default();
         let mut fraction: Option<ndarray::Array3<f32>> = None;
         let labels = match *self {
@@ -144,7 +145,7 @@ impl GeneratorSpec {
             }
             GeneratorSpec::Tube { radius, length, wall } => {
                 if !(radius > 0.0 && radius < 1e5) {
-                    return Err(format!("tube radius {radius} must be positive"));
+                    fail!("tube radius {radius} must be positive");
                 }
                 let n = 2 * radius.ceil() as usize + 2 * wall;
                 check_size(&[n, n, length])?;
@@ -156,7 +157,7 @@ impl GeneratorSpec {
                 let size = match (radius, solid_fraction) {
                     (Some(r), None) => SphereSize::Radius(r),
                     (None, Some(c)) => SphereSize::SolidFraction(c),
-                    _ => return Err("a sphere array needs exactly one of radius or solid_fraction".into()),
+                    _ => fail!("a sphere array needs exactly one of radius or solid_fraction"),
                 };
                 let (l, r) = sphere_array(lattice, cell, cells, size)?;
                 let sp = super::sphere_array::lattice_spheres(lattice, cell, cells, r);

@@ -5,6 +5,8 @@
 //! fraction is c = m·(4/3)πr³ / a³. Spheres may touch (c up to π/6, √3π/8, √2π/6) but not
 //! overlap, which keeps the analytic porosity 1 − c exact in the continuum.
 
+use crate::error::{fail, Result};
+use rockvox_io::ParseError;
 use super::voxelize::{spheres_mask, Sphere};
 use ndarray::Array3;
 use std::f64::consts::PI;
@@ -18,13 +20,13 @@ pub enum Lattice {
 }
 
 impl std::str::FromStr for Lattice {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, String> {
+    type Err = ParseError;
+    fn from_str(s: &str) -> Result<Self, ParseError> {
         match s.to_ascii_lowercase().as_str() {
             "sc" | "simple-cubic" | "cubic" => Ok(Lattice::Sc),
             "bcc" => Ok(Lattice::Bcc),
             "fcc" => Ok(Lattice::Fcc),
-            o => Err(format!("lattice '{o}' must be sc, bcc or fcc")),
+            o => Err(ParseError(format!("lattice '{o}' must be sc, bcc or fcc"))),
         }
     }
 }
@@ -66,26 +68,26 @@ pub enum SphereSize {
 
 /// A periodic sphere array of `cells` unit cells per axis, each `cell` voxels wide.
 /// Returns labels (0 pore, 1 solid) and the sphere radius in voxels.
-pub fn sphere_array(lattice: Lattice, cell: usize, cells: [usize; 3], size: SphereSize) -> Result<(Array3<u8>, f64), String> {
+pub fn sphere_array(lattice: Lattice, cell: usize, cells: [usize; 3], size: SphereSize) -> Result<(Array3<u8>, f64)> {
     if cell < 2 {
-        return Err(format!("cell size {cell} voxels is too small (at least 2)"));
+        fail!("cell size {cell} voxels is too small (at least 2)");
     }
     let a = cell as f64;
     let r = match size {
         SphereSize::Radius(r) => r,
         SphereSize::SolidFraction(c) => {
             if !(c > 0.0 && c < 1.0) {
-                return Err(format!("solid fraction {c} must be between 0 and 1"));
+                fail!("solid fraction {c} must be between 0 and 1");
             }
             lattice.radius_for(c, a)
         }
     };
     let rmax = lattice.touching_radius() * a;
     if !(r > 0.0) || r > rmax * (1.0 + 1e-9) {
-        return Err(format!(
+        fail!(
             "radius {r:.3} voxels: {lattice:?} spheres in a {cell}-voxel cell overlap beyond r = {rmax:.3} (solid fraction {:.4}); choose a smaller radius or solid fraction",
             lattice.solid_fraction(rmax, a)
-        ));
+        );
     }
     let spheres = lattice_spheres(lattice, cell, cells, r);
     let shape = [cells[2] * cell, cells[1] * cell, cells[0] * cell];

@@ -9,6 +9,7 @@
 //! deviation contrast / SNR, where contrast is the difference between the two extreme phase gray
 //! levels. Then clamping to the output type.
 
+use crate::error::{fail, Result};
 use ndarray::Array3;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -47,12 +48,12 @@ impl Default for CtParams {
 }
 
 /// Make a gray image from `labels`.
-pub fn synthetic_ct(labels: &Array3<u8>, p: &CtParams) -> Result<VoxelData, String> {
+pub fn synthetic_ct(labels: &Array3<u8>, p: &CtParams) -> Result<VoxelData> {
     if p.levels.is_empty() {
-        return Err("no gray levels given".into());
+        fail!("no gray levels given");
     }
     if !(p.snr > 0.0) {
-        return Err(format!("SNR {} must be positive (use inf for no noise)", p.snr));
+        fail!("SNR {} must be positive (use inf for no noise)", p.snr);
     }
     let mean = p.levels.iter().map(|l| l.1).sum::<f32>() / p.levels.len() as f32;
     let mut table = [mean; 256];

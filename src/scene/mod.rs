@@ -9,9 +9,9 @@
 
 mod stages;
 
+use crate::error::{fail, Error, Result, Within};
 use crate::generate::{GeneratedInfo, GeneratorSpec};
 use crate::report::Report;
-use anyhow::{anyhow, bail, Context as _, Result};
 use ndarray::Array3;
 use rockvox_io::{parse_length, read_volume, CropBox, LabelMap, ReadOptions, Volume, VoxelData, VoxelSize};
 use rockvox_morphology::Components;
@@ -65,20 +65,20 @@ pub struct Output {
 
 impl Scene {
     pub fn parse(text: &str, origin: &str) -> Result<Scene> {
-        let s: Scene = toml::from_str(text).map_err(|e| anyhow!("{origin}: {e}"))?;
+        let s: Scene = toml::from_str(text).within(|| format!("{origin}"))?;
         if [s.input.path.is_some(), s.input.generate.is_some(), s.input.proppant.is_some()].iter().filter(|&&b| b).count() != 1 {
-            bail!("{origin}: [input] needs exactly one of `path`, `generate` or `proppant`");
+            fail!("{origin}: [input] needs exactly one of `path`, `generate` or `proppant`");
         }
         if s.input.proppant.is_some() && s.input.voxel_size.is_some() {
-            bail!("{origin}: [input] a proppant fracture takes its voxel size from its `preset` or `resolution`, not `voxel_size`");
+            fail!("{origin}: [input] a proppant fracture takes its voxel size from its `preset` or `resolution`, not `voxel_size`");
         }
         if s.input.proppant.is_some() && s.input.crop.is_some() {
-            bail!("{origin}: [input] a proppant fracture is not cropped (its conductivity stage sees the whole fracture): choose a smaller `area` instead");
+            fail!("{origin}: [input] a proppant fracture is not cropped (its conductivity stage sees the whole fracture): choose a smaller `area` instead");
         }
         for name in s.stages.keys() {
             if !STAGES.iter().any(|st| st.name == name) {
                 let known: Vec<&str> = STAGES.iter().map(|s| s.name).collect();
-                bail!("{origin}: unknown stage '{name}' (known stages: {})", known.join(", "));
+                fail!("{origin}: unknown stage '{name}' (known stages: {})", known.join(", "));
             }
         }
         Ok(s)
@@ -165,17 +165,17 @@ impl Context {
 pub fn load_input(input: &Input, base: &Path) -> Result<(Volume, Option<GeneratedInfo>)> {
     let vs = match &input.voxel_size {
         Some(s) => {
-            let (v, u) = parse_length(s).map_err(|e| anyhow!("[input] voxel_size: {e}"))?;
+            let (v, u) = parse_length(s).within(|| "[input] voxel_size".into())?;
             Some(VoxelSize::isotropic(v, u))
         }
         None => None,
     };
     let (mut vol, mut info) = if let Some(spec) = &input.proppant {
-        let (v, i) = crate::progress::step("packing, compacting and voxelizing the fracture", || crate::conductivity::fracture_volume(spec, |_| {})).map_err(|e| anyhow!("[input.proppant] {e}"))?;
+        let (v, i) = crate::progress::step("packing, compacting and voxelizing the fracture", || crate::conductivity::fracture_volume(spec, |_| {})).map_err(|e| Error::Invalid(format!("[input.proppant] {e}")))?;
         (v, Some(i))
     } else if let Some(spec) = &input.generate {
         let (v, i) = crate::progress::step("generating", || spec.generate(vs.unwrap_or_default()))
-            .map_err(|e| anyhow!("[input.generate] {}: {e}", spec.name()))?;
+            .map_err(|e| Error::Invalid(format!("[input.generate] {}: {e}", spec.name())))?;
         (v, Some(i))
     } else if input.path.as_ref().is_some_and(|p| p.extension().is_some_and(|e| e.eq_ignore_ascii_case("csv"))) {
         // A DEM pack snapshot (sphere CSV with its box): voxelized at the scene's voxel size.
@@ -183,16 +183,16 @@ pub fn load_input(input: &Input, base: &Path) -> Result<(Volume, Option<Generate
         let p = if p.is_absolute() { p.clone() } else { base.join(p) };
         let um = vs
             .and_then(|v| v.metres().map(|m| m[0] * 1e6))
-            .ok_or_else(|| anyhow!("[input] {} is a sphere list: give voxel_size with a unit, e.g. \"20um\"", p.display()))?;
+            .ok_or_else(|| Error::Invalid(format!("[input] {} is a sphere list: give voxel_size with a unit, e.g. \"20um\"", p.display())))?;
         let (rows, bx) = crate::io::sphere_list::read_csv(&p)?;
-        let bx = bx.ok_or_else(|| anyhow!("[input] {}: no '# box_mm' line (write snapshots with rockvox pack)", p.display()))?;
-        let (v, i) = crate::progress::step("voxelizing", || crate::generate::dem_pack::voxelize_pack(&rows, &bx, um, None)).map_err(|e| anyhow!("[input] {}: {e}", p.display()))?;
+        let bx = bx.ok_or_else(|| Error::Invalid(format!("[input] {}: no '# box_mm' line (write snapshots with rockvox pack)", p.display())))?;
+        let (v, i) = crate::progress::step("voxelizing", || crate::generate::dem_pack::voxelize_pack(&rows, &bx, um, None)).map_err(|e| Error::Invalid(format!("[input] {}: {e}", p.display())))?;
         (v, Some(i))
     } else {
         let p = input.path.as_ref().unwrap();
         let p = if p.is_absolute() { p.clone() } else { base.join(p) };
         let labels = match &input.labels {
-            Some(m) => Some(m.parse::<LabelMap>().map_err(|e| anyhow!("[input] labels: {e}"))?),
+            Some(m) => Some(m.parse::<LabelMap>().within(|| "[input] labels".into())?),
             None => None,
         };
         let opts = ReadOptions { labels, dataset: input.dataset.clone(), raw: None };
@@ -203,7 +203,7 @@ pub fn load_input(input: &Input, base: &Path) -> Result<(Volume, Option<Generate
         (v, None)
     };
     if let Some(c) = &input.crop {
-        let b: CropBox = c.parse().map_err(|e: String| anyhow!("[input] crop: {e}"))?;
+        let b: CropBox = c.parse().within(|| "[input] crop".into())?;
         vol = vol.crop(&b)?;
         // The crop is no longer periodic: its surface is left to halfway bounce-back.
         if let Some(i) = info.as_mut() {
@@ -220,7 +220,7 @@ fn check_output_folder(folder: &Path) -> Result<()> {
         let is_ours = folder.join("report.json").is_file();
         let empty = folder.read_dir().map(|mut d| d.next().is_none()).unwrap_or(false);
         if !is_ours && !empty {
-            bail!("{}: exists and is not a rockvox output folder; choose another output folder", folder.display());
+            fail!("{}: exists and is not a rockvox output folder; choose another output folder", folder.display());
         }
     }
     Ok(())
@@ -232,11 +232,11 @@ pub fn run_scene(scene: &Scene, base: &Path, out: Option<&Path>) -> Result<(Repo
     let folder = out.map(Path::to_path_buf).or_else(|| scene.output.folder.clone()).unwrap_or_else(|| PathBuf::from("rockvox-out"));
     check_output_folder(&folder)?;
     let parent = folder.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
-    std::fs::create_dir_all(parent).with_context(|| format!("{}: cannot create the output's parent folder", parent.display()))?;
+    std::fs::create_dir_all(parent).map_err(|e| Error::Io(rockvox_io::Error::new(&parent, format!("cannot create the output's parent folder: {e}"))))?;
     let _lock = rockvox_io::atomic::OutputLock::acquire(&folder)?;
     let tmp = parent.join(format!(".{}.partial-{}", folder.file_name().unwrap_or_default().to_string_lossy(), std::process::id()));
     let _ = std::fs::remove_dir_all(&tmp);
-    std::fs::create_dir_all(&tmp).with_context(|| format!("{}: cannot create", tmp.display()))?;
+    std::fs::create_dir_all(&tmp).map_err(|e| Error::Io(rockvox_io::Error::new(&tmp, format!("cannot create: {e}"))))?;
     let result = (|| -> Result<Report> {
         let t0 = Instant::now();
         let (vol, info) = load_input(&scene.input, base)?;
@@ -249,7 +249,7 @@ pub fn run_scene(scene: &Scene, base: &Path, out: Option<&Path>) -> Result<(Repo
         for st in STAGES.iter().filter(|s| scene.stages.contains_key(s.name)) {
             let t = Instant::now();
             let params = scene.stages.get(st.name).cloned().unwrap_or(toml::Value::Table(Default::default()));
-            crate::progress::step(st.name, || (st.run)(&mut ctx, &params, &mut report)).with_context(|| format!("stage '{}'", st.name))?;
+            crate::progress::step(st.name, || (st.run)(&mut ctx, &params, &mut report)).within(|| format!("stage '{}'", st.name))?;
             timings.insert(st.name.into(), serde_json::json!(t.elapsed().as_secs_f64()));
         }
         report.json.insert("timings_s".into(), serde_json::Value::Object(timings));
@@ -259,9 +259,9 @@ pub fn run_scene(scene: &Scene, base: &Path, out: Option<&Path>) -> Result<(Repo
     match result {
         Ok(report) => {
             if folder.exists() {
-                std::fs::remove_dir_all(&folder).with_context(|| format!("{}: cannot replace", folder.display()))?;
+                std::fs::remove_dir_all(&folder).map_err(|e| Error::Io(rockvox_io::Error::new(&folder, format!("cannot replace: {e}"))))?;
             }
-            std::fs::rename(&tmp, &folder).with_context(|| format!("{}: cannot move the output into place", folder.display()))?;
+            std::fs::rename(&tmp, &folder).map_err(|e| Error::Io(rockvox_io::Error::new(&folder, format!("cannot move the output into place: {e}"))))?;
             Ok((report, folder))
         }
         Err(e) => {

@@ -1,10 +1,10 @@
 //! The stages a scene can run, in dependency order. Each parses its own parameters (unknown keys
 //! are errors), reads what it needs from the [`Context`] and adds a section to the report.
 
+use crate::error::{fail, Error, Result, Within};
 use super::Context;
 use crate::generate::synthetic_ct::{synthetic_ct, CtParams};
 use crate::report::{Figure, Report, Section, Table};
-use anyhow::{anyhow, bail, Result};
 use rockvox_io::{Axis, Colormap, SampleType, Volume, WriteOptions};
 use serde::Deserialize;
 
@@ -40,7 +40,7 @@ pub const STAGES: &[StageDef] = &[
 ];
 
 fn params<T: for<'de> Deserialize<'de>>(v: &toml::Value) -> Result<T> {
-    v.clone().try_into::<T>().map_err(|e| anyhow!("parameters: {e}"))
+    v.clone().try_into::<T>().within(|| "parameters".into())
 }
 
 /// The opening section: what the input is.
@@ -130,7 +130,7 @@ fn synthetic_ct_stage(ctx: &mut Context, p: &toml::Value, report: &mut Report) -
     let c: CtStage = params(p)?;
     let labels = ctx.volume.label_data()?;
     let cp = CtParams { blur_sigma: c.blur, snr: c.snr, ring_amplitude: c.rings, beam_hardening: c.beam_hardening, seed: c.seed, output: SampleType::U16, ..Default::default() };
-    let g = synthetic_ct(labels, &cp).map_err(|e| anyhow!(e))?;
+    let g = synthetic_ct(labels, &cp).map_err(Error::from)?;
     let mut s = Section::new("Synthetic CT image");
     s.paragraphs.push(format!(
         "Gray levels per phase {:?}, partial-volume blur σ = {} voxels, SNR = {}, ring amplitude {}, beam hardening {} (u16).",
@@ -162,8 +162,8 @@ fn histogram(ctx: &mut Context, p: &toml::Value, report: &mut Report) -> Result<
     let h: HistStage = params(p)?;
     let data = match h.of.as_str() {
         "input" => &ctx.volume.data,
-        "ct" => ctx.gray.as_ref().ok_or_else(|| anyhow!("of = \"ct\" needs the synthetic-ct stage in the scene"))?,
-        o => return Err(anyhow!("of = \"{o}\": use \"input\" or \"ct\"")),
+        "ct" => ctx.gray.as_ref().ok_or_else(|| Error::Invalid(format!("of = \"ct\" needs the synthetic-ct stage in the scene")))?,
+        o => return Err(Error::Invalid(format!("of = \"{o}\": use \"input\" or \"ct\""))),
     };
     let hist = crate::metrics::histogram(data, h.bins);
     let (centres, counts): (Vec<f64>, Vec<u64>) = if let rockvox_io::VoxelData::U8(_) = data {
@@ -197,7 +197,7 @@ fn slices(ctx: &mut Context, p: &toml::Value, report: &mut Report) -> Result<()>
     let mut s = Section::new("Slices");
     let mut files = Vec::new();
     for a in &sp.axes {
-        let axis: Axis = a.parse().map_err(|e: String| anyhow!(e))?;
+        let axis: Axis = a.parse().map_err(Error::from)?;
         let [nz, ny, nx] = ctx.volume.shape();
         let mid = match axis { Axis::X => nx / 2, Axis::Y => ny / 2, Axis::Z => nz / 2 };
         let mut pics = vec![("labels", &ctx.volume, Colormap::Gray)];
@@ -238,7 +238,7 @@ fn export(ctx: &mut Context, p: &toml::Value, report: &mut Report) -> Result<()>
         t.row(vec![f.clone(), "volume".into()]);
     }
     if !e.ct_files.is_empty() {
-        let g = ctx.gray.clone().ok_or_else(|| anyhow!("ct_files needs the synthetic-ct stage"))?;
+        let g = ctx.gray.clone().ok_or_else(|| Error::Invalid(format!("ct_files needs the synthetic-ct stage")))?;
         let mut meta = ctx.volume.meta.clone();
         meta.legend = None;
         meta.provenance.operations.push("synthetic-ct".into());
@@ -259,7 +259,7 @@ fn export(ctx: &mut Context, p: &toml::Value, report: &mut Report) -> Result<()>
 fn check_plain_name(f: &str) -> Result<()> {
     let p = std::path::Path::new(f);
     if p.components().count() != 1 || p.is_absolute() {
-        return Err(anyhow!("export file '{f}' must be a plain file name inside the output folder"));
+        return Err(Error::Invalid(format!("export file '{f}' must be a plain file name inside the output folder")));
     }
     Ok(())
 }
@@ -356,7 +356,7 @@ fn two_phase(ctx: &mut Context, p: &toml::Value, report: &mut Report) -> Result<
     use crate::analysis::two_phase::{initial_state, phase_slice_png, write_two_phase};
     use crate::lbm::two_phase::{simulate, TwoPhaseConfig};
     let o: TwoPhaseStage = params(p)?;
-    let a = crate::units::parse_axis(&o.axis).map_err(|e| anyhow!("two-phase: {e}"))?;
+    let a = crate::units::parse_axis(&o.axis).within(|| "two-phase".into())?;
     let d = TwoPhaseConfig::default();
     let mut force = [0.0; 3];
     force[a] = o.force;
@@ -382,14 +382,14 @@ fn two_phase(ctx: &mut Context, p: &toml::Value, report: &mut Report) -> Result<
             let kind = o.init.clone().unwrap_or_else(|| if ctx.invasion.is_some() { "sequence".into() } else { "invasion".into() });
             match kind.as_str() {
                 "sequence" => {
-                    let Some((what, seq)) = &ctx.invasion else { bail!("two-phase: init = \"sequence\" needs an earlier drainage, imbibition or cycle stage") };
+                    let Some((what, seq)) = &ctx.invasion else { fail!("two-phase: init = \"sequence\" needs an earlier drainage, imbibition or cycle stage") };
                     crate::analysis::two_phase::state_from_sequence(seq, sw, what)
                 }
                 k => {
                     let method = match k {
                         "invasion" => crate::analysis::two_phase::InitMethod::Invasion(vec![rockvox_morphology::drainage::Face::min_of_axis(a)]),
                         "opening" => crate::analysis::two_phase::InitMethod::Opening,
-                        v => bail!("two-phase: init '{v}': use sequence, invasion or opening"),
+                        v => fail!("two-phase: init '{v}': use sequence, invasion or opening"),
                     };
                     ctx.solid_distance2()?;
                     initial_state(&ctx.volume, ctx.pore_mask.as_ref().unwrap(), Some(sw), &method, ctx.solid_distance2.as_ref())?
@@ -398,9 +398,9 @@ fn two_phase(ctx: &mut Context, p: &toml::Value, report: &mut Report) -> Result<
         }
     };
     let pore = ctx.pore_mask.as_ref().unwrap();
-    let r = crate::progress::step("two-phase flow", || simulate(pore.view(), init.nonwetting.view(), &cfg, |_| {})).map_err(|e| anyhow!("two-phase: {e}"))?;
+    let r = crate::progress::step("two-phase flow", || simulate(pore.view(), init.nonwetting.view(), &cfg, |_| {})).within(|| "two-phase".into())?;
     let out = ctx.out.join("two-phase");
-    std::fs::create_dir_all(&out)?;
+    std::fs::create_dir_all(&out).map_err(|e| Error::file(&out, e))?;
     let files = write_two_phase(&out, &r, &ctx.volume.meta, &o.fields, serde_json::json!({ "initial_state": init }))?;
     let last = r.checks.last().expect("a check");
     let mut s = Section::new("Two-phase flow (colour-gradient LBM)");
@@ -540,17 +540,17 @@ fn rev_of(ctx: &mut Context, o: &RevStage, field_name: &str, report: &mut Report
     let (field, quantity, scale) = match field_name {
         "porosity" => (ndarray::CowArray::from(ctx.pore_mask()?.mapv(|p| p as u8 as f32)), "porosity".to_string(), 1.0),
         "permeability" => {
-            let f = ctx.flow.as_ref().ok_or_else(|| anyhow!("rev: field = \"permeability\" needs the permeability stage in the scene"))?;
+            let f = ctx.flow.as_ref().ok_or_else(|| Error::Invalid(format!("rev: field = \"permeability\" needs the permeability stage in the scene")))?;
             let ua = f.velocity.mapv(|v| v[f.axis]);
             let mean = ua.iter().map(|&v| v as f64).sum::<f64>() / ua.len().max(1) as f64;
             let (k, u) = if f.k_md.is_finite() { (f.k_md, "mD") } else { (f.k_lattice, "voxels²") };
             let ax = ["x", "y", "z"][f.axis];
             (ndarray::CowArray::from(ua), format!("k_{ax}{ax} ({u})"), k / mean)
         }
-        o => bail!("rev: field = '{o}': use \"porosity\" or \"permeability\""),
+        o => fail!("rev: field = '{o}': use \"porosity\" or \"permeability\""),
     };
     let ro = RevOptions { diameters: o.diameters.clone(), window: if o.cube { rockvox_morphology::rev::Window::Cube } else { rockvox_morphology::rev::Window::Sphere }, per_axis: o.per_axis, threshold: o.threshold };
-    let mut st = rev_study(field.view(), &ro, sp[0]).map_err(|e| anyhow!("rev: {e}"))?;
+    let mut st = rev_study(field.view(), &ro, sp[0]).within(|| "rev".into())?;
     for p in st.rev.iter_mut().chain(st.srev.iter_mut()) {
         p.mean *= scale;
         p.std *= scale.abs();
@@ -594,7 +594,7 @@ fn pore_size(ctx: &mut Context, p: &toml::Value, report: &mut Report) -> Result<
     let radii = match o.radii.as_str() {
         "exact" => Radii::Exact,
         "integer" => Radii::Integer,
-        v => bail!("pore-size: radii '{v}': use exact or integer"),
+        v => fail!("pore-size: radii '{v}': use exact or integer"),
     };
     let um = ctx.volume.meta.voxel_size.in_unit(rockvox_io::LengthUnit::Um).map(|v| v.x);
     let (pore, _, lt) = ctx.pore_distance_thickness(radii)?;
@@ -672,7 +672,7 @@ fn d_theta() -> String {
 
 
 fn capillary_setup(ctx: &Context, d: &CapillaryStage, default_outlets: &[&str]) -> Result<crate::analysis::pore_size::InvasionOptions> {
-    let faces = |v: &[String], what: &str| -> Result<Vec<rockvox_morphology::drainage::Face>> { v.iter().map(|f| f.parse().map_err(|e: String| anyhow!("{what}: {e}"))).collect() };
+    let faces = |v: &[String], what: &str| -> Result<Vec<rockvox_morphology::drainage::Face>> { v.iter().map(|f| f.parse().within(|| format!("{what}"))).collect() };
     let outlets = match &d.outlet {
         Some(o) => faces(o, "outlet")?,
         None => faces(&default_outlets.iter().map(|s| s.to_string()).collect::<Vec<_>>(), "outlet")?,
@@ -682,8 +682,8 @@ fn capillary_setup(ctx: &Context, d: &CapillaryStage, default_outlets: &[&str]) 
         outlets,
         points: d.points,
         voxel_m: ctx.volume.meta.voxel_size.metres().map(|m| m[0]),
-        sigma: crate::units::parse_tension(&d.sigma).map_err(|e| anyhow!("sigma: {e}"))?,
-        theta: crate::units::parse_angle(&d.theta).map_err(|e| anyhow!("theta: {e}"))?,
+        sigma: crate::units::parse_tension(&d.sigma).within(|| "sigma".into())?,
+        theta: crate::units::parse_angle(&d.theta).within(|| "theta".into())?,
     })
 }
 
@@ -725,10 +725,10 @@ fn drainage(ctx: &mut Context, p: &toml::Value, report: &mut Report) -> Result<(
     let sweep = match d.method.as_str() {
         "sweep" => true,
         "invasion" => false,
-        v => bail!("drainage: method '{v}': use invasion or sweep"),
+        v => fail!("drainage: method '{v}': use invasion or sweep"),
     };
     if d.free && !sweep {
-        bail!("drainage: free = true is the radius sweep's opening; set method = \"sweep\"");
+        fail!("drainage: free = true is the radius sweep's opening; set method = \"sweep\"");
     }
     let (dr, im, intro) = if sweep {
         let (pore, d2, lt) = ctx.pore_distance_thickness(Radii::Integer)?;
@@ -803,7 +803,7 @@ fn cycle(ctx: &mut Context, p: &toml::Value, report: &mut Report) -> Result<()> 
         "primary" => ("primary drainage", cy.primary.sequence),
         "imbibition" => ("imbibition", cy.imbibition.sequence),
         "secondary" => ("secondary drainage", cy.secondary.sequence),
-        v => bail!("cycle: state '{v}': use primary, imbibition or secondary"),
+        v => fail!("cycle: state '{v}': use primary, imbibition or secondary"),
     };
     ctx.invasion = Some((format!("the cycle's {name} (scene stage)"), seq));
     Ok(())
@@ -845,7 +845,7 @@ fn segment_stage(ctx: &mut Context, p: &toml::Value, report: &mut Report) -> Res
         None => CoreRegion::Whole,
         Some("crop") => CoreRegion::Crop,
         Some("mask") => CoreRegion::Mask,
-        Some(o) => bail!("segment: core = '{o}': use \"crop\" or \"mask\""),
+        Some(o) => fail!("segment: core = '{o}': use \"crop\" or \"mask\""),
     };
     let applied = crate::segment::apply_core(&ctx.volume, how)?;
     let core_mask = applied.mask();
@@ -853,10 +853,10 @@ fn segment_stage(ctx: &mut Context, p: &toml::Value, report: &mut Report) -> Res
         ctx.volume = cropped;
     }
     let params = crate::segment::SegmentParams {
-        denoise: sp.denoise.iter().map(|d| d.parse().map_err(|e: String| anyhow!("denoise: {e}"))).collect::<Result<_>>()?,
-        method: sp.method.parse().map_err(|e: String| anyhow!("method: {e}"))?,
+        denoise: sp.denoise.iter().map(|d| d.parse().within(|| "denoise".into())).collect::<Result<_>>()?,
+        method: sp.method.parse().within(|| "method".into())?,
         min_pore_cluster: sp.min_cluster,
-        keep: sp.keep.parse().map_err(|e: String| anyhow!("keep: {e}"))?,
+        keep: sp.keep.parse().within(|| "keep".into())?,
         remove_floating_solid: sp.remove_floating_solid,
         core_mask,
         ..Default::default()
@@ -883,7 +883,7 @@ fn segment_stage(ctx: &mut Context, p: &toml::Value, report: &mut Report) -> Res
 
 fn conductivity(ctx: &mut Context, p: &toml::Value, report: &mut Report) -> Result<()> {
     let _: NoParams = params(p)?;
-    let fr = ctx.generated.as_ref().and_then(|g| g.fracture.clone()).ok_or_else(|| anyhow!("[stages.conductivity] needs a proppant fracture as input ([input.proppant])"))?;
+    let fr = ctx.generated.as_ref().and_then(|g| g.fracture.clone()).ok_or_else(|| Error::Invalid(format!("[stages.conductivity] needs a proppant fracture as input ([input.proppant])")))?;
     let mut points = Vec::new();
     for st in fr.stages.iter().skip(1) {
         let pt = crate::progress::step(&format!("conductivity at {:.0} psi", crate::units::pa_to_psi(st.record.target)), || crate::conductivity::sweep::point(&fr.sweep, &fr.pack, st, &fr.facts))?;
@@ -952,7 +952,7 @@ fn forchheimer(ctx: &mut Context, p: &toml::Value, report: &mut Report) -> Resul
     for (name, png) in crate::flow_output::forchheimer_figures(&r) {
         s.figures.push(Figure::Png { caption: name.trim_end_matches(".png").replace('_', " "), png });
     }
-    std::fs::write(ctx.out.join("forchheimer.csv"), crate::flow_output::forchheimer_csv(&r.points, de, voxel_m))?;
+    rockvox_io::atomic::write_bytes(&ctx.out.join("forchheimer.csv"), crate::flow_output::forchheimer_csv(&r.points, de, voxel_m).as_bytes())?;
     s.paragraphs.push("The runs are in forchheimer.csv.".into());
     report.sections.push(s);
     report.json.insert("forchheimer".into(), serde_json::to_value(&r)?);
@@ -960,7 +960,7 @@ fn forchheimer(ctx: &mut Context, p: &toml::Value, report: &mut Report) -> Resul
 }
 
 fn flow_of<'a>(ctx: &'a Context, stage: &str) -> Result<&'a super::FlowField> {
-    ctx.flow.as_ref().ok_or_else(|| anyhow!("{stage} needs the flow field of the permeability stage: add [stages.permeability] to the scene"))
+    ctx.flow.as_ref().ok_or_else(|| Error::Invalid(format!("{stage} needs the flow field of the permeability stage: add [stages.permeability] to the scene")))
 }
 
 fn velocity(ctx: &mut Context, p: &toml::Value, report: &mut Report) -> Result<()> {
@@ -1037,17 +1037,17 @@ fn fines(ctx: &mut Context, p: &toml::Value, report: &mut Report) -> Result<()> 
     use crate::transport::deposition_sweep::{geometric_diameters, scale_to_darcy, sweep, SweepConfig};
     use crate::transport::fines_migration::{wall_distance, Medium, TrackConfig};
     let o: FinesStage = params(p)?;
-    let (a, b) = o.diameters.split_once(':').ok_or_else(|| anyhow!("fines: diameters '{}' must be FROM:TO with units, e.g. \"0.01um:10um\"", o.diameters))?;
-    let len = |t: &str| crate::units::parse_length_m(t).map_err(|e| anyhow!("fines: diameters '{}': {e}", o.diameters));
+    let (a, b) = o.diameters.split_once(':').ok_or_else(|| Error::Invalid(format!("fines: diameters '{}' must be FROM:TO with units, e.g. \"0.01um:10um\"", o.diameters)))?;
+    let len = |t: &str| crate::units::parse_length_m(t).map_err(|e| Error::Invalid(format!("fines: diameters '{}': {e}", o.diameters)));
     let (a, b) = (len(a)?, len(b)?);
     if !(a > 0.0 && b >= a) || o.count == 0 || o.particles == 0 || !(o.darcy_velocity > 0.0) || !(o.lengths > 0.0) {
-        bail!("fines: diameters must be positive and ascending, and count, particles, darcy_velocity and lengths positive");
+        fail!("fines: diameters must be positive and ascending, and count, particles, darcy_velocity and lengths positive");
     }
-    let voxel_m = crate::flow_output::voxel_metres(&ctx.volume.meta)?.ok_or_else(|| anyhow!("fines need physical lengths: give [input] voxel_size, e.g. \"5um\""))?;
+    let voxel_m = crate::flow_output::voxel_metres(&ctx.volume.meta)?.ok_or_else(|| Error::Invalid(format!("fines need physical lengths: give [input] voxel_size, e.g. \"5um\"")))?;
     ctx.pore_mask()?;
     let f = flow_of(ctx, "fines")?;
     let pore = ctx.pore_mask.as_ref().unwrap();
-    let grain = crate::transport::deposition_sweep::collector_diameter(pore, voxel_m).map_err(|e| anyhow!("fines: {e}"))?;
+    let grain = crate::transport::deposition_sweep::collector_diameter(pore, voxel_m).within(|| "fines".into())?;
     let axis = f.axis;
     let velocity = scale_to_darcy(f.velocity.view(), axis, o.darcy_velocity)?;
     let wd = wall_distance(pore.view(), voxel_m, [true; 3]);
@@ -1083,7 +1083,7 @@ fn fines(ctx: &mut Context, p: &toml::Value, report: &mut Report) -> Result<()> 
     for (name, png) in r.figures() {
         s.figures.push(Figure::Png { caption: name.trim_end_matches(".png").replace('_', " "), png });
     }
-    std::fs::write(ctx.out.join("fines.csv"), r.csv())?;
+    rockvox_io::atomic::write_bytes(&ctx.out.join("fines.csv"), r.csv().as_bytes())?;
     s.paragraphs.push("The sweep is in fines.csv.".into());
     report.sections.push(s);
     report.json.insert("fines".into(), serde_json::json!({ "config": cfg, "result": r }));
@@ -1137,9 +1137,9 @@ fn relperm(ctx: &mut Context, p: &toml::Value, report: &mut Report) -> Result<()
     use crate::analysis::relperm::{curve_with, parse_targets, Continuation, Curve, CurveOptions};
     use crate::lbm::two_phase::TwoPhaseConfig;
     let o: RelpermStage = params(p)?;
-    let targets = parse_targets(&o.sw).map_err(|e| anyhow!("relperm: sw {e}"))?;
-    let a = crate::units::parse_axis(&o.axis).map_err(|e| anyhow!("relperm: {e}"))?;
-    let sigma = crate::units::parse_tension(&o.sigma).map_err(|e| anyhow!("relperm: sigma: {e}"))?;
+    let targets = parse_targets(&o.sw).map_err(|e| Error::Invalid(format!("relperm: sw {e}")))?;
+    let a = crate::units::parse_axis(&o.axis).within(|| "relperm".into())?;
+    let sigma = crate::units::parse_tension(&o.sigma).within(|| "relperm: sigma".into())?;
     let d = TwoPhaseConfig::default();
     let mut force = [0.0; 3];
     force[a] = o.force;
@@ -1158,12 +1158,12 @@ fn relperm(ctx: &mut Context, p: &toml::Value, report: &mut Report) -> Result<()
         convergence: o.convergence,
         ..d
     };
-    cfg.check().map_err(|e| anyhow!("relperm: {e}"))?;
+    cfg.check().within(|| "relperm".into())?;
     let kind = o.init.clone().unwrap_or_else(|| if ctx.invasion.is_some() { "sequence".into() } else { "invasion".into() });
     ctx.pore_mask()?;
     let states: Vec<(Option<f64>, crate::analysis::two_phase::InitialState)> = match kind.as_str() {
         "sequence" => {
-            let Some((what, seq)) = &ctx.invasion else { bail!("relperm: init = \"sequence\" needs an earlier drainage, imbibition or cycle stage") };
+            let Some((what, seq)) = &ctx.invasion else { fail!("relperm: init = \"sequence\" needs an earlier drainage, imbibition or cycle stage") };
             targets.iter().map(|&t| (Some(t), crate::analysis::two_phase::state_from_sequence(seq, t, what))).collect()
         }
         "invasion" => {
@@ -1172,7 +1172,7 @@ fn relperm(ctx: &mut Context, p: &toml::Value, report: &mut Report) -> Result<()
             let st = crate::analysis::two_phase::initial_states(ctx.pore_mask.as_ref().unwrap(), &targets, &method, ctx.solid_distance2.as_ref())?;
             targets.iter().copied().map(Some).zip(st).collect()
         }
-        v => bail!("relperm: init '{v}': use sequence or invasion"),
+        v => fail!("relperm: init '{v}': use sequence or invasion"),
     };
     let voxel_m = crate::flow_output::voxel_metres(&ctx.volume.meta)?;
     let c = if o.continuation == Continuation::Fresh {
@@ -1182,7 +1182,7 @@ fn relperm(ctx: &mut Context, p: &toml::Value, report: &mut Report) -> Result<()
         let (pore, d2, lt) = ctx.pore_distance_thickness(rockvox_morphology::thickness::Radii::Exact)?;
         curve_with(pore, &states, &cfg, &CurveOptions { continuation: o.continuation, dist2: Some(d2), thickness: Some(lt), ..CurveOptions::new(voxel_m, sigma) }, |_, _, _| Ok(()))
     }
-    .map_err(|e| anyhow!("relperm: {e:#}"))?;
+    .within(|| "relperm".into())?;
     let mut s = Section::new("Relative permeability (steady state)");
     let steady = c.points.iter().filter(|p| p.converged).count();
     s.paragraphs.push(format!(
@@ -1226,7 +1226,7 @@ fn relperm(ctx: &mut Context, p: &toml::Value, report: &mut Report) -> Result<()
             s.figures.push(Figure::Png { caption: format!("S_w {:.3} ({}): the phases on the middle z slice at the last check, grey solid, blue wetting, red non-wetting; started from {}", q.s_w, if q.converged { "steady" } else { "not steady" }, q.initial_state), png: png.clone() });
         }
     }
-    std::fs::write(ctx.out.join("relperm.csv"), Curve::csv(&c.points))?;
+    rockvox_io::atomic::write_bytes(&ctx.out.join("relperm.csv"), Curve::csv(&c.points).as_bytes())?;
     s.paragraphs.push("The points are in relperm.csv.".into());
     report.sections.push(s);
     report.json.insert("relperm".into(), serde_json::json!({ "config": cfg, "curve": c }));

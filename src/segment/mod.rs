@@ -9,7 +9,8 @@
 pub mod denoise;
 pub mod threshold;
 
-use anyhow::{anyhow, bail, Result};
+use crate::error::{fail, Error, Result, Within};
+use rockvox_io::ParseError;
 use ndarray::{Array3, ArrayBase, CowArray, Data, Ix3};
 use rockvox_io::{Legend, Phase, Volume, VoxelData};
 use rockvox_morphology::connectivity::{label, spanning_labels, Connectivity};
@@ -25,20 +26,20 @@ pub enum Denoise {
 }
 
 impl std::str::FromStr for Denoise {
-    type Err = String;
+    type Err = ParseError;
     /// `median1`, `median2`, `gaussian:SIGMA`, `diffusion:ITER[:KAPPA]`.
-    fn from_str(s: &str) -> std::result::Result<Self, String> {
+    fn from_str(s: &str) -> std::result::Result<Self, ParseError> {
         let parts: Vec<&str> = s.split(':').collect();
         match parts.as_slice() {
             ["median1"] => Ok(Denoise::Median(1)),
             ["median2"] => Ok(Denoise::Median(2)),
-            ["gaussian", sg] => sg.parse().map(Denoise::Gaussian).map_err(|_| format!("gaussian σ '{sg}'")),
-            ["diffusion", it] => it.parse().map(|iterations| Denoise::Diffusion { iterations, kappa: None }).map_err(|_| format!("diffusion iterations '{it}'")),
+            ["gaussian", sg] => sg.parse().map(Denoise::Gaussian).map_err(|_| ParseError(format!("gaussian σ '{sg}'"))),
+            ["diffusion", it] => it.parse().map(|iterations| Denoise::Diffusion { iterations, kappa: None }).map_err(|_| ParseError(format!("diffusion iterations '{it}'"))),
             ["diffusion", it, k] => Ok(Denoise::Diffusion {
-                iterations: it.parse().map_err(|_| format!("diffusion iterations '{it}'"))?,
-                kappa: Some(k.parse().map_err(|_| format!("diffusion κ '{k}'"))?),
+                iterations: it.parse().map_err(|_| ParseError(format!("diffusion iterations '{it}'")))?,
+                kappa: Some(k.parse().map_err(|_| ParseError(format!("diffusion κ '{k}'")))?),
             }),
-            _ => Err(format!("denoiser '{s}': use median1, median2, gaussian:SIGMA or diffusion:ITER[:KAPPA]")),
+            _ => Err(ParseError(format!("denoiser '{s}': use median1, median2, gaussian:SIGMA or diffusion:ITER[:KAPPA]"))),
         }
     }
 }
@@ -53,17 +54,17 @@ pub enum Method {
 }
 
 impl std::str::FromStr for Method {
-    type Err = String;
+    type Err = ParseError;
     /// `otsu`, `multi-otsu:K`, `manual:T[:T2…]`, `hysteresis:LOW:HIGH`.
-    fn from_str(s: &str) -> std::result::Result<Self, String> {
+    fn from_str(s: &str) -> std::result::Result<Self, ParseError> {
         let parts: Vec<&str> = s.split(':').collect();
-        let num = |t: &str| t.parse::<f64>().map_err(|_| format!("'{t}' is not a gray value"));
+        let num = |t: &str| t.parse::<f64>().map_err(|_| ParseError(format!("'{t}' is not a gray value")));
         match parts.as_slice() {
             ["otsu"] => Ok(Method::Otsu),
-            ["multi-otsu", k] => k.parse().map(Method::MultiOtsu).map_err(|_| format!("classes '{k}'")),
+            ["multi-otsu", k] => k.parse().map(Method::MultiOtsu).map_err(|_| ParseError(format!("classes '{k}'"))),
             ["manual", rest @ ..] if !rest.is_empty() => Ok(Method::Manual(rest.iter().map(|t| num(t)).collect::<std::result::Result<_, _>>()?)),
             ["hysteresis", lo, hi] => Ok(Method::Hysteresis { low: num(lo)?, high: num(hi)? }),
-            _ => Err(format!("method '{s}': use otsu, multi-otsu:K, manual:T or hysteresis:LOW:HIGH")),
+            _ => Err(ParseError(format!("method '{s}': use otsu, multi-otsu:K, manual:T or hysteresis:LOW:HIGH"))),
         }
     }
 }
@@ -78,15 +79,15 @@ pub enum Keep {
 }
 
 impl std::str::FromStr for Keep {
-    type Err = String;
-    fn from_str(s: &str) -> std::result::Result<Self, String> {
+    type Err = ParseError;
+    fn from_str(s: &str) -> std::result::Result<Self, ParseError> {
         match s {
             "all" => Ok(Keep::All),
             "percolating-x" => Ok(Keep::Percolating(0)),
             "percolating-y" => Ok(Keep::Percolating(1)),
             "percolating-z" => Ok(Keep::Percolating(2)),
             "faces" => Ok(Keep::FaceConnected),
-            o => Err(format!("keep '{o}': use all, percolating-x|y|z or faces")),
+            o => Err(ParseError(format!("keep '{o}': use all, percolating-x|y|z or faces"))),
         }
     }
 }
@@ -149,14 +150,14 @@ pub enum Gray<'a> {
 impl<'a> Gray<'a> {
     pub fn from_volume(v: &'a Volume) -> Result<Gray<'a>> {
         if v.is_labels() {
-            bail!("this is a label volume (it has a legend); segmentation needs a gray CT image");
+            fail!("this is a label volume (it has a legend); segmentation needs a gray CT image");
         }
         Ok(match &v.data {
             VoxelData::U8(a) => Gray::U16(a.mapv(|x| x as u16).into()),
             VoxelData::U16(a) => Gray::U16(a.view().into()),
             VoxelData::F32(a) => {
                 if let Some(((z, y, x), val)) = a.indexed_iter().find(|(_, v)| !v.is_finite()) {
-                    bail!("the image holds a non-finite value ({val}) at voxel (x={x}, y={y}, z={z}); replace NaN/Inf first (e.g. with the mean) or crop it away");
+                    fail!("the image holds a non-finite value ({val}) at voxel (x={x}, y={y}, z={z}); replace NaN/Inf first (e.g. with the mean) or crop it away");
                 }
                 Gray::F32(a.view().into())
             }
@@ -220,10 +221,10 @@ pub fn histogram_in<S: Data<Elem = T>, T: Copy + Into<f64>>(a: &ArrayBase<S, Ix3
         hi = hi.max(v);
     });
     if lo > hi {
-        bail!("the mask leaves no voxel to make a histogram of; check the core mask or the crop");
+        fail!("the mask leaves no voxel to make a histogram of; check the core mask or the crop");
     }
     if !(hi > lo) {
-        bail!("the image is constant (every voxel is {lo}): no threshold exists; check the file or the crop");
+        fail!("the image is constant (every voxel is {lo}): no threshold exists; check the file or the crop");
     }
     // Bin edges in f32 arithmetic: the thresholds the tests and the docs quote depend on them.
     let (lo, hi) = (lo as f32, hi as f32);
@@ -258,7 +259,7 @@ pub fn segment(gray: &Volume, p: &SegmentParams) -> Result<(Volume, SegmentRepor
     let inside = p.core_mask.map(|c| core_inside(&c, a.dim()));
     if let Some(m) = &inside {
         if !m.iter().any(|&v| v) {
-            bail!("the core mask (radius {:.1} voxels) leaves no voxel; check the detected core or crop instead", p.core_mask.unwrap().radius);
+            fail!("the core mask (radius {:.1} voxels) leaves no voxel; check the detected core or crop instead", p.core_mask.unwrap().radius);
         }
     }
     let h = a.histogram_in(p.bins, inside.as_ref())?;
@@ -268,21 +269,21 @@ pub fn segment(gray: &Volume, p: &SegmentParams) -> Result<(Volume, SegmentRepor
             t.sort_by(|x, y| x.partial_cmp(y).unwrap());
             t
         }
-        Method::Otsu => vec![h.upper_edge(threshold::otsu(&h).ok_or_else(|| anyhow!("Otsu needs at least two distinct gray values"))?)],
+        Method::Otsu => vec![h.upper_edge(threshold::otsu(&h).ok_or_else(|| Error::Invalid(format!("Otsu needs at least two distinct gray values")))?)],
         Method::MultiOtsu(k) => {
             if *k < 2 || *k > 5 {
-                bail!("multi-Otsu classes {k}: use 2 to 5");
+                fail!("multi-Otsu classes {k}: use 2 to 5");
             }
             let occupied = h.occupied_bins();
             multi_otsu(&h, *k)
-                .ok_or_else(|| anyhow!("{k} classes asked for, but the image has only {occupied} distinct gray levels (in {} bins); ask for fewer classes", p.bins))?
+                .ok_or_else(|| Error::Invalid(format!("{k} classes asked for, but the image has only {occupied} distinct gray levels (in {} bins); ask for fewer classes", p.bins)))?
                 .into_iter()
                 .map(|i| h.upper_edge(i))
                 .collect()
         }
         Method::Hysteresis { low, high } => {
             if low > high {
-                bail!("hysteresis low {low} is above high {high}");
+                fail!("hysteresis low {low} is above high {high}");
             }
             vec![*low, *high]
         }
@@ -375,7 +376,7 @@ pub fn segment(gray: &Volume, p: &SegmentParams) -> Result<(Volume, SegmentRepor
     let n = voxels_in_core.unwrap_or(labels.len() as u64) as f64;
     let pore = labels.mapv(is_void);
     if !pore.iter().any(|&p| p) {
-        bail!("the segmentation left no pore voxel (thresholds {thresholds:?}); check the method or the clean-up settings");
+        fail!("the segmentation left no pore voxel (thresholds {thresholds:?}); check the method or the clean-up settings");
     }
     let c = label(pore.view(), Connectivity::Six, [false; 3]);
     let mut conn = [0.0; 3];
@@ -422,7 +423,7 @@ pub struct Score {
 pub fn score(seg: &Volume, truth: &Volume) -> Result<Score> {
     let (a, b) = (seg.label_data()?, truth.label_data()?);
     if a.dim() != b.dim() {
-        bail!("the truth is {:?} but the segmentation {:?} (z, y, x); they must match", b.dim(), a.dim());
+        fail!("the truth is {:?} but the segmentation {:?} (z, y, x); they must match", b.dim(), a.dim());
     }
     let n = a.len() as f64;
     let same = a.iter().zip(b.iter()).filter(|(x, y)| x == y).count() as f64;
@@ -490,10 +491,10 @@ pub fn detect_core(gray: &Volume) -> Result<Core> {
     }
     drop(a);
     let h = histogram(&proj, 256)?;
-    let t = h.upper_edge(threshold::otsu(&h).ok_or_else(|| anyhow!("no core found: the z-averaged image has one gray level"))?);
+    let t = h.upper_edge(threshold::otsu(&h).ok_or_else(|| Error::Invalid(format!("no core found: the z-averaged image has one gray level")))?);
     let bright = proj.mapv(|v| v as f64 > t);
     let c = label(bright.view(), Connectivity::Six, [false; 3]);
-    let (k, &size) = c.sizes.iter().enumerate().max_by_key(|(_, &s)| s).ok_or_else(|| anyhow!("no core found: nothing brighter than the outer air"))?;
+    let (k, &size) = c.sizes.iter().enumerate().max_by_key(|(_, &s)| s).ok_or_else(|| Error::Invalid(format!("no core found: nothing brighter than the outer air")))?;
     let (mut sx, mut sy) = (0.0, 0.0);
     for ((_, y, x), &l) in c.labels.indexed_iter() {
         if l as usize == k + 1 {
@@ -504,7 +505,7 @@ pub fn detect_core(gray: &Volume) -> Result<Core> {
     let n = size as f64;
     let core = Core { cx: sx / n, cy: sy / n, radius: (n / std::f64::consts::PI).sqrt() };
     if core.radius < 2.0 {
-        bail!("no core found: the bright region is {n} pixels");
+        fail!("no core found: the bright region is {n} pixels");
     }
     Ok(core)
 }
@@ -544,7 +545,7 @@ pub fn apply_core(gray: &Volume, how: CoreRegion) -> Result<CoreApplied> {
         CoreRegion::Crop => {
             let c = detect_core(gray)?;
             let b = core_box(&c, gray.shape());
-            let g = gray.crop(&b).map_err(|e| anyhow::anyhow!("core crop: {e}"))?;
+            let g = gray.crop(&b).within(|| "core crop".into())?;
             CoreApplied { core: Some(c), cropped: Some((g, b)) }
         }
     })

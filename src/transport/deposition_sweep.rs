@@ -28,9 +28,9 @@
 //! assert!(s.points.iter().all(|p| p.correlation.lambda_per_m > 0.0));
 //! ```
 
+use crate::error::{fail, Result};
 use super::fines_migration::{deposition_rate, track, Fate, Fluid, Medium, Particle, TrackConfig};
 use super::rajagopalan_tien::{deposition, Bed, Deposition};
-use anyhow::{bail, Result};
 use ndarray::{Array3, ArrayView3};
 use serde::Serialize;
 
@@ -44,12 +44,12 @@ pub fn geometric_diameters(a: f64, b: f64, n: usize) -> Vec<f64> {
 /// along the axis.
 pub fn scale_to_darcy(velocity: ArrayView3<[f32; 3]>, axis: usize, darcy_m_s: f64) -> Result<Array3<[f32; 3]>> {
     if axis > 2 || !(darcy_m_s > 0.0) {
-        bail!("flow axis {axis} must be 0–2 and the Darcy velocity {darcy_m_s} positive");
+        fail!("flow axis {axis} must be 0–2 and the Darcy velocity {darcy_m_s} positive");
     }
     let n = velocity.len().max(1) as f64;
     let mean = velocity.iter().map(|u| u[axis] as f64).sum::<f64>() / n;
     if !(mean > 0.0) || !mean.is_finite() {
-        bail!("the velocity field has no net flow along {} (mean {mean:e}); give the axis it was driven along", ["x", "y", "z"][axis]);
+        fail!("the velocity field has no net flow along {} (mean {mean:e}); give the axis it was driven along", ["x", "y", "z"][axis]);
     }
     let s = (darcy_m_s / mean) as f32;
     Ok(velocity.mapv(|u| u.map(|c| c * s)))
@@ -60,7 +60,7 @@ pub fn scale_to_darcy(velocity: ArrayView3<[f32; 3]>, axis: usize, darcy_m_s: f6
 pub fn collector_diameter(pore: &Array3<bool>, voxel_m: f64) -> Result<f64> {
     let faces = rockvox_lbm::permeability::interface_faces(pore);
     if faces == 0 {
-        bail!("the volume has no solid surface: fines deposit on grains");
+        fail!("the volume has no solid surface: fines deposit on grains");
     }
     let phi = pore.iter().filter(|&&p| p).count() as f64 / pore.len() as f64;
     Ok(6.0 * (1.0 - phi) * pore.len() as f64 / faces as f64 * voxel_m)
@@ -136,13 +136,13 @@ pub fn sweep(m: &Medium, pore: ArrayView3<bool>, grain_diameter_m: f64, cfg: &Sw
 /// [`sweep`], calling `progress(i, n, point)` after each diameter.
 pub fn sweep_with_progress(m: &Medium, pore: ArrayView3<bool>, grain_diameter_m: f64, cfg: &SweepConfig, progress: &mut dyn FnMut(usize, usize, &SweepPoint)) -> Result<FinesSweep> {
     if cfg.diameters_m.is_empty() || cfg.diameters_m.iter().any(|&d| !(d > 0.0)) {
-        bail!("the diameters must be positive, at least one");
+        fail!("the diameters must be positive, at least one");
     }
     if cfg.track.particles == 0 || !(cfg.lengths > 0.0) || !(grain_diameter_m > 0.0) {
-        bail!("the particle count ({}), the lengths ({}) and the grain diameter ({grain_diameter_m} m) must be positive", cfg.track.particles, cfg.lengths);
+        fail!("the particle count ({}), the lengths ({}) and the grain diameter ({grain_diameter_m} m) must be positive", cfg.track.particles, cfg.lengths);
     }
     if pore.dim() != m.velocity.dim() {
-        bail!("the pore mask ({:?}) and the velocity field ({:?}) differ in shape", pore.dim(), m.velocity.dim());
+        fail!("the pore mask ({:?}) and the velocity field ({:?}) differ in shape", pore.dim(), m.velocity.dim());
     }
     let axis = cfg.track.flow_axis;
     let (nz, ny, nx) = pore.dim();

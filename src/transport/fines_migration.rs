@@ -23,7 +23,7 @@
 //! **Determinism.** Each particle draws from its own generator, seeded by (seed, index), so the
 //! outcomes do not depend on the thread count.
 
-use anyhow::{bail, Result};
+use crate::error::{fail, Result};
 use ndarray::{Array3, ArrayView3};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -232,7 +232,7 @@ fn starts(m: &Medium, cfg: &TrackConfig, rng: &mut ChaCha8Rng, r_m: f64) -> Resu
         }
     }
     if cand.is_empty() {
-        bail!(
+        fail!(
             "no pore voxel to inject particles of diameter {:.3e} m into ({}): the inlet face has no flow, or every pore is narrower than the particle",
             2.0 * r_m,
             if cfg.injection == Injection::Inlet { "inlet face, flux-weighted" } else { "uniform" }
@@ -267,13 +267,13 @@ fn starts(m: &Medium, cfg: &TrackConfig, rng: &mut ChaCha8Rng, r_m: f64) -> Resu
 pub fn track(m: &Medium, particle: &Particle, fluid: &Fluid, cfg: &TrackConfig) -> Result<Vec<Outcome>> {
     let dims = m.dims();
     if m.wall_distance.dim() != m.velocity.dim() {
-        bail!("the wall-distance map ({:?}) and the velocity field ({:?}) differ in shape", m.wall_distance.dim(), m.velocity.dim());
+        fail!("the wall-distance map ({:?}) and the velocity field ({:?}) differ in shape", m.wall_distance.dim(), m.velocity.dim());
     }
     if cfg.flow_axis > 2 {
-        bail!("flow axis {} must be 0, 1 or 2 (x, y, z)", cfg.flow_axis);
+        fail!("flow axis {} must be 0, 1 or 2 (x, y, z)", cfg.flow_axis);
     }
     if !(m.voxel_m > 0.0) || !(particle.diameter_m > 0.0) || !(fluid.viscosity_pa_s > 0.0) || !(cfg.step_voxels > 0.0) {
-        bail!("voxel size, particle diameter, viscosity and step must be positive");
+        fail!("voxel size, particle diameter, viscosity and step must be positive");
     }
     let dx = m.voxel_m;
     let r = 0.5 * particle.diameter_m;

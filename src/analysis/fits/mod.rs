@@ -21,7 +21,7 @@ pub mod corey;
 pub mod let_model;
 pub mod levenberg_marquardt;
 
-use anyhow::{bail, Result};
+use crate::error::{fail, Error, Result};
 use serde::Serialize;
 
 /// One relative-permeability point.
@@ -78,10 +78,10 @@ fn eval(model: Model, p: &[f64], s_w: f64) -> (f64, f64) {
 /// [`corey::NAMES`] and [`let_model::NAMES`]).
 pub fn fit_relperm(model: Model, points: &[RelpermPoint], fixed: &[(&str, f64)]) -> Result<RelpermFit> {
     if points.len() < 2 {
-        bail!("a fit needs at least 2 points (got {})", points.len());
+        fail!("a fit needs at least 2 points (got {})", points.len());
     }
     if let Some(p) = points.iter().find(|p| !(p.s_w.is_finite() && (0.0..=1.0).contains(&p.s_w) && p.k_rw.is_finite() && p.k_rn.is_finite())) {
-        bail!("point S_w = {}, k_rw = {}, k_rn = {}: S_w must lie in [0, 1] and k_r be finite", p.s_w, p.k_rw, p.k_rn);
+        fail!("point S_w = {}, k_rw = {}, k_rn = {}: S_w must lie in [0, 1] and k_r be finite", p.s_w, p.k_rw, p.k_rn);
     }
     let (names, mut p0, bounds) = match model {
         Model::Corey => corey::start(points),
@@ -89,13 +89,13 @@ pub fn fit_relperm(model: Model, points: &[RelpermPoint], fixed: &[(&str, f64)])
     };
     let mut hold = vec![false; names.len()];
     for &(name, v) in fixed {
-        let Some(i) = names.iter().position(|n| *n == name) else { bail!("no parameter '{name}' in the {model:?} model: its parameters are {}", names.join(", ")) };
+        let Some(i) = names.iter().position(|n| *n == name) else { fail!("no parameter '{name}' in the {model:?} model: its parameters are {}", names.join(", ")) };
         hold[i] = true;
         p0[i] = v;
     }
     let m = 2 * points.len();
     if m <= hold.iter().filter(|h| !**h).count() {
-        bail!("{} points give {m} values for {} free parameters: hold some fixed or add points", points.len(), hold.iter().filter(|h| !**h).count());
+        fail!("{} points give {m} values for {} free parameters: hold some fixed or add points", points.len(), hold.iter().filter(|h| !**h).count());
     }
     // Fixed values may lie outside the fitting bounds (the user knows the endpoints).
     let bounds: Vec<(f64, f64)> = bounds.iter().zip(&p0).zip(&hold).map(|((&b, &v), &h)| if h { (v, v) } else { b }).collect();
@@ -114,17 +114,17 @@ pub fn fit_relperm(model: Model, points: &[RelpermPoint], fixed: &[(&str, f64)])
 /// `krw`, `krn`, `sw` accepted).
 pub fn read_points(csv: &str) -> Result<Vec<RelpermPoint>> {
     let mut lines = csv.lines().filter(|l| !l.trim().is_empty() && !l.starts_with('#'));
-    let Some(header) = lines.next() else { bail!("empty file: expected a header s_w,k_rw,k_rn and points") };
+    let Some(header) = lines.next() else { fail!("empty file: expected a header s_w,k_rw,k_rn and points") };
     let cols: Vec<String> = header.split(',').map(|c| c.trim().to_lowercase()).collect();
     let find = |alts: &[&str]| cols.iter().position(|c| alts.contains(&c.as_str()));
     let (Some(a), Some(b), Some(c)) = (find(&["s_w", "sw"]), find(&["k_rw", "krw"]), find(&["k_rn", "krn", "k_ro", "kro", "k_rnw", "krnw"])) else {
-        bail!("header '{header}': name the columns s_w, k_rw and k_rn (or k_ro)");
+        fail!("header '{header}': name the columns s_w, k_rw and k_rn (or k_ro)");
     };
     let mut out = Vec::new();
     for (n, l) in lines.enumerate() {
         let f: Vec<&str> = l.split(',').collect();
         let get = |i: usize| -> Result<f64> {
-            f.get(i).and_then(|v| v.trim().parse().ok()).ok_or_else(|| anyhow::anyhow!("line {}: '{l}' has no number in column {}", n + 2, i + 1))
+            f.get(i).and_then(|v| v.trim().parse().ok()).ok_or_else(|| Error::Invalid(format!("line {}: '{l}' has no number in column {}", n + 2, i + 1)))
         };
         out.push(RelpermPoint { s_w: get(a)?, k_rw: get(b)?, k_rn: get(c)? });
     }
