@@ -6,22 +6,41 @@ use rockvox_morphology::connectivity::{label, spanning_labels, Components, Conne
 use ndarray::Array3;
 use serde::Serialize;
 
-/// A histogram with equal-width bins over `[lo, hi]`.
+/// A histogram with equal-width bins: bin i spans `lo + i·width .. lo + (i+1)·width`, the last
+/// ends at `hi`. The gray-level histograms of [`histogram`] and of the thresholds
+/// ([`crate::segment::histogram_in`], [`crate::segment::threshold`]) are both this type.
 #[derive(Clone, Debug, Serialize)]
 pub struct Histogram {
     pub lo: f64,
     pub hi: f64,
+    /// Kept as computed, not re-derived from (hi − lo)/n: thresholds sit on bin edges, and the
+    /// values the tests and docs quote depend on the edges to the last bit.
+    pub width: f64,
     pub counts: Vec<u64>,
     /// Samples that are NaN or infinite (float volumes only).
     pub non_finite: u64,
 }
 
 impl Histogram {
+    /// `counts` over bins of `width` from `lo`.
+    pub fn from_edges(lo: f64, width: f64, counts: Vec<u64>) -> Histogram {
+        Histogram { lo, hi: lo + width * counts.len() as f64, width, counts, non_finite: 0 }
+    }
     pub fn bin_width(&self) -> f64 {
-        (self.hi - self.lo) / self.counts.len() as f64
+        self.width
+    }
+    pub fn centre(&self, i: usize) -> f64 {
+        self.lo + (i as f64 + 0.5) * self.width
     }
     pub fn centres(&self) -> Vec<f64> {
-        (0..self.counts.len()).map(|i| self.lo + (i as f64 + 0.5) * self.bin_width()).collect()
+        (0..self.counts.len()).map(|i| self.centre(i)).collect()
+    }
+    /// The value at the upper edge of bin `i`: values above it belong to the next class.
+    pub fn upper_edge(&self, i: usize) -> f64 {
+        self.lo + (i as f64 + 1.0) * self.width
+    }
+    pub fn occupied_bins(&self) -> usize {
+        self.counts.iter().filter(|&&c| c > 0).count()
     }
 }
 
@@ -31,7 +50,7 @@ pub fn histogram(data: &VoxelData, bins: usize) -> Histogram {
     if let VoxelData::U8(a) = data {
         let mut counts = vec![0u64; 256];
         a.iter().for_each(|&v| counts[v as usize] += 1);
-        return Histogram { lo: -0.5, hi: 255.5, counts, non_finite: 0 };
+        return Histogram::from_edges(-0.5, 1.0, counts);
     }
     let (lo, hi) = data.min_max();
     let (lo, hi) = if lo.is_finite() { (lo, if hi > lo { hi } else { lo + 1.0 }) } else { (0.0, 1.0) };
@@ -48,7 +67,7 @@ pub fn histogram(data: &VoxelData, bins: usize) -> Histogram {
         let b = (((v - lo) * scale) as usize).min(bins - 1);
         counts[b] += 1;
     });
-    Histogram { lo, hi, counts, non_finite }
+    Histogram { lo, hi, width: (hi - lo) / bins as f64, counts, non_finite }
 }
 
 /// The pore mask of a label volume: `true` where the label is pore space.

@@ -125,14 +125,14 @@ fn cli_segment_with_truth_and_preview() {
 /// (tests/fixtures/skimage, made by make_skimage_thresholds.py).
 #[test]
 fn thresholds_equal_scikit_image() {
-    use rockvox::segment::threshold::{multi_otsu, otsu, GrayHistogram};
+    use rockvox::segment::threshold::{multi_otsu, otsu, Histogram};
     let p = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/skimage/thresholds.json");
     let j: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(p).unwrap()).unwrap();
     let (lo, width) = (j["lo"].as_f64().unwrap(), j["width"].as_f64().unwrap());
     let mut checked = 0;
     for (name, h) in j["histograms"].as_object().unwrap() {
         let counts: Vec<u64> = h["counts"].as_array().unwrap().iter().map(|c| c.as_u64().unwrap()).collect();
-        let gh = GrayHistogram { lo, width, counts };
+        let gh = Histogram::from_edges(lo, width, counts);
         assert_eq!(otsu(&gh).unwrap() as u64, h["otsu"]["bin"].as_u64().unwrap(), "{name}: otsu");
         assert_eq!(gh.centre(otsu(&gh).unwrap()), h["otsu"]["threshold"].as_f64().unwrap());
         for (key, k) in [("multiotsu3", 3), ("multiotsu4", 4)] {

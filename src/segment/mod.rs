@@ -16,7 +16,7 @@ use rockvox_io::{Legend, Phase, Volume, VoxelData};
 use rockvox_morphology::connectivity::{label, spanning_labels, Connectivity};
 use serde::Serialize;
 use std::collections::BTreeMap;
-use threshold::{multi_otsu, GrayHistogram};
+use threshold::{multi_otsu, Histogram};
 
 #[derive(Clone, Debug, PartialEq)]
 pub enum Denoise {
@@ -181,11 +181,11 @@ impl<'a> Gray<'a> {
             Gray::F32(a) => Gray::F32(denoise::median(a, r).into()),
         }
     }
-    pub fn histogram(&self, bins: usize) -> Result<GrayHistogram> {
+    pub fn histogram(&self, bins: usize) -> Result<Histogram> {
         self.histogram_in(bins, None)
     }
     /// The histogram of the voxels where `mask` is true (all voxels without one).
-    pub fn histogram_in(&self, bins: usize, mask: Option<&Array3<bool>>) -> Result<GrayHistogram> {
+    pub fn histogram_in(&self, bins: usize, mask: Option<&Array3<bool>>) -> Result<Histogram> {
         match self {
             Gray::U16(a) => histogram_in(a, bins, mask),
             Gray::F32(a) => histogram_in(a, bins, mask),
@@ -205,12 +205,12 @@ impl<'a> Gray<'a> {
     }
 }
 
-pub fn histogram<S: Data<Elem = T>, T: Copy + Into<f64>>(a: &ArrayBase<S, Ix3>, bins: usize) -> Result<GrayHistogram> {
+pub fn histogram<S: Data<Elem = T>, T: Copy + Into<f64>>(a: &ArrayBase<S, Ix3>, bins: usize) -> Result<Histogram> {
     histogram_in(a, bins, None)
 }
 
 /// The histogram of the voxels where `mask` (same shape) is true; all voxels without one.
-pub fn histogram_in<S: Data<Elem = T>, T: Copy + Into<f64>>(a: &ArrayBase<S, Ix3>, bins: usize, mask: Option<&Array3<bool>>) -> Result<GrayHistogram> {
+pub fn histogram_in<S: Data<Elem = T>, T: Copy + Into<f64>>(a: &ArrayBase<S, Ix3>, bins: usize, mask: Option<&Array3<bool>>) -> Result<Histogram> {
     let visit = |f: &mut dyn FnMut(f64)| match mask {
         Some(m) => a.iter().zip(m.iter()).filter(|(_, &k)| k).for_each(|(&v, _)| f(v.into())),
         None => a.iter().for_each(|&v| f(v.into())),
@@ -232,7 +232,7 @@ pub fn histogram_in<S: Data<Elem = T>, T: Copy + Into<f64>>(a: &ArrayBase<S, Ix3
     let width = (hi - lo) as f64 / bins as f64;
     let mut counts = vec![0u64; bins];
     visit(&mut |v| counts[(((v as f32 - lo) as f64 / width) as usize).min(bins - 1)] += 1);
-    Ok(GrayHistogram { lo: lo as f64, width, counts })
+    Ok(Histogram::from_edges(lo as f64, width, counts))
 }
 
 /// Segment a gray volume.

@@ -1,37 +1,18 @@
 //! Global thresholds from a gray-level histogram: Otsu (1979), multi-Otsu (k classes, exhaustive
 //! search over the histogram bins maximizing the between-class variance), manual, and hysteresis.
 
-/// A histogram of `counts` over equal bins; bin i spans `lo + i·w .. lo + (i+1)·w`.
-#[derive(Clone, Debug)]
-pub struct GrayHistogram {
-    pub lo: f64,
-    pub width: f64,
-    pub counts: Vec<u64>,
-}
-
-impl GrayHistogram {
-    pub fn centre(&self, i: usize) -> f64 {
-        self.lo + (i as f64 + 0.5) * self.width
-    }
-    /// The gray value at the upper edge of bin `i`: values above it belong to the next class.
-    pub fn upper_edge(&self, i: usize) -> f64 {
-        self.lo + (i as f64 + 1.0) * self.width
-    }
-    pub fn occupied_bins(&self) -> usize {
-        self.counts.iter().filter(|&&c| c > 0).count()
-    }
-}
+pub use crate::metrics::Histogram;
 
 /// Otsu's threshold: the bin index t maximizing the between-class variance of {0..=t} and
 /// {t+1..}. Returns `None` for a histogram with fewer than two occupied bins.
-pub fn otsu(h: &GrayHistogram) -> Option<usize> {
+pub fn otsu(h: &Histogram) -> Option<usize> {
     multi_otsu(h, 2).map(|v| v[0])
 }
 
 /// Multi-Otsu: k − 1 bin indices t₁ < … splitting the histogram into k classes with the largest
 /// between-class variance Σ ω_c μ_c². Exhaustive over bins (k ≤ 5 on ≤ 256 bins), with prefix sums
 /// so each candidate costs O(k).
-pub fn multi_otsu(h: &GrayHistogram, k: usize) -> Option<Vec<usize>> {
+pub fn multi_otsu(h: &Histogram, k: usize) -> Option<Vec<usize>> {
     let n = h.counts.len();
     if k < 2 || h.occupied_bins() < k {
         return None;
@@ -81,11 +62,11 @@ mod tests {
         for i in 70..80 {
             counts[i] = 50;
         }
-        let h = GrayHistogram { lo: 0.0, width: 1.0, counts };
+        let h = Histogram::from_edges(0.0, 1.0, counts);
         let t = otsu(&h).unwrap();
         assert!((19..70).contains(&t), "{t}");
         let m = multi_otsu(&h, 3).unwrap();
         assert_eq!(m.len(), 2);
-        assert!(otsu(&GrayHistogram { lo: 0.0, width: 1.0, counts: vec![0, 5, 0] }).is_none());
+        assert!(otsu(&Histogram::from_edges(0.0, 1.0, vec![0, 5, 0])).is_none());
     }
 }
