@@ -16,7 +16,7 @@ rustup component list --toolchain nightly --installed 2>/dev/null | grep -q '^mi
 # any rockvox code runs); under Tree Borrows it passes and our code is checked.
 export MIRIFLAGS="${MIRIFLAGS:--Zmiri-disable-isolation -Zmiri-tree-borrows}"
 export RAYON_NUM_THREADS=2
-cargo +nightly miri test -p rockvox-lbm --lib -- \
+cargo +nightly miri test -p rockvox-lbm --lib --features dense-reference -- \
   lane_io::tests::portable sparse_lattice:: dense_solver:: color_solver:: \
   collision::tests::batch_equals_single_node color_gradient::tests::batch_equals_single_node \
   color_gradient::tests::mass_batch_equals_single_node "$@"

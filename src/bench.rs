@@ -142,6 +142,7 @@ pub fn time_op<T>(op: &str, reps: usize, mut f: impl FnMut() -> T) -> (OpTiming,
 
 /// As [`lbm_mlups`], on the dense index-free layout. MLUPS count fluid nodes only, so the two
 /// layouts compare on the same work.
+#[cfg(feature = "dense-reference")]
 pub fn lbm_mlups_dense<T: Real>(case: &str, fluid: &Array3<bool>, steps: u64) -> LbmTiming {
     use crate::lbm::dense_solver::DenseSolver;
     let t = Instant::now();

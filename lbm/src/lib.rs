@@ -11,7 +11,8 @@
 //!   geometry knows it (generated media);
 //! - [`aa_solver`]: in-place AA streaming, parallel (the loop that makes it fast);
 //! - [`lane_io`]: a batch's populations moved through the table: contiguous runs or gathers;
-//! - [`dense_solver`]: the same streaming on the whole box, index-free, for high porosity;
+//! - `dense_solver` (feature `dense-reference`): the same streaming on the whole box,
+//!   index-free, kept as the benchmark reference for the sparse lattice;
 //! - [`permeability`]: the protocol (driving, convergence, Darcy's law) and its report;
 //! - [`forchheimer`]: non-Darcy flow, β from runs at rising Reynolds number;
 //! - [`lattice_units`]: lattice ↔ physical units;
@@ -41,6 +42,7 @@ pub mod color_gradient;
 pub mod color_solver;
 pub mod contact_angle;
 pub mod d3q19;
+#[cfg(feature = "dense-reference")]
 pub mod dense_solver;
 pub mod error;
 pub mod forchheimer;

@@ -116,23 +116,32 @@ pub(super) fn bench_fines(rock: Option<PathBuf>, rock_labels: &str, voxel_size: 
 }
 
 pub(super) fn bench_lbm(box_size: usize, steps: u64, rock: Option<PathBuf>, rock_labels: &str, converge: bool, json: bool) -> Result<()> {
-    use rockvox::bench::{lbm_mlups, lbm_mlups_dense, stream_triad};
+    use rockvox::bench::{lbm_mlups, stream_triad};
+    // The dense layout is timed only in a build with `--features dense-reference`.
+    #[cfg(feature = "dense-reference")]
+    let dense = |rows: &mut Vec<rockvox::bench::LbmTiming>, name: &str, m: &ndarray::Array3<bool>, f64_too: bool| {
+        rows.push(rockvox::bench::lbm_mlups_dense::<f32>(name, m, steps));
+        if f64_too {
+            rows.push(rockvox::bench::lbm_mlups_dense::<f64>(name, m, steps));
+        }
+    };
+    #[cfg(not(feature = "dense-reference"))]
+    let dense = |_: &mut Vec<rockvox::bench::LbmTiming>, _: &str, _: &ndarray::Array3<bool>, _: bool| {};
     let threads = rayon::current_num_threads();
     let bw = stream_triad(1 << 26, 5);
     eprintln!("STREAM-like triad: {bw:.1} GB/s ({threads} threads)");
     let mut rows = Vec::new();
     let boxm = ndarray::Array3::from_elem((box_size, box_size, box_size), true);
     rows.push(lbm_mlups::<f32>(&format!("empty box {box_size}³"), &boxm, steps));
-    rows.push(lbm_mlups_dense::<f32>(&format!("empty box {box_size}³"), &boxm, steps));
     rows.push(lbm_mlups::<f64>(&format!("empty box {box_size}³"), &boxm, steps));
-    rows.push(lbm_mlups_dense::<f64>(&format!("empty box {box_size}³"), &boxm, steps));
+    dense(&mut rows, &format!("empty box {box_size}³"), &boxm, true);
     drop(boxm);
     let (name, mask) = bench_rock(rock.as_deref(), rock_labels, 200)?;
     // Time only the percolating pore space, as a permeability run stores it.
     let fluid = rockvox::morphology::percolating_mask(mask.view(), 0, rockvox::morphology::Connectivity::Eighteen, [true; 3]);
     rows.push(lbm_mlups::<f32>(&name, &fluid, steps));
-    rows.push(lbm_mlups_dense::<f32>(&name, &fluid, steps));
     rows.push(lbm_mlups::<f64>(&name, &fluid, steps));
+    dense(&mut rows, &name, &fluid, false);
     let mut conv = None;
     if converge {
         // The settings `sim perm` uses by default (τ from the geometry).
