@@ -1079,9 +1079,7 @@ pub fn main() -> Result<()> {
             }
             AnalyzeCmd::Porosity { file, read, json } => {
                 let vol = read.read(&file)?;
-                let mask = rockvox::metrics::pore_mask(&vol).with_context(|| file.display().to_string())?;
-                let comps = rockvox::metrics::pore_components(&mask);
-                let p = rockvox::metrics::porosity(&vol, &comps)?;
+                let p = rockvox::on_volume::porosity(&vol).with_context(|| file.display().to_string())?;
                 if json {
                     println!("{}", serde_json::to_string_pretty(&p)?);
                 } else {

@@ -5,7 +5,9 @@
 //! flow, fracture conductivity and fines migration. The CLI `rockvox` is a thin layer over this
 //! library.
 //!
-//! The API is grouped by purpose:
+//! The API is grouped by purpose; [`on_volume`] holds one entry point per purpose, each taking a
+//! labelled [`io::Volume`] (porosity, pore sizes, drainage, skeleton, structure, REV,
+//! permeability, segmentation):
 //! - [`io`] (the `rockvox-io` crate): the volume model and its file formats;
 //! - [`morphology`] (the `rockvox-morphology` crate): algorithms on plain arrays;
 //! - [`lbm`] (the `rockvox-lbm` crate): the lattice Boltzmann engine and its models
@@ -47,6 +49,7 @@ pub mod error;
 pub mod flow_output;
 pub mod generate;
 pub mod metrics;
+pub mod on_volume;
 pub mod plots;
 pub mod progress;
 pub mod proppant;

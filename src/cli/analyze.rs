@@ -41,12 +41,8 @@ pub(super) fn analyze_fit(model: rockvox::analysis::fits::Model, a: &FitArgs) ->
 
 pub(super) fn analyze_skeleton(file: &Path, read: &ReadArgs, out: &Path, json: bool) -> Result<()> {
     let vol = read.read(file)?;
-    let pore = rockvox::metrics::pore_mask(&vol).with_context(|| file.display().to_string())?;
-    if !pore.iter().any(|&p| p) {
-        bail!("{}: no pore voxel, nothing to skeletonize", file.display());
-    }
-    let (sp, unit) = rockvox::analysis::spacing_um(&vol);
-    let net = rockvox::progress::step("skeleton and network", || rockvox::analysis::network::network(&pore, sp));
+    let (_, unit) = rockvox::analysis::spacing_um(&vol);
+    let net = rockvox::progress::step("skeleton and network", || rockvox::on_volume::skeleton(&vol)).with_context(|| file.display().to_string())?;
     let files = rockvox::io::atomic::OutputDir::create(out)?;
     let mut sk = Volume::labels(net.skeleton.mapv(|v| if v { 0u8 } else { 1u8 }), rockvox::io::Legend::default(), vol.meta.voxel_size);
     sk.meta.provenance = vol.meta.provenance.clone();
@@ -61,6 +57,7 @@ pub(super) fn analyze_skeleton(file: &Path, read: &ReadArgs, out: &Path, json: b
     let (zc, zf, over) = r.coordination_fractions();
     let zcap = over.map(|c| format!(" (last bar: {c} or more)")).unwrap_or_default();
     files.write("coordination.png", &rockvox::plots::bars_png(&zc, &zf, "Coordination number", &format!("throats per body{zcap}"), "fraction of bodies"))?;
+    let pore = rockvox::metrics::pore_mask(&vol)?;
     files.write("skeleton_overlay.png", &net.overlay_png(&pore, 3))?;
     files.commit()?;
     if json {
@@ -73,14 +70,8 @@ pub(super) fn analyze_skeleton(file: &Path, read: &ReadArgs, out: &Path, json: b
 
 pub(super) fn analyze_structure(file: &Path, read: &ReadArgs, max_lag: Option<usize>, out: Option<&Path>, json: bool) -> Result<()> {
     let vol = read.read(file)?;
-    let pore = rockvox::metrics::pore_mask(&vol).with_context(|| file.display().to_string())?;
-    if !pore.iter().any(|&p| p) || pore.iter().all(|&p| p) {
-        bail!("{}: the volume is all one phase; structure metrics need both pore and solid", file.display());
-    }
-    let (sp, unit) = rockvox::analysis::spacing_um(&vol);
-    let (nz, ny, nx) = pore.dim();
-    let lag = max_lag.unwrap_or((nx.min(ny).min(nz) / 4).max(1));
-    let st = rockvox::progress::step("structure metrics", || rockvox::analysis::structure::structure(&pore, sp, lag));
+    let (_, unit) = rockvox::analysis::spacing_um(&vol);
+    let st = rockvox::progress::step("structure metrics", || rockvox::on_volume::structure(&vol, max_lag)).with_context(|| file.display().to_string())?;
     if let Some(o) = out {
         let files = rockvox::io::atomic::OutputDir::create(o)?;
         files.write("structure.json", serde_json::to_string_pretty(&st)?.as_bytes())?;
