@@ -152,7 +152,7 @@ fn run_point(
     let n = pore.iter().filter(|&&p| p).count().max(1) as f64;
     let s_w_start = 1.0 - ndarray::Zip::from(pore).and(nonwetting).fold(0usize, |acc, &p, &w| acc + usize::from(p && w)) as f64 / n;
     let r = simulate_with(pore.view(), nonwetting.view(), cfg, checkpoint, on_check).within(|| format!("S_w {s_w_start:.3}"))?;
-    let c = r.checks.last().ok_or_else(|| Error::Invalid(format!("no check")))?;
+    let c = r.checks.last().ok_or_else(|| Error::Invalid("no check".to_string()))?;
     // The reference's flux at this point's force (Stokes flow is linear in the force).
     let force = if c.force[a] != 0.0 { c.force[a] } else { cfg.force[a] };
     let q1 = reference.flux * force / reference.force;

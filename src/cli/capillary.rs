@@ -10,7 +10,7 @@ use serde_json::json;
 use std::path::Path;
 
 fn parse_faces(list: &[String], flag: &str) -> Result<Vec<Face>> {
-    list.iter().map(|f| f.parse().with_context(|| format!("{flag}"))).collect()
+    list.iter().map(|f| f.parse().with_context(|| flag.to_string())).collect()
 }
 
 /// The parsed shared arguments.

@@ -39,7 +39,7 @@ pub fn fracture_volume(spec: &spec::SweepSpec, progress: impl FnMut(&str)) -> Re
         return Err(Error::Invalid(format!("concentration: a fracture volume takes one, not {}", sw.concentrations.len())));
     }
     let (res, job) = sweep::pack(&sw, sw.concentrations[0], progress)?;
-    let last = res.snapshots.last().ok_or_else(|| Error::Invalid(format!("the compaction left no stage")))?;
+    let last = res.snapshots.last().ok_or_else(|| Error::Invalid("the compaction left no stage".to_string()))?;
     let (_, vox) = sweep::fracture(&sw, &job.spec, last)?;
     let voxel_mm = vox.voxel_mm;
     let labels = vox.pore.mapv(|p| if p { 0u8 } else { 1u8 });

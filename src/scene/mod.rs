@@ -65,7 +65,7 @@ pub struct Output {
 
 impl Scene {
     pub fn parse(text: &str, origin: &str) -> Result<Scene> {
-        let s: Scene = toml::from_str(text).within(|| format!("{origin}"))?;
+        let s: Scene = toml::from_str(text).within(|| origin.to_string())?;
         if [s.input.path.is_some(), s.input.generate.is_some(), s.input.proppant.is_some()].iter().filter(|&&b| b).count() != 1 {
             fail!("{origin}: [input] needs exactly one of `path`, `generate` or `proppant`");
         }
@@ -232,7 +232,7 @@ pub fn run_scene(scene: &Scene, base: &Path, out: Option<&Path>) -> Result<(Repo
     let folder = out.map(Path::to_path_buf).or_else(|| scene.output.folder.clone()).unwrap_or_else(|| PathBuf::from("rockvox-out"));
     check_output_folder(&folder)?;
     let parent = folder.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
-    std::fs::create_dir_all(parent).map_err(|e| Error::Io(rockvox_io::Error::new(&parent, format!("cannot create the output's parent folder: {e}"))))?;
+    std::fs::create_dir_all(parent).map_err(|e| Error::Io(rockvox_io::Error::new(parent, format!("cannot create the output's parent folder: {e}"))))?;
     let _lock = rockvox_io::atomic::OutputLock::acquire(&folder)?;
     let tmp = parent.join(format!(".{}.partial-{}", folder.file_name().unwrap_or_default().to_string_lossy(), std::process::id()));
     let _ = std::fs::remove_dir_all(&tmp);

@@ -130,7 +130,7 @@ fn synthetic_ct_stage(ctx: &mut Context, p: &toml::Value, report: &mut Report) -
     let c: CtStage = params(p)?;
     let labels = ctx.volume.label_data()?;
     let cp = CtParams { blur_sigma: c.blur, snr: c.snr, ring_amplitude: c.rings, beam_hardening: c.beam_hardening, seed: c.seed, output: SampleType::U16, ..Default::default() };
-    let g = synthetic_ct(labels, &cp).map_err(Error::from)?;
+    let g = synthetic_ct(labels, &cp)?;
     let mut s = Section::new("Synthetic CT image");
     s.paragraphs.push(format!(
         "Gray levels per phase {:?}, partial-volume blur σ = {} voxels, SNR = {}, ring amplitude {}, beam hardening {} (u16).",
@@ -162,7 +162,7 @@ fn histogram(ctx: &mut Context, p: &toml::Value, report: &mut Report) -> Result<
     let h: HistStage = params(p)?;
     let data = match h.of.as_str() {
         "input" => &ctx.volume.data,
-        "ct" => ctx.gray.as_ref().ok_or_else(|| Error::Invalid(format!("of = \"ct\" needs the synthetic-ct stage in the scene")))?,
+        "ct" => ctx.gray.as_ref().ok_or_else(|| Error::Invalid("of = \"ct\" needs the synthetic-ct stage in the scene".to_string()))?,
         o => return Err(Error::Invalid(format!("of = \"{o}\": use \"input\" or \"ct\""))),
     };
     let hist = crate::metrics::histogram(data, h.bins);
@@ -238,7 +238,7 @@ fn export(ctx: &mut Context, p: &toml::Value, report: &mut Report) -> Result<()>
         t.row(vec![f.clone(), "volume".into()]);
     }
     if !e.ct_files.is_empty() {
-        let g = ctx.gray.clone().ok_or_else(|| Error::Invalid(format!("ct_files needs the synthetic-ct stage")))?;
+        let g = ctx.gray.clone().ok_or_else(|| Error::Invalid("ct_files needs the synthetic-ct stage".to_string()))?;
         let mut meta = ctx.volume.meta.clone();
         meta.legend = None;
         meta.provenance.operations.push("synthetic-ct".into());
@@ -540,7 +540,7 @@ fn rev_of(ctx: &mut Context, o: &RevStage, field_name: &str, report: &mut Report
     let (field, quantity, scale) = match field_name {
         "porosity" => (ndarray::CowArray::from(ctx.pore_mask()?.mapv(|p| p as u8 as f32)), "porosity".to_string(), 1.0),
         "permeability" => {
-            let f = ctx.flow.as_ref().ok_or_else(|| Error::Invalid(format!("rev: field = \"permeability\" needs the permeability stage in the scene")))?;
+            let f = ctx.flow.as_ref().ok_or_else(|| Error::Invalid("rev: field = \"permeability\" needs the permeability stage in the scene".to_string()))?;
             let ua = f.velocity.mapv(|v| v[f.axis]);
             let mean = ua.iter().map(|&v| v as f64).sum::<f64>() / ua.len().max(1) as f64;
             let (k, u) = if f.k_md.is_finite() { (f.k_md, "mD") } else { (f.k_lattice, "voxels²") };
@@ -672,7 +672,7 @@ fn d_theta() -> String {
 
 
 fn capillary_setup(ctx: &Context, d: &CapillaryStage, default_outlets: &[&str]) -> Result<crate::analysis::pore_size::InvasionOptions> {
-    let faces = |v: &[String], what: &str| -> Result<Vec<rockvox_morphology::drainage::Face>> { v.iter().map(|f| f.parse().within(|| format!("{what}"))).collect() };
+    let faces = |v: &[String], what: &str| -> Result<Vec<rockvox_morphology::drainage::Face>> { v.iter().map(|f| f.parse().within(|| what.to_string())).collect() };
     let outlets = match &d.outlet {
         Some(o) => faces(o, "outlet")?,
         None => faces(&default_outlets.iter().map(|s| s.to_string()).collect::<Vec<_>>(), "outlet")?,
@@ -883,7 +883,7 @@ fn segment_stage(ctx: &mut Context, p: &toml::Value, report: &mut Report) -> Res
 
 fn conductivity(ctx: &mut Context, p: &toml::Value, report: &mut Report) -> Result<()> {
     let _: NoParams = params(p)?;
-    let fr = ctx.generated.as_ref().and_then(|g| g.fracture.clone()).ok_or_else(|| Error::Invalid(format!("[stages.conductivity] needs a proppant fracture as input ([input.proppant])")))?;
+    let fr = ctx.generated.as_ref().and_then(|g| g.fracture.clone()).ok_or_else(|| Error::Invalid("[stages.conductivity] needs a proppant fracture as input ([input.proppant])".to_string()))?;
     let mut points = Vec::new();
     for st in fr.stages.iter().skip(1) {
         let pt = crate::progress::step(&format!("conductivity at {:.0} psi", crate::units::pa_to_psi(st.record.target)), || crate::conductivity::sweep::point(&fr.sweep, &fr.pack, st, &fr.facts))?;
@@ -1043,7 +1043,7 @@ fn fines(ctx: &mut Context, p: &toml::Value, report: &mut Report) -> Result<()> 
     if !(a > 0.0 && b >= a) || o.count == 0 || o.particles == 0 || !(o.darcy_velocity > 0.0) || !(o.lengths > 0.0) {
         fail!("fines: diameters must be positive and ascending, and count, particles, darcy_velocity and lengths positive");
     }
-    let voxel_m = crate::flow_output::voxel_metres(&ctx.volume.meta)?.ok_or_else(|| Error::Invalid(format!("fines need physical lengths: give [input] voxel_size, e.g. \"5um\"")))?;
+    let voxel_m = crate::flow_output::voxel_metres(&ctx.volume.meta)?.ok_or_else(|| Error::Invalid("fines need physical lengths: give [input] voxel_size, e.g. \"5um\"".to_string()))?;
     ctx.pore_mask()?;
     let f = flow_of(ctx, "fines")?;
     let pore = ctx.pore_mask.as_ref().unwrap();

@@ -269,7 +269,7 @@ pub fn segment(gray: &Volume, p: &SegmentParams) -> Result<(Volume, SegmentRepor
             t.sort_by(|x, y| x.partial_cmp(y).unwrap());
             t
         }
-        Method::Otsu => vec![h.upper_edge(threshold::otsu(&h).ok_or_else(|| Error::Invalid(format!("Otsu needs at least two distinct gray values")))?)],
+        Method::Otsu => vec![h.upper_edge(threshold::otsu(&h).ok_or_else(|| Error::Invalid("Otsu needs at least two distinct gray values".to_string()))?)],
         Method::MultiOtsu(k) => {
             if *k < 2 || *k > 5 {
                 fail!("multi-Otsu classes {k}: use 2 to 5");
@@ -491,10 +491,10 @@ pub fn detect_core(gray: &Volume) -> Result<Core> {
     }
     drop(a);
     let h = histogram(&proj, 256)?;
-    let t = h.upper_edge(threshold::otsu(&h).ok_or_else(|| Error::Invalid(format!("no core found: the z-averaged image has one gray level")))?);
+    let t = h.upper_edge(threshold::otsu(&h).ok_or_else(|| Error::Invalid("no core found: the z-averaged image has one gray level".to_string()))?);
     let bright = proj.mapv(|v| v as f64 > t);
     let c = label(bright.view(), Connectivity::Six, [false; 3]);
-    let (k, &size) = c.sizes.iter().enumerate().max_by_key(|(_, &s)| s).ok_or_else(|| Error::Invalid(format!("no core found: nothing brighter than the outer air")))?;
+    let (k, &size) = c.sizes.iter().enumerate().max_by_key(|(_, &s)| s).ok_or_else(|| Error::Invalid("no core found: nothing brighter than the outer air".to_string()))?;
     let (mut sx, mut sy) = (0.0, 0.0);
     for ((_, y, x), &l) in c.labels.indexed_iter() {
         if l as usize == k + 1 {
