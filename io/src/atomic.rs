@@ -93,7 +93,24 @@ fn names(path: &Path, file: &File) -> bool {
 impl OutputLock {
     /// Lock `target`. Where its parent folder does not exist yet nothing can be written there
     /// by anyone, and no lock is taken (`None`); the run creates the folder or reports it.
+    ///
+    /// Every spelling of one output takes the same lock: the lock file sits in the output's
+    /// parent folder, and a path whose last part names no entry (`.`, `..`, `out/..`) is first
+    /// resolved to the folder it means.
     pub fn acquire(target: &Path) -> Result<Option<OutputLock>> {
+        let resolved;
+        let target = if target.file_name().is_some() {
+            target
+        } else {
+            match std::fs::canonicalize(target) {
+                Ok(p) if p.file_name().is_some() => {
+                    resolved = p;
+                    resolved.as_path()
+                }
+                // The root, or a folder that does not exist: nothing can be locked beside it.
+                _ => return Ok(None),
+            }
+        };
         let parent = target.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(Path::new("."));
         if !parent.is_dir() {
             return Ok(None);
@@ -197,5 +214,19 @@ mod tests {
         assert!(OutputLock::acquire(&out).unwrap().is_some());
         // No parent folder: nothing to guard.
         assert!(OutputLock::acquire(&d.path().join("missing/out")).unwrap().is_none());
+    }
+
+    /// `out`, `out/.` and `out/sub/..` name one output and share its lock.
+    #[test]
+    fn every_spelling_of_an_output_takes_one_lock() {
+        let d = tempfile::tempdir().unwrap();
+        let out = d.path().join("out");
+        std::fs::create_dir_all(out.join("sub")).unwrap();
+        let _held = OutputLock::acquire(&out).unwrap().expect("the parent exists");
+        for other in [out.join("."), out.join("sub/.."), out.join("sub").join("..")] {
+            let e = OutputLock::acquire(&other).unwrap_err().to_string();
+            assert!(e.contains("another rockvox run"), "{}: {e}", other.display());
+        }
+        assert!(OutputLock::acquire(&d.path().join("out2")).unwrap().is_some(), "another output is free");
     }
 }
