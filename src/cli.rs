@@ -48,27 +48,7 @@ enum Cmd {
         json: bool,
     },
     /// Convert between formats (by extension), keeping metadata; optionally crop and relabel.
-    Convert {
-        input: PathBuf,
-        output: PathBuf,
-        #[command(flatten)]
-        read: ReadArgs,
-        /// Crop box x0:x1,y0:y1,z0:z1 (voxels, half-open).
-        #[arg(long)]
-        crop: Option<String>,
-        /// TIFF compression: none, lzw, deflate, packbits.
-        #[arg(long, default_value = "none")]
-        compression: TiffCompression,
-        /// PNG output: the slice to draw, AXIS:INDEX (default: middle z).
-        #[arg(long)]
-        slice: Option<String>,
-        /// PNG output: gray, viridis or labels.
-        #[arg(long, default_value = "gray")]
-        colormap: Colormap,
-        /// HDF5 output dataset path.
-        #[arg(long)]
-        out_dataset: Option<String>,
-    },
+    Convert(ConvertArgs),
     /// Generate a synthetic geometry (or a synthetic CT image of a label volume).
     Generate {
         #[command(subcommand)]
@@ -103,17 +83,7 @@ enum Cmd {
         what: BenchCmd,
     },
     /// Run a scene file (TOML); with no file, the embedded default scene.
-    Run {
-        scene: Option<PathBuf>,
-        /// Output folder (overrides the scene's).
-        #[arg(short, long)]
-        output: Option<PathBuf>,
-        /// Print the default scene and exit.
-        #[arg(long)]
-        print_default: bool,
-        #[arg(long)]
-        json: bool,
-    },
+    Run(RunArgs),
 }
 
 #[derive(Subcommand)]
@@ -244,128 +214,12 @@ enum SimCmd {
     /// Rajagopalan–Tien correlation beside it.
     Fines(fines::FinesArgs),
     /// Single-phase permeability (D3Q19 LBM, body force, periodic).
-    Perm {
-        file: PathBuf,
-        #[command(flatten)]
-        read: ReadArgs,
-        /// x, y, z or all (the full tensor).
-        #[arg(long, default_value = "x")]
-        axis: String,
-        /// trt, bgk or mrt.
-        #[arg(long, default_value = "trt")]
-        collision: String,
-        /// Relaxation time (default: TRT picks it from the geometry for the fewest steps, 0.6–1.5, see docs/lbm.md; BGK and MRT 1.5).
-        #[arg(long)]
-        tau: Option<f64>,
-        /// TRT magic parameter Λ (default 3/16).
-        #[arg(long)]
-        magic: Option<f64>,
-        /// Convergence tolerance on the Darcy velocity per check interval.
-        #[arg(long)]
-        tol: Option<f64>,
-        /// extrapolated (default: the tolerance applies to the Aitken-extrapolated limit of the
-        /// Darcy velocity, and k is taken from it) or plain (to the measured velocity).
-        #[arg(long)]
-        convergence: Option<rockvox::lbm::permeability::Convergence>,
-        #[arg(long)]
-        precision: Option<rockvox::lbm::permeability::Precision>,
-        /// draft, standard or high: tolerance and precision presets (see docs/lbm.md).
-        #[arg(long)]
-        fidelity: Option<rockvox::lbm::permeability::Fidelity>,
-        /// Body-force density, lattice units (default: the force that gives a pore Reynolds number of 0.01).
-        #[arg(long)]
-        force: Option<f64>,
-        /// Mirror the sample along the flow axis.
-        #[arg(long)]
-        mirror: bool,
-        /// Solid walls on the four lateral faces.
-        #[arg(long)]
-        walls: bool,
-        #[arg(long)]
-        max_steps: Option<u64>,
-        /// Field outputs, comma-separated: vti, h5, png.
-        #[arg(long, value_delimiter = ',')]
-        fields: Vec<String>,
-        /// Checkpoint interval in minutes (0: none).
-        #[arg(long, default_value_t = 10.0)]
-        checkpoint_minutes: f64,
-        /// Continue from the checkpoint in the output folder.
-        #[arg(long)]
-        resume: bool,
-        /// Also run the first axis on the labels refined by these factors (each voxel split into
-        /// f³), e.g. 2 or 2,3, and extrapolate k to zero voxel size (Richardson): the native
-        /// run's resolution error. Memory is checked before each.
-        #[arg(long, value_delimiter = ',')]
-        refine: Vec<usize>,
-        /// The gray image the labels were segmented from (same shape): its partial-volume values
-        /// place the walls between voxel centres (interpolated bounce-back), and `--refine`
-        /// smooths the refined labels from it. Needs --gray-levels.
-        #[arg(long)]
-        gray: Option<PathBuf>,
-        /// The gray levels of pure pore and pure solid, PORE:SOLID (e.g. the two histogram peaks,
-        /// 40:200): s = (g − pore)/(solid − pore) is the solid fraction of a voxel.
-        #[arg(long)]
-        gray_levels: Option<String>,
-        /// Output folder.
-        #[arg(short, long)]
-        output: PathBuf,
-        #[arg(long)]
-        json: bool,
-    },
+    Perm(PermArgs),
     /// Steady-state relative permeability: one two-phase run per target S_w (states from the
     /// invasion sequence, or continued from the previous point) against a one-fluid run on the
     /// same voxels; points.csv, relperm.json, a Corey fit and its plot, each point's phases and
     /// convergence.
-    Relperm {
-        file: PathBuf,
-        #[command(flatten)]
-        read: ReadArgs,
-        /// Target wetting saturations: FROM:TO:STEP (e.g. 0.2:0.9:0.1) or a list; default: one
-        /// point from the volume's fluid labels (2 wetting, 3 non-wetting).
-        #[arg(long)]
-        sw: Option<String>,
-        #[command(flatten)]
-        run: TwoPhaseArgs,
-        /// Interfacial tension, for P_c in Pa (with the voxel size), e.g. 30mN/m.
-        #[arg(long, default_value = "30mN/m")]
-        sigma: String,
-        /// Flow directions, each a curve: "all" (±x, ±y, ±z) or a list such as +x,-x; the
-        /// drainage enters from the face the flow comes in through. Default: +--axis.
-        #[arg(long)]
-        directions: Option<String>,
-        /// Also cut the sample into N slabs along --subvolume-axis (3: bottom, middle and top
-        /// thirds) and run a curve on each.
-        #[arg(long)]
-        subvolumes: Option<usize>,
-        #[arg(long, default_value = "z")]
-        subvolume_axis: String,
-        /// Where each point after the first starts: "previous" (the previous point's steady
-        /// distribution, brought to the next S_w by invasion from its interfaces) or "fresh"
-        /// (its own drainage state).
-        #[arg(long, default_value = "fresh")]
-        continuation: rockvox::analysis::relperm::Continuation,
-        /// A three-phase image of the same sample (solid, wetting, non-wetting: a segmented CT)
-        /// to compare with: one point at its S_w, from the --init state, then per-phase Dice,
-        /// the pore sizes each fluid occupies in both, and a slice of both (compare_ct.*).
-        #[arg(long)]
-        compare_ct: Option<PathBuf>,
-        /// Labels of the --compare-ct image where it has no fluid legend, e.g.
-        /// 0=nonwetting,1=wetting,2=solid.
-        #[arg(long)]
-        compare_ct_labels: Option<String>,
-        /// Save the running point's state this often (minutes; 0: never); finished points are
-        /// kept as they finish. Both live in the output folder until the curve is written.
-        #[arg(long, default_value_t = 10.0)]
-        checkpoint_minutes: f64,
-        /// Continue a killed curve from the progress in the output folder (finished points kept,
-        /// the running one resumed bit for bit).
-        #[arg(long)]
-        resume: bool,
-        #[arg(short, long)]
-        output: PathBuf,
-        #[arg(long)]
-        json: bool,
-    },
+    Relperm(RelpermArgs),
     /// One two-phase simulation (colour-gradient LBM): from a morphological state at --sw, or
     /// from the volume's wetting (2) and non-wetting (3) labels; writes checks.csv,
     /// two_phase.json and fields.
@@ -1002,70 +856,19 @@ pub fn main() -> Result<()> {
     let cli = Cli::parse();
     // One run per output at a time; the scene runner locks the folder it resolves itself.
     let _lock = match (&cli.cmd, output_arg()) {
-        (Cmd::Run { .. }, _) | (_, None) => None,
+        (Cmd::Run(_), _) | (_, None) => None,
         (_, Some(o)) => rockvox::io::atomic::OutputLock::acquire(&o)?,
     };
     match cli.cmd {
         Cmd::Info { file, read, json } => info(&file, &read, json),
-        Cmd::Convert { input, output, read, crop, compression, slice, colormap, out_dataset } => {
-            let mut vol = read.read(&input)?;
-            if let Some(c) = crop {
-                let b: CropBox = c.parse().context("--crop")?;
-                vol = vol.crop(&b).map_err(|e| anyhow!("--crop: {e}"))?;
-            }
-            let png_slice = match slice {
-                Some(s) => {
-                    let (a, i) = s.split_once(':').ok_or_else(|| anyhow!("--slice '{s}' must be AXIS:INDEX, e.g. z:40"))?;
-                    Some((a.parse::<Axis>().map_err(|e| anyhow!(e))?, i.parse::<usize>().map_err(|_| anyhow!("--slice index '{i}'"))?))
-                }
-                None => None,
-            };
-            vol.record(format!("convert {} -> {}", input.display(), output.display()));
-            let opts = WriteOptions { tiff_compression: compression, dataset: out_dataset, png_slice, colormap };
-            rockvox::progress::step("writing", || rockvox::io::write_volume(&output, &vol, &opts))?;
-            Ok(())
-        }
-        Cmd::Generate { kind, output, voxel_size, json } => generate(kind, output, voxel_size, json),
+        Cmd::Convert(a) => volume::convert(a),        Cmd::Generate { kind, output, voxel_size, json } => generate(kind, output, voxel_size, json),
         Cmd::Segment(args) => segment::segment(args),
         Cmd::Pack(args) => pack::pack(args),
         Cmd::Sim { what } => match what {
             SimCmd::Conductivity(args) => conductivity::conductivity(args),
             SimCmd::Forchheimer(args) => forchheimer::forchheimer(args),
             SimCmd::Fines(args) => fines::fines(args),
-            SimCmd::Perm { file, read, axis, collision, tau, magic, tol, convergence, precision, fidelity, force, mirror, walls, max_steps, fields, checkpoint_minutes, resume, refine, gray, gray_levels, output, json } => {
-                let opts = rockvox::lbm::permeability::PermOptions {
-                    axis: Some(axis), collision: Some(collision), tau, magic, tol, convergence, precision, fidelity, force, mirror, walls, max_steps, check_interval: None, fields, bounce_back: None,
-                };
-                let gray = gray_image(gray.as_deref(), gray_levels.as_deref())?;
-                sim_perm(&file, &read, &opts, checkpoint_minutes, resume, &refine, gray, &output, json)
-            }
-            SimCmd::Relperm { file, read, sw, run, sigma, directions, subvolumes, subvolume_axis, continuation, compare_ct, compare_ct_labels, checkpoint_minutes, resume, output, json } => {
-                let (cfg, init) = run.resolve()?;
-                let targets = match &sw {
-                    Some(s) => Some(rockvox::analysis::relperm::parse_targets(s).map_err(|e| anyhow!("--sw {e}"))?),
-                    None => None,
-                };
-                if compare_ct.is_some() && (sw.is_some() || directions.is_some() || subvolumes.is_some()) {
-                    bail!("--compare-ct runs one point at the image's S_w: drop --sw, --directions and --subvolumes");
-                }
-                let compare = compare_ct.as_deref().map(|ct| (ct, compare_ct_labels.as_deref()));
-                let sigma = rockvox::units::parse_tension(&sigma).map_err(|e| anyhow!("--sigma: {e}"))?;
-                let dirs = match &directions {
-                    Some(d) => rockvox::analysis::relperm::parse_directions(d).map_err(|e| anyhow!("--directions: {e}"))?,
-                    None => vec![rockvox::analysis::relperm::Direction { axis: rockvox::units::parse_axis(&run.axis).map_err(|e| anyhow!("--axis: {e}"))?, positive: true }],
-                };
-                let sub = match subvolumes {
-                    Some(n) => Some((n, rockvox::units::parse_axis(&subvolume_axis).map_err(|e| anyhow!("--subvolume-axis: {e}"))?)),
-                    None => None,
-                };
-                if sub.is_some() && targets.is_none() {
-                    bail!("--subvolumes needs --sw: the fluid labels of the whole volume are not a state of each slab");
-                }
-                let _ = init;
-                let cp = (checkpoint_minutes > 0.0 || resume).then_some((checkpoint_minutes.max(0.0) * 60.0, resume));
-                sim_relperm(&file, &read, targets, &run, &cfg, &dirs, sub, cp, continuation, compare, sigma, &output, json)
-            }
-            SimCmd::Color { file, read, sw, run, fields, checkpoint_minutes, resume, output, json } => {
+            SimCmd::Perm(a) => sim::perm(a),            SimCmd::Relperm(a) => sim::relperm(a),            SimCmd::Color { file, read, sw, run, fields, checkpoint_minutes, resume, output, json } => {
                 let (cfg, init) = run.resolve()?;
                 let cp = (checkpoint_minutes > 0.0 || resume).then(|| rockvox::lbm::two_phase::ColorCheckpoint { path: output.join("checkpoint-color"), every_steps: None, every_s: checkpoint_minutes.max(0.01) * 60.0, resume });
                 sim_color(&file, &read, sw, &init, &cfg, cp.as_ref(), &fields, &output, json)
@@ -1133,31 +936,5 @@ pub fn main() -> Result<()> {
         Cmd::Bench { what: BenchCmd::Fines { rock, rock_labels, voxel_size, field, particles, diameters, lengths, json } } => bench_fines(rock, &rock_labels, &voxel_size, field, particles, &diameters, lengths, json),
         Cmd::Bench { what: BenchCmd::Dem { grains, ratio, steps, json } } => bench_dem(&grains, &ratio, steps, json),
         Cmd::Bench { what: BenchCmd::Morphology { size, input, labels, save_npy, reps, invasion_only, json } } => bench_morphology(size, input, labels, save_npy, reps, invasion_only, json),
-        Cmd::Run { scene, output, print_default, json } => {
-            if print_default {
-                print!("{}", rockvox::scene::DEFAULT_SCENE);
-                return Ok(());
-            }
-            let (text, origin, base) = match &scene {
-                Some(p) => (
-                    std::fs::read_to_string(p).map_err(|e| anyhow!("{}: {e}", p.display()))?,
-                    p.display().to_string(),
-                    p.parent().map(Path::to_path_buf).unwrap_or_default(),
-                ),
-                None => (rockvox::scene::DEFAULT_SCENE.to_string(), "default scene".to_string(), PathBuf::from(".")),
-            };
-            let sc = rockvox::scene::Scene::parse(&text, &origin)?;
-            let t = std::time::Instant::now();
-            let (report, folder) = rockvox::scene::run_scene(&sc, &base, output.as_deref())?;
-            if json {
-                println!("{}", serde_json::to_string_pretty(&serde_json::Value::Object(report.json.clone()))?);
-            } else {
-                println!("{}: report written to {} in {:.1} s", report.title, folder.join("report.html").display(), t.elapsed().as_secs_f64());
-                if let Some(p) = report.json.get("porosity") {
-                    println!("porosity {:.4} (connected along x {:.4})", p["total"].as_f64().unwrap_or(f64::NAN), p["connected"][0].as_f64().unwrap_or(f64::NAN));
-                }
-            }
-            Ok(())
-        }
-    }
+        Cmd::Run(a) => volume::run(a),    }
 }

@@ -408,3 +408,164 @@ pub(super) fn sim_color(file: &Path, read: &ReadArgs, sw: Option<f64>, init: &ro
     }
     Ok(())
 }
+
+/// `rockvox sim relperm`.
+#[derive(Args)]
+pub(super) struct RelpermArgs {
+    pub(super) file: PathBuf,
+    #[command(flatten)]
+    pub(super) read: ReadArgs,
+    /// Target wetting saturations: FROM:TO:STEP (e.g. 0.2:0.9:0.1) or a list; default: one
+    /// point from the volume's fluid labels (2 wetting, 3 non-wetting).
+    #[arg(long)]
+    pub(super) sw: Option<String>,
+    #[command(flatten)]
+    pub(super) run: TwoPhaseArgs,
+    /// Interfacial tension, for P_c in Pa (with the voxel size), e.g. 30mN/m.
+    #[arg(long, default_value = "30mN/m")]
+    pub(super) sigma: String,
+    /// Flow directions, each a curve: "all" (±x, ±y, ±z) or a list such as +x,-x; the
+    /// drainage enters from the face the flow comes in through. Default: +--axis.
+    #[arg(long)]
+    pub(super) directions: Option<String>,
+    /// Also cut the sample into N slabs along --subvolume-axis (3: bottom, middle and top
+    /// thirds) and run a curve on each.
+    #[arg(long)]
+    pub(super) subvolumes: Option<usize>,
+    #[arg(long, default_value = "z")]
+    pub(super) subvolume_axis: String,
+    /// Where each point after the first starts: "previous" (the previous point's steady
+    /// distribution, brought to the next S_w by invasion from its interfaces) or "fresh"
+    /// (its own drainage state).
+    #[arg(long, default_value = "fresh")]
+    pub(super) continuation: rockvox::analysis::relperm::Continuation,
+    /// A three-phase image of the same sample (solid, wetting, non-wetting: a segmented CT)
+    /// to compare with: one point at its S_w, from the --init state, then per-phase Dice,
+    /// the pore sizes each fluid occupies in both, and a slice of both (compare_ct.*).
+    #[arg(long)]
+    pub(super) compare_ct: Option<PathBuf>,
+    /// Labels of the --compare-ct image where it has no fluid legend, e.g.
+    /// 0=nonwetting,1=wetting,2=solid.
+    #[arg(long)]
+    pub(super) compare_ct_labels: Option<String>,
+    /// Save the running point's state this often (minutes; 0: never); finished points are
+    /// kept as they finish. Both live in the output folder until the curve is written.
+    #[arg(long, default_value_t = 10.0)]
+    pub(super) checkpoint_minutes: f64,
+    /// Continue a killed curve from the progress in the output folder (finished points kept,
+    /// the running one resumed bit for bit).
+    #[arg(long)]
+    pub(super) resume: bool,
+    #[arg(short, long)]
+    pub(super) output: PathBuf,
+    #[arg(long)]
+    pub(super) json: bool,
+}
+
+pub(super) fn relperm(a: RelpermArgs) -> Result<()> {
+    let RelpermArgs { file, read, sw, run, sigma, directions, subvolumes, subvolume_axis, continuation, compare_ct, compare_ct_labels, checkpoint_minutes, resume, output, json } = a;
+    let (cfg, init) = run.resolve()?;
+    let targets = match &sw {
+        Some(s) => Some(rockvox::analysis::relperm::parse_targets(s).map_err(|e| anyhow!("--sw {e}"))?),
+        None => None,
+    };
+    if compare_ct.is_some() && (sw.is_some() || directions.is_some() || subvolumes.is_some()) {
+        bail!("--compare-ct runs one point at the image's S_w: drop --sw, --directions and --subvolumes");
+    }
+    let compare = compare_ct.as_deref().map(|ct| (ct, compare_ct_labels.as_deref()));
+    let sigma = rockvox::units::parse_tension(&sigma).map_err(|e| anyhow!("--sigma: {e}"))?;
+    let dirs = match &directions {
+        Some(d) => rockvox::analysis::relperm::parse_directions(d).map_err(|e| anyhow!("--directions: {e}"))?,
+        None => vec![rockvox::analysis::relperm::Direction { axis: rockvox::units::parse_axis(&run.axis).map_err(|e| anyhow!("--axis: {e}"))?, positive: true }],
+    };
+    let sub = match subvolumes {
+        Some(n) => Some((n, rockvox::units::parse_axis(&subvolume_axis).map_err(|e| anyhow!("--subvolume-axis: {e}"))?)),
+        None => None,
+    };
+    if sub.is_some() && targets.is_none() {
+        bail!("--subvolumes needs --sw: the fluid labels of the whole volume are not a state of each slab");
+    }
+    let _ = init;
+    let cp = (checkpoint_minutes > 0.0 || resume).then_some((checkpoint_minutes.max(0.0) * 60.0, resume));
+    sim_relperm(&file, &read, targets, &run, &cfg, &dirs, sub, cp, continuation, compare, sigma, &output, json)
+}
+
+/// `rockvox sim perm`.
+#[derive(Args)]
+pub(super) struct PermArgs {
+    pub(super) file: PathBuf,
+    #[command(flatten)]
+    pub(super) read: ReadArgs,
+    /// x, y, z or all (the full tensor).
+    #[arg(long, default_value = "x")]
+    pub(super) axis: String,
+    /// trt, bgk or mrt.
+    #[arg(long, default_value = "trt")]
+    pub(super) collision: String,
+    /// Relaxation time (default: TRT picks it from the geometry for the fewest steps, 0.6–1.5, see docs/lbm.md; BGK and MRT 1.5).
+    #[arg(long)]
+    pub(super) tau: Option<f64>,
+    /// TRT magic parameter Λ (default 3/16).
+    #[arg(long)]
+    pub(super) magic: Option<f64>,
+    /// Convergence tolerance on the Darcy velocity per check interval.
+    #[arg(long)]
+    pub(super) tol: Option<f64>,
+    /// extrapolated (default: the tolerance applies to the Aitken-extrapolated limit of the
+    /// Darcy velocity, and k is taken from it) or plain (to the measured velocity).
+    #[arg(long)]
+    pub(super) convergence: Option<rockvox::lbm::permeability::Convergence>,
+    #[arg(long)]
+    pub(super) precision: Option<rockvox::lbm::permeability::Precision>,
+    /// draft, standard or high: tolerance and precision presets (see docs/lbm.md).
+    #[arg(long)]
+    pub(super) fidelity: Option<rockvox::lbm::permeability::Fidelity>,
+    /// Body-force density, lattice units (default: the force that gives a pore Reynolds number of 0.01).
+    #[arg(long)]
+    pub(super) force: Option<f64>,
+    /// Mirror the sample along the flow axis.
+    #[arg(long)]
+    pub(super) mirror: bool,
+    /// Solid walls on the four lateral faces.
+    #[arg(long)]
+    pub(super) walls: bool,
+    #[arg(long)]
+    pub(super) max_steps: Option<u64>,
+    /// Field outputs, comma-separated: vti, h5, png.
+    #[arg(long, value_delimiter = ',')]
+    pub(super) fields: Vec<String>,
+    /// Checkpoint interval in minutes (0: none).
+    #[arg(long, default_value_t = 10.0)]
+    pub(super) checkpoint_minutes: f64,
+    /// Continue from the checkpoint in the output folder.
+    #[arg(long)]
+    pub(super) resume: bool,
+    /// Also run the first axis on the labels refined by these factors (each voxel split into
+    /// f³), e.g. 2 or 2,3, and extrapolate k to zero voxel size (Richardson): the native
+    /// run's resolution error. Memory is checked before each.
+    #[arg(long, value_delimiter = ',')]
+    pub(super) refine: Vec<usize>,
+    /// The gray image the labels were segmented from (same shape): its partial-volume values
+    /// place the walls between voxel centres (interpolated bounce-back), and `--refine`
+    /// smooths the refined labels from it. Needs --gray-levels.
+    #[arg(long)]
+    pub(super) gray: Option<PathBuf>,
+    /// The gray levels of pure pore and pure solid, PORE:SOLID (e.g. the two histogram peaks,
+    /// 40:200): s = (g − pore)/(solid − pore) is the solid fraction of a voxel.
+    #[arg(long)]
+    pub(super) gray_levels: Option<String>,
+    /// Output folder.
+    #[arg(short, long)]
+    pub(super) output: PathBuf,
+    #[arg(long)]
+    pub(super) json: bool,
+}
+
+pub(super) fn perm(a: PermArgs) -> Result<()> {
+    let PermArgs { file, read, axis, collision, tau, magic, tol, convergence, precision, fidelity, force, mirror, walls, max_steps, fields, checkpoint_minutes, resume, refine, gray, gray_levels, output, json } = a;
+    let opts = rockvox::lbm::permeability::PermOptions {
+        axis: Some(axis), collision: Some(collision), tau, magic, tol, convergence, precision, fidelity, force, mirror, walls, max_steps, check_interval: None, fields, bounce_back: None,
+    };
+    let gray = gray_image(gray.as_deref(), gray_levels.as_deref())?;
+    sim_perm(&file, &read, &opts, checkpoint_minutes, resume, &refine, gray, &output, json)
+}

@@ -157,3 +157,89 @@ pub(super) fn generate(kind: GenKind, output: Option<PathBuf>, voxel_size: Optio
     }
     Ok(())
 }
+
+/// `rockvox convert`.
+#[derive(Args)]
+pub(super) struct ConvertArgs {
+    pub(super) input: PathBuf,
+    pub(super) output: PathBuf,
+    #[command(flatten)]
+    pub(super) read: ReadArgs,
+    /// Crop box x0:x1,y0:y1,z0:z1 (voxels, half-open).
+    #[arg(long)]
+    pub(super) crop: Option<String>,
+    /// TIFF compression: none, lzw, deflate, packbits.
+    #[arg(long, default_value = "none")]
+    pub(super) compression: TiffCompression,
+    /// PNG output: the slice to draw, AXIS:INDEX (default: middle z).
+    #[arg(long)]
+    pub(super) slice: Option<String>,
+    /// PNG output: gray, viridis or labels.
+    #[arg(long, default_value = "gray")]
+    pub(super) colormap: Colormap,
+    /// HDF5 output dataset path.
+    #[arg(long)]
+    pub(super) out_dataset: Option<String>,
+}
+
+pub(super) fn convert(a: ConvertArgs) -> Result<()> {
+    let ConvertArgs { input, output, read, crop, compression, slice, colormap, out_dataset } = a;
+    let mut vol = read.read(&input)?;
+    if let Some(c) = crop {
+        let b: CropBox = c.parse().context("--crop")?;
+        vol = vol.crop(&b).map_err(|e| anyhow!("--crop: {e}"))?;
+    }
+    let png_slice = match slice {
+        Some(s) => {
+            let (a, i) = s.split_once(':').ok_or_else(|| anyhow!("--slice '{s}' must be AXIS:INDEX, e.g. z:40"))?;
+            Some((a.parse::<Axis>().map_err(|e| anyhow!(e))?, i.parse::<usize>().map_err(|_| anyhow!("--slice index '{i}'"))?))
+        }
+        None => None,
+    };
+    vol.record(format!("convert {} -> {}", input.display(), output.display()));
+    let opts = WriteOptions { tiff_compression: compression, dataset: out_dataset, png_slice, colormap };
+    rockvox::progress::step("writing", || rockvox::io::write_volume(&output, &vol, &opts))?;
+    Ok(())
+}
+
+/// `rockvox run`.
+#[derive(Args)]
+pub(super) struct RunArgs {
+    pub(super) scene: Option<PathBuf>,
+    /// Output folder (overrides the scene's).
+    #[arg(short, long)]
+    pub(super) output: Option<PathBuf>,
+    /// Print the default scene and exit.
+    #[arg(long)]
+    pub(super) print_default: bool,
+    #[arg(long)]
+    pub(super) json: bool,
+}
+
+pub(super) fn run(a: RunArgs) -> Result<()> {
+    let RunArgs { scene, output, print_default, json } = a;
+    if print_default {
+        print!("{}", rockvox::scene::DEFAULT_SCENE);
+        return Ok(());
+    }
+    let (text, origin, base) = match &scene {
+        Some(p) => (
+            std::fs::read_to_string(p).map_err(|e| anyhow!("{}: {e}", p.display()))?,
+            p.display().to_string(),
+            p.parent().map(Path::to_path_buf).unwrap_or_default(),
+        ),
+        None => (rockvox::scene::DEFAULT_SCENE.to_string(), "default scene".to_string(), PathBuf::from(".")),
+    };
+    let sc = rockvox::scene::Scene::parse(&text, &origin)?;
+    let t = std::time::Instant::now();
+    let (report, folder) = rockvox::scene::run_scene(&sc, &base, output.as_deref())?;
+    if json {
+        println!("{}", serde_json::to_string_pretty(&serde_json::Value::Object(report.json.clone()))?);
+    } else {
+        println!("{}: report written to {} in {:.1} s", report.title, folder.join("report.html").display(), t.elapsed().as_secs_f64());
+        if let Some(p) = report.json.get("porosity") {
+            println!("porosity {:.4} (connected along x {:.4})", p["total"].as_f64().unwrap_or(f64::NAN), p["connected"][0].as_f64().unwrap_or(f64::NAN));
+        }
+    }
+    Ok(())
+}
