@@ -276,43 +276,11 @@ enum AnalyzeCmd {
         json: bool,
     },
     /// Total, connected and per-phase porosity of a label volume.
-    Porosity {
-        file: PathBuf,
-        #[command(flatten)]
-        read: ReadArgs,
-        #[arg(long)]
-        json: bool,
-    },
+    Porosity(PorosityArgs),
     /// Local thickness (maximal inscribed sphere radius covering each pore voxel), as a volume.
-    Thickness {
-        file: PathBuf,
-        #[command(flatten)]
-        read: ReadArgs,
-        /// Sub-voxel radii instead of whole voxels.
-        #[arg(long)]
-        exact: bool,
-        /// Output volume (f32 radii in voxels).
-        #[arg(short, long)]
-        output: PathBuf,
-    },
+    Thickness(ThicknessArgs),
     /// Pore-size distribution (volume-weighted, from local thickness).
-    Psd {
-        file: PathBuf,
-        #[command(flatten)]
-        read: ReadArgs,
-        /// Local thickness radii: `exact` (sub-voxel, bins of half a voxel) or `integer` (one
-        /// bin per radius).
-        #[arg(long, value_enum, default_value = "exact")]
-        radii: RadiiArg,
-        /// CSV output (radius, fraction).
-        #[arg(short, long)]
-        output: Option<PathBuf>,
-        /// PNG of the pore-size histogram.
-        #[arg(long)]
-        plot: Option<PathBuf>,
-        #[arg(long)]
-        json: bool,
-    },
+    Psd(PsdArgs),
     /// Drainage: S_w against P_c = 2σcosθ/r. `invasion` (default) orders every pore voxel, so a
     /// state exists at nearly any S_w; `sweep` gives one state per integer radius (fast, coarse).
     Drainage {
@@ -880,46 +848,7 @@ pub fn main() -> Result<()> {
                 let vol = read.read(&file)?;
                 contact_angle::contact_angle(&file, &vol, sigma, [periodic; 3], output.as_deref(), json)
             }
-            AnalyzeCmd::Porosity { file, read, json } => {
-                let vol = read.read(&file)?;
-                let p = rockvox::on_volume::porosity(&vol).with_context(|| file.display().to_string())?;
-                if json {
-                    println!("{}", serde_json::to_string_pretty(&p)?);
-                } else {
-                    println!("total porosity      {:.5}", p.total);
-                    println!("connected x, y, z   {:.5}, {:.5}, {:.5}", p.connected[0], p.connected[1], p.connected[2]);
-                    println!("face-connected      {:.5}", p.face_connected);
-                    println!("pore clusters       {}", p.clusters);
-                }
-                Ok(())
-            }
-            AnalyzeCmd::Thickness { file, read, exact, output } => {
-                let (vol, _, lt, _) = thickness_of(&file, &read, exact)?;
-                let mut meta = vol.meta.clone();
-                meta.legend = None;
-                meta.provenance.operations.push(format!("local thickness ({} radii, voxels)", if exact { "exact" } else { "integer" }));
-                rockvox::io::write_volume(&output, &Volume::new(rockvox::io::VoxelData::F32(lt), meta), &WriteOptions::default())?;
-                println!("wrote {}", output.display());
-                Ok(())
-            }
-            AnalyzeCmd::Psd { file, read, radii, output, plot, json } => {
-                let (vol, pore, lt, radii) = thickness_of(&file, &read, radii == RadiiArg::Exact)?;
-                let um = vol.meta.voxel_size.in_unit(rockvox::io::LengthUnit::Um).map(|v| v.x);
-                let psd = rockvox::analysis::pore_size::pore_size_distribution(&lt, &pore, um, radii);
-                if let Some(o) = &output {
-                    rockvox::io::atomic::write_bytes(o, psd.csv().as_bytes())?;
-                }
-                if let Some(p) = &plot {
-                    rockvox::io::atomic::write_bytes(p, &psd.bars_png(um))?;
-                }
-                if json {
-                    println!("{}", serde_json::to_string_pretty(&psd)?);
-                } else {
-                    println!("mean radius {:.2} voxels, median {:.2} voxels{}", psd.mean_radius_voxels, psd.median_radius_voxels, um.map(|u| format!(" ({:.2} µm mean)", psd.mean_radius_voxels * u)).unwrap_or_default());
-                }
-                Ok(())
-            }
-            AnalyzeCmd::Drainage { file, read, method, free, cap } => capillary::drainage(&file, &read, method == DrainMethod::Sweep || free, free, &cap),
+            AnalyzeCmd::Porosity(a) => analyze::porosity(a),            AnalyzeCmd::Thickness(a) => analyze::thickness(a),            AnalyzeCmd::Psd(a) => analyze::psd(a),            AnalyzeCmd::Drainage { file, read, method, free, cap } => capillary::drainage(&file, &read, method == DrainMethod::Sweep || free, free, &cap),
             AnalyzeCmd::Imbibition { file, read, cap } => capillary::imbibition(&file, &read, &cap),
             AnalyzeCmd::Cycle { file, read, cap, branch } => capillary::cycle(&file, &read, &cap, branch),
             AnalyzeCmd::Corey { fit } => analyze_fit(rockvox::analysis::fits::Model::Corey, &fit),

@@ -1,4 +1,4 @@
-//! `rockvox analyze fit|skeleton|structure|rev` and the local thickness the pore-size commands share.
+//! `rockvox analyze porosity|thickness|psd|fit|skeleton|structure|rev`, and the local thickness the pore-size commands share.
 
 use super::*;
 
@@ -164,4 +164,95 @@ pub(super) fn thickness_of(
     let radii = if exact { rockvox::morphology::thickness::Radii::Exact } else { rockvox::morphology::thickness::Radii::Integer };
     let lt = rockvox::progress::step("local thickness", || rockvox::analysis::pore_size::thickness(&pore, &d2, radii));
     Ok((vol, pore, lt, radii))
+}
+
+/// `rockvox analyze porosity`.
+#[derive(Args)]
+pub(super) struct PorosityArgs {
+    pub(super) file: PathBuf,
+    #[command(flatten)]
+    pub(super) read: ReadArgs,
+    #[arg(long)]
+    pub(super) json: bool,
+}
+
+pub(super) fn porosity(a: PorosityArgs) -> Result<()> {
+    let PorosityArgs { file, read, json } = a;
+    let vol = read.read(&file)?;
+    let p = rockvox::on_volume::porosity(&vol).with_context(|| file.display().to_string())?;
+    if json {
+        println!("{}", serde_json::to_string_pretty(&p)?);
+    } else {
+        println!("total porosity      {:.5}", p.total);
+        println!("connected x, y, z   {:.5}, {:.5}, {:.5}", p.connected[0], p.connected[1], p.connected[2]);
+        println!("face-connected      {:.5}", p.face_connected);
+        println!("pore clusters       {}", p.clusters);
+    }
+    Ok(())
+}
+
+
+/// `rockvox analyze thickness`.
+#[derive(Args)]
+pub(super) struct ThicknessArgs {
+    pub(super) file: PathBuf,
+    #[command(flatten)]
+    pub(super) read: ReadArgs,
+    /// Sub-voxel radii instead of whole voxels.
+    #[arg(long)]
+    pub(super) exact: bool,
+    /// Output volume (f32 radii in voxels).
+    #[arg(short, long)]
+    pub(super) output: PathBuf,
+}
+
+pub(super) fn thickness(a: ThicknessArgs) -> Result<()> {
+    let ThicknessArgs { file, read, exact, output } = a;
+    let (vol, _, lt, _) = thickness_of(&file, &read, exact)?;
+    let mut meta = vol.meta.clone();
+    meta.legend = None;
+    meta.provenance.operations.push(format!("local thickness ({} radii, voxels)", if exact { "exact" } else { "integer" }));
+    rockvox::io::write_volume(&output, &Volume::new(rockvox::io::VoxelData::F32(lt), meta), &WriteOptions::default())?;
+    println!("wrote {}", output.display());
+    Ok(())
+}
+
+
+/// `rockvox analyze psd`.
+#[derive(Args)]
+pub(super) struct PsdArgs {
+    pub(super) file: PathBuf,
+    #[command(flatten)]
+    pub(super) read: ReadArgs,
+    /// Local thickness radii: `exact` (sub-voxel, bins of half a voxel) or `integer` (one
+    /// bin per radius).
+    #[arg(long, value_enum, default_value = "exact")]
+    pub(super) radii: RadiiArg,
+    /// CSV output (radius, fraction).
+    #[arg(short, long)]
+    pub(super) output: Option<PathBuf>,
+    /// PNG of the pore-size histogram.
+    #[arg(long)]
+    pub(super) plot: Option<PathBuf>,
+    #[arg(long)]
+    pub(super) json: bool,
+}
+
+pub(super) fn psd(a: PsdArgs) -> Result<()> {
+    let PsdArgs { file, read, radii, output, plot, json } = a;
+    let (vol, pore, lt, radii) = thickness_of(&file, &read, radii == RadiiArg::Exact)?;
+    let um = vol.meta.voxel_size.in_unit(rockvox::io::LengthUnit::Um).map(|v| v.x);
+    let psd = rockvox::analysis::pore_size::pore_size_distribution(&lt, &pore, um, radii);
+    if let Some(o) = &output {
+        rockvox::io::atomic::write_bytes(o, psd.csv().as_bytes())?;
+    }
+    if let Some(p) = &plot {
+        rockvox::io::atomic::write_bytes(p, &psd.bars_png(um))?;
+    }
+    if json {
+        println!("{}", serde_json::to_string_pretty(&psd)?);
+    } else {
+        println!("mean radius {:.2} voxels, median {:.2} voxels{}", psd.mean_radius_voxels, psd.median_radius_voxels, um.map(|u| format!(" ({:.2} µm mean)", psd.mean_radius_voxels * u)).unwrap_or_default());
+    }
+    Ok(())
 }

@@ -1,4 +1,4 @@
-//! `rockvox info` and `rockvox generate`: reading a volume's facts, and the synthetic geometries.
+//! `rockvox info`, `convert`, `generate` and `run`: a volume's facts, format conversion, the synthetic geometries and whole scenes.
 
 use super::*;
 
