@@ -811,10 +811,11 @@ fn sim_perm_killed_twenty_times_and_resumed_is_bit_identical() {
     assert!(interrupted >= 5, "only {interrupted} of 20 kills left a checkpoint: the test hardly tested resuming");
 }
 
-/// Every file under `dir`, by relative path: bytes, with the timing and thread-count fields of
-/// JSON and CSV files (which measure the machine, not the result) removed.
+/// Every file under `dir`, by relative path: bytes, with the fields of JSON and CSV files that
+/// measure the machine rather than the result removed. Named exactly: a pattern such as `_s`
+/// would also drop physical times, velocities in m/s and the solid affinity φ_s.
 fn outputs(dir: &Path) -> std::collections::BTreeMap<String, Vec<u8>> {
-    let timing = |k: &str| k.contains("seconds") || k.contains("wall") || k.contains("mlups") || k.ends_with("_s") || k == "threads" || k.contains("elapsed");
+    let timing = |k: &str| matches!(k, "seconds" | "mlups" | "threads");
     fn strip(v: &mut serde_json::Value, timing: &dyn Fn(&str) -> bool) {
         match v {
             serde_json::Value::Object(o) => {
