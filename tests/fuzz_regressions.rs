@@ -46,4 +46,14 @@ fn hdf5_findings_read_as_errors() {
     let good = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/volume.h5");
     let e = read_as("good.h5", &std::fs::read(good).unwrap()).unwrap_err();
     assert!(e.contains("has no dataset") && e.contains("scan"), "{e}");
+    // And the newest layout (superblock version 3, h5py's libver="latest"): read whole, with its
+    // 110 pore voxels of 210, and refused by the check once cut short of the end it declares.
+    let v3 = std::fs::read(Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/volume_v3.h5")).unwrap();
+    assert_eq!(v3[8], 3, "the fixture's superblock version");
+    let vol = read_as("v3.h5", &v3).unwrap();
+    assert_eq!(vol.shape(), [5, 6, 7]);
+    let pore = rockvox::metrics::pore_mask(&vol).unwrap();
+    assert_eq!(pore.iter().filter(|&&p| p).count(), 110);
+    let e = read_as("cut.h5", &v3[..v3.len() / 2]).unwrap_err();
+    assert!(e.contains("cut.h5") && e.contains("truncated or corrupt") && e.contains("ends at byte"), "{e}");
 }
