@@ -7,8 +7,9 @@ pub use rockvox_io::units::{parse_length, LengthUnit};
 /// One darcy in m².
 pub use rockvox_lbm::lattice_units::DARCY_M2;
 
-/// Split `"3000psi"` into `(3000.0, "psi")`.
 use crate::error::{fail, Error, Result};
+
+/// Split `"3000psi"` into `(3000.0, "psi")`.
 fn split_number(s: &str) -> Result<(f64, String)> {
     let t = s.trim();
     let mut end = 0;

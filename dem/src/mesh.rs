@@ -1,8 +1,9 @@
 //! US standard sieve (mesh) openings, ASTM E11, in mm. A "20/40" proppant passes the 20 mesh and
 //! stays on the 40 mesh: its diameters lie between the two openings.
 
-/// (mesh number, opening in mm).
 use crate::error::{fail, Error, Result};
+
+/// (mesh number, opening in mm).
 pub const US_MESH_MM: &[(u32, f64)] = &[
     (6, 3.35),
     (8, 2.36),

@@ -17,8 +17,9 @@
 //! to, but not, the cos θ = −φ_s often assumed: 40° against 37° at φ_s = −0.8, 128.6° against
 //! 126.9° at 0.6.
 
-/// Contour points closer than this to the wall (lattice units) are left out of the circle fit.
 use crate::error::{fail, Error, Result};
+
+/// Contour points closer than this to the wall (lattice units) are left out of the circle fit.
 pub const WALL_BAND: f64 = 2.5;
 
 /// (φ_s, θ in degrees) with the default α = 0.005, β = 0.95, τ = 1: the large-drop limit of

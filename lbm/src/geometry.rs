@@ -2,8 +2,9 @@
 //! for generated media that know their surfaces (spheres of arrays and packs, tubes). Binary
 //! segmentations carry no sub-voxel wall position and implement none of this.
 
-/// A sphere in voxel coordinates (x, y, z), radius in voxels.
 use crate::error::{fail, Result};
+
+/// A sphere in voxel coordinates (x, y, z), radius in voxels.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Sphere {
     pub centre: [f64; 3],
