@@ -2,30 +2,12 @@
 //! carries its unit (`5.345um`, `0.05mm`, `3000psi`, `2lb/ft2`); conversion to SI happens here and
 //! nowhere else. Lattice-unit conversion for the simulators lives with them, built on these.
 
-pub use rockvox_io::units::{parse_length, LengthUnit};
+pub use rockvox_io::units::{parse_length, split_number, LengthUnit};
 
 /// One darcy in m².
 pub use rockvox_lbm::lattice_units::DARCY_M2;
 
 use crate::error::{fail, Error, Result};
-
-/// Split `"3000psi"` into `(3000.0, "psi")`.
-fn split_number(s: &str) -> Result<(f64, String)> {
-    let t = s.trim();
-    let mut end = 0;
-    for (i, c) in t.char_indices() {
-        let prev_e = i > 0 && matches!(t.as_bytes()[i - 1], b'e' | b'E');
-        if c.is_ascii_digit() || c == '.' || ((c == '-' || c == '+') && (i == 0 || prev_e)) {
-            end = i + c.len_utf8();
-        } else if (c == 'e' || c == 'E') && t[i + 1..].starts_with(|d: char| d.is_ascii_digit() || d == '-' || d == '+') {
-            end = i + 1;
-        } else {
-            break;
-        }
-    }
-    let v: f64 = t[..end].parse().map_err(|_| Error::Invalid(format!("'{s}' does not start with a number")))?;
-    Ok((v, t[end..].trim().to_string()))
-}
 
 /// Parse a pressure with its unit (Pa, kPa, MPa, bar, atm, psi, lb/ft2), in pascal.
 pub fn parse_pressure(s: &str) -> Result<f64> {

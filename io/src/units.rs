@@ -86,19 +86,32 @@ impl FromStr for LengthUnit {
     }
 }
 
+/// Split a number from the unit written after it: `"3000psi"` → `(3000.0, "psi")`,
+/// `"2e-6 m"` → `(2e-6, "m")`. The one scanner for every quantity with a unit (lengths here;
+/// pressures, tensions, angles and concentrations in `rockvox::units`).
+pub fn split_number(s: &str) -> Result<(f64, &str), ParseError> {
+    let t = s.trim();
+    let mut end = 0;
+    for (i, c) in t.char_indices() {
+        let prev_e = i > 0 && matches!(t.as_bytes()[i - 1], b'e' | b'E');
+        if c.is_ascii_digit() || c == '.' || ((c == '-' || c == '+') && (i == 0 || prev_e)) {
+            end = i + c.len_utf8();
+        } else if (c == 'e' || c == 'E') && t[i + 1..].starts_with(|d: char| d.is_ascii_digit() || d == '-' || d == '+') {
+            // An exponent, not the first letter of a unit.
+            end = i + 1;
+        } else {
+            break;
+        }
+    }
+    let v: f64 = t[..end].parse().map_err(|_| ParseError(format!("'{s}' does not start with a number")))?;
+    Ok((v, t[end..].trim()))
+}
+
 /// Parse a length with a unit suffix, such as `5.345um`, `0.05mm` or `12 µm`.
 /// A bare number is refused: lengths at a boundary always carry their unit.
 pub fn parse_length(s: &str) -> Result<(f64, LengthUnit), ParseError> {
-    let t = s.trim();
-    let split = t
-        .find(|c: char| !(c.is_ascii_digit() || c == '.' || c == '-' || c == '+' || c == 'e' || c == 'E'))
-        .unwrap_or(t.len());
-    // 'e' may start a unit only if no digit follows; numbers like 1e-6m are handled by the scan above.
-    let (num, unit) = t.split_at(split);
-    let value: f64 = num
-        .parse()
-        .map_err(|_| ParseError(format!("'{s}' is not a length: expected a number with a unit, e.g. 5.345um")))?;
-    if unit.trim().is_empty() {
+    let (value, unit) = split_number(s).map_err(|_| ParseError(format!("'{s}' is not a length: expected a number with a unit, e.g. 5.345um")))?;
+    if unit.is_empty() {
         return Err(ParseError(format!("'{s}' has no unit: write it as e.g. {s}um or {s}mm")));
     }
     let unit: LengthUnit = unit.parse()?;
@@ -120,6 +133,9 @@ mod tests {
         assert!(parse_length("5.3").is_err());
         assert!(parse_length("-1um").is_err());
         assert!(parse_length("3furlong").is_err());
+        assert_eq!(split_number("3000psi").unwrap(), (3000.0, "psi"));
+        assert_eq!(split_number("1.5E+3 kPa").unwrap(), (1500.0, "kPa"));
+        assert!(split_number("psi").is_err());
         let mm = LengthUnit::Um.convert(5000.0, LengthUnit::Mm).unwrap();
         assert!((mm - 5.0).abs() < 1e-12);
     }
