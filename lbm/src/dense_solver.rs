@@ -75,11 +75,6 @@ impl<T: Real> DenseSolver<T> {
         self.wall.len()
     }
 
-    /// Bytes per voxel for populations of `real_bytes` each, the mask included.
-    pub fn bytes_per_voxel(real_bytes: usize) -> usize {
-        Q * real_bytes + 4
-    }
-
     /// Advance two steps (one even, one odd); measure during the odd one when asked.
     pub fn step_pair<C: Collide<T>>(&mut self, op: &C, force: [T; 3], measure: bool) -> Option<StepSums> {
         let [nz, ny, nx] = self.shape;

@@ -464,7 +464,8 @@ pub(super) struct RelpermArgs {
 
 pub(super) fn relperm(a: RelpermArgs) -> Result<()> {
     let RelpermArgs { file, read, sw, run, sigma, directions, subvolumes, subvolume_axis, continuation, compare_ct, compare_ct_labels, checkpoint_minutes, resume, output, json } = a;
-    let (cfg, init) = run.resolve()?;
+    // The initial-state method stays in `run`: each point of the curve builds its own state.
+    let (cfg, _) = run.resolve()?;
     let targets = match &sw {
         Some(s) => Some(rockvox::analysis::relperm::parse_targets(s).map_err(|e| anyhow!("--sw {e}"))?),
         None => None,
@@ -485,7 +486,6 @@ pub(super) fn relperm(a: RelpermArgs) -> Result<()> {
     if sub.is_some() && targets.is_none() {
         bail!("--subvolumes needs --sw: the fluid labels of the whole volume are not a state of each slab");
     }
-    let _ = init;
     let cp = (checkpoint_minutes > 0.0 || resume).then_some((checkpoint_minutes.max(0.0) * 60.0, resume));
     sim_relperm(&file, &read, targets, &run, &cfg, &dirs, sub, cp, continuation, compare, sigma, &output, json)
 }
