@@ -92,6 +92,9 @@ pub struct Stage {
     pub rows: Vec<SphereRow>,
     /// Per face (bottom, top): each touching grain and the normal force it presses with, N.
     pub faces: [Vec<(usize, f64)>; 2],
+    /// Per grain (the order of `rows`), the zz component of its Love–Weber moment tensor, N·m,
+    /// compression positive: a window's σ_zz is the sum over the grains in it over its volume.
+    pub moment_zz: Vec<f64>,
 }
 
 /// Capture a stage's end state of `sys` in `cell`.
@@ -104,7 +107,8 @@ pub fn stage(sys: &System, cell: &rockvox_dem::compaction::Cell, record: &Record
     let z0 = sys.walls[cell.bottom].position() * 1e3;
     let mut rows = rows(sys);
     rows.iter_mut().for_each(|r| r.centre_mm[2] -= z0);
-    Stage { record: record.clone(), rows, faces }
+    let moment_zz = rockvox_dem::love_weber::grain_moments(sys).iter().map(|m| m[(2, 2)]).collect();
+    Stage { record: record.clone(), rows, faces, moment_zz }
 }
 
 pub fn rows(sys: &System) -> Vec<SphereRow> {
@@ -191,6 +195,11 @@ pub fn write_outputs(dir: &Path, job: &PackRun, res: &PackResult) -> Result<serd
         sphere_list::write_vtk(&out.path(&format!("{name}.vtk")), rows, &format!("rockvox pack at {:.0} psi", psi(r.target)))?;
         files.push(name);
     }
+    let (stress_csv, stress_json, stress_png) = stress_revs(job, res)?;
+    if let Some(png) = stress_png {
+        out.write("stress_rev.csv", stress_csv.as_bytes())?;
+        out.write("stress_srev.png", &png)?;
+    }
     let sc: Vec<(f64, f64)> = res.outcome.records.iter().filter(|r| r.closure > 0.0 || r.step == 0).map(|r| (r.closure * 1e3, psi(r.stress_top))).collect();
     out.write("stress_closure.png", &crate::plots::lines_png(&[("wall stress", sc)], "Stress against closure", "closure (mm)", "effective stress (psi)"))?;
     let ps: Vec<(f64, f64)> = res.outcome.stages.iter().map(|r| (psi(r.stress_top), r.porosity)).collect();
@@ -210,12 +219,60 @@ pub fn write_outputs(dir: &Path, job: &PackRun, res: &PackResult) -> Result<serd
         "wall": job.spec.wall,
         "stages": res.outcome.stages.iter().map(stage_json).collect::<Vec<_>>(),
         "snapshots": files,
+        "stress_rev": stress_json,
         "steps": res.steps,
         "seconds": res.seconds,
     });
     out.write("pack.json", serde_json::to_string_pretty(&summary).unwrap().as_bytes())?;
     out.commit()?;
     Ok(summary)
+}
+
+/// The sREV threshold on std/mean of the window stress.
+pub const STRESS_SREV_THRESHOLD: f64 = 0.05;
+
+/// Per snapshot, the REV and sREV of σ_zz by Love–Weber ([`crate::analysis::stress_rev`]) on a
+/// deposit grid of a quarter mean grain diameter, cube windows: the CSV rows, the JSON summary
+/// and a plot of std/mean against window size. A pack too thin for four deposit voxels (a
+/// monolayer) has none.
+pub fn stress_revs(job: &PackRun, res: &PackResult) -> Result<(String, Vec<serde_json::Value>, Option<Vec<u8>>)> {
+    use crate::analysis::rev::RevOptions;
+    use crate::analysis::stress_rev::stress_rev;
+    let mut csv = String::from("target_psi,kind,diameter_mm,diameter_grains,mean_psi,std_psi,p10_psi,p90_psi,windows\n");
+    let mut json = Vec::new();
+    let mut curves = Vec::new();
+    let o = RevOptions { window: rockvox_morphology::rev::Window::Cube, threshold: STRESS_SREV_THRESHOLD, ..Default::default() };
+    for st in &res.snapshots {
+        if st.rows.is_empty() {
+            continue;
+        }
+        let d_mean = 2e-3 * st.rows.iter().map(|r| r.radius_mm).sum::<f64>() / st.rows.len() as f64;
+        let centres: Vec<[f64; 3]> = st.rows.iter().map(|r| [r.centre_mm[0] * 1e-3, r.centre_mm[1] * 1e-3, r.centre_mm[2] * 1e-3]).collect();
+        let hi = [job.spec.area[0], job.spec.area[1], st.record.height];
+        let Ok(r) = stress_rev("zz", &centres, &st.moment_zz, [0.0; 3], hi, 0.25 * d_mean, &o) else { continue };
+        let t = psi(st.record.target);
+        for (kind, pts) in [("rev", &r.study.rev), ("srev", &r.study.srev)] {
+            for p in pts {
+                csv += &format!("{t},{kind},{},{},{},{},{},{},{}\n", p.diameter_um * 1e-3, p.diameter_um * 1e-6 / d_mean, psi(p.mean), psi(p.std), psi(p.p10), psi(p.p90), p.windows);
+            }
+        }
+        curves.push((format!("{t:.0} psi"), r.study.srev.iter().map(|p| (p.diameter_um * 1e-6 / d_mean, p.std / p.mean)).collect::<Vec<_>>()));
+        json.push(serde_json::json!({
+            "target_psi": t,
+            "love_weber_stress_zz_psi": psi(r.box_stress_pa),
+            "wall_stress_psi": psi(0.5 * (st.record.stress_top + st.record.stress_bottom)),
+            "srev_threshold": r.study.threshold,
+            "srev_mm": r.study.srev_diameter_um.map(|u| u * 1e-3),
+            "srev_grains": r.study.srev_diameter_um.map(|u| u * 1e-6 / d_mean),
+            "deposit_voxel_mm": [r.voxel_m[0] * 1e3, r.voxel_m[1] * 1e3, r.voxel_m[2] * 1e3],
+        }));
+    }
+    if curves.is_empty() {
+        return Ok((csv, json, None));
+    }
+    let series: Vec<(&str, Vec<(f64, f64)>)> = curves.iter().map(|(n, c)| (n.as_str(), c.clone())).collect();
+    let png = crate::plots::lines_png(&series, "sREV of the grain stress σ_zz (Love–Weber)", "cube window side (mean grain diameters)", "std/mean of σ_zz over windows");
+    Ok((csv, json, Some(png)))
 }
 
 /// Materials for the components: one named material (with overrides) for all.

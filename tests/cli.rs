@@ -397,6 +397,22 @@ fn pack_compacts_and_writes_records_snapshots_and_plots() {
     for f in ["records.csv", "stages.csv", "pack.json", "snapshot_3000psi.csv", "snapshot_3000psi.vtk", "stress_closure.png", "porosity_stress.png", "coordination.png"] {
         assert!(d.path().join("pk").join(f).is_file(), "missing {f}");
     }
+    // Love–Weber over the box between the walls is the wall stress once the pack is at rest (the
+    // stage ends with the unbalanced force ratio below 2·10⁻³ and the stress within 0.5 %), and
+    // the spread of σ_zz over windows falls as they grow.
+    let sr = j["stress_rev"].as_array().unwrap();
+    assert_eq!(sr.len(), 3, "one stress REV per stage");
+    for s in sr {
+        let (lw, wall) = (s["love_weber_stress_zz_psi"].as_f64().unwrap(), s["wall_stress_psi"].as_f64().unwrap());
+        assert!((lw / wall - 1.0).abs() < 0.01, "Love–Weber {lw} psi against the walls' {wall} psi");
+    }
+    let rev = std::fs::read_to_string(d.path().join("pk/stress_rev.csv")).unwrap();
+    let spread: Vec<f64> = rev.lines().filter(|l| l.starts_with("3000,srev,") || l.starts_with("2999") && l.contains(",srev,")).map(|l| {
+        let c: Vec<f64> = l.split(',').filter_map(|x| x.parse().ok()).collect();
+        c[4] / c[3]
+    }).collect();
+    assert!(spread.len() >= 3 && spread.last().unwrap() < &(0.5 * spread[0]), "std/mean of σ_zz by window size: {spread:?}");
+    assert!(d.path().join("pk/stress_srev.png").is_file());
     let snap = std::fs::read_to_string(d.path().join("pk/snapshot_3000psi.csv")).unwrap();
     assert_eq!(snap.lines().count() as u64, j["grains"].as_u64().unwrap() + 2, "box line, header, one row per grain");
     // The snapshot voxelized: one solid layer per wall; the pack between them keeps the DEM's

@@ -17,6 +17,7 @@ pub mod pore_size;
 pub mod relperm;
 pub mod resolution;
 pub mod rev;
+pub mod stress_rev;
 pub mod structure;
 pub mod two_phase;
 pub mod velocity;
