@@ -57,9 +57,79 @@ pub fn voxelize_pack(rows: &[SphereRow], bx: &SphereBox, voxel_um: f64, supersam
             for z in [0, nz - 1] {
                 mask.index_axis_mut(ndarray::Axis(0), z).fill(true);
             }
+            let mut labels = mask_to_labels(&mask, 1, 0);
+            let mut meta = meta;
+            let materials = material_names(rows);
+            if materials.len() > 1 {
+                // One label per grain material (4, 5, … in order of first appearance), the walls
+                // staying solid (1): the pore space is the same as with one solid label.
+                if materials.len() > 250 {
+                    fail!("{} grain materials: at most 250 fit in 8-bit labels", materials.len());
+                }
+                let mut legend = Legend::default();
+                for (k, name) in materials.iter().enumerate() {
+                    let label = 4 + k as u8;
+                    legend.0.insert(label, rockvox_io::Phase::Material(name.clone()));
+                    let own: Vec<Sphere> = spheres.iter().zip(rows).filter(|(_, r)| &r.material == name).map(|(s, _)| *s).collect();
+                    let m = spheres_mask(shape, &own, periodic);
+                    ndarray::Zip::from(&mut labels).and(&m).for_each(|l, &inside| {
+                        if inside && *l == 1 {
+                            *l = label;
+                        }
+                    });
+                }
+                // Walls are written last so a grain pressed into a wall layer does not relabel it.
+                for z in [0, nz - 1] {
+                    labels.index_axis_mut(ndarray::Axis(0), z).fill(1);
+                }
+                meta.legend = Some(legend);
+            }
             info.surface = Some(SphereSurface { spheres, size: [nx as f64, ny as f64, nz as f64], periodic });
-            Volume::new(rockvox_io::VoxelData::U8(mask_to_labels(&mask, 1, 0)), meta)
+            Volume::new(rockvox_io::VoxelData::U8(labels), meta)
         }
     };
     Ok((vol, info))
+}
+
+/// The grain materials of `rows`, each once, in order of first appearance.
+fn material_names(rows: &[SphereRow]) -> Vec<String> {
+    let mut names: Vec<String> = Vec::new();
+    for r in rows {
+        if !names.contains(&r.material) {
+            names.push(r.material.clone());
+        }
+    }
+    names
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Two materials get labels 4 and 5 named in the legend; the pore space is the voxel for
+    /// voxel the same as that of the pack with one material, and every grain voxel carries the
+    /// label of the sphere that covers it.
+    #[test]
+    fn each_grain_material_has_its_own_label() {
+        let row = |x: f64, m: &str| SphereRow { centre_mm: [x, 0.5, 0.5], radius_mm: 0.3, material: m.into() };
+        let bx = SphereBox { size_mm: [2.0, 1.0, 1.0], periodic: [true, true, false] };
+        let mixed = [row(0.5, "sand"), row(1.5, "ceramic")];
+        let one = [row(0.5, "sand"), row(1.5, "sand")];
+        let (v2, _) = voxelize_pack(&mixed, &bx, 50.0, None).unwrap();
+        let (v1, _) = voxelize_pack(&one, &bx, 50.0, None).unwrap();
+        let legend = v2.legend().unwrap();
+        assert_eq!(legend.0.get(&4), Some(&rockvox_io::Phase::Material("sand".into())));
+        assert_eq!(legend.0.get(&5), Some(&rockvox_io::Phase::Material("ceramic".into())));
+        let (p1, p2) = (crate::metrics::pore_mask(&v1).unwrap(), crate::metrics::pore_mask(&v2).unwrap());
+        assert_eq!(p1, p2);
+        let a = v2.label_data().unwrap();
+        let (nz, _, nx) = a.dim();
+        // Grain centres at x = 0.5 and 1.5 mm, z = 0.5 mm above the bottom wall layer.
+        assert_eq!(a[[1 + 10, 10, 10]], 4);
+        assert_eq!(a[[1 + 10, 10, 30]], 5);
+        assert!(a.index_axis(ndarray::Axis(0), 0).iter().chain(a.index_axis(ndarray::Axis(0), nz - 1).iter()).all(|&l| l == 1));
+        assert_eq!(nx, 40);
+        // One material keeps the plain 0/1 legend.
+        assert_eq!(*v1.legend().unwrap(), Legend::default());
+    }
 }
