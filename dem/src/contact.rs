@@ -67,6 +67,60 @@ impl PairProps {
     }
 }
 
+/// What a pair of materials gives every contact between them, whatever the radii: computed for
+/// each pair of materials once per force pass instead of once per contact (the divisions of E*
+/// and G* were a fifth of a contact's cost). The values are bit for bit those of [`PairProps::grains`].
+#[derive(Clone, Copy, Debug)]
+pub struct MaterialPair {
+    e_star: f64,
+    g_star: f64,
+    friction: f64,
+    youngs: [f64; 2],
+    mean_stiffness_ratio: f64,
+}
+
+impl MaterialPair {
+    pub fn new(a: &Material, b: &Material) -> MaterialPair {
+        MaterialPair {
+            e_star: hertz_mindlin::e_star(a, b),
+            g_star: hertz_mindlin::g_star(a, b),
+            friction: a.friction.min(b.friction),
+            youngs: [a.youngs_modulus, b.youngs_modulus],
+            mean_stiffness_ratio: 0.5 * (a.stiffness_ratio + b.stiffness_ratio),
+        }
+    }
+    /// The table of every ordered pair of `materials`, `[a·n + b]`.
+    pub fn table(materials: &[Material]) -> Vec<MaterialPair> {
+        materials.iter().flat_map(|a| materials.iter().map(move |b| MaterialPair::new(a, b))).collect()
+    }
+    /// [`PairProps::grains`] for bodies of these materials; the linear stiffness only where the
+    /// law uses it.
+    #[inline]
+    pub fn grains(&self, law: Law, r1: f64, m1: f64, r2: f64, m2: f64) -> PairProps {
+        let (kn, ks) = match law {
+            Law::Linear => {
+                let rbar = r1.min(r2);
+                let kn = std::f64::consts::PI * rbar * rbar / (r1 / self.youngs[0] + r2 / self.youngs[1]);
+                (kn, kn / self.mean_stiffness_ratio)
+            }
+            Law::HertzMindlin => (0.0, 0.0),
+        };
+        PairProps { radius: r1 * r2 / (r1 + r2), mass: m1 * m2 / (m1 + m2), kn, ks, e_star: self.e_star, g_star: self.g_star, friction: self.friction }
+    }
+    /// [`PairProps::wall`] for a grain of the first material against a wall of the second.
+    #[inline]
+    pub fn wall(&self, law: Law, r: f64, m: f64) -> PairProps {
+        let (kn, ks) = match law {
+            Law::Linear => {
+                let kn = std::f64::consts::PI * r * r / (r / self.youngs[0] + r / self.youngs[1]);
+                (kn, kn / self.mean_stiffness_ratio)
+            }
+            Law::HertzMindlin => (0.0, 0.0),
+        };
+        PairProps { radius: r, mass: m, kn, ks, e_star: self.e_star, g_star: self.g_star, friction: self.friction }
+    }
+}
+
 /// The elastic normal response at overlap δ > 0.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Normal {

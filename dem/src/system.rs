@@ -337,7 +337,9 @@ impl System {
         let law = self.settings.law;
         let beta = contact::damping_ratio(self.settings.restitution);
         let g = &self.grains;
-        let mats = &self.materials;
+        let nm = self.materials.len();
+        let table = contact::MaterialPair::table(&self.materials);
+        let table = &table;
         let domain = &self.domain;
         let pairs = &self.list.pairs;
         (self.slots.par_iter_mut(), self.shear.par_iter_mut(), pairs.par_iter()).into_par_iter().with_min_len(512).for_each(|(slot, shear, p)| {
@@ -354,8 +356,7 @@ impl System {
             let ci = n * (g.radius[i] - 0.5 * overlap);
             let cj = -n * (g.radius[j] - 0.5 * overlap);
             let v_rel = (g.vel[j] + g.omega[j].cross(&cj)) - (g.vel[i] + g.omega[i].cross(&ci));
-            let (mi, mj) = (&mats[g.material[i] as usize], &mats[g.material[j] as usize]);
-            let props = PairProps::grains(g.radius[i], g.mass[i], mi, g.radius[j], g.mass[j], mj);
+            let props = table[g.material[i] as usize * nm + g.material[j] as usize].grains(law, g.radius[i], g.mass[i], g.radius[j], g.mass[j]);
             let c = contact::resolve(law, &props, &n, overlap, &v_rel, shear, beta, dt);
             *slot = Slot { ti: ci.cross(&c.force), tj: cj.cross(&(-c.force)), c, touching: true };
         });
@@ -372,7 +373,6 @@ impl System {
         let mut wall_shear = std::mem::take(&mut self.wall_shear);
         let mut wall_slots = std::mem::take(&mut self.wall_slots);
         let g = &self.grains;
-        let mats = &self.materials;
         let walls = &self.walls;
         let slots = &self.slots;
         let (start, entries) = (&self.list.start, &self.list.entries);
@@ -412,8 +412,7 @@ impl System {
                     let ci = n * gap;
                     let v_wall = nw_ * wall.velocity;
                     let v_rel = v_wall - (g.vel[i] + g.omega[i].cross(&ci));
-                    let m = &mats[g.material[i] as usize];
-                    let props = PairProps::wall(g.radius[i], g.mass[i], m, &mats[wall.material]);
+                    let props = table[g.material[i] as usize * nm + wall.material].wall(law, g.radius[i], g.mass[i]);
                     let c = contact::resolve(law, &props, &n, overlap, &v_rel, &mut wsh[w], beta, dt);
                     let tq = ci.cross(&c.force);
                     fi += c.force;
