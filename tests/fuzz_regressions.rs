@@ -36,10 +36,11 @@ fn hdf5_findings_read_as_errors() {
     assert!(!found.is_empty(), "the hdf5 findings are missing");
     for f in found {
         let e = read_as("input.h5", &std::fs::read(&f).unwrap()).expect_err("a corrupt HDF5 file read as a volume");
-        // The superblock findings are refused by rockvox's check; the deeper one by libhdf5,
-        // once the allocator has refused its impossible request.
+        // The superblock findings are refused by rockvox's check; the deeper ones by libhdf5:
+        // once the allocator has refused its impossible request (btree-*), or with a leak of
+        // its own on the error path, found by LeakSanitizer (leak-*).
         let name = f.file_name().unwrap().to_string_lossy();
-        assert!(e.contains("input.h5") && (name.starts_with("btree") || e.contains("truncated or corrupt")), "{name}: {e}");
+        assert!(e.contains("input.h5") && (name.starts_with("btree") || name.starts_with("leak") || e.contains("truncated or corrupt")), "{name}: {e}");
     }
     // The check passes h5py's files (this one keeps its volume at /scan/labels, not the default
     // dataset, so it is refused for that reason only).
