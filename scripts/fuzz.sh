@@ -13,6 +13,9 @@ shift || true
 targets=("$@")
 [ ${#targets[@]} -eq 0 ] && targets=(tiff npy metaimage hdf5 sphere_csv scene)
 command -v cargo-fuzz >/dev/null 2>&1 || cargo install cargo-fuzz
+# A huge allocation returns null as it does outside the sanitizer, where libhdf5 then reports
+# an error: the readers are judged by what a real run would do.
+export ASAN_OPTIONS=${ASAN_OPTIONS:-allocator_may_return_null=1}
 seed() {
   local t=$1 c=fuzz/corpus/$1
   mkdir -p "$c"
