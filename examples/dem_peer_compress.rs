@@ -37,7 +37,7 @@ fn main() {
     let v = closure / (steps as f64 * dt);
     sys.walls[top].velocity = v;
     let solid: f64 = rows.iter().map(|r| 4.0 / 3.0 * std::f64::consts::PI * (r.radius_mm * 1e-3).powi(3)).sum();
-    let psi = |pa: f64| pa / 6894.757_293_168;
+    let psi = |pa: f64| pa / 6_894.757_293_168;
     eprintln!("dt {dt:e} s, wall speed {v:e} m/s, {} grains", rows.len());
     println!("step,closure_mm,stress_top_psi,stress_bottom_psi,porosity");
     let every = (steps / 100).max(1);
