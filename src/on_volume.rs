@@ -13,7 +13,7 @@
 //! | porosity | [`porosity`] | voxel count; 6-connected clusters for the connected porosity |
 //! | pore sizes | [`pore_sizes`] | exact Euclidean distance map, local thickness (maximal inscribed spheres) |
 //! | capillary drainage | [`drainage`] | invasion sequence of inscribed spheres from the inlet faces |
-//! | pore network | [`skeleton`] | Lee–Kashyap–Chu thinning, bodies at the skeleton's maxima |
+//! | pore network | [`skeleton`] | Lee–Kashyap–Chu thinning, bodies at the skeleton's junctions |
 //! | structure | [`structure`] | two-point correlation, porosity profiles, specific surface |
 //! | REV | [`rev`] | porosity in growing windows (REV) and its spread over many windows (sREV) |
 //! | permeability | [`permeability`] | D3Q19 lattice Boltzmann, body force, Darcy's law |
@@ -138,8 +138,20 @@ pub fn drainage(vol: &Volume, o: &InvasionOptions) -> Result<InvasionResult> {
 
 /// The pore network: a skeleton of the pore space, its bodies and throats with their radii.
 ///
-/// Algorithm: Lee–Kashyap–Chu 3D thinning to a one-voxel skeleton; bodies where the branches
-/// meet and at the distance map's maxima, throats at the narrowest point of each branch.
+/// Algorithm: Lee–Kashyap–Chu 3D thinning to a one-voxel skeleton; pore bodies (maximal
+/// inscribed spheres) where its branches meet, throats at the narrowest point of each branch.
+///
+/// ```
+/// use rockvox::io::{Legend, Volume, VoxelSize};
+/// // Two 7 × 7 channels crossing in the middle: one body, joined by four throats to the faces.
+/// let labels = ndarray::Array3::from_shape_fn((9, 31, 31), |(z, y, x)| {
+///     if (1..8).contains(&z) && ((12..19).contains(&y) || (12..19).contains(&x)) { 0u8 } else { 1 }
+/// });
+/// let vol = Volume::labels(labels, Legend::default(), VoxelSize::default());
+/// let net = rockvox::on_volume::skeleton(&vol).unwrap();
+/// assert_eq!(net.report.bodies, 1);
+/// assert_eq!(net.report.coordination_counts[4], 1);
+/// ```
 pub fn skeleton(vol: &Volume) -> Result<Network> {
     let pore = pore_of(vol, "a skeleton")?;
     let (sp, _) = crate::analysis::spacing_um(vol);
