@@ -6,28 +6,41 @@ use rockvox_morphology::connectivity::{label, spanning_labels, Components, Conne
 use ndarray::Array3;
 use serde::Serialize;
 
-/// A histogram with equal-width bins: bin i spans `lo + i·width .. lo + (i+1)·width`, the last
-/// ends at `hi`. The gray-level histograms of [`histogram`] and of the thresholds
-/// ([`crate::segment::histogram_in`], [`crate::segment::threshold`]) are both this type.
-#[derive(Clone, Debug, Serialize)]
+/// A histogram with equal-width bins: bin i spans `lo + i·width .. lo + (i+1)·width`. The
+/// gray-level histograms of [`histogram`] and of the thresholds ([`crate::segment::histogram_in`],
+/// [`crate::segment::threshold`]) are both this type. Its JSON also states the upper edge, `hi`.
+#[derive(Clone, Debug)]
 pub struct Histogram {
     pub lo: f64,
-    pub hi: f64,
-    /// Kept as computed, not re-derived from (hi − lo)/n: thresholds sit on bin edges, and the
-    /// values the tests and docs quote depend on the edges to the last bit.
+    /// Kept as computed, not re-derived from a range over the bin count: thresholds sit on bin
+    /// edges, and the values the tests and docs quote depend on the edges to the last bit.
     pub width: f64,
     pub counts: Vec<u64>,
     /// Samples that are NaN or infinite (float volumes only).
     pub non_finite: u64,
 }
 
+impl Serialize for Histogram {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        use serde::ser::SerializeStruct;
+        let mut st = s.serialize_struct("Histogram", 5)?;
+        st.serialize_field("lo", &self.lo)?;
+        st.serialize_field("hi", &self.hi())?;
+        st.serialize_field("width", &self.width)?;
+        st.serialize_field("counts", &self.counts)?;
+        st.serialize_field("non_finite", &self.non_finite)?;
+        st.end()
+    }
+}
+
 impl Histogram {
     /// `counts` over bins of `width` from `lo`.
     pub fn from_edges(lo: f64, width: f64, counts: Vec<u64>) -> Histogram {
-        Histogram { lo, hi: lo + width * counts.len() as f64, width, counts, non_finite: 0 }
+        Histogram { lo, width, counts, non_finite: 0 }
     }
-    pub fn bin_width(&self) -> f64 {
-        self.width
+    /// The upper edge of the last bin.
+    pub fn hi(&self) -> f64 {
+        self.upper_edge(self.counts.len().saturating_sub(1))
     }
     pub fn centre(&self, i: usize) -> f64 {
         self.lo + (i as f64 + 0.5) * self.width
@@ -67,7 +80,7 @@ pub fn histogram(data: &VoxelData, bins: usize) -> Histogram {
         let b = (((v - lo) * scale) as usize).min(bins - 1);
         counts[b] += 1;
     });
-    Histogram { lo, hi, width: (hi - lo) / bins as f64, counts, non_finite }
+    Histogram { lo, width: (hi - lo) / bins as f64, counts, non_finite }
 }
 
 /// The pore mask of a label volume: `true` where the label is pore space.

@@ -51,11 +51,6 @@ fn pore_of(vol: &Volume, what: &str) -> Result<Array3<bool>> {
     Ok(pore)
 }
 
-/// The voxel edge in metres, when the volume's unit is physical.
-fn voxel_m(vol: &Volume) -> Option<f64> {
-    vol.meta.voxel_size.in_unit(LengthUnit::M).map(|v| v.x)
-}
-
 /// Total, connected and face-connected porosity, cluster count and phase fractions.
 ///
 /// Algorithm: the pore voxels over all voxels; 6-connected labelling of the pore space for the
@@ -115,7 +110,8 @@ pub fn pore_sizes(vol: &Volume, radii: Radii) -> Result<PoreSizes> {
 /// Algorithm: the non-wetting fluid enters from `o.inlets` and takes, at each pressure, every pore
 /// voxel covered by an inscribed sphere of the matching radius that it can reach through
 /// spheres at least as large; wetting fluid cut off from every `o.outlets` face is trapped.
-/// P_c = 2σ cos θ / r. `o.voxel_m` unset: the volume's voxel size is used where it is physical.
+/// P_c = 2σ cos θ / r. `o.voxel_m` unset: the volume's voxel size is used where it is physical
+/// (cubic voxels only: the distance map is in voxels).
 ///
 /// ```
 /// use rockvox::io::{Legend, Volume, VoxelSize, LengthUnit};
@@ -132,7 +128,9 @@ pub fn drainage(vol: &Volume, o: &InvasionOptions) -> Result<InvasionResult> {
     let pore = pore_of(vol, "a drainage")?;
     let d2 = pore_size::solid_distance2(&pore);
     let mut o = o.clone();
-    o.voxel_m = o.voxel_m.or_else(|| voxel_m(vol));
+    if o.voxel_m.is_none() {
+        o.voxel_m = crate::flow_output::voxel_metres(&vol.meta)?;
+    }
     pore_size::invasion_drainage(&pore, &d2, None, &o)
 }
 
@@ -204,7 +202,7 @@ pub fn rev(vol: &Volume, o: &RevOptions) -> Result<RevStudy> {
 /// Algorithm: single-phase D3Q19 lattice Boltzmann (TRT by default) on the percolating pore
 /// cluster of each axis, periodic faces, a body force along the axis, halfway bounce-back;
 /// run to a steady flux and converted by Darcy's law. k is in m² and mD where the voxel size is
-/// physical, in voxels² otherwise; its convergence error is reported
+/// physical, in voxels² otherwise (non-cubic voxels are refused); its convergence error is reported
 /// (`expected_convergence_error`), the resolution error comes on top (docs/flow.md).
 ///
 /// ```
@@ -220,6 +218,7 @@ pub fn rev(vol: &Volume, o: &RevOptions) -> Result<RevStudy> {
 /// ```
 pub fn permeability(vol: &Volume, axes: &[usize], cfg: &PermeabilityConfig) -> Result<PermeabilityResult> {
     let pore = pore_of(vol, "a flow")?;
-    let (r, _) = rockvox_lbm::permeability::permeability_tensor(&pore, axes, voxel_m(vol), cfg, false)?;
+    let voxel_m = crate::flow_output::voxel_metres(&vol.meta)?;
+    let (r, _) = rockvox_lbm::permeability::permeability_tensor(&pore, axes, voxel_m, cfg, false)?;
     Ok(r)
 }

@@ -249,7 +249,12 @@ pub fn stress_revs(job: &PackRun, res: &PackResult) -> Result<(String, Vec<serde
         let d_mean = 2e-3 * st.rows.iter().map(|r| r.radius_mm).sum::<f64>() / st.rows.len() as f64;
         let centres: Vec<[f64; 3]> = st.rows.iter().map(|r| [r.centre_mm[0] * 1e-3, r.centre_mm[1] * 1e-3, r.centre_mm[2] * 1e-3]).collect();
         let hi = [job.spec.area[0], job.spec.area[1], st.record.height];
-        let Ok(r) = stress_rev("zz", &centres, &st.moment_zz, [0.0; 3], hi, 0.25 * d_mean, &o) else { continue };
+        let voxel = 0.25 * d_mean;
+        if hi.iter().any(|&l| (l / voxel).round() < 4.0) {
+            // A monolayer (or a strip narrower than one grain): no window holds a grain whole.
+            continue;
+        }
+        let r = stress_rev("zz", &centres, &st.moment_zz, [0.0; 3], hi, voxel, &o)?;
         let t = psi(st.record.target);
         for (kind, pts) in [("rev", &r.study.rev), ("srev", &r.study.srev)] {
             for p in pts {

@@ -98,11 +98,7 @@ impl MaterialPair {
     #[inline]
     pub fn grains(&self, law: Law, r1: f64, m1: f64, r2: f64, m2: f64) -> PairProps {
         let (kn, ks) = match law {
-            Law::Linear => {
-                let rbar = r1.min(r2);
-                let kn = std::f64::consts::PI * rbar * rbar / (r1 / self.youngs[0] + r2 / self.youngs[1]);
-                (kn, kn / self.mean_stiffness_ratio)
-            }
+            Law::Linear => linear::stiffness_of(r1, self.youngs[0], r2, self.youngs[1], self.mean_stiffness_ratio),
             Law::HertzMindlin => (0.0, 0.0),
         };
         PairProps { radius: r1 * r2 / (r1 + r2), mass: m1 * m2 / (m1 + m2), kn, ks, e_star: self.e_star, g_star: self.g_star, friction: self.friction }
@@ -111,10 +107,7 @@ impl MaterialPair {
     #[inline]
     pub fn wall(&self, law: Law, r: f64, m: f64) -> PairProps {
         let (kn, ks) = match law {
-            Law::Linear => {
-                let kn = std::f64::consts::PI * r * r / (r / self.youngs[0] + r / self.youngs[1]);
-                (kn, kn / self.mean_stiffness_ratio)
-            }
+            Law::Linear => linear::stiffness_of(r, self.youngs[0], r, self.youngs[1], self.mean_stiffness_ratio),
             Law::HertzMindlin => (0.0, 0.0),
         };
         PairProps { radius: r, mass: m, kn, ks, e_star: self.e_star, g_star: self.g_star, friction: self.friction }

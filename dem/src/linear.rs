@@ -12,9 +12,15 @@ use crate::material::Material;
 
 /// (k_n, k_s) of two grains.
 pub fn stiffness(r1: f64, a: &Material, r2: f64, b: &Material) -> (f64, f64) {
+    stiffness_of(r1, a.youngs_modulus, r2, b.youngs_modulus, 0.5 * (a.stiffness_ratio + b.stiffness_ratio))
+}
+
+/// (k_n, k_s) from the two bodies' radii and Young's moduli and the mean stiffness ratio κ.
+#[inline]
+pub fn stiffness_of(r1: f64, e1: f64, r2: f64, e2: f64, kappa: f64) -> (f64, f64) {
     let rbar = r1.min(r2);
-    let kn = std::f64::consts::PI * rbar * rbar / (r1 / a.youngs_modulus + r2 / b.youngs_modulus);
-    (kn, kn / (0.5 * (a.stiffness_ratio + b.stiffness_ratio)))
+    let kn = std::f64::consts::PI * rbar * rbar / (r1 / e1 + r2 / e2);
+    (kn, kn / kappa)
 }
 
 /// (k_n, k_s) of a grain against a wall.

@@ -191,7 +191,6 @@ pub(super) fn porosity(a: PorosityArgs) -> Result<()> {
     Ok(())
 }
 
-
 /// `rockvox analyze thickness`.
 #[derive(Args)]
 pub(super) struct ThicknessArgs {
@@ -216,7 +215,6 @@ pub(super) fn thickness(a: ThicknessArgs) -> Result<()> {
     println!("wrote {}", output.display());
     Ok(())
 }
-
 
 /// `rockvox analyze psd`.
 #[derive(Args)]

@@ -53,36 +53,36 @@ pub fn voxelize_pack(rows: &[SphereRow], bx: &SphereBox, voxel_um: f64, supersam
             Volume::new(rockvox_io::VoxelData::F32(f), Metadata { legend: None, ..meta })
         }
         None => {
-            let mut mask = spheres_mask(shape, &spheres, periodic);
-            for z in [0, nz - 1] {
-                mask.index_axis_mut(ndarray::Axis(0), z).fill(true);
-            }
-            let mut labels = mask_to_labels(&mask, 1, 0);
-            let mut meta = meta;
             let materials = material_names(rows);
-            if materials.len() > 1 {
-                // One label per grain material (4, 5, … in order of first appearance), the walls
-                // staying solid (1): the pore space is the same as with one solid label.
-                if materials.len() > 250 {
-                    fail!("{} grain materials: at most 250 fit in 8-bit labels", materials.len());
-                }
+            if materials.len() > 250 {
+                fail!("{} grain materials: at most 250 fit in 8-bit labels", materials.len());
+            }
+            let mut meta = meta;
+            let mut labels = if materials.len() == 1 {
+                mask_to_labels(&spheres_mask(shape, &spheres, periodic), 1, 0)
+            } else {
+                // One label per grain material (4, 5, … in order of first appearance), one mask per
+                // material; where grains of two materials overlap, the later one's label stands.
+                // The pore space is the same as with one solid label.
                 let mut legend = Legend::default();
+                let mut labels = ndarray::Array3::<u8>::zeros(shape);
                 for (k, name) in materials.iter().enumerate() {
                     let label = 4 + k as u8;
                     legend.0.insert(label, rockvox_io::Phase::Material(name.clone()));
                     let own: Vec<Sphere> = spheres.iter().zip(rows).filter(|(_, r)| &r.material == name).map(|(s, _)| *s).collect();
                     let m = spheres_mask(shape, &own, periodic);
                     ndarray::Zip::from(&mut labels).and(&m).for_each(|l, &inside| {
-                        if inside && *l == 1 {
+                        if inside {
                             *l = label;
                         }
                     });
                 }
-                // Walls are written last so a grain pressed into a wall layer does not relabel it.
-                for z in [0, nz - 1] {
-                    labels.index_axis_mut(ndarray::Axis(0), z).fill(1);
-                }
                 meta.legend = Some(legend);
+                labels
+            };
+            // The wall layers, last: a grain pressed into a wall does not relabel it.
+            for z in [0, nz - 1] {
+                labels.index_axis_mut(ndarray::Axis(0), z).fill(1);
             }
             info.surface = Some(SphereSurface { spheres, size: [nx as f64, ny as f64, nz as f64], periodic });
             Volume::new(rockvox_io::VoxelData::U8(labels), meta)
