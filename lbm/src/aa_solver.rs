@@ -79,13 +79,19 @@ impl<T: Real> AaSolver<T> {
 
     /// Advance two steps (one even, one odd); measure during the odd one when asked.
     pub fn step_pair<C: Collide<T>>(&mut self, op: &C, force: [T; 3], measure: bool) -> Option<StepSums> {
+        self.even_step(op, force);
+        self.odd_step(op, force, measure)
+    }
+
+    /// The even AA step: local to each node (no neighbour is read), so a subdomain's halo is
+    /// not needed until the odd step.
+    pub fn even_step<C: Collide<T>>(&mut self, op: &C, force: [T; 3]) {
         let n = self.lattice.len();
         let stride = self.lattice.stride;
         let p = SharedMut(self.f.as_mut_ptr());
         let nchunks = n.div_ceil(CHUNK);
         let isa = Isa::detect().for_slots(Q * stride);
         let curved = self.curved.as_ref().filter(|c| !c.is_empty());
-        // Even step: local.
         (0..nchunks).into_par_iter().for_each(|c| {
             // The whole Send wrapper moves in: a 2021 closure would otherwise capture only
             // its raw-pointer field, which is not Send.
@@ -95,7 +101,17 @@ impl<T: Real> AaSolver<T> {
             // SAFETY: chunks are disjoint and node k touches only slots (i, k).
             unsafe { isa.even(p.0, stride, lo, hi, op, &force, curved) }
         });
-        // Odd step: through the table.
+    }
+
+    /// The odd AA step, through the table (after [`even_step`](Self::even_step)); the sums
+    /// of the step's pre-collision moments when `measure`. The step count advances by two.
+    pub fn odd_step<C: Collide<T>>(&mut self, op: &C, force: [T; 3], measure: bool) -> Option<StepSums> {
+        let n = self.lattice.len();
+        let stride = self.lattice.stride;
+        let p = SharedMut(self.f.as_mut_ptr());
+        let nchunks = n.div_ceil(CHUNK);
+        let isa = Isa::detect().for_slots(Q * stride);
+        let curved = self.curved.as_ref().filter(|c| !c.is_empty());
         let table = &self.lattice.table;
         let run_odd = |c: usize| -> StepSums {
             // The whole Send wrapper moves in: a 2021 closure would otherwise capture only
@@ -153,9 +169,11 @@ impl<T: Real> AaSolver<T> {
         self.f[..n].par_iter_mut().for_each(|g| *g = *g + d);
     }
 
-    /// Total mass Σρ (natural layout, any step: mass per slot is order-free).
+    /// Total mass Σρ of the owned nodes (natural layout, any step: mass per slot is
+    /// order-free; a subdomain's ghost columns are left out).
     pub fn mass(&self) -> f64 {
-        self.lattice.len() as f64 + self.f.par_iter().map(|v| v.f64()).sum::<f64>()
+        let (n, st) = (self.lattice.len(), self.lattice.stride);
+        n as f64 + self.f.par_chunks(st).map(|d| d[..n].iter().map(|v| v.f64()).sum::<f64>()).sum::<f64>()
     }
 }
 

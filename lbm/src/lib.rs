@@ -20,6 +20,8 @@
 //!   with the interfacial stress, two D3Q7 mass lattices);
 //! - [`color_solver`]: its loop, on the same sparse lattice and table, AA in place;
 //! - [`contact_angle`]: sessile-drop angles and the θ ↔ φ_s calibration;
+//! - [`domain_decomposition`]: the lattice cut in slabs balanced by fluid nodes, with ghost
+//!   layers and the halo exchange of the AA step, over a [`communicator`] (threads or MPI);
 //! - [`two_phase`]: one two-phase run (checks, steady state, divergence, results);
 //! - [`error`]: the crate's one error type, [`Error`].
 //!
@@ -40,10 +42,12 @@ pub mod checkpoint;
 pub mod collision;
 pub mod color_gradient;
 pub mod color_solver;
+pub mod communicator;
 pub mod contact_angle;
 pub mod d3q19;
 #[cfg(feature = "dense-reference")]
 pub mod dense_solver;
+pub mod domain_decomposition;
 pub mod error;
 pub mod forchheimer;
 pub mod geometry;

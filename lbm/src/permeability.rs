@@ -9,6 +9,8 @@
 //! stored; a sample with none is refused before any step is run.
 
 use super::aa_solver::AaSolver;
+use super::communicator::{any, Communicator, Solo};
+use super::domain_decomposition::{DecomposedSolver, Subdomain};
 use super::collision::{Bgk, Collide, Mrt, Operator, Real, Trt};
 use super::d3q19::{viscosity, Q, W};
 use super::geometry::{Mirrored, WallDistance};
@@ -432,8 +434,12 @@ fn mirrored(a: &Array3<bool>, ax: usize) -> Array3<bool> {
 /// precision and every setting that changes the populations at a given step. The stopping rule
 /// (`tol`, `convergence`, `max_steps`) is left out: a run may be resumed to a tighter tolerance
 /// or a higher step limit.
-fn checkpoint_key<T: Real>(s: &AaSolver<T>, axis: usize, cfg: &PermeabilityConfig) -> String {
+fn checkpoint_key<T: Real>(s: &AaSolver<T>, axis: usize, cfg: &PermeabilityConfig, comm: &dyn Communicator) -> String {
     let mut h = super::checkpoint::RunKey::new();
+    if comm.size() > 1 {
+        h.u64(comm.rank() as u64);
+        h.u64(comm.size() as u64);
+    }
     let lat = s.lattice();
     lat.shape().iter().for_each(|&d| h.u64(d as u64));
     lat.periodic().iter().for_each(|&p| h.byte(p as u8));
@@ -456,13 +462,15 @@ fn checkpoint_key<T: Real>(s: &AaSolver<T>, axis: usize, cfg: &PermeabilityConfi
     h.finish("perm")
 }
 
-/// The lattice of a run with its per-node density and velocity.
-type NodeFields = (SparseLattice, Vec<f32>, Vec<[f32; 3]>);
+/// The fluid nodes of a run (the global grid `(nz, ny, nx)` and each node's voxel there) with
+/// their density and velocity.
+type NodeFields = ([usize; 3], Vec<u32>, Vec<f32>, Vec<[f32; 3]>);
 
 #[allow(clippy::too_many_arguments)]
 fn run_axis<T: Real, C: Collide<T>>(
     op: &C,
-    lattice: SparseLattice,
+    (sub, lattice): (Subdomain, SparseLattice),
+    comm: &dyn Communicator,
     curved: Option<CurvedLinks>,
     axis: usize,
     cfg: &PermeabilityConfig,
@@ -474,72 +482,84 @@ fn run_axis<T: Real, C: Collide<T>>(
     start: Option<Start>,
     keep_state: bool,
 ) -> Result<(AxisRun, Option<NodeFields>, Option<FlowState>)> {
-    let n = lattice.len();
-    let interpolated_links = curved.as_ref().map_or(0, |c| c.len());
-    let bytes_per_node = lattice.bytes_per_node(std::mem::size_of::<T>()) + curved.as_ref().map_or(0, |c| c.bytes()) as f64 / n as f64;
+    let n_local = lattice.len();
+    let links_here = curved.as_ref().map_or(0, |c| c.len());
+    // All ranks' links: whether mass is put back is decided for all at once.
+    let interpolated_links = if comm.size() > 1 { super::communicator::all_gather_f64(comm, &[links_here as f64])?.iter().map(|v| v[0] as usize).sum() } else { links_here };
+    let bytes_per_node = lattice.bytes_per_node(std::mem::size_of::<T>()) + curved.as_ref().map_or(0, |c| c.bytes()) as f64 / n_local as f64;
+    let mut d = DecomposedSolver::<T>::new(sub, lattice, comm)?;
+    // Every node of the whole lattice; `s` is this rank's part.
+    let n = d.global_nodes();
     let memory_bytes = (bytes_per_node * n as f64).round() as u64;
-    let mut s = AaSolver::<T>::new(lattice);
-    s.curved = curved;
-    if let Some(g) = start.filter(|st| st.state.axis == axis).and_then(|st| st.state.scaled::<T>(n, s.f.len(), st.scale)) {
-        s.f = g;
+    d.solver.curved = curved;
+    if let Some(g) = start.filter(|st| st.state.axis == axis).and_then(|st| st.state.scaled::<T>(n_local, d.solver.f.len(), st.scale)) {
+        d.solver.f = g;
     }
     let mut fvec = [0.0f64; 3];
     let force_value = cfg.force.expect("force resolved by permeability_tensor");
     fvec[axis] = force_value;
     let force = fvec.map(T::c);
-    let mass0 = s.mass();
+    let mass0 = d.mass()?;
     let t0 = Instant::now();
     let mut history: Vec<[f64; 2]> = Vec::new();
     // Hashing every node is needed only to match a checkpoint.
-    let key = if cfg.checkpoint.is_some() { checkpoint_key(&s, axis, cfg) } else { String::new() };
-    // One checkpoint file per driven axis.
+    let key = if cfg.checkpoint.is_some() { checkpoint_key(&d.solver, axis, cfg, comm) } else { String::new() };
+    // One checkpoint file per driven axis (and per rank).
     let cp_path = cfg.checkpoint.as_ref().map(|c| {
         let name = c.path.file_name().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "checkpoint".into());
-        c.path.with_file_name(format!("{name}-{}", ["x", "y", "z"][axis]))
+        let rank = if comm.size() > 1 { format!("-rank{}of{}", comm.rank(), comm.size()) } else { String::new() };
+        c.path.with_file_name(format!("{name}-{}{rank}", ["x", "y", "z"][axis]))
     });
     if let (Some(_), Some(path)) = (cfg.checkpoint.as_ref().filter(|c| c.resume), cp_path.as_ref()) {
-        if let Some((step, h, f)) = super::checkpoint::load::<T>(path, &key, s.f.len())? {
+        if let Some((step, h, f)) = super::checkpoint::load::<T>(path, &key, d.solver.f.len())? {
             if step >= cfg.max_steps {
                 return Err(Error::Checkpoint {
                     path: path.clone(),
                     why: format!("this checkpoint is at step {step}, at or past max_steps {}: raise the step limit to continue the run, or remove the checkpoint", cfg.max_steps),
                 });
             }
-            s.step = step;
+            d.solver.step = step;
             history = h;
-            s.f = f;
+            d.solver.f = f;
+        }
+        // Every rank resumes from the same step, or none does.
+        let steps = super::communicator::all_gather_f64(comm, &[d.solver.step as f64])?;
+        if steps.iter().any(|v| v[0] != d.solver.step as f64) {
+            fail!(Parameter, "the ranks' checkpoints are at different steps ({:?}): remove them, or resume with the files of one run", steps.iter().map(|v| v[0]).collect::<Vec<_>>());
         }
     }
+    let s = &mut d;
     let mut last_cp = Instant::now();
-    let mut last_cp_step = s.step;
+    let mut last_cp_step = s.solver.step;
     let mut residual = f64::INFINITY;
     let mut converged = false;
     let mut limit: Option<f64> = None;
     let mut last = Default::default();
     let interval = cfg.check_interval.max(2) & !1;
-    while s.step < cfg.max_steps {
+    while s.solver.step < cfg.max_steps {
         let mut sums = None;
         for k in 0..interval / 2 {
-            sums = s.step_pair(op, force, k + 1 == interval / 2);
+            sums = s.step_pair(op, force, k + 1 == interval / 2)?;
         }
         let sm: super::aa_solver::StepSums = sums.unwrap();
         let mach = sm.max_u2.sqrt() * 3f64.sqrt();
         if !sm.finite {
             fail!(Diverged, 
                 "the simulation diverged (NaN) by step {}; lower the body force (now {:.2e}) or use a τ further from 0.5 (now {})",
-                s.step, force_value, cfg.operator.tau()
+                s.solver.step, force_value, cfg.operator.tau()
             );
         }
         if mach > cfg.mach_limit {
             fail!(Diverged, 
                 "the flow reached Mach {mach:.3} (limit {}) by step {}: too fast for a Darcy measurement; lower the body force (now {:.2e}) by at least {:.0}×",
-                cfg.mach_limit, s.step, force_value, (mach / (0.1 * cfg.mach_limit)).ceil()
+                cfg.mach_limit, s.solver.step, force_value, (mach / (0.1 * cfg.mach_limit)).ceil()
             );
         }
         let v = sm.momentum[axis] / total_voxels as f64;
-        history.push([s.step as f64, v]);
+        history.push([s.solver.step as f64, v]);
         if cfg.conserve_mass && interpolated_links > 0 {
-            s.add_rest_mass((mass0 - s.mass()) / n as f64);
+            let dm = (mass0 - s.mass()?) / n as f64;
+            s.solver.add_rest_mass(dm);
         }
         let mut plain_ok = false;
         if history.len() > CHECK_WINDOW {
@@ -566,13 +586,14 @@ fn run_axis<T: Real, C: Collide<T>>(
         last = sm;
         if let Some(cp) = &cfg.checkpoint {
             let due = match cp.every_steps {
-                Some(k) => s.step - last_cp_step >= k,
+                Some(k) => s.solver.step - last_cp_step >= k,
                 None => last_cp.elapsed().as_secs_f64() >= cp.every_s,
             };
-            if due {
-                super::checkpoint::save(cp_path.as_ref().unwrap(), &key, s.step, &history, &s.f)?;
+            // One rank's clock decides for all, so that their checkpoints are of one step.
+            if any(comm, due && comm.rank() == 0)? {
+                super::checkpoint::save(cp_path.as_ref().unwrap(), &key, s.solver.step, &history, &s.solver.f)?;
                 last_cp = Instant::now();
-                last_cp_step = s.step;
+                last_cp_step = s.solver.step;
             }
         }
     }
@@ -583,19 +604,19 @@ fn run_axis<T: Real, C: Collide<T>>(
     let rho_mean = last.mass / n as f64;
     let scale = limit.map_or(1.0, |e| e / v[axis]);
     let k_column = v.map(|vi| rho_mean * nu * vi * scale / force_value);
-    let mass_drift = (s.mass() - mass0) / mass0;
-    let (rho_min, rho_max) = s.density_range();
+    let mass_drift = (s.mass()? - mass0) / mass0;
+    let (rho_min, rho_max) = s.density_range()?;
     let run = AxisRun {
         axis,
         k_column,
         k: permeability(k_column[axis], None),
-        steps: s.step,
+        steps: s.solver.step,
         residual,
         converged,
         extrapolated: limit.is_some(),
         field_gap: limit.map_or(0.0, |e| ((v[axis] - e) / e).abs()),
         wall_time_s: wall,
-        mlups: n as f64 * s.step as f64 / wall / 1e6,
+        mlups: n as f64 * s.solver.step as f64 / wall / 1e6,
         max_mach: last.max_u2.sqrt() * 3f64.sqrt(),
         reynolds: v[axis].abs() / porosity * dh / nu,
         darcy_velocity: v,
@@ -606,23 +627,30 @@ fn run_axis<T: Real, C: Collide<T>>(
         density_variation: (rho_max - rho_min) / rho_mean,
         interpolated_links,
         history,
-        node_flux: cfg.node_flux.then(|| NodeFlux {
-            voxel: s.lattice.nodes().to_vec(),
-            u: (0..n).map(|k| super::aa_solver::node_fields(&s.f, s.lattice.stride, k, fvec).1[axis]).collect(),
-        }),
+        node_flux: None,
     };
+    let mut run = run;
+    if cfg.node_flux {
+        let (sf, st) = (&s.solver.f, s.solver.lattice.stride);
+        let u: Vec<f32> = (0..n_local).map(|k| super::aa_solver::node_fields(sf, st, k, fvec).1[axis]).collect();
+        let (voxel, u) = s.gather(&u, 1)?;
+        run.node_flux = Some(NodeFlux { voxel, u });
+    }
     let state = keep_state.then(|| FlowState {
         axis,
-        nodes: n,
+        nodes: n_local,
         populations: if std::mem::size_of::<T>() == 4 {
-            Populations::F32(s.f.iter().map(|g| g.f64() as f32).collect())
+            Populations::F32(s.solver.f.iter().map(|g| g.f64() as f32).collect())
         } else {
-            Populations::F64(s.f.iter().map(|g| g.f64()).collect())
+            Populations::F64(s.solver.f.iter().map(|g| g.f64()).collect())
         },
     });
     let fields = if want_fields {
-        let (rho, u) = s.fields(fvec);
-        Some((s.lattice, rho, u))
+        let (rho, u) = s.solver.fields(fvec);
+        let (voxels, rho) = s.gather(&rho, 1)?;
+        let (_, u) = s.gather(&u.iter().flatten().copied().collect::<Vec<f32>>(), 3)?;
+        let u = u.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect();
+        Some((s.sub.global_shape, voxels, rho, u))
     } else {
         None
     };
@@ -673,7 +701,51 @@ pub fn permeability_tensor_with_walls(
     cfg: &PermeabilityConfig,
     want_fields: bool,
 ) -> Result<(PermeabilityResult, Option<Fields>)> {
-    tensor(pore, walls, axes, voxel_m, cfg, want_fields, None, false).map(|(r, f, _)| (r, f))
+    tensor(pore, walls, axes, voxel_m, cfg, want_fields, None, false, &Solo).map(|(r, f, _)| (r, f))
+}
+
+/// [`permeability_tensor_with_walls`] with the lattice cut among the ranks of `comm` (slabs
+/// along z, see [`super::domain_decomposition`]). Every rank calls it with the same arguments
+/// and gets the same result; the fields are gathered on every rank.
+///
+/// ```
+/// use ndarray::Array3;
+/// use rockvox_lbm::communicator::ThreadGroup;
+/// use rockvox_lbm::permeability::{permeability_tensor_on, PermeabilityConfig};
+/// // A slit between walls normal to y, cut in two slabs along z, run on two threads.
+/// let pore = Array3::from_shape_fn((8, 10, 4), |(_, y, _)| y >= 1 && y <= 8);
+/// let cfg = PermeabilityConfig::default();
+/// let k: Vec<f64> = std::thread::scope(|s| {
+///     let runs: Vec<_> = ThreadGroup::new(2).into_iter().map(|c| {
+///         let (pore, cfg) = (&pore, &cfg);
+///         s.spawn(move || permeability_tensor_on(pore, None, &[0], None, cfg, false, &c).unwrap().0.axes[0].k_column[0])
+///     }).collect();
+///     runs.into_iter().map(|h| h.join().unwrap()).collect()
+/// });
+/// let exact = 64.0 / 12.0 * (1.0 + 1.0 / (2.0 * 64.0)) * 8.0 / 10.0;
+/// assert!((k[0] - exact).abs() / exact < 1e-3 && k[0] == k[1]);
+/// ```
+pub fn permeability_tensor_on(
+    pore: &Array3<bool>,
+    walls: Option<&dyn WallDistance>,
+    axes: &[usize],
+    voxel_m: Option<f64>,
+    cfg: &PermeabilityConfig,
+    want_fields: bool,
+    comm: &dyn Communicator,
+) -> Result<(PermeabilityResult, Option<Fields>)> {
+    tensor(pore, walls, axes, voxel_m, cfg, want_fields, None, false, comm).map(|(r, f, _)| (r, f))
+}
+
+/// Per-node values into a dense `(nz, ny, nx)` grid at their voxels (solid = `fill`).
+fn scatter<V: Copy>(shape: [usize; 3], voxels: &[u32], values: &[V], fill: V) -> Array3<V> {
+    let [nz, ny, nx] = shape;
+    let mut out = Array3::from_elem((nz, ny, nx), fill);
+    let s = out.as_slice_mut().unwrap();
+    for (&v, &x) in voxels.iter().zip(values) {
+        s[v as usize] = x;
+    }
+    out
 }
 
 /// One axis of [`permeability_tensor_with_walls`], started from an earlier run's state (a
@@ -688,7 +760,7 @@ pub fn permeability_run(
     cfg: &PermeabilityConfig,
     start: Option<Start>,
 ) -> Result<(PermeabilityResult, FlowState)> {
-    let (r, _, s) = tensor(pore, walls, &[axis], voxel_m, cfg, false, start, true)?;
+    let (r, _, s) = tensor(pore, walls, &[axis], voxel_m, cfg, false, start, true, &Solo)?;
     Ok((r, s.expect("state kept")))
 }
 
@@ -702,6 +774,7 @@ fn tensor(
     want_fields: bool,
     start: Option<Start>,
     keep_state: bool,
+    comm: &dyn Communicator,
 ) -> Result<(PermeabilityResult, Option<Fields>, Option<FlowState>)> {
     if let Some(&a) = axes.iter().find(|&&a| a > 2) {
         fail!(Parameter, "axis {a}: the flow axis is 0 (x), 1 (y) or 2 (z)");
@@ -764,32 +837,33 @@ fn tensor(
             );
         }
         phic.push(nf as f64 / domain.len() as f64);
-        let lattice = SparseLattice::new(fluid.view(), periodic)?;
+        let (sub, lattice) = Subdomain::new(fluid.view(), periodic, comm.rank(), comm.size())?;
         let curved = walls.map(|w| {
             if cfg.mirror {
-                CurvedLinks::build(&lattice, &Mirrored { inner: w, axis, n: [nx, ny, nz][axis] as f64 })
+                CurvedLinks::build(&lattice, &sub.walls(&Mirrored { inner: w, axis, n: [nx, ny, nz][axis] as f64 }))
             } else {
-                CurvedLinks::build(&lattice, w)
+                CurvedLinks::build(&lattice, &sub.walls(w))
             }
         });
+        let part = (sub, lattice);
         let last = want_fields && idx + 1 == axes.len();
         let tv = domain.len();
         let (mut run, f, st) = match (cfg.precision, cfg.operator) {
-            (Precision::F32, Operator::Trt { tau, magic }) => run_axis::<f32, _>(&Trt::new(tau, magic), lattice, curved, axis, cfg, nu, tv, dh, phi, last, start, keep_state)?,
-            (Precision::F64, Operator::Trt { tau, magic }) => run_axis::<f64, _>(&Trt::new(tau, magic), lattice, curved, axis, cfg, nu, tv, dh, phi, last, start, keep_state)?,
-            (Precision::F32, Operator::Bgk { tau }) => run_axis::<f32, _>(&Bgk::new(tau), lattice, curved, axis, cfg, nu, tv, dh, phi, last, start, keep_state)?,
-            (Precision::F64, Operator::Bgk { tau }) => run_axis::<f64, _>(&Bgk::new(tau), lattice, curved, axis, cfg, nu, tv, dh, phi, last, start, keep_state)?,
-            (Precision::F32, Operator::Mrt { tau }) => run_axis::<f32, _>(&Mrt::new(tau), lattice, curved, axis, cfg, nu, tv, dh, phi, last, start, keep_state)?,
-            (Precision::F64, Operator::Mrt { tau }) => run_axis::<f64, _>(&Mrt::new(tau), lattice, curved, axis, cfg, nu, tv, dh, phi, last, start, keep_state)?,
+            (Precision::F32, Operator::Trt { tau, magic }) => run_axis::<f32, _>(&Trt::new(tau, magic), part, comm, curved, axis, cfg, nu, tv, dh, phi, last, start, keep_state)?,
+            (Precision::F64, Operator::Trt { tau, magic }) => run_axis::<f64, _>(&Trt::new(tau, magic), part, comm, curved, axis, cfg, nu, tv, dh, phi, last, start, keep_state)?,
+            (Precision::F32, Operator::Bgk { tau }) => run_axis::<f32, _>(&Bgk::new(tau), part, comm, curved, axis, cfg, nu, tv, dh, phi, last, start, keep_state)?,
+            (Precision::F64, Operator::Bgk { tau }) => run_axis::<f64, _>(&Bgk::new(tau), part, comm, curved, axis, cfg, nu, tv, dh, phi, last, start, keep_state)?,
+            (Precision::F32, Operator::Mrt { tau }) => run_axis::<f32, _>(&Mrt::new(tau), part, comm, curved, axis, cfg, nu, tv, dh, phi, last, start, keep_state)?,
+            (Precision::F64, Operator::Mrt { tau }) => run_axis::<f64, _>(&Mrt::new(tau), part, comm, curved, axis, cfg, nu, tv, dh, phi, last, start, keep_state)?,
         };
         state = st.or(state);
         run.k = permeability(run.k_column[axis], voxel_m);
-        if let Some((lat, rho, u)) = f {
-            let mut vel = lat.to_dense(&u, [0.0f32; 3]);
+        if let Some((shape, voxels, rho, u)) = f {
+            let mut vel = scatter(shape, &voxels, &u, [0.0f32; 3]);
             // Pressure as the deviation p − p̄ = (ρ − ρ̄)/3 (its mean carries no information in a
             // body-force run), NaN in solid so that plots scale over the fluid.
             let rho_mean = rho.iter().map(|&r| r as f64).sum::<f64>() / rho.len() as f64;
-            let mut p = lat.to_dense(&rho.iter().map(|&r| ((r as f64 - rho_mean) / 3.0) as f32).collect::<Vec<_>>(), f32::NAN);
+            let mut p = scatter(shape, &voxels, &rho.iter().map(|&r| ((r as f64 - rho_mean) / 3.0) as f32).collect::<Vec<_>>(), f32::NAN);
             if cfg.mirror {
                 // Report the fields of the original sample, not its mirror image.
                 let n = [nz, ny, nx][ax_nd];

@@ -115,8 +115,11 @@ pub struct SparseLattice {
     pub(crate) shape: [usize; 3],
     /// Periodic per axis `[x, y, z]`.
     pub(crate) periodic: [bool; 3],
-    /// Linear voxel index `(z·ny + y)·nx + x` of each fluid node, increasing.
+    /// Linear voxel index `(z·ny + y)·nx + x` of each fluid node: the owned ones (increasing),
+    /// then the ghosts of a subdomain (none otherwise).
     pub(crate) nodes: Vec<u32>,
+    /// How many of `nodes` are owned (collided, with table rows).
+    pub(crate) owned: usize,
     /// The neighbour table, see the module docs.
     pub(crate) table: Table,
     /// S: the length of each direction's population array.
@@ -126,15 +129,50 @@ pub struct SparseLattice {
 impl SparseLattice {
     /// Build from a fluid mask (`[z][y][x]`, true = fluid node).
     pub fn new(fluid: ArrayView3<bool>, periodic: [bool; 3]) -> Result<Self> {
-        let (nz, ny, nx) = fluid.dim();
         let fluid = fluid.as_standard_layout();
+        let nodes = fluid_nodes(fluid.as_slice().unwrap())?;
+        let owned = nodes.len();
+        Self::build(fluid.dim(), periodic, nodes, owned)
+    }
+
+    /// A subdomain's lattice (see [`crate::domain_decomposition`]): `fluid` holds the owned
+    /// layers `1..nz − 1` between two ghost layers (z = 0 and z = nz − 1, copies of the
+    /// neighbouring subdomains' layers, or solid beyond a walled face), and z is not periodic
+    /// here (`periodic[2]` is ignored). The owned nodes come first, in raster order, and are the
+    /// only ones with table rows: [`len`](Self::len) counts them. The ghost nodes follow (the
+    /// lower layer's, then the upper's): they hold populations that the halo exchange fills and
+    /// empties, and are never collided.
+    pub fn with_ghost_layers(fluid: ArrayView3<bool>, periodic: [bool; 3]) -> Result<Self> {
+        let fluid = fluid.as_standard_layout();
+        let (nz, ny, nx) = fluid.dim();
+        if nz < 3 {
+            fail!(Geometry, "a subdomain needs one owned layer between its two ghost layers, not {nz} layers in all");
+        }
         let m = fluid.as_slice().unwrap();
-        let total = m.len();
-        let nodes = fluid_nodes(m)?;
-        let n = nodes.len();
-        let stride = padded_stride(n);
+        let layer = nx * ny;
+        if m.len() >= u32::MAX as usize {
+            fail!(Geometry, "subdomain of {} voxels is too large for 32-bit voxel indices", m.len());
+        }
+        let pick = |r: std::ops::Range<usize>| r.filter(|&i| m[i]).map(|i| i as u32);
+        let mut nodes: Vec<u32> = pick(layer..(nz - 1) * layer).collect();
+        let owned = nodes.len();
+        if owned == 0 {
+            fail!(Geometry, "a subdomain owns no fluid node: use fewer ranks for this sample");
+        }
+        nodes.extend(pick(0..layer));
+        nodes.extend(pick((nz - 1) * layer..nz * layer));
+        Self::build((nz, ny, nx), [periodic[0], periodic[1], false], nodes, owned)
+    }
+
+    /// The table for the first `owned` of `nodes` (linear voxel indices of a `(nz, ny, nx)`
+    /// grid, owned ones increasing); the rest only hold populations.
+    fn build((nz, ny, nx): (usize, usize, usize), periodic: [bool; 3], nodes: Vec<u32>, owned: usize) -> Result<Self> {
+        let total = nz * ny * nx;
+        let all = nodes.len();
+        let n = owned;
+        let stride = padded_stride(all);
         if (stride as u64) * (Q as u64) >= u32::MAX as u64 {
-            fail!(Geometry, "{n} fluid nodes exceed the 32-bit slot index (at most {})", u32::MAX as usize / Q - 144);
+            fail!(Geometry, "{all} fluid nodes exceed the 32-bit slot index (at most {})", u32::MAX as usize / Q - 144);
         }
         // Voxel index -> node index, only where needed: a dense u32 map (4 B per voxel) while
         // building, dropped afterwards.
@@ -198,11 +236,12 @@ impl SparseLattice {
             }
         });
         let table = Table { runs, desc, explicit };
-        Ok(SparseLattice { shape: [nz, ny, nx], periodic, nodes, table, stride })
+        Ok(SparseLattice { shape: [nz, ny, nx], periodic, nodes, owned, table, stride })
     }
 
+    /// The owned (collided) fluid nodes.
     pub fn len(&self) -> usize {
-        self.nodes.len()
+        self.owned
     }
     /// `(nz, ny, nx)` of the voxel grid.
     pub fn shape(&self) -> [usize; 3] {
@@ -212,9 +251,14 @@ impl SparseLattice {
     pub fn periodic(&self) -> [bool; 3] {
         self.periodic
     }
-    /// Linear voxel index `(z·ny + y)·nx + x` of each fluid node, increasing.
+    /// Linear voxel index `(z·ny + y)·nx + x` of each owned fluid node, increasing.
     pub fn nodes(&self) -> &[u32] {
-        &self.nodes
+        &self.nodes[..self.owned]
+    }
+    /// The ghost nodes of a subdomain, after the owned ones in the population arrays (their
+    /// columns are `len()..`): empty but for [`with_ghost_layers`](Self::with_ghost_layers).
+    pub fn ghost_nodes(&self) -> &[u32] {
+        &self.nodes[self.owned..]
     }
     /// The neighbour table (read only).
     pub fn table(&self) -> &Table {
@@ -225,7 +269,7 @@ impl SparseLattice {
         self.stride
     }
     pub fn is_empty(&self) -> bool {
-        self.nodes.is_empty()
+        self.owned == 0
     }
     /// Bytes per fluid node for populations of `real_bytes` each, the neighbour table and the
     /// node index included.
@@ -237,7 +281,7 @@ impl SparseLattice {
         let [nz, ny, nx] = self.shape;
         let mut out = Array3::from_elem((nz, ny, nx), fill);
         let s = out.as_slice_mut().unwrap();
-        for (k, &v) in self.nodes.iter().enumerate() {
+        for (k, &v) in self.nodes().iter().enumerate() {
             s[v as usize] = values[k];
         }
         out

@@ -1,0 +1,399 @@
+//! Domain decomposition of the sparse lattice: slabs along z, balanced by fluid-node count, each
+//! stored as its owned nodes plus one ghost layer on either side, and the halo exchange that
+//! makes the AA step on the pieces equal to the step on the whole.
+//!
+//! **Why two exchanges per step pair.** The even AA step is local. In the odd step a node n
+//! reads, for each direction j with neighbour m = n + e_j, the slot (j, m) that m wrote in the
+//! even step, and writes its own post-collision f*_j back to that slot for m to read at the next
+//! even step (see [`crate::sparse_lattice`]). Where m belongs to another subdomain it is a ghost
+//! here, so:
+//! 1. after the even step, each subdomain sends the slots (j, m) of its own boundary nodes that a
+//!    neighbour's nodes read, and stores what it receives in its ghost slots;
+//! 2. after the odd step, it sends back the ghost slots its nodes wrote, and stores what it
+//!    receives in its own boundary nodes' slots.
+//!
+//! Both sides list the links of an interface in the same order (by the position of m in its
+//! layer, then by j), so a halo message is a packed run of populations with no index in it. A
+//! link carries one population each way per step pair: the halo is `4 × links` bytes per step in
+//! f32 ([`Subdomain::halo_links`]).
+//!
+//! Every node does the same arithmetic on the same inputs however the lattice is cut, so the
+//! populations, and the fields, are bit-identical for any number of subdomains. The sums a
+//! convergence test reads (Darcy velocity, mass) are added per subdomain and then in rank
+//! order, so they agree to round-off (about 10⁻¹⁶ relative), not bit for bit.
+
+use crate::aa_solver::{AaSolver, StepSums};
+use crate::collision::{Collide, Real};
+use crate::communicator::{all_gather_f64, Communicator};
+use crate::d3q19::{E, OPP, Q};
+use crate::error::{fail, Result};
+use crate::geometry::WallDistance;
+use crate::sparse_lattice::{neighbour_voxel, SparseLattice};
+use ndarray::{s, Array3, ArrayView3};
+use std::ops::Range;
+
+/// The z ranges of `parts` slabs with about equal fluid-node counts (`per_layer[z]`: the fluid
+/// nodes of layer z). A rock's porosity varies along a core, so equal thicknesses would leave
+/// some ranks waiting for others. Each slab gets at least one layer.
+///
+/// ```
+/// use rockvox_lbm::domain_decomposition::balanced_slabs;
+/// // Dense at the bottom, sparse at the top: the lower slab is the thinner.
+/// let per_layer = [8, 8, 8, 8, 2, 2, 2, 2, 2, 2, 2, 2];
+/// assert_eq!(balanced_slabs(&per_layer, 2).unwrap(), vec![0..3, 3..12]);
+/// ```
+pub fn balanced_slabs(per_layer: &[usize], parts: usize) -> Result<Vec<Range<usize>>> {
+    let nz = per_layer.len();
+    if parts == 0 || parts > nz {
+        fail!(Parameter, "{parts} subdomains for {nz} layers along z: use between 1 and {nz} ranks");
+    }
+    let total: usize = per_layer.iter().sum();
+    // cum[z] = nodes below layer z.
+    let mut cum = vec![0usize; nz + 1];
+    for z in 0..nz {
+        cum[z + 1] = cum[z] + per_layer[z];
+    }
+    let mut cuts = vec![0usize];
+    for k in 1..parts {
+        let target = total as f64 * k as f64 / parts as f64;
+        // The cut whose count below is nearest the target, leaving a layer for each slab.
+        let lo = cuts[k - 1] + 1;
+        let hi = nz - (parts - k);
+        let best = (lo..=hi).min_by(|&a, &b| (cum[a] as f64 - target).abs().total_cmp(&(cum[b] as f64 - target).abs())).unwrap();
+        cuts.push(best);
+    }
+    cuts.push(nz);
+    Ok(cuts.windows(2).map(|w| w[0]..w[1]).collect())
+}
+
+/// The largest slab's fluid-node count over the mean: 1 is perfect balance; the step of a
+/// decomposed run takes as long as its largest slab's.
+pub fn imbalance(per_layer: &[usize], slabs: &[Range<usize>]) -> f64 {
+    let counts: Vec<usize> = slabs.iter().map(|r| per_layer[r.clone()].iter().sum()).collect();
+    let mean = counts.iter().sum::<usize>() as f64 / counts.len() as f64;
+    *counts.iter().max().unwrap() as f64 / mean
+}
+
+/// One interface side's halo: which rank is across it and the population slots exchanged.
+#[derive(Clone, Debug, Default)]
+struct Side {
+    peer: Option<usize>,
+    /// Slots (j·S + m) of owned nodes m that the peer's nodes read and write.
+    own: Vec<u32>,
+    /// Slots of ghost nodes that this subdomain's nodes read and write.
+    ghost: Vec<u32>,
+}
+
+/// One rank's piece of the lattice: a slab of whole z layers, and its halo lists. Its lattice
+/// (built with it by [`Subdomain::new`]) holds the owned nodes first and the two ghost layers
+/// after them (see [`SparseLattice::with_ghost_layers`]). With one part it is the whole
+/// lattice, with no ghosts and nothing to exchange.
+#[derive(Clone, Debug)]
+pub struct Subdomain {
+    /// This rank's global layers.
+    pub z: Range<usize>,
+    /// The global grid `(nz, ny, nx)` and its periodicity `[x, y, z]`.
+    pub global_shape: [usize; 3],
+    pub global_periodic: [bool; 3],
+    /// Per-layer fluid-node counts of the whole lattice and the slabs cut from them.
+    pub slabs: Vec<Range<usize>>,
+    pub imbalance: f64,
+    sides: [Side; 2],
+}
+
+impl Subdomain {
+    /// Rank `rank`'s slab of `parts` of the fluid mask `fluid` (`[z][y][x]`, the whole domain:
+    /// every rank holds it while the lattice is built), with its lattice.
+    pub fn new(fluid: ArrayView3<bool>, periodic: [bool; 3], rank: usize, parts: usize) -> Result<(Subdomain, SparseLattice)> {
+        let (nz, ny, nx) = fluid.dim();
+        let per_layer: Vec<usize> = (0..nz).map(|z| fluid.slice(s![z, .., ..]).iter().filter(|&&f| f).count()).collect();
+        let slabs = balanced_slabs(&per_layer, parts)?;
+        let imbalance = imbalance(&per_layer, &slabs);
+        if rank >= parts {
+            fail!(Parameter, "rank {rank} of {parts}");
+        }
+        let z = slabs[rank].clone();
+        let base = Subdomain { z: z.clone(), global_shape: [nz, ny, nx], global_periodic: periodic, slabs, imbalance, sides: Default::default() };
+        if parts == 1 {
+            return Ok((base, SparseLattice::new(fluid, periodic)?));
+        }
+        // The owned layers between a copy of the layer below and of the layer above (solid
+        // beyond a walled face).
+        let nzl = z.len();
+        let ghost_of = |g: isize| -> Option<usize> {
+            if (0..nz as isize).contains(&g) {
+                Some(g as usize)
+            } else if periodic[2] {
+                Some(g.rem_euclid(nz as isize) as usize)
+            } else {
+                None
+            }
+        };
+        let mut ext = Array3::from_elem((nzl + 2, ny, nx), false);
+        for lz in 0..nzl + 2 {
+            if let Some(g) = ghost_of(z.start as isize + lz as isize - 1) {
+                ext.slice_mut(s![lz, .., ..]).assign(&fluid.slice(s![g, .., ..]));
+            }
+        }
+        let lattice = SparseLattice::with_ghost_layers(ext.view(), periodic)?;
+        let peer = |g: isize| ghost_of(g).map(|g| base.slabs.iter().position(|r| r.contains(&g)).unwrap());
+        let lower_peer = peer(z.start as isize - 1);
+        let upper_peer = peer(z.end as isize);
+        let (a_lo, b_lo) = interface_links(&lattice, 0);
+        let (a_hi, b_hi) = interface_links(&lattice, nzl);
+        // At its lower interface this slab is the upper layer: it owns the links whose slot
+        // node is in the upper layer (A). At its upper interface it is the lower layer (B).
+        let sides = [Side { peer: lower_peer, own: a_lo, ghost: b_lo }, Side { peer: upper_peer, own: b_hi, ghost: a_hi }];
+        Ok((Subdomain { sides, ..base }, lattice))
+    }
+
+    /// Links crossing this subdomain's two interfaces (each exchanged once per step, both ways).
+    pub fn halo_links(&self) -> usize {
+        self.sides.iter().map(|s| s.own.len() + s.ghost.len()).sum()
+    }
+
+    /// The global z of local layer 0 (a ghost layer when decomposed, so one below the first
+    /// owned layer; 0 for a whole lattice).
+    fn local_z0(&self) -> isize {
+        if self.is_whole() {
+            0
+        } else {
+            self.z.start as isize - 1
+        }
+    }
+
+    fn is_whole(&self) -> bool {
+        self.z.len() == self.global_shape[0]
+    }
+
+    /// The global linear voxel index `(z·ny + y)·nx + x` of each owned node of `lattice` (this
+    /// subdomain's).
+    pub fn global_voxels(&self, lattice: &SparseLattice) -> Vec<u32> {
+        let [_, ny, nx] = self.global_shape;
+        let shift = self.local_z0();
+        lattice.nodes().iter().map(|&v| (v as isize + shift * (nx * ny) as isize) as u32).collect()
+    }
+
+    /// `walls` (in the global domain's coordinates) seen from this subdomain's local ones.
+    pub fn walls<'a>(&self, walls: &'a dyn WallDistance) -> SubdomainWalls<'a> {
+        SubdomainWalls { inner: walls, dz: self.local_z0() as f64, nz: self.global_shape[0] as f64, periodic_z: self.global_periodic[2] }
+    }
+}
+
+/// The slots of the links across the interface between local layers `zl` (lower) and `zl + 1`
+/// (upper), in the order both neighbours list them: A, the links whose slot node m is in the
+/// upper layer (e_j pointing up from the reader n = m − e_j), and B, those whose m is in the
+/// lower layer, each ordered by m's position in its layer, then j.
+fn interface_links(lat: &SparseLattice, zl: usize) -> (Vec<u32>, Vec<u32>) {
+    let [nz, ny, nx] = lat.shape;
+    let layer = nx * ny;
+    let dims = [nx, ny, nz];
+    let per = lat.periodic;
+    // Node index of each voxel of the two layers (u32::MAX: solid).
+    let mut node = vec![u32::MAX; 2 * layer];
+    for (k, &v) in lat.nodes.iter().enumerate() {
+        let v = v as usize;
+        if (zl * layer..(zl + 2) * layer).contains(&v) {
+            node[v - zl * layer] = k as u32;
+        }
+    }
+    let st = lat.stride;
+    let links = |m_layer: usize, up: i32| -> Vec<u32> {
+        let mut out = Vec::new();
+        for xy in 0..layer {
+            let m = node[m_layer * layer + xy];
+            if m == u32::MAX {
+                continue;
+            }
+            for j in (1..Q).filter(|&j| E[j][2] == up) {
+                let v = (zl + m_layer) * layer + xy;
+                let Some(n) = neighbour_voxel(v, OPP[j], dims, per) else { continue };
+                if node[n - zl * layer] != u32::MAX {
+                    out.push((j * st) as u32 + m);
+                }
+            }
+        }
+        out
+    };
+    (links(1, 1), links(0, -1))
+}
+
+/// A global geometry seen from a subdomain: local z shifted by the slab's start, and links that
+/// leave a walled global face in z unknown (halfway), as on the whole lattice.
+pub struct SubdomainWalls<'a> {
+    inner: &'a dyn WallDistance,
+    dz: f64,
+    nz: f64,
+    periodic_z: bool,
+}
+
+impl WallDistance for SubdomainWalls<'_> {
+    fn link_fraction(&self, x: [f64; 3], e: [f64; 3]) -> Option<f64> {
+        let x = [x[0], x[1], x[2] + self.dz];
+        let end = x[2] + e[2];
+        if !self.periodic_z && !(0.0..=self.nz).contains(&end) {
+            return None;
+        }
+        self.inner.link_fraction(x, e)
+    }
+}
+
+/// Tags of the halo messages: the exchange (0 before the odd step, 1 after) and the side of the
+/// receiver the message arrives on (0 lower, 1 upper).
+fn tag(exchange: u32, receiver_side: usize) -> u32 {
+    2 * exchange + receiver_side as u32
+}
+
+/// An AA solver on one subdomain, stepping in lockstep with its neighbours: every rank calls
+/// the same methods in the same order. On a whole lattice (one rank) it is the plain solver.
+pub struct DecomposedSolver<'c, T: Real> {
+    pub solver: AaSolver<T>,
+    pub sub: Subdomain,
+    comm: &'c dyn Communicator,
+    /// Fluid nodes of all subdomains.
+    global_nodes: usize,
+    /// Halo buffers per side: outgoing, incoming.
+    out: [Vec<T>; 2],
+    inc: [Vec<T>; 2],
+}
+
+/// Populations as bytes, for a message.
+fn to_bytes<T: Real>(v: &[T]) -> &[u8] {
+    // SAFETY: `Real` is f32 or f64 (plain data, no padding, any bit pattern valid as bytes); the
+    // byte slice covers exactly the same memory and borrows `v`.
+    unsafe { std::slice::from_raw_parts(v.as_ptr() as *const u8, std::mem::size_of_val(v)) }
+}
+
+fn to_bytes_mut<T: Real>(v: &mut [T]) -> &mut [u8] {
+    // SAFETY: as in `to_bytes`; f32 and f64 accept any bit pattern, so writing arbitrary bytes
+    // leaves valid values.
+    unsafe { std::slice::from_raw_parts_mut(v.as_mut_ptr() as *mut u8, std::mem::size_of_val(v)) }
+}
+
+impl<'c, T: Real> DecomposedSolver<'c, T> {
+    /// A solver at rest on `lattice`, the one [`Subdomain::new`] built with `sub`.
+    pub fn new(sub: Subdomain, lattice: SparseLattice, comm: &'c dyn Communicator) -> Result<Self> {
+        if comm.size() != sub.slabs.len() {
+            fail!(Parameter, "a lattice cut in {} subdomains run on {} ranks", sub.slabs.len(), comm.size());
+        }
+        let global_nodes = if comm.size() == 1 {
+            lattice.len()
+        } else {
+            all_gather_f64(comm, &[lattice.len() as f64])?.iter().map(|c| c[0] as usize).sum()
+        };
+        let n = |k: usize| sub.sides[k].own.len().max(sub.sides[k].ghost.len());
+        let out = [vec![T::zero(); n(0)], vec![T::zero(); n(1)]];
+        let inc = out.clone();
+        Ok(DecomposedSolver { solver: AaSolver::new(lattice), sub, comm, global_nodes, out, inc })
+    }
+
+    pub fn comm(&self) -> &'c dyn Communicator {
+        self.comm
+    }
+
+    /// Fluid nodes of the whole lattice.
+    pub fn global_nodes(&self) -> usize {
+        self.global_nodes
+    }
+
+    /// Two steps on every subdomain, with the halo exchanged after each; the step sums (when
+    /// `measure`) of the whole lattice, added in rank order.
+    pub fn step_pair<C: Collide<T>>(&mut self, op: &C, force: [T; 3], measure: bool) -> Result<Option<StepSums>> {
+        self.solver.even_step(op, force);
+        self.exchange(0)?;
+        let sums = self.solver.odd_step(op, force, measure);
+        self.exchange(1)?;
+        match sums {
+            Some(s) if self.comm.size() > 1 => {
+                let all = all_gather_f64(self.comm, &[s.mass, s.momentum[0], s.momentum[1], s.momentum[2], s.max_u2, s.finite as u8 as f64])?;
+                let mut t = StepSums { finite: true, ..Default::default() };
+                for v in &all {
+                    t.add(&StepSums { mass: v[0], momentum: [v[1], v[2], v[3]], max_u2: v[4], finite: v[5] != 0.0 });
+                }
+                Ok(Some(t))
+            }
+            s => Ok(s),
+        }
+    }
+
+    /// Exchange 0 (after the even step): own boundary slots out, ghost slots in. Exchange 1
+    /// (after the odd step): ghost slots out, own boundary slots in.
+    fn exchange(&mut self, which: u32) -> Result<()> {
+        if self.comm.size() == 1 {
+            return Ok(());
+        }
+        let f = &mut self.solver.f;
+        let sides = &self.sub.sides;
+        for k in 0..2 {
+            let (from, to) = pick(&sides[k], which);
+            self.out[k].clear();
+            self.out[k].extend(from.iter().map(|&i| f[i as usize]));
+            self.inc[k].resize(to.len(), T::zero());
+        }
+        let sends: Vec<(usize, u32, &[u8])> = (0..2).filter_map(|k| sides[k].peer.map(|p| (p, tag(which, 1 - k), to_bytes(&self.out[k])))).collect();
+        let [i0, i1] = &mut self.inc;
+        let mut recvs: Vec<(usize, u32, &mut [u8])> = Vec::with_capacity(2);
+        if let Some(p) = sides[0].peer {
+            recvs.push((p, tag(which, 0), to_bytes_mut(i0)));
+        }
+        if let Some(p) = sides[1].peer {
+            recvs.push((p, tag(which, 1), to_bytes_mut(i1)));
+        }
+        self.comm.exchange(&sends, &mut recvs)?;
+        for k in 0..2 {
+            let (_, to) = pick(&sides[k], which);
+            for (&i, &v) in to.iter().zip(&self.inc[k]) {
+                f[i as usize] = v;
+            }
+        }
+        Ok(())
+    }
+
+    /// Total mass of the whole lattice (natural layout).
+    pub fn mass(&self) -> Result<f64> {
+        let m = self.solver.mass();
+        if self.comm.size() == 1 {
+            return Ok(m);
+        }
+        Ok(all_gather_f64(self.comm, &[m])?.iter().map(|v| v[0]).sum())
+    }
+
+    /// The least and largest node density of the whole lattice.
+    pub fn density_range(&self) -> Result<(f64, f64)> {
+        let (lo, hi) = self.solver.density_range();
+        if self.comm.size() == 1 {
+            return Ok((lo, hi));
+        }
+        Ok(all_gather_f64(self.comm, &[lo, hi])?.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |a, v| (a.0.min(v[0]), a.1.max(v[1]))))
+    }
+
+    /// Per-node values of width `w` (`values.len() = w · len()`) of every subdomain, in rank
+    /// order, which is the whole lattice's node order (slabs follow z, nodes are raster-ordered
+    /// within each), with their global voxel indices.
+    pub fn gather(&self, values: &[f32], w: usize) -> Result<(Vec<u32>, Vec<f32>)> {
+        let voxels = self.sub.global_voxels(self.solver.lattice());
+        if self.comm.size() == 1 {
+            return Ok((voxels, values.to_vec()));
+        }
+        let mut mine: Vec<u8> = Vec::with_capacity(voxels.len() * (4 + 4 * w));
+        mine.extend(voxels.iter().flat_map(|v| v.to_le_bytes()));
+        mine.extend(values.iter().flat_map(|v| v.to_le_bytes()));
+        let (mut vox, mut val) = (Vec::new(), Vec::new());
+        for b in self.comm.all_gather(&mine)? {
+            let n = b.len() / (4 + 4 * w);
+            let (a, c) = b.split_at(4 * n);
+            vox.extend(a.chunks_exact(4).map(|c| u32::from_le_bytes(c.try_into().unwrap())));
+            val.extend(c.chunks_exact(4).map(|c| f32::from_le_bytes(c.try_into().unwrap())));
+        }
+        Ok((vox, val))
+    }
+}
+
+/// The slots a halo exchange reads from and writes to on one side.
+fn pick(s: &Side, which: u32) -> (&[u32], &[u32]) {
+    if which == 0 {
+        (&s.own, &s.ghost)
+    } else {
+        (&s.ghost, &s.own)
+    }
+}
