@@ -6,4 +6,5 @@ cd "$(dirname "$0")/.."
 cargo clippy --workspace --all-targets -- -D warnings
 # The benchmark-only dense layout is off by default; check it still builds.
 cargo clippy --workspace --all-targets --features dense-reference -- -D warnings
+cargo clippy --workspace --all-targets --features mpi -- -D warnings
 RUSTDOCFLAGS="-D warnings" cargo doc --workspace --no-deps

@@ -6,3 +6,5 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/setup.sh
 cargo test --workspace --release "$@"
+# The same permeability on 1-4 MPI ranks (`rockvox sim perm` under mpirun): the `mpi` build.
+cargo test --release --features mpi --test mpi "$@"

@@ -12,6 +12,7 @@ mod contact_angle;
 mod fines;
 mod forchheimer;
 mod pack;
+mod ranks;
 mod segment;
 mod sim;
 mod velocity;
@@ -822,9 +823,11 @@ fn output_arg() -> Option<PathBuf> {
 
 pub fn main() -> Result<()> {
     let cli = Cli::parse();
-    // One run per output at a time; the scene runner locks the folder it resolves itself.
+    // One run per output at a time; the scene runner locks the folder it resolves itself. Of
+    // the ranks of an MPI job, the first writes the outputs and holds the lock.
     let _lock = match (&cli.cmd, output_arg()) {
         (Cmd::Run(_), _) | (_, None) => None,
+        _ if !ranks::is_first() => None,
         (_, Some(o)) => rockvox::io::atomic::OutputLock::acquire(&o)?,
     };
     match cli.cmd {

@@ -28,6 +28,15 @@ pub trait Communicator {
     fn all_gather(&self, mine: &[u8]) -> Result<Vec<Vec<u8>>>;
 }
 
+/// This process's rank and the job's size as an MPI launcher (mpirun, srun) set them in its
+/// environment, or `None` outside one: known before MPI is initialized, and without MPI.
+pub fn launched() -> Option<(usize, usize)> {
+    let get = |k: &str| std::env::var(k).ok().and_then(|v| v.parse::<usize>().ok());
+    [("OMPI_COMM_WORLD_RANK", "OMPI_COMM_WORLD_SIZE"), ("PMIX_RANK", "PMIX_SIZE"), ("PMI_RANK", "PMI_SIZE")]
+        .iter()
+        .find_map(|&(r, s)| Some((get(r)?, get(s)?)))
+}
+
 /// Every rank's values, in rank order, on every rank.
 pub fn all_gather_f64(comm: &dyn Communicator, mine: &[f64]) -> Result<Vec<Vec<f64>>> {
     let bytes: Vec<u8> = mine.iter().flat_map(|v| v.to_le_bytes()).collect();
@@ -62,6 +71,8 @@ impl Communicator for Solo {
 
 /// A message between threads: sender, tag, payload.
 type Message = (usize, u32, Vec<u8>);
+/// Payloads that arrived before they were asked for, by (sender, tag), oldest first.
+type Early = HashMap<(usize, u32), std::collections::VecDeque<Vec<u8>>>;
 
 /// Ranks as threads of one process, joined by channels: the decomposed solvers' test bed
 /// (`cargo test` runs 1–4 "ranks" without MPI) and their fallback where MPI is absent. Each
@@ -81,8 +92,7 @@ pub struct ThreadGroup {
     rank: usize,
     peers: Vec<Sender<Message>>,
     inbox: Receiver<Message>,
-    /// Messages that arrived before they were asked for, by (sender, tag), oldest first.
-    early: Mutex<HashMap<(usize, u32), std::collections::VecDeque<Vec<u8>>>>,
+    early: Mutex<Early>,
     /// Collective calls made so far, which tags each all-gather apart from the one before.
     collectives: Mutex<u32>,
 }

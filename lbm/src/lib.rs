@@ -54,6 +54,8 @@ pub mod geometry;
 pub mod interpolated_bounce_back;
 pub mod lane_io;
 pub mod lattice_units;
+#[cfg(feature = "mpi")]
+pub mod mpi_communicator;
 pub mod permeability;
 pub mod sparse_lattice;
 pub mod stencil;

@@ -300,6 +300,11 @@ pub struct AxisRun {
     pub density_variation: f64,
     /// Wall links with interpolated bounce-back (0: all halfway).
     pub interpolated_links: usize,
+    /// Ranks the lattice was cut among (slabs along z), the largest slab's fluid nodes over
+    /// the mean, and the populations all ranks sent each other per step, in bytes.
+    pub ranks: usize,
+    pub imbalance: f64,
+    pub halo_bytes_per_step: u64,
     /// The Darcy velocity along the driven axis at each convergence check: `[step, v]`.
     pub history: Vec<[f64; 2]>,
     /// With [`PermeabilityConfig::node_flux`]: the velocity along the drive at each fluid node.
@@ -488,6 +493,7 @@ fn run_axis<T: Real, C: Collide<T>>(
     let interpolated_links = if comm.size() > 1 { super::communicator::all_gather_f64(comm, &[links_here as f64])?.iter().map(|v| v[0] as usize).sum() } else { links_here };
     let bytes_per_node = lattice.bytes_per_node(std::mem::size_of::<T>()) + curved.as_ref().map_or(0, |c| c.bytes()) as f64 / n_local as f64;
     let mut d = DecomposedSolver::<T>::new(sub, lattice, comm)?;
+    let halo_links = if comm.size() > 1 { super::communicator::all_gather_f64(comm, &[d.sub.halo_links() as f64])?.iter().map(|v| v[0] as u64).sum() } else { 0 };
     // Every node of the whole lattice; `s` is this rank's part.
     let n = d.global_nodes();
     let memory_bytes = (bytes_per_node * n as f64).round() as u64;
@@ -626,6 +632,9 @@ fn run_axis<T: Real, C: Collide<T>>(
         mass_drift,
         density_variation: (rho_max - rho_min) / rho_mean,
         interpolated_links,
+        ranks: comm.size(),
+        imbalance: s.sub.imbalance,
+        halo_bytes_per_step: halo_links * std::mem::size_of::<T>() as u64 / 2,
         history,
         node_flux: None,
     };

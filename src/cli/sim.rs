@@ -43,10 +43,14 @@ pub(super) fn sim_perm(
             bail!("--gray {}: its shape {:?} (z, y, x) differs from {}'s {:?}; give the gray image the labels were segmented from", g.display(), s.dim(), file.display(), mask.dim());
         }
     }
+    let world = super::ranks::World::get()?;
+    if world.comm().size() > 1 && !refine.is_empty() {
+        bail!("--refine runs its refined lattices on one process: leave it out under mpirun, or run the study without mpirun");
+    }
     let created = !output.exists();
     std::fs::create_dir_all(output).with_context(|| format!("{}: cannot create the output folder", output.display()))?;
-    let result = sim_perm_into(output, file, &vol, &mask, voxel_m, &axes, cfg, opts, checkpoint_minutes, resume, refine, gray.as_ref().map(|g| &g.1), json);
-    if result.is_err() && created {
+    let result = world.run(|comm| sim_perm_into(output, file, &vol, &mask, voxel_m, &axes, cfg, opts, checkpoint_minutes, resume, refine, gray.as_ref().map(|g| &g.1), json, comm));
+    if result.is_err() && created && world.comm().rank() == 0 {
         // Nothing partial: a folder this run made is removed when the run fails before writing.
         if std::fs::read_dir(output).map(|mut d| d.next().is_none()).unwrap_or(false) {
             let _ = std::fs::remove_dir(output);
@@ -70,9 +74,10 @@ pub(super) fn sim_perm_into(
     refine: &[usize],
     solid: Option<&ndarray::Array3<f32>>,
     json: bool,
+    comm: &dyn rockvox::lbm::communicator::Communicator,
 ) -> Result<()> {
     use rockvox::lbm::geometry::{PartialVolumeWalls, WallDistance};
-    use rockvox::lbm::permeability::{permeability_tensor_with_walls, CheckpointConfig};
+    use rockvox::lbm::permeability::{permeability_tensor_on, CheckpointConfig};
     if checkpoint_minutes > 0.0 || resume {
         cfg.checkpoint = Some(CheckpointConfig { path: output.join("checkpoint"), every_s: checkpoint_minutes.max(0.01) * 60.0, every_steps: None, resume });
     }
@@ -82,7 +87,14 @@ pub(super) fn sim_perm_into(
     // halfway bounce-back with the image wrapping too.
     let periodic = [true; 3];
     let pv = solid.map(|s| PartialVolumeWalls::new(s.view(), periodic));
-    let (res, fields) = rockvox::progress::step("simulating flow", || permeability_tensor_with_walls(mask, pv.as_ref().map(|w| w as &dyn WallDistance), axes, voxel_m, &cfg, want_fields))?;
+    let (res, fields) = rockvox::progress::step("simulating flow", || permeability_tensor_on(mask, pv.as_ref().map(|w| w as &dyn WallDistance), axes, voxel_m, &cfg, want_fields, comm))?;
+    // Every rank has the result; the first writes it (each keeps only its own checkpoints).
+    if comm.rank() != 0 {
+        for a in ["x", "y", "z"] {
+            let _ = std::fs::remove_file(output.join(format!("checkpoint-{a}-rank{}of{}", comm.rank(), comm.size())));
+        }
+        return Ok(());
+    }
     let throats = res.axes.last().and_then(|a| a.node_flux.as_ref().map(|f| (a.axis, f))).map(|(axis, f)| {
         let (nz, ny, nx) = mask.dim();
         let n = [nx, ny, nz];
@@ -128,6 +140,9 @@ pub(super) fn sim_perm_into(
     // A finished run needs no checkpoint.
     for a in ["x", "y", "z"] {
         let _ = std::fs::remove_file(output.join(format!("checkpoint-{a}")));
+        if comm.size() > 1 {
+            let _ = std::fs::remove_file(output.join(format!("checkpoint-{a}-rank0of{}", comm.size())));
+        }
     }
     if json {
         println!("{}", serde_json::to_string_pretty(&doc)?);
