@@ -133,6 +133,10 @@ enum BenchCmd {
         #[arg(long)]
         json: bool,
     },
+    /// The decomposed lattice on many MPI ranks, modelled: time per step, parallel efficiency and
+    /// time to a converged k and to a relative-permeability point, from rates and halos measured
+    /// on this machine (defaults: docs/mpi.md) and a stated network.
+    Scaling(ScalingArgs),
     /// Fines-tracking speed: particle-steps per second through a pore space's creeping flow
     /// (docs/flow.md).
     Fines {
@@ -867,6 +871,7 @@ pub fn main() -> Result<()> {
         Cmd::Bench { what: BenchCmd::Relperm(args) } => bench_relperm::bench_relperm(args),
         Cmd::Bench { what: BenchCmd::Fines { rock, rock_labels, voxel_size, field, particles, diameters, lengths, json } } => bench_fines(rock, &rock_labels, &voxel_size, field, particles, &diameters, lengths, json),
         Cmd::Bench { what: BenchCmd::Dem { grains, ratio, steps, json } } => bench_dem(&grains, &ratio, steps, json),
+        Cmd::Bench { what: BenchCmd::Scaling(a) } => bench_scaling(a),
         Cmd::Bench { what: BenchCmd::Morphology { size, input, labels, save_npy, reps, invasion_only, json } } => bench_morphology(size, input, labels, save_npy, reps, invasion_only, json),
         Cmd::Run(a) => volume::run(a),    }
 }

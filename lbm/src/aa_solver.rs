@@ -272,9 +272,35 @@ unsafe fn even_chunk_with<T: Real, C: Collide<T>, const IBB: bool>(p: *mut T, n:
         collide_local_batch(p, n, k, op, force, links, &mut g, &mut rho, &mut ju);
         k += LANES;
     }
-    for k in k..hi {
+    if k < hi {
         let links = if IBB { curved.batch(k / LANES) } else { &[][..] };
-        collide_local_node(p, n, k, op, force, links, k % LANES);
+        collide_tail_even(p, n, k, hi - k, op, force, links, &mut g, &mut rho, &mut ju);
+    }
+}
+
+/// The even step of the lattice's last, partial batch (`valid` < [`LANES`] nodes from column
+/// `v`) by the batch arithmetic, the missing lanes at rest and not stored: a node's result must
+/// not depend on whether it falls in a full batch, so that every cut of the lattice among ranks
+/// gives the same bits (the single-node `collide` rounds differently for MRT).
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+unsafe fn collide_tail_even<T: Real, C: Collide<T>>(p: *mut T, n: usize, v: usize, valid: usize, op: &C, force: &[T; 3], links: &[Link], g: &mut Batch<T>, rho: &mut [T; LANES], ju: &mut [[T; LANES]; 3]) {
+    for i in 0..Q {
+        for l in 0..LANES {
+            g[i][l] = if l < valid { *p.add(i * n + v + l) } else { T::zero() };
+        }
+    }
+    if !links.is_empty() {
+        ibb::before_collision(g, links);
+    }
+    op.collide_batch(g, force, rho, ju);
+    if !links.is_empty() {
+        ibb::after_collision(g, links);
+    }
+    for i in 0..Q {
+        for l in 0..valid {
+            *p.add(OPP[i] * n + v + l) = g[i][l];
+        }
     }
 }
 
@@ -314,6 +340,7 @@ pub(crate) unsafe fn collide_local_batch<T: Real, C: Collide<T>>(
 }
 
 /// The even AA step for the one node in column `v`, lane `lane` of its batch's `links`.
+#[cfg(feature = "dense-reference")]
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
 pub(crate) unsafe fn collide_local_node<T: Real, C: Collide<T>>(p: *mut T, n: usize, v: usize, op: &C, force: &[T; 3], links: &[Link], lane: usize) {
@@ -466,22 +493,34 @@ unsafe fn odd_chunk_with<T: Real, C: Collide<T>, IO: LaneIo, const IBB: bool>(
         }
         k += LANES;
     }
-    let mut one = [T::zero(); Q];
-    for k in k..hi {
-        one[0] = *p.add(k);
+    // The last, partial batch by the batch arithmetic too (see `collide_tail_even`), its
+    // slots looked up lane by lane.
+    if k < hi {
+        let valid = hi - k;
+        for l in 0..LANES {
+            g[0][l] = if l < valid { *p.add(k + l) } else { T::zero() };
+        }
         for i in 1..Q {
-            one[i] = *p.add(t.slot(OPP[i], k) as usize);
+            for l in 0..LANES {
+                g[i][l] = if l < valid { *p.add(t.slot(OPP[i], k + l) as usize) } else { T::zero() };
+            }
         }
         let links = if IBB { curved.batch(k / LANES) } else { &[][..] };
-        ibb::before_collision_node(&mut one, links, k % LANES);
-        let (r, j) = op.collide(&mut one, force);
-        ibb::after_collision_node(&mut one, links, k % LANES);
-        *p.add(k) = one[0];
-        for i in 1..Q {
-            *p.add(t.slot(i, k) as usize) = one[i];
+        if IBB && !links.is_empty() {
+            ibb::before_collision(&mut g, links);
         }
-        if measure {
-            accumulate(&mut s, r, j);
+        op.collide_batch(&mut g, force, &mut rho, &mut ju);
+        if IBB && !links.is_empty() {
+            ibb::after_collision(&mut g, links);
+        }
+        for l in 0..valid {
+            *p.add(k + l) = g[0][l];
+            for i in 1..Q {
+                *p.add(t.slot(i, k + l) as usize) = g[i][l];
+            }
+            if measure {
+                accumulate(&mut s, rho[l], [ju[0][l], ju[1][l], ju[2][l]]);
+            }
         }
     }
     s

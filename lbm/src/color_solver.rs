@@ -38,7 +38,7 @@ pub enum Wetting {
     /// One value for every solid voxel.
     Uniform(f64),
     /// A value per voxel of the grid (`[z][y][x]`, read at solid voxels), and the value for
-    /// links that leave through a non-periodic face of the domain.
+    /// links that leave through a non-periodic face of the domain (or meet a NaN voxel).
     PerVoxel { phi_s: Vec<f32>, face: f64 },
 }
 
@@ -62,7 +62,7 @@ pub struct PhaseSums {
 }
 
 impl PhaseSums {
-    fn add(&mut self, o: &PhaseSums) {
+    pub fn add(&mut self, o: &PhaseSums) {
         self.mass_n += o.mass_n;
         self.mass_w += o.mass_w;
         self.volume_n += o.volume_n;
@@ -120,9 +120,10 @@ impl<T: Real> ColorSolver<T> {
         Self::with_phase(lattice, &phi0, wetting, params)
     }
 
-    /// A solver at rest on `lattice` with the phase value `phi0[k]` at node k. Private: the kernels
-    /// trust the lattice's table, so only lattices built here are accepted.
-    fn with_phase(lattice: SparseLattice, phi0: &[f64], wetting: &Wetting, params: ColorParams) -> Result<Self> {
+    /// A solver at rest on `lattice` with the phase value `phi0[k]` at owned node k (a
+    /// subdomain's lattice too: its ghost nodes get φ from the halo). A per-voxel wetting map
+    /// covers the lattice's own grid.
+    pub fn with_phase(lattice: SparseLattice, phi0: &[f64], wetting: &Wetting, params: ColorParams) -> Result<Self> {
         params.check()?;
         let n = lattice.len();
         if phi0.len() != n {
@@ -145,7 +146,8 @@ impl<T: Real> ColorSolver<T> {
                         let v = match wetting {
                             Wetting::Uniform(p) => *p,
                             Wetting::PerVoxel { phi_s, face } => {
-                                neighbour_voxel(lattice.nodes[k] as usize, j, dims, lattice.periodic).map_or(*face, |u| phi_s[u] as f64)
+                                // NaN marks voxels beyond the domain's face (a subdomain's solid ghost layer).
+                                neighbour_voxel(lattice.nodes[k] as usize, j, dims, lattice.periodic).map(|u| phi_s[u]).filter(|v| !v.is_nan()).map_or(*face, |v| v as f64)
                             }
                         };
                         sw += W[j];
@@ -167,7 +169,8 @@ impl<T: Real> ColorSolver<T> {
                 b[q * st + k] = T::c(w7[q] * rw);
             }
         }
-        let z = vec![T::zero(); n];
+        // φ and the densities of the ghost nodes too: the gradient reads them.
+        let z = vec![T::zero(); lattice.nodes.len()];
         Ok(ColorSolver { op: ColorCollision::new(params), f, a, b, phi: z.clone(), rho_n: z.clone(), rho_w: z, phi_solid, lattice, step: 0 })
     }
 
@@ -193,6 +196,17 @@ impl<T: Real> ColorSolver<T> {
 
     /// Advance one step; return the step's sums when `measure`.
     pub fn step(&mut self, measure: bool) -> Option<PhaseSums> {
+        self.densities_pass();
+        self.collide_pass(measure)
+    }
+
+    /// The arrays a halo exchange moves: the momentum and the two mass lattices, and φ.
+    pub(crate) fn halo_arrays(&mut self) -> (&mut [T], &mut [T], &mut [T], &mut [T]) {
+        (&mut self.f, &mut self.a, &mut self.b, &mut self.phi)
+    }
+
+    /// Pass 1 of a step: each node's densities and φ from its incoming mass populations.
+    pub(crate) fn densities_pass(&mut self) {
         let odd = self.step % 2 == 1;
         let n = self.lattice.len();
         let isa = Isa::detect().for_slots(Q * self.lattice.stride);
@@ -211,7 +225,15 @@ impl<T: Real> ColorSolver<T> {
                 unsafe { isa_densities(isa, lat, a.as_ptr(), b.as_ptr(), phi.0, rn.0, rw.0, odd, lo, hi) }
             });
         }
-        // Pass 2: gradient, collisions, mass populations.
+    }
+
+    /// Pass 2 of a step (after [`densities_pass`](Self::densities_pass) and, on a subdomain,
+    /// the φ halo): gradient, collisions, mass populations; the step count advances.
+    pub(crate) fn collide_pass(&mut self, measure: bool) -> Option<PhaseSums> {
+        let odd = self.step % 2 == 1;
+        let n = self.lattice.len();
+        let isa = Isa::detect().for_slots(Q * self.lattice.stride);
+        let nchunks = n.div_ceil(CHUNK);
         let ctx = Ctx {
             lat: &self.lattice,
             op: &self.op,
@@ -272,9 +294,12 @@ impl<T: Real> ColorSolver<T> {
         Ok(())
     }
 
-    /// Total mass of each fluid, Σρ_n and Σρ_w over all slots (any step: order-free).
+    /// Total mass of each fluid, Σρ_n and Σρ_w over the owned nodes' slots (any step:
+    /// order-free; a subdomain's ghost columns are left out).
     pub fn masses(&self) -> (f64, f64) {
-        (self.a.par_iter().map(|v| v.f64()).sum(), self.b.par_iter().map(|v| v.f64()).sum())
+        let (n, st) = (self.lattice.len(), self.lattice.stride);
+        let sum = |v: &[T]| v.par_chunks(st).map(|d| d[..n].iter().map(|x| x.f64()).sum::<f64>()).sum::<f64>();
+        (sum(&self.a), sum(&self.b))
     }
 
     /// φ, pressure and velocity (half-force) per node, from the populations as they stand.
@@ -444,6 +469,28 @@ unsafe fn densities<T: Real, IO: LaneIo>(lat: &SparseLattice, a: *const T, b: *c
     }
 }
 
+/// Add direction j's term 3 w_j e_j φ(x + e_j) of the colour gradient, for a batch of
+/// neighbour values `pn`.
+#[inline(always)]
+fn gradient_row<T: Real>(cg: &mut [[T; LANES]; 3], j: usize, pn: &[T; LANES]) {
+    let w = T::c(3.0) * T::c(W[j]);
+    for ax in 0..3 {
+        match E[j][ax] {
+            1 => {
+                for l in 0..LANES {
+                    cg[ax][l] = cg[ax][l] + w * pn[l];
+                }
+            }
+            -1 => {
+                for l in 0..LANES {
+                    cg[ax][l] = cg[ax][l] - w * pn[l];
+                }
+            }
+            _ => {}
+        }
+    }
+}
+
 /// Add one node's contribution to the step sums.
 #[inline(always)]
 fn accumulate<T: Real>(s: &mut PhaseSums, phi: T, rho_n: T, rho_w: T, rho: T, u: [T; 3]) {
@@ -557,7 +604,6 @@ unsafe fn collide_chunk<T: Real, IO: LaneIo>(cx: &Ctx<T>, lo: usize, hi: usize, 
     let (lat, op, odd) = (cx.lat, cx.op, cx.odd);
     let (st, t) = (lat.stride, &lat.table);
     let mut s = PhaseSums { finite: true, ..Default::default() };
-    let three = T::c(3.0);
     let mut g: Batch<T> = [[T::zero(); LANES]; Q];
     let mut k = lo;
     let nb = t.runs.len();
@@ -589,22 +635,7 @@ unsafe fn collide_chunk<T: Real, IO: LaneIo>(cx: &Ctx<T>, lo: usize, hi: usize, 
                 let walls: &[T; LANES] = cx.phis[k..k + LANES].try_into().unwrap();
                 IO::gather_offset_or(cx.phi.as_ptr(), row, lo_s as u32, cx.phi.len() as u32, walls, &mut pn);
             }
-            let w = three * T::c(W[j]);
-            for ax in 0..3 {
-                match E[j][ax] {
-                    1 => {
-                        for l in 0..LANES {
-                            cg[ax][l] = cg[ax][l] + w * pn[l];
-                        }
-                    }
-                    -1 => {
-                        for l in 0..LANES {
-                            cg[ax][l] = cg[ax][l] - w * pn[l];
-                        }
-                    }
-                    _ => {}
-                }
-            }
+            gradient_row(&mut cg, j, &pn);
         }
         let phi: &[T; LANES] = cx.phi[k..k + LANES].try_into().unwrap();
         let (mut rho, mut u) = ([T::zero(); LANES], [[T::zero(); LANES]; 3]);
@@ -627,37 +658,48 @@ unsafe fn collide_chunk<T: Real, IO: LaneIo>(cx: &Ctx<T>, lo: usize, hi: usize, 
         }
         k += LANES;
     }
-    for k in k..hi {
-        let mut g = [T::zero(); Q];
+    // The last, partial batch by the batch arithmetic, its slots looked up lane by lane and
+    // the missing lanes at rest, not stored: a node's result must not depend on whether it
+    // falls in a full batch, so that every cut of the lattice among ranks gives the same bits.
+    if k < hi {
+        let valid = hi - k;
+        let mut g: Batch<T> = [[T::zero(); LANES]; Q];
         for i in 0..Q {
-            g[i] = *cx.f.0.add(read_slot(lat, odd, i, k));
-        }
-        let mut cg = [T::zero(); 3];
-        for j in 1..Q {
-            let sl = t.slot(j, k) as usize;
-            let pj = if sl / st == j { cx.phi[sl - j * st] } else { cx.phis[k] };
-            let wp = T::c(W[j]) * pj;
-            for ax in 0..3 {
-                match E[j][ax] {
-                    1 => cg[ax] = cg[ax] + wp,
-                    -1 => cg[ax] = cg[ax] - wp,
-                    _ => {}
-                }
+            for l in 0..valid {
+                g[i][l] = *cx.f.0.add(read_slot(lat, odd, i, k + l));
             }
         }
-        let cg = [three * cg[0], three * cg[1], three * cg[2]];
-        let m = op.collide(&mut g, cx.phi[k], cg);
-        let (ma, mb) = op.mass_populations(cx.rho_n[k], cx.rho_w[k], m.u, cg);
-        for i in 0..Q {
-            *cx.f.0.add(write_slot(lat, odd, i, k)) = g[i];
+        let mut cg = [[T::zero(); LANES]; 3];
+        let mut pn = [T::zero(); LANES];
+        for j in 1..Q {
+            for l in 0..valid {
+                let sl = t.slot(j, k + l) as usize;
+                pn[l] = if sl / st == j { cx.phi[sl - j * st] } else { cx.phis[k + l] };
+            }
+            gradient_row(&mut cg, j, &pn);
         }
-        for q in 0..7 {
-            let w = write_slot(lat, odd, q, k);
-            *cx.a.0.add(w) = ma[q];
-            *cx.b.0.add(w) = mb[q];
-        }
-        if measure {
-            accumulate(&mut s, cx.phi[k], cx.rho_n[k], cx.rho_w[k], m.rho, m.u);
+        let lanes = |v: &[T]| {
+            let mut out = [T::zero(); LANES];
+            out[..valid].copy_from_slice(&v[k..hi]);
+            out
+        };
+        let (phi, rn, rw) = (lanes(cx.phi), lanes(cx.rho_n), lanes(cx.rho_w));
+        let (mut rho, mut u) = ([T::zero(); LANES], [[T::zero(); LANES]; 3]);
+        op.collide_batch(&mut g, &phi, &cg, &mut rho, &mut u);
+        let (mut ma, mut mb) = ([[T::zero(); LANES]; 7], [[T::zero(); LANES]; 7]);
+        op.mass_populations_batch(&rn, &rw, &u, &cg, &mut ma, &mut mb);
+        for l in 0..valid {
+            for i in 0..Q {
+                *cx.f.0.add(write_slot(lat, odd, i, k + l)) = g[i][l];
+            }
+            for q in 0..7 {
+                let w = write_slot(lat, odd, q, k + l);
+                *cx.a.0.add(w) = ma[q][l];
+                *cx.b.0.add(w) = mb[q][l];
+            }
+            if measure {
+                accumulate(&mut s, phi[l], rn[l], rw[l], rho[l], [u[0][l], u[1][l], u[2][l]]);
+            }
         }
     }
     s

@@ -24,6 +24,8 @@
 
 use crate::aa_solver::{AaSolver, StepSums};
 use crate::collision::{Collide, Real};
+use crate::color_gradient::ColorParams;
+use crate::color_solver::{ColorSolver, PhaseSums, Wetting};
 use crate::communicator::{all_gather_f64, Communicator};
 use crate::d3q19::{E, OPP, Q};
 use crate::error::{fail, Result};
@@ -74,7 +76,7 @@ pub fn imbalance(per_layer: &[usize], slabs: &[Range<usize>]) -> f64 {
     *counts.iter().max().unwrap() as f64 / mean
 }
 
-/// One interface side's halo: which rank is across it and the population slots exchanged.
+/// One interface side's halo: which rank is across it and what is exchanged.
 #[derive(Clone, Debug, Default)]
 struct Side {
     peer: Option<usize>,
@@ -82,6 +84,38 @@ struct Side {
     own: Vec<u32>,
     /// Slots of ghost nodes that this subdomain's nodes read and write.
     ghost: Vec<u32>,
+    /// The same for a D3Q7 lattice on the same table (the directions j ≤ 6 of `own`, `ghost`).
+    own7: Vec<u32>,
+    ghost7: Vec<u32>,
+    /// Nodes of the owned layer next to this side and of its ghost layer (the same voxels on
+    /// the two ranks, in raster order): a per-node field such as φ goes from the first to the
+    /// neighbour's second.
+    layer_own: Vec<u32>,
+    layer_ghost: Vec<u32>,
+}
+
+/// What a halo exchange moves (see the module docs).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Halo {
+    /// After an even step: own boundary slots out, ghost slots in.
+    AfterEven,
+    /// After an odd step: ghost slots out, own boundary slots in.
+    AfterOdd,
+    /// A per-node field of the boundary layers into the neighbours' ghost nodes.
+    Layer,
+}
+
+impl Side {
+    /// The indices sent from and stored into by `h`, for a D3Q19 (`q7` false) or D3Q7 array.
+    fn lists(&self, h: Halo, q7: bool) -> (&[u32], &[u32]) {
+        match (h, q7) {
+            (Halo::AfterEven, false) => (&self.own, &self.ghost),
+            (Halo::AfterOdd, false) => (&self.ghost, &self.own),
+            (Halo::AfterEven, true) => (&self.own7, &self.ghost7),
+            (Halo::AfterOdd, true) => (&self.ghost7, &self.own7),
+            (Halo::Layer, _) => (&self.layer_own, &self.layer_ghost),
+        }
+    }
 }
 
 /// One rank's piece of the lattice: a slab of whole z layers, and its halo lists. Its lattice
@@ -141,9 +175,13 @@ impl Subdomain {
         let upper_peer = peer(z.end as isize);
         let (a_lo, b_lo) = interface_links(&lattice, 0);
         let (a_hi, b_hi) = interface_links(&lattice, nzl);
+        let st = lattice.stride as u32;
+        let q7 = |v: &[u32]| -> Vec<u32> { v.iter().copied().filter(|&s| s / st <= 6).collect() };
+        let layer = |lz: usize| -> Vec<u32> { (0..lattice.nodes.len() as u32).filter(|&k| lattice.nodes[k as usize] as usize / (nx * ny) == lz).collect() };
         // At its lower interface this slab is the upper layer: it owns the links whose slot
         // node is in the upper layer (A). At its upper interface it is the lower layer (B).
-        let sides = [Side { peer: lower_peer, own: a_lo, ghost: b_lo }, Side { peer: upper_peer, own: b_hi, ghost: a_hi }];
+        let side = |peer, own: Vec<u32>, ghost: Vec<u32>, lo: usize, gh: usize| Side { peer, own7: q7(&own), ghost7: q7(&ghost), own, ghost, layer_own: layer(lo), layer_ghost: layer(gh) };
+        let sides = [side(lower_peer, a_lo, b_lo, 1, 0), side(upper_peer, b_hi, a_hi, nzl, nzl + 1)];
         Ok((Subdomain { sides, ..base }, lattice))
     }
 
@@ -162,7 +200,7 @@ impl Subdomain {
         }
     }
 
-    fn is_whole(&self) -> bool {
+    pub fn is_whole(&self) -> bool {
         self.z.len() == self.global_shape[0]
     }
 
@@ -238,10 +276,65 @@ impl WallDistance for SubdomainWalls<'_> {
     }
 }
 
-/// Tags of the halo messages: the exchange (0 before the odd step, 1 after) and the side of the
-/// receiver the message arrives on (0 lower, 1 upper).
-fn tag(exchange: u32, receiver_side: usize) -> u32 {
-    2 * exchange + receiver_side as u32
+/// Tags of the halo messages: the exchange and the side of the receiver the message arrives on
+/// (0 lower, 1 upper).
+fn tag(h: Halo, receiver_side: usize) -> u32 {
+    2 * h as u32 + receiver_side as u32
+}
+
+/// Reused message buffers, per side: outgoing and incoming.
+#[derive(Debug)]
+pub struct HaloBuffers<T> {
+    out: [Vec<T>; 2],
+    inc: [Vec<T>; 2],
+}
+
+impl<T> Default for HaloBuffers<T> {
+    fn default() -> Self {
+        HaloBuffers { out: [Vec::new(), Vec::new()], inc: [Vec::new(), Vec::new()] }
+    }
+}
+
+impl Subdomain {
+    /// One halo exchange of `arrays` (each flagged whether it is a D3Q7 lattice), packed into one
+    /// message per side. Every rank calls it at the same point of the step.
+    pub fn exchange<T: Real>(&self, comm: &dyn Communicator, h: Halo, arrays: &mut [(&mut [T], bool)], buf: &mut HaloBuffers<T>) -> Result<()> {
+        if comm.size() == 1 {
+            return Ok(());
+        }
+        for k in 0..2 {
+            buf.out[k].clear();
+            let mut incoming = 0;
+            for (a, q7) in arrays.iter() {
+                let (from, to) = self.sides[k].lists(h, *q7);
+                buf.out[k].extend(from.iter().map(|&i| a[i as usize]));
+                incoming += to.len();
+            }
+            buf.inc[k].resize(incoming, T::zero());
+        }
+        let sides = &self.sides;
+        let sends: Vec<(usize, u32, &[u8])> = (0..2).filter_map(|k| sides[k].peer.map(|p| (p, tag(h, 1 - k), to_bytes(&buf.out[k])))).collect();
+        let [i0, i1] = &mut buf.inc;
+        let mut recvs: Vec<(usize, u32, &mut [u8])> = Vec::with_capacity(2);
+        if let Some(p) = sides[0].peer {
+            recvs.push((p, tag(h, 0), to_bytes_mut(i0)));
+        }
+        if let Some(p) = sides[1].peer {
+            recvs.push((p, tag(h, 1), to_bytes_mut(i1)));
+        }
+        comm.exchange(&sends, &mut recvs)?;
+        for k in 0..2 {
+            let mut at = 0;
+            for (a, q7) in arrays.iter_mut() {
+                let (_, to) = sides[k].lists(h, *q7);
+                for (&i, &v) in to.iter().zip(&buf.inc[k][at..]) {
+                    a[i as usize] = v;
+                }
+                at += to.len();
+            }
+        }
+        Ok(())
+    }
 }
 
 /// An AA solver on one subdomain, stepping in lockstep with its neighbours: every rank calls
@@ -252,9 +345,7 @@ pub struct DecomposedSolver<'c, T: Real> {
     comm: &'c dyn Communicator,
     /// Fluid nodes of all subdomains.
     global_nodes: usize,
-    /// Halo buffers per side: outgoing, incoming.
-    out: [Vec<T>; 2],
-    inc: [Vec<T>; 2],
+    buf: HaloBuffers<T>,
 }
 
 /// Populations as bytes, for a message.
@@ -281,10 +372,7 @@ impl<'c, T: Real> DecomposedSolver<'c, T> {
         } else {
             all_gather_f64(comm, &[lattice.len() as f64])?.iter().map(|c| c[0] as usize).sum()
         };
-        let n = |k: usize| sub.sides[k].own.len().max(sub.sides[k].ghost.len());
-        let out = [vec![T::zero(); n(0)], vec![T::zero(); n(1)]];
-        let inc = out.clone();
-        Ok(DecomposedSolver { solver: AaSolver::new(lattice), sub, comm, global_nodes, out, inc })
+        Ok(DecomposedSolver { solver: AaSolver::new(lattice), sub, comm, global_nodes, buf: HaloBuffers::default() })
     }
 
     pub fn comm(&self) -> &'c dyn Communicator {
@@ -300,9 +388,9 @@ impl<'c, T: Real> DecomposedSolver<'c, T> {
     /// `measure`) of the whole lattice, added in rank order.
     pub fn step_pair<C: Collide<T>>(&mut self, op: &C, force: [T; 3], measure: bool) -> Result<Option<StepSums>> {
         self.solver.even_step(op, force);
-        self.exchange(0)?;
+        self.sub.exchange(self.comm, Halo::AfterEven, &mut [(&mut self.solver.f, false)], &mut self.buf)?;
         let sums = self.solver.odd_step(op, force, measure);
-        self.exchange(1)?;
+        self.sub.exchange(self.comm, Halo::AfterOdd, &mut [(&mut self.solver.f, false)], &mut self.buf)?;
         match sums {
             Some(s) if self.comm.size() > 1 => {
                 let all = all_gather_f64(self.comm, &[s.mass, s.momentum[0], s.momentum[1], s.momentum[2], s.max_u2, s.finite as u8 as f64])?;
@@ -314,39 +402,6 @@ impl<'c, T: Real> DecomposedSolver<'c, T> {
             }
             s => Ok(s),
         }
-    }
-
-    /// Exchange 0 (after the even step): own boundary slots out, ghost slots in. Exchange 1
-    /// (after the odd step): ghost slots out, own boundary slots in.
-    fn exchange(&mut self, which: u32) -> Result<()> {
-        if self.comm.size() == 1 {
-            return Ok(());
-        }
-        let f = &mut self.solver.f;
-        let sides = &self.sub.sides;
-        for k in 0..2 {
-            let (from, to) = pick(&sides[k], which);
-            self.out[k].clear();
-            self.out[k].extend(from.iter().map(|&i| f[i as usize]));
-            self.inc[k].resize(to.len(), T::zero());
-        }
-        let sends: Vec<(usize, u32, &[u8])> = (0..2).filter_map(|k| sides[k].peer.map(|p| (p, tag(which, 1 - k), to_bytes(&self.out[k])))).collect();
-        let [i0, i1] = &mut self.inc;
-        let mut recvs: Vec<(usize, u32, &mut [u8])> = Vec::with_capacity(2);
-        if let Some(p) = sides[0].peer {
-            recvs.push((p, tag(which, 0), to_bytes_mut(i0)));
-        }
-        if let Some(p) = sides[1].peer {
-            recvs.push((p, tag(which, 1), to_bytes_mut(i1)));
-        }
-        self.comm.exchange(&sends, &mut recvs)?;
-        for k in 0..2 {
-            let (_, to) = pick(&sides[k], which);
-            for (&i, &v) in to.iter().zip(&self.inc[k]) {
-                f[i as usize] = v;
-            }
-        }
-        Ok(())
     }
 
     /// Total mass of the whole lattice (natural layout).
@@ -371,29 +426,143 @@ impl<'c, T: Real> DecomposedSolver<'c, T> {
     /// order, which is the whole lattice's node order (slabs follow z, nodes are raster-ordered
     /// within each), with their global voxel indices.
     pub fn gather(&self, values: &[f32], w: usize) -> Result<(Vec<u32>, Vec<f32>)> {
-        let voxels = self.sub.global_voxels(self.solver.lattice());
-        if self.comm.size() == 1 {
-            return Ok((voxels, values.to_vec()));
-        }
-        let mut mine: Vec<u8> = Vec::with_capacity(voxels.len() * (4 + 4 * w));
-        mine.extend(voxels.iter().flat_map(|v| v.to_le_bytes()));
-        mine.extend(values.iter().flat_map(|v| v.to_le_bytes()));
-        let (mut vox, mut val) = (Vec::new(), Vec::new());
-        for b in self.comm.all_gather(&mine)? {
-            let n = b.len() / (4 + 4 * w);
-            let (a, c) = b.split_at(4 * n);
-            vox.extend(a.chunks_exact(4).map(|c| u32::from_le_bytes(c.try_into().unwrap())));
-            val.extend(c.chunks_exact(4).map(|c| f32::from_le_bytes(c.try_into().unwrap())));
-        }
-        Ok((vox, val))
+        gather_nodes(self.comm, &self.sub, self.solver.lattice(), values, w)
     }
 }
 
-/// The slots a halo exchange reads from and writes to on one side.
-fn pick(s: &Side, which: u32) -> (&[u32], &[u32]) {
-    if which == 0 {
-        (&s.own, &s.ghost)
-    } else {
-        (&s.ghost, &s.own)
+/// The colour-gradient solver on one subdomain, cut as the single-phase one is. A step is
+/// densities and φ (pass 1), the φ of the boundary layers into the neighbours' ghost nodes
+/// (the gradient reads them), collisions (pass 2), and the population halo of its parity, with
+/// the two D3Q7 mass lattices packed behind the D3Q19 populations in one message per side.
+pub struct DecomposedColor<'c, T: Real> {
+    pub solver: ColorSolver<T>,
+    pub sub: Subdomain,
+    comm: &'c dyn Communicator,
+    buf: HaloBuffers<T>,
+    global_nodes: usize,
+}
+
+impl<'c, T: Real> DecomposedColor<'c, T> {
+    /// Rank `comm.rank()`'s part of a two-phase run on the whole domain's pore mask `fluid`,
+    /// with the non-wetting fluid where `nonwetting` (as [`ColorSolver::new`]); a per-voxel
+    /// wetting map is of the whole domain too.
+    pub fn new(fluid: ArrayView3<bool>, nonwetting: ArrayView3<bool>, periodic: [bool; 3], wetting: &Wetting, params: ColorParams, comm: &'c dyn Communicator) -> Result<Self> {
+        if fluid.dim() != nonwetting.dim() {
+            fail!(Geometry, "phase volume {:?} differs from the pore volume {:?}", nonwetting.dim(), fluid.dim());
+        }
+        let (sub, lattice) = Subdomain::new(fluid, periodic, comm.rank(), comm.size())?;
+        // The whole domain's voxel of each local layer (None: a solid ghost layer beyond a
+        // walled face).
+        let (nz, ny, nx) = fluid.dim();
+        let layers: Vec<Option<usize>> = if sub.is_whole() {
+            (0..nz).map(Some).collect()
+        } else {
+            (0..sub.z.len() + 2)
+                .map(|lz| {
+                    let g = sub.z.start as isize + lz as isize - 1;
+                    if (0..nz as isize).contains(&g) {
+                        Some(g as usize)
+                    } else {
+                        periodic[2].then(|| g.rem_euclid(nz as isize) as usize)
+                    }
+                })
+                .collect()
+        };
+        let nw = nonwetting.as_standard_layout();
+        let nw = nw.as_slice().unwrap();
+        let layer = nx * ny;
+        let global = |v: u32| layers[v as usize / layer].map(|g| g * layer + v as usize % layer);
+        let phi0: Vec<f64> = lattice.nodes().iter().map(|&v| if nw[global(v).unwrap()] { 1.0 } else { -1.0 }).collect();
+        let local_wetting = match wetting {
+            Wetting::Uniform(p) => Wetting::Uniform(*p),
+            Wetting::PerVoxel { phi_s, face } => {
+                if phi_s.len() != fluid.len() {
+                    fail!(Geometry, "wetting map of {} voxels for a {nx}x{ny}x{nz} domain", phi_s.len());
+                }
+                let n = layers.len() * layer;
+                Wetting::PerVoxel { phi_s: (0..n as u32).map(|v| global(v).map_or(f32::NAN, |g| phi_s[g])).collect(), face: *face }
+            }
+        };
+        let solver = ColorSolver::with_phase(lattice, &phi0, &local_wetting, params)?;
+        let n = solver.lattice().len();
+        let global_nodes = if comm.size() == 1 { n } else { all_gather_f64(comm, &[n as f64])?.iter().map(|v| v[0] as usize).sum() };
+        Ok(DecomposedColor { solver, sub, comm, buf: HaloBuffers::default(), global_nodes })
     }
+
+    pub fn comm(&self) -> &'c dyn Communicator {
+        self.comm
+    }
+
+    /// Fluid nodes of the whole domain.
+    pub fn global_nodes(&self) -> usize {
+        self.global_nodes
+    }
+
+    /// Per-node values of width `w` of every subdomain in the whole domain's node order, with
+    /// their voxels (see [`DecomposedSolver::gather`]).
+    pub fn gather(&self, values: &[f32], w: usize) -> Result<(Vec<u32>, Vec<f32>)> {
+        gather_nodes(self.comm, &self.sub, self.solver.lattice(), values, w)
+    }
+
+    /// One step of every subdomain; the whole domain's sums when `measure`, added in rank
+    /// order.
+    pub fn step(&mut self, measure: bool) -> Result<Option<PhaseSums>> {
+        let odd = self.solver.steps() % 2 == 1;
+        self.solver.densities_pass();
+        {
+            let (_, _, _, phi) = self.solver.halo_arrays();
+            self.sub.exchange(self.comm, Halo::Layer, &mut [(phi, false)], &mut self.buf)?;
+        }
+        let sums = self.solver.collide_pass(measure);
+        {
+            let (f, a, b, _) = self.solver.halo_arrays();
+            let h = if odd { Halo::AfterOdd } else { Halo::AfterEven };
+            self.sub.exchange(self.comm, h, &mut [(f, false), (a, true), (b, true)], &mut self.buf)?;
+        }
+        match sums {
+            Some(s) if self.comm.size() > 1 => {
+                let mine = [s.mass_n, s.mass_w, s.volume_n, s.flux_n[0], s.flux_n[1], s.flux_n[2], s.flux_w[0], s.flux_w[1], s.flux_w[2], s.momentum[0], s.momentum[1], s.momentum[2], s.max_u2, s.finite as u8 as f64];
+                let mut t = PhaseSums { finite: true, ..Default::default() };
+                for v in all_gather_f64(self.comm, &mine)? {
+                    t.add(&PhaseSums { mass_n: v[0], mass_w: v[1], volume_n: v[2], flux_n: [v[3], v[4], v[5]], flux_w: [v[6], v[7], v[8]], momentum: [v[9], v[10], v[11]], max_u2: v[12], finite: v[13] != 0.0 });
+                }
+                Ok(Some(t))
+            }
+            s => Ok(s),
+        }
+    }
+
+    /// Each fluid's mass over the whole domain.
+    pub fn masses(&self) -> Result<(f64, f64)> {
+        let (n, w) = self.solver.masses();
+        if self.comm.size() == 1 {
+            return Ok((n, w));
+        }
+        Ok(all_gather_f64(self.comm, &[n, w])?.iter().fold((0.0, 0.0), |a, v| (a.0 + v[0], a.1 + v[1])))
+    }
+
+    /// φ per fluid node of the whole domain, in its node order, with the nodes' voxels.
+    pub fn phase_field(&self) -> Result<(Vec<u32>, Vec<f32>)> {
+        self.gather(&self.solver.fields().phi, 1)
+    }
+}
+
+/// Per-node values of width `w` of every subdomain, in rank order (the whole lattice's node
+/// order: slabs follow z, nodes are raster-ordered within each), with their global voxels.
+fn gather_nodes(comm: &dyn Communicator, sub: &Subdomain, lattice: &SparseLattice, values: &[f32], w: usize) -> Result<(Vec<u32>, Vec<f32>)> {
+    let voxels = sub.global_voxels(lattice);
+    if comm.size() == 1 {
+        return Ok((voxels, values.to_vec()));
+    }
+    let mut mine: Vec<u8> = Vec::with_capacity(voxels.len() * (4 + 4 * w));
+    mine.extend(voxels.iter().flat_map(|v| v.to_le_bytes()));
+    mine.extend(values.iter().flat_map(|v| v.to_le_bytes()));
+    let (mut vox, mut val) = (Vec::new(), Vec::new());
+    for b in comm.all_gather(&mine)? {
+        let n = b.len() / (4 + 4 * w);
+        let (a, c) = b.split_at(4 * n);
+        vox.extend(a.chunks_exact(4).map(|c| u32::from_le_bytes(c.try_into().unwrap())));
+        val.extend(c.chunks_exact(4).map(|c| f32::from_le_bytes(c.try_into().unwrap())));
+    }
+    Ok((vox, val))
 }

@@ -22,6 +22,7 @@
 //! - [`contact_angle`]: sessile-drop angles and the θ ↔ φ_s calibration;
 //! - [`domain_decomposition`]: the lattice cut in slabs balanced by fluid nodes, with ghost
 //!   layers and the halo exchange of the AA step, over a [`communicator`] (threads or MPI);
+//! - [`scaling_model`]: its time per step on many ranks, from measured rates and halos;
 //! - [`two_phase`]: one two-phase run (checks, steady state, divergence, results);
 //! - [`error`]: the crate's one error type, [`Error`].
 //!
@@ -57,6 +58,7 @@ pub mod lattice_units;
 #[cfg(feature = "mpi")]
 pub mod mpi_communicator;
 pub mod permeability;
+pub mod scaling_model;
 pub mod sparse_lattice;
 pub mod stencil;
 pub mod two_phase;

@@ -1,5 +1,5 @@
 //! One two-phase simulation from a given fluid distribution: the protocol around
-//! [`ColorSolver`] (parameters from user quantities, checks, steady state, divergence, results).
+//! [`ColorSolver`](crate::color_solver::ColorSolver) (parameters from user quantities, checks, steady state, divergence, results).
 //! The relative-permeability protocol builds on this.
 //!
 //! ```
@@ -19,7 +19,9 @@
 use crate::error::{fail, Error, ParseError, Result};
 use crate::collision::Real;
 use crate::color_gradient::{ColorParams, ViscosityMixing, SIGMA_PER_ALPHA};
-use crate::color_solver::{ColorSolver, PhaseSums, Wetting};
+use crate::color_solver::{PhaseSums, Wetting};
+use crate::communicator::{Communicator, Solo};
+use crate::domain_decomposition::DecomposedColor;
 use crate::contact_angle::{angle_for_phi_s, phi_s_for_angle};
 use crate::permeability::{aitken, Convergence, Precision};
 use ndarray::{Array3, ArrayView3};
@@ -303,9 +305,16 @@ pub fn simulate(pore: ArrayView3<bool>, nonwetting: ArrayView3<bool>, cfg: &TwoP
 /// recomputed from the populations). A checkpoint is keyed by the geometry, the initial state and
 /// every setting except `max_steps`, so a run may be resumed with a higher step limit.
 pub fn simulate_with(pore: ArrayView3<bool>, nonwetting: ArrayView3<bool>, cfg: &TwoPhaseConfig, checkpoint: Option<&ColorCheckpoint>, on_check: impl FnMut(&Check)) -> Result<TwoPhaseResult> {
+    simulate_on(pore, nonwetting, cfg, checkpoint, &Solo, on_check)
+}
+
+/// [`simulate_with`] with the lattice cut among the ranks of `comm` (slabs along z, see
+/// [`crate::domain_decomposition`]): every rank calls it with the same arguments and gets the
+/// same result, its fields gathered. Checkpoints are per rank (`PATH-rankRofP`).
+pub fn simulate_on(pore: ArrayView3<bool>, nonwetting: ArrayView3<bool>, cfg: &TwoPhaseConfig, checkpoint: Option<&ColorCheckpoint>, comm: &dyn Communicator, on_check: impl FnMut(&Check)) -> Result<TwoPhaseResult> {
     match cfg.precision {
-        Precision::F32 => run::<f32>(pore, nonwetting, cfg, checkpoint, on_check),
-        Precision::F64 => run::<f64>(pore, nonwetting, cfg, checkpoint, on_check),
+        Precision::F32 => run::<f32>(pore, nonwetting, cfg, checkpoint, comm, on_check),
+        Precision::F64 => run::<f64>(pore, nonwetting, cfg, checkpoint, comm, on_check),
     }
 }
 
@@ -324,7 +333,7 @@ fn run_key(pore: ArrayView3<bool>, nonwetting: ArrayView3<bool>, cfg: &TwoPhaseC
     h.finish("colour")
 }
 
-fn run<T: Real>(pore: ArrayView3<bool>, nonwetting: ArrayView3<bool>, cfg: &TwoPhaseConfig, checkpoint: Option<&ColorCheckpoint>, mut on_check: impl FnMut(&Check)) -> Result<TwoPhaseResult> {
+fn run<T: Real>(pore: ArrayView3<bool>, nonwetting: ArrayView3<bool>, cfg: &TwoPhaseConfig, checkpoint: Option<&ColorCheckpoint>, comm: &dyn Communicator, mut on_check: impl FnMut(&Check)) -> Result<TwoPhaseResult> {
     cfg.check()?;
     let mut phi_s = phi_s_for_angle(cfg.contact_angle_deg)?;
     let params = cfg.params();
@@ -340,10 +349,21 @@ fn run<T: Real>(pore: ArrayView3<bool>, nonwetting: ArrayView3<bool>, cfg: &TwoP
             Wetting::PerVoxel { phi_s: map, face: phi_s }
         }
     };
-    let mut s = ColorSolver::<T>::new(pore, nonwetting, cfg.periodic, &wetting, params)?;
+    let mut d = DecomposedColor::<T>::new(pore, nonwetting, cfg.periodic, &wetting, params, comm)?;
     let voxels = pore.len() as f64;
-    let n = s.lattice().len();
+    // Every node of the whole domain; `s` is this rank's part.
+    let n_local = d.solver.lattice().len();
+    let n = d.global_nodes();
     let nodes = n as f64;
+    // One checkpoint file per rank.
+    let cp_path = checkpoint.map(|c| {
+        if comm.size() > 1 {
+            let name = c.path.file_name().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
+            c.path.with_file_name(format!("{name}-rank{}of{}", comm.rank(), comm.size()))
+        } else {
+            c.path.clone()
+        }
+    });
     let sigma = SIGMA_PER_ALPHA * cfg.alpha;
     let mu_n = (params.tau_n - 0.5) / 3.0;
     let fmag = cfg.force.iter().map(|f| f * f).sum::<f64>().sqrt();
@@ -351,9 +371,10 @@ fn run<T: Real>(pore: ArrayView3<bool>, nonwetting: ArrayView3<bool>, cfg: &TwoP
     let mut checks: Vec<Check> = Vec::new();
     let mut calm = 0;
     let mut control = cfg.ca_control.map(|c| crate::ca_control::Controller::new(c, fmag));
-    let key = run_key(pore, nonwetting, cfg);
-    if let Some(cp) = checkpoint.filter(|c| c.resume) {
-        if let Some((step, _, extra, state)) = crate::checkpoint::load_with::<T>(&cp.path, &key, s.state_len())? {
+    let key = if comm.size() > 1 { format!("{}-{}of{}", run_key(pore, nonwetting, cfg), comm.rank(), comm.size()) } else { run_key(pore, nonwetting, cfg) };
+    if let (Some(cp), Some(path)) = (checkpoint.filter(|c| c.resume), cp_path.as_ref()) {
+        let s = &mut d.solver;
+        if let Some((step, _, extra, state)) = crate::checkpoint::load_with::<T>(path, &key, s.state_len())? {
             s.restore(step, &state)?;
             checks = serde_json::from_value(extra["checks"].clone()).map_err(|e| Error::Checkpoint { path: cp.path.clone(), why: format!("checkpoint checks unreadable ({e}); remove it or drop --resume") })?;
             calm = extra["calm"].as_u64().unwrap_or(0) as usize;
@@ -363,32 +384,37 @@ fn run<T: Real>(pore: ArrayView3<bool>, nonwetting: ArrayView3<bool>, cfg: &TwoP
                 control = Some(c);
             }
         }
+        let steps = crate::communicator::all_gather_f64(comm, &[s.steps() as f64])?;
+        if steps.iter().any(|v| v[0] != s.steps() as f64) {
+            fail!(Parameter, "the ranks' checkpoints are at different steps ({:?}): remove them, or resume with the files of one run", steps.iter().map(|v| v[0]).collect::<Vec<_>>());
+        }
     }
-    let (mut saved_step, mut saved_at) = (s.steps(), Instant::now());
-    let first_step = s.steps();
+    let s = &mut d;
+    let (mut saved_step, mut saved_at) = (s.solver.steps(), Instant::now());
+    let first_step = s.solver.steps();
     let t0 = Instant::now();
     let mut steady = calm >= 3;
-    while !steady && s.steps() < cfg.max_steps {
+    while !steady && s.solver.steps() < cfg.max_steps {
         // Checks stay on the grid of check_interval, so a run resumed with a higher step limit
         // checks where an uninterrupted one does.
-        let todo = (cfg.check_interval - s.steps() % cfg.check_interval).min(cfg.max_steps - s.steps());
+        let todo = (cfg.check_interval - s.solver.steps() % cfg.check_interval).min(cfg.max_steps - s.solver.steps());
         for _ in 0..todo - 1 {
-            s.step(false);
+            s.step(false)?;
         }
-        let sums: PhaseSums = s.step(true).unwrap();
+        let sums: PhaseSums = s.step(true)?.unwrap();
         let max_u = sums.max_u2.sqrt();
         if !sums.finite || max_u > 0.3 {
             let what = if sums.finite { format!("max |u| = {max_u:.3}, lattice units") } else { "the velocity is no longer finite".to_string() };
             fail!(Diverged, 
                 "diverged by step {} ({what}): lower the force (now {fmag:.2e}), raise tau_w (now {}) or lower alpha (now {})",
-                s.steps(),
+                s.solver.steps(),
                 cfg.tau_w,
                 cfg.alpha
             );
         }
-        let f = s.fields();
+        let f = s.solver.fields();
         let (mut pw, mut nw, mut pn, mut nn) = (0.0, 0usize, 0.0, 0usize);
-        for k in 0..n {
+        for k in 0..n_local {
             let p = f.phi[k];
             if p > 0.9 {
                 pn += f.pressure[k] as f64;
@@ -398,12 +424,16 @@ fn run<T: Real>(pore: ArrayView3<bool>, nonwetting: ArrayView3<bool>, cfg: &TwoP
                 nw += 1;
             }
         }
+        if comm.size() > 1 {
+            let all = crate::communicator::all_gather_f64(comm, &[pn, nn as f64, pw, nw as f64])?;
+            (pn, nn, pw, nw) = all.iter().fold((0.0, 0, 0.0, 0), |a, v| (a.0 + v[0], a.1 + v[1] as usize, a.2 + v[2], a.3 + v[3] as usize));
+        }
         let (p_n, p_w) = (if nn > 0 { pn / nn as f64 } else { f64::NAN }, if nw > 0 { pw / nw as f64 } else { f64::NAN });
         let q_n = sums.flux_n.map(|v| v / voxels);
         let q_w = sums.flux_w.map(|v| v / voxels);
         let ut: f64 = (0..3).map(|a| (q_n[a] + q_w[a]) * dir[a]).sum();
         let c = Check {
-            step: s.steps(),
+            step: s.solver.steps(),
             s_w: 1.0 - sums.volume_n / nodes,
             q_w,
             q_n,
@@ -414,7 +444,7 @@ fn run<T: Real>(pore: ArrayView3<bool>, nonwetting: ArrayView3<bool>, cfg: &TwoP
             ca: mu_n * ut / sigma,
             mass_n: sums.mass_n,
             mass_w: sums.mass_w,
-            force: s.params().force,
+            force: s.solver.params().force,
         };
         if cfg.tol > 0.0 {
             if let Some(prev) = checks.last() {
@@ -441,7 +471,7 @@ fn run<T: Real>(pore: ArrayView3<bool>, nonwetting: ArrayView3<bool>, cfg: &TwoP
             });
             match ctl.update(c.ca, settled) {
                 Decision::Force(f) => {
-                    s.set_force(dir.map(|d| d * f));
+                    s.solver.set_force(dir.map(|d| d * f));
                     calm = 0;
                 }
                 Decision::Wait => calm = 0,
@@ -451,12 +481,13 @@ fn run<T: Real>(pore: ArrayView3<bool>, nonwetting: ArrayView3<bool>, cfg: &TwoP
         on_check(&c);
         checks.push(c);
         steady = calm >= 3;
-        if let Some(cp) = checkpoint {
-            let due = cp.every_steps.is_some_and(|n| s.steps() - saved_step >= n) || saved_at.elapsed().as_secs_f64() >= cp.every_s;
-            if due && !steady {
+        if let (Some(cp), Some(path)) = (checkpoint, cp_path.as_ref()) {
+            let due = cp.every_steps.is_some_and(|n| s.solver.steps() - saved_step >= n) || saved_at.elapsed().as_secs_f64() >= cp.every_s;
+            // The first rank's clock decides for all, so that their checkpoints are of one step.
+            if crate::communicator::any(comm, due && !steady && comm.rank() == 0)? {
                 let extra = serde_json::json!({ "checks": checks, "calm": calm, "controller": control });
-                crate::checkpoint::save_with(&cp.path, &key, s.steps(), &[], extra, &s.state())?;
-                (saved_step, saved_at) = (s.steps(), Instant::now());
+                crate::checkpoint::save_with(path, &key, s.solver.steps(), &[], extra, &s.solver.state())?;
+                (saved_step, saved_at) = (s.solver.steps(), Instant::now());
             }
         }
     }
@@ -465,13 +496,25 @@ fn run<T: Real>(pore: ArrayView3<bool>, nonwetting: ArrayView3<bool>, cfg: &TwoP
         (Convergence::Extrapolated, Some((last, rest))) if fmag > 0.0 => limits(rest, last, &dir),
         _ => None,
     };
-    let f = s.fields();
-    let lat = s.lattice();
-    let fields = TwoPhaseFields {
-        phi: lat.to_dense(&f.phi, f32::NAN),
-        pressure: lat.to_dense(&f.pressure, f32::NAN),
-        velocity: lat.to_dense(&f.velocity, [0.0; 3]),
+    let f = s.solver.fields();
+    let (voxels_of, phi) = s.gather(&f.phi, 1)?;
+    let (_, pressure) = s.gather(&f.pressure, 1)?;
+    let (_, u) = s.gather(&f.velocity.iter().flatten().copied().collect::<Vec<f32>>(), 3)?;
+    let (nz, ny, nx) = pore.dim();
+    let dense = |fill: f32, v: &[f32]| {
+        let mut out = ndarray::Array3::from_elem((nz, ny, nx), fill);
+        let o = out.as_slice_mut().unwrap();
+        for (&i, &x) in voxels_of.iter().zip(v) {
+            o[i as usize] = x;
+        }
+        out
     };
+    let mut velocity = ndarray::Array3::from_elem((nz, ny, nx), [0.0f32; 3]);
+    let vs = velocity.as_slice_mut().unwrap();
+    for (&i, c) in voxels_of.iter().zip(u.chunks_exact(3)) {
+        vs[i as usize] = [c[0], c[1], c[2]];
+    }
+    let fields = TwoPhaseFields { phi: dense(f32::NAN, &phi), pressure: dense(f32::NAN, &pressure), velocity };
     Ok(TwoPhaseResult {
         config: cfg.clone(),
         phi_s,
@@ -481,11 +524,11 @@ fn run<T: Real>(pore: ArrayView3<bool>, nonwetting: ArrayView3<bool>, cfg: &TwoP
         steady,
         ca_control: control,
         extrapolated,
-        steps: s.steps(),
+        steps: s.solver.steps(),
         seconds,
-        mlups: nodes * (s.steps() - first_step) as f64 / seconds.max(1e-9) / 1e6,
+        mlups: nodes * (s.solver.steps() - first_step) as f64 / seconds.max(1e-9) / 1e6,
         pore_nodes: n,
-        bytes_per_node: s.bytes_per_node(),
+        bytes_per_node: s.solver.bytes_per_node(),
         fields: Some(fields),
     })
 }

@@ -3,7 +3,7 @@
 //! threads of this process ([`ThreadGroup`]; the MPI transport runs the same code).
 
 use ndarray::Array3;
-use rockvox_lbm::collision::Trt;
+use rockvox_lbm::collision::{Bgk, Mrt, Trt};
 use rockvox_lbm::communicator::{Communicator, ThreadGroup};
 use rockvox_lbm::domain_decomposition::{DecomposedSolver, Subdomain};
 use rockvox_lbm::geometry::{Sphere, SphereWalls, WallDistance};
@@ -40,15 +40,14 @@ fn pack(n: usize, count: usize, seed: u64) -> (Array3<bool>, Vec<Sphere>) {
 
 /// Populations of every fluid node after `pairs` step pairs (natural order), in the whole
 /// lattice's node order, gathered from `parts` ranks; with interpolated links when `walls`.
-fn populations(pore: &Array3<bool>, periodic: [bool; 3], walls: Option<&SphereWalls>, parts: usize, pairs: usize) -> Vec<Vec<u32>> {
-    let op = Trt::new(0.8, 3.0 / 16.0);
+fn populations<C: rockvox_lbm::collision::Collide<f32> + Sync>(op: &C, pore: &Array3<bool>, periodic: [bool; 3], walls: Option<&SphereWalls>, parts: usize, pairs: usize) -> Vec<Vec<u32>> {
     on_ranks(parts, |comm| {
         let (sub, lat) = Subdomain::new(pore.view(), periodic, comm.rank(), comm.size()).unwrap();
         let curved = walls.map(|w| CurvedLinks::build(&lat, &sub.walls(w)));
         let mut d = DecomposedSolver::<f32>::new(sub, lat, comm).unwrap();
         d.solver.set_curved(curved);
         for _ in 0..pairs {
-            d.step_pair(&op, [2e-5, 1e-5, -3e-5], false).unwrap();
+            d.step_pair(op, [2e-5, 1e-5, -3e-5], false).unwrap();
         }
         let n = d.solver.lattice().len();
         let st = d.solver.lattice().stride();
@@ -68,11 +67,14 @@ fn populations(pore: &Array3<bool>, periodic: [bool; 3], walls: Option<&SphereWa
 fn populations_are_bit_identical_on_any_number_of_slabs() {
     let (pore, spheres) = pack(24, 40, 7);
     let walls = SphereWalls::new(spheres, [24.0; 3], [true; 3]);
+    let (trt, mrt, bgk) = (Trt::new(0.8, 3.0 / 16.0), Mrt::new(0.8), Bgk::new(0.8));
     for (periodic, w) in [([true; 3], None), ([true, true, false], None), ([true; 3], Some(&walls))] {
-        let whole = populations(&pore, periodic, w, 1, 60);
+        let whole = [populations(&trt, &pore, periodic, w, 1, 60), populations(&mrt, &pore, periodic, w, 1, 60), populations(&bgk, &pore, periodic, w, 1, 60)];
         for parts in 2..=4 {
-            let cut = populations(&pore, periodic, w, parts, 60);
-            assert!(whole == cut, "{parts} slabs, periodic {periodic:?}, interpolated {}: populations differ", w.is_some());
+            let cut = [populations(&trt, &pore, periodic, w, parts, 60), populations(&mrt, &pore, periodic, w, parts, 60), populations(&bgk, &pore, periodic, w, parts, 60)];
+            for (o, name) in ["TRT", "MRT", "BGK"].iter().enumerate() {
+                assert!(whole[o] == cut[o], "{name}, {parts} slabs, periodic {periodic:?}, interpolated {}: populations differ", w.is_some());
+            }
         }
     }
 }
@@ -119,5 +121,80 @@ fn permeability_is_the_same_on_any_number_of_slabs() {
                 assert!(a.converged && a.k_column[a.axis] > 0.0);
             }
         }
+    }
+}
+
+/// The colour model cut in 2–4 slabs: φ bit for bit equal to the whole lattice's after 10⁴
+/// steps, and the saturation, each fluid's flux and its mass (sums in another order) equal to
+/// round-off, with a driven flow, a wetting map and walls across z.
+#[test]
+fn color_model_is_the_same_on_any_number_of_slabs() {
+    use rockvox_lbm::color_gradient::ColorParams;
+    use rockvox_lbm::color_solver::Wetting;
+    use rockvox_lbm::domain_decomposition::DecomposedColor;
+    let (pore, _) = pack(16, 12, 5);
+    // Non-wetting fluid in a slab across the flow; solid voxels alternate between two
+    // affinities (a mixed-wet map).
+    let nw = Array3::from_shape_fn(pore.dim(), |(_, _, x)| (4..10).contains(&x));
+    let phi_s: Vec<f32> = (0..pore.len()).map(|v| if v % 3 == 0 { -0.6 } else { 0.4 }).collect();
+    let params = ColorParams { force: [1e-5, 0.0, 3e-6], tau_n: 0.8, ..Default::default() };
+    let steps = 10_000;
+    let run = |parts: usize, periodic: [bool; 3]| {
+        let wet = Wetting::PerVoxel { phi_s: phi_s.clone(), face: 0.2 };
+        on_ranks(parts, |comm| {
+            let mut d = DecomposedColor::<f32>::new(pore.view(), nw.view(), periodic, &wet, params.clone(), comm).unwrap();
+            let mut sums = None;
+            for s in 0..steps {
+                sums = d.step(s + 1 == steps).unwrap();
+            }
+            let (_, phi) = d.phase_field().unwrap();
+            (phi.iter().map(|v| v.to_bits()).collect::<Vec<u32>>(), sums.unwrap(), d.masses().unwrap())
+        })
+        .remove(0)
+    };
+    for periodic in [[true; 3], [true, true, false]] {
+        let (phi1, s1, m1) = run(1, periodic);
+        assert!(s1.finite && s1.flux_n[0].abs() > 0.0);
+        for parts in 2..=4 {
+            let (phi, s, m) = run(parts, periodic);
+            if phi != phi1 {
+                let bad: Vec<(usize, f32, f32)> = (0..phi.len()).filter(|&i| phi[i] != phi1[i]).map(|i| (i, f32::from_bits(phi[i]), f32::from_bits(phi1[i]))).take(5).collect();
+                let nbad = (0..phi.len()).filter(|&i| phi[i] != phi1[i]).count();
+                panic!("{parts} slabs, periodic {periodic:?}: φ differs at {nbad} of {} nodes, first {bad:?}", phi.len());
+            }
+            let close = |a: f64, b: f64| (a - b).abs() <= 1e-12 * b.abs().max(1e-30);
+            assert!(close(s.volume_n, s1.volume_n) && close(m.0, m1.0) && close(m.1, m1.1), "{parts} slabs: saturation or mass");
+            let scale = s1.flux_n.iter().chain(&s1.flux_w).fold(0.0f64, |m, v| m.max(v.abs()));
+            for a in 0..3 {
+                let ok = (s.flux_n[a] - s1.flux_n[a]).abs() <= 1e-12 * scale && (s.flux_w[a] - s1.flux_w[a]).abs() <= 1e-12 * scale;
+                assert!(ok, "{parts} slabs: fluxes {s:?} against {s1:?}");
+            }
+        }
+    }
+}
+
+/// The two-phase protocol (checks, steady-state test, Ca control) on 2 and 3 slabs gives the
+/// checks of the whole lattice: the same steps, saturations and phase fluxes to round-off.
+#[test]
+fn two_phase_protocol_is_the_same_on_any_number_of_slabs() {
+    use rockvox_lbm::two_phase::{simulate_on, TwoPhaseConfig};
+    let (pore, _) = pack(16, 12, 9);
+    let nw = Array3::from_shape_fn(pore.dim(), |(z, _, _)| (5..11).contains(&z));
+    let cfg = TwoPhaseConfig { force: [0.0, 0.0, 1e-5], max_steps: 3000, check_interval: 500, tol: 1e-3, ..Default::default() };
+    let run = |parts: usize| on_ranks(parts, |comm| simulate_on(pore.view(), nw.view(), &cfg, None, comm, |_| {}).unwrap()).remove(0);
+    let whole = run(1);
+    for parts in [2, 3] {
+        let cut = run(parts);
+        assert_eq!(cut.steps, whole.steps, "{parts} slabs");
+        assert_eq!(cut.checks.len(), whole.checks.len());
+        for (a, b) in cut.checks.iter().zip(&whole.checks) {
+            let scale = b.q_n.iter().chain(&b.q_w).fold(0.0f64, |m, v| m.max(v.abs()));
+            assert!((a.s_w - b.s_w).abs() < 1e-12, "{parts} slabs, step {}: S_w {} against {}", a.step, a.s_w, b.s_w);
+            for i in 0..3 {
+                assert!((a.q_n[i] - b.q_n[i]).abs() <= 1e-12 * scale && (a.q_w[i] - b.q_w[i]).abs() <= 1e-12 * scale, "{parts} slabs, step {}: fluxes", a.step);
+            }
+        }
+        let (fa, fb) = (cut.fields.unwrap(), whole.fields.as_ref().unwrap().phi.clone());
+        assert!(fa.phi.iter().zip(fb.iter()).all(|(x, y)| x.to_bits() == y.to_bits()), "{parts} slabs: φ field");
     }
 }

@@ -317,3 +317,74 @@ pub(super) fn bench_dem(grains: &[usize], ratio: &[f64], steps: u64, json: bool)
     }
     Ok(())
 }
+
+#[derive(clap::Args)]
+pub(crate) struct ScalingArgs {
+    /// Edge of the cubic sample, voxels.
+    #[arg(long, default_value_t = 2000)]
+    size: usize,
+    #[arg(long, default_value_t = 0.2)]
+    porosity: f64,
+    /// Single-phase pore-MLUPS of one rank (one core); default: Berea 400³, f32, 2 ranks of one
+    /// thread on this 2-core machine, per rank.
+    #[arg(long, default_value_t = 33.6)]
+    mlups_per_rank: f64,
+    /// Halo bytes one rank sends per step per voxel of each interface (f32); default: Berea
+    /// 400³ on 2 ranks.
+    #[arg(long, default_value_t = 2.15)]
+    halo_bytes_per_area: f64,
+    /// Steps to a converged k (Berea 400³, extrapolated, tol 1e-5: 6 100).
+    #[arg(long, default_value_t = 6100)]
+    steps_k: u64,
+    /// Colour-model pore-MLUPS of one rank (f32 MRT, `bench color` on Berea 400³, per core).
+    #[arg(long, default_value_t = 16.3)]
+    color_mlups_per_rank: f64,
+    /// Steps to one steady relative-permeability point (10⁴–10⁵ measured on packs).
+    #[arg(long, default_value_t = 50_000)]
+    steps_point: u64,
+    /// Network bandwidth per rank, GB/s, and latency per message, µs.
+    #[arg(long, default_value_t = 25.0)]
+    bandwidth_gbs: f64,
+    #[arg(long, default_value_t = 2.0)]
+    latency_us: f64,
+    #[arg(long, value_delimiter = ',', default_value = "1,8,64,125,250,500,1000")]
+    ranks: Vec<usize>,
+    #[arg(long)]
+    json: bool,
+}
+
+pub(super) fn bench_scaling(a: ScalingArgs) -> Result<()> {
+    use rockvox::lbm::scaling_model::ScalingModel;
+    let area = (a.size * a.size) as f64;
+    let nodes = a.porosity * area * a.size as f64;
+    let single = ScalingModel { pore_nodes: nodes, layers: a.size, area, mlups_per_rank: a.mlups_per_rank, halo_bytes_per_area: a.halo_bytes_per_area, bandwidth: a.bandwidth_gbs * 1e9, latency: a.latency_us * 1e-6, check_interval: 100 };
+    // The colour model's halo, were it cut the same way: the D3Q19 links, the two D3Q7
+    // lattices' one link per site and side (2/5 of the D3Q19 links), and φ of the boundary layer.
+    let color = ScalingModel { mlups_per_rank: a.color_mlups_per_rank, halo_bytes_per_area: a.halo_bytes_per_area * 1.4 + 4.0 * a.porosity, ..single.clone() };
+    let rows: Vec<serde_json::Value> = a
+        .ranks
+        .iter()
+        .map(|&p| {
+            let (s, c) = (single.step(p), color.step(p));
+            // Weak scaling: each rank keeps the nodes of a 200-layer slab of this cross-section.
+            let weak = single.step_with(p, a.porosity * area * 200.0);
+            serde_json::json!({
+                "ranks": s.ranks, "step_s": s.total(), "compute_s": s.compute, "halo_s": s.halo, "efficiency": single.efficiency(p),
+                "weak_efficiency": weak.compute / weak.total(),
+                "k_hours": s.total() * a.steps_k as f64 / 3600.0, "relperm_point_hours": c.total() * a.steps_point as f64 / 3600.0,
+                "memory_per_rank_gb": nodes / s.ranks as f64 * 146.0 / 1e9,
+            })
+        })
+        .collect();
+    if a.json {
+        println!("{}", serde_json::to_string_pretty(&serde_json::json!({ "model": single, "color_model": color, "rows": rows }))?);
+        return Ok(());
+    }
+    println!("{}³ at porosity {} ({:.2e} pore nodes), {} GB/s, {} µs; single-phase {} MLUPS per rank, colour {}", a.size, a.porosity, nodes, a.bandwidth_gbs, a.latency_us, a.mlups_per_rank, a.color_mlups_per_rank);
+    println!("{:>6} {:>10} {:>10} {:>8} {:>8} {:>12} {:>14} {:>10}", "ranks", "step (s)", "halo (s)", "eff.", "weak", "k (h)", "relperm pt (h)", "GB/rank");
+    for r in &rows {
+        let f = |k: &str| r[k].as_f64().unwrap();
+        println!("{:>6} {:>10.3e} {:>10.3e} {:>8.3} {:>8.3} {:>12.2} {:>14.1} {:>10.1}", r["ranks"], f("step_s"), f("halo_s"), f("efficiency"), f("weak_efficiency"), f("k_hours"), f("relperm_point_hours"), f("memory_per_rank_gb"));
+    }
+    Ok(())
+}

@@ -377,14 +377,17 @@ pub(super) fn sim_color(file: &Path, read: &ReadArgs, sw: Option<f64>, init: &ro
     if tty {
         eprintln!("initial state: {}", init.method);
     }
-    let dir = rockvox::io::atomic::OutputDir::create(output)?;
+    // Under mpirun every rank runs its slab; the first writes the outputs.
+    let world = super::ranks::World::get()?;
+    let first = world.comm().rank() == 0;
+    let dir = if first { Some(rockvox::io::atomic::OutputDir::create(output)?) } else { None };
     let created = !output.exists();
     if cp.is_some() {
         std::fs::create_dir_all(output).with_context(|| format!("{}: cannot create the output folder", output.display()))?;
     }
-    let r = rockvox::progress::step("two-phase flow", || {
-        rockvox::lbm::two_phase::simulate_with(pore.view(), init.nonwetting.view(), cfg, cp, |c| {
-            if tty && !json {
+    let r = world.run(|comm| rockvox::progress::step("two-phase flow", || {
+        rockvox::lbm::two_phase::simulate_on(pore.view(), init.nonwetting.view(), cfg, cp, comm, |c| {
+            if tty && !json && first {
                 eprintln!("step {:>7}  S_w {:.4}  q_w {:+.3e}  q_n {:+.3e}  P_c {:+.3e}  Ca {:.2e}  max|u| {:.2e}", c.step, c.s_w, c.q_w.iter().sum::<f64>(), c.q_n.iter().sum::<f64>(), c.p_c, c.ca, c.max_u);
             }
         })
@@ -396,13 +399,23 @@ pub(super) fn sim_color(file: &Path, read: &ReadArgs, sw: Option<f64>, init: &ro
             let _ = std::fs::remove_dir(output);
         }
         anyhow!("{}: {e}", file.display())
-    })?;
+    }))?;
+    let Some(dir) = dir else {
+        // A finished run needs no checkpoint (this rank's own file).
+        if let Some(c) = cp {
+            let (r, p) = (world.comm().rank(), world.comm().size());
+            let _ = std::fs::remove_file(c.path.with_file_name(format!("{}-rank{r}of{p}", c.path.file_name().unwrap_or_default().to_string_lossy())));
+        }
+        return Ok(());
+    };
     let extra = serde_json::json!({ "input": file.display().to_string(), "voxel_size": vol.meta.voxel_size, "initial_state": init });
     let written = write_two_phase(&dir.path(""), &r, &vol.meta, fields, extra)?;
     dir.commit()?;
     // A finished run needs no checkpoint.
     if let Some(c) = cp {
         let _ = std::fs::remove_file(&c.path);
+        let p = world.comm().size();
+        let _ = std::fs::remove_file(c.path.with_file_name(format!("{}-rank0of{p}", c.path.file_name().unwrap_or_default().to_string_lossy())));
     }
     let last = r.checks.last().expect("at least one check");
     if json {
