@@ -8,7 +8,12 @@ use std::process::Command;
 
 /// `sim perm` on `ranks` MPI ranks (1: without mpirun), the report's JSON.
 fn perm(dir: &Path, ranks: usize, args: &[&str]) -> serde_json::Value {
-    let out = dir.join(format!("out{ranks}-{}", args.join("").replace(['/', '.', '-'], "")));
+    sim(dir, ranks, "perm", args)
+}
+
+/// `sim WHAT` on `ranks` MPI ranks (1: without mpirun), its JSON.
+fn sim(dir: &Path, ranks: usize, what: &str, args: &[&str]) -> serde_json::Value {
+    let out = dir.join(format!("{what}{ranks}-{}", args.join("").replace(['/', '.', '-', ':'], "")));
     let exe = env!("CARGO_BIN_EXE_rockvox");
     let mut cmd = if ranks == 1 {
         Command::new(exe)
@@ -22,7 +27,7 @@ fn perm(dir: &Path, ranks: usize, args: &[&str]) -> serde_json::Value {
         // The CI machine runs as root, which OpenMPI refuses unless told.
         .env("OMPI_ALLOW_RUN_AS_ROOT", "1")
         .env("OMPI_ALLOW_RUN_AS_ROOT_CONFIRM", "1")
-        .args(["sim", "perm"])
+        .args(["sim", what])
         .args(args)
         .arg("-o")
         .arg(&out)
@@ -69,4 +74,93 @@ fn permeability_is_the_same_on_one_to_four_ranks() {
             }
         }
     }
+}
+
+/// `sim color` under mpirun: the same checks (steps, saturation, phase fluxes) on 2 and 3 ranks
+/// as in one process, and only the first rank writes the outputs.
+#[test]
+fn two_phase_run_is_the_same_on_two_and_three_ranks() {
+    let d = tempfile::tempdir().unwrap();
+    let blobs = data("blobs_48_phi0.4.tif");
+    let args = [blobs.as_str(), "--sw", "0.6", "--axis", "z", "--max-steps", "1500", "--check-interval", "500", "--precision", "f32"];
+    let one = sim(d.path(), 1, "color", &args);
+    for ranks in [2, 3] {
+        let many = sim(d.path(), ranks, "color", &args);
+        let (a, b) = (&one["two_phase"], &many["two_phase"]);
+        assert_eq!(a["steps"], b["steps"]);
+        assert_eq!(a["checks"].as_array().unwrap().len(), 3, "a check every 500 of 1 500 steps");
+        assert_eq!(b["checks"].as_array().unwrap().len(), 3);
+        for (x, y) in a["checks"].as_array().unwrap().iter().zip(b["checks"].as_array().unwrap()) {
+            let f = |v: &serde_json::Value, k: &str| v[k].as_f64().unwrap();
+            assert!((f(x, "s_w") - f(y, "s_w")).abs() < 1e-12, "{ranks} ranks: S_w {x} against {y}");
+            for k in ["q_w", "q_n"] {
+                let (p, q): (Vec<f64>, Vec<f64>) = (x[k].as_array().unwrap().iter().map(|v| v.as_f64().unwrap()).collect(), y[k].as_array().unwrap().iter().map(|v| v.as_f64().unwrap()).collect());
+                let scale = p.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+                assert!(p.iter().zip(&q).all(|(u, v)| (u - v).abs() <= 1e-12 * scale), "{ranks} ranks: {k} {p:?} against {q:?}");
+            }
+        }
+    }
+}
+
+/// The pid of MPI rank `rank` of a job whose command line holds `mark`.
+fn rank_pid(rank: usize, mark: &str) -> Option<u32> {
+    let want = format!("OMPI_COMM_WORLD_RANK={rank}\0");
+    std::fs::read_dir("/proc").ok()?.flatten().find_map(|e| {
+        let pid: u32 = e.file_name().to_str()?.parse().ok()?;
+        let cmd = std::fs::read(e.path().join("cmdline")).ok()?;
+        let env = std::fs::read(e.path().join("environ")).ok()?;
+        let has = |h: &[u8], n: &[u8]| h.windows(n.len()).any(|w| w == n);
+        (has(&cmd, mark.as_bytes()) && has(&env, want.as_bytes()) && !has(&cmd, b"mpirun")).then_some(pid)
+    })
+}
+
+/// One rank killed mid-run stops the job with a message naming it; the ranks' last
+/// checkpoints then resume it to the uninterrupted run's k, bit for bit.
+#[test]
+fn a_killed_rank_stops_the_job_and_its_checkpoints_resume() {
+    let d = tempfile::tempdir().unwrap();
+    let blobs = data("blobs_48_phi0.4.tif");
+    // A fixed number of steps (a tolerance f32 never reaches), checkpoints every 0.6 s.
+    let base = [blobs.as_str(), "--axis", "z", "--tol", "1e-12", "--convergence", "plain", "--max-steps", "6000", "--checkpoint-minutes", "0.01"];
+    let whole = sim(d.path(), 2, "perm", &base);
+    let out = d.path().join("killed");
+    let run = |extra: &[&str]| {
+        let mut c = Command::new("mpirun");
+        c.args(["-np", "2", "--oversubscribe", env!("CARGO_BIN_EXE_rockvox"), "sim", "perm"])
+            .args(base)
+            .args(extra)
+            .arg("-o")
+            .arg(&out)
+            .arg("--json")
+            .env("RAYON_NUM_THREADS", "1")
+            .env("OMPI_ALLOW_RUN_AS_ROOT", "1")
+            .env("OMPI_ALLOW_RUN_AS_ROOT_CONFIRM", "1")
+            .stdout(std::process::Stdio::piped())
+            .stderr(std::process::Stdio::piped());
+        c
+    };
+    let child = run(&[]).spawn().unwrap();
+    // Both ranks' checkpoints written at least once, then rank 1 killed.
+    let cp = |r: usize| out.join(format!("checkpoint-z-rank{r}of2"));
+    let t0 = std::time::Instant::now();
+    while !(cp(0).exists() && cp(1).exists()) {
+        assert!(t0.elapsed().as_secs() < 120, "no checkpoints written");
+        std::thread::sleep(std::time::Duration::from_millis(50));
+    }
+    std::thread::sleep(std::time::Duration::from_millis(700));
+    let pid = rank_pid(1, out.to_str().unwrap()).expect("rank 1 is running");
+    Command::new("kill").args(["-9", &pid.to_string()]).status().unwrap();
+    let o = child.wait_with_output().unwrap();
+    assert!(!o.status.success(), "the job stops when a rank dies");
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("rank 1") || err.contains("signal 9") || err.contains("Killed"), "a message names the dead rank: {err}");
+    assert!(cp(0).exists() && cp(1).exists(), "the checkpoints survive the kill");
+    let o = run(&["--resume"]).output().unwrap();
+    assert!(o.status.success(), "resumed: {}", String::from_utf8_lossy(&o.stderr));
+    let resumed: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let (a, b) = (&whole["permeability"]["axes"][0], &resumed["permeability"]["axes"][0]);
+    assert!(b["resumed_from"].as_u64().unwrap() > 0, "resumed from a checkpoint, not from rest");
+    assert_eq!(a["steps"], b["steps"]);
+    assert_eq!(a["k_column"], b["k_column"], "the resumed run ends where the uninterrupted one does");
+    assert!(!cp(0).exists() && !cp(1).exists(), "a finished run removes its checkpoints");
 }

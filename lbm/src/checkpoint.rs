@@ -125,3 +125,50 @@ pub fn load_with<T: Real>(path: &Path, key: &str, len: usize) -> Result<Option<L
     };
     Ok(Some((h.step, h.history, h.extra, f)))
 }
+
+/// The older of a rank's two checkpoints.
+fn previous(path: &Path) -> std::path::PathBuf {
+    let mut p = path.as_os_str().to_owned();
+    p.push(".prev");
+    p.into()
+}
+
+/// [`save_with`] for one rank of several: the rank's last checkpoint is kept beside the new one
+/// (`PATH.prev`), so that a job killed while its ranks were writing one step's files still has a
+/// step that every rank holds (see [`load_ranked`]). Alone, it is [`save_with`].
+#[allow(clippy::too_many_arguments)]
+pub fn save_ranked<T: Real>(path: &Path, key: &str, step: u64, history: &[[f64; 2]], extra: serde_json::Value, f: &[T], comm: &dyn crate::communicator::Communicator) -> Result<()> {
+    if comm.size() > 1 && path.is_file() {
+        std::fs::rename(path, previous(path)).map_err(|e| Error::Checkpoint { path: path.to_path_buf(), why: format!("cannot keep the previous checkpoint: {e}") })?;
+    }
+    save_with(path, key, step, history, extra, f)
+}
+
+/// The checkpoint of the latest step that every rank holds (its newest or its previous one), or
+/// `None` when no rank has one; an error when some have one but no step is common to all.
+/// Every rank calls it together.
+pub fn load_ranked<T: Real>(path: &Path, key: &str, len: usize, comm: &dyn crate::communicator::Communicator) -> Result<Option<LoadedWith<T>>> {
+    if comm.size() == 1 {
+        return load_with(path, key, len);
+    }
+    let (new, old) = (load_with::<T>(path, key, len)?, load_with::<T>(&previous(path), key, len)?);
+    let step = |c: &Option<LoadedWith<T>>| c.as_ref().map_or(-1.0, |c| c.0 as f64);
+    let all = crate::communicator::all_gather_f64(comm, &[step(&new), step(&old)])?;
+    if all.iter().all(|v| v[0] < 0.0 && v[1] < 0.0) {
+        return Ok(None);
+    }
+    let common = all[0].iter().copied().filter(|&s| s >= 0.0 && all.iter().all(|v| v.contains(&s))).fold(-1.0, f64::max);
+    if common < 0.0 {
+        return Err(Error::Checkpoint {
+            path: path.to_path_buf(),
+            why: format!("the ranks hold checkpoints of no common step ({all:?}): remove them (PATH and PATH.prev of every rank) or drop --resume"),
+        });
+    }
+    Ok([new, old].into_iter().flatten().find(|c| c.0 as f64 == common))
+}
+
+/// Remove a rank's checkpoints (after a finished run).
+pub fn remove_ranked(path: &Path) {
+    let _ = std::fs::remove_file(path);
+    let _ = std::fs::remove_file(previous(path));
+}

@@ -305,6 +305,8 @@ pub struct AxisRun {
     pub ranks: usize,
     pub imbalance: f64,
     pub halo_bytes_per_step: u64,
+    /// The step a resumed run's checkpoint was at (0: started from rest or a warm start).
+    pub resumed_from: u64,
     /// The Darcy velocity along the driven axis at each convergence check: `[step, v]`.
     pub history: Vec<[f64; 2]>,
     /// With [`PermeabilityConfig::node_flux`]: the velocity along the drive at each fluid node.
@@ -517,7 +519,7 @@ fn run_axis<T: Real, C: Collide<T>>(
         c.path.with_file_name(format!("{name}-{}{rank}", ["x", "y", "z"][axis]))
     });
     if let (Some(_), Some(path)) = (cfg.checkpoint.as_ref().filter(|c| c.resume), cp_path.as_ref()) {
-        if let Some((step, h, f)) = super::checkpoint::load::<T>(path, &key, d.solver.f.len())? {
+        if let Some((step, h, _, f)) = super::checkpoint::load_ranked::<T>(path, &key, d.solver.f.len(), comm)? {
             if step >= cfg.max_steps {
                 return Err(Error::Checkpoint {
                     path: path.clone(),
@@ -534,6 +536,7 @@ fn run_axis<T: Real, C: Collide<T>>(
             fail!(Parameter, "the ranks' checkpoints are at different steps ({:?}): remove them, or resume with the files of one run", steps.iter().map(|v| v[0]).collect::<Vec<_>>());
         }
     }
+    let resumed_from = d.solver.step;
     let s = &mut d;
     let mut last_cp = Instant::now();
     let mut last_cp_step = s.solver.step;
@@ -597,7 +600,7 @@ fn run_axis<T: Real, C: Collide<T>>(
             };
             // One rank's clock decides for all, so that their checkpoints are of one step.
             if any(comm, due && comm.rank() == 0)? {
-                super::checkpoint::save(cp_path.as_ref().unwrap(), &key, s.solver.step, &history, &s.solver.f)?;
+                super::checkpoint::save_ranked(cp_path.as_ref().unwrap(), &key, s.solver.step, &history, serde_json::Value::Null, &s.solver.f, comm)?;
                 last_cp = Instant::now();
                 last_cp_step = s.solver.step;
             }
@@ -635,6 +638,7 @@ fn run_axis<T: Real, C: Collide<T>>(
         ranks: comm.size(),
         imbalance: s.sub.imbalance,
         halo_bytes_per_step: halo_links * std::mem::size_of::<T>() as u64 / 2,
+        resumed_from,
         history,
         node_flux: None,
     };

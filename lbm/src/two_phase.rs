@@ -374,7 +374,7 @@ fn run<T: Real>(pore: ArrayView3<bool>, nonwetting: ArrayView3<bool>, cfg: &TwoP
     let key = if comm.size() > 1 { format!("{}-{}of{}", run_key(pore, nonwetting, cfg), comm.rank(), comm.size()) } else { run_key(pore, nonwetting, cfg) };
     if let (Some(cp), Some(path)) = (checkpoint.filter(|c| c.resume), cp_path.as_ref()) {
         let s = &mut d.solver;
-        if let Some((step, _, extra, state)) = crate::checkpoint::load_with::<T>(path, &key, s.state_len())? {
+        if let Some((step, _, extra, state)) = crate::checkpoint::load_ranked::<T>(path, &key, s.state_len(), comm)? {
             s.restore(step, &state)?;
             checks = serde_json::from_value(extra["checks"].clone()).map_err(|e| Error::Checkpoint { path: cp.path.clone(), why: format!("checkpoint checks unreadable ({e}); remove it or drop --resume") })?;
             calm = extra["calm"].as_u64().unwrap_or(0) as usize;
@@ -486,7 +486,7 @@ fn run<T: Real>(pore: ArrayView3<bool>, nonwetting: ArrayView3<bool>, cfg: &TwoP
             // The first rank's clock decides for all, so that their checkpoints are of one step.
             if crate::communicator::any(comm, due && !steady && comm.rank() == 0)? {
                 let extra = serde_json::json!({ "checks": checks, "calm": calm, "controller": control });
-                crate::checkpoint::save_with(path, &key, s.solver.steps(), &[], extra, &s.solver.state())?;
+                crate::checkpoint::save_ranked(path, &key, s.solver.steps(), &[], extra, &s.solver.state(), comm)?;
                 (saved_step, saved_at) = (s.solver.steps(), Instant::now());
             }
         }

@@ -91,7 +91,7 @@ pub(super) fn sim_perm_into(
     // Every rank has the result; the first writes it (each keeps only its own checkpoints).
     if comm.rank() != 0 {
         for a in ["x", "y", "z"] {
-            let _ = std::fs::remove_file(output.join(format!("checkpoint-{a}-rank{}of{}", comm.rank(), comm.size())));
+            rockvox::lbm::checkpoint::remove_ranked(&output.join(format!("checkpoint-{a}-rank{}of{}", comm.rank(), comm.size())));
         }
         return Ok(());
     }
@@ -141,7 +141,7 @@ pub(super) fn sim_perm_into(
     for a in ["x", "y", "z"] {
         let _ = std::fs::remove_file(output.join(format!("checkpoint-{a}")));
         if comm.size() > 1 {
-            let _ = std::fs::remove_file(output.join(format!("checkpoint-{a}-rank0of{}", comm.size())));
+            rockvox::lbm::checkpoint::remove_ranked(&output.join(format!("checkpoint-{a}-rank0of{}", comm.size())));
         }
     }
     if json {
@@ -404,7 +404,7 @@ pub(super) fn sim_color(file: &Path, read: &ReadArgs, sw: Option<f64>, init: &ro
         // A finished run needs no checkpoint (this rank's own file).
         if let Some(c) = cp {
             let (r, p) = (world.comm().rank(), world.comm().size());
-            let _ = std::fs::remove_file(c.path.with_file_name(format!("{}-rank{r}of{p}", c.path.file_name().unwrap_or_default().to_string_lossy())));
+            rockvox::lbm::checkpoint::remove_ranked(&c.path.with_file_name(format!("{}-rank{r}of{p}", c.path.file_name().unwrap_or_default().to_string_lossy())));
         }
         return Ok(());
     };
@@ -415,7 +415,7 @@ pub(super) fn sim_color(file: &Path, read: &ReadArgs, sw: Option<f64>, init: &ro
     if let Some(c) = cp {
         let _ = std::fs::remove_file(&c.path);
         let p = world.comm().size();
-        let _ = std::fs::remove_file(c.path.with_file_name(format!("{}-rank0of{p}", c.path.file_name().unwrap_or_default().to_string_lossy())));
+        rockvox::lbm::checkpoint::remove_ranked(&c.path.with_file_name(format!("{}-rank0of{p}", c.path.file_name().unwrap_or_default().to_string_lossy())));
     }
     let last = r.checks.last().expect("at least one check");
     if json {
