@@ -142,7 +142,7 @@ fn color_model_is_the_same_on_any_number_of_slabs() {
     let run = |parts: usize, periodic: [bool; 3]| {
         let wet = Wetting::PerVoxel { phi_s: phi_s.clone(), face: 0.2 };
         on_ranks(parts, |comm| {
-            let mut d = DecomposedColor::<f32>::new(pore.view(), nw.view(), periodic, &wet, params.clone(), comm).unwrap();
+            let mut d = DecomposedColor::<f32>::new(pore.view(), nw.view(), periodic, &wet, params, comm).unwrap();
             let mut sums = None;
             for s in 0..steps {
                 sums = d.step(s + 1 == steps).unwrap();

@@ -384,7 +384,7 @@ pub(super) fn bench_scaling(a: ScalingArgs) -> Result<()> {
     println!("{:>6} {:>10} {:>10} {:>8} {:>8} {:>12} {:>14} {:>10}", "ranks", "step (s)", "halo (s)", "eff.", "weak", "k (h)", "relperm pt (h)", "GB/rank");
     for r in &rows {
         let f = |k: &str| r[k].as_f64().unwrap();
-        println!("{:>6} {:>10.3e} {:>10.3e} {:>8.3} {:>8.3} {:>12.2} {:>14.1} {:>10.1}", r["ranks"], f("step_s"), f("halo_s"), f("efficiency"), f("weak_efficiency"), f("k_hours"), f("relperm_point_hours"), f("memory_per_rank_gb"));
+        println!("{:>6} {:>10.3e} {:>10.3e} {:>8.3} {:>8.4} {:>12.2} {:>14.1} {:>10.2}", r["ranks"].as_u64().unwrap(), f("step_s"), f("halo_s"), f("efficiency"), f("weak_efficiency"), f("k_hours"), f("relperm_point_hours"), f("memory_per_rank_gb"));
     }
     Ok(())
 }
