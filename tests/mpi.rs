@@ -164,3 +164,24 @@ fn a_killed_rank_stops_the_job_and_its_checkpoints_resume() {
     assert_eq!(a["k_column"], b["k_column"], "the resumed run ends where the uninterrupted one does");
     assert!(!cp(0).exists() && !cp(1).exists(), "a finished run removes its checkpoints");
 }
+
+/// `sim relperm` under mpirun: the single-phase reference and every point on 2 ranks as in one
+/// process (S_w, k_rw, k_rn to round-off), and only the first rank writes the outputs.
+#[test]
+fn relperm_curve_is_the_same_on_two_ranks() {
+    let d = tempfile::tempdir().unwrap();
+    let blobs = data("blobs_48_phi0.4.tif");
+    let args = [blobs.as_str(), "--sw", "0.7,0.5", "--axis", "x", "--max-steps", "500", "--check-interval", "250", "--precision", "f32", "--continuation", "previous"];
+    let (one, two) = (sim(d.path(), 1, "relperm", &args), sim(d.path(), 2, "relperm", &args));
+    let (a, b) = (one["points"].as_array().unwrap(), two["points"].as_array().unwrap());
+    assert_eq!(a.len(), 2);
+    assert_eq!(a.len(), b.len());
+    let f = |v: &serde_json::Value, k: &str| v[k].as_f64().unwrap();
+    assert!((f(&one["reference"], "k_lattice") / f(&two["reference"], "k_lattice") - 1.0).abs() < 1e-12);
+    for (x, y) in a.iter().zip(b) {
+        for k in ["s_w", "k_rw", "k_rn"] {
+            assert!((f(x, k) - f(y, k)).abs() <= 1e-10 * f(x, k).abs().max(1e-3), "{k}: {} against {}", x[k], y[k]);
+        }
+        assert_eq!(x["steps"], y["steps"]);
+    }
+}

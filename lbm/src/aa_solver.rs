@@ -281,8 +281,10 @@ unsafe fn even_chunk_with<T: Real, C: Collide<T>, const IBB: bool>(p: *mut T, n:
 /// The even step of the lattice's last, partial batch (`valid` < [`LANES`] nodes from column
 /// `v`) by the batch arithmetic, the missing lanes at rest and not stored: a node's result must
 /// not depend on whether it falls in a full batch, so that every cut of the lattice among ranks
-/// gives the same bits (the single-node `collide` rounds differently for MRT).
-#[inline(always)]
+/// gives the same bits (the single-node `collide` rounds differently for MRT). Kept out of line:
+/// a second copy of the collision inside the hot loop's function cost the empty box 4 % (its
+/// arithmetic, without fused operations, rounds the same under any instruction set).
+#[inline(never)]
 #[allow(clippy::too_many_arguments)]
 unsafe fn collide_tail_even<T: Real, C: Collide<T>>(p: *mut T, n: usize, v: usize, valid: usize, op: &C, force: &[T; 3], links: &[Link], g: &mut Batch<T>, rho: &mut [T; LANES], ju: &mut [[T; LANES]; 3]) {
     for i in 0..Q {
@@ -493,37 +495,45 @@ unsafe fn odd_chunk_with<T: Real, C: Collide<T>, IO: LaneIo, const IBB: bool>(
         }
         k += LANES;
     }
-    // The last, partial batch by the batch arithmetic too (see `collide_tail_even`), its
-    // slots looked up lane by lane.
     if k < hi {
-        let valid = hi - k;
-        for l in 0..LANES {
-            g[0][l] = if l < valid { *p.add(k + l) } else { T::zero() };
-        }
-        for i in 1..Q {
-            for l in 0..LANES {
-                g[i][l] = if l < valid { *p.add(t.slot(OPP[i], k + l) as usize) } else { T::zero() };
-            }
-        }
-        let links = if IBB { curved.batch(k / LANES) } else { &[][..] };
-        if IBB && !links.is_empty() {
-            ibb::before_collision(&mut g, links);
-        }
-        op.collide_batch(&mut g, force, &mut rho, &mut ju);
-        if IBB && !links.is_empty() {
-            ibb::after_collision(&mut g, links);
-        }
-        for l in 0..valid {
-            *p.add(k + l) = g[0][l];
-            for i in 1..Q {
-                *p.add(t.slot(i, k + l) as usize) = g[i][l];
-            }
-            if measure {
-                accumulate(&mut s, rho[l], [ju[0][l], ju[1][l], ju[2][l]]);
-            }
-        }
+        odd_tail::<T, C, IBB>(p, t, k, hi - k, op, force, measure, curved, &mut s);
     }
     s
+}
+
+/// The odd step of the lattice's last, partial batch by the batch arithmetic (see
+/// [`collide_tail_even`]), its slots looked up lane by lane.
+#[inline(never)]
+#[allow(clippy::too_many_arguments)]
+unsafe fn odd_tail<T: Real, C: Collide<T>, const IBB: bool>(p: *mut T, t: &Table, k: usize, valid: usize, op: &C, force: &[T; 3], measure: bool, curved: &CurvedLinks, s: &mut StepSums) {
+    let mut g: Batch<T> = [[T::zero(); LANES]; Q];
+    let mut rho = [T::zero(); LANES];
+    let mut ju = [[T::zero(); LANES]; 3];
+    for l in 0..LANES {
+        g[0][l] = if l < valid { *p.add(k + l) } else { T::zero() };
+    }
+    for i in 1..Q {
+        for l in 0..LANES {
+            g[i][l] = if l < valid { *p.add(t.slot(OPP[i], k + l) as usize) } else { T::zero() };
+        }
+    }
+    let links = if IBB { curved.batch(k / LANES) } else { &[][..] };
+    if IBB && !links.is_empty() {
+        ibb::before_collision(&mut g, links);
+    }
+    op.collide_batch(&mut g, force, &mut rho, &mut ju);
+    if IBB && !links.is_empty() {
+        ibb::after_collision(&mut g, links);
+    }
+    for l in 0..valid {
+        *p.add(k + l) = g[0][l];
+        for i in 1..Q {
+            *p.add(t.slot(i, k + l) as usize) = g[i][l];
+        }
+        if measure {
+            accumulate(s, rho[l], [ju[0][l], ju[1][l], ju[2][l]]);
+        }
+    }
 }
 
 /// The instruction set the kernels are compiled for, chosen at run time: the same source is

@@ -20,7 +20,7 @@
 use crate::error::{fail, Error, Result, Within};
 use rockvox_io::ParseError;
 use ndarray::Array3;
-use rockvox_lbm::two_phase::{simulate_with, Check, ColorCheckpoint, TwoPhaseConfig};
+use rockvox_lbm::two_phase::{simulate_on, Check, ColorCheckpoint, TwoPhaseConfig};
 use serde::Serialize;
 
 /// One point of a curve.
@@ -92,8 +92,13 @@ fn axis_of(cfg: &TwoPhaseConfig) -> Result<usize> {
 /// converged by its extrapolated test: faster than a colour run, and free of the wall colour
 /// gradient a one-fluid colour run feels at a contact angle other than 0°.
 pub fn reference(pore: &Array3<bool>, cfg: &TwoPhaseConfig) -> Result<Reference> {
+    reference_on(pore, cfg, &rockvox_lbm::communicator::Solo)
+}
+
+/// [`reference`] with the lattice cut among the ranks of `comm`.
+pub fn reference_on(pore: &Array3<bool>, cfg: &TwoPhaseConfig, comm: &dyn rockvox_lbm::communicator::Communicator) -> Result<Reference> {
     use rockvox_lbm::collision::Operator;
-    use rockvox_lbm::permeability::{permeability_tensor, PermeabilityConfig};
+    use rockvox_lbm::permeability::{permeability_tensor_on, PermeabilityConfig};
     let a = axis_of(cfg)?;
     if !cfg.periodic[a] {
         return Err(Error::Invalid(format!("relative permeability drives the fluids along {}, which must be periodic", ["x", "y", "z"][a])));
@@ -108,7 +113,7 @@ pub fn reference(pore: &Array3<bool>, cfg: &TwoPhaseConfig) -> Result<Reference>
     });
     // Stokes flow is odd in the force: the run at |F| gives k for either sign.
     let pc = PermeabilityConfig { operator: Operator::Mrt { tau: cfg.tau_w }, precision: cfg.precision, tol: 1e-6, force: Some(cfg.force[a].abs()), ..Default::default() };
-    let (r, _) = permeability_tensor(&padded, &[a], None, &pc, false).within(|| "single-fluid reference".into())?;
+    let (r, _) = permeability_tensor_on(&padded, None, &[a], None, &pc, false, comm).within(|| "single-fluid reference".into())?;
     let run = &r.axes[0];
     let nu_w = (cfg.tau_w - 0.5) / 3.0;
     // k per voxel of the given box, not of the padded one.
@@ -133,7 +138,7 @@ pub fn point_with(
     checkpoint: Option<&ColorCheckpoint>,
     on_check: impl FnMut(&Check),
 ) -> Result<PointResult> {
-    Ok(run_point(pore, nonwetting, cfg, reference, target_s_w, initial_state, checkpoint, on_check)?.0)
+    Ok(run_point(pore, nonwetting, cfg, reference, target_s_w, initial_state, checkpoint, &rockvox_lbm::communicator::Solo, on_check)?.0)
 }
 
 /// [`point_with`], with the run's result (its final fields).
@@ -146,12 +151,13 @@ fn run_point(
     target_s_w: Option<f64>,
     initial_state: &str,
     checkpoint: Option<&ColorCheckpoint>,
+    comm: &dyn rockvox_lbm::communicator::Communicator,
     on_check: impl FnMut(&Check),
 ) -> Result<(PointResult, rockvox_lbm::two_phase::TwoPhaseResult)> {
     let a = axis_of(cfg)?;
     let n = pore.iter().filter(|&&p| p).count().max(1) as f64;
     let s_w_start = 1.0 - ndarray::Zip::from(pore).and(nonwetting).fold(0usize, |acc, &p, &w| acc + usize::from(p && w)) as f64 / n;
-    let r = simulate_with(pore.view(), nonwetting.view(), cfg, checkpoint, on_check).within(|| format!("S_w {s_w_start:.3}"))?;
+    let r = simulate_on(pore.view(), nonwetting.view(), cfg, checkpoint, comm, on_check).within(|| format!("S_w {s_w_start:.3}"))?;
     let c = r.checks.last().ok_or_else(|| Error::Invalid("no check".to_string()))?;
     // The reference's flux at this point's force (Stokes flow is linear in the force).
     let force = if c.force[a] != 0.0 { c.force[a] } else { cfg.force[a] };
@@ -243,7 +249,7 @@ impl std::str::FromStr for Continuation {
 const CONTINUATION_REACH: f64 = 0.01;
 
 /// How a curve runs, besides the model's settings.
-#[derive(Clone, Debug)]
+#[derive(Clone)]
 pub struct CurveOptions<'a> {
     /// The voxel size (m), for k in mD and P_c in Pa.
     pub voxel_m: Option<f64>,
@@ -255,11 +261,14 @@ pub struct CurveOptions<'a> {
     /// caller has them (continuation needs them; they are computed once otherwise).
     pub dist2: Option<&'a Array3<f32>>,
     pub thickness: Option<&'a Array3<f32>>,
+    /// The ranks the lattice is cut among ([`rockvox_lbm::communicator`]); every rank runs the
+    /// curve with the same arguments, and only the first writes the progress files.
+    pub comm: &'a dyn rockvox_lbm::communicator::Communicator,
 }
 
 impl CurveOptions<'_> {
     pub fn new(voxel_m: Option<f64>, sigma: f64) -> Self {
-        Self { voxel_m, sigma, checkpoint: None, continuation: Continuation::Fresh, dist2: None, thickness: None }
+        Self { voxel_m, sigma, checkpoint: None, continuation: Continuation::Fresh, dist2: None, thickness: None, comm: &rockvox_lbm::communicator::Solo }
     }
 }
 
@@ -375,7 +384,8 @@ pub fn curve_with(
             last = Some(unpack_bits(&bytes, pore.dim()).ok_or_else(|| Error::Invalid(format!("{}: not this geometry's fluid state; remove it and {} or drop --resume", sp.display(), path.display())))?);
         }
     }
-    let rf = crate::progress::step("one-fluid reference", || reference(pore, cfg))?;
+    let comm = opts.comm;
+    let rf = crate::progress::step("one-fluid reference", || reference_on(pore, cfg, comm))?;
     let k_md = opts.voxel_m.map(|d| crate::units::m2_to_md(rf.k_lattice * d * d));
     let mut phase_slices = vec![None; points.len()];
     for (i, p) in points.iter().enumerate() {
@@ -409,7 +419,7 @@ pub fn curve_with(
             Some(c) => (&c.nonwetting, c.method.as_str()),
             None => (&st.nonwetting, st.method.as_str()),
         };
-        let (mut p, r) = run_point(pore, nw, cfg, &rf, *t, method, ccp.as_ref(), |_| {})?;
+        let (mut p, r) = run_point(pore, nw, cfg, &rf, *t, method, ccp.as_ref(), comm, |_| {})?;
         if let Some(dx) = opts.voxel_m {
             with_physical_pc(&mut p, opts.sigma, dx);
         }
@@ -417,15 +427,24 @@ pub fn curve_with(
         points.push(p);
         last = r.fields.as_ref().map(|f| f.phi.mapv(|v| v > 0.0));
         if let Some(c) = checkpoint {
-            // Written before the progress that names its point, so a kill between the two
-            // leaves a state file the resumed curve does not read.
-            if let Some(m) = last.as_ref().filter(|_| opts.continuation == Continuation::Previous) {
-                rockvox_io::atomic::write_bytes(&c.state_path(i), &pack_bits(m))?;
+            // The first rank writes the curve's progress; every rank removes its own point
+            // checkpoint.
+            if comm.rank() == 0 {
+                // Written before the progress that names its point, so a kill between the two
+                // leaves a state file the resumed curve does not read.
+                if let Some(m) = last.as_ref().filter(|_| opts.continuation == Continuation::Previous) {
+                    rockvox_io::atomic::write_bytes(&c.state_path(i), &pack_bits(m))?;
+                }
+                rockvox_io::atomic::write_bytes(&c.progress_path(), serde_json::to_string(&serde_json::json!({ "key": key, "points": points }))?.as_bytes())?;
+                if i > 0 {
+                    let _ = std::fs::remove_file(c.state_path(i - 1));
+                }
             }
-            rockvox_io::atomic::write_bytes(&c.progress_path(), serde_json::to_string(&serde_json::json!({ "key": key, "points": points }))?.as_bytes())?;
-            let _ = std::fs::remove_file(c.point_path(i));
-            if i > 0 {
-                let _ = std::fs::remove_file(c.state_path(i - 1));
+            if comm.size() > 1 {
+                let p = c.point_path(i);
+                rockvox_lbm::checkpoint::remove_ranked(&p.with_file_name(format!("{}-rank{}of{}", p.file_name().unwrap_or_default().to_string_lossy(), comm.rank(), comm.size())));
+            } else {
+                let _ = std::fs::remove_file(c.point_path(i));
             }
         }
         progress(i + 1, states.len(), points.last().unwrap())?;

@@ -203,6 +203,28 @@ pub(super) fn sim_relperm(
     output: &Path,
     json: bool,
 ) -> Result<()> {
+    // Under mpirun every rank runs every point on its slab; the first writes the outputs.
+    let world = super::ranks::World::get()?;
+    world.run(|comm| sim_relperm_on(file, read, targets, run, cfg, dirs, sub, checkpoint, continuation, compare, sigma, output, json, comm))
+}
+
+#[allow(clippy::too_many_arguments)]
+fn sim_relperm_on(
+    file: &Path,
+    read: &ReadArgs,
+    targets: Option<Vec<f64>>,
+    run: &TwoPhaseArgs,
+    cfg: &rockvox::lbm::two_phase::TwoPhaseConfig,
+    dirs: &[rockvox::analysis::relperm::Direction],
+    sub: Option<(usize, usize)>,
+    checkpoint: Option<(f64, bool)>,
+    continuation: rockvox::analysis::relperm::Continuation,
+    compare: Option<(&Path, Option<&str>)>,
+    sigma: f64,
+    output: &Path,
+    json: bool,
+    comm: &dyn rockvox::lbm::communicator::Communicator,
+) -> Result<()> {
     use rockvox::analysis::relperm::{curve_with, subvolumes, Curve, CurveCheckpoint, CurveOptions};
     use rockvox::analysis::two_phase::{initial_states, labelled_state, InitMethod, InitialState};
     cfg.check().map_err(|e| anyhow!("{e}"))?;
@@ -241,8 +263,11 @@ pub(super) fn sim_relperm(
             cases.push((name, p.clone(), c, states));
         }
     }
-    let tty = std::io::IsTerminal::is_terminal(&std::io::stderr());
-    let dir = rockvox::io::atomic::OutputDir::create(output)?;
+    let first = comm.rank() == 0;
+    let tty = std::io::IsTerminal::is_terminal(&std::io::stderr()) && first;
+    // The other ranks stage their (identical) files in a folder of their own, never committed.
+    let scratch = std::env::temp_dir().join(format!("rockvox-rank{}-{}", comm.rank(), std::process::id()));
+    let dir = rockvox::io::atomic::OutputDir::create(if first { output } else { &scratch })?;
     let voxel_m = vol.meta.voxel_size.metres().map(|m| m[0]);
     let t0 = std::time::Instant::now();
     let total: usize = cases.iter().map(|c| c.3.len()).sum();
@@ -260,7 +285,7 @@ pub(super) fn sim_relperm(
         };
         let mut done = Vec::new();
         let file_name = if many { format!("points_{}.csv", name.replace([' ', ',', ':'], "_").replace('−', "-").replace('+', "p")) } else { "points.csv".into() };
-        let opts = CurveOptions { checkpoint: cp.clone(), continuation, ..CurveOptions::new(voxel_m, sigma) };
+        let opts = CurveOptions { checkpoint: cp.clone(), continuation, comm, ..CurveOptions::new(voxel_m, sigma) };
         let cv = curve_with(p, states, c, &opts, |i, n, q| {
             done.push(q.clone());
             rockvox::io::atomic::write_bytes(&dir.path(&file_name), Curve::csv(&done).as_bytes())?;
@@ -319,6 +344,9 @@ pub(super) fn sim_relperm(
     let cases_json: Vec<serde_json::Value> = curves.iter().map(|(n, cv)| serde_json::json!({ "case": n, "reference": cv.reference, "k_md": cv.k_md, "points": cv.points, "corey": cv.corey })).collect();
     let doc = serde_json::json!({ "input": file.display().to_string(), "config": cfg, "reference": c.reference, "k_md": c.k_md, "points": c.points, "corey": c.corey, "cases": cases_json, "compare_ct": comparison });
     rockvox::io::atomic::write_bytes(&dir.path("relperm.json"), serde_json::to_string_pretty(&doc)?.as_bytes())?;
+    if !first {
+        return Ok(());
+    }
     dir.commit()?;
     // The curve is written: its progress is no longer needed.
     for (c, n) in &checkpoints {
