@@ -95,7 +95,7 @@ pub fn reference(pore: &Array3<bool>, cfg: &TwoPhaseConfig) -> Result<Reference>
     reference_on(pore, cfg, &rockvox_lbm::communicator::Solo)
 }
 
-/// [`reference`] with the lattice cut among the ranks of `comm`.
+/// [`reference()`] with the lattice cut among the ranks of `comm`.
 pub fn reference_on(pore: &Array3<bool>, cfg: &TwoPhaseConfig, comm: &dyn rockvox_lbm::communicator::Communicator) -> Result<Reference> {
     use rockvox_lbm::collision::Operator;
     use rockvox_lbm::permeability::{permeability_tensor_on, PermeabilityConfig};
