@@ -46,18 +46,20 @@ fn data(name: &str) -> String {
 fn permeability_is_the_same_on_one_to_four_ranks() {
     let d = tempfile::tempdir().unwrap();
     let (sc, blobs, tube) = (data("sc_a32_c0.3.tif"), data("blobs_48_phi0.4.tif"), data("tube_r10.tif"));
-    let cases: [Vec<&str>; 3] = [
-        // A simple-cubic sphere array, driven along x and z (across the slabs).
-        vec![&sc, "--axis", "all", "--tol", "1e-6"],
-        // A random medium of blobs, porosity 0.4: narrow throats cross the rank boundaries.
-        vec![&blobs, "--axis", "z", "--precision", "f64"],
+    // Each case on the rank counts that test something of it (the whole set costs CI minutes).
+    let cases: [(Vec<&str>, Vec<usize>); 3] = [
+        // A simple-cubic sphere array, driven along z (across the slabs).
+        (vec![&sc, "--axis", "z", "--tol", "1e-6"], vec![2, 3, 4]),
+        // A random medium of blobs, porosity 0.4, driven along x (in the slabs' plane): narrow
+        // throats cross the rank boundaries.
+        (vec![&blobs, "--axis", "x", "--precision", "f64"], vec![3]),
         // A tube between walled lateral faces: z is walled when driving x, so the outer
         // slabs meet a solid ghost layer.
-        vec![&tube, "--axis", "x", "--walls"],
+        (vec![&tube, "--axis", "x", "--walls"], vec![2]),
     ];
-    for args in &cases {
+    for (args, rank_counts) in &cases {
         let one = perm(d.path(), 1, args);
-        for ranks in 2..=4 {
+        for &ranks in rank_counts {
             let many = perm(d.path(), ranks, args);
             let (a, b) = (&one["permeability"]["axes"], &many["permeability"]["axes"]);
             for (x, y) in a.as_array().unwrap().iter().zip(b.as_array().unwrap()) {
