@@ -6,6 +6,23 @@
 use std::path::Path;
 use std::process::Command;
 
+/// The rockvox binary on `ranks` MPI ranks of one thread each (1: without mpirun).
+fn rockvox_on(ranks: usize) -> Command {
+    let exe = env!("CARGO_BIN_EXE_rockvox");
+    let mut c = if ranks == 1 {
+        Command::new(exe)
+    } else {
+        let mut c = Command::new("mpirun");
+        c.args(["-np", &ranks.to_string(), "--oversubscribe", exe]);
+        c
+    };
+    c.env("RAYON_NUM_THREADS", "1")
+        // The CI machine runs as root, which OpenMPI refuses unless told.
+        .env("OMPI_ALLOW_RUN_AS_ROOT", "1")
+        .env("OMPI_ALLOW_RUN_AS_ROOT_CONFIRM", "1");
+    c
+}
+
 /// `sim perm` on `ranks` MPI ranks (1: without mpirun), the report's JSON.
 fn perm(dir: &Path, ranks: usize, args: &[&str]) -> serde_json::Value {
     sim(dir, ranks, "perm", args)
@@ -14,19 +31,7 @@ fn perm(dir: &Path, ranks: usize, args: &[&str]) -> serde_json::Value {
 /// `sim WHAT` on `ranks` MPI ranks (1: without mpirun), its JSON.
 fn sim(dir: &Path, ranks: usize, what: &str, args: &[&str]) -> serde_json::Value {
     let out = dir.join(format!("{what}{ranks}-{}", args.join("").replace(['/', '.', '-', ':'], "")));
-    let exe = env!("CARGO_BIN_EXE_rockvox");
-    let mut cmd = if ranks == 1 {
-        Command::new(exe)
-    } else {
-        let mut c = Command::new("mpirun");
-        c.args(["-np", &ranks.to_string(), "--oversubscribe", exe]);
-        c
-    };
-    let o = cmd
-        .env("RAYON_NUM_THREADS", "1")
-        // The CI machine runs as root, which OpenMPI refuses unless told.
-        .env("OMPI_ALLOW_RUN_AS_ROOT", "1")
-        .env("OMPI_ALLOW_RUN_AS_ROOT_CONFIRM", "1")
+    let o = rockvox_on(ranks)
         .args(["sim", what])
         .args(args)
         .arg("-o")
@@ -127,18 +132,8 @@ fn a_killed_rank_stops_the_job_and_its_checkpoints_resume() {
     let whole = sim(d.path(), 2, "perm", &base);
     let out = d.path().join("killed");
     let run = |extra: &[&str]| {
-        let mut c = Command::new("mpirun");
-        c.args(["-np", "2", "--oversubscribe", env!("CARGO_BIN_EXE_rockvox"), "sim", "perm"])
-            .args(base)
-            .args(extra)
-            .arg("-o")
-            .arg(&out)
-            .arg("--json")
-            .env("RAYON_NUM_THREADS", "1")
-            .env("OMPI_ALLOW_RUN_AS_ROOT", "1")
-            .env("OMPI_ALLOW_RUN_AS_ROOT_CONFIRM", "1")
-            .stdout(std::process::Stdio::piped())
-            .stderr(std::process::Stdio::piped());
+        let mut c = rockvox_on(2);
+        c.args(["sim", "perm"]).args(base).args(extra).arg("-o").arg(&out).arg("--json").stdout(std::process::Stdio::piped()).stderr(std::process::Stdio::piped());
         c
     };
     let child = run(&[]).spawn().unwrap();

@@ -284,6 +284,10 @@ unsafe fn even_chunk_with<T: Real, C: Collide<T>, const IBB: bool>(p: *mut T, n:
 /// gives the same bits (the single-node `collide` rounds differently for MRT). Kept out of line:
 /// a second copy of the collision inside the hot loop's function cost the empty box 4 % (its
 /// arithmetic, without fused operations, rounds the same under any instruction set).
+///
+/// # Safety
+/// As the full batches': `p` holds the populations of the lattice whose stride is `n`, and
+/// `v..v + valid` are nodes of it that no other thread touches in this pass.
 #[inline(never)]
 #[allow(clippy::too_many_arguments)]
 unsafe fn collide_tail_even<T: Real, C: Collide<T>>(p: *mut T, n: usize, v: usize, valid: usize, op: &C, force: &[T; 3], links: &[Link], g: &mut Batch<T>, rho: &mut [T; LANES], ju: &mut [[T; LANES]; 3]) {
@@ -503,6 +507,10 @@ unsafe fn odd_chunk_with<T: Real, C: Collide<T>, IO: LaneIo, const IBB: bool>(
 
 /// The odd step of the lattice's last, partial batch by the batch arithmetic (see
 /// [`collide_tail_even`]), its slots looked up lane by lane.
+///
+/// # Safety
+/// `p` holds the populations `t` was built for, and `k..k + valid` are its last nodes, whose
+/// slots no other thread touches in this pass.
 #[inline(never)]
 #[allow(clippy::too_many_arguments)]
 unsafe fn odd_tail<T: Real, C: Collide<T>, const IBB: bool>(p: *mut T, t: &Table, k: usize, valid: usize, op: &C, force: &[T; 3], measure: bool, curved: &CurvedLinks, s: &mut StepSums) {

@@ -714,7 +714,7 @@ pub fn permeability_tensor_with_walls(
     cfg: &PermeabilityConfig,
     want_fields: bool,
 ) -> Result<(PermeabilityResult, Option<Fields>)> {
-    tensor(pore, walls, axes, voxel_m, cfg, want_fields, None, false, &Solo).map(|(r, f, _)| (r, f))
+    permeability_tensor_on(pore, walls, axes, voxel_m, cfg, want_fields, &Solo)
 }
 
 /// [`permeability_tensor_with_walls`] with the lattice cut among the ranks of `comm` (slabs

@@ -187,29 +187,10 @@ pub(super) fn sim_perm_into(
     Ok(())
 }
 
+/// A relative-permeability curve, on the ranks of `comm` (under mpirun every rank runs every
+/// point on its slab; the first writes the outputs).
 #[allow(clippy::too_many_arguments)]
-pub(super) fn sim_relperm(
-    file: &Path,
-    read: &ReadArgs,
-    targets: Option<Vec<f64>>,
-    run: &TwoPhaseArgs,
-    cfg: &rockvox::lbm::two_phase::TwoPhaseConfig,
-    dirs: &[rockvox::analysis::relperm::Direction],
-    sub: Option<(usize, usize)>,
-    checkpoint: Option<(f64, bool)>,
-    continuation: rockvox::analysis::relperm::Continuation,
-    compare: Option<(&Path, Option<&str>)>,
-    sigma: f64,
-    output: &Path,
-    json: bool,
-) -> Result<()> {
-    // Under mpirun every rank runs every point on its slab; the first writes the outputs.
-    let world = super::ranks::World::get()?;
-    world.run(|comm| sim_relperm_on(file, read, targets, run, cfg, dirs, sub, checkpoint, continuation, compare, sigma, output, json, comm))
-}
-
-#[allow(clippy::too_many_arguments)]
-fn sim_relperm_on(
+fn sim_relperm(
     file: &Path,
     read: &ReadArgs,
     targets: Option<Vec<f64>>,
@@ -543,7 +524,7 @@ pub(super) fn relperm(a: RelpermArgs) -> Result<()> {
         bail!("--subvolumes needs --sw: the fluid labels of the whole volume are not a state of each slab");
     }
     let cp = (checkpoint_minutes > 0.0 || resume).then_some((checkpoint_minutes.max(0.0) * 60.0, resume));
-    sim_relperm(&file, &read, targets, &run, &cfg, &dirs, sub, cp, continuation, compare, sigma, &output, json)
+    super::ranks::World::get()?.run(|comm| sim_relperm(&file, &read, targets, &run, &cfg, &dirs, sub, cp, continuation, compare, sigma, &output, json, comm))
 }
 
 /// `rockvox sim perm`.
