@@ -142,18 +142,15 @@ impl Subdomain {
         let (nz, ny, nx) = fluid.dim();
         let per_layer: Vec<usize> = (0..nz).map(|z| fluid.slice(s![z, .., ..]).iter().filter(|&&f| f).count()).collect();
         let slabs = balanced_slabs(&per_layer, parts)?;
-        let imbalance = imbalance(&per_layer, &slabs);
         if rank >= parts {
             fail!(Parameter, "rank {rank} of {parts}");
         }
-        let z = slabs[rank].clone();
-        let base = Subdomain { z: z.clone(), global_shape: [nz, ny, nx], global_periodic: periodic, slabs, imbalance, sides: Default::default() };
         if parts == 1 {
-            return Ok((base, SparseLattice::new(fluid, periodic)?));
+            return Self::from_layers(fluid.to_owned(), &per_layer, slabs, rank, periodic);
         }
         // The owned layers between a copy of the layer below and of the layer above (solid
         // beyond a walled face).
-        let nzl = z.len();
+        let z = slabs[rank].clone();
         let ghost_of = |g: isize| -> Option<usize> {
             if (0..nz as isize).contains(&g) {
                 Some(g as usize)
@@ -163,13 +160,45 @@ impl Subdomain {
                 None
             }
         };
-        let mut ext = Array3::from_elem((nzl + 2, ny, nx), false);
-        for lz in 0..nzl + 2 {
+        let mut ext = Array3::from_elem((z.len() + 2, ny, nx), false);
+        for lz in 0..z.len() + 2 {
             if let Some(g) = ghost_of(z.start as isize + lz as isize - 1) {
                 ext.slice_mut(s![lz, .., ..]).assign(&fluid.slice(s![g, .., ..]));
             }
         }
+        Self::from_layers(ext, &per_layer, slabs, rank, periodic)
+    }
+
+    /// Rank `rank`'s subdomain from its own layers only: `ext` holds the owned layers
+    /// `slabs[rank]` between a copy of the neighbours' boundary layers (solid beyond a walled
+    /// face; [`crate::slab_input::exchange_ghost_layers`] makes it), or the whole fluid mask when
+    /// there is one slab. `per_layer` is the whole domain's fluid nodes per layer, from which the
+    /// slabs were cut. No rank needs the whole image.
+    pub fn from_layers(ext: Array3<bool>, per_layer: &[usize], slabs: Vec<Range<usize>>, rank: usize, periodic: [bool; 3]) -> Result<(Subdomain, SparseLattice)> {
+        let parts = slabs.len();
+        let nz = per_layer.len();
+        let (nze, ny, nx) = ext.dim();
+        let z = slabs[rank].clone();
+        let want = if parts == 1 { nz } else { z.len() + 2 };
+        if nze != want || slabs.last().map(|r| r.end) != Some(nz) {
+            fail!(Parameter, "rank {rank}'s layers: {nze} given, {want} expected for slab {z:?} of {nz} layers");
+        }
+        let imbalance = imbalance(per_layer, &slabs);
+        let base = Subdomain { z: z.clone(), global_shape: [nz, ny, nx], global_periodic: periodic, slabs, imbalance, sides: Default::default() };
+        if parts == 1 {
+            return Ok((base, SparseLattice::new(ext.view(), periodic)?));
+        }
+        let nzl = z.len();
         let lattice = SparseLattice::with_ghost_layers(ext.view(), periodic)?;
+        let ghost_of = |g: isize| -> Option<usize> {
+            if (0..nz as isize).contains(&g) {
+                Some(g as usize)
+            } else if periodic[2] {
+                Some(g.rem_euclid(nz as isize) as usize)
+            } else {
+                None
+            }
+        };
         let peer = |g: isize| ghost_of(g).map(|g| base.slabs.iter().position(|r| r.contains(&g)).unwrap());
         let lower_peer = peer(z.start as isize - 1);
         let upper_peer = peer(z.end as isize);

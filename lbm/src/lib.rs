@@ -23,6 +23,8 @@
 //! - [`domain_decomposition`]: the lattice cut in slabs balanced by fluid nodes, with ghost
 //!   layers and the halo exchange of the AA step, over a [`communicator`] (threads or MPI);
 //! - [`scaling_model`]: its time per step on many ranks, from measured rates and halos;
+//! - [`slab_input`]: each rank's own layers of the input and the percolating clusters through
+//!   them, found without any rank holding the whole image;
 //! - [`two_phase`]: one two-phase run (checks, steady state, divergence, results);
 //! - [`error`]: the crate's one error type, [`Error`].
 //!
@@ -59,6 +61,7 @@ pub mod lattice_units;
 pub mod mpi_communicator;
 pub mod permeability;
 pub mod scaling_model;
+pub mod slab_input;
 pub mod sparse_lattice;
 pub mod stencil;
 pub mod two_phase;

@@ -11,6 +11,7 @@
 use super::aa_solver::AaSolver;
 use super::communicator::{any, Communicator, Solo};
 use super::domain_decomposition::{DecomposedSolver, Subdomain};
+use super::slab_input::{even_slabs, percolating_subdomain, pore_counts, MirroredLayers, PoreLayers};
 use super::collision::{Bgk, Collide, Mrt, Operator, Real, Trt};
 use super::d3q19::{viscosity, Q, W};
 use super::geometry::{Mirrored, WallDistance};
@@ -18,8 +19,7 @@ use super::interpolated_bounce_back::CurvedLinks;
 use super::lattice_units::{permeability, PermeabilityUnits};
 use super::sparse_lattice::SparseLattice;
 use crate::error::{fail, Error, ParseError, Result};
-use ndarray::{concatenate, Array3, Axis as NdAxis};
-use rockvox_morphology::connectivity::{percolating_mask, Connectivity};
+use ndarray::{Array3, Axis as NdAxis};
 use serde::Serialize;
 use std::time::Instant;
 
@@ -430,13 +430,6 @@ pub fn interface_faces(pore: &Array3<bool>) -> usize {
     n
 }
 
-/// Mirror `a` along array axis `ax` (0 = z, 1 = y, 2 = x): the sample followed by its reflection.
-fn mirrored(a: &Array3<bool>, ax: usize) -> Array3<bool> {
-    let mut r = a.clone();
-    r.invert_axis(NdAxis(ax));
-    concatenate(NdAxis(ax), &[a.view(), r.view()]).unwrap()
-}
-
 /// A checkpoint's key: the fluid nodes and their wall links (the geometry), the axis, the
 /// precision and every setting that changes the populations at a given step. The stopping rule
 /// (`tol`, `convergence`, `max_steps`) is left out: a run may be resumed to a tighter tolerance
@@ -739,7 +732,7 @@ pub fn permeability_tensor_with_walls(
 /// assert!((k[0] - exact).abs() / exact < 1e-3 && k[0] == k[1]);
 /// ```
 pub fn permeability_tensor_on(
-    pore: &Array3<bool>,
+    pore: &dyn PoreLayers,
     walls: Option<&dyn WallDistance>,
     axes: &[usize],
     voxel_m: Option<f64>,
@@ -779,7 +772,7 @@ pub fn permeability_run(
 
 #[allow(clippy::too_many_arguments)]
 fn tensor(
-    pore: &Array3<bool>,
+    src: &dyn PoreLayers,
     walls: Option<&dyn WallDistance>,
     axes: &[usize],
     voxel_m: Option<f64>,
@@ -799,15 +792,17 @@ fn tensor(
     if cfg.max_steps < interval {
         fail!(Parameter, "max_steps {} is below one convergence check ({interval} steps): no velocity would be measured; raise it", cfg.max_steps);
     }
-    let (nz, ny, nx) = pore.dim();
-    let total_voxels = pore.len();
-    let phi = pore.iter().filter(|&&p| p).count() as f64 / total_voxels as f64;
-    let faces = interface_faces(pore);
-    if faces == 0 && !cfg.walls && pore.iter().all(|&p| p) {
+    let (nz, ny, nx) = src.shape();
+    let total_voxels = nz * ny * nx;
+    // Each rank counts its own layers: no rank needs the whole image.
+    let (pores, faces) = pore_counts(src, even_slabs(nz, comm.size())?[comm.rank()].clone(), comm)?;
+    let phi = pores as f64 / total_voxels as f64;
+    let faces = faces as usize;
+    if faces == 0 && !cfg.walls && pores as usize == total_voxels {
         fail!(Geometry, "the sample has no solid (every voxel is pore): between periodic faces nothing resists a driven flow, so k is unbounded; check the segmentation and its label map, or add side walls (--walls)");
     }
     let de = if faces > 0 { 6.0 * (1.0 - phi) * total_voxels as f64 / faces as f64 } else { f64::NAN };
-    let dh = if faces > 0 { 4.0 * phi * total_voxels as f64 / faces as f64 } else { pore.dim().0.min(pore.dim().1).min(pore.dim().2) as f64 };
+    let dh = if faces > 0 { 4.0 * phi * total_voxels as f64 / faces as f64 } else { nz.min(ny).min(nx) as f64 };
     let mut operator = cfg.operator;
     if let (true, Operator::Trt { magic, .. }) = (cfg.auto_tau, operator) {
         // The longest periodic extent of the simulated domain (mirroring doubles the flow axis).
@@ -835,22 +830,21 @@ fn tensor(
     let mut state = None;
     for (idx, &axis) in axes.iter().enumerate() {
         let ax_nd = 2 - axis;
-        let domain = if cfg.mirror { mirrored(pore, ax_nd) } else { pore.clone() };
+        let mirror = MirroredLayers { inner: src, ax: ax_nd };
+        let domain: &dyn PoreLayers = if cfg.mirror { &mirror } else { src };
+        let (dz, dy, dx) = domain.shape();
         let mut periodic = [true; 3];
         if cfg.walls {
             periodic = [false; 3];
             periodic[axis] = true;
         }
-        let fluid = percolating_mask(domain.view(), axis, Connectivity::Eighteen, periodic);
-        let nf = fluid.iter().filter(|&&p| p).count();
-        if nf == 0 {
-            fail!(Geometry, 
+        let Some((sub, lattice, nf)) = percolating_subdomain(domain, axis, periodic, comm)? else {
+            fail!(Geometry,
                 "no pore path connects the two faces normal to {}: permeability along {} is zero; check the segmentation, or drive another axis",
                 ["x", "y", "z"][axis], ["x", "y", "z"][axis]
             );
-        }
-        phic.push(nf as f64 / domain.len() as f64);
-        let (sub, lattice) = Subdomain::new(fluid.view(), periodic, comm.rank(), comm.size())?;
+        };
+        phic.push(nf as f64 / (dz * dy * dx) as f64);
         let curved = walls.map(|w| {
             if cfg.mirror {
                 CurvedLinks::build(&lattice, &sub.walls(&Mirrored { inner: w, axis, n: [nx, ny, nz][axis] as f64 }))
@@ -860,7 +854,7 @@ fn tensor(
         });
         let part = (sub, lattice);
         let last = want_fields && idx + 1 == axes.len();
-        let tv = domain.len();
+        let tv = dz * dy * dx;
         let (mut run, f, st) = match (cfg.precision, cfg.operator) {
             (Precision::F32, Operator::Trt { tau, magic }) => run_axis::<f32, _>(&Trt::new(tau, magic), part, comm, curved, axis, cfg, nu, tv, dh, phi, last, start, keep_state)?,
             (Precision::F64, Operator::Trt { tau, magic }) => run_axis::<f64, _>(&Trt::new(tau, magic), part, comm, curved, axis, cfg, nu, tv, dh, phi, last, start, keep_state)?,
