@@ -124,9 +124,8 @@ pub fn dataset_names(path: &Path) -> Result<Vec<String>> {
     file.member_names().map_err(herr(path, "listing members"))
 }
 
-/// Read the 3-D dataset `dataset` of an HDF5 file (float64 is read as f32).
-pub fn read_hdf5(path: &Path, dataset: Option<&str>) -> Result<Volume> {
-    let name = dataset.unwrap_or(DEFAULT_DATASET);
+/// The 3-D dataset `name` of an HDF5 file, its shape and its sample size in bytes.
+fn open_dataset(path: &Path, name: &str) -> Result<(hdf5::Dataset, Vec<usize>, usize)> {
     let file = open(path)?;
     let ds = file.dataset(name).map_err(|_| {
         let members = file.member_names().unwrap_or_default().join(", ");
@@ -147,28 +146,26 @@ pub fn read_hdf5(path: &Path, dataset: Option<&str>) -> Result<Volume> {
             return Err(Error::new(path, format!("dataset '{name}' has type {other:?}; store it as uint8, uint16, float32 or float64")))
         }
     };
-    memory::check_shape(&shape, elem, &format!("HDF5 dataset '{name}'")).map_err(|e| e.at(path))?;
-    let data = match elem {
-        1 => VoxelData::U8(ds.read::<u8, Ix3>().map_err(herr(path, "reading dataset"))?),
-        2 => VoxelData::U16(ds.read::<u16, Ix3>().map_err(herr(path, "reading dataset"))?),
-        4 => VoxelData::F32(ds.read::<f32, Ix3>().map_err(herr(path, "reading dataset"))?),
-        _ => VoxelData::F32(ds.read::<f64, Ix3>().map_err(herr(path, "reading dataset"))?.mapv(|v| v as f32)),
-    };
-    let mut meta = match string_attr(&ds, "rockvox_meta").and_then(|j| serde_json::from_str::<Metadata>(&j).ok()) {
+    Ok((ds, shape, elem))
+}
+
+/// The metadata of a dataset: rockvox's own attribute, else the plain ones other tools write.
+fn dataset_meta(path: &Path, ds: &hdf5::Dataset, name: &str) -> Result<Metadata> {
+    let mut meta = match string_attr(ds, "rockvox_meta").and_then(|j| serde_json::from_str::<Metadata>(&j).ok()) {
         Some(m) => m,
         None => {
             let mut m = Metadata::default();
-            if let Some(v) = f64x3_attr(&ds, "voxel_size") {
-                let unit = match string_attr(&ds, "voxel_unit") {
+            if let Some(v) = f64x3_attr(ds, "voxel_size") {
+                let unit = match string_attr(ds, "voxel_unit") {
                     Some(u) => u.parse::<LengthUnit>().map_err(|e| Error::new(path, format!("attribute voxel_unit: {e}")))?,
                     None => LengthUnit::Voxel,
                 };
                 m.voxel_size = VoxelSize { x: v[0], y: v[1], z: v[2], unit };
             }
-            if let Some(o) = f64x3_attr(&ds, "origin") {
+            if let Some(o) = f64x3_attr(ds, "origin") {
                 m.origin = o;
             }
-            if let Some(l) = string_attr(&ds, "legend") {
+            if let Some(l) = string_attr(ds, "legend") {
                 let legend: Legend =
                     serde_json::from_str(&l).map_err(|e| Error::new(path, format!("attribute legend is not a JSON label map: {e}")))?;
                 m.legend = Some(legend);
@@ -177,7 +174,45 @@ pub fn read_hdf5(path: &Path, dataset: Option<&str>) -> Result<Volume> {
         }
     };
     meta.provenance.source = Some(format!("{}:{name}", path.display()));
-    Ok(Volume::new(data, meta))
+    Ok(meta)
+}
+
+/// Read the 3-D dataset `dataset` of an HDF5 file (float64 is read as f32).
+pub fn read_hdf5(path: &Path, dataset: Option<&str>) -> Result<Volume> {
+    let name = dataset.unwrap_or(DEFAULT_DATASET);
+    let (ds, shape, elem) = open_dataset(path, name)?;
+    memory::check_shape(&shape, elem, &format!("HDF5 dataset '{name}'")).map_err(|e| e.at(path))?;
+    let data = match elem {
+        1 => VoxelData::U8(ds.read::<u8, Ix3>().map_err(herr(path, "reading dataset"))?),
+        2 => VoxelData::U16(ds.read::<u16, Ix3>().map_err(herr(path, "reading dataset"))?),
+        4 => VoxelData::F32(ds.read::<f32, Ix3>().map_err(herr(path, "reading dataset"))?),
+        _ => VoxelData::F32(ds.read::<f64, Ix3>().map_err(herr(path, "reading dataset"))?.mapv(|v| v as f32)),
+    };
+    Ok(Volume::new(data, dataset_meta(path, &ds, name)?))
+}
+
+/// The shape `[nz, ny, nx]` and metadata of the 3-D dataset `dataset`, read from its header only.
+pub fn hdf5_header(path: &Path, dataset: Option<&str>) -> Result<([usize; 3], Metadata)> {
+    let name = dataset.unwrap_or(DEFAULT_DATASET);
+    let (ds, shape, _) = open_dataset(path, name)?;
+    Ok(([shape[0], shape[1], shape[2]], dataset_meta(path, &ds, name)?))
+}
+
+/// Layers `z` of the 3-D dataset `dataset` (a hyperslab: only those layers are read).
+pub fn read_hdf5_layers(path: &Path, dataset: Option<&str>, z: std::ops::Range<usize>) -> Result<VoxelData> {
+    let name = dataset.unwrap_or(DEFAULT_DATASET);
+    let (ds, shape, elem) = open_dataset(path, name)?;
+    if z.start > z.end || z.end > shape[0] {
+        return Err(Error::new(path, format!("layers {z:?} are outside dataset '{name}''s {} layers", shape[0])));
+    }
+    let sel = ndarray::s![z.start..z.end, .., ..];
+    let e = herr(path, "reading a hyperslab");
+    Ok(match elem {
+        1 => VoxelData::U8(ds.read_slice::<u8, _, Ix3>(sel).map_err(e)?),
+        2 => VoxelData::U16(ds.read_slice::<u16, _, Ix3>(sel).map_err(e)?),
+        4 => VoxelData::F32(ds.read_slice::<f32, _, Ix3>(sel).map_err(e)?),
+        _ => VoxelData::F32(ds.read_slice::<f64, _, Ix3>(sel).map_err(e)?.mapv(|v| v as f32)),
+    })
 }
 
 /// Write a volume to `dataset` of a new HDF5 file (atomically), chunked and deflate-compressed.

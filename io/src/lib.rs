@@ -14,6 +14,8 @@
 //!
 //! Every reader checks declared dimensions against the file size and the memory available before
 //! allocating; every writer writes a temporary file and renames it, so an output is whole or absent.
+//! [`layers::LayerReader`] reads a run of z layers alone (raw, MetaImage, C-order npy, HDF5
+//! hyperslabs, a folder of one-slice TIFFs), for a rank of a decomposed run that holds only its slab.
 //!
 //! ```
 //! use rockvox_io::{Volume, Legend, VoxelSize, LengthUnit, write_volume, read_volume, ReadOptions, WriteOptions};
@@ -33,6 +35,7 @@ pub mod atomic;
 pub mod error;
 pub mod format;
 pub mod hdf5_file;
+pub mod layers;
 pub mod memory;
 pub mod npy;
 pub mod png_slice;

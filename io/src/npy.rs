@@ -95,6 +95,29 @@ fn to_array<T: Clone>(v: Vec<T>, shape: (usize, usize, usize), fortran: bool) ->
     }
 }
 
+/// The layout of a C-order `.npy` (metadata from its sidecar), for reading runs of its z layers;
+/// `None` for Fortran order, whose z layers are not contiguous in the file.
+pub fn npy_layout(path: &Path) -> Result<Option<crate::raw::RawLayout>> {
+    let mut r = BufReader::new(File::open(path).map_err(|e| Error::io(path, e))?);
+    let h = parse_header(path, &mut r)?;
+    let shape = match h.shape.as_slice() {
+        [z, y, x] => [*z, *y, *x],
+        [y, x] => [1, *y, *x],
+        s => return Err(Error::new(path, format!("npy array has shape {s:?}; a volume needs 2 or 3 axes"))),
+    };
+    let bytes = memory::checked_bytes(&shape, h.sample.bytes()).map_err(|e| e.at(path))?;
+    let len = std::fs::metadata(path).map_err(|e| Error::io(path, e))?.len();
+    if len != h.data_offset + bytes {
+        return Err(Error::new(path, format!("holds {} data bytes but shape {:?} of {} needs {bytes}; the file is truncated or corrupt", len - h.data_offset.min(len), h.shape, h.sample)));
+    }
+    if h.fortran {
+        return Ok(None);
+    }
+    let mut meta = crate::sidecar::read(path)?.unwrap_or_default();
+    meta.provenance.source = Some(path.display().to_string());
+    Ok(Some(crate::raw::RawLayout { data: path.to_path_buf(), offset: h.data_offset, shape, sample: h.sample, endian: h.endian, meta }))
+}
+
 /// Read a `.npy` array as a volume (metadata from its sidecar when present).
 pub fn read_npy(path: &Path) -> Result<Volume> {
     let mut r = BufReader::new(File::open(path).map_err(|e| Error::io(path, e))?);

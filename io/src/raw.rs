@@ -77,8 +77,38 @@ pub(crate) fn sample_bytes_le(data: &VoxelData) -> Vec<u8> {
     }
 }
 
-/// Read a headerless raw file. Its size must equal `header_bytes + nx·ny·nz·sample size` exactly.
-pub fn read_raw(path: &Path, spec: &RawSpec) -> Result<Volume> {
+/// Where a volume's samples lie in a file, uncompressed and in `[z][y][x]` order: enough to read
+/// any run of its z layers with one seek ([`RawLayout::read_layers`]).
+#[derive(Clone, Debug)]
+pub struct RawLayout {
+    /// The file holding the samples.
+    pub data: PathBuf,
+    /// Where the first sample starts.
+    pub offset: u64,
+    /// `[nz, ny, nx]`.
+    pub shape: [usize; 3],
+    pub sample: SampleType,
+    pub endian: Endian,
+    pub meta: Metadata,
+}
+
+impl RawLayout {
+    /// The samples of layers `z` (`z.len()` layers of the whole `ny × nx`).
+    pub fn read_layers(&self, z: std::ops::Range<usize>) -> Result<VoxelData> {
+        let [nz, ny, nx] = self.shape;
+        if z.start > z.end || z.end > nz {
+            return Err(Error::new(&self.data, format!("layers {z:?} are outside its {nz} layers")));
+        }
+        let layer = (ny * nx * self.sample.bytes()) as u64;
+        let mut f = BufReader::new(File::open(&self.data).map_err(|e| Error::io(&self.data, e))?);
+        f.seek(SeekFrom::Start(self.offset + z.start as u64 * layer)).map_err(|e| Error::io(&self.data, e))?;
+        read_samples(&mut f, [z.len(), ny, nx], self.sample, self.endian, &self.data)
+    }
+}
+
+/// The layout of a headerless raw file. Its size must equal `header_bytes + nx·ny·nz·sample
+/// size` exactly.
+pub fn raw_layout(path: &Path, spec: &RawSpec) -> Result<RawLayout> {
     let shape = [spec.nz, spec.ny, spec.nx];
     let bytes = memory::checked_bytes(&shape, spec.sample.bytes()).map_err(|e| e.at(path))?;
     let len = std::fs::metadata(path).map_err(|e| Error::io(path, e))?.len();
@@ -92,13 +122,18 @@ pub fn read_raw(path: &Path, spec: &RawSpec) -> Result<Volume> {
             ),
         ));
     }
-    memory::ensure_fits(bytes, "this raw volume").map_err(|e| e.at(path))?;
-    let mut f = BufReader::new(File::open(path).map_err(|e| Error::io(path, e))?);
-    f.seek(SeekFrom::Start(spec.header_bytes)).map_err(|e| Error::io(path, e))?;
-    let data = read_samples(&mut f, shape, spec.sample, spec.endian, path)?;
     let mut meta = crate::sidecar::read(path)?.unwrap_or_default();
     meta.provenance.source = Some(path.display().to_string());
-    Ok(Volume::new(data, meta))
+    Ok(RawLayout { data: path.to_path_buf(), offset: spec.header_bytes, shape, sample: spec.sample, endian: spec.endian, meta })
+}
+
+/// Read a headerless raw file. Its size must equal `header_bytes + nx·ny·nz·sample size` exactly.
+pub fn read_raw(path: &Path, spec: &RawSpec) -> Result<Volume> {
+    let l = raw_layout(path, spec)?;
+    let bytes = memory::checked_bytes(&l.shape, spec.sample.bytes()).map_err(|e| e.at(path))?;
+    memory::ensure_fits(bytes, "this raw volume").map_err(|e| e.at(path))?;
+    let data = l.read_layers(0..l.shape[0])?;
+    Ok(Volume::new(data, l.meta))
 }
 
 /// Write a headerless little-endian raw file, plus a `.json` sidecar with shape and metadata.
@@ -115,8 +150,9 @@ fn met_type(s: SampleType) -> &'static str {
     }
 }
 
-/// Read a MetaImage volume (`.mhd` with a separate data file, or `.mha` with `ElementDataFile = LOCAL`).
-pub fn read_metaimage(path: &Path) -> Result<Volume> {
+/// The layout of a MetaImage volume (`.mhd` with a separate data file, or `.mha` with
+/// `ElementDataFile = LOCAL`), from its header.
+pub fn metaimage_layout(path: &Path) -> Result<RawLayout> {
     let file = File::open(path).map_err(|e| Error::io(path, e))?;
     let mut r = BufReader::new(file);
     let mut keys: Vec<(String, String)> = Vec::new();
@@ -177,9 +213,8 @@ pub fn read_metaimage(path: &Path) -> Result<Volume> {
     };
     let shape = [nz, ny, nx];
     let bytes = memory::checked_bytes(&shape, sample.bytes()).map_err(|e| e.at(path))?;
-    memory::ensure_fits(bytes, "this MetaImage volume").map_err(|e| e.at(path))?;
     let data_file = get("ElementDataFile").unwrap();
-    let data = if data_file.eq_ignore_ascii_case("LOCAL") {
+    let (data, offset) = if data_file.eq_ignore_ascii_case("LOCAL") {
         let len = std::fs::metadata(path).map_err(|e| Error::io(path, e))?.len();
         if len != header_len + bytes {
             return Err(Error::new(
@@ -187,7 +222,7 @@ pub fn read_metaimage(path: &Path) -> Result<Volume> {
                 format!("holds {} data bytes after its header but DimSize {nx}×{ny}×{nz} of {sample} needs {bytes}", len.saturating_sub(header_len)),
             ));
         }
-        read_samples(&mut r, shape, sample, endian, path)?
+        (path.to_path_buf(), header_len)
     } else {
         let dp: PathBuf = path.parent().unwrap_or(Path::new(".")).join(data_file);
         if !dp.is_file() {
@@ -197,7 +232,6 @@ pub fn read_metaimage(path: &Path) -> Result<Volume> {
             ));
         }
         let header_skip: u64 = get("HeaderSize").and_then(|v| v.parse().ok()).unwrap_or(0);
-        let spec = RawSpec { nx, ny, nz, sample, endian, header_bytes: header_skip };
         let len = std::fs::metadata(&dp).map_err(|e| Error::io(&dp, e))?.len();
         if len != bytes + header_skip {
             return Err(Error::new(
@@ -205,9 +239,7 @@ pub fn read_metaimage(path: &Path) -> Result<Volume> {
                 format!("data file is {len} bytes but {} (header) says {nx}×{ny}×{nz} {sample} = {bytes} bytes", path.display()),
             ));
         }
-        let mut f = BufReader::new(File::open(&dp).map_err(|e| Error::io(&dp, e))?);
-        f.seek(SeekFrom::Start(spec.header_bytes)).map_err(|e| Error::io(&dp, e))?;
-        read_samples(&mut f, shape, sample, endian, &dp)?
+        (dp, header_skip)
     };
     let mut meta = match get("RockvoxMeta").and_then(|j| serde_json::from_str::<Metadata>(j).ok()) {
         Some(m) => m,
@@ -229,7 +261,16 @@ pub fn read_metaimage(path: &Path) -> Result<Volume> {
         }
     };
     meta.provenance.source = Some(path.display().to_string());
-    Ok(Volume::new(data, meta))
+    Ok(RawLayout { data, offset, shape, sample, endian, meta })
+}
+
+/// Read a MetaImage volume (`.mhd` with a separate data file, or `.mha` with `ElementDataFile = LOCAL`).
+pub fn read_metaimage(path: &Path) -> Result<Volume> {
+    let l = metaimage_layout(path)?;
+    let bytes = memory::checked_bytes(&l.shape, l.sample.bytes()).map_err(|e| e.at(path))?;
+    memory::ensure_fits(bytes, "this MetaImage volume").map_err(|e| e.at(path))?;
+    let data = l.read_layers(0..l.shape[0])?;
+    Ok(Volume::new(data, l.meta))
 }
 
 /// Write MetaImage: `.mha` holds the data inline, otherwise a `.raw` beside the `.mhd` header.
