@@ -51,6 +51,7 @@ pub mod generate;
 pub mod metrics;
 pub mod on_volume;
 pub mod plots;
+pub mod pore_layers;
 pub mod progress;
 pub mod proppant;
 pub mod report;

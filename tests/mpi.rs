@@ -83,6 +83,34 @@ fn permeability_is_the_same_on_one_to_four_ranks() {
     }
 }
 
+/// Ranks that read only their own layers (HDF5 hyperslabs, raw offsets) get the k of one process
+/// that read the whole image; the report says how the input was read.
+#[test]
+fn ranks_reading_their_own_layers_get_the_same_permeability() {
+    let d = tempfile::tempdir().unwrap();
+    let blobs = data("blobs_48_phi0.4.tif");
+    let (h5, raw) = (d.path().join("blobs.h5"), d.path().join("blobs.raw"));
+    for to in [&h5, &raw] {
+        let o = rockvox_on(1).arg("convert").arg(&blobs).arg(to).output().unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    }
+    for (file, ranks, axis) in [(&h5, 3, "x"), (&raw, 2, "z")] {
+        let f = file.to_str().unwrap();
+        let one = perm(d.path(), 1, &[&blobs, "--axis", axis]);
+        let many = perm(d.path(), ranks, &[f, "--axis", axis]);
+        assert_eq!(one["input_read_per_rank"], false);
+        assert_eq!(many["input_read_per_rank"], true, "{f}");
+        assert!(many["throats"].is_null() && many["throats_skipped"].is_string());
+        let (a, b) = (&one["permeability"]["axes"][0], &many["permeability"]["axes"][0]);
+        assert_eq!(b["ranks"], ranks);
+        assert_eq!(a["steps"], b["steps"]);
+        let k = |v: &serde_json::Value| -> Vec<f64> { v["k_column"].as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect() };
+        let (ka, kb) = (k(a), k(b));
+        let scale = ka.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        assert!(ka.iter().zip(&kb).all(|(x, y)| (x - y).abs() <= 1e-12 * scale), "{f} on {ranks} ranks: {ka:?} against {kb:?}");
+    }
+}
+
 /// `sim color` under mpirun: the same checks (steps, saturation, phase fluxes) on 2 and 3 ranks
 /// as in one process, and only the first rank writes the outputs.
 #[test]

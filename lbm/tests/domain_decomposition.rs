@@ -198,3 +198,55 @@ fn two_phase_protocol_is_the_same_on_any_number_of_slabs() {
         assert!(fa.phi.iter().zip(fb.iter()).all(|(x, y)| x.to_bits() == y.to_bits()), "{parts} slabs: φ field");
     }
 }
+
+/// A pore mask that records which layers each read asked for.
+struct Counted<'a> {
+    pore: &'a Array3<bool>,
+    reads: std::sync::Mutex<Vec<std::ops::Range<usize>>>,
+}
+
+impl rockvox_lbm::slab_input::PoreLayers for Counted<'_> {
+    fn shape(&self) -> (usize, usize, usize) {
+        self.pore.dim()
+    }
+    fn layers(&self, z: std::ops::Range<usize>) -> rockvox_lbm::Result<Array3<bool>> {
+        self.reads.lock().unwrap().push(z.clone());
+        Ok(self.pore.slice(ndarray::s![z, .., ..]).to_owned())
+    }
+}
+
+#[test]
+fn ranks_reading_only_their_own_layers_get_the_whole_image_k() {
+    // A pack whose porosity falls along z, so the balanced slabs differ from the even cut the
+    // clusters are first found on; driven along x (in the slabs' plane) and z (across them).
+    let (mut pore, _) = pack(28, 40, 11);
+    for ((z, y, x), p) in pore.indexed_iter_mut() {
+        if z > 18 && (x + y + z) % 3 == 0 {
+            *p = false;
+        }
+    }
+    let cfg = PermeabilityConfig { tol: 1e-5, ..Default::default() };
+    let whole = permeability_tensor_on(&pore, None, &[0, 2], None, &cfg, false, &rockvox_lbm::communicator::Solo).unwrap().0;
+    for parts in [2, 3] {
+        let got = on_ranks(parts, |comm| {
+            let src = Counted { pore: &pore, reads: Default::default() };
+            let r = permeability_tensor_on(&src, None, &[0, 2], None, &cfg, false, comm).unwrap().0;
+            (r, src.reads.into_inner().unwrap())
+        });
+        for (rank, (r, reads)) in got.iter().enumerate() {
+            for (a, b) in whole.axes.iter().zip(&r.axes) {
+                assert_eq!(a.steps, b.steps);
+                let scale = a.k_column.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+                for i in 0..3 {
+                    assert!((a.k_column[i] - b.k_column[i]).abs() <= 1e-12 * scale, "{parts} ranks: {:?} against {:?}", a.k_column, b.k_column);
+                }
+                assert!(b.imbalance < 1.1, "balanced by percolating nodes: {}", b.imbalance);
+            }
+            assert_eq!(r.porosity_connected, whole.porosity_connected);
+            // Every read is one rank's slab or a ghost layer: never the whole image.
+            let widest = reads.iter().map(|z| z.len()).max().unwrap();
+            assert!(widest <= 28 / parts + 28 / 4, "rank {rank} of {parts} read {widest} layers at once: {reads:?}");
+            assert!(reads.iter().all(|z| z.len() < 28), "rank {rank} of {parts} read the whole image");
+        }
+    }
+}

@@ -35,21 +35,53 @@ pub(super) fn sim_perm(
     rockvox::analysis::resolution::check_factors(refine).map_err(|e| anyhow!("--refine: {e}"))?;
     let axes = opts.axes()?;
     let cfg = opts.config()?;
-    let vol = read.read(file)?;
-    let mask = rockvox::metrics::pore_mask(&vol).with_context(|| file.display().to_string())?;
-    let voxel_m = rockvox::flow_output::voxel_metres(&vol.meta)?;
-    if let Some((g, s)) = &gray {
-        if s.dim() != mask.dim() {
-            bail!("--gray {}: its shape {:?} (z, y, x) differs from {}'s {:?}; give the gray image the labels were segmented from", g.display(), s.dim(), file.display(), mask.dim());
-        }
-    }
     let world = super::ranks::World::get()?;
     if world.comm().size() > 1 && !refine.is_empty() {
         bail!("--refine runs its refined lattices on one process: leave it out under mpirun, or run the study without mpirun");
     }
+    // Under mpirun each rank reads only its own layers where the format can be read so (the
+    // gray walls need the whole gray image, so they read whole).
+    let per_rank = if world.comm().size() > 1 && gray.is_none() {
+        match rockvox::pore_layers::FilePoreLayers::open(file, &read.options()?) {
+            Ok(f) => Some(f),
+            Err(e) => {
+                if world.comm().rank() == 0 {
+                    eprintln!("note: every rank reads the whole image ({e})");
+                }
+                None
+            }
+        }
+    } else {
+        None
+    };
+    let (meta, mask) = match &per_rank {
+        Some(f) => {
+            let mut m = f.meta().clone();
+            if let Some(vs) = voxel_size_arg(&read.voxel_size)? {
+                m.voxel_size = vs;
+            }
+            (m, None)
+        }
+        None => {
+            let vol = read.read(file)?;
+            let mask = rockvox::metrics::pore_mask(&vol).with_context(|| file.display().to_string())?;
+            (vol.meta, Some(mask))
+        }
+    };
+    let voxel_m = rockvox::flow_output::voxel_metres(&meta)?;
+    if let (Some((g, s)), Some(mask)) = (&gray, &mask) {
+        if s.dim() != mask.dim() {
+            bail!("--gray {}: its shape {:?} (z, y, x) differs from {}'s {:?}; give the gray image the labels were segmented from", g.display(), s.dim(), file.display(), mask.dim());
+        }
+    }
+    let input: &dyn rockvox::lbm::slab_input::PoreLayers = match (&per_rank, &mask) {
+        (Some(f), _) => f,
+        (None, Some(m)) => m,
+        (None, None) => unreachable!("one of the two inputs is read"),
+    };
     let created = !output.exists();
     std::fs::create_dir_all(output).with_context(|| format!("{}: cannot create the output folder", output.display()))?;
-    let result = world.run(|comm| sim_perm_into(output, file, &vol, &mask, voxel_m, &axes, cfg, opts, checkpoint_minutes, resume, refine, gray.as_ref().map(|g| &g.1), json, comm));
+    let result = world.run(|comm| sim_perm_into(output, file, &meta, input, mask.as_ref(), voxel_m, &axes, cfg, opts, checkpoint_minutes, resume, refine, gray.as_ref().map(|g| &g.1), json, comm));
     if result.is_err() && created && world.comm().rank() == 0 {
         // Nothing partial: a folder this run made is removed when the run fails before writing.
         if std::fs::read_dir(output).map(|mut d| d.next().is_none()).unwrap_or(false) {
@@ -63,8 +95,9 @@ pub(super) fn sim_perm(
 pub(super) fn sim_perm_into(
     output: &Path,
     file: &Path,
-    vol: &Volume,
-    mask: &ndarray::Array3<bool>,
+    meta: &rockvox_io::Metadata,
+    input: &dyn rockvox::lbm::slab_input::PoreLayers,
+    whole: Option<&ndarray::Array3<bool>>,
     voxel_m: Option<f64>,
     axes: &[usize],
     mut cfg: rockvox::lbm::permeability::PermeabilityConfig,
@@ -87,7 +120,7 @@ pub(super) fn sim_perm_into(
     // halfway bounce-back with the image wrapping too.
     let periodic = [true; 3];
     let pv = solid.map(|s| PartialVolumeWalls::new(s.view(), periodic));
-    let (res, fields) = rockvox::progress::step("simulating flow", || permeability_tensor_on(mask, pv.as_ref().map(|w| w as &dyn WallDistance), axes, voxel_m, &cfg, want_fields, comm))?;
+    let (res, fields) = rockvox::progress::step("simulating flow", || permeability_tensor_on(input, pv.as_ref().map(|w| w as &dyn WallDistance), axes, voxel_m, &cfg, want_fields, comm))?;
     // Every rank has the result; the first writes it (each keeps only its own checkpoints).
     if comm.rank() != 0 {
         for a in ["x", "y", "z"] {
@@ -95,7 +128,8 @@ pub(super) fn sim_perm_into(
         }
         return Ok(());
     }
-    let throats = res.axes.last().and_then(|a| a.node_flux.as_ref().map(|f| (a.axis, f))).map(|(axis, f)| {
+    // The pore widths need the whole image's local thickness: not where each rank read its own layers.
+    let throats = whole.zip(res.axes.last().and_then(|a| a.node_flux.as_ref().map(|f| (a.axis, f)))).map(|(mask, (axis, f))| {
         let (nz, ny, nx) = mask.dim();
         let n = [nx, ny, nz];
         // Voxels of the mirrored domain map back onto the sample.
@@ -116,7 +150,7 @@ pub(super) fn sim_perm_into(
     let mut written = Vec::new();
     if let Some(f) = &fields {
         let drive = res.axes.last().zip(res.config.force).map(|(a, force)| (a.axis, force));
-        written = rockvox::flow_output::write_fields(output, f, &vol.meta, &opts.fields, drive, None)?;
+        written = rockvox::flow_output::write_fields(output, f, meta, &opts.fields, drive, None)?;
     }
     let refinement = if refine.is_empty() {
         None
@@ -128,6 +162,7 @@ pub(super) fn sim_perm_into(
         // With gray walls the native run is not the halfway run the refinements extend, so the
         // study makes its own.
         let native = if solid.is_some() { None } else { Some(&res) };
+        let mask = whole.expect("--refine is refused where ranks read their own layers");
         let st = rockvox::analysis::resolution::refinement_study(mask, axes[0], refine, voxel_m, &plain, native, solid.map(|s| (s.view(), periodic)), |r| {
             if tty {
                 eprintln!("refined ×{}: k {:.5e} native voxel² ({} steps, {:.1} s)", r.factor, r.k_native_voxel2, r.steps, r.wall_time_s);
@@ -135,7 +170,10 @@ pub(super) fn sim_perm_into(
         })?;
         Some(st)
     };
-    let doc = serde_json::json!({ "input": file.display().to_string(), "voxel_size": vol.meta.voxel_size, "permeability": res, "throats": throats, "refinement": refinement, "field_files": written });
+    let mut doc = serde_json::json!({ "input": file.display().to_string(), "voxel_size": meta.voxel_size, "permeability": res, "throats": throats, "refinement": refinement, "field_files": written, "input_read_per_rank": whole.is_none() });
+    if whole.is_none() {
+        doc["throats_skipped"] = "each rank read only its own layers, and the pore widths need the whole image's local thickness: run on one process for them".into();
+    }
     rockvox::io::atomic::write_bytes(&output.join("permeability.json"), serde_json::to_string_pretty(&doc)?.as_bytes())?;
     // A finished run needs no checkpoint.
     for a in ["x", "y", "z"] {
