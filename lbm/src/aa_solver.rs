@@ -16,6 +16,7 @@ use super::interpolated_bounce_back::{self as ibb, CurvedLinks, Link};
 use super::lane_io::{LaneIo, Portable, AVX512_MAX_SLOTS};
 use super::sparse_lattice::{SparseLattice, Table};
 use rayon::prelude::*;
+use std::ops::Range;
 
 const CHUNK: usize = 2048;
 
@@ -86,10 +87,17 @@ impl<T: Real> AaSolver<T> {
     /// The even AA step: local to each node (no neighbour is read), so a subdomain's halo is
     /// not needed until the odd step.
     pub fn even_step<C: Collide<T>>(&mut self, op: &C, force: [T; 3]) {
-        let n = self.lattice.len();
+        self.even_nodes(op, force, 0..self.lattice.len());
+    }
+
+    /// The even step of the owned nodes `nodes` only (`nodes.start` a multiple of the batch
+    /// width): a decomposed step splits it between boundary and interior nodes.
+    pub fn even_nodes<C: Collide<T>>(&mut self, op: &C, force: [T; 3], nodes: Range<usize>) {
+        let (start, n) = (nodes.start, nodes.end.min(self.lattice.len()));
+        assert!(start % LANES == 0, "node ranges start at a batch");
         let stride = self.lattice.stride;
         let p = SharedMut(self.f.as_mut_ptr());
-        let nchunks = n.div_ceil(CHUNK);
+        let nchunks = n.saturating_sub(start).div_ceil(CHUNK);
         let isa = Isa::detect().for_slots(Q * stride);
         let curved = self.curved.as_ref().filter(|c| !c.is_empty());
         (0..nchunks).into_par_iter().for_each(|c| {
@@ -97,7 +105,7 @@ impl<T: Real> AaSolver<T> {
             // its raw-pointer field, which is not Send.
             #[allow(clippy::redundant_locals)]
             let p = p;
-            let (lo, hi) = (c * CHUNK, ((c + 1) * CHUNK).min(n));
+            let (lo, hi) = (start + c * CHUNK, (start + (c + 1) * CHUNK).min(n));
             // SAFETY: chunks are disjoint and node k touches only slots (i, k).
             unsafe { isa.even(p.0, stride, lo, hi, op, &force, curved) }
         });
@@ -106,10 +114,20 @@ impl<T: Real> AaSolver<T> {
     /// The odd AA step, through the table (after [`even_step`](Self::even_step)); the sums
     /// of the step's pre-collision moments when `measure`. The step count advances by two.
     pub fn odd_step<C: Collide<T>>(&mut self, op: &C, force: [T; 3], measure: bool) -> Option<StepSums> {
-        let n = self.lattice.len();
+        let s = self.odd_nodes(op, force, measure, 0..self.lattice.len());
+        self.step += 2;
+        s
+    }
+
+    /// The odd step of the owned nodes `nodes` only (`nodes.start` a multiple of the batch
+    /// width), not counted: [`count_step_pair`](Self::count_step_pair) counts the pair once every
+    /// range has stepped.
+    pub fn odd_nodes<C: Collide<T>>(&mut self, op: &C, force: [T; 3], measure: bool, nodes: Range<usize>) -> Option<StepSums> {
+        let (start, n) = (nodes.start, nodes.end.min(self.lattice.len()));
+        assert!(start % LANES == 0, "node ranges start at a batch");
         let stride = self.lattice.stride;
         let p = SharedMut(self.f.as_mut_ptr());
-        let nchunks = n.div_ceil(CHUNK);
+        let nchunks = n.saturating_sub(start).div_ceil(CHUNK);
         let isa = Isa::detect().for_slots(Q * stride);
         let curved = self.curved.as_ref().filter(|c| !c.is_empty());
         let table = &self.lattice.table;
@@ -118,11 +136,10 @@ impl<T: Real> AaSolver<T> {
             // its raw-pointer field, which is not Send.
             #[allow(clippy::redundant_locals)]
             let p = p;
-            let (lo, hi) = (c * CHUNK, ((c + 1) * CHUNK).min(n));
+            let (lo, hi) = (start + c * CHUNK, (start + (c + 1) * CHUNK).min(n));
             // SAFETY: each slot node k touches is touched by no other node in this step.
             unsafe { isa.odd(p.0, table, lo, hi, op, &force, measure, curved) }
         };
-        self.step += 2;
         if measure {
             // Partial sums in chunk order, added sequentially: the same numbers on every run.
             let parts: Vec<StepSums> = (0..nchunks).into_par_iter().map(run_odd).collect();
@@ -137,6 +154,12 @@ impl<T: Real> AaSolver<T> {
             });
             None
         }
+    }
+
+    /// Count a step pair run range by range ([`even_nodes`](Self::even_nodes),
+    /// [`odd_nodes`](Self::odd_nodes)).
+    pub fn count_step_pair(&mut self) {
+        self.step += 2;
     }
 
     /// Density and velocity (half-force) per node, from the natural layout after an odd step.

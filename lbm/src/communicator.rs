@@ -24,6 +24,14 @@ pub trait Communicator {
     /// Sends and receives are posted together, so neighbours that exchange both ways cannot
     /// deadlock.
     fn exchange(&self, sends: &[(usize, u32, &[u8])], recvs: &mut [(usize, u32, &mut [u8])]) -> Result<()>;
+    /// [`exchange`](Self::exchange), running `work` while the messages travel: the sends and
+    /// receives are posted, `work` runs, then the call waits for them. `work` must touch neither
+    /// the outgoing bytes nor the receive buffers (the borrows see to it). A transport without
+    /// non-blocking messages runs `work` first.
+    fn exchange_overlapped(&self, sends: &[(usize, u32, &[u8])], recvs: &mut [(usize, u32, &mut [u8])], work: &mut dyn FnMut()) -> Result<()> {
+        work();
+        self.exchange(sends, recvs)
+    }
     /// Every rank's `mine`, in rank order, on every rank.
     fn all_gather(&self, mine: &[u8]) -> Result<Vec<Vec<u8>>>;
 }
@@ -141,9 +149,14 @@ impl Communicator for ThreadGroup {
         self.peers.len()
     }
     fn exchange(&self, sends: &[(usize, u32, &[u8])], recvs: &mut [(usize, u32, &mut [u8])]) -> Result<()> {
+        self.exchange_overlapped(sends, recvs, &mut || {})
+    }
+    fn exchange_overlapped(&self, sends: &[(usize, u32, &[u8])], recvs: &mut [(usize, u32, &mut [u8])], work: &mut dyn FnMut()) -> Result<()> {
+        // Channels never block a sender: the messages are on their way while `work` runs.
         for &(peer, tag, bytes) in sends {
             self.send(peer, tag, bytes)?;
         }
+        work();
         for (peer, tag, buf) in recvs.iter_mut() {
             let m = self.receive(*peer, *tag)?;
             if m.len() != buf.len() {

@@ -331,16 +331,31 @@ impl Subdomain {
         if comm.size() == 1 {
             return Ok(());
         }
+        let shared: Vec<(&[T], bool)> = arrays.iter().map(|(a, q7)| (&**a, *q7)).collect();
+        self.pack(h, &shared, buf);
+        self.transfer(comm, h, buf, &mut || {})?;
+        self.unpack(h, arrays, buf);
+        Ok(())
+    }
+
+    /// The outgoing values of `h` from `arrays`, one message per side, into `buf` (and the
+    /// incoming messages sized).
+    pub fn pack<T: Real>(&self, h: Halo, arrays: &[(&[T], bool)], buf: &mut HaloBuffers<T>) {
         for k in 0..2 {
             buf.out[k].clear();
             let mut incoming = 0;
-            for (a, q7) in arrays.iter() {
+            for (a, q7) in arrays {
                 let (from, to) = self.sides[k].lists(h, *q7);
                 buf.out[k].extend(from.iter().map(|&i| a[i as usize]));
                 incoming += to.len();
             }
             buf.inc[k].resize(incoming, T::zero());
         }
+    }
+
+    /// Send the packed messages of `h` and receive the neighbours', running `work` while they
+    /// travel.
+    pub fn transfer<T: Real>(&self, comm: &dyn Communicator, h: Halo, buf: &mut HaloBuffers<T>, work: &mut dyn FnMut()) -> Result<()> {
         let sides = &self.sides;
         let sends: Vec<(usize, u32, &[u8])> = (0..2).filter_map(|k| sides[k].peer.map(|p| (p, tag(h, 1 - k), to_bytes(&buf.out[k])))).collect();
         let [i0, i1] = &mut buf.inc;
@@ -351,18 +366,21 @@ impl Subdomain {
         if let Some(p) = sides[1].peer {
             recvs.push((p, tag(h, 1), to_bytes_mut(i1)));
         }
-        comm.exchange(&sends, &mut recvs)?;
+        comm.exchange_overlapped(&sends, &mut recvs, work)
+    }
+
+    /// Store the received messages of `h` into `arrays`.
+    pub fn unpack<T: Real>(&self, h: Halo, arrays: &mut [(&mut [T], bool)], buf: &HaloBuffers<T>) {
         for k in 0..2 {
             let mut at = 0;
             for (a, q7) in arrays.iter_mut() {
-                let (_, to) = sides[k].lists(h, *q7);
+                let (_, to) = self.sides[k].lists(h, *q7);
                 for (&i, &v) in to.iter().zip(&buf.inc[k][at..]) {
                     a[i as usize] = v;
                 }
                 at += to.len();
             }
         }
-        Ok(())
     }
 }
 
@@ -415,11 +433,33 @@ impl<'c, T: Real> DecomposedSolver<'c, T> {
 
     /// Two steps on every subdomain, with the halo exchanged after each; the step sums (when
     /// `measure`) of the whole lattice, added in rank order.
+    ///
+    /// The halo of the even step travels while the interior nodes (those that read no ghost:
+    /// [`SparseLattice::interior`]) take both their steps: the boundary nodes' even step goes
+    /// first, their slots are sent, the interior steps, and the boundary nodes' odd step waits
+    /// for the neighbours' slots. The odd step's halo, which the next even step needs at once,
+    /// is exchanged before returning.
     pub fn step_pair<C: Collide<T>>(&mut self, op: &C, force: [T; 3], measure: bool) -> Result<Option<StepSums>> {
-        self.solver.even_step(op, force);
-        self.sub.exchange(self.comm, Halo::AfterEven, &mut [(&mut self.solver.f, false)], &mut self.buf)?;
-        let sums = self.solver.odd_step(op, force, measure);
+        if self.comm.size() == 1 {
+            return Ok(self.solver.step_pair(op, force, measure));
+        }
+        let (n, b) = (self.solver.lattice().len(), self.solver.lattice().interior());
+        self.solver.even_nodes(op, force, b..n);
+        self.sub.pack(Halo::AfterEven, &[(&self.solver.f, false)], &mut self.buf);
+        let mut inner = None;
+        let solver = &mut self.solver;
+        self.sub.transfer(self.comm, Halo::AfterEven, &mut self.buf, &mut || {
+            solver.even_nodes(op, force, 0..b);
+            inner = solver.odd_nodes(op, force, measure, 0..b);
+        })?;
+        self.sub.unpack(Halo::AfterEven, &mut [(&mut self.solver.f, false)], &self.buf);
+        let outer = self.solver.odd_nodes(op, force, measure, b..n);
+        self.solver.count_step_pair();
         self.sub.exchange(self.comm, Halo::AfterOdd, &mut [(&mut self.solver.f, false)], &mut self.buf)?;
+        let sums = inner.zip(outer).map(|(mut a, o)| {
+            a.add(&o);
+            a
+        });
         match sums {
             Some(s) if self.comm.size() > 1 => {
                 let all = all_gather_f64(self.comm, &[s.mass, s.momentum[0], s.momentum[1], s.momentum[2], s.max_u2, s.finite as u8 as f64])?;
@@ -583,9 +623,13 @@ fn gather_nodes(comm: &dyn Communicator, sub: &Subdomain, lattice: &SparseLattic
     if comm.size() == 1 {
         return Ok((voxels, values.to_vec()));
     }
+    // A subdomain holds its interior nodes before its boundary layers': sent in raster order,
+    // the slabs in rank order are the whole lattice's node order.
+    let mut order: Vec<usize> = (0..voxels.len()).collect();
+    order.sort_unstable_by_key(|&k| voxels[k]);
     let mut mine: Vec<u8> = Vec::with_capacity(voxels.len() * (4 + 4 * w));
-    mine.extend(voxels.iter().flat_map(|v| v.to_le_bytes()));
-    mine.extend(values.iter().flat_map(|v| v.to_le_bytes()));
+    mine.extend(order.iter().flat_map(|&k| voxels[k].to_le_bytes()));
+    mine.extend(order.iter().flat_map(|&k| values[k * w..(k + 1) * w].iter().flat_map(|v| v.to_le_bytes())));
     let (mut vox, mut val) = (Vec::new(), Vec::new());
     for b in comm.all_gather(&mine)? {
         let n = b.len() / (4 + 4 * w);

@@ -43,7 +43,11 @@ impl Communicator for MpiCommunicator {
         self.world.size() as usize
     }
     fn exchange(&self, sends: &[(usize, u32, &[u8])], recvs: &mut [(usize, u32, &mut [u8])]) -> Result<()> {
+        self.exchange_overlapped(sends, recvs, &mut || {})
+    }
+    fn exchange_overlapped(&self, sends: &[(usize, u32, &[u8])], recvs: &mut [(usize, u32, &mut [u8])], work: &mut dyn FnMut()) -> Result<()> {
         if sends.is_empty() && recvs.is_empty() {
+            work();
             return Ok(());
         }
         mpi::request::scope(|scope| {
@@ -55,6 +59,9 @@ impl Communicator for MpiCommunicator {
             for &(peer, tag, bytes) in sends {
                 ss.push(self.world.process_at_rank(peer as i32).immediate_send_with_tag(scope, bytes, tag as i32));
             }
+            // Only this thread calls MPI (FUNNELED): the library moves what it can of the
+            // messages now, the rest when the waits below drive it.
+            work();
             for r in rs {
                 r.wait();
             }

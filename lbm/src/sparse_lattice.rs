@@ -120,6 +120,8 @@ pub struct SparseLattice {
     pub(crate) nodes: Vec<u32>,
     /// How many of `nodes` are owned (collided, with table rows).
     pub(crate) owned: usize,
+    /// How many of the owned nodes read no ghost node ([`SparseLattice::interior`]).
+    pub(crate) interior: usize,
     /// The neighbour table, see the module docs.
     pub(crate) table: Table,
     /// S: the length of each direction's population array.
@@ -138,8 +140,10 @@ impl SparseLattice {
     /// A subdomain's lattice (see [`crate::domain_decomposition`]): `fluid` holds the owned
     /// layers `1..nz − 1` between two ghost layers (z = 0 and z = nz − 1, copies of the
     /// neighbouring subdomains' layers, or solid beyond a walled face), and z is not periodic
-    /// here (`periodic[2]` is ignored). The owned nodes come first, in raster order, and are the
-    /// only ones with table rows: [`len`](Self::len) counts them. The ghost nodes follow (the
+    /// here (`periodic[2]` is ignored). The owned nodes come first, and are the only ones with
+    /// table rows: [`len`](Self::len) counts them. Among them the interior layers' nodes (those
+    /// with no ghost neighbour) come before the two boundary layers', each in raster order, so
+    /// that a step can run the interior while the halo travels ([`interior`](Self::interior)). The ghost nodes follow (the
     /// lower layer's, then the upper's): they hold populations that the halo exchange fills and
     /// empties, and are never collided.
     pub fn with_ghost_layers(fluid: ArrayView3<bool>, periodic: [bool; 3]) -> Result<Self> {
@@ -154,18 +158,34 @@ impl SparseLattice {
             fail!(Geometry, "subdomain of {} voxels is too large for 32-bit voxel indices", m.len());
         }
         let pick = |r: std::ops::Range<usize>| r.filter(|&i| m[i]).map(|i| i as u32);
-        let mut nodes: Vec<u32> = pick(layer..(nz - 1) * layer).collect();
+        // Interior first: the owned layers that touch no ghost layer, then the two boundary
+        // layers (one, if the slab is one layer thick).
+        let mut nodes: Vec<u32> = if nz > 4 { pick(2 * layer..(nz - 2) * layer).collect() } else { Vec::new() };
+        let interior = nodes.len() / LANES * LANES;
+        nodes.extend(pick(layer..2 * layer));
+        if nz > 3 {
+            nodes.extend(pick((nz - 2) * layer..(nz - 1) * layer));
+        }
         let owned = nodes.len();
         if owned == 0 {
             fail!(Geometry, "a subdomain owns no fluid node: use fewer ranks for this sample");
         }
         nodes.extend(pick(0..layer));
         nodes.extend(pick((nz - 1) * layer..nz * layer));
-        Self::build((nz, ny, nx), [periodic[0], periodic[1], false], nodes, owned)
+        let mut lat = Self::build((nz, ny, nx), [periodic[0], periodic[1], false], nodes, owned)?;
+        lat.interior = interior;
+        Ok(lat)
+    }
+
+    /// The owned nodes before this index read and write no ghost node's slots in a step (a
+    /// multiple of the batch width): a decomposed step runs them while the halo travels. All of
+    /// them on a whole lattice.
+    pub fn interior(&self) -> usize {
+        self.interior
     }
 
     /// The table for the first `owned` of `nodes` (linear voxel indices of a `(nz, ny, nx)`
-    /// grid, owned ones increasing); the rest only hold populations.
+    /// grid); the rest only hold populations.
     fn build((nz, ny, nx): (usize, usize, usize), periodic: [bool; 3], nodes: Vec<u32>, owned: usize) -> Result<Self> {
         let total = nz * ny * nx;
         let all = nodes.len();
@@ -236,7 +256,7 @@ impl SparseLattice {
             }
         });
         let table = Table { runs, desc, explicit };
-        Ok(SparseLattice { shape: [nz, ny, nx], periodic, nodes, owned, table, stride })
+        Ok(SparseLattice { shape: [nz, ny, nx], periodic, nodes, owned, interior: owned, table, stride })
     }
 
     /// The owned (collided) fluid nodes.
@@ -251,7 +271,9 @@ impl SparseLattice {
     pub fn periodic(&self) -> [bool; 3] {
         self.periodic
     }
-    /// Linear voxel index `(z·ny + y)·nx + x` of each owned fluid node, increasing.
+    /// Linear voxel index `(z·ny + y)·nx + x` of each owned fluid node: increasing on a whole
+    /// lattice; on a subdomain the interior layers' first, then the boundary layers'
+    /// (see [`interior`](Self::interior)), each in raster order.
     pub fn nodes(&self) -> &[u32] {
         &self.nodes[..self.owned]
     }

@@ -250,3 +250,19 @@ fn ranks_reading_only_their_own_layers_get_the_whole_image_k() {
         }
     }
 }
+
+#[test]
+fn interior_nodes_come_first_and_read_no_ghost() {
+    let (pore, _) = pack(24, 30, 5);
+    for parts in [2, 3] {
+        for rank in 0..parts {
+            let (_, lat) = Subdomain::new(pore.view(), [true; 3], rank, parts).unwrap();
+            let (n, b, st) = (lat.len(), lat.interior(), lat.stride());
+            assert_eq!(b % rockvox_lbm::collision::LANES, 0);
+            assert!(b > n / 2, "a slab of {} layers is mostly interior: {b} of {n}", 24 / parts);
+            let reads_ghost = |k: usize| (1..19).any(|j| lat.table().slot(j, k) as usize % st >= n);
+            assert!((0..b).all(|k| !reads_ghost(k)), "{parts} slabs, rank {rank}: an interior node reads a ghost");
+            assert!((b..n).any(reads_ghost), "the boundary nodes are the ones that read ghosts");
+        }
+    }
+}

@@ -115,7 +115,8 @@ pub(super) fn sim_perm_into(
         cfg.checkpoint = Some(CheckpointConfig { path: output.join("checkpoint"), every_s: checkpoint_minutes.max(0.01) * 60.0, every_steps: None, resume });
     }
     let want_fields = !opts.fields.is_empty();
-    cfg.node_flux = true;
+    // The per-node flux feeds the pore widths, which need the whole image.
+    cfg.node_flux = whole.is_some();
     // Lateral walls (--walls) meet no solid voxel of the image across the edge, so they keep
     // halfway bounce-back with the image wrapping too.
     let periodic = [true; 3];
