@@ -25,6 +25,8 @@ use std::path::Path;
 /// ```
 pub struct FilePoreLayers {
     reader: LayerReader,
+    /// `None`: the pore voxels; else the voxels of this label only.
+    label: Option<u8>,
 }
 
 impl FilePoreLayers {
@@ -35,7 +37,17 @@ impl FilePoreLayers {
         // A gray volume has no pore label: say so now, not on the first read of every rank.
         let probe = reader.read(0..1)?;
         crate::metrics::pore_mask(&probe).map_err(|e| e.at(path))?;
-        Ok(FilePoreLayers { reader })
+        Ok(FilePoreLayers { reader, label: None })
+    }
+
+    /// The voxels of the same file that hold `phase` (the non-wetting fluid of a two-phase
+    /// initial state, say), read by layers; an error naming the legend when it has no such label.
+    pub fn phase(&self, phase: &rockvox_io::Phase) -> rockvox_io::Result<FilePoreLayers> {
+        let legend = self.reader.meta().legend.clone().unwrap_or_default();
+        let Some(code) = legend.label_of(phase) else {
+            return Err(rockvox_io::Error::msg(format!("the volume has no {} label (legend: {legend:?}); label it, or give --sw S for a morphological initial state", phase.name())));
+        };
+        Ok(FilePoreLayers { reader: self.reader.clone(), label: Some(code) })
     }
 
     /// The whole volume's metadata.
@@ -51,6 +63,12 @@ impl PoreLayers for FilePoreLayers {
     }
     fn layers(&self, z: Range<usize>) -> rockvox_lbm::Result<ndarray::Array3<bool>> {
         let v = self.reader.read(z)?;
-        Ok(crate::metrics::pore_mask(&v)?)
+        match self.label {
+            None => Ok(crate::metrics::pore_mask(&v)?),
+            Some(code) => {
+                let pore = crate::metrics::pore_mask(&v)?;
+                Ok(ndarray::Zip::from(v.label_data()?).and(&pore).map_collect(|&l, &p| p && l == code))
+            }
+        }
     }
 }

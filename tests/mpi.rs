@@ -111,6 +111,38 @@ fn ranks_reading_their_own_layers_get_the_same_permeability() {
     }
 }
 
+/// `sim color` from a volume's own fluid labels, each rank reading its own layers (HDF5
+/// hyperslabs): the checks of one process that read the whole image.
+#[test]
+fn two_phase_run_from_fluid_labels_reads_per_rank() {
+    use rockvox::io::{read_volume, write_volume, Legend, Phase, ReadOptions, Volume, WriteOptions};
+    let d = tempfile::tempdir().unwrap();
+    // The blob medium with its lower half of pore space non-wetting, the rest wetting.
+    let blobs = read_volume(Path::new(&data("blobs_48_phi0.4.tif")), &ReadOptions::default()).unwrap();
+    let pore = rockvox::metrics::pore_mask(&blobs).unwrap();
+    let labels = ndarray::Array3::from_shape_fn(pore.dim(), |(z, y, x)| if !pore[[z, y, x]] { 1u8 } else if z < 24 { 3 } else { 2 });
+    let legend = Legend([(1, Phase::Solid), (2, Phase::Wetting), (3, Phase::NonWetting)].into_iter().collect());
+    let h5 = d.path().join("fluids.h5");
+    write_volume(&h5, &Volume::labels(labels, legend, blobs.meta.voxel_size), &WriteOptions::default()).unwrap();
+    let f = h5.to_str().unwrap();
+    let args = [f, "--axis", "z", "--max-steps", "1000", "--check-interval", "500", "--precision", "f32"];
+    let one = sim(d.path(), 1, "color", &args);
+    let many = sim(d.path(), 2, "color", &args);
+    assert_eq!(one["input_read_per_rank"], false);
+    assert_eq!(many["input_read_per_rank"], true);
+    let sw = |v: &serde_json::Value| v["initial_state"]["s_w"].as_f64().unwrap();
+    assert!((sw(&one) - sw(&many)).abs() < 1e-12 && sw(&one) > 0.3 && sw(&one) < 0.7, "S_w at the start: {} against {}", sw(&one), sw(&many));
+    let (a, b) = (&one["two_phase"]["checks"], &many["two_phase"]["checks"]);
+    assert_eq!(a.as_array().unwrap().len(), 2);
+    for (x, y) in a.as_array().unwrap().iter().zip(b.as_array().unwrap()) {
+        assert!((x["s_w"].as_f64().unwrap() - y["s_w"].as_f64().unwrap()).abs() < 1e-12, "S_w {x} against {y}");
+        let q = |v: &serde_json::Value| -> Vec<f64> { v["q_n"].as_array().unwrap().iter().map(|c| c.as_f64().unwrap()).collect() };
+        let (p, r) = (q(x), q(y));
+        let scale = p.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        assert!(p.iter().zip(&r).all(|(u, v)| (u - v).abs() <= 1e-12 * scale), "q_n {p:?} against {r:?}");
+    }
+}
+
 /// `sim color` under mpirun: the same checks (steps, saturation, phase fluxes) on 2 and 3 ranks
 /// as in one process, and only the first rank writes the outputs.
 #[test]

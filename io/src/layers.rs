@@ -12,6 +12,7 @@ use crate::volume::{Metadata, Volume, VoxelData};
 use std::ops::Range;
 use std::path::{Path, PathBuf};
 
+#[derive(Clone)]
 enum Source {
     Raw(RawLayout),
     Hdf5 { path: PathBuf, dataset: Option<String> },
@@ -34,6 +35,7 @@ enum Source {
 /// assert_eq!(part.label_data().unwrap(), labels.slice(ndarray::s![2..4, .., ..]));
 /// assert_eq!(part.meta.voxel_size, vol.meta.voxel_size);
 /// ```
+#[derive(Clone)]
 pub struct LayerReader {
     source: Source,
     shape: [usize; 3],

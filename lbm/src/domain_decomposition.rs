@@ -30,6 +30,7 @@ use crate::communicator::{all_gather_f64, Communicator};
 use crate::d3q19::{E, OPP, Q};
 use crate::error::{fail, Result};
 use crate::geometry::WallDistance;
+use crate::slab_input::PoreLayers;
 use crate::sparse_lattice::{neighbour_voxel, SparseLattice};
 use ndarray::{s, Array3, ArrayView3};
 use std::ops::Range;
@@ -231,6 +232,26 @@ impl Subdomain {
 
     pub fn is_whole(&self) -> bool {
         self.z.len() == self.global_shape[0]
+    }
+
+    /// The global layer of each layer of this subdomain's lattice: its owned layers between the
+    /// two ghost layers (`None` for a solid one beyond a walled face), or every layer of a whole
+    /// lattice.
+    pub fn local_layers(&self) -> Vec<Option<usize>> {
+        let nz = self.global_shape[0];
+        if self.is_whole() {
+            return (0..nz).map(Some).collect();
+        }
+        (0..self.z.len() + 2)
+            .map(|lz| {
+                let g = self.z.start as isize + lz as isize - 1;
+                if (0..nz as isize).contains(&g) {
+                    Some(g as usize)
+                } else {
+                    self.global_periodic[2].then(|| g.rem_euclid(nz as isize) as usize)
+                }
+            })
+            .collect()
     }
 
     /// The global linear voxel index `(z·ny + y)·nx + x` of each owned node of `lattice` (this
@@ -516,40 +537,34 @@ impl<'c, T: Real> DecomposedColor<'c, T> {
     /// with the non-wetting fluid where `nonwetting` (as [`ColorSolver::new`]); a per-voxel
     /// wetting map is of the whole domain too.
     pub fn new(fluid: ArrayView3<bool>, nonwetting: ArrayView3<bool>, periodic: [bool; 3], wetting: &Wetting, params: ColorParams, comm: &'c dyn Communicator) -> Result<Self> {
-        if fluid.dim() != nonwetting.dim() {
-            fail!(Geometry, "phase volume {:?} differs from the pore volume {:?}", nonwetting.dim(), fluid.dim());
+        Self::from_layers(&fluid, &nonwetting, periodic, wetting, params, comm)
+    }
+
+    /// [`new`](Self::new), each rank reading only its own layers (and a ghost layer either
+    /// side) of the pore space and of the non-wetting fluid. A per-voxel wetting map is still
+    /// of the whole domain.
+    pub fn from_layers(fluid: &dyn PoreLayers, nonwetting: &dyn PoreLayers, periodic: [bool; 3], wetting: &Wetting, params: ColorParams, comm: &'c dyn Communicator) -> Result<Self> {
+        if fluid.shape() != nonwetting.shape() {
+            fail!(Geometry, "phase volume {:?} differs from the pore volume {:?}", nonwetting.shape(), fluid.shape());
         }
-        let (sub, lattice) = Subdomain::new(fluid, periodic, comm.rank(), comm.size())?;
-        // The whole domain's voxel of each local layer (None: a solid ghost layer beyond a
-        // walled face).
-        let (nz, ny, nx) = fluid.dim();
-        let layers: Vec<Option<usize>> = if sub.is_whole() {
-            (0..nz).map(Some).collect()
-        } else {
-            (0..sub.z.len() + 2)
-                .map(|lz| {
-                    let g = sub.z.start as isize + lz as isize - 1;
-                    if (0..nz as isize).contains(&g) {
-                        Some(g as usize)
-                    } else {
-                        periodic[2].then(|| g.rem_euclid(nz as isize) as usize)
-                    }
-                })
-                .collect()
-        };
-        let nw = nonwetting.as_standard_layout();
+        let (sub, lattice) = crate::slab_input::pore_subdomain(fluid, periodic, comm)?;
+        let (nz, ny, nx) = fluid.shape();
+        let nw = if sub.is_whole() { nonwetting.layers(0..nz)? } else { crate::slab_input::with_ghost_layers(nonwetting, sub.z.clone(), periodic[2])? };
+        let nw = nw.as_standard_layout();
         let nw = nw.as_slice().unwrap();
-        let layer = nx * ny;
-        let global = |v: u32| layers[v as usize / layer].map(|g| g * layer + v as usize % layer);
-        let phi0: Vec<f64> = lattice.nodes().iter().map(|&v| if nw[global(v).unwrap()] { 1.0 } else { -1.0 }).collect();
+        // Node voxels are local to the subdomain's layers, as is its copy of the fluid.
+        let phi0: Vec<f64> = lattice.nodes().iter().map(|&v| if nw[v as usize] { 1.0 } else { -1.0 }).collect();
         let local_wetting = match wetting {
             Wetting::Uniform(p) => Wetting::Uniform(*p),
             Wetting::PerVoxel { phi_s, face } => {
-                if phi_s.len() != fluid.len() {
+                if phi_s.len() != nz * ny * nx {
                     fail!(Geometry, "wetting map of {} voxels for a {nx}x{ny}x{nz} domain", phi_s.len());
                 }
+                let layer = nx * ny;
+                let layers = sub.local_layers();
+                let global = |v: usize| layers[v / layer].map(|g| g * layer + v % layer);
                 let n = layers.len() * layer;
-                Wetting::PerVoxel { phi_s: (0..n as u32).map(|v| global(v).map_or(f32::NAN, |g| phi_s[g])).collect(), face: *face }
+                Wetting::PerVoxel { phi_s: (0..n).map(|v| global(v).map_or(f32::NAN, |g| phi_s[g])).collect(), face: *face }
             }
         };
         let solver = ColorSolver::with_phase(lattice, &phi0, &local_wetting, params)?;

@@ -434,32 +434,39 @@ pub fn interface_faces(pore: &Array3<bool>) -> usize {
 /// precision and every setting that changes the populations at a given step. The stopping rule
 /// (`tol`, `convergence`, `max_steps`) is left out: a run may be resumed to a tighter tolerance
 /// or a higher step limit.
-fn checkpoint_key<T: Real>(s: &AaSolver<T>, axis: usize, cfg: &PermeabilityConfig, comm: &dyn Communicator) -> String {
-    let mut h = super::checkpoint::RunKey::new();
-    if comm.size() > 1 {
-        h.u64(comm.rank() as u64);
-        h.u64(comm.size() as u64);
-    }
-    let lat = s.lattice();
-    lat.shape().iter().for_each(|&d| h.u64(d as u64));
-    lat.periodic().iter().for_each(|&p| h.byte(p as u8));
-    lat.nodes().iter().for_each(|&v| h.bytes(&v.to_le_bytes()));
+fn checkpoint_key<T: Real>(s: &AaSolver<T>, sub: &Subdomain, axis: usize, cfg: &PermeabilityConfig, comm: &dyn Communicator) -> Result<String> {
+    // The nodes and their wall links, each node hashed apart and the hashes added, so that every
+    // cut of the lattice gives the same key (a checkpoint resumes on any rank count).
+    let voxels = sub.global_voxels(s.lattice());
+    let node = |v: u32, link: Option<&super::interpolated_bounce_back::Link>| -> u64 {
+        let mut h = super::checkpoint::RunKey::new();
+        h.bytes(&v.to_le_bytes());
+        if let Some(l) = link {
+            h.bytes(&[l.dir, l.before as u8]);
+            h.f64(l.a);
+        }
+        h.value()
+    };
+    let mut sum = voxels.iter().fold(0u64, |a, &v| a.wrapping_add(node(v, None)));
     if let Some(c) = &s.curved {
         for b in 0..c.batches() {
             for l in c.batch(b) {
-                h.u64(b as u64);
-                h.bytes(&[l.lane, l.dir, l.before as u8]);
-                h.f64(l.a);
+                sum = sum.wrapping_add(node(voxels[b * super::collision::LANES + l.lane as usize], Some(l)));
             }
         }
     }
+    let total = comm.all_gather(&sum.to_le_bytes())?.iter().fold(0u64, |a, b| a.wrapping_add(u64::from_le_bytes(b[..8].try_into().unwrap())));
+    let mut h = super::checkpoint::RunKey::new();
+    sub.global_shape.iter().for_each(|&d| h.u64(d as u64));
+    sub.global_periodic.iter().for_each(|&p| h.byte(p as u8));
+    h.u64(total);
     h.u64(axis as u64);
     h.u64(std::mem::size_of::<T>() as u64);
     h.json(&serde_json::json!({
         "operator": cfg.operator, "force": cfg.force, "mirror": cfg.mirror, "walls": cfg.walls,
-        "check_interval": cfg.check_interval, "conserve_mass": cfg.conserve_mass, "layout": 2,
+        "check_interval": cfg.check_interval, "conserve_mass": cfg.conserve_mass, "layout": 3,
     }));
-    h.finish("perm")
+    Ok(h.finish("perm"))
 }
 
 /// The fluid nodes of a run (the global grid `(nz, ny, nx)` and each node's voxel there) with
@@ -504,24 +511,24 @@ fn run_axis<T: Real, C: Collide<T>>(
     let t0 = Instant::now();
     let mut history: Vec<[f64; 2]> = Vec::new();
     // Hashing every node is needed only to match a checkpoint.
-    let key = if cfg.checkpoint.is_some() { checkpoint_key(&d.solver, axis, cfg, comm) } else { String::new() };
-    // One checkpoint file per driven axis (and per rank).
-    let cp_path = cfg.checkpoint.as_ref().map(|c| {
+    let key = if cfg.checkpoint.is_some() { checkpoint_key(&d.solver, &d.sub, axis, cfg, comm)? } else { String::new() };
+    // One checkpoint per driven axis (a file per rank), resumable on any number of ranks.
+    let cp_base = cfg.checkpoint.as_ref().map(|c| {
         let name = c.path.file_name().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "checkpoint".into());
-        let rank = if comm.size() > 1 { format!("-rank{}of{}", comm.rank(), comm.size()) } else { String::new() };
-        c.path.with_file_name(format!("{name}-{}{rank}", ["x", "y", "z"][axis]))
+        c.path.with_file_name(format!("{name}-{}", ["x", "y", "z"][axis]))
     });
-    if let (Some(_), Some(path)) = (cfg.checkpoint.as_ref().filter(|c| c.resume), cp_path.as_ref()) {
-        if let Some((step, h, _, f)) = super::checkpoint::load_ranked::<T>(path, &key, d.solver.f.len(), comm)? {
+    let voxels = if cfg.checkpoint.is_some() { d.sub.global_voxels(d.solver.lattice()) } else { Vec::new() };
+    if let (Some(_), Some(base)) = (cfg.checkpoint.as_ref().filter(|c| c.resume), cp_base.as_ref()) {
+        let stride = d.solver.lattice().stride();
+        if let Some((step, h, _)) = super::checkpoint::load_nodes::<T>(base, &key, &mut d.solver.f, stride, &voxels, comm)? {
             if step >= cfg.max_steps {
                 return Err(Error::Checkpoint {
-                    path: path.clone(),
+                    path: base.clone(),
                     why: format!("this checkpoint is at step {step}, at or past max_steps {}: raise the step limit to continue the run, or remove the checkpoint", cfg.max_steps),
                 });
             }
             d.solver.step = step;
             history = h;
-            d.solver.f = f;
         }
         // Every rank resumes from the same step, or none does.
         let steps = super::communicator::all_gather_f64(comm, &[d.solver.step as f64])?;
@@ -593,7 +600,8 @@ fn run_axis<T: Real, C: Collide<T>>(
             };
             // One rank's clock decides for all, so that their checkpoints are of one step.
             if any(comm, due && comm.rank() == 0)? {
-                super::checkpoint::save_ranked(cp_path.as_ref().unwrap(), &key, s.solver.step, &history, serde_json::Value::Null, &s.solver.f, comm)?;
+                let stride = s.solver.lattice().stride();
+                super::checkpoint::save_nodes(cp_base.as_ref().unwrap(), &key, s.solver.step, &history, serde_json::Value::Null, &s.solver.f, stride, &voxels, comm)?;
                 last_cp = Instant::now();
                 last_cp_step = s.solver.step;
             }

@@ -401,6 +401,23 @@ pub fn percolating_subdomain(src: &dyn PoreLayers, axis: usize, periodic: [bool;
     Ok(Some((sub, lattice, nf)))
 }
 
+/// Rank `comm.rank()`'s subdomain of every pore voxel of `src` (a two-phase run keeps them all),
+/// from its own layers: the slabs balanced by pore voxels, counted on slabs of equal thickness
+/// first, and the rank's layers read with a ghost layer either side.
+pub fn pore_subdomain(src: &dyn PoreLayers, periodic: [bool; 3], comm: &dyn Communicator) -> Result<(Subdomain, SparseLattice)> {
+    let (rank, parts) = (comm.rank(), comm.size());
+    let nz = src.shape().0;
+    let even = even_slabs(nz, parts)?;
+    let mine: Vec<u8> = src.layers(even[rank].clone())?.outer_iter().flat_map(|l| (l.iter().filter(|&&f| f).count() as u64).to_le_bytes()).collect();
+    let per_layer: Vec<usize> = comm.all_gather(&mine)?.iter().flat_map(|b| b.chunks_exact(8).map(|c| u64::from_le_bytes(c.try_into().unwrap()) as usize).collect::<Vec<_>>()).collect();
+    if per_layer.iter().all(|&c| c == 0) {
+        fail!(Geometry, "no pore voxel: a flow run needs pore space");
+    }
+    let slabs = balanced_slabs(&per_layer, parts)?;
+    let ext = if parts == 1 { src.layers(0..nz)? } else { with_ghost_layers(src, slabs[rank].clone(), periodic[2])? };
+    Subdomain::from_layers(ext, &per_layer, slabs, rank, periodic)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -24,6 +24,7 @@ use crate::communicator::{Communicator, Solo};
 use crate::domain_decomposition::DecomposedColor;
 use crate::contact_angle::{angle_for_phi_s, phi_s_for_angle};
 use crate::permeability::{aitken, Convergence, Precision};
+use crate::slab_input::PoreLayers;
 use ndarray::{Array3, ArrayView3};
 use serde::Serialize;
 use std::time::Instant;
@@ -312,35 +313,64 @@ pub fn simulate_with(pore: ArrayView3<bool>, nonwetting: ArrayView3<bool>, cfg: 
 /// [`crate::domain_decomposition`]): every rank calls it with the same arguments and gets the
 /// same result, its fields gathered. Checkpoints are per rank (`PATH-rankRofP`).
 pub fn simulate_on(pore: ArrayView3<bool>, nonwetting: ArrayView3<bool>, cfg: &TwoPhaseConfig, checkpoint: Option<&ColorCheckpoint>, comm: &dyn Communicator, on_check: impl FnMut(&Check)) -> Result<TwoPhaseResult> {
+    if pore.dim() != nonwetting.dim() {
+        fail!(Geometry, "phase volume {:?} differs from the pore volume {:?}", nonwetting.dim(), pore.dim());
+    }
+    simulate_layers(&pore, &nonwetting, cfg, checkpoint, comm, true, on_check)
+}
+
+/// [`simulate_on`] with each rank reading only its own layers of the pore space and of the
+/// initial non-wetting fluid (a label volume's own fluids, read by layers: no rank holds the
+/// whole image). The fields are gathered, on every rank, only when `fields` is set (they are the
+/// whole domain's); a mixed-wet map (`cfg.mixed`) is drawn on the whole pore space, which every
+/// rank then reads.
+pub fn simulate_layers(pore: &dyn PoreLayers, nonwetting: &dyn PoreLayers, cfg: &TwoPhaseConfig, checkpoint: Option<&ColorCheckpoint>, comm: &dyn Communicator, fields: bool, on_check: impl FnMut(&Check)) -> Result<TwoPhaseResult> {
     match cfg.precision {
-        Precision::F32 => run::<f32>(pore, nonwetting, cfg, checkpoint, comm, on_check),
-        Precision::F64 => run::<f64>(pore, nonwetting, cfg, checkpoint, comm, on_check),
+        Precision::F32 => run::<f32>(pore, nonwetting, cfg, checkpoint, comm, fields, on_check),
+        Precision::F64 => run::<f64>(pore, nonwetting, cfg, checkpoint, comm, fields, on_check),
     }
 }
 
-/// The checkpoint key: the geometry, the initial state and every setting but `max_steps`.
-fn run_key(pore: ArrayView3<bool>, nonwetting: ArrayView3<bool>, cfg: &TwoPhaseConfig) -> String {
+/// The checkpoint key: the geometry, the initial state and every setting but `max_steps`. Each
+/// layer is hashed apart and the layers' hashes in order, so every rank computes the key from
+/// its own layers and the key does not depend on how they are shared out.
+fn run_key(pore: &dyn PoreLayers, nonwetting: &dyn PoreLayers, owned: std::ops::Range<usize>, cfg: &TwoPhaseConfig, comm: &dyn Communicator) -> Result<String> {
+    let (p, n) = (pore.layers(owned.clone())?, nonwetting.layers(owned)?);
+    let mine: Vec<u8> = p
+        .outer_iter()
+        .zip(n.outer_iter())
+        .flat_map(|(pl, nl)| {
+            let mut h = crate::checkpoint::RunKey::new();
+            for (&a, &b) in pl.iter().zip(nl.iter()) {
+                h.byte(a as u8 | (b as u8) << 1);
+            }
+            h.value().to_le_bytes()
+        })
+        .collect();
     let mut h = crate::checkpoint::RunKey::new();
-    for d in pore.shape() {
-        h.u64(*d as u64);
+    let (nz, ny, nx) = pore.shape();
+    for d in [nz, ny, nx] {
+        h.u64(d as u64);
     }
-    for (&p, &n) in pore.iter().zip(nonwetting.iter()) {
-        h.byte(p as u8 | (n as u8) << 1);
+    for b in comm.all_gather(&mine)? {
+        h.bytes(&b);
     }
     let c = TwoPhaseConfig { max_steps: 0, ..cfg.clone() };
     // The settings, the calibration that turns angles into φ_s, and the checkpoint's layout.
-    h.json(&serde_json::json!({ "config": c, "calibration": crate::contact_angle::CALIBRATION, "layout": 1 }));
-    h.finish("colour")
+    h.json(&serde_json::json!({ "config": c, "calibration": crate::contact_angle::CALIBRATION, "layout": 2 }));
+    Ok(h.finish("colour"))
 }
 
-fn run<T: Real>(pore: ArrayView3<bool>, nonwetting: ArrayView3<bool>, cfg: &TwoPhaseConfig, checkpoint: Option<&ColorCheckpoint>, comm: &dyn Communicator, mut on_check: impl FnMut(&Check)) -> Result<TwoPhaseResult> {
+#[allow(clippy::too_many_arguments)]
+fn run<T: Real>(pore: &dyn PoreLayers, nonwetting: &dyn PoreLayers, cfg: &TwoPhaseConfig, checkpoint: Option<&ColorCheckpoint>, comm: &dyn Communicator, want_fields: bool, mut on_check: impl FnMut(&Check)) -> Result<TwoPhaseResult> {
     cfg.check()?;
     let mut phi_s = phi_s_for_angle(cfg.contact_angle_deg)?;
     let params = cfg.params();
+    let (nz, ny, nx) = pore.shape();
     let wetting = match &cfg.mixed {
         None => Wetting::Uniform(phi_s),
         Some(m) => {
-            let (map, mean) = m.phi_s_map(pore, cfg.periodic)?;
+            let (map, mean) = m.phi_s_map(pore.layers(0..nz)?.view(), cfg.periodic)?;
             // No solid voxel: only the faces, at the uniform angle.
             if mean.is_finite() {
                 phi_s = phi_s_for_angle(mean)?;
@@ -349,21 +379,15 @@ fn run<T: Real>(pore: ArrayView3<bool>, nonwetting: ArrayView3<bool>, cfg: &TwoP
             Wetting::PerVoxel { phi_s: map, face: phi_s }
         }
     };
-    let mut d = DecomposedColor::<T>::new(pore, nonwetting, cfg.periodic, &wetting, params, comm)?;
-    let voxels = pore.len() as f64;
+    let mut d = DecomposedColor::<T>::from_layers(pore, nonwetting, cfg.periodic, &wetting, params, comm)?;
+    let voxels = (nz * ny * nx) as f64;
     // Every node of the whole domain; `s` is this rank's part.
     let n_local = d.solver.lattice().len();
     let n = d.global_nodes();
     let nodes = n as f64;
-    // One checkpoint file per rank.
-    let cp_path = checkpoint.map(|c| {
-        if comm.size() > 1 {
-            let name = c.path.file_name().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
-            c.path.with_file_name(format!("{name}-rank{}of{}", comm.rank(), comm.size()))
-        } else {
-            c.path.clone()
-        }
-    });
+    // One checkpoint file per rank (`PATH-rankRofP`), resumable on any number of ranks.
+    let cp_path = checkpoint.map(|c| c.path.clone());
+    let node_voxels = if checkpoint.is_some() { d.sub.global_voxels(d.solver.lattice()) } else { Vec::new() };
     let sigma = SIGMA_PER_ALPHA * cfg.alpha;
     let mu_n = (params.tau_n - 0.5) / 3.0;
     let fmag = cfg.force.iter().map(|f| f * f).sum::<f64>().sqrt();
@@ -371,10 +395,12 @@ fn run<T: Real>(pore: ArrayView3<bool>, nonwetting: ArrayView3<bool>, cfg: &TwoP
     let mut checks: Vec<Check> = Vec::new();
     let mut calm = 0;
     let mut control = cfg.ca_control.map(|c| crate::ca_control::Controller::new(c, fmag));
-    let key = if comm.size() > 1 { format!("{}-{}of{}", run_key(pore, nonwetting, cfg), comm.rank(), comm.size()) } else { run_key(pore, nonwetting, cfg) };
+    let key = run_key(pore, nonwetting, d.sub.z.clone(), cfg, comm)?;
     if let (Some(cp), Some(path)) = (checkpoint.filter(|c| c.resume), cp_path.as_ref()) {
+        let stride = d.solver.lattice().stride();
         let s = &mut d.solver;
-        if let Some((step, _, extra, state)) = crate::checkpoint::load_ranked::<T>(path, &key, s.state_len(), comm)? {
+        let mut state = s.state();
+        if let Some((step, _, extra)) = crate::checkpoint::load_nodes::<T>(path, &key, &mut state, stride, &node_voxels, comm)? {
             s.restore(step, &state)?;
             checks = serde_json::from_value(extra["checks"].clone()).map_err(|e| Error::Checkpoint { path: cp.path.clone(), why: format!("checkpoint checks unreadable ({e}); remove it or drop --resume") })?;
             calm = extra["calm"].as_u64().unwrap_or(0) as usize;
@@ -486,7 +512,7 @@ fn run<T: Real>(pore: ArrayView3<bool>, nonwetting: ArrayView3<bool>, cfg: &TwoP
             // The first rank's clock decides for all, so that their checkpoints are of one step.
             if crate::communicator::any(comm, due && !steady && comm.rank() == 0)? {
                 let extra = serde_json::json!({ "checks": checks, "calm": calm, "controller": control });
-                crate::checkpoint::save_ranked(path, &key, s.solver.steps(), &[], extra, &s.solver.state(), comm)?;
+                crate::checkpoint::save_nodes(path, &key, s.solver.steps(), &[], extra, &s.solver.state(), s.solver.lattice().stride(), &node_voxels, comm)?;
                 (saved_step, saved_at) = (s.solver.steps(), Instant::now());
             }
         }
@@ -496,25 +522,7 @@ fn run<T: Real>(pore: ArrayView3<bool>, nonwetting: ArrayView3<bool>, cfg: &TwoP
         (Convergence::Extrapolated, Some((last, rest))) if fmag > 0.0 => limits(rest, last, &dir),
         _ => None,
     };
-    let f = s.solver.fields();
-    let (voxels_of, phi) = s.gather(&f.phi, 1)?;
-    let (_, pressure) = s.gather(&f.pressure, 1)?;
-    let (_, u) = s.gather(&f.velocity.iter().flatten().copied().collect::<Vec<f32>>(), 3)?;
-    let (nz, ny, nx) = pore.dim();
-    let dense = |fill: f32, v: &[f32]| {
-        let mut out = ndarray::Array3::from_elem((nz, ny, nx), fill);
-        let o = out.as_slice_mut().unwrap();
-        for (&i, &x) in voxels_of.iter().zip(v) {
-            o[i as usize] = x;
-        }
-        out
-    };
-    let mut velocity = ndarray::Array3::from_elem((nz, ny, nx), [0.0f32; 3]);
-    let vs = velocity.as_slice_mut().unwrap();
-    for (&i, c) in voxels_of.iter().zip(u.chunks_exact(3)) {
-        vs[i as usize] = [c[0], c[1], c[2]];
-    }
-    let fields = TwoPhaseFields { phi: dense(f32::NAN, &phi), pressure: dense(f32::NAN, &pressure), velocity };
+    let fields = if want_fields { Some(gathered_fields(s, (nz, ny, nx))?) } else { None };
     Ok(TwoPhaseResult {
         config: cfg.clone(),
         phi_s,
@@ -529,8 +537,30 @@ fn run<T: Real>(pore: ArrayView3<bool>, nonwetting: ArrayView3<bool>, cfg: &TwoP
         mlups: nodes * (s.solver.steps() - first_step) as f64 / seconds.max(1e-9) / 1e6,
         pore_nodes: n,
         bytes_per_node: s.solver.bytes_per_node(),
-        fields: Some(fields),
+        fields,
     })
+}
+
+/// The final fields of the whole domain, gathered from every rank.
+fn gathered_fields<T: Real>(s: &DecomposedColor<T>, (nz, ny, nx): (usize, usize, usize)) -> Result<TwoPhaseFields> {
+    let f = s.solver.fields();
+    let (voxels_of, phi) = s.gather(&f.phi, 1)?;
+    let (_, pressure) = s.gather(&f.pressure, 1)?;
+    let (_, u) = s.gather(&f.velocity.iter().flatten().copied().collect::<Vec<f32>>(), 3)?;
+    let dense = |fill: f32, v: &[f32]| {
+        let mut out = ndarray::Array3::from_elem((nz, ny, nx), fill);
+        let o = out.as_slice_mut().unwrap();
+        for (&i, &x) in voxels_of.iter().zip(v) {
+            o[i as usize] = x;
+        }
+        out
+    };
+    let mut velocity = ndarray::Array3::from_elem((nz, ny, nx), [0.0f32; 3]);
+    let vs = velocity.as_slice_mut().unwrap();
+    for (&i, c) in voxels_of.iter().zip(u.chunks_exact(3)) {
+        vs[i as usize] = [c[0], c[1], c[2]];
+    }
+    Ok(TwoPhaseFields { phi: dense(f32::NAN, &phi), pressure: dense(f32::NAN, &pressure), velocity })
 }
 
 /// The Aitken limits of both phase fluxes along `dir` from the last two checks of `before` and

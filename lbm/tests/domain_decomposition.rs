@@ -174,7 +174,8 @@ fn color_model_is_the_same_on_any_number_of_slabs() {
 }
 
 /// The two-phase protocol (checks, steady-state test, Ca control) on 2 and 3 slabs gives the
-/// checks of the whole lattice: the same steps, saturations and phase fluxes to round-off.
+/// checks of the whole lattice: the same steps, saturations and phase fluxes to round-off; on
+/// 3, each rank reads only its own layers of the pore space and of the initial fluid.
 #[test]
 fn two_phase_protocol_is_the_same_on_any_number_of_slabs() {
     use rockvox_lbm::two_phase::{simulate_on, TwoPhaseConfig};
@@ -182,9 +183,20 @@ fn two_phase_protocol_is_the_same_on_any_number_of_slabs() {
     let nw = Array3::from_shape_fn(pore.dim(), |(z, _, _)| (5..11).contains(&z));
     let cfg = TwoPhaseConfig { force: [0.0, 0.0, 1e-5], max_steps: 3000, check_interval: 500, tol: 1e-3, ..Default::default() };
     let run = |parts: usize| on_ranks(parts, |comm| simulate_on(pore.view(), nw.view(), &cfg, None, comm, |_| {}).unwrap()).remove(0);
+    // Each rank reading only its own layers of both volumes.
+    let layered = |parts: usize| {
+        let runs = on_ranks(parts, |comm| {
+            let (p, n) = (Counted { pore: &pore, reads: Default::default() }, Counted { pore: &nw, reads: Default::default() });
+            let r = rockvox_lbm::two_phase::simulate_layers(&p, &n, &cfg, None, comm, true, |_| {}).unwrap();
+            let widest = p.reads.into_inner().unwrap().iter().chain(&n.reads.into_inner().unwrap()).map(|z| z.len()).max().unwrap();
+            assert!(widest < 16, "a rank read the whole image");
+            r
+        });
+        runs.into_iter().next().unwrap()
+    };
     let whole = run(1);
     for parts in [2, 3] {
-        let cut = run(parts);
+        let cut = if parts == 3 { layered(parts) } else { run(parts) };
         assert_eq!(cut.steps, whole.steps, "{parts} slabs");
         assert_eq!(cut.checks.len(), whole.checks.len());
         for (a, b) in cut.checks.iter().zip(&whole.checks) {
@@ -263,6 +275,42 @@ fn interior_nodes_come_first_and_read_no_ghost() {
             let reads_ghost = |k: usize| (1..19).any(|j| lat.table().slot(j, k) as usize % st >= n);
             assert!((0..b).all(|k| !reads_ghost(k)), "{parts} slabs, rank {rank}: an interior node reads a ghost");
             assert!((b..n).any(reads_ghost), "the boundary nodes are the ones that read ghosts");
+        }
+    }
+}
+
+/// A checkpoint written on 2 ranks resumes on 1, 2 and 3: the run ends with the populations of
+/// the uninterrupted run on the resuming rank count, so with its k.
+#[test]
+fn a_checkpoint_resumes_on_another_number_of_ranks() {
+    use rockvox_lbm::permeability::CheckpointConfig;
+    let (pore, _) = pack(20, 24, 3);
+    let dir = tempfile::tempdir().unwrap();
+    let cfg = |max_steps: u64, path: &std::path::Path, resume: bool| PermeabilityConfig {
+        tol: 1e-12,
+        max_steps,
+        check_interval: 50,
+        checkpoint: Some(CheckpointConfig { path: path.to_path_buf(), every_s: 1e9, every_steps: Some(100), resume }),
+        ..Default::default()
+    };
+    let run = |parts: usize, c: &PermeabilityConfig| on_ranks(parts, |comm| permeability_tensor_on(&pore, None, &[2], None, c, true, comm).unwrap()).remove(0);
+    for parts in [1, 2, 3] {
+        let base = dir.path().join(format!("to{parts}")).join("checkpoint");
+        std::fs::create_dir_all(base.parent().unwrap()).unwrap();
+        // Stopped at 300 steps (its last checkpoint) on 2 ranks, then on `parts` to 600.
+        run(2, &cfg(300, &base, false));
+        assert!(base.with_file_name("checkpoint-z-rank1of2").is_file(), "a file per rank");
+        let (resumed, fr) = run(parts, &cfg(600, &base, true));
+        let (plain, fp) = run(parts, &cfg(600, &dir.path().join(format!("plain{parts}")), false));
+        let bits = |f: &rockvox_lbm::permeability::Fields| -> Vec<u32> { f.velocity.iter().flat_map(|u| u.map(f32::to_bits)).collect() };
+        assert_eq!(bits(&fr.unwrap()), bits(&fp.unwrap()), "{parts} ranks: the velocity field, bit for bit");
+        let (a, b) = (&resumed.axes[0], &plain.axes[0]);
+        assert_eq!(a.resumed_from, 300, "{parts} ranks resumed from the 2-rank checkpoint");
+        assert_eq!(a.steps, b.steps);
+        // The same populations; the convergence history before step 300 was summed on 2 ranks,
+        // so k (read through it) agrees to round-off.
+        for i in 0..3 {
+            assert!((a.k_column[i] - b.k_column[i]).abs() <= 1e-12 * b.k_column[2].abs(), "{parts} ranks: {:?} against {:?}", a.k_column, b.k_column);
         }
     }
 }

@@ -440,12 +440,7 @@ pub fn curve_with(
                     let _ = std::fs::remove_file(c.state_path(i - 1));
                 }
             }
-            if comm.size() > 1 {
-                let p = c.point_path(i);
-                rockvox_lbm::checkpoint::remove_ranked(&p.with_file_name(format!("{}-rank{}of{}", p.file_name().unwrap_or_default().to_string_lossy(), comm.rank(), comm.size())));
-            } else {
-                let _ = std::fs::remove_file(c.point_path(i));
-            }
+            rockvox_lbm::checkpoint::remove_ranked(&rockvox_lbm::checkpoint::rank_path(&c.point_path(i), comm.rank(), comm.size()));
         }
         progress(i + 1, states.len(), points.last().unwrap())?;
     }

@@ -125,7 +125,7 @@ pub(super) fn sim_perm_into(
     // Every rank has the result; the first writes it (each keeps only its own checkpoints).
     if comm.rank() != 0 {
         for a in ["x", "y", "z"] {
-            rockvox::lbm::checkpoint::remove_ranked(&output.join(format!("checkpoint-{a}-rank{}of{}", comm.rank(), comm.size())));
+            rockvox::lbm::checkpoint::remove_ranked(&rockvox::lbm::checkpoint::rank_path(&output.join(format!("checkpoint-{a}")), comm.rank(), comm.size()));
         }
         return Ok(());
     }
@@ -176,12 +176,9 @@ pub(super) fn sim_perm_into(
         doc["throats_skipped"] = "each rank read only its own layers, and the pore widths need the whole image's local thickness: run on one process for them".into();
     }
     rockvox::io::atomic::write_bytes(&output.join("permeability.json"), serde_json::to_string_pretty(&doc)?.as_bytes())?;
-    // A finished run needs no checkpoint.
+    // A finished run needs no checkpoint, of this rank count or of one it resumed from.
     for a in ["x", "y", "z"] {
-        let _ = std::fs::remove_file(output.join(format!("checkpoint-{a}")));
-        if comm.size() > 1 {
-            rockvox::lbm::checkpoint::remove_ranked(&output.join(format!("checkpoint-{a}-rank0of{}", comm.size())));
-        }
+        rockvox::lbm::checkpoint::remove_all(&output.join(format!("checkpoint-{a}")));
     }
     if json {
         println!("{}", serde_json::to_string_pretty(&doc)?);
@@ -416,29 +413,84 @@ pub(super) fn sim_color(file: &Path, read: &ReadArgs, sw: Option<f64>, init: &ro
         }
     }
     cfg.check().map_err(|e| anyhow!("{e}"))?;
-    let vol = read.read(file)?;
-    let pore = rockvox::metrics::pore_mask(&vol).with_context(|| file.display().to_string())?;
-    let init = initial_state(&vol, &pore, sw, init, None).with_context(|| file.display().to_string())?;
+    // Under mpirun every rank runs its slab; the first writes the outputs. A state given by the
+    // volume's own fluid labels is read by each rank for its own layers where the format
+    // allows; a morphological one needs the whole image on every rank.
+    let world = super::ranks::World::get()?;
+    let first = world.comm().rank() == 0;
+    let per_rank = if world.comm().size() > 1 && sw.is_none() {
+        let opened = rockvox::pore_layers::FilePoreLayers::open(file, &read.options()?).and_then(|p| {
+            let n = p.phase(&rockvox_io::Phase::NonWetting)?;
+            Ok((p, n))
+        });
+        match opened {
+            Ok(x) => Some(x),
+            Err(e) => {
+                if first {
+                    eprintln!("note: every rank reads the whole image ({e})");
+                }
+                None
+            }
+        }
+    } else {
+        None
+    };
+    let whole = match &per_rank {
+        Some(_) => None,
+        None => {
+            let vol = read.read(file)?;
+            let pore = rockvox::metrics::pore_mask(&vol).with_context(|| file.display().to_string())?;
+            let init = initial_state(&vol, &pore, sw, init, None).with_context(|| file.display().to_string())?;
+            Some((vol, pore, init))
+        }
+    };
+    let meta = match (&per_rank, &whole) {
+        (Some((p, _)), _) => {
+            let mut m = p.meta().clone();
+            if let Some(vs) = voxel_size_arg(&read.voxel_size)? {
+                m.voxel_size = vs;
+            }
+            m
+        }
+        (None, Some((vol, _, _))) => vol.meta.clone(),
+        (None, None) => unreachable!("one of the two inputs is read"),
+    };
     // Progress lines only on a terminal (as the spinners): pipes and logs get the one-line
     // summary or error, and checks.csv has every check.
     let tty = std::io::IsTerminal::is_terminal(&std::io::stderr());
-    if tty {
+    if let (true, Some((_, _, init))) = (tty, &whole) {
         eprintln!("initial state: {}", init.method);
     }
-    // Under mpirun every rank runs its slab; the first writes the outputs.
-    let world = super::ranks::World::get()?;
-    let first = world.comm().rank() == 0;
     let dir = if first { Some(rockvox::io::atomic::OutputDir::create(output)?) } else { None };
     let created = !output.exists();
     if cp.is_some() {
         std::fs::create_dir_all(output).with_context(|| format!("{}: cannot create the output folder", output.display()))?;
     }
     let r = world.run(|comm| rockvox::progress::step("two-phase flow", || {
-        rockvox::lbm::two_phase::simulate_on(pore.view(), init.nonwetting.view(), cfg, cp, comm, |c| {
+        use rockvox::lbm::slab_input::PoreLayers;
+        let (pore, nonwetting): (&dyn PoreLayers, &dyn PoreLayers) = match (&per_rank, &whole) {
+            (Some((p, n)), _) => (p, n),
+            (None, Some((_, pore, init))) => (pore, &init.nonwetting),
+            (None, None) => unreachable!("one of the two inputs is read"),
+        };
+        let init = match &whole {
+            Some((_, _, init)) => serde_json::to_value(init)?,
+            None => {
+                // The saturation of the labels, each rank counting its own layers.
+                let even = |src: &dyn PoreLayers| -> rockvox::lbm::Result<u64> {
+                    let z = rockvox::lbm::slab_input::even_slabs(src.shape().0, comm.size())?[comm.rank()].clone();
+                    Ok(rockvox::lbm::slab_input::pore_counts(src, z, comm)?.0)
+                };
+                let s_w = 1.0 - even(nonwetting)? as f64 / even(pore)?.max(1) as f64;
+                serde_json::json!({ "s_w": s_w, "method": format!("the volume's fluid labels (S_w = {s_w:.4}), read by layers on each rank") })
+            }
+        };
+        let r = rockvox::lbm::two_phase::simulate_layers(pore, nonwetting, cfg, cp, comm, whole.is_some() || !fields.is_empty(), |c| {
             if tty && !json && first {
                 eprintln!("step {:>7}  S_w {:.4}  q_w {:+.3e}  q_n {:+.3e}  P_c {:+.3e}  Ca {:.2e}  max|u| {:.2e}", c.step, c.s_w, c.q_w.iter().sum::<f64>(), c.q_n.iter().sum::<f64>(), c.p_c, c.ca, c.max_u);
             }
-        })
+        })?;
+        Ok::<_, anyhow::Error>((r, init))
     })
     .map_err(|e| {
         // Nothing partial: a folder this run made for its checkpoint goes when the run fails
@@ -451,27 +503,25 @@ pub(super) fn sim_color(file: &Path, read: &ReadArgs, sw: Option<f64>, init: &ro
     let Some(dir) = dir else {
         // A finished run needs no checkpoint (this rank's own file).
         if let Some(c) = cp {
-            let (r, p) = (world.comm().rank(), world.comm().size());
-            rockvox::lbm::checkpoint::remove_ranked(&c.path.with_file_name(format!("{}-rank{r}of{p}", c.path.file_name().unwrap_or_default().to_string_lossy())));
+            rockvox::lbm::checkpoint::remove_ranked(&rockvox::lbm::checkpoint::rank_path(&c.path, world.comm().rank(), world.comm().size()));
         }
         return Ok(());
     };
-    let extra = serde_json::json!({ "input": file.display().to_string(), "voxel_size": vol.meta.voxel_size, "initial_state": init });
-    let written = write_two_phase(&dir.path(""), &r, &vol.meta, fields, extra)?;
+    let (r, init) = r;
+    let extra = serde_json::json!({ "input": file.display().to_string(), "voxel_size": meta.voxel_size, "initial_state": init, "input_read_per_rank": whole.is_none() });
+    let written = write_two_phase(&dir.path(""), &r, &meta, fields, extra)?;
     dir.commit()?;
-    // A finished run needs no checkpoint.
+    // A finished run needs no checkpoint, of this rank count or of one it resumed from.
     if let Some(c) = cp {
-        let _ = std::fs::remove_file(&c.path);
-        let p = world.comm().size();
-        rockvox::lbm::checkpoint::remove_ranked(&c.path.with_file_name(format!("{}-rank0of{p}", c.path.file_name().unwrap_or_default().to_string_lossy())));
+        rockvox::lbm::checkpoint::remove_all(&c.path);
     }
     let last = r.checks.last().expect("at least one check");
     if json {
-        println!("{}", serde_json::to_string_pretty(&serde_json::json!({ "two_phase": r, "initial_state": init, "field_files": written }))?);
+        println!("{}", serde_json::to_string_pretty(&serde_json::json!({ "two_phase": r, "initial_state": init, "field_files": written, "input_read_per_rank": whole.is_none() }))?);
     } else {
         println!(
             "S_w {:.4} (start {:.4}: {}), Ca {:.2e}, P_c {:.3e} (lattice), θ {:.1}° (φ_s {:.3}); {} steps{}, {:.1} s, {:.1} MLUPS; written to {}",
-            last.s_w, init.s_w, init.method, last.ca, last.p_c, r.calibrated_angle_deg, r.phi_s, r.steps, if r.steady { ", steady" } else { ", NOT steady" }, r.seconds, r.mlups, output.display()
+            last.s_w, init["s_w"].as_f64().unwrap_or(f64::NAN), init["method"].as_str().unwrap_or(""), last.ca, last.p_c, r.calibrated_angle_deg, r.phi_s, r.steps, if r.steady { ", steady" } else { ", NOT steady" }, r.seconds, r.mlups, output.display()
         );
         if let Some(c) = &r.ca_control {
             let fa = last.force.iter().map(|f| f * f).sum::<f64>().sqrt();
