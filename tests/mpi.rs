@@ -94,9 +94,12 @@ fn ranks_reading_their_own_layers_get_the_same_permeability() {
         let o = rockvox_on(1).arg("convert").arg(&blobs).arg(to).output().unwrap();
         assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     }
-    for (file, ranks, axis) in [(&h5, 3, "x"), (&raw, 2, "z")] {
+    // And a real rock: a 48³ crop of the Berea sandstone (tests/fixtures/README.md), whose
+    // closed pores and dead ends the clusters joined across ranks must drop as one process does.
+    let berea = std::path::PathBuf::from(format!("{}/tests/fixtures/berea_crop48.h5", env!("CARGO_MANIFEST_DIR")));
+    for (whole, file, ranks, axis) in [(blobs.as_str(), &h5, 3, "x"), (blobs.as_str(), &raw, 2, "z"), (berea.to_str().unwrap(), &berea, 4, "z"), (berea.to_str().unwrap(), &berea, 2, "x")] {
         let f = file.to_str().unwrap();
-        let one = perm(d.path(), 1, &[&blobs, "--axis", axis]);
+        let one = perm(d.path(), 1, &[whole, "--axis", axis]);
         let many = perm(d.path(), ranks, &[f, "--axis", axis]);
         assert_eq!(one["input_read_per_rank"], false);
         assert_eq!(many["input_read_per_rank"], true, "{f}");
@@ -104,6 +107,7 @@ fn ranks_reading_their_own_layers_get_the_same_permeability() {
         let (a, b) = (&one["permeability"]["axes"][0], &many["permeability"]["axes"][0]);
         assert_eq!(b["ranks"], ranks);
         assert_eq!(a["steps"], b["steps"]);
+        assert_eq!(one["permeability"]["porosity_connected"], many["permeability"]["porosity_connected"], "{f}: the same percolating clusters");
         let k = |v: &serde_json::Value| -> Vec<f64> { v["k_column"].as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect() };
         let (ka, kb) = (k(a), k(b));
         let scale = ka.iter().fold(0.0f64, |m, v| m.max(v.abs()));

@@ -140,33 +140,15 @@ impl Subdomain {
     /// Rank `rank`'s slab of `parts` of the fluid mask `fluid` (`[z][y][x]`, the whole domain:
     /// every rank holds it while the lattice is built), with its lattice.
     pub fn new(fluid: ArrayView3<bool>, periodic: [bool; 3], rank: usize, parts: usize) -> Result<(Subdomain, SparseLattice)> {
-        let (nz, ny, nx) = fluid.dim();
+        let nz = fluid.dim().0;
         let per_layer: Vec<usize> = (0..nz).map(|z| fluid.slice(s![z, .., ..]).iter().filter(|&&f| f).count()).collect();
         let slabs = balanced_slabs(&per_layer, parts)?;
         if rank >= parts {
             fail!(Parameter, "rank {rank} of {parts}");
         }
-        if parts == 1 {
-            return Self::from_layers(fluid.to_owned(), &per_layer, slabs, rank, periodic);
-        }
         // The owned layers between a copy of the layer below and of the layer above (solid
         // beyond a walled face).
-        let z = slabs[rank].clone();
-        let ghost_of = |g: isize| -> Option<usize> {
-            if (0..nz as isize).contains(&g) {
-                Some(g as usize)
-            } else if periodic[2] {
-                Some(g.rem_euclid(nz as isize) as usize)
-            } else {
-                None
-            }
-        };
-        let mut ext = Array3::from_elem((z.len() + 2, ny, nx), false);
-        for lz in 0..z.len() + 2 {
-            if let Some(g) = ghost_of(z.start as isize + lz as isize - 1) {
-                ext.slice_mut(s![lz, .., ..]).assign(&fluid.slice(s![g, .., ..]));
-            }
-        }
+        let ext = if parts == 1 { fluid.to_owned() } else { crate::slab_input::with_ghost_layers(&fluid, slabs[rank].clone(), periodic[2])? };
         Self::from_layers(ext, &per_layer, slabs, rank, periodic)
     }
 
