@@ -153,6 +153,12 @@ fn met_type(s: SampleType) -> &'static str {
 /// The layout of a MetaImage volume (`.mhd` with a separate data file, or `.mha` with
 /// `ElementDataFile = LOCAL`), from its header.
 pub fn metaimage_layout(path: &Path) -> Result<RawLayout> {
+    layout_of_metaimage(path, false)
+}
+
+/// The layout, checking first (when `whole`) that the whole volume fits in memory: a header
+/// that claims more than the machine holds is refused for that, before its data file is looked at.
+fn layout_of_metaimage(path: &Path, whole: bool) -> Result<RawLayout> {
     let file = File::open(path).map_err(|e| Error::io(path, e))?;
     let mut r = BufReader::new(file);
     let mut keys: Vec<(String, String)> = Vec::new();
@@ -213,6 +219,9 @@ pub fn metaimage_layout(path: &Path) -> Result<RawLayout> {
     };
     let shape = [nz, ny, nx];
     let bytes = memory::checked_bytes(&shape, sample.bytes()).map_err(|e| e.at(path))?;
+    if whole {
+        memory::ensure_fits(bytes, "this MetaImage volume").map_err(|e| e.at(path))?;
+    }
     let data_file = get("ElementDataFile").unwrap();
     let (data, offset) = if data_file.eq_ignore_ascii_case("LOCAL") {
         let len = std::fs::metadata(path).map_err(|e| Error::io(path, e))?.len();
@@ -266,9 +275,7 @@ pub fn metaimage_layout(path: &Path) -> Result<RawLayout> {
 
 /// Read a MetaImage volume (`.mhd` with a separate data file, or `.mha` with `ElementDataFile = LOCAL`).
 pub fn read_metaimage(path: &Path) -> Result<Volume> {
-    let l = metaimage_layout(path)?;
-    let bytes = memory::checked_bytes(&l.shape, l.sample.bytes()).map_err(|e| e.at(path))?;
-    memory::ensure_fits(bytes, "this MetaImage volume").map_err(|e| e.at(path))?;
+    let l = layout_of_metaimage(path, true)?;
     let data = l.read_layers(0..l.shape[0])?;
     Ok(Volume::new(data, l.meta))
 }

@@ -261,6 +261,16 @@ fn ranks_reading_only_their_own_layers_get_the_whole_image_k() {
             assert!(reads.iter().all(|z| z.len() < 28), "rank {rank} of {parts} read the whole image");
         }
     }
+    // Mirrored along the driven z: each rank reads its layers of the doubled domain, some of
+    // them reflected.
+    let cfg = PermeabilityConfig { mirror: true, ..cfg };
+    let whole = permeability_tensor_on(&pore, None, &[2], None, &cfg, false, &rockvox_lbm::communicator::Solo).unwrap().0;
+    for parts in [3, 4] {
+        let got = on_ranks(parts, |comm| permeability_tensor_on(&Counted { pore: &pore, reads: Default::default() }, None, &[2], None, &cfg, false, comm).unwrap().0);
+        let (a, b) = (&whole.axes[0], &got[0].axes[0]);
+        assert_eq!(a.steps, b.steps);
+        assert!((a.k_column[2] - b.k_column[2]).abs() <= 1e-12 * a.k_column[2].abs(), "mirrored, {parts} ranks: {:?} against {:?}", a.k_column, b.k_column);
+    }
 }
 
 #[test]
