@@ -313,6 +313,8 @@ unsafe fn even_chunk_with<T: Real, C: Collide<T>, const IBB: bool>(p: *mut T, n:
 /// `v..v + valid` are nodes of it that no other thread touches in this pass.
 #[inline(never)]
 #[allow(clippy::too_many_arguments)]
+// SAFETY: unsafe because it reads and writes through `p`; sound under the contract above,
+// which `even_chunk_with` (its only caller) meets for the nodes past its last whole batch.
 unsafe fn collide_tail_even<T: Real, C: Collide<T>>(p: *mut T, n: usize, v: usize, valid: usize, op: &C, force: &[T; 3], links: &[Link], g: &mut Batch<T>, rho: &mut [T; LANES], ju: &mut [[T; LANES]; 3]) {
     for i in 0..Q {
         for l in 0..LANES {
@@ -536,6 +538,8 @@ unsafe fn odd_chunk_with<T: Real, C: Collide<T>, IO: LaneIo, const IBB: bool>(
 /// slots no other thread touches in this pass.
 #[inline(never)]
 #[allow(clippy::too_many_arguments)]
+// SAFETY: unsafe because it writes through `p` at slots from `t`; sound under the contract
+// above, which `odd_chunk_with` (its only caller) meets: its chunk ends at the lattice's last node.
 unsafe fn odd_tail<T: Real, C: Collide<T>, const IBB: bool>(p: *mut T, t: &Table, k: usize, valid: usize, op: &C, force: &[T; 3], measure: bool, curved: &CurvedLinks, s: &mut StepSums) {
     let mut g: Batch<T> = [[T::zero(); LANES]; Q];
     let mut rho = [T::zero(); LANES];

@@ -149,6 +149,21 @@ pub fn pore_counts(src: &dyn PoreLayers, z: Range<usize>, comm: &dyn Communicato
     Ok((sum(0), sum(1)))
 }
 
+/// The ranks below and above slab `rank` (across a periodic z face from the first and the last
+/// slab when `periodic_z`; `None` at a walled face).
+fn neighbours(slabs: &[Range<usize>], rank: usize, periodic_z: bool) -> (Option<usize>, Option<usize>) {
+    let (z, parts, nz) = (&slabs[rank], slabs.len(), slabs.last().map_or(0, |r| r.end));
+    let lower = if z.start > 0 { Some(rank - 1) } else if periodic_z { Some(parts - 1) } else { None };
+    let upper = if z.end < nz { Some(rank + 1) } else if periodic_z { Some(0) } else { None };
+    (lower, upper)
+}
+
+/// The true voxels per layer of the whole domain, from each rank's consecutive layers `mine`.
+fn per_layer_counts(mine: &Array3<bool>, comm: &dyn Communicator) -> Result<Vec<usize>> {
+    let bytes: Vec<u8> = mine.outer_iter().flat_map(|l| (l.iter().filter(|&&f| f).count() as u64).to_le_bytes()).collect();
+    Ok(comm.all_gather(&bytes)?.iter().flat_map(|b| b.chunks_exact(8).map(|c| u64::from_le_bytes(c.try_into().unwrap()) as usize).collect::<Vec<_>>()).collect())
+}
+
 /// Tags of this module's messages (apart from the halo's).
 const TAG_LABELS: u32 = 100;
 const TAG_LAYER: [u32; 2] = [101, 102];
@@ -213,8 +228,7 @@ pub fn percolating_slab(src: &dyn PoreLayers, slabs: &[Range<usize>], axis: usiz
     faces[0] = 0;
     // The neighbours across the slab's two interfaces.
     let wrap = per[2];
-    let lower = if z.start > 0 { Some(rank - 1) } else if wrap { Some(parts - 1) } else { None };
-    let upper = if z.end < nz { Some(rank + 1) } else if wrap { Some(0) } else { None };
+    let (lower, upper) = neighbours(slabs, rank, wrap);
     let layer_bytes = |zl: usize| -> Vec<u8> { l.slice(s![zl, .., ..]).iter().flat_map(|v| v.to_le_bytes()).collect() };
     let mut below = vec![0u8; if lower.is_some() { 4 * nx * ny } else { 0 }];
     match (lower, upper) {
@@ -332,10 +346,7 @@ pub fn percolating_slab(src: &dyn PoreLayers, slabs: &[Range<usize>], axis: usiz
 pub fn exchange_ghost_layers(owned: &Array3<bool>, slabs: &[Range<usize>], periodic_z: bool, comm: &dyn Communicator) -> Result<Array3<bool>> {
     let (rank, parts) = (comm.rank(), comm.size());
     let (nzl, ny, nx) = owned.dim();
-    let nz = slabs.last().map_or(0, |r| r.end);
-    let z = &slabs[rank];
-    let lower = if z.start > 0 { Some(rank - 1) } else if periodic_z { Some(parts - 1) } else { None };
-    let upper = if z.end < nz { Some(rank + 1) } else if periodic_z { Some(0) } else { None };
+    let (lower, upper) = neighbours(slabs, rank, periodic_z);
     let bytes = |zl: usize| -> Vec<u8> { owned.slice(s![zl, .., ..]).iter().map(|&b| b as u8).collect() };
     let (first, last) = (bytes(0), bytes(nzl - 1));
     let mut got = [vec![0u8; nx * ny], vec![0u8; nx * ny]];
@@ -388,8 +399,7 @@ pub fn percolating_subdomain(src: &dyn PoreLayers, axis: usize, periodic: [bool;
     let nz = src.shape().0;
     let even = even_slabs(nz, parts)?;
     let first = percolating_slab(src, &even, axis, periodic, comm)?;
-    let mine: Vec<u8> = first.outer_iter().flat_map(|l| (l.iter().filter(|&&f| f).count() as u64).to_le_bytes()).collect();
-    let per_layer: Vec<usize> = comm.all_gather(&mine)?.iter().flat_map(|b| b.chunks_exact(8).map(|c| u64::from_le_bytes(c.try_into().unwrap()) as usize).collect::<Vec<_>>()).collect();
+    let per_layer = per_layer_counts(&first, comm)?;
     let nf: usize = per_layer.iter().sum();
     if nf == 0 {
         return Ok(None);
@@ -408,8 +418,7 @@ pub fn pore_subdomain(src: &dyn PoreLayers, periodic: [bool; 3], comm: &dyn Comm
     let (rank, parts) = (comm.rank(), comm.size());
     let nz = src.shape().0;
     let even = even_slabs(nz, parts)?;
-    let mine: Vec<u8> = src.layers(even[rank].clone())?.outer_iter().flat_map(|l| (l.iter().filter(|&&f| f).count() as u64).to_le_bytes()).collect();
-    let per_layer: Vec<usize> = comm.all_gather(&mine)?.iter().flat_map(|b| b.chunks_exact(8).map(|c| u64::from_le_bytes(c.try_into().unwrap()) as usize).collect::<Vec<_>>()).collect();
+    let per_layer = per_layer_counts(&src.layers(even[rank].clone())?, comm)?;
     if per_layer.iter().all(|&c| c == 0) {
         fail!(Geometry, "no pore voxel: a flow run needs pore space");
     }
