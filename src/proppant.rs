@@ -8,6 +8,7 @@ use rockvox_dem::compaction::{self, Outcome, Programme, Record};
 use rockvox_dem::mesh;
 use rockvox_dem::proppant_pack::{self, Amount, Lateral, PackSpec};
 use rockvox_dem::size_distribution::{Component, Diameters};
+use rockvox_dem::love_weber::Tensor;
 use rockvox_dem::{Law, Material, System};
 use rockvox_io::sphere_list::{self, SphereRow};
 use std::path::Path;
@@ -92,9 +93,9 @@ pub struct Stage {
     pub rows: Vec<SphereRow>,
     /// Per face (bottom, top): each touching grain and the normal force it presses with, N.
     pub faces: [Vec<(usize, f64)>; 2],
-    /// Per grain (the order of `rows`), the zz component of its Love–Weber moment tensor, N·m,
-    /// compression positive: a window's σ_zz is the sum over the grains in it over its volume.
-    pub moment_zz: Vec<f64>,
+    /// Per grain (the order of `rows`), its Love–Weber moment tensor M_p, N·m, compression
+    /// positive: a window's stress tensor is the sum over the grains in it over its volume.
+    pub moments: Vec<Tensor>,
 }
 
 /// Capture a stage's end state of `sys` in `cell`.
@@ -107,8 +108,8 @@ pub fn stage(sys: &System, cell: &rockvox_dem::compaction::Cell, record: &Record
     let z0 = sys.walls[cell.bottom].position() * 1e3;
     let mut rows = rows(sys);
     rows.iter_mut().for_each(|r| r.centre_mm[2] -= z0);
-    let moment_zz = rockvox_dem::love_weber::grain_moments(sys).iter().map(|m| m[(2, 2)]).collect();
-    Stage { record: record.clone(), rows, faces, moment_zz }
+    let moments = rockvox_dem::love_weber::grain_moments(sys);
+    Stage { record: record.clone(), rows, faces, moments }
 }
 
 pub fn rows(sys: &System) -> Vec<SphereRow> {
@@ -192,7 +193,9 @@ pub fn write_outputs(dir: &Path, job: &PackRun, res: &PackResult) -> Result<serd
         let name = format!("snapshot_{:.0}psi", psi(r.target));
         let bx = sphere_list::SphereBox { size_mm: [job.spec.area[0] * 1e3, job.spec.area[1] * 1e3, r.height * 1e3], periodic: [res.periodic, res.periodic, false] };
         sphere_list::write_csv(&out.path(&format!("{name}.csv")), rows, Some(&bx))?;
-        sphere_list::write_vtk(&out.path(&format!("{name}.vtk")), rows, &format!("rockvox pack at {:.0} psi", psi(r.target)))?;
+        let stresses = grain_stresses_psi(st);
+        sphere_list::write_vtk(&out.path(&format!("{name}.vtk")), rows, &format!("rockvox pack at {:.0} psi", psi(r.target)), Some(("stress_psi", &stresses)))?;
+        out.write(&format!("grain_stress_{:.0}psi.csv", psi(r.target)), grain_stress_csv(rows, &stresses).as_bytes())?;
         files.push(name);
     }
     let (stress_csv, stress_json, stress_png) = stress_revs(job, res)?;
@@ -231,14 +234,68 @@ pub fn write_outputs(dir: &Path, job: &PackRun, res: &PackResult) -> Result<serd
 /// The sREV threshold on std/mean of the window stress.
 pub const STRESS_SREV_THRESHOLD: f64 = 0.05;
 
-/// Per snapshot, the REV and sREV of σ_zz by Love–Weber ([`crate::analysis::stress_rev`]) on a
-/// deposit grid of a quarter mean grain diameter, cube windows: the CSV rows, the JSON summary
-/// and a plot of std/mean against window size. A pack too thin for four deposit voxels (a
-/// monolayer) has none.
+/// Each grain's stress, its moment tensor over its own volume 4/3 π r³ (the per-particle
+/// Love–Weber stress), psi, row-major.
+pub fn grain_stresses_psi(st: &Stage) -> Vec<[[f64; 3]; 3]> {
+    st.moments
+        .iter()
+        .zip(&st.rows)
+        .map(|(m, r)| {
+            let v = 4.0 / 3.0 * std::f64::consts::PI * (r.radius_mm * 1e-3).powi(3);
+            std::array::from_fn(|i| std::array::from_fn(|j| psi(m[(i, j)] / v)))
+        })
+        .collect()
+}
+
+/// Mean stress p = tr σ/3 and the von Mises deviatoric stress q = √(3/2 s:s), s = σ − p I.
+pub fn invariants(t: &[[f64; 3]; 3]) -> (f64, f64) {
+    let p = (t[0][0] + t[1][1] + t[2][2]) / 3.0;
+    let mut ss = 0.0;
+    for i in 0..3 {
+        for j in 0..3 {
+            let s = t[i][j] - if i == j { p } else { 0.0 };
+            ss += s * s;
+        }
+    }
+    (p, (1.5 * ss).sqrt())
+}
+
+/// `grain_stress_<stress>psi.csv`: per grain its centre and radius (mm), material, the six
+/// components of its stress (psi, compression positive), p and q.
+fn grain_stress_csv(rows: &[SphereRow], stresses: &[[[f64; 3]; 3]]) -> String {
+    let mut csv = String::from("x_mm,y_mm,z_mm,r_mm,material,sxx_psi,syy_psi,szz_psi,sxy_psi,syz_psi,sxz_psi,p_psi,q_psi\n");
+    for (r, t) in rows.iter().zip(stresses) {
+        let (p, q) = invariants(t);
+        // The symmetric part: Love–Weber is symmetric only at equilibrium, to the out-of-balance moments.
+        let sym = |i: usize, j: usize| 0.5 * (t[i][j] + t[j][i]);
+        csv += &format!("{},{},{},{},{},{},{},{},{},{},{},{},{}\n", r.centre_mm[0], r.centre_mm[1], r.centre_mm[2], r.radius_mm, r.material, t[0][0], t[1][1], t[2][2], sym(0, 1), sym(1, 2), sym(0, 2), p, q);
+    }
+    csv
+}
+
+/// The tensor components whose REV and sREV a pack reports: the three normal stresses and the
+/// mean stress p (shear components average to about zero, so std/mean means nothing for them).
+pub const STRESS_REV_COMPONENTS: [&str; 4] = ["zz", "xx", "yy", "p"];
+
+fn component(m: &Tensor, c: &str) -> f64 {
+    match c {
+        "xx" => m[(0, 0)],
+        "yy" => m[(1, 1)],
+        "zz" => m[(2, 2)],
+        "p" => m.trace() / 3.0,
+        _ => unreachable!("component {c}"),
+    }
+}
+
+/// Per snapshot, the REV and sREV of σ_zz, σ_xx, σ_yy and the mean stress p by Love–Weber
+/// ([`crate::analysis::stress_rev`]) on a deposit grid of a quarter mean grain diameter, cube
+/// windows: the CSV rows, the JSON summary (with the whole pack's stress tensor and its lateral
+/// stress ratio K = (σ_xx + σ_yy)/(2 σ_zz)) and a plot of std/mean of σ_zz against window size.
+/// A pack too thin for four deposit voxels (a monolayer) has none.
 pub fn stress_revs(job: &PackRun, res: &PackResult) -> Result<(String, Vec<serde_json::Value>, Option<Vec<u8>>)> {
     use crate::analysis::rev::RevOptions;
     use crate::analysis::stress_rev::stress_rev;
-    let mut csv = String::from("target_psi,kind,diameter_mm,diameter_grains,mean_psi,std_psi,p10_psi,p90_psi,windows\n");
+    let mut csv = String::from("target_psi,kind,component,diameter_mm,diameter_grains,mean_psi,std_psi,p10_psi,p90_psi,windows\n");
     let mut json = Vec::new();
     let mut curves = Vec::new();
     let o = RevOptions { window: rockvox_morphology::rev::Window::Cube, threshold: STRESS_SREV_THRESHOLD, ..Default::default() };
@@ -254,21 +311,44 @@ pub fn stress_revs(job: &PackRun, res: &PackResult) -> Result<(String, Vec<serde
             // A monolayer (or a strip narrower than one grain): no window holds a grain whole.
             continue;
         }
-        let r = stress_rev("zz", &centres, &st.moment_zz, [0.0; 3], hi, voxel, &o)?;
         let t = psi(st.record.target);
-        for (kind, pts) in [("rev", &r.study.rev), ("srev", &r.study.srev)] {
-            for p in pts {
-                csv += &format!("{t},{kind},{},{},{},{},{},{},{}\n", p.diameter_um * 1e-3, p.diameter_um * 1e-6 / d_mean, psi(p.mean), psi(p.std), psi(p.p10), psi(p.p90), p.windows);
+        let mut by_component = serde_json::Map::new();
+        let mut zz = None;
+        for c in STRESS_REV_COMPONENTS {
+            let values: Vec<f64> = st.moments.iter().map(|m| component(m, c)).collect();
+            let r = stress_rev(c, &centres, &values, [0.0; 3], hi, voxel, &o)?;
+            for (kind, pts) in [("rev", &r.study.rev), ("srev", &r.study.srev)] {
+                for p in pts {
+                    csv += &format!("{t},{kind},{c},{},{},{},{},{},{},{}\n", p.diameter_um * 1e-3, p.diameter_um * 1e-6 / d_mean, psi(p.mean), psi(p.std), psi(p.p10), psi(p.p90), p.windows);
+                }
+            }
+            by_component.insert(
+                c.into(),
+                serde_json::json!({
+                    "box_stress_psi": psi(r.box_stress_pa),
+                    "srev_mm": r.study.srev_diameter_um.map(|u| u * 1e-3),
+                    "srev_grains": r.study.srev_diameter_um.map(|u| u * 1e-6 / d_mean),
+                }),
+            );
+            if c == "zz" {
+                zz = Some(r);
             }
         }
+        let r = zz.expect("zz is a component");
         curves.push((format!("{t:.0} psi"), r.study.srev.iter().map(|p| (p.diameter_um * 1e-6 / d_mean, p.std / p.mean)).collect::<Vec<_>>()));
+        // The whole pack's tensor: every grain's moment over the volume between the walls.
+        let total: Tensor = st.moments.iter().sum::<Tensor>() / (hi[0] * hi[1] * hi[2]);
+        let tensor: Vec<Vec<f64>> = (0..3).map(|i| (0..3).map(|j| psi(total[(i, j)])).collect()).collect();
         json.push(serde_json::json!({
             "target_psi": t,
             "love_weber_stress_zz_psi": psi(r.box_stress_pa),
+            "love_weber_stress_psi": tensor,
+            "lateral_stress_ratio": (total[(0, 0)] + total[(1, 1)]) / (2.0 * total[(2, 2)]),
             "wall_stress_psi": psi(0.5 * (st.record.stress_top + st.record.stress_bottom)),
             "srev_threshold": r.study.threshold,
             "srev_mm": r.study.srev_diameter_um.map(|u| u * 1e-3),
             "srev_grains": r.study.srev_diameter_um.map(|u| u * 1e-6 / d_mean),
+            "components": by_component,
             "deposit_voxel_mm": [r.voxel_m[0] * 1e3, r.voxel_m[1] * 1e3, r.voxel_m[2] * 1e3],
         }));
     }

@@ -405,13 +405,41 @@ fn pack_compacts_and_writes_records_snapshots_and_plots() {
     for s in sr {
         let (lw, wall) = (s["love_weber_stress_zz_psi"].as_f64().unwrap(), s["wall_stress_psi"].as_f64().unwrap());
         assert!((lw / wall - 1.0).abs() < 0.01, "Love–Weber {lw} psi against the walls' {wall} psi");
+        // The whole tensor. Uniaxial compaction between periodic sides leaves the grains pressing
+        // sideways too, less than down (K between 0 and 1; granular packs under uniaxial strain
+        // sit near Jaky's 1 − sin φ, about 0.4–0.6), with no shear on the axes of the cell. The
+        // tensor is symmetric to the out-of-balance moments of a pack at rest.
+        let t: Vec<Vec<f64>> = s["love_weber_stress_psi"].as_array().unwrap().iter().map(|r| r.as_array().unwrap().iter().map(|v| v.as_f64().unwrap()).collect()).collect();
+        assert!((t[2][2] / lw - 1.0).abs() < 1e-5, "{t:?} against {lw}");
+        let k = s["lateral_stress_ratio"].as_f64().unwrap();
+        assert!(k > 0.1 && k < 1.0, "K = {k}: {t:?}");
+        for (i, j) in [(0, 1), (1, 2), (0, 2)] {
+            assert!(t[i][j].abs() < 0.1 * lw && (t[i][j] - t[j][i]).abs() < 0.01 * lw, "shear {i}{j}: {t:?}");
+        }
+        // Each component's box stress from its deposit field is the tensor's (f32 field storage).
+        assert!((s["components"]["xx"]["box_stress_psi"].as_f64().unwrap() / t[0][0] - 1.0).abs() < 1e-5);
+        let p = s["components"]["p"]["box_stress_psi"].as_f64().unwrap();
+        assert!((p / ((t[0][0] + t[1][1] + t[2][2]) / 3.0) - 1.0).abs() < 1e-5);
     }
     let rev = std::fs::read_to_string(d.path().join("pk/stress_rev.csv")).unwrap();
-    let spread: Vec<f64> = rev.lines().filter(|l| l.starts_with("3000,srev,") || l.starts_with("2999") && l.contains(",srev,")).map(|l| {
+    let spread: Vec<f64> = rev.lines().filter(|l| (l.starts_with("3000,srev,zz,") || l.starts_with("2999") && l.contains(",srev,zz,"))).map(|l| {
         let c: Vec<f64> = l.split(',').filter_map(|x| x.parse().ok()).collect();
         c[4] / c[3]
     }).collect();
     assert!(spread.len() >= 3 && spread.last().unwrap() < &(0.5 * spread[0]), "std/mean of σ_zz by window size: {spread:?}");
+    // Per grain: the six components, p and q; the grains' stresses summed over their volumes
+    // are the pack's moment, so their volume-weighted zz over the box volume is σ_zz.
+    let gs = std::fs::read_to_string(d.path().join("pk/grain_stress_3000psi.csv")).unwrap();
+    assert_eq!(gs.lines().count() as u64, j["grains"].as_u64().unwrap() + 1);
+    let h = stages[2]["height_mm"].as_f64().unwrap();
+    let szz: f64 = gs.lines().skip(1).map(|l| {
+        let c: Vec<&str> = l.split(',').collect();
+        let r: f64 = c[3].parse().unwrap();
+        c[7].parse::<f64>().unwrap() * 4.0 / 3.0 * std::f64::consts::PI * r.powi(3)
+    }).sum::<f64>() / (3.0 * 3.0 * h);
+    let lw3 = sr[2]["love_weber_stress_zz_psi"].as_f64().unwrap();
+    assert!((szz / lw3 - 1.0).abs() < 1e-5, "grains {szz} psi, box {lw3} psi (f32 field)");
+    assert!(std::fs::read_to_string(d.path().join("pk/snapshot_3000psi.vtk")).unwrap().contains("TENSORS stress_psi double"));
     assert!(d.path().join("pk/stress_srev.png").is_file());
     let snap = std::fs::read_to_string(d.path().join("pk/snapshot_3000psi.csv")).unwrap();
     assert_eq!(snap.lines().count() as u64, j["grains"].as_u64().unwrap() + 2, "box line, header, one row per grain");

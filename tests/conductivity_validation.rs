@@ -136,7 +136,11 @@ fn embedment_lowers_conductivity_more_in_softer_rock() {
         record: record(d * 1e-3, stress),
         rows: rows.clone(),
         faces: [vec![(0, force)], vec![(0, force)]],
-        moment_zz: vec![force * 2.0 * 0.3e-3],
+        moments: vec![{
+            let mut m = rockvox_dem::love_weber::Tensor::zeros();
+            m[(2, 2)] = force * 2.0 * 0.3e-3;
+            m
+        }],
     };
     let grains = [Material::named("ceramic").unwrap()];
     let n = [(pitch / v).round() as usize; 2];

@@ -1,6 +1,6 @@
 //! Sphere lists (a DEM pack's grains): CSV `x_mm,y_mm,z_mm,r_mm,material` with a header, and a
-//! legacy-VTK point file (POLYDATA with `radius_mm` and `material` point data) for ParaView's
-//! glyph filter. Lengths in mm, as a user reads them.
+//! legacy-VTK point file (POLYDATA with `radius_mm` and `material` point data, and optionally a
+//! tensor per sphere) for ParaView's glyph filter. Lengths in mm, as a user reads them.
 
 use crate::atomic;
 use crate::error::{Error, Result};
@@ -79,8 +79,18 @@ pub fn read_csv(path: &Path) -> Result<(Vec<SphereRow>, Option<SphereBox>)> {
     Ok((out, bx))
 }
 
-/// Legacy VTK POLYDATA of the centres, with radius and material index as point data.
-pub fn write_vtk(path: &Path, rows: &[SphereRow], title: &str) -> Result<()> {
+/// Legacy VTK POLYDATA of the centres, with radius and material index as point data, and
+/// optionally one 3 × 3 tensor per sphere (`(name, tensors)`, row-major, in the caller's units),
+/// e.g. each grain's stress, for ParaView's tensor glyphs.
+pub fn write_vtk(path: &Path, rows: &[SphereRow], title: &str, tensors: Option<(&str, &[[[f64; 3]; 3]])>) -> Result<()> {
+    if let Some((name, t)) = tensors {
+        if t.len() != rows.len() {
+            return Err(Error::new(path, format!("{} tensors '{name}' for {} spheres", t.len(), rows.len())));
+        }
+        if name.is_empty() || name.contains(char::is_whitespace) {
+            return Err(Error::new(path, format!("VTK array name '{name}' must be one word")));
+        }
+    }
     let mut names: Vec<&str> = Vec::new();
     for r in rows {
         if !names.contains(&r.material.as_str()) {
@@ -106,6 +116,14 @@ pub fn write_vtk(path: &Path, rows: &[SphereRow], title: &str) -> Result<()> {
         for r in rows {
             writeln!(w, "{}", names.iter().position(|n| *n == r.material).unwrap_or(0)).map_err(io)?;
         }
+        if let Some((name, ts)) = tensors {
+            writeln!(w, "TENSORS {name} double").map_err(io)?;
+            for t in ts {
+                for row in t {
+                    writeln!(w, "{} {} {}", row[0], row[1], row[2]).map_err(io)?;
+                }
+            }
+        }
         Ok(())
     })
 }
@@ -124,9 +142,14 @@ mod tests {
         let bx = SphereBox { size_mm: [5.0, 5.0, 2.5], periodic: [true, true, false] };
         write_csv(&p, &rows, Some(&bx)).unwrap();
         assert_eq!(read_csv(&p).unwrap(), (rows.clone(), Some(bx)));
-        write_vtk(&dir.path().join("s.vtk"), &rows, "pack").unwrap();
+        let t = [[[1.0, 0.5, 0.0], [0.5, 2.0, 0.0], [0.0, 0.0, 3.0]], [[0.0; 3]; 3]];
+        write_vtk(&dir.path().join("s.vtk"), &rows, "pack", Some(("stress_psi", &t))).unwrap();
         let v = std::fs::read_to_string(dir.path().join("s.vtk")).unwrap();
         assert!(v.contains("POINTS 2 double") && v.contains("SCALARS material int 1"));
+        // Three rows per tensor after the TENSORS line, in sphere order.
+        let after: Vec<&str> = v.lines().skip_while(|l| *l != "TENSORS stress_psi double").skip(1).collect();
+        assert_eq!(after, ["1 0.5 0", "0.5 2 0", "0 0 3", "0 0 0", "0 0 0", "0 0 0"]);
+        assert!(write_vtk(&dir.path().join("t.vtk"), &rows, "pack", Some(("stress_psi", &t[..1]))).is_err());
         std::fs::write(&p, "x_mm,y_mm,z_mm,r_mm\n1,2,3,-1\n").unwrap();
         let e = read_csv(&p).unwrap_err().to_string();
         assert!(e.contains("line 2") && e.contains("positive"), "{e}");
