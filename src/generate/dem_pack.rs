@@ -2,8 +2,9 @@
 //! label volume at a chosen voxel size, ready for the flow solvers: one solid voxel layer below
 //! and above for the walls, the grains voxelized by their centres (or as a solid fraction per
 //! voxel with supersampling), and the spheres passed on as the surface interpolated bounce-back
-//! uses. The wall planes fall on voxel faces when the pack height is a whole number of voxels
-//! (it is rounded to the nearest), so halfway bounce-back places them exactly there.
+//! uses, with the two wall planes. The planes fall on voxel faces (the pack height is scaled to a
+//! whole number of voxels), where an interpolated link's fraction is ½ and the interpolated rule
+//! is halfway bounce-back's: the planes are passed on all the same, so one surface serves both.
 
 use crate::error::{fail, Result};
 use super::spec::{GeneratedInfo, SphereSurface};
@@ -84,7 +85,7 @@ pub fn voxelize_pack(rows: &[SphereRow], bx: &SphereBox, voxel_um: f64, supersam
             for z in [0, nz - 1] {
                 labels.index_axis_mut(ndarray::Axis(0), z).fill(1);
             }
-            info.surface = Some(SphereSurface { spheres, size: [nx as f64, ny as f64, nz as f64], periodic });
+            info.surface = Some(SphereSurface { spheres, size: [nx as f64, ny as f64, nz as f64], periodic, faces: Some([1.0, (nz - 1) as f64]) });
             Volume::new(rockvox_io::VoxelData::U8(labels), meta)
         }
     };
@@ -131,5 +132,31 @@ mod tests {
         assert_eq!(nx, 40);
         // One material keeps the plain 0/1 legend.
         assert_eq!(*v1.legend().unwrap(), Legend::default());
+    }
+
+    /// The surface passed on holds the wall planes too: a link from the first fluid layer into a
+    /// wall meets it halfway (the planes lie on voxel faces), straight or diagonal, at either
+    /// wall; a link into a grain meets the grain; a link between fluid nodes meets nothing.
+    #[test]
+    fn the_wall_planes_are_passed_on_with_the_spheres() {
+        let bx = SphereBox { size_mm: [1.0, 1.0, 0.8], periodic: [true, true, false] };
+        let rows = [SphereRow { centre_mm: [0.5, 0.5, 0.4], radius_mm: 0.3, material: "sand".into() }];
+        let (v, info) = voxelize_pack(&rows, &bx, 50.0, None).unwrap();
+        let (nz, _, _) = v.label_data().unwrap().dim();
+        assert_eq!(nz, 16 + 2);
+        let s = info.surface.unwrap();
+        assert_eq!(s.faces, Some([1.0, 17.0]));
+        let w = s.walls().unwrap();
+        let u = w.union();
+        use rockvox_lbm::geometry::WallDistance;
+        let q = |x: [f64; 3], e: [f64; 3]| u.link_fraction(x, e);
+        for e in [[0.0, 0.0, -1.0], [1.0, 0.0, -1.0], [0.0, -1.0, -1.0]] {
+            assert_eq!(q([2.5, 2.5, 1.5], e), Some(0.5), "bottom, {e:?}");
+            assert_eq!(q([2.5, 2.5, 16.5], [e[0], e[1], 1.0]), Some(0.5), "top, {e:?}");
+        }
+        // The grain spans x 4..16 voxels at its centre height z = 1 + 8.
+        let into_grain = q([3.5, 10.0, 9.0], [1.0, 0.0, 0.0]).unwrap();
+        assert!((into_grain - 0.5).abs() < 1e-9, "{into_grain}");
+        assert_eq!(q([2.5, 2.5, 5.5], [0.0, 0.0, 1.0]), None);
     }
 }

@@ -100,6 +100,40 @@ pub struct SphereSurface {
     /// Domain extent x y z, voxels.
     pub size: [f64; 3],
     pub periodic: [bool; 3],
+    /// Flat solid faces across z (a DEM pack's fracture walls): solid below `faces[0]` and above
+    /// `faces[1]`, voxels.
+    pub faces: Option<[f64; 2]>,
+}
+
+impl SphereSurface {
+    /// The surfaces interpolated bounce-back reads: the spheres, and the faces where there are.
+    pub fn walls(&self) -> Result<SurfaceWalls> {
+        use rockvox_lbm::geometry::{FaceWalls, SphereWalls};
+        let spheres = SphereWalls::new(self.spheres.clone(), self.size, self.periodic);
+        let n = [self.size[0] as usize, self.size[1] as usize];
+        let faces = match self.faces {
+            Some([b, t]) => Some(FaceWalls::new(n, vec![b; n[0] * n[1]], vec![t; n[0] * n[1]])?),
+            None => None,
+        };
+        Ok(SurfaceWalls { spheres, faces })
+    }
+}
+
+/// A [`SphereSurface`] ready for the flow solver.
+pub struct SurfaceWalls {
+    pub spheres: rockvox_lbm::geometry::SphereWalls,
+    pub faces: Option<rockvox_lbm::geometry::FaceWalls>,
+}
+
+impl SurfaceWalls {
+    /// Both surfaces as one: a link meets the nearer.
+    pub fn union(&self) -> rockvox_lbm::geometry::Union<'_> {
+        let mut u: Vec<&dyn rockvox_lbm::geometry::WallDistance> = vec![&self.spheres];
+        if let Some(f) = &self.faces {
+            u.push(f);
+        }
+        rockvox_lbm::geometry::Union(u)
+    }
 }
 
 const MAX_VOXELS: usize = 1 << 34;
@@ -167,7 +201,7 @@ impl GeneratorSpec {
                     Some(k) => fraction = Some(super::voxelize::spheres_fraction([cell * cells[2], cell * cells[1], cell * cells[0]], &sp, [true; 3], k)),
                     None => {
                         let size = [cell * cells[0], cell * cells[1], cell * cells[2]].map(|n| n as f64);
-                        info.surface = Some(SphereSurface { spheres: sp, size, periodic: [true; 3] });
+                        info.surface = Some(SphereSurface { spheres: sp, size, periodic: [true; 3], faces: None });
                     }
                 }
                 l
@@ -183,7 +217,7 @@ impl GeneratorSpec {
                 }
                 let labels = pack_labels(&p, &pack);
                 if fraction.is_none() {
-                    info.surface = Some(SphereSurface { spheres: pack.spheres, size: size.map(|n| n as f64), periodic: [periodic; 3] });
+                    info.surface = Some(SphereSurface { spheres: pack.spheres, size: size.map(|n| n as f64), periodic: [periodic; 3], faces: None });
                 }
                 labels
             }

@@ -265,22 +265,22 @@ fn check_plain_name(f: &str) -> Result<()> {
 }
 
 fn permeability(ctx: &mut Context, p: &toml::Value, report: &mut Report) -> Result<()> {
-    use crate::lbm::geometry::{SphereWalls, WallDistance};
     use crate::lbm::permeability::{permeability_tensor_with_walls, PermOptions};
     let o: PermOptions = params(p)?;
     let axes = o.axes()?;
     let cfg = o.config()?;
     let surface = ctx.generated.as_ref().and_then(|g| g.surface.as_ref());
     let walls = match surface {
-        Some(s) if o.interpolated(true)? => Some(SphereWalls::new(s.spheres.clone(), s.size, s.periodic)),
+        Some(s) if o.interpolated(true)? => Some(s.walls()?),
         Some(_) => None,
         None => o.interpolated(false).map(|_| None)?,
     };
+    let union = walls.as_ref().map(|w| w.union());
     let voxel_m = crate::flow_output::voxel_metres(&ctx.volume.meta)?;
     let meta = ctx.volume.meta.clone();
     let out = ctx.out.clone();
     let mask = ctx.pore_mask()?;
-    let (res, fields) = permeability_tensor_with_walls(mask, walls.as_ref().map(|w| w as &dyn WallDistance), &axes, voxel_m, &cfg, true)?;
+    let (res, fields) = permeability_tensor_with_walls(mask, union.as_ref().map(|u| u as &dyn crate::lbm::geometry::WallDistance), &axes, voxel_m, &cfg, true)?;
     if let (Some(f), Some(last)) = (&fields, res.axes.last()) {
         let a = last.axis;
         ctx.flow = Some(super::FlowField { axis: a, velocity: f.velocity.clone(), k_md: last.k.millidarcy, k_lattice: last.k.lattice });
