@@ -72,8 +72,8 @@ pub struct PackRun {
 }
 
 /// A finished pack run.
+#[derive(Clone, Debug)]
 pub struct PackResult {
-    pub system: System,
     pub outcome: Outcome,
     pub grains: usize,
     pub monolayer: bool,
@@ -138,7 +138,7 @@ pub fn run(job: &PackRun, mut progress: impl FnMut(&str)) -> Result<PackResult> 
         |sys, r| snapshots.push(stage(sys, &cell, r)),
     )?;
     let steps = pack.system.steps;
-    Ok(PackResult { periodic: job.spec.lateral == Lateral::Periodic, grains: pack.draw.len(), monolayer: pack.monolayer, system: pack.system, outcome, snapshots, seconds: t0.elapsed().as_secs_f64(), steps })
+    Ok(PackResult { periodic: job.spec.lateral == Lateral::Periodic, grains: pack.draw.len(), monolayer: pack.monolayer, outcome, snapshots, seconds: t0.elapsed().as_secs_f64(), steps })
 }
 
 fn psi(pa: f64) -> f64 {

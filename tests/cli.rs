@@ -32,10 +32,18 @@ fn default_scene_is_a_proppant_fracture_with_its_conductivity() {
     assert!(out.contains("report written"), "{out}");
     let dir = d.path().join("rockvox-out");
     let html = std::fs::read_to_string(dir.join("report.html")).unwrap();
-    for s in ["Porosity", "Fracture conductivity", "Two-phase flow", "Relative permeability", "4σ/P_c", "<svg"] {
+    for s in ["Porosity", "DEM pack", "K = σ_h/σ_v", "Fracture conductivity", "Two-phase flow", "Relative permeability", "4σ/P_c", "<svg"] {
         assert!(html.contains(s), "report lacks {s}");
     }
     let j: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.join("report.json")).unwrap()).unwrap();
+    // The pack stage: seating and the two stresses, the pack's own files beside the report, and
+    // the same grains the conductivity stage flowed through.
+    let pk = &j["stages"]["pack"];
+    assert_eq!(pk["stages"].as_array().unwrap().len(), 3, "{pk}");
+    assert_eq!(pk["grains"], j["stages"]["conductivity"]["points"][0]["grains"], "{pk}");
+    for f in ["records.csv", "stages.csv", "pack.json", "snapshot_6000psi.csv", "snapshot_6000psi.vtk", "grain_stress_6000psi.csv", "stress_closure.png"] {
+        assert!(dir.join("pack").join(f).is_file(), "pack/{f} missing");
+    }
     let pts = j["stages"]["conductivity"]["points"].as_array().unwrap();
     assert_eq!(pts.len(), 2);
     let c: Vec<f64> = pts.iter().map(|p| p["conductivity_md_ft"].as_f64().unwrap()).collect();

@@ -16,8 +16,6 @@ pub mod sweep;
 
 use crate::error::{Error, Result};
 use crate::generate::GeneratedInfo;
-use crate::proppant::Stage;
-use rockvox_dem::proppant_pack::PackSpec;
 use rockvox_io::{LengthUnit, Legend, Metadata, Provenance, Volume, VoxelData, VoxelSize};
 
 /// A compacted proppant fracture kept for later analyses: the pack, its stages and how they
@@ -25,8 +23,9 @@ use rockvox_io::{LengthUnit, Legend, Metadata, Provenance, Volume, VoxelData, Vo
 #[derive(Clone, Debug)]
 pub struct FractureState {
     pub sweep: sweep::Sweep,
-    pub pack: PackSpec,
-    pub stages: Vec<Stage>,
+    /// The pack run and what it left: records, and the grains at each stage's end.
+    pub job: crate::proppant::PackRun,
+    pub result: crate::proppant::PackResult,
     pub facts: sweep::PackFacts,
 }
 
@@ -54,7 +53,7 @@ pub fn fracture_volume(spec: &spec::SweepSpec, progress: impl FnMut(&str)) -> Re
     };
     let info = GeneratedInfo {
         spheres: Some(res.grains),
-        fracture: Some(std::sync::Arc::new(FractureState { facts: sweep::PackFacts { grains: res.grains, monolayer: res.monolayer, dem_seconds: res.seconds }, sweep: sw, pack: job.spec, stages: res.snapshots })),
+        fracture: Some(std::sync::Arc::new(FractureState { facts: sweep::PackFacts { grains: res.grains, monolayer: res.monolayer, dem_seconds: res.seconds }, sweep: sw, job, result: res })),
         ..Default::default()
     };
     Ok((Volume::new(VoxelData::U8(labels), meta), info))

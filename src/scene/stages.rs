@@ -31,6 +31,7 @@ pub const STAGES: &[StageDef] = &[
     StageDef { name: "forchheimer", about: "non-Darcy flow: single-phase runs at rising Re, β and k_app/D_e² against Re", run: forchheimer },
     StageDef { name: "velocity", about: "pore-velocity and transit-time statistics of the permeability stage's flow field", run: velocity },
     StageDef { name: "fines", about: "Monte Carlo fines migration in the permeability stage's flow field: λ against particle diameter", run: fines },
+    StageDef { name: "pack", about: "the DEM pack of a proppant input: stress against closure, porosity, coordination, K, the grain stress sREV; its files in pack/", run: pack },
     StageDef { name: "conductivity", about: "fracture conductivity (md-ft) of a proppant input at each of its stresses", run: conductivity },
     StageDef { name: "two-phase", about: "one two-phase colour-gradient LBM run from a morphological state at a target S_w", run: two_phase },
     StageDef { name: "relperm", about: "steady-state relative permeability: one two-phase point per target S_w, k_rw, k_rn, P_c, Corey fit", run: relperm },
@@ -881,12 +882,68 @@ fn segment_stage(ctx: &mut Context, p: &toml::Value, report: &mut Report) -> Res
     Ok(())
 }
 
+fn pack(ctx: &mut Context, p: &toml::Value, report: &mut Report) -> Result<()> {
+    let _: NoParams = params(p)?;
+    let fr = ctx.generated.as_ref().and_then(|g| g.fracture.clone()).ok_or_else(|| Error::Invalid("[stages.pack] needs a proppant fracture as input ([input.proppant]); for a pack alone use `rockvox pack`".to_string()))?;
+    let (job, res) = (&fr.job, &fr.result);
+    // The pack's own files, as `rockvox pack` writes them.
+    let summary = crate::proppant::write_outputs(&ctx.out.join("pack"), job, res)?;
+    let psi = crate::units::pa_to_psi;
+    let mut s = Section::new("DEM pack");
+    s.paragraphs.push(format!(
+        "{} grains{} of {} on {:.1} × {:.1} mm, {} contacts, {} sides; seated at {:.0} psi, then compacted stage by stage with the top wall servo-controlled (inertial number ≤ {:.0e}); {} steps, {:.1} s. Records, snapshots (CSV, VTK with each grain's stress) and the stress REV are in pack/ (docs/dem.md).",
+        res.grains,
+        if res.monolayer { " (one layer)" } else { "" },
+        job.spec.materials.iter().map(|m| m.name.as_str()).collect::<Vec<_>>().join(", "),
+        job.spec.area[0] * 1e3,
+        job.spec.area[1] * 1e3,
+        match job.spec.law {
+            rockvox_dem::Law::Linear => "linear",
+            rockvox_dem::Law::HertzMindlin => "Hertz–Mindlin",
+        },
+        if res.periodic { "periodic" } else { "walled" },
+        psi(job.programme.seating),
+        job.programme.inertial_number,
+        res.steps,
+        res.seconds
+    ));
+    let lateral: Vec<Option<(f64, Option<f64>)>> = res
+        .outcome
+        .stages
+        .iter()
+        .map(|r| {
+            summary["stress_rev"].as_array().and_then(|a| a.iter().find(|v| v["target_psi"].as_f64() == Some(psi(r.target)))).map(|v| (v["lateral_stress_ratio"].as_f64().unwrap_or(f64::NAN), v["srev_grains"].as_f64()))
+        })
+        .collect();
+    let mut t = Table::new(&["target (psi)", "reached (psi)", "porosity", "height (mm)", "closure (mm)", "contacts per grain", "K = σ_h/σ_v", "σ_zz sREV (grains)"]);
+    for (r, l) in res.outcome.stages.iter().zip(&lateral) {
+        t.row(vec![
+            format!("{:.0}", psi(r.target)),
+            format!("{:.0}", psi(r.stress_top)),
+            format!("{:.4}", r.porosity),
+            format!("{:.4}", r.height * 1e3),
+            format!("{:.4}", r.closure * 1e3),
+            format!("{:.2}", r.coordination),
+            l.map_or("–".into(), |(k, _)| format!("{k:.2}")),
+            l.and_then(|(_, g)| g).map_or("not reached".into(), |g| format!("{g:.1}")),
+        ]);
+    }
+    s.tables.push(t);
+    let sc: Vec<(f64, f64)> = res.outcome.records.iter().filter(|r| r.closure > 0.0).map(|r| (r.closure * 1e3, psi(r.stress_top))).collect();
+    s.figures.push(Figure::Svg { caption: "effective stress against closure".into(), svg: crate::plots::lines_svg(&[("wall stress", sc)], "stress–closure", "closure (mm)", "effective stress (psi)") });
+    let ps: Vec<(f64, f64)> = res.outcome.stages.iter().map(|r| (psi(r.stress_top), r.porosity)).collect();
+    s.figures.push(Figure::Svg { caption: "porosity against stress".into(), svg: crate::plots::lines_svg(&[("porosity", ps)], "porosity", "effective stress (psi)", "porosity") });
+    report.sections.push(s);
+    report.json.insert("pack".into(), summary);
+    Ok(())
+}
+
 fn conductivity(ctx: &mut Context, p: &toml::Value, report: &mut Report) -> Result<()> {
     let _: NoParams = params(p)?;
     let fr = ctx.generated.as_ref().and_then(|g| g.fracture.clone()).ok_or_else(|| Error::Invalid("[stages.conductivity] needs a proppant fracture as input ([input.proppant])".to_string()))?;
     let mut points = Vec::new();
-    for st in fr.stages.iter().skip(1) {
-        let pt = crate::progress::step(&format!("conductivity at {:.0} psi", crate::units::pa_to_psi(st.record.target)), || crate::conductivity::sweep::point(&fr.sweep, &fr.pack, st, &fr.facts))?;
+    for st in fr.result.snapshots.iter().skip(1) {
+        let pt = crate::progress::step(&format!("conductivity at {:.0} psi", crate::units::pa_to_psi(st.record.target)), || crate::conductivity::sweep::point(&fr.sweep, &fr.job.spec, st, &fr.facts))?;
         points.push(pt);
     }
     let mut s = Section::new("Fracture conductivity");
