@@ -25,6 +25,7 @@ fn flat(n: [usize; 2], bottom: f64, top: f64) -> Faces {
         top_mm: vec![top; n[0] * n[1]],
         embedment_mm: [0.0; 2],
         interaction_mm: 0.0,
+        closed: None,
     }
 }
 
@@ -177,6 +178,27 @@ fn embedment_lowers_conductivity_more_in_softer_rock() {
         "width {} vs {wf}",
         f.width_mm()
     );
+    // Beyond the burial limit (X = 148 MPa here, 30 000 psi on this monolayer gives 323 MPa) the
+    // law leaves no width: the faces are marked closed, each embedded by D/2, and a sweep records
+    // the point as closed, with zero width and conductivity and no flow run.
+    let heavy = force * 5.0;
+    let buried = Stage { record: record(d * 1e-3, 30_000.0 * 6894.757), faces: [vec![(0, heavy)], vec![(0, heavy)]], ..st.clone() };
+    let f = faces(&hm, &buried, &grains, [pitch, pitch], true, n).unwrap();
+    let why = f.closed.as_deref().expect("closed");
+    assert!(why.contains("buries the grains") && why.contains("30000 psi"), "{why}");
+    assert!((f.embedment_mm[0] - 0.5 * d).abs() < 1e-12 && (f.embedment_mm[1] - 0.5 * d).abs() < 1e-12);
+    let spec: rockvox::conductivity::spec::SweepSpec = toml::from_str("concentration = [\"0.1lb/ft2\"]\nrock = \"B=2.92e-5,m=0.555\"\nresolution = \"0.05mm\"").unwrap();
+    let mut sw = spec.resolve().unwrap();
+    sw.spec.area = [pitch * 1e-3; 2];
+    sw.spec.components[0].material = 0;
+    sw.spec.materials = grains.to_vec();
+    let facts = rockvox::conductivity::sweep::PackFacts { grains: 1, monolayer: true, dem_seconds: 0.0 };
+    let p = rockvox::conductivity::sweep::point(&sw, &sw.spec, &buried, &facts).unwrap();
+    assert!(p.closed && p.width_mm == 0.0 && p.conductivity_md_ft == 0.0 && p.voxels == 0, "{p:?}");
+    assert!(rockvox::conductivity::sweep::fracture(&sw, &sw.spec, &buried).err().expect("refused").to_string().contains("no fracture left"));
+    // Below the limit the same call flows through the fracture.
+    let open = rockvox::conductivity::sweep::point(&sw, &sw.spec, &st, &facts).unwrap();
+    assert!(!open.closed && open.conductivity_md_ft > 0.0 && (open.width_mm - wf).abs() < 1e-9, "{open:?}");
     assert!(
         Rock::parse("granite").is_err()
             && Rock::parse("E=1GPa").is_err()

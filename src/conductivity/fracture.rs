@@ -116,6 +116,9 @@ pub struct Faces {
     pub embedment_mm: [f64; 2],
     /// Elastic faces: the mean share of the pits' depth due to the neighbouring grains, mm.
     pub interaction_mm: f64,
+    /// The embedment closed the fracture (Huitt–McGlothlin beyond its burial limit, or pits
+    /// deeper than the pack): why. The face maps then hold nothing to flow through.
+    pub closed: Option<String>,
 }
 
 impl Faces {
@@ -146,10 +149,12 @@ pub fn faces(
             top_mm: vec![h; cells],
             embedment_mm: [0.0; 2],
             interaction_mm: 0.0,
+            closed: None,
         }),
         Rock::HuittMcGlothlin(hm) => {
             let area = area_mm[0] * area_mm[1] * 1e-6;
             let mut e = [0.0; 2];
+            let mut closed = None;
             for side in 0..2 {
                 let c = &st.faces[side];
                 if c.is_empty() {
@@ -159,15 +164,16 @@ pub fn faces(
                 let d = c.iter().map(|&(g, _)| 2e-3 * st.rows[g].radius_mm).sum::<f64>() / c.len() as f64;
                 let x = HuittMcGlothlin::load_per_grain_area(stress, c.len() as f64 / area, d);
                 if x >= hm.limit() {
-                    fail!(
-                        "Huitt–McGlothlin (B {:e}, m {}) buries the grains at {:.0} psi: the load per grain area P_e/(nD²) on the {} face ({} grains touching) is {:.1} MPa, beyond the {:.1} MPa where the law's width reaches zero; use elastic faces (--rock E=..,nu=..), a denser pack or a lower stress",
+                    // Buried to the equator: no width is left between the faces.
+                    closed = Some(format!(
+                        "Huitt–McGlothlin (B {:e}, m {}) buries the grains at {:.0} psi: the load per grain area P_e/(nD²) on the {} face ({} grains touching) is {:.1} MPa, beyond the {:.1} MPa where the law's width reaches zero",
                         hm.b, hm.m, crate::units::pa_to_psi(st.record.target), ["bottom", "top"][side], c.len(), x / 1e6, hm.limit() / 1e6
-                    );
+                    ));
                 }
                 e[side] = hm.embedment(x, d) * 1e3;
             }
-            if e[0] + e[1] >= h {
-                fail!("Huitt–McGlothlin (B {:e}, m {}) closes the fracture at {:.0} psi: embedment {:.4} + {:.4} mm exceeds the pack height {h:.4} mm", hm.b, hm.m, crate::units::pa_to_psi(st.record.target), e[0], e[1]);
+            if closed.is_none() && e[0] + e[1] >= h {
+                closed = Some(format!("Huitt–McGlothlin (B {:e}, m {}) closes the fracture at {:.0} psi: embedment {:.4} + {:.4} mm exceeds the pack height {h:.4} mm", hm.b, hm.m, crate::units::pa_to_psi(st.record.target), e[0], e[1]));
             }
             Ok(Faces {
                 n,
@@ -175,6 +181,7 @@ pub fn faces(
                 top_mm: vec![h - e[1]; cells],
                 embedment_mm: e,
                 interaction_mm: 0.0,
+                closed,
             })
         }
         Rock::Elastic(rm) => {
@@ -218,6 +225,7 @@ pub fn faces(
                 top_mm,
                 embedment_mm: e,
                 interaction_mm: if count > 0 { inter / count as f64 } else { 0.0 },
+                closed: None,
             })
         }
     }

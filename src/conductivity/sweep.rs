@@ -61,6 +61,10 @@ pub struct Point {
     pub lbm_seconds: f64,
     /// DEM time of the whole concentration (packing and every stage).
     pub dem_seconds: f64,
+    /// The embedment closed the fracture (Huitt–McGlothlin beyond its burial limit): width,
+    /// porosity, permeability and conductivity are 0, and no flow was run.
+    #[serde(default)]
+    pub closed: bool,
 }
 
 impl Point {
@@ -108,13 +112,26 @@ pub fn pack(sw: &Sweep, c: f64, progress: impl FnMut(&str)) -> Result<(PackResul
 
 /// The faces of stage `st` after embedment and the fracture between them as voxels, at the
 /// sweep's resolution fitted to the face.
+/// A closed fracture is refused ([`point`] records it instead).
 pub fn fracture(sw: &Sweep, spec: &PackSpec, st: &Stage) -> Result<(Faces, Voxels)> {
-    let periodic = spec.lateral == Lateral::Periodic;
-    let area_mm = [spec.area[0] * 1e3, spec.area[1] * 1e3];
-    let (n, voxel_mm) = grid(area_mm, sw.voxel_mm);
-    let f = faces(&sw.rock, st, &spec.materials, area_mm, periodic, n)?;
-    let vox = voxelize(&st.rows, area_mm, periodic, &f, voxel_mm)?;
+    let f = embedded_faces(sw, spec, st)?;
+    if let Some(why) = &f.closed {
+        return Err(crate::error::Error::Invalid(format!("{why}: there is no fracture left to voxelize; use elastic faces (--rock E=..,nu=..), a denser pack or a lower stress")));
+    }
+    let vox = voxels(sw, spec, st, &f)?;
     Ok((f, vox))
+}
+
+fn embedded_faces(sw: &Sweep, spec: &PackSpec, st: &Stage) -> Result<Faces> {
+    let area_mm = [spec.area[0] * 1e3, spec.area[1] * 1e3];
+    let (n, _) = grid(area_mm, sw.voxel_mm);
+    faces(&sw.rock, st, &spec.materials, area_mm, spec.lateral == Lateral::Periodic, n)
+}
+
+fn voxels(sw: &Sweep, spec: &PackSpec, st: &Stage, f: &Faces) -> Result<Voxels> {
+    let area_mm = [spec.area[0] * 1e3, spec.area[1] * 1e3];
+    let (_, voxel_mm) = grid(area_mm, sw.voxel_mm);
+    voxelize(&st.rows, area_mm, spec.lateral == Lateral::Periodic, f, voxel_mm)
 }
 
 /// What a point records of its pack.
@@ -127,16 +144,43 @@ pub struct PackFacts {
 
 /// One point: the fracture of compaction stage `st` of the pack `spec` embedded, voxelized and
 /// flowed through.
+/// A fracture the embedment closed is a point of zero width and conductivity, marked `closed`.
 pub fn point(sw: &Sweep, spec: &PackSpec, st: &Stage, facts: &PackFacts) -> Result<Point> {
-    let (f, vox) = fracture(sw, spec, st)?;
-    let periodic = spec.lateral == Lateral::Periodic;
-    let w = f.width_mm();
-    let k = conductivity(&vox, w, !periodic, &sw.perm)?;
-    let k_mean = 0.5 * (k.k_darcy[0] + k.k_darcy[1]) * crate::units::DARCY_M2;
+    let f = embedded_faces(sw, spec, st)?;
     let concentration_lb_ft2 = match spec.amount {
         Amount::Concentration(c) => c / LB_PER_FT2_KG_M2,
         _ => f64::NAN,
     };
+    if f.closed.is_some() {
+        let (_, voxel_mm) = grid([spec.area[0] * 1e3, spec.area[1] * 1e3], sw.voxel_mm);
+        return Ok(Point {
+            concentration_lb_ft2,
+            stress_psi: pa_to_psi(st.record.target),
+            grains: facts.grains,
+            monolayer: facts.monolayer,
+            dem_porosity: st.record.porosity,
+            height_mm: st.record.height * 1e3,
+            embedment_mm: f.embedment_mm,
+            interaction_mm: 0.0,
+            width_mm: 0.0,
+            porosity: 0.0,
+            k_darcy: [0.0; 2],
+            conductivity_xy_md_ft: [0.0; 2],
+            conductivity_md_ft: 0.0,
+            de_mm: 0.0,
+            k_over_de2: 0.0,
+            voxel_mm,
+            voxels: 0,
+            lbm_seconds: 0.0,
+            dem_seconds: facts.dem_seconds,
+            closed: true,
+        });
+    }
+    let vox = voxels(sw, spec, st, &f)?;
+    let periodic = spec.lateral == Lateral::Periodic;
+    let w = f.width_mm();
+    let k = conductivity(&vox, w, !periodic, &sw.perm)?;
+    let k_mean = 0.5 * (k.k_darcy[0] + k.k_darcy[1]) * crate::units::DARCY_M2;
     Ok(Point {
         concentration_lb_ft2,
         stress_psi: pa_to_psi(st.record.target),
@@ -157,6 +201,7 @@ pub fn point(sw: &Sweep, spec: &PackSpec, st: &Stage, facts: &PackFacts) -> Resu
         voxels: k.voxels,
         lbm_seconds: k.seconds,
         dem_seconds: facts.dem_seconds,
+        closed: false,
     })
 }
 
