@@ -260,6 +260,10 @@ enum AnalyzeCmd {
     /// Pore-velocity and transit-time statistics of a flow field (`sim perm --fields h5`):
     /// PDFs, the power-law tail exponent of transit times, a slice map of |u|.
     Velocity(velocity::VelocityArgs),
+    /// Several conductivity sweeps (`sim conductivity -o DIR`, e.g. one per mixture, mesh, rock
+    /// or seed) overlaid: conductivity against stress per sweep, against concentration, width,
+    /// k/D_e²; each sweep named by the settings that differ.
+    Conductivity(conductivity::CompareArgs),
     /// Contact angles along the three-phase contact line of a solid / wetting / non-wetting
     /// label volume: mean, median, spread and histogram (through the wetting fluid). Each point
     /// needs the interface to rise 3σ + 2 voxels above the solid; mean within 4° on voxelized
@@ -851,6 +855,7 @@ pub fn main() -> Result<()> {
         },
         Cmd::Analyze { what } => match what {
             AnalyzeCmd::Velocity(args) => velocity::velocity(args),
+            AnalyzeCmd::Conductivity(args) => conductivity::compare(args),
             AnalyzeCmd::ContactAngle { file, read, sigma, periodic, output, json } => {
                 let vol = read.read(&file)?;
                 contact_angle::contact_angle(&file, &vol, sigma, [periodic; 3], output.as_deref(), json)

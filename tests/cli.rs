@@ -548,6 +548,17 @@ fn sim_conductivity_sweeps_resumes_and_refuses_other_settings() {
     bad.extend_from_slice(&["--concentration", "0.1lb/ft2", "--rock", "granite", "-o", "g"]);
     fails(d.path(), &bad, "--rock");
     assert!(!d.path().join("g").exists(), "a refused run leaves no folder");
+    // The two sweeps overlaid, named by what differs (the rock): every point of each.
+    let cmp: serde_json::Value = serde_json::from_str(&ok(d.path(), &["analyze", "conductivity", "c", "e", "-o", "cmp", "--json"])).unwrap();
+    let names: Vec<&str> = cmp["sweeps"].as_array().unwrap().iter().map(|s| s["name"].as_str().unwrap()).collect();
+    assert_eq!(names, ["rock=steel", "rock=sandstone"], "{cmp}");
+    let csv = std::fs::read_to_string(d.path().join("cmp/compare.csv")).unwrap();
+    assert_eq!(csv.lines().count(), 1 + 6 + 2, "{csv}");
+    for f in ["conductivity_stress.png", "conductivity_concentration.png", "width_concentration.png", "k_de2_stress.png", "compare.json"] {
+        assert!(d.path().join("cmp").join(f).is_file(), "missing {f}");
+    }
+    fails(d.path(), &["analyze", "conductivity", "c", "nowhere", "-o", "cmp2"], "nowhere");
+    assert!(!d.path().join("cmp2").exists());
 }
 
 #[test]

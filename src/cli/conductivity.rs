@@ -187,3 +187,54 @@ pub fn conductivity(args: ConductivityArgs) -> Result<()> {
     println!("wrote {}", dir.display());
     Ok(())
 }
+
+#[derive(clap::Args)]
+pub struct CompareArgs {
+    /// Sweep folders written by `rockvox sim conductivity -o DIR` (each holds conductivity.json).
+    #[arg(required = true, num_args = 1..)]
+    pub sweeps: Vec<PathBuf>,
+    /// Folder for compare.csv and the plots.
+    #[arg(short, long)]
+    pub output: PathBuf,
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// `rockvox analyze conductivity DIR... -o OUT`: the sweeps overlaid
+/// ([`rockvox::conductivity::compare`]).
+pub fn compare(args: CompareArgs) -> Result<()> {
+    use rockvox::conductivity::compare::{compare, labels, Sweep};
+    let mut sweeps = Vec::new();
+    for d in &args.sweeps {
+        let record = d.join("conductivity.json");
+        let text = std::fs::read_to_string(&record).map_err(|e| anyhow!("{}: {e}; give folders written by rockvox sim conductivity -o DIR", record.display()))?;
+        let v: serde_json::Value = serde_json::from_str(&text).map_err(|e| anyhow!("{}: not a conductivity record ({e})", record.display()))?;
+        let points: Vec<Point> = serde_json::from_value(v["points"].clone()).map_err(|e| anyhow!("{}: points unreadable ({e})", record.display()))?;
+        if points.is_empty() {
+            bail!("{}: the sweep has no finished point yet", record.display());
+        }
+        sweeps.push(Sweep { settings: v["settings"].clone(), points });
+    }
+    let (csv, plots) = compare(&sweeps)?;
+    let names = labels(&sweeps);
+    let out = rockvox::io::atomic::OutputDir::create(&args.output)?;
+    out.write("compare.csv", csv.as_bytes())?;
+    for (name, png) in &plots {
+        out.write(name, png)?;
+    }
+    let doc = serde_json::json!({
+        "sweeps": args.sweeps.iter().zip(&names).zip(&sweeps).map(|((d, n), s)| serde_json::json!({"folder": d.display().to_string(), "name": n, "settings": s.settings, "points": s.points.len()})).collect::<Vec<_>>(),
+        "plots": plots.iter().map(|(n, _)| n).collect::<Vec<_>>(),
+    });
+    out.write("compare.json", serde_json::to_string_pretty(&doc)?.as_bytes())?;
+    out.commit()?;
+    if args.json {
+        println!("{}", serde_json::to_string_pretty(&doc)?);
+    } else {
+        for (n, s) in names.iter().zip(&sweeps) {
+            println!("{n}: {} points", s.points.len());
+        }
+        println!("wrote {}", args.output.display());
+    }
+    Ok(())
+}

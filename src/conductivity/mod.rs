@@ -5,10 +5,12 @@
 //! - [`fracture`]: the rock and its embedment, the voxels between the faces, conductivity.
 //! - [`sweep`]: concentrations × stresses, resumable point by point; [`spec`] the same as text.
 //! - [`landmarks`]: the partial-monolayer optimum and the full-monolayer trough.
+//! - [`compare`]: several sweeps (mixtures, meshes, rocks, seeds) overlaid.
 //!
 //! The embedment models themselves live with the DEM: [`rockvox_dem::huitt_mcglothlin`] and
 //! [`rockvox_dem::half_space`].
 
+pub mod compare;
 pub mod fracture;
 pub mod landmarks;
 pub mod spec;
