@@ -10,6 +10,7 @@
 //! (docs/dem.md measures it).
 
 use crate::error::{fail, Result};
+use crate::half_space::{contact_radius, neighbour_shifts, HalfSpace, Load};
 use crate::packing::solid_volume;
 use crate::system::System;
 use serde::{Deserialize, Serialize};
@@ -33,6 +34,12 @@ pub struct Programme {
     pub max_stage_steps: u64,
     /// Steps between records.
     pub record_every: u64,
+    /// Elastic fracture faces coupled both ways ([`couple_faces`]): each grain on a face meets it
+    /// where the other grains' loads have depressed it, updated every `COUPLE_EVERY` steps and
+    /// converged before a stage ends. Off: every grain meets the face's plane (its own Hertz
+    /// contact with the rock is all it feels).
+    #[serde(default)]
+    pub elastic_faces: bool,
 }
 
 impl Programme {
@@ -67,6 +74,7 @@ impl Default for Programme {
             balance: 2e-3,
             max_stage_steps: 2_000_000,
             record_every: 200,
+            elastic_faces: false,
         }
     }
 }
@@ -154,6 +162,56 @@ fn record(sys: &System, cell: &Cell, target: f64, reference: Option<f64>, inerti
     }
 }
 
+/// Steps between updates of the faces' shifts in a coupled compaction.
+pub const COUPLE_EVERY: u64 = 50;
+
+/// Two-way coupling of the cell's faces, each an elastic half-space of its wall material's E and
+/// ν: from the grain–face contacts now (load, position, Hertz contact radius with E* of grain and
+/// rock), set every grain within a diameter of a face to meet it where the other grains' loads
+/// have depressed it, relative to the face's mean ([`neighbour_shifts`]; the wall's plane is the
+/// mean surface, as in the voxelized fracture). Returns the largest change of any shift, m, and
+/// the largest shift.
+pub fn couple_faces(sys: &mut System, cell: &Cell) -> Result<(f64, f64)> {
+    let d = &sys.domain;
+    let size = [d.hi[0] - d.lo[0], d.hi[1] - d.lo[1]];
+    let periodic = d.periodic[0] && d.periodic[1];
+    let lo = [d.lo[0], d.lo[1]];
+    let contacts: Vec<(usize, usize, crate::contact::V3)> = sys.wall_contacts().collect();
+    let (mut change, mut largest) = (0.0f64, 0.0f64);
+    for w in [cell.bottom, cell.top] {
+        let wall = &sys.walls[w];
+        let rock_m = &sys.materials[wall.material];
+        let rock = HalfSpace::of(rock_m);
+        let g = &sys.grains;
+        let xy = |i: usize| [g.pos[i][0] - lo[0], g.pos[i][1] - lo[1]];
+        let mut loads = Vec::new();
+        let mut own = vec![None; g.len()];
+        for &(i, cw, f) in &contacts {
+            if cw != w {
+                continue;
+            }
+            let force = f.dot(&wall.n()).abs();
+            let e_star = crate::hertz_mindlin::e_star(&sys.materials[g.material[i] as usize], rock_m);
+            own[i] = Some(loads.len());
+            loads.push(Load { at: xy(i), force, radius: contact_radius(force, g.radius[i], e_star) });
+        }
+        let near: Vec<usize> = (0..g.len()).filter(|&i| wall.gap(&g.pos[i]) < 2.0 * g.radius[i]).collect();
+        let at: Vec<[f64; 2]> = near.iter().map(|&i| xy(i)).collect();
+        let own_near: Vec<Option<usize>> = near.iter().map(|&i| own[i]).collect();
+        let s = if loads.is_empty() { vec![0.0; near.len()] } else { neighbour_shifts(&rock, &loads, &at, &own_near, size, periodic) };
+        let mut shifts = vec![0.0; g.len()];
+        for (&i, &v) in near.iter().zip(&s) {
+            shifts[i] = v;
+        }
+        for (i, &v) in shifts.iter().enumerate() {
+            change = change.max((v - sys.wall_shift(i, w)).abs());
+            largest = largest.max(v.abs());
+        }
+        sys.set_wall_shifts(w, &shifts)?;
+    }
+    Ok((change, largest))
+}
+
 /// The top wall's servo speed towards `target` (Pa): the stress error through the stiffness of
 /// the wall's contacts, a fraction `gain` of the gap per step, capped by the inertial number at
 /// the target stress (full speed down while nothing touches the wall).
@@ -200,6 +258,9 @@ pub fn compact(
                 on_record(&r);
                 out.records.push(r);
             }
+            if prog.elastic_faces && n.is_multiple_of(COUPLE_EVERY) {
+                couple_faces(sys, cell)?;
+            }
             if n.is_multiple_of(20) {
                 let close = (st / target - 1.0).abs() < prog.stress_tolerance && (sb / target - 1.0).abs() < 2.0 * prog.stress_tolerance;
                 if close && sys.unbalanced_force_ratio() < prog.balance {
@@ -209,6 +270,15 @@ pub fn compact(
                 }
                 // Two checks in a row, 20 steps apart, so a passing oscillation does not count.
                 if at_rest >= 2 {
+                    // Coupled faces: at rest only if the faces agree with the loads that rest on
+                    // them (the shifts moved by less than 1 % of the largest).
+                    if prog.elastic_faces {
+                        let (change, largest) = couple_faces(sys, cell)?;
+                        if change > 0.01 * largest {
+                            at_rest = 0;
+                            continue;
+                        }
+                    }
                     break;
                 }
             }

@@ -17,9 +17,11 @@
 //! and a rise between them, zero on average. Embedment is the depth of the pits, u at the contact
 //! centres; the mean plane, and so the fracture width, stays where the grains hold the face.
 //!
-//! The grains' positions are not updated for the neighbours' share of the displacement (the
-//! coupling is one-way: the DEM contact with the face is Hertz with the rock's E and ν); its size
-//! at the contacts is reported ([`Surface::interaction`]) so a user can judge it.
+//! **Two-way coupling.** A grain's own pit is its Hertz contact with the rock (E*, the DEM's wall
+//! contact). The other grains' loads depress the face under it too: [`neighbour_shifts`] gives,
+//! per grain, that depression relative to the mean surface, and the DEM moves the grain's contact
+//! plane by it ([`crate::compaction`] iterates it to a fixed point with the contact forces), so
+//! neighbouring grains interact through the face in the DEM as they do in the surface.
 
 use crate::material::Material;
 
@@ -131,25 +133,7 @@ pub fn surface(
     n: [usize; 2],
     periodic: bool,
 ) -> Surface {
-    let cutoff = 0.5 * size[0].min(size[1]);
-    let offset = |p: [f64; 2], q: [f64; 2]| -> Option<f64> {
-        let mut d = [p[0] - q[0], p[1] - q[1]];
-        if periodic {
-            for a in 0..2 {
-                d[a] -= (d[a] / size[a]).round() * size[a];
-            }
-        }
-        let r = (d[0] * d[0] + d[1] * d[1]).sqrt();
-        (!periodic || r <= cutoff).then_some(r)
-    };
-    let field = |p: [f64; 2], skip: Option<usize>| -> f64 {
-        loads
-            .iter()
-            .enumerate()
-            .filter(|(k, _)| Some(*k) != skip)
-            .filter_map(|(_, l)| offset(p, l.at).map(|r| rock.hertz(l.force, l.radius, r)))
-            .sum()
-    };
+    let field = |p: [f64; 2], skip: Option<usize>| field(rock, loads, size, periodic, p, skip);
     let h = [size[0] / n[0] as f64, size[1] / n[1] as f64];
     let mut u: Vec<f64> = (0..n[0] * n[1])
         .map(|k| {
@@ -182,6 +166,81 @@ pub fn surface(
         pits,
         interaction,
     }
+}
+
+/// Displacement at `p` from every load but `skip`: periodic, the nearest image of each load
+/// within half the shorter period; otherwise every load.
+fn field(rock: &HalfSpace, loads: &[Load], size: [f64; 2], periodic: bool, p: [f64; 2], skip: Option<usize>) -> f64 {
+    let cutoff = 0.5 * size[0].min(size[1]);
+    loads
+        .iter()
+        .enumerate()
+        .filter(|(k, _)| Some(*k) != skip)
+        .filter_map(|(_, l)| {
+            let mut d = [p[0] - l.at[0], p[1] - l.at[1]];
+            if periodic {
+                for a in 0..2 {
+                    d[a] -= (d[a] / size[a]).round() * size[a];
+                }
+            }
+            let r = (d[0] * d[0] + d[1] * d[1]).sqrt();
+            (!periodic || r <= cutoff).then(|| rock.hertz(l.force, l.radius, r))
+        })
+        .sum()
+}
+
+/// ∫∫ 1/r dA over the rectangle [0, a] × [0, b] seen from its corner.
+fn corner_integral(a: f64, b: f64) -> f64 {
+    if a <= 0.0 || b <= 0.0 {
+        return 0.0;
+    }
+    a * (b / a).asinh() + b * (a / b).asinh()
+}
+
+/// The mean over the face of the displacement [`surface`] sums, m: periodic, each load's
+/// disc of half the shorter period (2 c F R / A, exact for a point load; a Hertz load's
+/// pressure spread changes it by O(a²/R²)); otherwise each load's point-load integral over the
+/// face rectangle (exact for a point load).
+pub fn mean_displacement(rock: &HalfSpace, loads: &[Load], size: [f64; 2], periodic: bool) -> f64 {
+    let area = size[0] * size[1];
+    let c = rock.compliance();
+    let r = 0.5 * size[0].min(size[1]);
+    loads
+        .iter()
+        .map(|l| {
+            if periodic {
+                2.0 * c * l.force * r / area
+            } else {
+                let [x, y] = [l.at[0].clamp(0.0, size[0]), l.at[1].clamp(0.0, size[1])];
+                let sum = corner_integral(x, y) + corner_integral(size[0] - x, y) + corner_integral(x, size[1] - y) + corner_integral(size[0] - x, size[1] - y);
+                c * l.force * sum / (std::f64::consts::PI * area)
+            }
+        })
+        .sum()
+}
+
+/// Per point of `at` (m, in the face's frame), how far the face under it is depressed by the
+/// loads other than `own[k]` (the load at that point, if any), less the face's mean
+/// displacement: where a grain's own Hertz contact meets the face, relative to the mean plane
+/// the DEM's wall stands for. Positive: the face lies deeper (into the rock) than its plane.
+/// The same superposition as [`surface`], so a grain moved by it sits in the pit the surface
+/// shows.
+///
+/// ```
+/// use rockvox_dem::half_space::{neighbour_shifts, HalfSpace, Load};
+/// let rock = HalfSpace { youngs_modulus: 19.3e9, poisson_ratio: 0.25 };
+/// // Two equal loads 0.6 mm apart on a large walled face: each sinks the other's contact by
+/// // Boussinesq's (1 − ν²)F/(πEr) (a Hertz load acts as a point load this far away).
+/// let l = |x: f64| Load { at: [x, 50e-3], force: 2.0, radius: 20e-6 };
+/// let loads = [l(49.7e-3), l(50.3e-3)];
+/// let s = neighbour_shifts(&rock, &loads, &[loads[0].at, loads[1].at], &[Some(0), Some(1)], [100e-3; 2], false);
+/// let boussinesq = rock.point_load(2.0, 0.6e-3);
+/// let mean = rockvox_dem::half_space::mean_displacement(&rock, &loads, [100e-3; 2], false);
+/// assert!(((s[0] + mean) / boussinesq - 1.0).abs() < 1e-3 && (s[0] - s[1]).abs() < 1e-15);
+/// ```
+pub fn neighbour_shifts(rock: &HalfSpace, loads: &[Load], at: &[[f64; 2]], own: &[Option<usize>], size: [f64; 2], periodic: bool) -> Vec<f64> {
+    let mean = mean_displacement(rock, loads, size, periodic);
+    at.iter().zip(own).map(|(&p, &k)| field(rock, loads, size, periodic, p, k) - mean).collect()
 }
 
 #[cfg(test)]
@@ -368,5 +427,40 @@ mod tests {
         for (a, b) in s.pits.iter().zip(&t.pits) {
             assert!((a - b).abs() < 1e-9 * a.abs());
         }
+    }
+
+    /// The shifts are the surface's pits less each contact's own Hertz pit: on a fine grid the
+    /// grid mean [`surface`] removes and the mean [`neighbour_shifts`] removes agree, periodic
+    /// and walled, so a grain moved by its shift sits in the pit the voxelized face shows.
+    #[test]
+    fn neighbour_shifts_are_the_pits_less_the_own_contact() {
+        let mut seed = 7u64;
+        let mut rnd = || {
+            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            (seed >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let size = [2e-3, 1.6e-3];
+        let loads: Vec<Load> = (0..12).map(|_| Load { at: [size[0] * rnd(), size[1] * rnd()], force: 1.0 + 3.0 * rnd(), radius: 15e-6 + 10e-6 * rnd() }).collect();
+        let at: Vec<[f64; 2]> = loads.iter().map(|l| l.at).collect();
+        let own: Vec<Option<usize>> = (0..loads.len()).map(Some).collect();
+        for periodic in [true, false] {
+            let s = surface(&ROCK, &loads, size, [500, 400], periodic);
+            let sh = neighbour_shifts(&ROCK, &loads, &at, &own, size, periodic);
+            // A walled face's surface is absolute; the fracture takes it from its grid mean.
+            let m = if periodic { 0.0 } else { s.u.iter().sum::<f64>() / s.u.len() as f64 };
+            let scale = sh.iter().map(|v| v.abs()).fold(0.0, f64::max);
+            for (k, l) in loads.iter().enumerate() {
+                let want = s.pits[k] - m - ROCK.hertz(l.force, l.radius, 0.0);
+                assert!((sh[k] - want).abs() < 0.01 * scale, "periodic {periodic}, load {k}: {} against {want}", sh[k]);
+            }
+        }
+        // The analytic mean of a walled face against the grid's.
+        let s = surface(&ROCK, &loads, size, [500, 400], false);
+        let grid = s.u.iter().sum::<f64>() / s.u.len() as f64;
+        let m = mean_displacement(&ROCK, &loads, size, false);
+        assert!((m / grid - 1.0).abs() < 0.01, "{m:e} against the grid's {grid:e}");
+        // A point off every load still sees all of them.
+        let off = neighbour_shifts(&ROCK, &loads, &[[1e-3, 0.8e-3]], &[None], size, true);
+        assert!(off[0].is_finite());
     }
 }

@@ -29,9 +29,10 @@ pub fn grain_moments(sys: &System) -> Vec<Tensor> {
     }
     for (i, w, f) in sys.wall_contacts() {
         let wall = &sys.walls[w];
-        // The contact point is on the wall's plane, so the stress between two walls is the wall
-        // force over the area.
-        let c: V3 = -wall.n() * wall.gap(&g.pos[i]);
+        // The contact point is on the wall's surface (its plane, or the plane moved by the grain's
+        // shift on an elastic face), so the stress between two flat walls is the wall force over
+        // the area.
+        let c: V3 = -wall.n() * (wall.gap(&g.pos[i]) + sys.wall_shift(i, w));
         m[i] -= c * f.transpose();
     }
     m

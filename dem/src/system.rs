@@ -122,6 +122,10 @@ pub struct System {
     /// Per wall, from the last force computation: the force the grains exert on it and the sum of
     /// its contacts' normal stiffness (read by servos, stress records and the work ledger).
     wall_totals: Vec<(V3, f64)>,
+    /// Per grain and wall (stride `walls.len()`; empty: none): how far the wall's surface under the
+    /// grain lies beyond its plane, m (an elastic face depressed by the other grains' loads,
+    /// [`crate::half_space::neighbour_shifts`]). The grain meets the surface there.
+    wall_shift: Vec<f64>,
     /// Displacement and radius at the last list build.
     disp: Vec<V3>,
     radius_at_build: Vec<f64>,
@@ -199,6 +203,7 @@ impl System {
             wall_shear: Vec::new(),
             wall_slots: Vec::new(),
             wall_totals: Vec::new(),
+            wall_shift: Vec::new(),
             disp: Vec::new(),
             radius_at_build: Vec::new(),
             dt: 0.0,
@@ -375,6 +380,7 @@ impl System {
         let g = &self.grains;
         let walls = &self.walls;
         let slots = &self.slots;
+        let shift = if self.wall_shift.len() == ng * stride { &self.wall_shift[..] } else { &[] };
         let (start, entries) = (&self.list.start, &self.list.entries);
         let gravity = V3::new(self.settings.gravity[0], self.settings.gravity[1], self.settings.gravity[2]);
         (force.par_iter_mut(), torque.par_iter_mut(), wall_shear.par_chunks_mut(stride), wall_slots.par_chunks_mut(stride))
@@ -399,7 +405,7 @@ impl System {
                 }
                 for (w, wall) in walls.iter().enumerate() {
                     let nw_ = wall.n();
-                    let gap = wall.gap(&g.pos[i]);
+                    let gap = wall.gap(&g.pos[i]) + shift.get(i * stride + w).copied().unwrap_or(0.0);
                     let overlap = g.radius[i] - gap;
                     if overlap <= 0.0 {
                         wsh[w] = V3::zeros();
@@ -407,7 +413,7 @@ impl System {
                         continue;
                     }
                     // The contact normal points from the grain to the wall; the contact point is on
-                    // the wall's plane (the wall is flat and does not deform in this model).
+                    // the wall's surface: its plane, moved by the grain's shift where the face is elastic.
                     let n = -nw_;
                     let ci = n * gap;
                     let v_wall = nw_ * wall.velocity;
@@ -501,6 +507,31 @@ impl System {
     /// Total force the grains exert on wall `w`, N (zero before the first force computation).
     pub fn wall_force(&self, w: usize) -> V3 {
         self.wall_totals.get(w).map_or(V3::zeros(), |t| t.0)
+    }
+
+    /// Set, per grain, how far wall `w`'s surface lies beyond its plane under that grain, m
+    /// (positive: further from the grains). Every other wall's shifts are kept (zero if unset).
+    pub fn set_wall_shifts(&mut self, w: usize, shifts: &[f64]) -> Result<()> {
+        let (ng, nw) = (self.grains.len(), self.walls.len());
+        if w >= nw || shifts.len() != ng {
+            fail!(Parameter, "{} shifts for wall {w}: the system has {ng} grains and {nw} walls", shifts.len());
+        }
+        if shifts.iter().any(|v| !v.is_finite()) {
+            fail!(Parameter, "wall shifts must be finite");
+        }
+        if self.wall_shift.len() != ng * nw {
+            self.wall_shift = vec![0.0; ng * nw];
+        }
+        for (i, &v) in shifts.iter().enumerate() {
+            self.wall_shift[i * nw + w] = v;
+        }
+        // The pair list is unaffected (walls meet every grain); the next step's forces see it.
+        Ok(())
+    }
+
+    /// Wall `w`'s shift under grain `i` (see [`Self::set_wall_shifts`]).
+    pub fn wall_shift(&self, i: usize, w: usize) -> f64 {
+        self.wall_shift.get(i * self.walls.len() + w).copied().unwrap_or(0.0)
     }
 
     /// Sum of the normal stiffness of the contacts on wall `w`, N/m (for servo gains).

@@ -53,6 +53,10 @@ pub struct ConductivityArgs {
     pub fidelity: Fidelity,
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
+    /// Elastic faces: two-way (the DEM grains sit in the pits their neighbours press into the
+    /// face) or one-way (they meet the face planes; the neighbours show only in the surface).
+    #[arg(long, default_value = "two-way")]
+    pub coupling: String,
     /// Output folder; a folder holding an earlier run of the same settings is resumed.
     #[arg(short, long)]
     pub output: PathBuf,
@@ -76,6 +80,7 @@ impl ConductivityArgs {
             law: self.law.clone(),
             fidelity: self.fidelity,
             seed: self.seed,
+            coupling: self.coupling.clone(),
         }
     }
 }

@@ -44,10 +44,13 @@ fn d_fidelity() -> Fidelity {
 fn d_seed() -> u64 {
     1
 }
+fn d_coupling() -> String {
+    "two-way".into()
+}
 
 /// Everything a sweep needs, as text with units. Defaults: 20/40 ceramic on 5 × 5 mm, 2 000 and
 /// 6 000 psi after 100 psi seating, rigid faces, periodic sides, Hertz, the design preset, LBM
-/// draft, seed 1.
+/// draft, seed 1, elastic faces coupled two-way.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct SweepSpec {
@@ -76,6 +79,11 @@ pub struct SweepSpec {
     pub fidelity: Fidelity,
     #[serde(default = "d_seed")]
     pub seed: u64,
+    /// Elastic faces: `two-way` (each grain meets the face where the other grains' loads have
+    /// depressed it, in the DEM too) or `one-way` (the grains meet the faces' planes; the
+    /// neighbours' share shows only in the voxelized surface).
+    #[serde(default = "d_coupling")]
+    pub coupling: String,
 }
 
 impl SweepSpec {
@@ -91,7 +99,12 @@ impl SweepSpec {
         let stresses = self.stress.iter().map(|s| parse_pressure(s)).collect::<Result<Vec<_>, _>>().within(|| "stress".into())?;
         let seating = parse_pressure(&self.seating).within(|| "seating".into())?;
         let rock = Rock::parse(&self.rock).within(|| "rock".into())?;
-        let programme = Programme { seating, stresses, ..Programme::default() };
+        let two_way = match self.coupling.as_str() {
+            "two-way" => true,
+            "one-way" => false,
+            o => fail!("coupling '{o}': two-way or one-way"),
+        };
+        let programme = Programme { seating, stresses, elastic_faces: two_way && matches!(rock, Rock::Elastic(_)), ..Programme::default() };
         programme.validate().within(|| "stress/seating".into())?;
         let (tol, precision) = self.fidelity.settings();
         let perm = PermeabilityConfig { tol, precision, auto_tau: true, fidelity: Some(self.fidelity), ..Default::default() };
