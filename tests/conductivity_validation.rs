@@ -205,3 +205,49 @@ fn embedment_lowers_conductivity_more_in_softer_rock() {
             && Rock::parse("B=-1,m=0.5").is_err()
     );
 }
+
+/// Two-way elastic faces: every grain on a face sits in the pit the voxelized surface shows there,
+/// its bottom below the surface by its own share of the Hertz approach only. One-way (the grains
+/// meet the face planes), the grains float above or sink below the surface by the depression
+/// their neighbours' loads cause, which the surface has and the DEM does not.
+#[test]
+fn two_way_faces_hold_each_grain_in_the_pit_the_surface_shows() {
+    let mismatch = |coupling: &str| -> (f64, f64) {
+        let text = format!("concentration = [\"0.12lb/ft2\"]\narea = \"2mmx2mm\"\nstress = [\"6000psi\"]\nrock = \"shale\"\nresolution = \"0.05mm\"\ncoupling = \"{coupling}\"");
+        let spec: rockvox::conductivity::spec::SweepSpec = toml::from_str(&text).unwrap();
+        let sw = spec.resolve().unwrap();
+        assert_eq!(sw.programme.elastic_faces, coupling == "two-way");
+        let (res, job) = rockvox::conductivity::sweep::pack(&sw, sw.concentrations[0], |_| {}).unwrap();
+        let st = res.snapshots.last().unwrap();
+        // A fine column grid, so that the surface is read at the pit bottoms (0.004 mm).
+        let n = [500, 500];
+        let f = faces(&sw.rock, st, &job.spec.materials, [2.0, 2.0], true, n).unwrap();
+        let rock = match &sw.rock {
+            Rock::Elastic(m) => m.clone(),
+            o => panic!("{o:?}"),
+        };
+        let grain = &job.spec.materials[0];
+        let c = |m: &Material| (1.0 - m.poisson_ratio * m.poisson_ratio) / m.youngs_modulus;
+        let e_star = 1.0 / (c(grain) + c(&rock));
+        let (mut worst, mut count) = (0.0f64, 0);
+        for &(g, force) in &st.faces[0] {
+            let r = &st.rows[g];
+            // Hertz approach of the grain–rock contact, and the grain's own share of it.
+            let delta = (3.0 * force / (4.0 * e_star * (r.radius_mm * 1e-3).sqrt())).powf(2.0 / 3.0) * 1e3;
+            let own = delta * c(grain) / (c(grain) + c(&rock));
+            let (i, j) = ((r.centre_mm[0].rem_euclid(2.0) / 2.0 * n[0] as f64) as usize, (r.centre_mm[1].rem_euclid(2.0) / 2.0 * n[1] as f64) as usize);
+            let face = f.bottom_mm[j.min(n[1] - 1) * n[0] + i.min(n[0] - 1)];
+            let bottom = r.centre_mm[2] - r.radius_mm;
+            worst = worst.max((bottom - face + own).abs());
+            count += 1;
+        }
+        assert!(count >= 3, "{count} grains on the face");
+        (worst, f.interaction_mm)
+    };
+    let (two, inter) = mismatch("two-way");
+    let (one, _) = mismatch("one-way");
+    eprintln!("grain bottom against the face: two-way {two:.2e} mm, one-way {one:.2e} mm; neighbours' share {inter:.2e} mm");
+    // The grid samples a pit within 0.002 mm of its bottom: about 1e-5 mm of depth there.
+    assert!(one > 1e-3, "one-way mismatch {one} mm (neighbours' share {inter} mm)");
+    assert!(two < 0.05 * one, "two-way mismatch {two} mm against one-way {one} mm");
+}
