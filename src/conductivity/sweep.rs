@@ -151,37 +151,9 @@ pub fn point(sw: &Sweep, spec: &PackSpec, st: &Stage, facts: &PackFacts) -> Resu
         Amount::Concentration(c) => c / LB_PER_FT2_KG_M2,
         _ => f64::NAN,
     };
-    if f.closed.is_some() {
-        let (_, voxel_mm) = grid([spec.area[0] * 1e3, spec.area[1] * 1e3], sw.voxel_mm);
-        return Ok(Point {
-            concentration_lb_ft2,
-            stress_psi: pa_to_psi(st.record.target),
-            grains: facts.grains,
-            monolayer: facts.monolayer,
-            dem_porosity: st.record.porosity,
-            height_mm: st.record.height * 1e3,
-            embedment_mm: f.embedment_mm,
-            interaction_mm: 0.0,
-            width_mm: 0.0,
-            porosity: 0.0,
-            k_darcy: [0.0; 2],
-            conductivity_xy_md_ft: [0.0; 2],
-            conductivity_md_ft: 0.0,
-            de_mm: 0.0,
-            k_over_de2: 0.0,
-            voxel_mm,
-            voxels: 0,
-            lbm_seconds: 0.0,
-            dem_seconds: facts.dem_seconds,
-            closed: true,
-        });
-    }
-    let vox = voxels(sw, spec, st, &f)?;
-    let periodic = spec.lateral == Lateral::Periodic;
-    let w = f.width_mm();
-    let k = conductivity(&vox, w, !periodic, &sw.perm)?;
-    let k_mean = 0.5 * (k.k_darcy[0] + k.k_darcy[1]) * crate::units::DARCY_M2;
-    Ok(Point {
+    // What the DEM gives; the flow's fields stay 0 where the embedment closed the fracture.
+    let (_, voxel_mm) = grid([spec.area[0] * 1e3, spec.area[1] * 1e3], sw.voxel_mm);
+    let closed = Point {
         concentration_lb_ft2,
         stress_psi: pa_to_psi(st.record.target),
         grains: facts.grains,
@@ -189,6 +161,29 @@ pub fn point(sw: &Sweep, spec: &PackSpec, st: &Stage, facts: &PackFacts) -> Resu
         dem_porosity: st.record.porosity,
         height_mm: st.record.height * 1e3,
         embedment_mm: f.embedment_mm,
+        interaction_mm: 0.0,
+        width_mm: 0.0,
+        porosity: 0.0,
+        k_darcy: [0.0; 2],
+        conductivity_xy_md_ft: [0.0; 2],
+        conductivity_md_ft: 0.0,
+        de_mm: 0.0,
+        k_over_de2: 0.0,
+        voxel_mm,
+        voxels: 0,
+        lbm_seconds: 0.0,
+        dem_seconds: facts.dem_seconds,
+        closed: true,
+    };
+    if f.closed.is_some() {
+        return Ok(closed);
+    }
+    let vox = voxels(sw, spec, st, &f)?;
+    let periodic = spec.lateral == Lateral::Periodic;
+    let w = f.width_mm();
+    let k = conductivity(&vox, w, !periodic, &sw.perm)?;
+    let k_mean = 0.5 * (k.k_darcy[0] + k.k_darcy[1]) * crate::units::DARCY_M2;
+    Ok(Point {
         interaction_mm: f.interaction_mm,
         width_mm: w,
         porosity: vox.porosity,
@@ -200,8 +195,8 @@ pub fn point(sw: &Sweep, spec: &PackSpec, st: &Stage, facts: &PackFacts) -> Resu
         voxel_mm: vox.voxel_mm,
         voxels: k.voxels,
         lbm_seconds: k.seconds,
-        dem_seconds: facts.dem_seconds,
         closed: false,
+        ..closed
     })
 }
 
