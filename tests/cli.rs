@@ -430,7 +430,7 @@ fn pack_compacts_and_writes_records_snapshots_and_plots() {
         assert!((p / ((t[0][0] + t[1][1] + t[2][2]) / 3.0) - 1.0).abs() < 1e-5);
     }
     let rev = std::fs::read_to_string(d.path().join("pk/stress_rev.csv")).unwrap();
-    let spread: Vec<f64> = rev.lines().filter(|l| (l.starts_with("3000,srev,zz,") || l.starts_with("2999") && l.contains(",srev,zz,"))).map(|l| {
+    let spread: Vec<f64> = rev.lines().filter(|l| l.starts_with("3000,srev,zz,") || l.starts_with("2999") && l.contains(",srev,zz,")).map(|l| {
         let c: Vec<f64> = l.split(',').filter_map(|x| x.parse().ok()).collect();
         c[4] / c[3]
     }).collect();

@@ -202,7 +202,7 @@ mod tests {
         assert!(e.contains("multi-page TIFF") && e.contains("rockvox convert"), "{e}");
         // A Fortran-order npy (z fastest).
         let mut head = "{'descr': '|u1', 'fortran_order': True, 'shape': (2, 2, 2), }".to_string();
-        while (10 + head.len() + 1) % 64 != 0 {
+        while !(10 + head.len() + 1).is_multiple_of(64) {
             head.push(' ');
         }
         head.push('\n');

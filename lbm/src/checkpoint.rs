@@ -193,12 +193,15 @@ fn node_header(path: &Path) -> Result<Option<(NodeHeader, u64)>> {
     Ok(Some((h, line.len() as u64)))
 }
 
+/// What a resume restores: the step, the convergence history (step, value) and the model's own state.
+pub type Resumed = (u64, Vec<[f64; 2]>, serde_json::Value);
+
 /// Resume what [`save_nodes`] saved, on this rank's nodes (`voxels`, as given to it) of any cut
 /// of the same lattice, from the checkpoints of whatever rank count wrote them: the latest step
 /// that every rank of that run holds (its newest or its previous file). Fills the owned nodes'
 /// columns of `state` and returns the step, the history and the model's own state; `None` when
 /// there is no checkpoint. Every rank calls it together, on a file system they share.
-pub fn load_nodes<T: Real>(base: &Path, key: &str, state: &mut [T], stride: usize, voxels: &[u32], comm: &dyn crate::communicator::Communicator) -> Result<Option<(u64, Vec<[f64; 2]>, serde_json::Value)>> {
+pub fn load_nodes<T: Real>(base: &Path, key: &str, state: &mut [T], stride: usize, voxels: &[u32], comm: &dyn crate::communicator::Communicator) -> Result<Option<Resumed>> {
     let columns = state.len() / stride;
     // Per set, per rank: the steps held (newest, previous).
     let mut best: Option<(u64, usize, Vec<std::path::PathBuf>)> = None;

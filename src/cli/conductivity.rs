@@ -220,7 +220,7 @@ pub fn compare(args: CompareArgs) -> Result<()> {
         }
         sweeps.push(Sweep { settings: v["settings"].clone(), points });
     }
-    let (csv, plots) = compare(&sweeps)?;
+    let rockvox::conductivity::compare::Comparison { csv, plots } = compare(&sweeps)?;
     let names = labels(&sweeps);
     let out = rockvox::io::atomic::OutputDir::create(&args.output)?;
     out.write("compare.csv", csv.as_bytes())?;

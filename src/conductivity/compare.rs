@@ -55,10 +55,18 @@ fn series(sweeps: &[Sweep], names: &[String], by: impl Fn(&Point) -> f64, by_nam
     out
 }
 
-/// The comparison: a CSV of every point with its sweep's name, and the plots (file name, PNG):
-/// conductivity against stress per sweep and concentration, conductivity and width against
-/// concentration per sweep and stress, k/D_e² against stress per sweep and concentration.
-pub fn compare(sweeps: &[Sweep]) -> Result<(String, Vec<(&'static str, Vec<u8>)>)> {
+/// What [`compare`] makes.
+pub struct Comparison {
+    /// Every point with its sweep's name.
+    pub csv: String,
+    /// File name and PNG of each plot.
+    pub plots: Vec<(&'static str, Vec<u8>)>,
+}
+
+/// The comparison: a CSV of every point with its sweep's name, and the plots: conductivity
+/// against stress per sweep and concentration, conductivity and width against concentration per
+/// sweep and stress, k/D_e² against stress per sweep and concentration.
+pub fn compare(sweeps: &[Sweep]) -> Result<Comparison> {
     if sweeps.is_empty() {
         fail!("no sweep to compare");
     }
@@ -83,7 +91,7 @@ pub fn compare(sweeps: &[Sweep]) -> Result<(String, Vec<(&'static str, Vec<u8>)>
         ("width_concentration.png", png(series(sweeps, &names, stress, psi, |p| p.concentration_lb_ft2.log10(), |p| p.width_mm), "Fracture width against concentration, per sweep", "log10 concentration (lb/ft²)", "width (mm)")),
         ("k_de2_stress.png", png(series(sweeps, &names, conc, lb, stress, |p| p.k_over_de2), "k/D_e² against stress, per sweep", "closure stress (psi)", "k / D_e²")),
     ];
-    Ok((csv, plots))
+    Ok(Comparison { csv, plots })
 }
 
 #[cfg(test)]
@@ -110,7 +118,7 @@ mod tests {
         let b = Sweep { settings: set("mix:20/40mesh@1,40/70mesh@9"), points: pts };
         assert_eq!(labels(&[a.clone(), b.clone()]), ["dist=uniform:20/40mesh", "dist=mix:20/40mesh@1,40/70mesh@9"]);
         assert_eq!(labels(&[a.clone(), a.clone()]), ["sweep 1", "sweep 2"]);
-        let (csv, plots) = compare(&[a, b]).unwrap();
+        let Comparison { csv, plots } = compare(&[a, b]).unwrap();
         assert_eq!(csv.lines().count(), 1 + 6);
         assert!(csv.contains("\"dist=mix:20/40mesh@1,40/70mesh@9\",0.1,6000,10,1,0.4,700,0.001,false"), "{csv}");
         assert_eq!(plots.len(), 4);
