@@ -365,6 +365,31 @@ pub fn components(dist: &[(Diameters, f64)], material: usize) -> Vec<Component> 
     dist.iter().map(|&(diameters, w)| Component { diameters, material, mass_share: w }).collect()
 }
 
+/// The grain materials of a distribution: `list` names one material for every component, or one
+/// per component of a mixture in its order (`ceramic,sand` for `mix:20/40mesh@5,20/40mesh@5`),
+/// each with the same overrides (density kg/m³, E, ν, μ). Returns the distinct materials and the
+/// components pointing into them.
+pub fn grain_materials(list: &str, dist: &[(Diameters, f64)], density: Option<f64>, youngs: Option<&str>, poisson: Option<f64>, friction: Option<f64>) -> Result<(Vec<Material>, Vec<Component>)> {
+    let names: Vec<&str> = list.split(',').map(str::trim).collect();
+    if names.len() != 1 && names.len() != dist.len() {
+        fail!("{} materials '{list}' for {} size components: give one material, or one per mixture component in its order", names.len(), dist.len());
+    }
+    let mut materials: Vec<Material> = Vec::new();
+    let mut components = Vec::new();
+    for (k, &(diameters, w)) in dist.iter().enumerate() {
+        let name = names[if names.len() == 1 { 0 } else { k }];
+        let index = match materials.iter().position(|m| m.name == name) {
+            Some(i) => i,
+            None => {
+                materials.push(material(name, density, youngs, poisson, friction)?);
+                materials.len() - 1
+            }
+        };
+        components.push(Component { diameters, material: index, mass_share: w });
+    }
+    Ok((materials, components))
+}
+
 /// The amount from exactly one of the flags.
 pub fn amount(count: Option<usize>, concentration: Option<&str>, height: Option<&str>, mass: Option<&str>) -> Result<Amount> {
     let given = count.is_some() as u8 + concentration.is_some() as u8 + height.is_some() as u8 + mass.is_some() as u8;
@@ -443,5 +468,22 @@ mod tests {
         assert!(parse_diameters("19/40mesh").unwrap_err().to_string().contains("ASTM"));
         assert!(parse_diameters("normal:0.63mm").is_err());
         assert!(amount(Some(10), Some("1lb/ft2"), None, None).is_err());
+    }
+
+    /// One material for every component, or one per component; a name given twice is one
+    /// material; a count that fits neither is refused.
+    #[test]
+    fn mixtures_take_a_material_per_component() {
+        let mix = parse_dist("mix:20/40mesh@5,20/40mesh@5").unwrap();
+        let (m, c) = grain_materials("ceramic,sand", &mix, None, None, None, Some(0.3)).unwrap();
+        assert_eq!(m.iter().map(|m| m.name.as_str()).collect::<Vec<_>>(), ["ceramic", "sand"]);
+        assert_eq!(c.iter().map(|c| c.material).collect::<Vec<_>>(), [0, 1]);
+        assert!(m.iter().all(|m| m.friction == 0.3));
+        let (m, c) = grain_materials("sand", &mix, None, None, None, None).unwrap();
+        assert_eq!((m.len(), c[1].material), (1, 0));
+        let (m, _) = grain_materials("sand,sand", &mix, None, None, None, None).unwrap();
+        assert_eq!(m.len(), 1);
+        assert!(grain_materials("ceramic,sand,sand", &mix, None, None, None, None).unwrap_err().to_string().contains("one per mixture component"));
+        assert!(grain_materials("ceramic,granite", &mix, None, None, None, None).is_err());
     }
 }

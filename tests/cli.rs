@@ -449,6 +449,15 @@ fn pack_compacts_and_writes_records_snapshots_and_plots() {
     assert!((szz / lw3 - 1.0).abs() < 1e-5, "grains {szz} psi, box {lw3} psi (f32 field)");
     assert!(std::fs::read_to_string(d.path().join("pk/snapshot_3000psi.vtk")).unwrap().contains("TENSORS stress_psi double"));
     assert!(d.path().join("pk/stress_srev.png").is_file());
+    // A ceramic/sand mixture by mass, 1:1: both materials in the snapshot, each about half the
+    // mass (to one grain).
+    ok(d.path(), &["pack", "--dist", "mix:20/40mesh@1,20/40mesh@1", "--material", "ceramic,sand", "--concentration", "1lb/ft2", "--area", "3mmx3mm", "--stress", "1000psi", "-o", "mixed"]);
+    let m = std::fs::read_to_string(d.path().join("mixed/snapshot_1000psi.csv")).unwrap();
+    let mass = |name: &str, rho: f64| -> f64 { m.lines().skip(2).filter(|l| l.ends_with(name)).map(|l| rho * 4.0 / 3.0 * std::f64::consts::PI * l.split(',').nth(3).unwrap().parse::<f64>().unwrap().powi(3)).sum() };
+    let (mc, ms) = (mass(",ceramic", 3200.0), mass(",sand", 2650.0));
+    let grain = 3200.0 * std::f64::consts::PI / 6.0 * 0.85f64.powi(3);
+    assert!(mc > 0.0 && ms > 0.0 && (mc - ms).abs() < grain, "ceramic {mc} against sand {ms} (kg·mm³/m³)");
+    fails(d.path(), &["pack", "--dist", "mix:20/40mesh@1,20/40mesh@1", "--material", "ceramic,sand,sand", "--count", "10", "-o", "bad"], "one per mixture component");
     let snap = std::fs::read_to_string(d.path().join("pk/snapshot_3000psi.csv")).unwrap();
     assert_eq!(snap.lines().count() as u64, j["grains"].as_u64().unwrap() + 2, "box line, header, one row per grain");
     // The snapshot voxelized: one solid layer per wall; the pack between them keeps the DEM's

@@ -16,7 +16,7 @@ pub struct ConductivityArgs {
     /// mix:20/40mesh@1,40/70mesh@9.
     #[arg(long, default_value = "uniform:20/40mesh")]
     pub dist: String,
-    /// Grain material: ceramic or sand.
+    /// Grain material: ceramic or sand; for a mixture, one per component in its order (ceramic,sand).
     #[arg(long, default_value = "ceramic")]
     pub material: String,
     /// Areal concentrations, comma-separated (e.g. 0.1lb/ft2,0.5lb/ft2,2lb/ft2).

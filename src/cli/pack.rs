@@ -14,7 +14,8 @@ pub struct PackArgs {
     /// lognormal:0.63mm:cov=0.2, constant:0.63mm, or mix:20/40mesh@1,40/70mesh@9 (mass weights).
     #[arg(long, default_value = "uniform:20/40mesh")]
     pub dist: String,
-    /// Grain material: ceramic, sand (see docs/dem.md for the defaults and their sources).
+    /// Grain material: ceramic, sand (see docs/dem.md for the defaults and their sources); for a
+    /// mixture, one per component in its order, e.g. ceramic,sand.
     #[arg(long, default_value = "ceramic")]
     pub material: String,
     /// Override the grain density, kg/m³.
@@ -72,7 +73,7 @@ pub struct PackArgs {
 impl PackArgs {
     pub fn job(&self) -> Result<PackRun> {
         let dist = proppant::parse_dist(&self.dist).context("--dist")?;
-        let grain = proppant::material(&self.material, self.density, self.youngs.as_deref(), self.poisson, self.friction).context("--material")?;
+        let (materials, components) = proppant::grain_materials(&self.material, &dist, self.density, self.youngs.as_deref(), self.poisson, self.friction).context("--material")?;
         let wall = rockvox_dem::Material::named(&self.wall).context("--wall")?;
         let amount = proppant::amount(self.count, self.concentration.as_deref(), self.height.as_deref(), self.mass.as_deref()).map_err(anyhow::Error::msg)?;
         let area = rockvox::units::parse_area_m(&self.area).context("--area")?;
@@ -82,8 +83,8 @@ impl PackArgs {
             return Err(anyhow!("--inertial-number {} must be in (0, 0.1]: quasi-static compaction needs 10⁻³ or less", self.inertial_number));
         }
         let spec = PackSpec {
-            components: proppant::components(&dist, 0),
-            materials: vec![grain],
+            components,
+            materials,
             wall,
             amount,
             area,

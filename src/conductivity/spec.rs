@@ -90,7 +90,7 @@ impl SweepSpec {
     /// Parse every field; errors name the field and the fix.
     pub fn resolve(&self) -> Result<Sweep> {
         let dist = proppant::parse_dist(&self.dist).within(|| "dist".into())?;
-        let grain = proppant::material(&self.material, None, None, None, None).within(|| "material".into())?;
+        let (materials, components) = proppant::grain_materials(&self.material, &dist, None, None, None, None).within(|| "material".into())?;
         if self.concentration.is_empty() {
             fail!("concentration: give at least one, e.g. 1lb/ft2");
         }
@@ -109,8 +109,8 @@ impl SweepSpec {
         let (tol, precision) = self.fidelity.settings();
         let perm = PermeabilityConfig { tol, precision, auto_tau: true, fidelity: Some(self.fidelity), ..Default::default() };
         let spec = PackSpec {
-            components: proppant::components(&dist, 0),
-            materials: vec![grain],
+            components,
+            materials,
             wall: rock.dem_face(),
             amount: Amount::Count(0),
             area,
