@@ -531,7 +531,12 @@ impl System {
 
     /// Wall `w`'s shift under grain `i` (see [`Self::set_wall_shifts`]).
     pub fn wall_shift(&self, i: usize, w: usize) -> f64 {
-        self.wall_shift.get(i * self.walls.len() + w).copied().unwrap_or(0.0)
+        let nw = self.walls.len();
+        // Shifts set before grains or walls were added no longer fit: the forces ignore them too.
+        if self.wall_shift.len() != self.grains.len() * nw {
+            return 0.0;
+        }
+        self.wall_shift.get(i * nw + w).copied().unwrap_or(0.0)
     }
 
     /// Sum of the normal stiffness of the contacts on wall `w`, N/m (for servo gains).

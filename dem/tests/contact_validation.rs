@@ -234,3 +234,33 @@ fn deterministic_on_any_thread_count() {
     assert!(a == b, "positions differ between 1 and 2 threads");
     assert_eq!(ea, eb);
 }
+
+/// A wall shift moves where a grain meets the wall and nothing else: a grain resting on a floor
+/// under gravity (local damping brings it to rest) settles with the same overlap, lower by the
+/// shift; its neighbour without a shift stays where it was; the Love–Weber contact point follows.
+#[test]
+fn a_wall_shift_lowers_the_grain_it_is_set_for_by_the_shift() {
+    let r = 3e-4;
+    let settings = Settings { law: Law::HertzMindlin, gravity: [0.0, 0.0, -1e4], ..Settings::default() };
+    let rest = |shift: f64| -> (f64, f64, f64) {
+        let mut sys = System::new(open_box(1e-2), vec![sand()], settings.clone()).unwrap();
+        sys.add_grain([0.0, 0.0, r], r, 0).unwrap();
+        sys.add_grain([3.0 * r, 0.0, r], r, 0).unwrap();
+        let floor = sys.add_wall(Wall::horizontal(0.0, true, 0)).unwrap();
+        sys.set_wall_shifts(floor, &[shift, 0.0]).unwrap();
+        sys.run(60_000).unwrap();
+        let m = love_weber::grain_moments(&sys);
+        (sys.grains.pos[0][2], sys.grains.pos[1][2], m[0][(2, 2)])
+    };
+    let (z0, n0, m0) = rest(0.0);
+    let s = 2e-6;
+    let (z1, n1, m1) = rest(s);
+    assert!(((z0 - z1) / s - 1.0).abs() < 1e-6, "lowered by {:e} for a shift of {s:e}", z0 - z1);
+    assert!((n0 - n1).abs() < 1e-15, "the other grain moved by {:e}", n1 - n0);
+    // The moment is the weight times the centre's height above the contact: r less the overlap.
+    assert!((m1 / m0 - 1.0).abs() < 1e-6, "{m1:e} against {m0:e}");
+    let mut sys = System::new(open_box(1e-2), vec![sand()], settings).unwrap();
+    sys.add_grain([0.0; 3], r, 0).unwrap();
+    let w = sys.add_wall(Wall::horizontal(-r, true, 0)).unwrap();
+    assert!(sys.set_wall_shifts(w, &[0.0, 0.0]).is_err() && sys.set_wall_shifts(w + 1, &[0.0]).is_err() && sys.set_wall_shifts(w, &[f64::NAN]).is_err());
+}
