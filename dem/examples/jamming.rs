@@ -1,6 +1,7 @@
 //! Packing fractions of frictionless packs grown to 10⁻⁴ k_n/D against Desmond & Weeks,
 //! φ = 0.634 + 0.0658 δ + 0.0857 S δ². `cargo run --release -p rockvox-dem --example jamming [N]
-//! [RATE] [ONLY_FRICTIONAL]`: RATE the growth per step far from the target (default 2·10⁻⁵).
+//! [RATE] [f|0|all] [BALANCE]`: RATE the growth per step far from the target (default 2·10⁻⁵), `f` or
+//! `0` the frictional or frictionless cases only, BALANCE the unbalanced-force ratio at rest (10⁻²).
 use rockvox_dem::packing::{grow_to_pressure, Growth};
 use rockvox_dem::placement::rsa;
 use rockvox_dem::size_distribution::{draw, Component, Diameters};
@@ -9,7 +10,9 @@ use rockvox_dem::{linear, Domain, Material, Settings, System};
 fn main() {
     let n: f64 = std::env::args().nth(1).map(|s| s.parse().unwrap()).unwrap_or(400.0);
     let rate: f64 = std::env::args().nth(2).map(|s| s.parse().unwrap()).unwrap_or(Growth::default().rate);
-    let only_frictional = std::env::args().nth(3).is_some();
+    // Third argument: `f` for the frictional case only, `0` for the frictionless ones only.
+    let only = std::env::args().nth(3).unwrap_or_default();
+    let balance: f64 = std::env::args().nth(4).map(|s| s.parse().unwrap()).unwrap_or(Growth::default().balance);
     println!("| distribution | μ | N | φ | δ (COV) | S | Desmond–Weeks | steps | s |\n|---|---|---|---|---|---|---|---|---|");
     for (d, mu) in [
         (Diameters::Constant { d: 6.3e-4 }, 0.0),
@@ -18,7 +21,7 @@ fn main() {
         (Diameters::Normal { mean: 6.3e-4, cov: 0.25 }, 0.0),
         (Diameters::Lognormal { mean: 6.3e-4, cov: 0.25 }, 0.0),
     ] {
-        if only_frictional && mu == 0.0 {
+        if (only == "f" && mu == 0.0) || (only == "0" && mu != 0.0) {
             continue;
         }
         let t0 = std::time::Instant::now();
@@ -38,7 +41,7 @@ fn main() {
             sys.add_grain(*p, 0.5 * x, 0).unwrap();
         }
         let kn = linear::stiffness(0.5 * dm, &m, 0.5 * dm, &m).0;
-        let g = Growth { pressure: 1e-4 * kn / dm, rate, max_steps: 20_000_000, ..Growth::default() };
+        let g = Growth { pressure: 1e-4 * kn / dm, rate, balance, max_steps: 20_000_000, ..Growth::default() };
         let r = grow_to_pressure(&mut sys, l * l * l, &g, |_, _, _| {}).unwrap();
         let dw = 0.634 + 0.0658 * cov + 0.0857 * skew * cov * cov;
         println!("| {d:?} | {mu} | {} | {:.4} | {cov:.3} | {skew:.2} | {dw:.4} | {} | {:.0} |", dr.len(), r.solid_fraction, r.steps, t0.elapsed().as_secs_f64());

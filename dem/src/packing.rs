@@ -19,14 +19,15 @@ pub struct Growth {
     /// Fraction of every grain's velocity removed per step while growing (a quench that keeps
     /// the growing pack from turning into a granular gas; it exerts no force at rest).
     pub drag: f64,
-    /// Unbalanced-force ratio below which the pack counts as at rest.
+    /// Unbalanced-force ratio below which the pack counts as at rest (10⁻³: at 10⁻² a frictionless
+    /// pack stopped while it still crept, 0.01 below random close packing).
     pub balance: f64,
     pub max_steps: u64,
 }
 
 impl Default for Growth {
     fn default() -> Self {
-        Growth { pressure: 0.0, tolerance: 0.1, rate: 2e-5, drag: 0.002, balance: 1e-2, max_steps: 1_000_000 }
+        Growth { pressure: 0.0, tolerance: 0.1, rate: 2e-5, drag: 0.002, balance: 1e-3, max_steps: 4_000_000 }
     }
 }
 

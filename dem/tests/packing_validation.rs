@@ -37,16 +37,18 @@ fn jam(diameters: Diameters, friction: f64, n: usize, seed: u64) -> (f64, f64, f
 }
 
 // Equal spheres with and without friction; the polydisperse sweep against Desmond & Weeks is
-// `cargo run --release -p rockvox-dem --example jamming` (docs/dem.md), too long for CI. The continuous growth
-// protocol (docs/dem.md) stops when the pack carries the target at an unbalanced-force ratio of
-// 10⁻², and near jamming the last creep is slow: equal frictionless spheres come out at
-// φ = 0.627–0.630, a little below the 0.636–0.64 of random close packing (porosity 0.36–0.37)
-// that slower, quench-and-relax protocols reach. The bands say what this protocol meets.
+// `cargo run --release -p rockvox-dem --example jamming` (docs/dem.md), too long for CI (0.4–1.9 M
+// steps a pack). The continuous growth protocol stops when the pack carries the target at an
+// unbalanced-force ratio of 10⁻³. At 10⁻² it stopped while the pack still crept, 0.01 below random
+// close packing (0.6236 at N = 400); at 10⁻³ equal frictionless spheres reach 0.632–0.634, and the
+// polydisperse packs lie 0.002–0.006 below Desmond & Weeks (docs/dem.md).
 
 #[test]
 fn random_close_packing_and_friction() {
-    let (mono, _, _) = jam(Diameters::Constant { d: 6.3e-4 }, 0.0, 300, 1);
-    assert!((0.62..=0.645).contains(&mono), "frictionless equal spheres: φ {mono:.4}");
+    let (mono, cov, skew) = jam(Diameters::Constant { d: 6.3e-4 }, 0.0, 300, 1);
+    // Desmond & Weeks: φ = 0.634 + 0.0658 δ + 0.0857 S δ² (0.634 for equal spheres), the issue's ±0.01.
+    let dw = 0.634 + 0.0658 * cov + 0.0857 * skew * cov * cov;
+    assert!((mono - dw).abs() <= 0.01, "frictionless equal spheres: φ {mono:.4} against Desmond & Weeks' {dw:.4}");
     let (rough, _, _) = jam(Diameters::Constant { d: 6.3e-4 }, 0.5, 300, 2);
     assert!(rough < mono - 0.04 && rough > 0.53, "μ = 0.5 jams looser: φ {rough:.4} vs {mono:.4}");
 }
