@@ -54,7 +54,7 @@ fn default_scene_is_a_proppant_fracture_with_its_conductivity() {
     let phi = j["stages"]["porosity"]["total"].as_f64().unwrap();
     let i: serde_json::Value = serde_json::from_str(&ok(d.path(), &["info", "rockvox-out/fracture.tif", "--json"])).unwrap();
     assert!((i["porosity"]["total"].as_f64().unwrap() - phi).abs() < 1e-12);
-    // 7 s in a release build on 2 cores (docs/conductivity.md); the bound, for this test build, is for a gross regression
+    // 16 s in a release build on 2 cores (docs/conductivity.md); the bound, for this test build, is for a gross regression
     // with the other tests running beside it.
     assert!(t.elapsed().as_secs() < 300, "{} s", t.elapsed().as_secs());
     ok(d.path(), &["run"]);
