@@ -34,6 +34,8 @@ pub fn parse_length_m(s: &str) -> Result<f64> {
 
 /// One millidarcy-foot (fracture conductivity) in m³.
 pub const MD_FT_M3: f64 = DARCY_M2 * 1e-3 * 0.3048;
+/// One darcy-metre, m³ (conductivity in SI-ish units: 1 md-ft = 3.048·10⁻⁴ D·m).
+pub const DARCY_M_M3: f64 = DARCY_M2;
 
 /// Permeability in m² to millidarcy.
 pub fn m2_to_md(k: f64) -> f64 {

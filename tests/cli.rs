@@ -532,6 +532,9 @@ fn sim_conductivity_sweeps_resumes_and_refuses_other_settings() {
             assert!(hi[q].as_f64().unwrap() < lo[q].as_f64().unwrap(), "{c} lb/ft²: {q} does not fall with stress");
         }
         assert!(lo["conductivity_md_ft"].as_f64().unwrap() > 100.0);
+        // The same conductivity in darcy-metres: 1 md-ft = 10⁻³ D × 0.3048 m.
+        let (mdft, dm) = (lo["conductivity_md_ft"].as_f64().unwrap(), lo["conductivity_d_m"].as_f64().unwrap());
+        assert!((dm / (mdft * 3.048e-4) - 1.0).abs() < 1e-12, "{dm} D·m against {mdft} md-ft");
     }
     for f in ["points.csv", "conductivity.json", "conductivity_concentration.png", "width_concentration.png", "conductivity_stress.png", "k_de2_stress.png"] {
         assert!(d.path().join("c").join(f).is_file(), "missing {f}");

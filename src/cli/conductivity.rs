@@ -86,12 +86,12 @@ impl ConductivityArgs {
 }
 
 fn csv(points: &[Point]) -> String {
-    let mut s = String::from("concentration_lb_ft2,stress_psi,grains,monolayer,dem_porosity,height_mm,embedment_bottom_mm,embedment_top_mm,interaction_mm,width_mm,porosity,k_x_darcy,k_y_darcy,conductivity_x_md_ft,conductivity_y_md_ft,conductivity_md_ft,de_mm,k_over_de2,voxel_mm,voxels,lbm_seconds,dem_seconds,closed\n");
+    let mut s = String::from("concentration_lb_ft2,stress_psi,grains,monolayer,dem_porosity,height_mm,embedment_bottom_mm,embedment_top_mm,interaction_mm,width_mm,porosity,k_x_darcy,k_y_darcy,conductivity_x_md_ft,conductivity_y_md_ft,conductivity_md_ft,conductivity_d_m,de_mm,k_over_de2,voxel_mm,voxels,lbm_seconds,dem_seconds,closed\n");
     for p in points {
         s += &format!(
-            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}\n",
+            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}\n",
             p.concentration_lb_ft2, p.stress_psi, p.grains, p.monolayer, p.dem_porosity, p.height_mm, p.embedment_mm[0], p.embedment_mm[1], p.interaction_mm, p.width_mm, p.porosity,
-            p.k_darcy[0], p.k_darcy[1], p.conductivity_xy_md_ft[0], p.conductivity_xy_md_ft[1], p.conductivity_md_ft, p.de_mm, p.k_over_de2, p.voxel_mm, p.voxels, p.lbm_seconds, p.dem_seconds, p.closed
+            p.k_darcy[0], p.k_darcy[1], p.conductivity_xy_md_ft[0], p.conductivity_xy_md_ft[1], p.conductivity_md_ft, p.conductivity_d_m, p.de_mm, p.k_over_de2, p.voxel_mm, p.voxels, p.lbm_seconds, p.dem_seconds, p.closed
         );
     }
     s

@@ -53,6 +53,9 @@ pub struct Point {
     /// Conductivity along x and y, md-ft, and their mean.
     pub conductivity_xy_md_ft: [f64; 2],
     pub conductivity_md_ft: f64,
+    /// The mean conductivity in darcy-metres (1 md-ft = 3.048·10⁻⁴ D·m).
+    #[serde(default)]
+    pub conductivity_d_m: f64,
     /// Equivalent grain diameter 6(1 − φ)V/S of the voxels, mm, and k/D_e² (seed eq. 4.5).
     pub de_mm: f64,
     pub k_over_de2: f64,
@@ -167,6 +170,7 @@ pub fn point(sw: &Sweep, spec: &PackSpec, st: &Stage, facts: &PackFacts) -> Resu
         k_darcy: [0.0; 2],
         conductivity_xy_md_ft: [0.0; 2],
         conductivity_md_ft: 0.0,
+        conductivity_d_m: 0.0,
         de_mm: 0.0,
         k_over_de2: 0.0,
         voxel_mm,
@@ -190,6 +194,7 @@ pub fn point(sw: &Sweep, spec: &PackSpec, st: &Stage, facts: &PackFacts) -> Resu
         k_darcy: k.k_darcy,
         conductivity_xy_md_ft: k.c_md_ft,
         conductivity_md_ft: k.md_ft(),
+        conductivity_d_m: k.md_ft() * crate::units::MD_FT_M3 / crate::units::DARCY_M_M3,
         de_mm: k.de_mm,
         k_over_de2: k_mean / (k.de_mm * 1e-3).powi(2),
         voxel_mm: vox.voxel_mm,
