@@ -631,6 +631,14 @@ impl Isa {
         }
         self
     }
+    /// As [`Isa::for_slots`], for kernels that gather with AVX2 too (the colour model).
+    pub fn for_gather_slots(self, slots: usize) -> Isa {
+        #[cfg(target_arch = "x86_64")]
+        if self != Isa::Generic && slots > AVX512_MAX_SLOTS {
+            return Isa::Generic;
+        }
+        self
+    }
     #[inline(always)]
     #[allow(clippy::too_many_arguments)]
     unsafe fn even<T: Real, C: Collide<T>>(self, p: *mut T, n: usize, lo: usize, hi: usize, op: &C, force: &[T; 3], curved: Option<&CurvedLinks>) {

@@ -209,7 +209,7 @@ impl<T: Real> ColorSolver<T> {
     pub(crate) fn densities_pass(&mut self) {
         let odd = self.step % 2 == 1;
         let n = self.lattice.len();
-        let isa = Isa::detect().for_slots(Q * self.lattice.stride);
+        let isa = Isa::detect().for_gather_slots(Q * self.lattice.stride);
         let nchunks = n.div_ceil(CHUNK);
         // Pass 1: densities and φ from the incoming mass populations.
         {
@@ -232,7 +232,7 @@ impl<T: Real> ColorSolver<T> {
     pub(crate) fn collide_pass(&mut self, measure: bool) -> Option<PhaseSums> {
         let odd = self.step % 2 == 1;
         let n = self.lattice.len();
-        let isa = Isa::detect().for_slots(Q * self.lattice.stride);
+        let isa = Isa::detect().for_gather_slots(Q * self.lattice.stride);
         let nchunks = n.div_ceil(CHUNK);
         let ctx = Ctx {
             lat: &self.lattice,
@@ -720,7 +720,7 @@ macro_rules! color_isa_variant {
         }
     };
 }
-color_isa_variant!(densities_avx2, collide_avx2, "avx2,fma", Portable);
+color_isa_variant!(densities_avx2, collide_avx2, "avx2,fma", crate::lane_io::Avx2);
 color_isa_variant!(densities_avx512, collide_avx512, "avx512f,avx2,fma", crate::lane_io::Avx512);
 
 /// Pass 1 compiled for the instruction set `isa`.

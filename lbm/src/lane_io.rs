@@ -2,7 +2,8 @@
 //! array and a batch row, through an explicit table row of 16 slots (the odd AA step, for rows
 //! that are not runs; runs are plain contiguous moves in [`super::aa_solver`]).
 //!
-//! AVX-512 has gather and scatter instructions; the portable path moves lane by lane. The variant
+//! AVX-512 has gather and scatter instructions, AVX2 gathers only; the portable path moves lane
+//! by lane. The variant
 //! is selected with the instruction set (see [`super::aa_solver::Isa`]).
 
 use super::collision::{Real, LANES};
@@ -105,6 +106,50 @@ impl LaneIo for Avx512 {
     }
 }
 
+/// AVX2 gathers of f32 (8 lanes per instruction) with 32-bit signed indices, as [`Avx512`].
+/// f64 moves lane by lane, as do all stores (AVX2 has no scatter): on a Zen 2 core the 4-lane
+/// f64 gathers measured 1–5 % slower than scalar loads, the f32 ones 2–6 % faster (`bench color`).
+#[cfg(target_arch = "x86_64")]
+pub struct Avx2;
+
+#[cfg(target_arch = "x86_64")]
+impl LaneIo for Avx2 {
+    #[inline(always)]
+    unsafe fn gather<T: Real>(p: *const T, idx: *const u32, out: &mut [T; LANES]) {
+        use std::arch::x86_64::*;
+        if std::mem::size_of::<T>() != 4 {
+            return Portable::gather(p, idx, out);
+        }
+        let (o, q) = (out.as_mut_ptr() as *mut f32, p as *const f32);
+        for h in 0..2 {
+            let vi = _mm256_loadu_si256(idx.add(8 * h) as *const __m256i);
+            _mm256_storeu_ps(o.add(8 * h), _mm256_i32gather_ps::<4>(q, vi));
+        }
+    }
+    #[inline(always)]
+    unsafe fn scatter<T: Real>(p: *mut T, idx: *const u32, v: &[T; LANES]) {
+        Portable::scatter(p, idx, v)
+    }
+    #[inline(always)]
+    unsafe fn gather_offset_or<T: Real>(p: *const T, idx: *const u32, base: u32, len: u32, other: &[T; LANES], out: &mut [T; LANES]) {
+        use std::arch::x86_64::*;
+        if std::mem::size_of::<T>() != 4 {
+            return Portable::gather_offset_or(p, idx, base, len, other, out);
+        }
+        // Unsigned `rel < len` as a signed compare of both with the sign bit flipped.
+        let (b, sign) = (_mm256_set1_epi32(base as i32), _mm256_set1_epi32(i32::MIN));
+        let lim = _mm256_xor_si256(_mm256_set1_epi32(len as i32), sign);
+        let (o, s, q) = (out.as_mut_ptr() as *mut f32, other.as_ptr() as *const f32, p as *const f32);
+        for h in 0..2 {
+            let rel = _mm256_sub_epi32(_mm256_loadu_si256(idx.add(8 * h) as *const __m256i), b);
+            let m = _mm256_cmpgt_epi32(lim, _mm256_xor_si256(rel, sign));
+            // Masked-off lanes are not read, so the bounce-back lanes' indices need not be valid.
+            let v = _mm256_mask_i32gather_ps::<4>(_mm256_loadu_ps(s.add(8 * h)), q, rel, _mm256_castsi256_ps(m));
+            _mm256_storeu_ps(o.add(8 * h), v);
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -148,6 +193,22 @@ mod tests {
     fn portable_moves_lanes() {
         check::<f32, Portable>();
         check::<f64, Portable>();
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[test]
+    fn avx2_moves_lanes() {
+        if !(std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma")) {
+            eprintln!("no AVX2 here: skipped");
+            return;
+        }
+        #[target_feature(enable = "avx2,fma")]
+        unsafe fn run() {
+            check::<f32, Avx2>();
+            check::<f64, Avx2>();
+        }
+        // SAFETY: AVX2 and FMA were detected above.
+        unsafe { run() }
     }
 
     #[cfg(target_arch = "x86_64")]
