@@ -793,7 +793,8 @@ fn sim_relperm_killed_and_resumed_is_bit_identical() {
 
 /// `analyze contact-angle`: a wetting drop at 135° on a flat solid, voxelized, written with the
 /// fluids' legend, measures 135° within the validation's 4° (tests/morphology_validation.rs), and
-/// writes its points and histogram; a volume without fluid labels is refused with the fix.
+/// writes its points and histogram; a volume without fluid labels is refused with the fix. The
+/// points then set `sim color`'s wettability (`--contact-angle-points`).
 #[test]
 fn analyze_contact_angle_of_a_cap() {
     use rockvox::io::{write_volume, Legend, Volume, VoxelSize, WriteOptions};
@@ -815,6 +816,19 @@ fn analyze_contact_angle_of_a_cap() {
     ok(p, &["generate", "slit", "--aperture", "6", "--length", "8", "-o", "slit.tif"]);
     fails(p, &["analyze", "contact-angle", "slit.tif", "-o", "bad"], "--labels 0=nonwetting,1=wetting,2=solid");
     assert!(!p.join("bad").exists());
+    // The measured points seed the colour model's wettability: the one solid grain takes their
+    // mean, which the run reports through the calibration (its round trip is within 0.5°).
+    let run = |pts: &str, out: &str| -> Vec<String> {
+        ["sim", "color", "cap.tif", "--contact-angle-points", pts, "--max-steps", "40", "--check-interval", "20", "--precision", "f32", "--json", "-o", out].iter().map(|s| s.to_string()).collect()
+    };
+    let a = run("ca/contact_points.csv", "col");
+    let c: serde_json::Value = serde_json::from_str(&ok(p, &a.iter().map(|s| s.as_str()).collect::<Vec<_>>())).unwrap();
+    let theta = c["two_phase"]["calibrated_angle_deg"].as_f64().unwrap();
+    assert!((theta - mean).abs() < 0.5, "run at {theta}°, measured mean {mean}°");
+    std::fs::write(p.join("bad.csv"), "x,y,angle\n1,2,30\n").unwrap();
+    let b = run("bad.csv", "colbad");
+    fails(p, &b.iter().map(|s| s.as_str()).collect::<Vec<_>>(), "no column 'z'");
+    assert!(!p.join("colbad").exists());
 }
 
 /// `sim relperm --compare-ct`: an "image" made by the same drainage (`analyze drainage --at-sw`,

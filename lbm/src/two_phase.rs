@@ -111,16 +111,82 @@ impl Default for TwoPhaseConfig {
     }
 }
 
-/// Contact angles drawn uniformly from `[min_deg, max_deg]` (e.g. the seed's measured 8.6°–104.2°),
-/// one per solid grain (6-connected solid component) or one per solid voxel, from `seed`. Each
-/// draw is a hash of the seed and the grain or voxel index, so the map is the same on any thread
-/// count.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, serde::Deserialize)]
+/// A mixed-wet solid: one contact angle per solid grain (6-connected solid component) or per
+/// solid voxel, from `source`. Each draw is a hash of the seed and the grain or voxel index, so
+/// the map is the same on any thread count.
+#[derive(Clone, Debug, PartialEq, Serialize, serde::Deserialize)]
 pub struct MixedWettability {
-    pub min_deg: f64,
-    pub max_deg: f64,
+    pub source: AngleSource,
     pub per: WettabilityUnit,
     pub seed: u64,
+}
+
+/// Where a mixed-wet map's angles come from.
+#[derive(Clone, Debug, PartialEq, Serialize, serde::Deserialize)]
+#[serde(tag = "from", rename_all = "lowercase")]
+pub enum AngleSource {
+    /// Drawn uniformly from `[min_deg, max_deg]` (e.g. the seed's measured 8.6°–104.2°).
+    Uniform { min_deg: f64, max_deg: f64 },
+    /// Measured at points of the same grid, e.g. along the contact line of a segmented
+    /// three-phase CT (`rockvox analyze contact-angle`'s `contact_points.csv`).
+    Measured(MeasuredAngles),
+}
+
+/// Contact angles measured at points: `points[i]` (voxel coordinates x, y, z of the simulated
+/// grid, on or next to the solid surface) has angle `angles_deg[i]`.
+///
+/// Per grain, a grain with measured points takes their mean; per voxel, each solid voxel that
+/// borders the pore space takes the angle of the nearest measured point. A grain without points
+/// (per grain) draws its angle from the measured values, so the map keeps the measured
+/// distribution where the CT saw no contact line.
+///
+/// Serialized as a summary (count, mean and a fingerprint of the values), which is what keys a
+/// checkpoint; it cannot be read back from that summary.
+#[derive(Clone, Debug, PartialEq)]
+pub struct MeasuredAngles {
+    pub points: Vec<[f64; 3]>,
+    pub angles_deg: Vec<f64>,
+}
+
+impl MeasuredAngles {
+    /// FNV-1a over the points' and angles' bits.
+    fn fingerprint(&self) -> u64 {
+        let mut h = 0xcbf29ce484222325u64;
+        for v in self.points.iter().flatten().chain(&self.angles_deg) {
+            for b in v.to_le_bytes() {
+                h = (h ^ b as u64).wrapping_mul(0x100000001b3);
+            }
+        }
+        h
+    }
+    fn check(&self) -> Result<()> {
+        if self.points.is_empty() || self.points.len() != self.angles_deg.len() {
+            fail!(Parameter, "measured contact angles: {} points and {} angles; give at least one point, each with its angle", self.points.len(), self.angles_deg.len());
+        }
+        if let Some(a) = self.angles_deg.iter().find(|a| !(0.0..=180.0).contains(*a)) {
+            fail!(Parameter, "measured contact angle {a}°: angles lie in 0–180°");
+        }
+        Ok(())
+    }
+}
+
+impl Serialize for MeasuredAngles {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> std::result::Result<S::Ok, S::Error> {
+        use serde::ser::SerializeStruct;
+        let mean = self.angles_deg.iter().sum::<f64>() / self.angles_deg.len().max(1) as f64;
+        let mut st = s.serialize_struct("MeasuredAngles", 3)?;
+        st.serialize_field("count", &self.angles_deg.len())?;
+        st.serialize_field("mean_deg", &mean)?;
+        st.serialize_field("fingerprint", &format!("{:016x}", self.fingerprint()))?;
+        st.end()
+    }
+}
+
+impl<'de> serde::Deserialize<'de> for MeasuredAngles {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> std::result::Result<Self, D::Error> {
+        serde::de::IgnoredAny::deserialize(d)?;
+        Err(serde::de::Error::custom("measured contact angles are stored as a summary: read the points file again"))
+    }
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, serde::Deserialize)]
@@ -151,36 +217,154 @@ fn unit_hash(seed: u64, i: u64) -> f64 {
 }
 
 impl MixedWettability {
-    /// The wall value φ_s of every voxel of `pore`'s grid (solid voxels get a drawn angle's φ_s;
+    /// Uniform angles in `[min_deg, max_deg]`.
+    pub fn uniform(min_deg: f64, max_deg: f64, per: WettabilityUnit, seed: u64) -> Self {
+        MixedWettability { source: AngleSource::Uniform { min_deg, max_deg }, per, seed }
+    }
+
+    fn check(&self) -> Result<()> {
+        match &self.source {
+            AngleSource::Uniform { min_deg, max_deg } => {
+                if !(0.0..=180.0).contains(min_deg) || !(0.0..=180.0).contains(max_deg) || min_deg > max_deg {
+                    fail!(Parameter, "contact-angle range {min_deg}–{max_deg}°: needs 0 ≤ min ≤ max ≤ 180");
+                }
+                Ok(())
+            }
+            AngleSource::Measured(m) => m.check(),
+        }
+    }
+
+    /// The wall value φ_s of every voxel of `pore`'s grid (solid voxels get their angle's φ_s;
     /// pore voxels 0, unused), and the mean angle over the solid voxels.
     pub fn phi_s_map(&self, pore: ArrayView3<bool>, periodic: [bool; 3]) -> Result<(Vec<f32>, f64)> {
-        if !(0.0..=180.0).contains(&self.min_deg) || !(0.0..=180.0).contains(&self.max_deg) || self.min_deg > self.max_deg {
-            fail!(Parameter, "contact-angle range {}–{}°: needs 0 ≤ min ≤ max ≤ 180", self.min_deg, self.max_deg);
-        }
-        let draw = |i: u64| self.min_deg + (self.max_deg - self.min_deg) * unit_hash(self.seed, i);
+        self.check()?;
         let solid = pore.mapv(|p| !p);
         let labels = match self.per {
             WettabilityUnit::Grain => Some(rockvox_morphology::connectivity::label(solid.view(), rockvox_morphology::connectivity::Connectivity::Six, periodic).labels),
             WettabilityUnit::Voxel => None,
         };
+        let labels = labels.map(|l| l.as_standard_layout().into_owned());
+        let lm = labels.as_ref().map(|l| l.as_slice().expect("standard layout"));
         let solid = solid.as_standard_layout();
         let sm = solid.as_slice().unwrap();
+        let key = |i: usize| match lm {
+            Some(l) => l[i] as u64,
+            None => i as u64,
+        };
+        let angles: Vec<f64> = match &self.source {
+            AngleSource::Uniform { min_deg, max_deg } => {
+                (0..sm.len()).map(|i| if sm[i] { min_deg + (max_deg - min_deg) * unit_hash(self.seed, key(i)) } else { 0.0 }).collect()
+            }
+            AngleSource::Measured(m) => measured_angles(m, pore, sm, lm, periodic, self.seed)?,
+        };
         let (mut sum, mut count) = (0.0, 0usize);
         let mut map = vec![0f32; sm.len()];
         for (i, &is_solid) in sm.iter().enumerate() {
             if is_solid {
-                let key = match &labels {
-                    Some(l) => l.as_slice().expect("standard layout")[i] as u64,
-                    None => i as u64,
-                };
-                let theta = draw(key);
-                sum += theta;
+                sum += angles[i];
                 count += 1;
-                map[i] = phi_s_for_angle(theta)? as f32;
+                map[i] = phi_s_for_angle(angles[i])? as f32;
             }
         }
         Ok((map, if count > 0 { sum / count as f64 } else { f64::NAN }))
     }
+}
+
+/// Per solid voxel of the grid (C order, `solid`), the angle [`MeasuredAngles`] assigns it: per
+/// grain (`labels`) the mean of the grain's points, else a draw from the measured values; per
+/// voxel the nearest point's angle where the voxel borders the pore space, else the mean.
+fn measured_angles(m: &MeasuredAngles, pore: ArrayView3<bool>, solid: &[bool], labels: Option<&[u32]>, periodic: [bool; 3], seed: u64) -> Result<Vec<f64>> {
+    let (nz, ny, nx) = pore.dim();
+    let dims = [nx, ny, nz];
+    let at = |x: usize, y: usize, z: usize| (z * ny + y) * nx + x;
+    // Neighbour `c + d` along one axis, wrapped where periodic.
+    let step = |c: usize, d: i64, ax: usize| -> Option<usize> {
+        let v = c as i64 + d;
+        if v >= 0 && v < dims[ax] as i64 {
+            Some(v as usize)
+        } else if periodic[ax] {
+            Some(v.rem_euclid(dims[ax] as i64) as usize)
+        } else {
+            None
+        }
+    };
+    for (p, a) in m.points.iter().zip(&m.angles_deg) {
+        if (0..3).any(|ax| !(p[ax] >= -0.5 && p[ax] < dims[ax] as f64 - 0.5)) {
+            fail!(Parameter, "measured contact angle {a}° at ({}, {}, {}): outside the {nx} × {ny} × {nz} grid; the points must be voxel coordinates x, y, z of the simulated image", p[0], p[1], p[2]);
+        }
+    }
+    let mut sorted = m.angles_deg.clone();
+    sorted.sort_by(f64::total_cmp);
+    let draw = |k: u64| sorted[((unit_hash(seed, k) * sorted.len() as f64) as usize).min(sorted.len() - 1)];
+    let mean = m.angles_deg.iter().sum::<f64>() / m.angles_deg.len() as f64;
+    let mut out = vec![0.0; solid.len()];
+    match labels {
+        Some(l) => {
+            // Each point goes to the grain of its nearest solid voxel in the 3³ block around it.
+            let mut acc: std::collections::HashMap<u32, (f64, usize)> = std::collections::HashMap::new();
+            for (p, a) in m.points.iter().zip(&m.angles_deg) {
+                let c = [p[0].round() as usize, p[1].round() as usize, p[2].round() as usize];
+                let mut best: Option<(f64, usize)> = None;
+                for dz in -1..=1 {
+                    for dy in -1..=1 {
+                        for dx in -1..=1 {
+                            let (Some(x), Some(y), Some(z)) = (step(c[0], dx, 0), step(c[1], dy, 1), step(c[2], dz, 2)) else { continue };
+                            let i = at(x, y, z);
+                            let d2 = (c[0] as f64 + dx as f64 - p[0]).powi(2) + (c[1] as f64 + dy as f64 - p[1]).powi(2) + (c[2] as f64 + dz as f64 - p[2]).powi(2);
+                            if solid[i] && best.is_none_or(|b| d2 < b.0) {
+                                best = Some((d2, i));
+                            }
+                        }
+                    }
+                }
+                if let Some((_, i)) = best {
+                    let e = acc.entry(l[i]).or_insert((0.0, 0));
+                    e.0 += a;
+                    e.1 += 1;
+                }
+            }
+            for i in 0..solid.len() {
+                if solid[i] {
+                    out[i] = match acc.get(&l[i]) {
+                        Some(&(s, n)) => s / n as f64,
+                        None => draw(l[i] as u64),
+                    };
+                }
+            }
+        }
+        None => {
+            use kiddo::{KdTree, SquaredEuclidean};
+            let mut tree: KdTree<f64, 3> = KdTree::with_capacity(m.points.len());
+            for (k, p) in m.points.iter().enumerate() {
+                tree.add(p, k as u64);
+            }
+            for z in 0..nz {
+                for y in 0..ny {
+                    for x in 0..nx {
+                        let i = at(x, y, z);
+                        if !solid[i] {
+                            continue;
+                        }
+                        let mut borders = false;
+                        'n: for dz in -1..=1 {
+                            for dy in -1..=1 {
+                                for dx in -1..=1 {
+                                    if let (Some(a), Some(b), Some(c)) = (step(x, dx, 0), step(y, dy, 1), step(z, dz, 2)) {
+                                        if !solid[at(a, b, c)] {
+                                            borders = true;
+                                            break 'n;
+                                        }
+                                    }
+                                }
+                            }
+                        }
+                        out[i] = if borders { m.angles_deg[tree.nearest_one::<SquaredEuclidean>(&[x as f64, y as f64, z as f64]).item as usize] } else { mean };
+                    }
+                }
+            }
+        }
+    }
+    Ok(out)
 }
 
 impl TwoPhaseConfig {
@@ -203,9 +387,7 @@ impl TwoPhaseConfig {
             }
         }
         if let Some(m) = &self.mixed {
-            if !(0.0..=180.0).contains(&m.min_deg) || !(0.0..=180.0).contains(&m.max_deg) || m.min_deg > m.max_deg {
-                fail!(Parameter, "contact-angle range {}–{}°: needs 0 ≤ min ≤ max ≤ 180", m.min_deg, m.max_deg);
-            }
+            m.check()?;
         }
         self.params().check().map_err(|e| Error::Parameter(format!("{e} (τ_n = 0.5 + M (τ_w − 0.5): for M = {} adjust tau_w)", self.viscosity_ratio)))
     }
@@ -602,7 +784,7 @@ mod tests {
     fn mixed_wettability_maps() {
         // Two walls (z = 0 and z = 9) as separate grains, pore between.
         let pore = Array3::from_shape_fn((10, 6, 6), |(z, _, _)| (1..9).contains(&z));
-        let m = MixedWettability { min_deg: 8.6, max_deg: 104.2, per: WettabilityUnit::Grain, seed: 7 };
+        let m = MixedWettability::uniform(8.6, 104.2, WettabilityUnit::Grain, 7);
         let (map, mean) = m.phi_s_map(pore.view(), [true, true, false]).unwrap();
         let (lo, hi) = (phi_s_for_angle(8.6).unwrap() as f32, phi_s_for_angle(104.2).unwrap() as f32);
         let bottom: Vec<f32> = map[..36].to_vec();
@@ -612,9 +794,45 @@ mod tests {
         assert!(map.iter().zip(pore.iter()).all(|(&v, &p)| p || (v >= lo && v <= hi)));
         assert!(mean > 8.6 && mean < 104.2);
         assert_eq!(m.phi_s_map(pore.view(), [true, true, false]).unwrap().0, map);
-        let v = MixedWettability { per: WettabilityUnit::Voxel, ..m };
+        let v = MixedWettability { per: WettabilityUnit::Voxel, ..m.clone() };
         let (vmap, _) = v.phi_s_map(pore.view(), [true, true, false]).unwrap();
         assert!(vmap[..36].iter().any(|&x| x != vmap[0]));
-        assert!(MixedWettability { min_deg: 120.0, max_deg: 60.0, ..m }.phi_s_map(pore.view(), [true; 3]).is_err());
+        assert!(MixedWettability::uniform(120.0, 60.0, WettabilityUnit::Grain, 7).phi_s_map(pore.view(), [true; 3]).is_err());
+    }
+
+    /// Measured angles: per grain, a grain with points takes their mean and a grain without
+    /// draws one of the measured values; per voxel, each wall voxel takes its nearest point's
+    /// angle; points off the grid and angles outside 0–180° are refused.
+    #[test]
+    fn measured_wettability_maps() {
+        let pore = Array3::from_shape_fn((10, 6, 6), |(z, _, _)| (1..9).contains(&z));
+        let phi = |a: f64| phi_s_for_angle(a).unwrap() as f32;
+        // Points on the bottom wall's surface (z = 0.5): θ 30 at x < 3, θ 40 at x ≥ 3.
+        let points: Vec<[f64; 3]> = (0..6).flat_map(|x| (0..6).map(move |y| [x as f64, y as f64, 0.5])).collect();
+        let angles_deg: Vec<f64> = points.iter().map(|p| if p[0] < 2.5 { 30.0 } else { 40.0 }).collect();
+        let source = AngleSource::Measured(MeasuredAngles { points: points.clone(), angles_deg: angles_deg.clone() });
+        let g = MixedWettability { source: source.clone(), per: WettabilityUnit::Grain, seed: 3 };
+        let (map, _) = g.phi_s_map(pore.view(), [true, true, false]).unwrap();
+        assert!(map[..36].iter().all(|&v| v == phi(35.0)), "the bottom grain takes the mean of its points");
+        let top = map[9 * 36];
+        assert!(map[9 * 36..].iter().all(|&v| v == top) && (top == phi(30.0) || top == phi(40.0)), "the top grain draws a measured value");
+        let v = MixedWettability { source, per: WettabilityUnit::Voxel, seed: 3 };
+        let (vmap, _) = v.phi_s_map(pore.view(), [true, true, false]).unwrap();
+        for y in 0..6 {
+            for x in 0..6 {
+                let want = if x < 3 { phi(30.0) } else { phi(40.0) };
+                assert_eq!(vmap[y * 6 + x], want, "bottom wall voxel x {x} y {y}");
+            }
+        }
+        let off = MeasuredAngles { points: vec![[0.0, 0.0, 12.0]], angles_deg: vec![30.0] };
+        let e = MixedWettability { source: AngleSource::Measured(off), per: WettabilityUnit::Grain, seed: 3 }.phi_s_map(pore.view(), [true; 3]).unwrap_err();
+        assert!(e.to_string().contains("outside the 6 × 6 × 10 grid"), "{e}");
+        let bad = MeasuredAngles { points: vec![[0.0, 0.0, 0.5]], angles_deg: vec![200.0] };
+        assert!(MixedWettability { source: AngleSource::Measured(bad), per: WettabilityUnit::Grain, seed: 3 }.phi_s_map(pore.view(), [true; 3]).is_err());
+        // The summary that keys a checkpoint changes with the values.
+        let a = serde_json::to_string(&MeasuredAngles { points: points.clone(), angles_deg: angles_deg.clone() }).unwrap();
+        let mut other = angles_deg;
+        other[0] = 31.0;
+        assert_ne!(a, serde_json::to_string(&MeasuredAngles { points, angles_deg: other }).unwrap());
     }
 }

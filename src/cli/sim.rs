@@ -596,6 +596,9 @@ pub(super) fn relperm(a: RelpermArgs) -> Result<()> {
         Some(s) => Some(rockvox::analysis::relperm::parse_targets(s).map_err(|e| anyhow!("--sw {e}"))?),
         None => None,
     };
+    if run.contact_angle_points.is_some() && subvolumes.is_some() {
+        bail!("--contact-angle-points gives angles at voxels of the whole image, not of each slab: drop --subvolumes (or cut the image and its points first)");
+    }
     if compare_ct.is_some() && (sw.is_some() || directions.is_some() || subvolumes.is_some()) {
         bail!("--compare-ct runs one point at the image's S_w: drop --sw, --directions and --subvolumes");
     }
