@@ -500,21 +500,8 @@ impl TwoPhaseArgs {
         let a = rockvox::units::parse_axis(&self.axis).map_err(|e| anyhow!("--axis: {e}"))?;
         let mut force = [0.0; 3];
         force[a] = self.force;
-        let mixed = match &self.contact_angle_range {
-            None => None,
-            Some(r) => {
-                let (lo, hi) = r.split_once(':').ok_or_else(|| anyhow!("--contact-angle-range {r}: write MIN:MAX in degrees, e.g. 8.6:104.2"))?;
-                let p = |v: &str| v.trim().parse::<f64>().map_err(|_| anyhow!("--contact-angle-range {r}: '{v}' is not a number of degrees"));
-                Some(rockvox::lbm::two_phase::MixedWettability::uniform(p(lo)?, p(hi)?, self.wettability_per, self.seed))
-            }
-        };
-        let mixed = match &self.contact_angle_points {
-            None => mixed,
-            Some(f) => {
-                let measured = read_contact_points(f)?;
-                Some(rockvox::lbm::two_phase::MixedWettability { source: rockvox::lbm::two_phase::AngleSource::Measured(measured), per: self.wettability_per, seed: self.seed })
-            }
-        };
+        let mixed = rockvox::analysis::two_phase::mixed_wettability(self.contact_angle_range.as_deref(), self.contact_angle_points.as_deref(), self.wettability_per, self.seed)
+            .map_err(|e| anyhow!("{}{e}", if self.contact_angle_points.is_some() { "--contact-angle-points " } else { "--" }))?;
         let cfg = rockvox::lbm::two_phase::TwoPhaseConfig {
             alpha: self.alpha,
             beta: self.beta,
@@ -538,30 +525,6 @@ impl TwoPhaseArgs {
         };
         Ok((cfg, init))
     }
-}
-
-/// Contact angles measured at points: a CSV whose header names x, y, z and theta_deg.
-fn read_contact_points(f: &Path) -> Result<rockvox::lbm::two_phase::MeasuredAngles> {
-    let text = std::fs::read_to_string(f).with_context(|| format!("--contact-angle-points {}: cannot read it", f.display()))?;
-    let mut lines = text.lines().filter(|l| !l.trim().is_empty());
-    let header: Vec<&str> = lines.next().unwrap_or("").split(',').map(str::trim).collect();
-    let col = |name: &str| {
-        header.iter().position(|h| *h == name).ok_or_else(|| anyhow!("--contact-angle-points {}: no column '{name}' in the header {header:?}; write x,y,z,theta_deg (voxel coordinates and degrees), as `rockvox analyze contact-angle` does", f.display()))
-    };
-    let (cx, cy, cz, ct) = (col("x")?, col("y")?, col("z")?, col("theta_deg")?);
-    let (mut points, mut angles_deg) = (Vec::new(), Vec::new());
-    for (n, line) in lines.enumerate() {
-        let v: Vec<&str> = line.split(',').map(str::trim).collect();
-        let num = |c: usize| -> Result<f64> {
-            v.get(c).and_then(|s| s.parse::<f64>().ok()).filter(|x| x.is_finite()).ok_or_else(|| anyhow!("--contact-angle-points {}: line {}: '{line}' needs numbers in columns x, y, z and theta_deg", f.display(), n + 2))
-        };
-        points.push([num(cx)?, num(cy)?, num(cz)?]);
-        angles_deg.push(num(ct)?);
-    }
-    if points.is_empty() {
-        bail!("--contact-angle-points {}: no points below the header", f.display());
-    }
-    Ok(rockvox::lbm::two_phase::MeasuredAngles { points, angles_deg })
 }
 
 #[derive(Args, Clone)]

@@ -825,6 +825,17 @@ fn analyze_contact_angle_of_a_cap() {
     let c: serde_json::Value = serde_json::from_str(&ok(p, &a.iter().map(|s| s.as_str()).collect::<Vec<_>>())).unwrap();
     let theta = c["two_phase"]["calibrated_angle_deg"].as_f64().unwrap();
     assert!((theta - mean).abs() < 0.5, "run at {theta}°, measured mean {mean}°");
+    // The same from a scene, its points file relative to the scene file.
+    std::fs::create_dir(p.join("sc")).unwrap();
+    std::fs::write(
+        p.join("sc/s.toml"),
+        "[input]\npath = \"../cap.tif\"\n[output]\nfolder = \"out\"\n[stages.two-phase]\ncontact_angle_points = \"../ca/contact_points.csv\"\nmax_steps = 40\ncheck_interval = 20\nprecision = \"f32\"\n",
+    )
+    .unwrap();
+    ok(&p.join("sc"), &["run", "s.toml"]);
+    let r: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(p.join("sc/out/report.json")).unwrap()).unwrap();
+    let st = r["stages"]["two_phase"]["result"]["calibrated_angle_deg"].as_f64().unwrap();
+    assert_eq!(st, theta, "the scene and the CLI run the same wettability");
     std::fs::write(p.join("bad.csv"), "x,y,angle\n1,2,30\n").unwrap();
     let b = run("bad.csv", "colbad");
     fails(p, &b.iter().map(|s| s.as_str()).collect::<Vec<_>>(), "no column 'z'");

@@ -6,9 +6,63 @@ use crate::error::{fail, Result};
 use crate::analysis::pore_size::{labels_at_saturation, solid_distance2};
 use ndarray::Array3;
 use rockvox_io::{Legend, Metadata, Phase, Volume, VoxelData, WriteOptions};
-use rockvox_lbm::two_phase::TwoPhaseResult;
+use rockvox_lbm::two_phase::{AngleSource, MeasuredAngles, MixedWettability, TwoPhaseResult, WettabilityUnit};
 use rockvox_morphology::drainage::Face;
 use rockvox_morphology::invasion::Invasion;
+
+/// Contact angles measured at points, from a CSV whose header names `x`, `y`, `z` (voxel
+/// coordinates of the simulated image) and `theta_deg`, such as the `contact_points.csv` that
+/// `rockvox analyze contact-angle` writes.
+pub fn read_contact_points(path: &std::path::Path) -> Result<MeasuredAngles> {
+    let what = path.display();
+    let text = std::fs::read_to_string(path).map_err(|e| crate::error::Error::Invalid(format!("{what}: cannot read the contact points: {e}")))?;
+    let mut lines = text.lines().filter(|l| !l.trim().is_empty());
+    let header: Vec<&str> = lines.next().unwrap_or("").split(',').map(str::trim).collect();
+    let col = |name: &str| -> Result<usize> {
+        match header.iter().position(|h| *h == name) {
+            Some(c) => Ok(c),
+            None => fail!("{what}: no column '{name}' in the header {header:?}; write x,y,z,theta_deg (voxel coordinates and degrees), as `rockvox analyze contact-angle` does"),
+        }
+    };
+    let (cx, cy, cz, ct) = (col("x")?, col("y")?, col("z")?, col("theta_deg")?);
+    let (mut points, mut angles_deg) = (Vec::new(), Vec::new());
+    for (n, line) in lines.enumerate() {
+        let v: Vec<&str> = line.split(',').map(str::trim).collect();
+        let num = |c: usize| -> Result<f64> {
+            match v.get(c).and_then(|s| s.parse::<f64>().ok()).filter(|x| x.is_finite()) {
+                Some(x) => Ok(x),
+                None => fail!("{what}: line {}: '{line}' needs numbers in columns x, y, z and theta_deg", n + 2),
+            }
+        };
+        points.push([num(cx)?, num(cy)?, num(cz)?]);
+        angles_deg.push(num(ct)?);
+    }
+    if points.is_empty() {
+        fail!("{what}: no contact points below the header");
+    }
+    Ok(MeasuredAngles { points, angles_deg })
+}
+
+/// Mixed wettability from a user's settings: a range `"MIN:MAX"` in degrees (drawn uniformly)
+/// or a file of measured points ([`read_contact_points`]), one angle per `per` unit; neither:
+/// `None` (one angle everywhere).
+pub fn mixed_wettability(range: Option<&str>, points: Option<&std::path::Path>, per: WettabilityUnit, seed: u64) -> Result<Option<MixedWettability>> {
+    match (range, points) {
+        (Some(_), Some(_)) => fail!("give a contact-angle range or measured contact points, not both"),
+        (Some(r), None) => {
+            let Some((lo, hi)) = r.split_once(':') else { fail!("contact-angle range '{r}': write MIN:MAX in degrees, e.g. 8.6:104.2") };
+            let num = |v: &str| -> Result<f64> {
+                match v.trim().parse::<f64>() {
+                    Ok(x) => Ok(x),
+                    Err(_) => fail!("contact-angle range '{r}': '{v}' is not a number of degrees"),
+                }
+            };
+            Ok(Some(MixedWettability::uniform(num(lo)?, num(hi)?, per, seed)))
+        }
+        (None, Some(f)) => Ok(Some(MixedWettability { source: AngleSource::Measured(read_contact_points(f)?), per, seed })),
+        (None, None) => Ok(None),
+    }
+}
 
 /// Where each fluid starts.
 #[derive(Clone, Debug, serde::Serialize)]

@@ -103,6 +103,8 @@ pub struct Context {
     pub invasion: Option<(String, rockvox_morphology::invasion::Invasion)>,
     /// The flow field of the last permeability run, for sub-volume (REV) permeability.
     pub flow: Option<FlowField>,
+    /// The folder that relative paths in stage settings are read from (the scene file's).
+    pub base: PathBuf,
 }
 
 /// The velocity field of the last driven axis (lattice units, `[z][y][x]`, x y z), with the
@@ -117,7 +119,7 @@ pub struct FlowField {
 
 impl Context {
     pub fn new(volume: Volume, out: PathBuf) -> Self {
-        Context { volume, generated: None, gray: None, out, pore_mask: None, components: None, solid_distance2: None, local_thickness: [None, None], invasion: None, flow: None }
+        Context { volume, generated: None, gray: None, out, pore_mask: None, components: None, solid_distance2: None, local_thickness: [None, None], invasion: None, flow: None, base: PathBuf::from(".") }
     }
     pub fn pore_mask(&mut self) -> Result<&Array3<bool>> {
         if self.pore_mask.is_none() {
@@ -242,6 +244,7 @@ pub fn run_scene(scene: &Scene, base: &Path, out: Option<&Path>) -> Result<(Repo
         let (vol, info) = load_input(&scene.input, base)?;
         let mut report = Report::new(scene.title.clone().unwrap_or_else(|| "rockvox report".into()));
         let mut ctx = Context::new(vol, tmp.clone());
+        ctx.base = base.to_path_buf();
         ctx.generated = info;
         let mut timings = serde_json::Map::new();
         timings.insert("input".into(), serde_json::json!(t0.elapsed().as_secs_f64()));

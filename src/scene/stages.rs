@@ -324,6 +324,17 @@ struct TwoPhaseStage {
     init: Option<String>,
     #[serde(default = "d_angle")]
     contact_angle: f64,
+    /// Mixed wettability: angles drawn uniformly from "MIN:MAX" degrees instead of `contact_angle`.
+    contact_angle_range: Option<String>,
+    /// Mixed wettability from measured angles: a CSV of x, y, z, theta_deg (voxels of this
+    /// volume), e.g. `analyze contact-angle`'s contact_points.csv; relative to the scene file.
+    contact_angle_points: Option<std::path::PathBuf>,
+    /// "grain" (default) or "voxel": the unit that takes one angle.
+    #[serde(default = "d_grain")]
+    wettability_per: crate::lbm::two_phase::WettabilityUnit,
+    /// Seed of the mixed-wettability draw.
+    #[serde(default = "d_seed1")]
+    seed: u64,
     #[serde(default = "d_one")]
     viscosity_ratio: f64,
     #[serde(default = "d_force")]
@@ -342,6 +353,17 @@ struct TwoPhaseStage {
 }
 fn d_angle() -> f64 {
     45.0
+}
+fn d_grain() -> crate::lbm::two_phase::WettabilityUnit {
+    crate::lbm::two_phase::WettabilityUnit::Grain
+}
+fn d_seed1() -> u64 {
+    1
+}
+/// A stage's mixed wettability, its points file relative to the scene file.
+fn stage_wettability(ctx: &Context, range: Option<&str>, points: Option<&std::path::Path>, per: crate::lbm::two_phase::WettabilityUnit, seed: u64, stage: &str) -> Result<Option<crate::lbm::two_phase::MixedWettability>> {
+    let points = points.map(|p| if p.is_absolute() { p.to_path_buf() } else { ctx.base.join(p) });
+    crate::analysis::two_phase::mixed_wettability(range, points.as_deref(), per, seed).within(|| stage.into())
 }
 fn d_one() -> f64 {
     1.0
@@ -367,6 +389,7 @@ fn two_phase(ctx: &mut Context, p: &toml::Value, report: &mut Report) -> Result<
         tau_w: o.tau_w.unwrap_or(d.tau_w),
         viscosity_ratio: o.viscosity_ratio,
         contact_angle_deg: o.contact_angle,
+        mixed: stage_wettability(ctx, o.contact_angle_range.as_deref(), o.contact_angle_points.as_deref(), o.wettability_per, o.seed, "two-phase")?,
         force,
         max_steps: o.max_steps.unwrap_or(d.max_steps),
         check_interval: o.check_interval.unwrap_or(d.check_interval),
@@ -1157,6 +1180,17 @@ struct RelpermStage {
     init: Option<String>,
     #[serde(default = "d_angle")]
     contact_angle: f64,
+    /// Mixed wettability: angles drawn uniformly from "MIN:MAX" degrees instead of `contact_angle`.
+    contact_angle_range: Option<String>,
+    /// Mixed wettability from measured angles: a CSV of x, y, z, theta_deg (voxels of this
+    /// volume), e.g. `analyze contact-angle`'s contact_points.csv; relative to the scene file.
+    contact_angle_points: Option<std::path::PathBuf>,
+    /// "grain" (default) or "voxel": the unit that takes one angle.
+    #[serde(default = "d_grain")]
+    wettability_per: crate::lbm::two_phase::WettabilityUnit,
+    /// Seed of the mixed-wettability draw.
+    #[serde(default = "d_seed1")]
+    seed: u64,
     #[serde(default = "d_one")]
     viscosity_ratio: f64,
     #[serde(default = "d_force")]
@@ -1206,6 +1240,7 @@ fn relperm(ctx: &mut Context, p: &toml::Value, report: &mut Report) -> Result<()
         tau_w: o.tau_w.unwrap_or(d.tau_w),
         viscosity_ratio: o.viscosity_ratio,
         contact_angle_deg: o.contact_angle,
+        mixed: stage_wettability(ctx, o.contact_angle_range.as_deref(), o.contact_angle_points.as_deref(), o.wettability_per, o.seed, "relperm")?,
         force,
         max_steps: o.max_steps.unwrap_or(d.max_steps),
         check_interval: o.check_interval.unwrap_or(d.check_interval),
