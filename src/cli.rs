@@ -492,6 +492,10 @@ struct TwoPhaseArgs {
     convergence: rockvox::lbm::permeability::Convergence,
     #[arg(long, default_value = "f64")]
     precision: rockvox::lbm::permeability::Precision,
+    /// Momentum collision: mrt (the seed's model) or trt (about 13 % faster on f32; its own
+    /// contact-angle calibration, docs/color.md).
+    #[arg(long, default_value = "mrt")]
+    collision: rockvox::lbm::color_gradient::Relaxation,
 }
 
 impl TwoPhaseArgs {
@@ -509,6 +513,7 @@ impl TwoPhaseArgs {
             viscosity_ratio: self.viscosity_ratio,
             contact_angle_deg: self.contact_angle,
             mixed,
+            relaxation: self.collision,
             force,
             max_steps: self.max_steps,
             check_interval: self.check_interval,

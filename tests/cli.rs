@@ -302,6 +302,13 @@ fn sim_color_runs_and_refuses_bad_input() {
     }
     let j: serde_json::Value = serde_json::from_str(&ok(d.path(), &["sim", "color", "slit.tif", "--sw", "0.6", "--init", "opening", "--max-steps", "100", "--check-interval", "100", "--json", "-o", "op"])).unwrap();
     assert!((j["initial_state"]["s_w"].as_f64().unwrap() - 0.323).abs() < 0.005, "{}", j["initial_state"]);
+    // TRT runs at 45° through its own calibration: another φ_s for the same angle.
+    let t: serde_json::Value = serde_json::from_str(&ok(d.path(), &["sim", "color", "slit.tif", "--sw", "0.6", "--collision", "trt", "--contact-angle", "45", "--max-steps", "100", "--check-interval", "100", "--json", "-o", "trt"])).unwrap();
+    let m: serde_json::Value = serde_json::from_str(&ok(d.path(), &["sim", "color", "slit.tif", "--sw", "0.6", "--contact-angle", "45", "--max-steps", "100", "--check-interval", "100", "--json", "-o", "mrt"])).unwrap();
+    let (tp, mp) = (t["two_phase"]["phi_s"].as_f64().unwrap(), m["two_phase"]["phi_s"].as_f64().unwrap());
+    assert!(tp > mp + 0.02, "TRT φ_s {tp} against MRT {mp} at 45°");
+    assert!((t["two_phase"]["calibrated_angle_deg"].as_f64().unwrap() - 45.0).abs() < 1e-9);
+    assert_eq!(t["two_phase"]["config"]["relaxation"], "trt");
     fails(d.path(), &["sim", "color", "slit.tif", "--sw", "1.5", "-o", "bad"], "--sw 1.5");
     fails(d.path(), &["sim", "color", "slit.tif", "-o", "bad"], "no non-wetting label");
     fails(d.path(), &["sim", "color", "slit.tif", "--sw", "0.5", "--contact-angle", "200", "-o", "bad"], "contact angle 200");

@@ -1,14 +1,15 @@
 //! Measures the contact angle of 2D sessile drops across the wall phase value φ_s, the table
 //! behind `rockvox_lbm::contact_angle::CALIBRATION`.
 //!
-//! `cargo run --release -p rockvox-lbm --example contact_angle_calibration [RADIUS]`
-use rockvox_lbm::color_gradient::ColorParams;
+//! `cargo run --release -p rockvox-lbm --example contact_angle_calibration [RADIUS] [mrt|trt]`
+use rockvox_lbm::color_gradient::{ColorParams, Relaxation};
 use rockvox_lbm::contact_angle::simulate_sessile_drop;
 
 fn main() {
     let r: f64 = std::env::args().nth(1).map(|v| v.parse().expect("radius")).unwrap_or(20.0);
-    let p = ColorParams::default();
-    println!("# radius {r}, alpha {}, beta {}, tau 1", p.alpha, p.beta);
+    let relaxation: Relaxation = std::env::args().nth(2).map(|v| v.parse().expect("mrt or trt")).unwrap_or_default();
+    let p = ColorParams { relaxation, ..ColorParams::default() };
+    println!("# radius {r}, alpha {}, beta {}, tau 1, {}", p.alpha, p.beta, relaxation.name());
     println!("phi_s,theta_deg,steps,seconds");
     for i in 0..=8 {
         let phi_s = -0.8 + 0.2 * i as f64;

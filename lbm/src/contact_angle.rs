@@ -17,6 +17,7 @@
 //! to, but not, the cos θ = −φ_s often assumed: 40° against 37° at φ_s = −0.8, 128.6° against
 //! 126.9° at 0.6.
 
+use crate::color_gradient::Relaxation;
 use crate::error::{fail, Error, Result};
 
 /// Contour points closer than this to the wall (lattice units) are left out of the circle fit.
@@ -38,6 +39,22 @@ pub const CALIBRATION: &[(f64, f64)] = &[
     (0.4, 114.4),
     (0.6, 128.6),
     (0.8, 144.1),
+    (1.0, 180.0),
+];
+
+/// [`CALIBRATION`] for TRT (Λ = 3/16), measured the same way (radii 12 and 20, docs/color.md):
+/// within 0.4° of MRT's from φ_s −0.4 up, 1.2° and 3° more wetting at −0.6 and −0.8.
+pub const CALIBRATION_TRT: &[(f64, f64)] = &[
+    (-1.0, 0.0),
+    (-0.8, 37.1),
+    (-0.6, 52.4),
+    (-0.4, 65.7),
+    (-0.2, 78.3),
+    (0.0, 89.9),
+    (0.2, 102.3),
+    (0.4, 114.8),
+    (0.6, 128.8),
+    (0.8, 144.4),
     (1.0, 180.0),
 ];
 
@@ -130,17 +147,36 @@ pub fn sessile_angle(phi: &[Vec<f32>]) -> Option<f64> {
     Some((-zc / r).clamp(-1.0, 1.0).acos().to_degrees())
 }
 
-/// The angle that the calibration gives a wall value φ_s (linear between table points).
-pub fn angle_for_phi_s(phi_s: f64) -> f64 {
-    interpolate(CALIBRATION.iter().map(|&(p, t)| (p, t)), phi_s.clamp(-1.0, 1.0))
+/// The calibration of a collision operator: the angle depends on it (TRT wets about 2° more
+/// than MRT at φ_s −0.6), so each has its own table, measured the same way.
+pub fn calibration(relaxation: Relaxation) -> &'static [(f64, f64)] {
+    match relaxation {
+        Relaxation::Mrt => CALIBRATION,
+        Relaxation::Trt => CALIBRATION_TRT,
+    }
 }
 
-/// The wall value φ_s for a contact angle θ (degrees, 0–180) by the calibration.
+/// The angle that the MRT calibration gives a wall value φ_s (linear between table points).
+pub fn angle_for_phi_s(phi_s: f64) -> f64 {
+    angle_for_phi_s_with(Relaxation::Mrt, phi_s)
+}
+
+/// The wall value φ_s for a contact angle θ (degrees, 0–180) by the MRT calibration.
 pub fn phi_s_for_angle(theta_deg: f64) -> Result<f64> {
+    phi_s_for_angle_with(Relaxation::Mrt, theta_deg)
+}
+
+/// [`angle_for_phi_s`] by the calibration of `relaxation`.
+pub fn angle_for_phi_s_with(relaxation: Relaxation, phi_s: f64) -> f64 {
+    interpolate(calibration(relaxation).iter().map(|&(p, t)| (p, t)), phi_s.clamp(-1.0, 1.0))
+}
+
+/// [`phi_s_for_angle`] by the calibration of `relaxation`.
+pub fn phi_s_for_angle_with(relaxation: Relaxation, theta_deg: f64) -> Result<f64> {
     if !(0.0..=180.0).contains(&theta_deg) {
         fail!(Parameter, "contact angle {theta_deg}°: must lie between 0 and 180 degrees");
     }
-    Ok(interpolate(CALIBRATION.iter().map(|&(p, t)| (t, p)), theta_deg))
+    Ok(interpolate(calibration(relaxation).iter().map(|&(p, t)| (t, p)), theta_deg))
 }
 
 fn interpolate(table: impl Iterator<Item = (f64, f64)>, x: f64) -> f64 {
@@ -229,13 +265,16 @@ mod tests {
 
     #[test]
     fn calibration_is_monotone_and_inverts() {
-        for w in CALIBRATION.windows(2) {
-            assert!(w[1].0 > w[0].0 && w[1].1 > w[0].1, "{w:?}");
+        for rx in [Relaxation::Mrt, Relaxation::Trt] {
+            for w in calibration(rx).windows(2) {
+                assert!(w[1].0 > w[0].0 && w[1].1 > w[0].1, "{w:?}");
+            }
+            for &(p, t) in calibration(rx) {
+                assert!((phi_s_for_angle_with(rx, t).unwrap() - p).abs() < 1e-12);
+                assert!((angle_for_phi_s_with(rx, p) - t).abs() < 1e-12);
+            }
+            assert!(phi_s_for_angle_with(rx, 181.0).is_err());
         }
-        for &(p, t) in CALIBRATION {
-            assert!((phi_s_for_angle(t).unwrap() - p).abs() < 1e-12);
-            assert!((angle_for_phi_s(p) - t).abs() < 1e-12);
-        }
-        assert!(phi_s_for_angle(181.0).is_err());
+        assert_eq!(phi_s_for_angle(45.0).unwrap(), phi_s_for_angle_with(Relaxation::Mrt, 45.0).unwrap());
     }
 }

@@ -18,11 +18,11 @@
 
 use crate::error::{fail, Error, ParseError, Result};
 use crate::collision::Real;
-use crate::color_gradient::{ColorParams, ViscosityMixing, SIGMA_PER_ALPHA};
+use crate::color_gradient::{ColorParams, Relaxation, ViscosityMixing, SIGMA_PER_ALPHA};
 use crate::color_solver::{PhaseSums, Wetting};
 use crate::communicator::{Communicator, Solo};
 use crate::domain_decomposition::DecomposedColor;
-use crate::contact_angle::{angle_for_phi_s, phi_s_for_angle};
+use crate::contact_angle::{angle_for_phi_s_with, phi_s_for_angle_with};
 use crate::permeability::{aitken, Convergence, Precision};
 use crate::slab_input::PoreLayers;
 use ndarray::{Array3, ArrayView3};
@@ -50,6 +50,10 @@ pub struct TwoPhaseConfig {
     pub mixed: Option<MixedWettability>,
     /// Body force on both fluids, x y z.
     pub force: [f64; 3],
+    /// The momentum collision: MRT (the default, as the seed's model) or TRT (faster; its own
+    /// contact-angle calibration, [`crate::contact_angle::calibration`]).
+    #[serde(default)]
+    pub relaxation: Relaxation,
     pub periodic: [bool; 3],
     pub max_steps: u64,
     pub check_interval: u64,
@@ -100,6 +104,7 @@ impl Default for TwoPhaseConfig {
             contact_angle_deg: 90.0,
             mixed: None,
             force: [0.0; 3],
+            relaxation: Relaxation::Mrt,
             periodic: [true; 3],
             max_steps: 20_000,
             check_interval: 500,
@@ -234,9 +239,10 @@ impl MixedWettability {
         }
     }
 
-    /// The wall value φ_s of every voxel of `pore`'s grid (solid voxels get their angle's φ_s;
-    /// pore voxels 0, unused), and the mean angle over the solid voxels.
-    pub fn phi_s_map(&self, pore: ArrayView3<bool>, periodic: [bool; 3]) -> Result<(Vec<f32>, f64)> {
+    /// The wall value φ_s of every voxel of `pore`'s grid (solid voxels get their angle's φ_s by
+    /// the calibration of `relaxation`; pore voxels 0, unused), and the mean angle over the
+    /// solid voxels.
+    pub fn phi_s_map(&self, pore: ArrayView3<bool>, periodic: [bool; 3], relaxation: Relaxation) -> Result<(Vec<f32>, f64)> {
         self.check()?;
         let solid = pore.mapv(|p| !p);
         let labels = match self.per {
@@ -263,7 +269,7 @@ impl MixedWettability {
             if is_solid {
                 sum += angles[i];
                 count += 1;
-                map[i] = phi_s_for_angle(angles[i])? as f32;
+                map[i] = phi_s_for_angle_with(relaxation, angles[i])? as f32;
             }
         }
         Ok((map, if count > 0 { sum / count as f64 } else { f64::NAN }))
@@ -376,7 +382,7 @@ impl TwoPhaseConfig {
         if !(self.viscosity_ratio > 0.0 && self.viscosity_ratio.is_finite()) {
             fail!(Parameter, "viscosity ratio {}: must be positive", self.viscosity_ratio);
         }
-        phi_s_for_angle(self.contact_angle_deg)?;
+        phi_s_for_angle_with(self.relaxation, self.contact_angle_deg)?;
         if !(self.alpha > 0.0) {
             fail!(Parameter, "alpha = {}: a two-phase run needs an interfacial tension, alpha > 0", self.alpha);
         }
@@ -392,7 +398,7 @@ impl TwoPhaseConfig {
         self.params().check().map_err(|e| Error::Parameter(format!("{e} (τ_n = 0.5 + M (τ_w − 0.5): for M = {} adjust tau_w)", self.viscosity_ratio)))
     }
     pub fn params(&self) -> ColorParams {
-        ColorParams { alpha: self.alpha, beta: self.beta, force: self.force, mixing: self.mixing, ..ColorParams::default().with_viscosity_ratio(self.tau_w, self.viscosity_ratio) }
+        ColorParams { alpha: self.alpha, beta: self.beta, force: self.force, mixing: self.mixing, relaxation: self.relaxation, ..ColorParams::default().with_viscosity_ratio(self.tau_w, self.viscosity_ratio) }
     }
 }
 
@@ -539,23 +545,24 @@ fn run_key(pore: &dyn PoreLayers, nonwetting: &dyn PoreLayers, owned: std::ops::
     }
     let c = TwoPhaseConfig { max_steps: 0, ..cfg.clone() };
     // The settings, the calibration that turns angles into φ_s, and the checkpoint's layout.
-    h.json(&serde_json::json!({ "config": c, "calibration": crate::contact_angle::CALIBRATION, "layout": 2 }));
+    h.json(&serde_json::json!({ "config": c, "calibration": crate::contact_angle::calibration(cfg.relaxation), "layout": 2 }));
     Ok(h.finish("colour"))
 }
 
 #[allow(clippy::too_many_arguments)]
 fn run<T: Real>(pore: &dyn PoreLayers, nonwetting: &dyn PoreLayers, cfg: &TwoPhaseConfig, checkpoint: Option<&ColorCheckpoint>, comm: &dyn Communicator, want_fields: bool, mut on_check: impl FnMut(&Check)) -> Result<TwoPhaseResult> {
     cfg.check()?;
-    let mut phi_s = phi_s_for_angle(cfg.contact_angle_deg)?;
+    let rx = cfg.relaxation;
+    let mut phi_s = phi_s_for_angle_with(rx, cfg.contact_angle_deg)?;
     let params = cfg.params();
     let (nz, ny, nx) = pore.shape();
     let wetting = match &cfg.mixed {
         None => Wetting::Uniform(phi_s),
         Some(m) => {
-            let (map, mean) = m.phi_s_map(pore.layers(0..nz)?.view(), cfg.periodic)?;
+            let (map, mean) = m.phi_s_map(pore.layers(0..nz)?.view(), cfg.periodic, rx)?;
             // No solid voxel: only the faces, at the uniform angle.
             if mean.is_finite() {
-                phi_s = phi_s_for_angle(mean)?;
+                phi_s = phi_s_for_angle_with(rx, mean)?;
             }
             // Links through a non-periodic face see the mean.
             Wetting::PerVoxel { phi_s: map, face: phi_s }
@@ -708,7 +715,7 @@ fn run<T: Real>(pore: &dyn PoreLayers, nonwetting: &dyn PoreLayers, cfg: &TwoPha
     Ok(TwoPhaseResult {
         config: cfg.clone(),
         phi_s,
-        calibrated_angle_deg: angle_for_phi_s(phi_s),
+        calibrated_angle_deg: angle_for_phi_s_with(rx, phi_s),
         sigma,
         checks,
         steady,
@@ -777,6 +784,7 @@ impl TwoPhaseResult {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::contact_angle::phi_s_for_angle;
 
     /// Per grain, each solid component takes one angle; per voxel, the angles vary within a grain;
     /// all lie in the range, and the same seed gives the same map.
@@ -785,7 +793,7 @@ mod tests {
         // Two walls (z = 0 and z = 9) as separate grains, pore between.
         let pore = Array3::from_shape_fn((10, 6, 6), |(z, _, _)| (1..9).contains(&z));
         let m = MixedWettability::uniform(8.6, 104.2, WettabilityUnit::Grain, 7);
-        let (map, mean) = m.phi_s_map(pore.view(), [true, true, false]).unwrap();
+        let (map, mean) = m.phi_s_map(pore.view(), [true, true, false], Relaxation::Mrt).unwrap();
         let (lo, hi) = (phi_s_for_angle(8.6).unwrap() as f32, phi_s_for_angle(104.2).unwrap() as f32);
         let bottom: Vec<f32> = map[..36].to_vec();
         let top: Vec<f32> = map[9 * 36..].to_vec();
@@ -793,11 +801,11 @@ mod tests {
         assert_ne!(bottom[0], top[0]);
         assert!(map.iter().zip(pore.iter()).all(|(&v, &p)| p || (v >= lo && v <= hi)));
         assert!(mean > 8.6 && mean < 104.2);
-        assert_eq!(m.phi_s_map(pore.view(), [true, true, false]).unwrap().0, map);
+        assert_eq!(m.phi_s_map(pore.view(), [true, true, false], Relaxation::Mrt).unwrap().0, map);
         let v = MixedWettability { per: WettabilityUnit::Voxel, ..m.clone() };
-        let (vmap, _) = v.phi_s_map(pore.view(), [true, true, false]).unwrap();
+        let (vmap, _) = v.phi_s_map(pore.view(), [true, true, false], Relaxation::Mrt).unwrap();
         assert!(vmap[..36].iter().any(|&x| x != vmap[0]));
-        assert!(MixedWettability::uniform(120.0, 60.0, WettabilityUnit::Grain, 7).phi_s_map(pore.view(), [true; 3]).is_err());
+        assert!(MixedWettability::uniform(120.0, 60.0, WettabilityUnit::Grain, 7).phi_s_map(pore.view(), [true; 3], Relaxation::Mrt).is_err());
     }
 
     /// Measured angles: per grain, a grain with points takes their mean and a grain without
@@ -812,12 +820,12 @@ mod tests {
         let angles_deg: Vec<f64> = points.iter().map(|p| if p[0] < 2.5 { 30.0 } else { 40.0 }).collect();
         let source = AngleSource::Measured(MeasuredAngles { points: points.clone(), angles_deg: angles_deg.clone() });
         let g = MixedWettability { source: source.clone(), per: WettabilityUnit::Grain, seed: 3 };
-        let (map, _) = g.phi_s_map(pore.view(), [true, true, false]).unwrap();
+        let (map, _) = g.phi_s_map(pore.view(), [true, true, false], Relaxation::Mrt).unwrap();
         assert!(map[..36].iter().all(|&v| v == phi(35.0)), "the bottom grain takes the mean of its points");
         let top = map[9 * 36];
         assert!(map[9 * 36..].iter().all(|&v| v == top) && (top == phi(30.0) || top == phi(40.0)), "the top grain draws a measured value");
         let v = MixedWettability { source, per: WettabilityUnit::Voxel, seed: 3 };
-        let (vmap, _) = v.phi_s_map(pore.view(), [true, true, false]).unwrap();
+        let (vmap, _) = v.phi_s_map(pore.view(), [true, true, false], Relaxation::Mrt).unwrap();
         for y in 0..6 {
             for x in 0..6 {
                 let want = if x < 3 { phi(30.0) } else { phi(40.0) };
@@ -825,10 +833,10 @@ mod tests {
             }
         }
         let off = MeasuredAngles { points: vec![[0.0, 0.0, 12.0]], angles_deg: vec![30.0] };
-        let e = MixedWettability { source: AngleSource::Measured(off), per: WettabilityUnit::Grain, seed: 3 }.phi_s_map(pore.view(), [true; 3]).unwrap_err();
+        let e = MixedWettability { source: AngleSource::Measured(off), per: WettabilityUnit::Grain, seed: 3 }.phi_s_map(pore.view(), [true; 3], Relaxation::Mrt).unwrap_err();
         assert!(e.to_string().contains("outside the 6 × 6 × 10 grid"), "{e}");
         let bad = MeasuredAngles { points: vec![[0.0, 0.0, 0.5]], angles_deg: vec![200.0] };
-        assert!(MixedWettability { source: AngleSource::Measured(bad), per: WettabilityUnit::Grain, seed: 3 }.phi_s_map(pore.view(), [true; 3]).is_err());
+        assert!(MixedWettability { source: AngleSource::Measured(bad), per: WettabilityUnit::Grain, seed: 3 }.phi_s_map(pore.view(), [true; 3], Relaxation::Mrt).is_err());
         // The summary that keys a checkpoint changes with the values.
         let a = serde_json::to_string(&MeasuredAngles { points: points.clone(), angles_deg: angles_deg.clone() }).unwrap();
         let mut other = angles_deg;

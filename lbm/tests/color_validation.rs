@@ -2,7 +2,7 @@
 
 use ndarray::Array3;
 use rockvox_lbm::collision::Real;
-use rockvox_lbm::color_gradient::ColorParams;
+use rockvox_lbm::color_gradient::{ColorParams, Relaxation};
 use rockvox_lbm::color_solver::{ColorSolver, PhaseSums, Wetting};
 
 /// A drop of non-wetting fluid at rest in a periodic box: a disc of radius `r` extruded along z
@@ -61,10 +61,14 @@ fn slit_flow<T: Real>(h: usize, film: Option<usize>, m: f64) -> PhaseSums {
 }
 
 fn slit_flow_tol<T: Real>(h: usize, film: Option<usize>, m: f64, tol: f64) -> PhaseSums {
+    slit_flow_with::<T>(h, film, m, tol, Relaxation::Mrt)
+}
+
+fn slit_flow_with<T: Real>(h: usize, film: Option<usize>, m: f64, tol: f64, relaxation: Relaxation) -> PhaseSums {
     let shape = (h + 2, 2, 2);
     let fluid = Array3::from_shape_fn(shape, |(z, _, _)| z >= 1 && z <= h);
     let core = Array3::from_shape_fn(shape, |(z, _, _)| film.is_some_and(|f| z > f && z <= h - f));
-    let p = ColorParams { force: [1e-6, 0.0, 0.0], ..ColorParams::default().with_viscosity_ratio(1.0, m) };
+    let p = ColorParams { force: [1e-6, 0.0, 0.0], relaxation, ..ColorParams::default().with_viscosity_ratio(1.0, m) };
     let mut s = ColorSolver::<T>::new(fluid.view(), core.view(), [true, true, false], &Wetting::Uniform(-1.0), p).unwrap();
     let mut last = f64::NAN;
     loop {
@@ -294,4 +298,38 @@ fn divergence_is_caught_and_named() {
     assert!(e.contains("lower the force") && e.contains("tau_w") && e.contains("alpha"), "{e}");
     let step: u64 = e.split("step ").nth(1).unwrap().split(' ').next().unwrap().parse().unwrap();
     assert!(step <= 200, "caught at step {step}");
+}
+
+/// TRT (`--collision trt`): sessile drops follow its own calibration within 2° (as MRT's test),
+/// the layered slit gives the analytic k_r within 3 % (M 1 and 0.25), and drops give the MRT's
+/// σ/α (R 24 within 0.01 of the constant, R 12 within 2 % of R 24, as `laplace_law`): the
+/// interfacial stress is in the equilibrium, which both collisions share.
+#[test]
+fn trt_calibration_slit_and_laplace() {
+    use rockvox_lbm::contact_angle::{angle_for_phi_s_with, simulate_sessile_drop, FINITE_SIZE_SHIFT};
+    let p = ColorParams { relaxation: Relaxation::Trt, ..ColorParams::default() };
+    let r = 12.0;
+    for phi_s in [-0.6, 0.0, 0.6] {
+        let (theta, steps) = simulate_sessile_drop::<f64>(phi_s, p, r, 60_000).unwrap();
+        let want = angle_for_phi_s_with(Relaxation::Trt, phi_s) + FINITE_SIZE_SHIFT / r;
+        eprintln!("TRT φ_s {phi_s}: θ {theta:.2}° after {steps} steps (calibration at R {r}: {want:.2}°)");
+        assert!((theta - want).abs() < 2.0, "φ_s {phi_s}: {theta} vs {want}");
+    }
+    let h = 80;
+    let q1 = slit_flow_with::<f64>(h, None, 1.0, 1e-8, Relaxation::Trt).flux_w[0];
+    for (film, m) in [(16, 1.0), (24, 0.25)] {
+        let two = slit_flow_with::<f64>(h, Some(film), m, 1e-8, Relaxation::Trt);
+        let sw = 1.0 - two.volume_n / (h as f64 * 4.0);
+        let (krw, krn) = (two.flux_w[0] / q1, m * two.flux_n[0] / q1);
+        eprintln!("TRT slit M {m} S_w {sw:.3}: k_rw {krw:.4} ({:.4}), k_rn {krn:.4} ({:.4})", krw_exact(sw), krn_exact(sw, m));
+        assert!((krw / krw_exact(sw) - 1.0).abs() < 0.03 && (krn / krn_exact(sw, m) - 1.0).abs() < 0.03);
+    }
+    let sigma = |r: f64| {
+        let (rm, dp) = static_drop::<f64>((3.0 * r) as usize + 12, 2, r, ColorParams { alpha: 0.005, ..p }, 1000);
+        eprintln!("TRT cylinder R {rm:.3}: σ/α {:.4}", dp * rm / 0.005);
+        dp * rm / 0.005
+    };
+    let (s24, s12) = (sigma(24.0), sigma(12.0));
+    assert!((s24 - rockvox_lbm::color_gradient::SIGMA_PER_ALPHA).abs() < 0.01, "σ/α at R 24: {s24}");
+    assert!((s12 / s24 - 1.0).abs() < 0.02, "σ/α at R 12: {s12} against {s24} at R 24");
 }

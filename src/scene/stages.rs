@@ -348,6 +348,9 @@ struct TwoPhaseStage {
     check_interval: Option<u64>,
     tol: Option<f64>,
     precision: Option<crate::lbm::permeability::Precision>,
+    /// Momentum collision: "mrt" (default) or "trt".
+    #[serde(default)]
+    collision: crate::lbm::color_gradient::Relaxation,
     #[serde(default)]
     fields: Vec<String>,
 }
@@ -395,6 +398,7 @@ fn two_phase(ctx: &mut Context, p: &toml::Value, report: &mut Report) -> Result<
         check_interval: o.check_interval.unwrap_or(d.check_interval),
         tol: o.tol.unwrap_or(d.tol),
         precision: o.precision.unwrap_or(d.precision),
+        relaxation: o.collision,
         ..d
     };
     let init = match o.sw {
@@ -1209,6 +1213,9 @@ struct RelpermStage {
     check_interval: Option<u64>,
     tol: Option<f64>,
     precision: Option<crate::lbm::permeability::Precision>,
+    /// Momentum collision: "mrt" (default) or "trt".
+    #[serde(default)]
+    collision: crate::lbm::color_gradient::Relaxation,
     /// "extrapolated" (default) or "plain".
     #[serde(default = "d_extrapolated")]
     convergence: crate::lbm::permeability::Convergence,
@@ -1246,6 +1253,7 @@ fn relperm(ctx: &mut Context, p: &toml::Value, report: &mut Report) -> Result<()
         check_interval: o.check_interval.unwrap_or(d.check_interval),
         tol: o.tol.unwrap_or(d.tol),
         precision: o.precision.unwrap_or(d.precision),
+        relaxation: o.collision,
         ca_control: o.ca.map(|target| crate::lbm::ca_control::CaControl { target, ..Default::default() }),
         convergence: o.convergence,
         ..d
