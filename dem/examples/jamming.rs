@@ -1,7 +1,9 @@
 //! Packing fractions of frictionless packs grown to 10⁻⁴ k_n/D against Desmond & Weeks,
 //! φ = 0.634 + 0.0658 δ + 0.0857 S δ². `cargo run --release -p rockvox-dem --example jamming [N]
-//! [RATE] [f|0|all] [BALANCE]`: RATE the growth per step far from the target (default 2·10⁻⁵), `f` or
-//! `0` the frictional or frictionless cases only, BALANCE the unbalanced-force ratio at rest (10⁻²).
+//! [RATE] [f|0|all] [BALANCE] [DAMPING] [RESTITUTION] [KAPPA]`: RATE the growth per step far from the
+//! target (default 2·10⁻⁵), `f` or `0` the frictional or frictionless cases only, BALANCE the
+//! unbalanced-force ratio at rest (10⁻³), DAMPING the local damping (0.7), RESTITUTION the contact
+//! dashpot's (1: none), KAPPA the ratio k_n/k_s (the material's, from ν, by default).
 use rockvox_dem::packing::{grow_to_pressure, Growth};
 use rockvox_dem::placement::rsa;
 use rockvox_dem::size_distribution::{draw, Component, Diameters};
@@ -13,6 +15,10 @@ fn main() {
     // Third argument: `f` for the frictional case only, `0` for the frictionless ones only.
     let only = std::env::args().nth(3).unwrap_or_default();
     let balance: f64 = std::env::args().nth(4).map(|s| s.parse().unwrap()).unwrap_or(Growth::default().balance);
+    let damping: f64 = std::env::args().nth(5).map(|s| s.parse().unwrap()).unwrap_or(Settings::default().local_damping);
+    let restitution: f64 = std::env::args().nth(6).map(|s| s.parse().unwrap()).unwrap_or(Settings::default().restitution);
+    let kappa: Option<f64> = std::env::args().nth(7).map(|s| s.parse().unwrap());
+    let settings = Settings { local_damping: damping, restitution, ..Settings::default() };
     println!("| distribution | μ | N | φ | δ (COV) | S | Desmond–Weeks | steps | s |\n|---|---|---|---|---|---|---|---|---|");
     for (d, mu) in [
         (Diameters::Constant { d: 6.3e-4 }, 0.0),
@@ -27,6 +33,9 @@ fn main() {
         let t0 = std::time::Instant::now();
         let mut m = Material::named("sand").unwrap();
         m.friction = mu;
+        if let Some(k) = kappa {
+            m.stiffness_ratio = k;
+        }
         let comp = [Component { diameters: d, material: 0, mass_share: 1.0 }];
         let dm = d.mean_cube().cbrt();
         let gm = m.density * std::f64::consts::PI / 6.0 * d.mean_cube();
@@ -36,7 +45,7 @@ fn main() {
         let l = (solid / 0.64).cbrt();
         let small: Vec<f64> = dr.diameters.iter().map(|x| x * 0.6).collect();
         let pos = rsa(&small, [0.0; 3], [l; 3], [true; 3], None, 1, 10_000).unwrap();
-        let mut sys = System::new(Domain { lo: [0.0; 3], hi: [l; 3], periodic: [true; 3] }, vec![m.clone()], Settings::default()).unwrap();
+        let mut sys = System::new(Domain { lo: [0.0; 3], hi: [l; 3], periodic: [true; 3] }, vec![m.clone()], settings.clone()).unwrap();
         for (p, x) in pos.iter().zip(&small) {
             sys.add_grain(*p, 0.5 * x, 0).unwrap();
         }
