@@ -326,22 +326,25 @@ impl<T: Real> ColorCollision<T> {
             sv[l] = v;
             sq[l] = T::c(8.0) * (T::c(2.0) - v) / (T::c(8.0) - v);
         }
+        let (c3, c45, c15, c9, c94, c23) = (T::c(3.0), T::c(4.5), T::c(1.5), T::c(9.0), T::c(2.25), T::c(2.0 / 3.0));
         let mut d: Batch<T> = [[T::zero(); LANES]; Q];
         let mut fi: Batch<T> = [[T::zero(); LANES]; Q];
-        // u·u and u·F once per node, not once per direction (the same expressions, so the same bits).
-        let (mut uu, mut uf) = ([T::zero(); LANES], [T::zero(); LANES]);
-        for l in 0..LANES {
-            let (x, y, z) = (u[0][l], u[1][l], u[2][l]);
-            uu[l] = x * x + y * y + z * z;
-            uf[l] = x * f[0] + y * f[1] + z * f[2];
+        for i in 0..Q {
+            let (ex, ey, ez) = (T::c(E[i][0] as f64), T::c(E[i][1] as f64), T::c(E[i][2] as f64));
+            let ee = ex * ex + ey * ey + ez * ez;
+            let ef = ex * f[0] + ey * f[1] + ez * f[2];
+            let w = self.w[i];
+            for l in 0..LANES {
+                let (x, y, z) = (u[0][l], u[1][l], u[2][l]);
+                let uu = x * x + y * y + z * z;
+                let uf = x * f[0] + y * f[1] + z * f[2];
+                let eu = ex * x + ey * y + ez * z;
+                let en = ex * n[0][l] + ey * n[1][l] + ez * n[2][l];
+                let eq = w * (drho[l] + rho[l] * (c3 * eu + c45 * eu * eu - c15 * uu)) + w * c94 * ac[l] * (en * en - ee + c23);
+                d[i][l] = g[i][l] - eq;
+                fi[i][l] = w * (c3 * ef + c9 * eu * ef - c3 * uf);
+            }
         }
-        let node = NodeTerms { u, n: &n, rho, drho: &drho, ac: &ac, uu: &uu, uf: &uf, f };
-        // One call per direction with the direction a constant, so that e·u, e·n and e·F are
-        // the sums of the non-zero components alone.
-        macro_rules! each_direction {
-            ($($i:literal)*) => { $( equilibrium_row::<T, $i>(self.w[$i], &g[$i], &node, &mut d[$i], &mut fi[$i]); )* };
-        }
-        each_direction!(0 1 2 3 4 5 6 7 8 9 10 11 12 13 14 15 16 17 18);
         // TRT: the symmetric parts relax at s⁺ = 1/τ, the antisymmetric at s⁻.
         for l in 0..LANES {
             g[0][l] = g[0][l] - sv[l] * d[0][l] + (T::one() - half * sv[l]) * fi[0][l];
@@ -453,48 +456,6 @@ impl<T: Real> ColorCollision<T> {
         a[0] = rho_n - sa;
         b[0] = rho_w - sb;
         (a, b)
-    }
-}
-
-/// What a batch's equilibrium rows share: per lane u, n, ρ, δρ, α|C|, u·u and u·F; the force.
-struct NodeTerms<'a, T: Real> {
-    u: &'a [[T; LANES]; 3],
-    n: &'a [[T; LANES]; 3],
-    rho: &'a [T; LANES],
-    drho: &'a [T; LANES],
-    ac: &'a [T; LANES],
-    uu: &'a [T; LANES],
-    uf: &'a [T; LANES],
-    f: [T; 3],
-}
-
-/// e_I·v over the non-zero components of direction I (constant once monomorphized).
-#[inline(always)]
-fn along<T: Real, const I: usize>(v: [T; 3]) -> T {
-    let mut acc = T::zero();
-    for ax in 0..3 {
-        match E[I][ax] {
-            1 => acc = acc + v[ax],
-            -1 => acc = acc - v[ax],
-            _ => {}
-        }
-    }
-    acc
-}
-
-/// Direction I of a batch: the non-equilibrium part d = g − g^eq (with the interfacial term)
-/// and the Guo forcing term, lane by lane.
-#[inline(always)]
-fn equilibrium_row<T: Real, const I: usize>(w: T, g: &[T; LANES], t: &NodeTerms<T>, d: &mut [T; LANES], fi: &mut [T; LANES]) {
-    let (c3, c45, c15, c9, c94, c23) = (T::c(3.0), T::c(4.5), T::c(1.5), T::c(9.0), T::c(2.25), T::c(2.0 / 3.0));
-    let ee = T::c((E[I][0] * E[I][0] + E[I][1] * E[I][1] + E[I][2] * E[I][2]) as f64);
-    let ef = along::<T, I>(t.f);
-    for l in 0..LANES {
-        let eu = along::<T, I>([t.u[0][l], t.u[1][l], t.u[2][l]]);
-        let en = along::<T, I>([t.n[0][l], t.n[1][l], t.n[2][l]]);
-        let eq = w * (t.drho[l] + t.rho[l] * (c3 * eu + c45 * eu * eu - c15 * t.uu[l])) + w * c94 * t.ac[l] * (en * en - ee + c23);
-        d[l] = g[l] - eq;
-        fi[l] = w * (c3 * ef + c9 * eu * ef - c3 * t.uf[l]);
     }
 }
 
