@@ -505,7 +505,7 @@ impl TwoPhaseArgs {
         let mut force = [0.0; 3];
         force[a] = self.force;
         let mixed = rockvox::analysis::two_phase::mixed_wettability(self.contact_angle_range.as_deref(), self.contact_angle_points.as_deref(), self.wettability_per, self.seed)
-            .map_err(|e| anyhow!("{}{e}", if self.contact_angle_points.is_some() { "--contact-angle-points " } else { "--" }))?;
+            .map_err(|e| if self.contact_angle_points.is_some() { anyhow!("--contact-angle-points {e}") } else { anyhow!("--contact-angle-range: {e}") })?;
         let cfg = rockvox::lbm::two_phase::TwoPhaseConfig {
             alpha: self.alpha,
             beta: self.beta,

@@ -312,6 +312,8 @@ fn sim_color_runs_and_refuses_bad_input() {
     fails(d.path(), &["sim", "color", "slit.tif", "--sw", "1.5", "-o", "bad"], "--sw 1.5");
     fails(d.path(), &["sim", "color", "slit.tif", "-o", "bad"], "no non-wetting label");
     fails(d.path(), &["sim", "color", "slit.tif", "--sw", "0.5", "--contact-angle", "200", "-o", "bad"], "contact angle 200");
+    fails(d.path(), &["sim", "color", "slit.tif", "--sw", "0.5", "--contact-angle-range", "10:x", "-o", "bad"], "--contact-angle-range: contact-angle range '10:x': 'x' is not a number");
+    fails(d.path(), &["sim", "color", "slit.tif", "--sw", "0.5", "--contact-angle-points", "none.csv", "-o", "bad"], "--contact-angle-points none.csv: cannot read");
     // A run that diverges says which parameter to change and leaves no output folder.
     fails(d.path(), &["sim", "color", "slit.tif", "--sw", "0.6", "--force", "0.2", "--check-interval", "50", "-o", "bad"], "lower the force");
     assert!(!d.path().join("bad").exists());

@@ -141,7 +141,8 @@ pub enum AngleSource {
 /// grid, on or next to the solid surface) has angle `angles_deg[i]`.
 ///
 /// Per grain, a grain with measured points takes their mean; per voxel, each solid voxel that
-/// borders the pore space takes the angle of the nearest measured point. A grain without points
+/// borders the pore space takes the angle of the nearest measured point (nearest within the
+/// grid: distances do not wrap across periodic faces). A grain without points
 /// (per grain) draws its angle from the measured values, so the map keeps the measured
 /// distribution where the CT saw no contact line.
 ///
