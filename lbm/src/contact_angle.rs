@@ -156,23 +156,14 @@ pub fn calibration(relaxation: Relaxation) -> &'static [(f64, f64)] {
     }
 }
 
-/// The angle that the MRT calibration gives a wall value φ_s (linear between table points).
-pub fn angle_for_phi_s(phi_s: f64) -> f64 {
-    angle_for_phi_s_with(Relaxation::Mrt, phi_s)
-}
-
-/// The wall value φ_s for a contact angle θ (degrees, 0–180) by the MRT calibration.
-pub fn phi_s_for_angle(theta_deg: f64) -> Result<f64> {
-    phi_s_for_angle_with(Relaxation::Mrt, theta_deg)
-}
-
-/// [`angle_for_phi_s`] by the calibration of `relaxation`.
-pub fn angle_for_phi_s_with(relaxation: Relaxation, phi_s: f64) -> f64 {
+/// The angle that the calibration of `relaxation` gives a wall value φ_s (linear between table
+/// points).
+pub fn angle_for_phi_s(relaxation: Relaxation, phi_s: f64) -> f64 {
     interpolate(calibration(relaxation).iter().map(|&(p, t)| (p, t)), phi_s.clamp(-1.0, 1.0))
 }
 
-/// [`phi_s_for_angle`] by the calibration of `relaxation`.
-pub fn phi_s_for_angle_with(relaxation: Relaxation, theta_deg: f64) -> Result<f64> {
+/// The wall value φ_s for a contact angle θ (degrees, 0–180) by the calibration of `relaxation`.
+pub fn phi_s_for_angle(relaxation: Relaxation, theta_deg: f64) -> Result<f64> {
     if !(0.0..=180.0).contains(&theta_deg) {
         fail!(Parameter, "contact angle {theta_deg}°: must lie between 0 and 180 degrees");
     }
@@ -270,11 +261,10 @@ mod tests {
                 assert!(w[1].0 > w[0].0 && w[1].1 > w[0].1, "{w:?}");
             }
             for &(p, t) in calibration(rx) {
-                assert!((phi_s_for_angle_with(rx, t).unwrap() - p).abs() < 1e-12);
-                assert!((angle_for_phi_s_with(rx, p) - t).abs() < 1e-12);
+                assert!((phi_s_for_angle(rx, t).unwrap() - p).abs() < 1e-12);
+                assert!((angle_for_phi_s(rx, p) - t).abs() < 1e-12);
             }
-            assert!(phi_s_for_angle_with(rx, 181.0).is_err());
+            assert!(phi_s_for_angle(rx, 181.0).is_err());
         }
-        assert_eq!(phi_s_for_angle(45.0).unwrap(), phi_s_for_angle_with(Relaxation::Mrt, 45.0).unwrap());
     }
 }

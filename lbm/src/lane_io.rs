@@ -109,9 +109,17 @@ impl LaneIo for Avx512 {
 /// AVX2 gathers of f32 (8 lanes per instruction) with 32-bit signed indices, as [`Avx512`].
 /// f64 moves lane by lane, as do all stores (AVX2 has no scatter): on a Zen 2 core the 4-lane
 /// f64 gathers measured 1–5 % slower than scalar loads, the f32 ones 2–6 % faster (`bench color`).
+/// Only for code compiled with AVX2 enabled, on slot counts below 2³¹
+/// ([`super::aa_solver::Isa::for_gather_slots`]).
 #[cfg(target_arch = "x86_64")]
 pub struct Avx2;
 
+// SAFETY: each method reads and writes exactly the lanes the trait's contract makes valid:
+// `idx` holds 16 readable u32 (two unaligned 256-bit loads), `out` and `other` are 16-lane arrays,
+// and every gathered `p[idx[l]]` is in bounds by the caller's contract; the indices fit a signed
+// 32-bit gather because the solver takes this path only below 2³¹ slots. In `gather_offset_or`
+// the masked-off lanes (bounce-back) are not read at all. The intrinsics need AVX2, which the
+// `*_avx2` kernels that inline these enable and select only after detecting it.
 #[cfg(target_arch = "x86_64")]
 impl LaneIo for Avx2 {
     #[inline(always)]

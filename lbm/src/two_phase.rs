@@ -22,7 +22,7 @@ use crate::color_gradient::{ColorParams, Relaxation, ViscosityMixing, SIGMA_PER_
 use crate::color_solver::{PhaseSums, Wetting};
 use crate::communicator::{Communicator, Solo};
 use crate::domain_decomposition::DecomposedColor;
-use crate::contact_angle::{angle_for_phi_s_with, phi_s_for_angle_with};
+use crate::contact_angle::{angle_for_phi_s, phi_s_for_angle};
 use crate::permeability::{aitken, Convergence, Precision};
 use crate::slab_input::PoreLayers;
 use ndarray::{Array3, ArrayView3};
@@ -270,7 +270,7 @@ impl MixedWettability {
             if is_solid {
                 sum += angles[i];
                 count += 1;
-                map[i] = phi_s_for_angle_with(relaxation, angles[i])? as f32;
+                map[i] = phi_s_for_angle(relaxation, angles[i])? as f32;
             }
         }
         Ok((map, if count > 0 { sum / count as f64 } else { f64::NAN }))
@@ -383,7 +383,7 @@ impl TwoPhaseConfig {
         if !(self.viscosity_ratio > 0.0 && self.viscosity_ratio.is_finite()) {
             fail!(Parameter, "viscosity ratio {}: must be positive", self.viscosity_ratio);
         }
-        phi_s_for_angle_with(self.relaxation, self.contact_angle_deg)?;
+        phi_s_for_angle(self.relaxation, self.contact_angle_deg)?;
         if !(self.alpha > 0.0) {
             fail!(Parameter, "alpha = {}: a two-phase run needs an interfacial tension, alpha > 0", self.alpha);
         }
@@ -554,7 +554,7 @@ fn run_key(pore: &dyn PoreLayers, nonwetting: &dyn PoreLayers, owned: std::ops::
 fn run<T: Real>(pore: &dyn PoreLayers, nonwetting: &dyn PoreLayers, cfg: &TwoPhaseConfig, checkpoint: Option<&ColorCheckpoint>, comm: &dyn Communicator, want_fields: bool, mut on_check: impl FnMut(&Check)) -> Result<TwoPhaseResult> {
     cfg.check()?;
     let rx = cfg.relaxation;
-    let mut phi_s = phi_s_for_angle_with(rx, cfg.contact_angle_deg)?;
+    let mut phi_s = phi_s_for_angle(rx, cfg.contact_angle_deg)?;
     let params = cfg.params();
     let (nz, ny, nx) = pore.shape();
     let wetting = match &cfg.mixed {
@@ -563,7 +563,7 @@ fn run<T: Real>(pore: &dyn PoreLayers, nonwetting: &dyn PoreLayers, cfg: &TwoPha
             let (map, mean) = m.phi_s_map(pore.layers(0..nz)?.view(), cfg.periodic, rx)?;
             // No solid voxel: only the faces, at the uniform angle.
             if mean.is_finite() {
-                phi_s = phi_s_for_angle_with(rx, mean)?;
+                phi_s = phi_s_for_angle(rx, mean)?;
             }
             // Links through a non-periodic face see the mean.
             Wetting::PerVoxel { phi_s: map, face: phi_s }
@@ -716,7 +716,7 @@ fn run<T: Real>(pore: &dyn PoreLayers, nonwetting: &dyn PoreLayers, cfg: &TwoPha
     Ok(TwoPhaseResult {
         config: cfg.clone(),
         phi_s,
-        calibrated_angle_deg: angle_for_phi_s_with(rx, phi_s),
+        calibrated_angle_deg: angle_for_phi_s(rx, phi_s),
         sigma,
         checks,
         steady,
@@ -785,7 +785,6 @@ impl TwoPhaseResult {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::contact_angle::phi_s_for_angle;
 
     /// Per grain, each solid component takes one angle; per voxel, the angles vary within a grain;
     /// all lie in the range, and the same seed gives the same map.
@@ -795,7 +794,7 @@ mod tests {
         let pore = Array3::from_shape_fn((10, 6, 6), |(z, _, _)| (1..9).contains(&z));
         let m = MixedWettability::uniform(8.6, 104.2, WettabilityUnit::Grain, 7);
         let (map, mean) = m.phi_s_map(pore.view(), [true, true, false], Relaxation::Mrt).unwrap();
-        let (lo, hi) = (phi_s_for_angle(8.6).unwrap() as f32, phi_s_for_angle(104.2).unwrap() as f32);
+        let (lo, hi) = (phi_s_for_angle(Relaxation::Mrt, 8.6).unwrap() as f32, phi_s_for_angle(Relaxation::Mrt, 104.2).unwrap() as f32);
         let bottom: Vec<f32> = map[..36].to_vec();
         let top: Vec<f32> = map[9 * 36..].to_vec();
         assert!(bottom.iter().all(|&v| v == bottom[0]) && top.iter().all(|&v| v == top[0]));
@@ -815,7 +814,7 @@ mod tests {
     #[test]
     fn measured_wettability_maps() {
         let pore = Array3::from_shape_fn((10, 6, 6), |(z, _, _)| (1..9).contains(&z));
-        let phi = |a: f64| phi_s_for_angle(a).unwrap() as f32;
+        let phi = |a: f64| phi_s_for_angle(Relaxation::Mrt, a).unwrap() as f32;
         // Points on the bottom wall's surface (z = 0.5): θ 30 at x < 3, θ 40 at x ≥ 3.
         let points: Vec<[f64; 3]> = (0..6).flat_map(|x| (0..6).map(move |y| [x as f64, y as f64, 0.5])).collect();
         let angles_deg: Vec<f64> = points.iter().map(|p| if p[0] < 2.5 { 30.0 } else { 40.0 }).collect();

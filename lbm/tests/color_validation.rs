@@ -231,7 +231,7 @@ fn sessile_drops_follow_the_calibration() {
     let mut last = 0.0;
     for phi_s in [-0.6, 0.0, 0.6] {
         let (theta, steps) = simulate_sessile_drop::<f64>(phi_s, ColorParams::default(), r, 60_000).unwrap();
-        let want = angle_for_phi_s(phi_s) + FINITE_SIZE_SHIFT / r;
+        let want = angle_for_phi_s(Relaxation::Mrt, phi_s) + FINITE_SIZE_SHIFT / r;
         eprintln!("φ_s {phi_s}: θ {theta:.2}° after {steps} steps (calibration at R {r}: {want:.2}°)");
         assert!((theta - want).abs() < 2.0, "φ_s {phi_s}: {theta} vs {want}");
         assert!(theta > last + 20.0);
@@ -306,12 +306,12 @@ fn divergence_is_caught_and_named() {
 /// interfacial stress is in the equilibrium, which both collisions share.
 #[test]
 fn trt_calibration_slit_and_laplace() {
-    use rockvox_lbm::contact_angle::{angle_for_phi_s_with, simulate_sessile_drop, FINITE_SIZE_SHIFT};
+    use rockvox_lbm::contact_angle::{angle_for_phi_s, simulate_sessile_drop, FINITE_SIZE_SHIFT};
     let p = ColorParams { relaxation: Relaxation::Trt, ..ColorParams::default() };
     let r = 12.0;
     for phi_s in [-0.6, 0.0, 0.6] {
         let (theta, steps) = simulate_sessile_drop::<f64>(phi_s, p, r, 60_000).unwrap();
-        let want = angle_for_phi_s_with(Relaxation::Trt, phi_s) + FINITE_SIZE_SHIFT / r;
+        let want = angle_for_phi_s(Relaxation::Trt, phi_s) + FINITE_SIZE_SHIFT / r;
         eprintln!("TRT φ_s {phi_s}: θ {theta:.2}° after {steps} steps (calibration at R {r}: {want:.2}°)");
         assert!((theta - want).abs() < 2.0, "φ_s {phi_s}: {theta} vs {want}");
     }
