@@ -23,11 +23,18 @@ pub struct Growth {
     /// pack stopped while it still crept, 0.01 below random close packing).
     pub balance: f64,
     pub max_steps: u64,
+    /// Friction coefficient every material takes while the pack grows (`None`: their own; a
+    /// material whose own is lower keeps its own). Grains that slide easily while they grow
+    /// settle denser (Silbert 2010: φ_J ≈ 0.64 frictionless, ≈ 0.55–0.56 at μ 0.5); once the pack
+    /// is at rest at the target, the materials' own friction is restored and the pack comes to
+    /// rest again. The preparation friction of PFC and Yade users, who tune a specimen's density
+    /// this way.
+    pub friction: Option<f64>,
 }
 
 impl Default for Growth {
     fn default() -> Self {
-        Growth { pressure: 0.0, tolerance: 0.1, rate: 2e-5, drag: 0.002, balance: 1e-3, max_steps: 4_000_000 }
+        Growth { pressure: 0.0, tolerance: 0.1, rate: 2e-5, drag: 0.002, balance: 1e-3, max_steps: 4_000_000, friction: None }
     }
 }
 
@@ -60,7 +67,8 @@ fn mean_overlap_ratio(sys: &System) -> f64 {
 }
 
 /// Grow every grain by one common factor until the pack, at rest, carries the mean stress
-/// `g.pressure` over `volume` (a periodic box's volume).
+/// `g.pressure` over `volume` (a periodic box's volume), with the materials' own friction (after a
+/// preparation at `g.friction` where that is set).
 ///
 /// Far from the target the grains grow at `rate` per step. Once they carry a tenth of it, growth
 /// follows the overlap instead: near jamming the stress is set by the mean overlap δ̄ (p ∝ δ̄ for
@@ -79,6 +87,17 @@ pub fn grow_to_pressure(sys: &mut System, volume: f64, g: &Growth, mut on_block:
     let start = sys.steps;
     let mut factor = 1.0;
     let keep = 1.0 - g.drag;
+    let own: Vec<f64> = sys.materials.iter().map(|m| m.friction).collect();
+    let mut preparing = false;
+    if let Some(mu) = g.friction {
+        if !(mu >= 0.0 && mu.is_finite()) {
+            fail!(Parameter, "preparation friction {mu} must be a finite coefficient ≥ 0");
+        }
+        for m in sys.materials.iter_mut() {
+            m.friction = m.friction.min(mu);
+        }
+        preparing = true;
+    }
     let mut p = mean_stress(sys, volume);
     while sys.steps - start < g.max_steps {
         let per_step = if p < 0.1 * g.pressure {
@@ -102,8 +121,18 @@ pub fn grow_to_pressure(sys: &mut System, volume: f64, g: &Growth, mut on_block:
         let ufr = sys.unbalanced_force_ratio();
         on_block(factor, p, ufr);
         if (p / g.pressure - 1.0).abs() <= g.tolerance && ufr < g.balance {
+            if preparing {
+                for (m, mu) in sys.materials.iter_mut().zip(&own) {
+                    m.friction = *mu;
+                }
+                preparing = false;
+                continue;
+            }
             return Ok(GrowthReport { steps: sys.steps - start, factor, pressure: p, solid_fraction: solid_volume(sys) / volume });
         }
+    }
+    for (m, mu) in sys.materials.iter_mut().zip(&own) {
+        m.friction = *mu;
     }
     Err(Error::NotReached(format!(
         "radius expansion did not reach {:.4e} Pa at rest in {} steps (p = {p:.4e} Pa, unbalanced force ratio {:.2e})",

@@ -8,6 +8,8 @@
 //! placed by RSA at 0.77 of its size in a box it fills loosely at full size (solid fraction 0.45), then grown back to its
 //! drawn sizes at a steady rate while the top wall is servo-controlled to the seating stress, so
 //! the pack settles into a dense random state without ever being squeezed by an imposed height.
+//! A preparation friction ([`PackSpec::prep_friction`]) lets the grains slide while they grow and
+//! first seat, for denser packs; the materials' own friction holds from the seating on.
 
 use crate::error::{fail, Result};
 use crate::compaction::{mean_diameter_and_density, servo_velocity, Cell, Programme};
@@ -57,6 +59,12 @@ pub struct PackSpec {
     pub seed: u64,
     /// Radius growth per step while seating.
     pub growth_rate: f64,
+    /// Friction coefficient every material (the faces' too) takes while the grains grow and first
+    /// come to rest at the seating stress, each keeping its own where that is lower; then the
+    /// materials' own is restored and the pack seated again. `None`: the materials' own.
+    /// Lower values give denser packs ([`crate::packing::Growth::friction`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub prep_friction: Option<f64>,
 }
 
 /// A seated pack.
@@ -135,6 +143,15 @@ pub fn build(spec: &PackSpec, seating: f64, mut progress: impl FnMut(&str, f64))
         sys.add_wall(Wall::axis(1, ly, false, wall_mat))?;
     }
     let cell = Cell { bottom, top, area: lx * ly };
+    let own: Vec<f64> = sys.materials.iter().map(|m| m.friction).collect();
+    if let Some(mu) = spec.prep_friction {
+        if !(mu >= 0.0 && mu.is_finite()) {
+            fail!(Parameter, "preparation friction {mu} must be a finite coefficient ≥ 0");
+        }
+        for m in sys.materials.iter_mut() {
+            m.friction = m.friction.min(mu);
+        }
+    }
     // The time step of the full-size grains is longer than the shrunk ones': take the shrunk one.
     sys.refresh()?;
     let dt = sys.dt();
@@ -167,6 +184,18 @@ pub fn build(spec: &PackSpec, seating: f64, mut progress: impl FnMut(&str, f64))
         }
     }
     sys.walls[cell.top].velocity = 0.0;
+    if spec.prep_friction.is_some() {
+        // Grown loose, the pack jams while the top wall seats it: that too at the preparation
+        // friction, to rest, before the materials' own friction comes back.
+        // It only prepares the pack: rest at a ratio of 10⁻² and within 2 % of the stress is
+        // enough (the seating that follows holds the strict criteria; 2·10⁻³ and 0.5 % here cost
+        // 6 % more steps for a porosity 0.0004 lower).
+        let prep = Programme { seating, balance: 1e-2, stress_tolerance: 2e-2, ..Programme::default() };
+        crate::compaction::compact(&mut sys, &cell, &prep, |r| progress("preparing", (r.stress_top / seating).clamp(0.0, 1.0)), |_, _| {})?;
+    }
+    for (m, mu) in sys.materials.iter_mut().zip(&own) {
+        m.friction = *mu;
+    }
     let steps = sys.steps - start;
     Ok(Pack { system: sys, cell, draw, monolayer, steps })
 }

@@ -19,6 +19,7 @@ fn spec(components: Vec<Component>, materials: Vec<Material>, amount: Amount, ar
         law: Law::HertzMindlin,
         seed: 7,
         growth_rate: 2e-5,
+        prep_friction: None,
     }
 }
 
@@ -96,4 +97,27 @@ fn compaction_records_and_speed_independence() {
         assert!((x.porosity - y.porosity).abs() < 5e-3, "porosity {} vs {}", x.porosity, y.porosity);
         assert!((x.closure / y.closure - 1.0).abs() < 0.05, "closure {} vs {}", x.closure, y.closure);
     }
+}
+
+/// A preparation friction packs denser: grains that slide while they grow and first seat settle
+/// into fewer voids, and the pack then seated with the materials' own friction keeps them (the
+/// 5 mm pack here measured 0.407 against 0.438 at 100 psi, grown at 0.12; the 10 mm one of docs/dem.md
+/// 0.411 against 0.443). Bound: a third of the measured difference.
+#[test]
+fn a_preparation_friction_packs_denser() {
+    let seat = |prep: Option<f64>| {
+        let mut s = spec(one(Diameters::Uniform { min: 0.425e-3, max: 0.85e-3 }), vec![Material::named("ceramic").unwrap()], Amount::Concentration(2.0 * LB_FT2), 5.0);
+        s.prep_friction = prep;
+        let mut p = build(&s, 100.0 * PSI, |_, _| {}).unwrap();
+        let frictions: Vec<f64> = p.system.materials.iter().map(|m| m.friction).collect();
+        assert_eq!(frictions, vec![0.4, 0.5], "the materials' own friction (ceramic grains, rock faces) is back");
+        let prog = Programme { seating: 100.0 * PSI, ..Programme::default() };
+        compact(&mut p.system, &p.cell, &prog, |_| {}, |_, _| {}).unwrap().stages[0].porosity
+    };
+    let (own, prepared) = (seat(None), seat(Some(0.12)));
+    eprintln!("seated porosity: own friction {own:.4}, prepared at 0.12 {prepared:.4}");
+    assert!(prepared < own - 0.01, "prepared {prepared:.4} against {own:.4}");
+    let mut s = spec(one(Diameters::Constant { d: 0.63e-3 }), vec![Material::named("ceramic").unwrap()], Amount::Count(20), 3.0);
+    s.prep_friction = Some(-0.1);
+    assert!(build(&s, 100.0 * PSI, |_, _| {}).is_err(), "a negative preparation friction is refused");
 }

@@ -57,6 +57,10 @@ pub struct ConductivityArgs {
     /// face) or one-way (they meet the face planes; the neighbours show only in the surface).
     #[arg(long, default_value = "two-way")]
     pub coupling: String,
+    /// Friction while the grains grow into each pack, restored before seating (denser packs; as
+    /// `rockvox pack --prep-friction`).
+    #[arg(long)]
+    pub prep_friction: Option<f64>,
     /// Output folder; a folder holding an earlier run of the same settings is resumed.
     #[arg(short, long)]
     pub output: PathBuf,
@@ -81,6 +85,7 @@ impl ConductivityArgs {
             fidelity: self.fidelity,
             seed: self.seed,
             coupling: self.coupling.clone(),
+            prep_friction: self.prep_friction,
         }
     }
 }

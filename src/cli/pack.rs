@@ -28,6 +28,12 @@ pub struct PackArgs {
     pub poisson: Option<f64>,
     #[arg(long)]
     pub friction: Option<f64>,
+    /// Friction coefficient while the grains grow into a pack and first seat (all materials,
+    /// faces too; each keeps its own where lower), then the materials' own: lower gives a denser
+    /// pack (0.12: porosity 0.41 instead of 0.44 for 20/40 ceramic at 2 lb/ft², in half the
+    /// steps; docs/dem.md).
+    #[arg(long)]
+    pub prep_friction: Option<f64>,
     /// Fracture-face material: rock, steel, sand, ceramic.
     #[arg(long, default_value = "rock")]
     pub wall: String,
@@ -82,6 +88,11 @@ impl PackArgs {
         if !(self.inertial_number > 0.0 && self.inertial_number <= 0.1) {
             return Err(anyhow!("--inertial-number {} must be in (0, 0.1]: quasi-static compaction needs 10⁻³ or less", self.inertial_number));
         }
+        if let Some(mu) = self.prep_friction {
+            if !(mu >= 0.0 && mu.is_finite()) {
+                return Err(anyhow!("--prep-friction {mu}: must be a friction coefficient ≥ 0 (e.g. 0.12; leave it out for the materials' own)"));
+            }
+        }
         let spec = PackSpec {
             components,
             materials,
@@ -92,6 +103,7 @@ impl PackArgs {
             law: proppant::law(&self.law).context("--law")?,
             seed: self.seed,
             growth_rate: 2e-5,
+            prep_friction: self.prep_friction,
         };
         let programme = Programme { seating, stresses, inertial_number: self.inertial_number, ..Programme::default() };
         Ok(PackRun { spec, programme })

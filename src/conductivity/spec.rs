@@ -84,6 +84,10 @@ pub struct SweepSpec {
     /// neighbours' share shows only in the voxelized surface).
     #[serde(default = "d_coupling")]
     pub coupling: String,
+    /// Friction while the grains grow into a pack, restored before seating (denser packs;
+    /// `rockvox pack --prep-friction`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub prep_friction: Option<f64>,
 }
 
 impl SweepSpec {
@@ -108,6 +112,11 @@ impl SweepSpec {
         programme.validate().within(|| "stress/seating".into())?;
         let (tol, precision) = self.fidelity.settings();
         let perm = PermeabilityConfig { tol, precision, auto_tau: true, fidelity: Some(self.fidelity), ..Default::default() };
+        if let Some(mu) = self.prep_friction {
+            if !(mu >= 0.0 && mu.is_finite()) {
+                fail!("prep_friction {mu}: must be a friction coefficient ≥ 0 (e.g. 0.12), or left out");
+            }
+        }
         let spec = PackSpec {
             components,
             materials,
@@ -118,6 +127,7 @@ impl SweepSpec {
             law: proppant::law(&self.law).within(|| "law".into())?,
             seed: self.seed,
             growth_rate: 2e-5,
+            prep_friction: self.prep_friction,
         };
         let voxel_mm = match &self.resolution {
             Some(r) => parse_length_m(r).within(|| "resolution".into())? * 1e3,
