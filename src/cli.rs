@@ -451,6 +451,12 @@ struct TwoPhaseArgs {
     /// voxel, each wall voxel takes its nearest point's angle.
     #[arg(long, conflicts_with = "contact_angle_range")]
     contact_angle_points: Option<PathBuf>,
+    /// Mixed wettability from a map: a volume of this image's grid (TIFF, raw, NumPy, HDF5) with
+    /// an angle in degrees per voxel (values above 180, e.g. 255 in a byte image, mean none).
+    /// Per voxel, each wall voxel takes its own value and needs one; per grain, a grain takes
+    /// its voxels' mean.
+    #[arg(long, conflicts_with_all = ["contact_angle_range", "contact_angle_points"])]
+    contact_angle_map: Option<PathBuf>,
     /// grain (6-connected solid component) or voxel.
     #[arg(long, default_value = "grain")]
     wettability_per: rockvox::lbm::two_phase::WettabilityUnit,
@@ -504,8 +510,20 @@ impl TwoPhaseArgs {
         let a = rockvox::units::parse_axis(&self.axis).map_err(|e| anyhow!("--axis: {e}"))?;
         let mut force = [0.0; 3];
         force[a] = self.force;
-        let mixed = rockvox::analysis::two_phase::mixed_wettability(self.contact_angle_range.as_deref(), self.contact_angle_points.as_deref(), self.wettability_per, self.seed)
-            .map_err(|e| if self.contact_angle_points.is_some() { anyhow!("--contact-angle-points {e}") } else { anyhow!("--contact-angle-range: {e}") })?;
+        let input = rockvox::analysis::two_phase::WettabilityInput {
+            range: self.contact_angle_range.as_deref(),
+            points: self.contact_angle_points.as_deref(),
+            map: self.contact_angle_map.as_deref(),
+        };
+        let mixed = rockvox::analysis::two_phase::mixed_wettability(input, self.wettability_per, self.seed).map_err(|e| {
+            if self.contact_angle_map.is_some() {
+                anyhow!("--contact-angle-map {e}")
+            } else if self.contact_angle_points.is_some() {
+                anyhow!("--contact-angle-points {e}")
+            } else {
+                anyhow!("--contact-angle-range: {e}")
+            }
+        })?;
         let cfg = rockvox::lbm::two_phase::TwoPhaseConfig {
             alpha: self.alpha,
             beta: self.beta,

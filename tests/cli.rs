@@ -489,6 +489,8 @@ fn pack_compacts_and_writes_records_snapshots_and_plots() {
     let msg = String::from_utf8_lossy(&bad.stderr);
     assert!(msg.contains("--dist") && msg.contains("ASTM"), "{msg}");
     assert!(!d.path().join("bad").exists());
+    fails(d.path(), &["pack", "--count", "10", "--prep-friction", "-0.1", "-o", "bad"], "--prep-friction");
+    assert!(!d.path().join("bad").exists());
 }
 
 #[test]
@@ -849,6 +851,38 @@ fn analyze_contact_angle_of_a_cap() {
     let b = run("bad.csv", "colbad");
     fails(p, &b.iter().map(|s| s.as_str()).collect::<Vec<_>>(), "no column 'z'");
     assert!(!p.join("colbad").exists());
+    // A dense map (a byte image, 255 for none): the solid's surface at 60° on one half and 120°
+    // on the other, its bottom face (which borders the pore across the periodic z) at 90°. Per
+    // voxel, each wall voxel takes its value, so the solid's mean angle is 90° (unmapped inner
+    // voxels take the mapped mean), which the run reports through the calibration.
+    let write_map = |name: &str, shape: (usize, usize, usize), f: &dyn Fn(usize, usize, usize) -> u8| {
+        let m = ndarray::Array3::from_shape_fn(shape, |(z, y, x)| f(z, y, x));
+        write_volume(&p.join(name), &Volume::new(rockvox::io::VoxelData::U8(m), Default::default()), &WriteOptions::default()).unwrap();
+    };
+    write_map("map.tif", (36, 44, 44), &|z, _, x| match z {
+        7 if x < 22 => 60,
+        7 => 120,
+        0 => 90,
+        _ => 255,
+    });
+    let map_run = |map: &str, per: &str, out: &str| -> Vec<String> {
+        ["sim", "color", "cap.tif", "--contact-angle-map", map, "--wettability-per", per, "--max-steps", "40", "--check-interval", "20", "--precision", "f32", "--json", "-o", out].iter().map(|s| s.to_string()).collect()
+    };
+    for per in ["voxel", "grain"] {
+        let a = map_run("map.tif", per, &format!("map-{per}"));
+        let c: serde_json::Value = serde_json::from_str(&ok(p, &a.iter().map(|s| s.as_str()).collect::<Vec<_>>())).unwrap();
+        let theta = c["two_phase"]["calibrated_angle_deg"].as_f64().unwrap();
+        assert!((theta - 90.0).abs() < 0.5, "per {per}: run at {theta}°, the map's mean 90°");
+    }
+    // A map of another grid, or one that leaves a wall voxel without an angle (per voxel), is
+    // refused, naming the flag, and nothing is written.
+    write_map("small.tif", (36, 44, 40), &|_, _, _| 90);
+    let b = map_run("small.tif", "voxel", "mapbad");
+    fails(p, &b.iter().map(|s| s.as_str()).collect::<Vec<_>>(), "contact-angle map is 40 × 44 × 36 voxels, the simulated image 44 × 44 × 36");
+    write_map("holes.tif", (36, 44, 44), &|z, _, x| if z == 7 && x == 5 { 255 } else { 90 });
+    let b = map_run("holes.tif", "voxel", "mapbad");
+    fails(p, &b.iter().map(|s| s.as_str()).collect::<Vec<_>>(), "wall voxel (5, 0, 7) has no angle");
+    assert!(!p.join("mapbad").exists());
 }
 
 /// `sim relperm --compare-ct`: an "image" made by the same drainage (`analyze drainage --at-sw`,
@@ -977,6 +1011,7 @@ fn seeded_commands_give_the_same_bytes_on_one_and_two_threads() {
         &["generate", "random-pack", "--size", "32", "--porosity", "0.6", "--diameters", "normal:8:2", "--seed", "9", "-o", "OUT/r.tif"],
         &["generate", "ct", "base.tif", "--snr", "6", "--blur", "1", "--rings", "0.1", "--seed", "9", "-o", "OUT/ct.tif"],
         &["pack", "--dist", "20/40mesh", "--material", "ceramic", "--count", "60", "--area", "2mmx2mm", "--stress", "1000psi", "--seed", "9", "-o", "OUT"],
+        &["pack", "--dist", "20/40mesh", "--count", "60", "--area", "2mmx2mm", "--stress", "1000psi", "--prep-friction", "0.12", "--seed", "9", "-o", "OUT"],
         &["sim", "color", "pk.tif", "--sw", "0.6", "--contact-angle-range", "20:120", "--wettability-per", "voxel", "--seed", "9", "--max-steps", "200", "--check-interval", "100", "-o", "OUT"],
         &["sim", "fines", "sc.tif", "--diameters", "0.1um:10um", "--count", "2", "--particles", "200", "--seed", "9", "-o", "OUT"],
     ];

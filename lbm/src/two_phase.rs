@@ -135,6 +135,70 @@ pub enum AngleSource {
     /// Measured at points of the same grid, e.g. along the contact line of a segmented
     /// three-phase CT (`rockvox analyze contact-angle`'s `contact_points.csv`).
     Measured(MeasuredAngles),
+    /// A dense map: an angle per voxel of the same grid.
+    Map(AngleMap),
+}
+
+/// A contact angle per voxel of the simulated grid, degrees, C order (z, y, x) with `shape`
+/// (nz, ny, nx). A value outside 0–180° (NaN, or 255 in a byte image) means none.
+///
+/// Per voxel, every wall voxel (a solid voxel next to the pore space, 26-neighbours) takes its own
+/// value and must have one. Per grain, a grain takes the mean of its solid voxels' values, and a
+/// grain without any draws one of the map's values. Solid voxels away from the pore space touch no
+/// fluid; they take the mean.
+///
+/// Serialized as a summary (shape, count of values, mean and a fingerprint), which keys a
+/// checkpoint; it cannot be read back from that summary.
+#[derive(Clone, Debug, PartialEq)]
+pub struct AngleMap {
+    pub shape: [usize; 3],
+    pub angles_deg: Vec<f32>,
+}
+
+impl AngleMap {
+    fn has(a: f32) -> bool {
+        (0.0..=180.0).contains(&a)
+    }
+    fn values(&self) -> impl Iterator<Item = f64> + '_ {
+        self.angles_deg.iter().filter(|a| Self::has(**a)).map(|&a| a as f64)
+    }
+    fn check(&self) -> Result<()> {
+        if self.shape.iter().product::<usize>() != self.angles_deg.len() {
+            fail!(Parameter, "contact-angle map: {} values for a {} × {} × {} grid", self.angles_deg.len(), self.shape[2], self.shape[1], self.shape[0]);
+        }
+        if self.values().next().is_none() {
+            fail!(Parameter, "contact-angle map: no voxel holds an angle in 0–180°");
+        }
+        Ok(())
+    }
+}
+
+impl Serialize for AngleMap {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> std::result::Result<S::Ok, S::Error> {
+        use serde::ser::SerializeStruct;
+        let (mut sum, mut n) = (0.0, 0usize);
+        for a in self.values() {
+            sum += a;
+            n += 1;
+        }
+        let mut h = 0xcbf29ce484222325u64;
+        for b in self.shape.iter().flat_map(|d| (*d as u64).to_le_bytes()).chain(self.angles_deg.iter().flat_map(|a| a.to_le_bytes())) {
+            h = (h ^ b as u64).wrapping_mul(0x100000001b3);
+        }
+        let mut st = s.serialize_struct("AngleMap", 4)?;
+        st.serialize_field("shape_xyz", &[self.shape[2], self.shape[1], self.shape[0]])?;
+        st.serialize_field("count", &n)?;
+        st.serialize_field("mean_deg", &(sum / n.max(1) as f64))?;
+        st.serialize_field("fingerprint", &format!("{h:016x}"))?;
+        st.end()
+    }
+}
+
+impl<'de> serde::Deserialize<'de> for AngleMap {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> std::result::Result<Self, D::Error> {
+        serde::de::IgnoredAny::deserialize(d)?;
+        Err(serde::de::Error::custom("a contact-angle map is stored as a summary: read the map again"))
+    }
 }
 
 /// Contact angles measured at points: `points[i]` (voxel coordinates x, y, z of the simulated
@@ -237,6 +301,7 @@ impl MixedWettability {
                 Ok(())
             }
             AngleSource::Measured(m) => m.check(),
+            AngleSource::Map(m) => m.check(),
         }
     }
 
@@ -263,6 +328,7 @@ impl MixedWettability {
                 (0..sm.len()).map(|i| if sm[i] { min_deg + (max_deg - min_deg) * unit_hash(self.seed, key(i)) } else { 0.0 }).collect()
             }
             AngleSource::Measured(m) => measured_angles(m, pore, sm, lm, periodic, self.seed)?,
+            AngleSource::Map(m) => mapped_angles(m, pore, sm, lm, periodic, self.seed)?,
         };
         let (mut sum, mut count) = (0.0, 0usize);
         let mut map = vec![0f32; sm.len()];
@@ -352,20 +418,88 @@ fn measured_angles(m: &MeasuredAngles, pore: ArrayView3<bool>, solid: &[bool], l
                         if !solid[i] {
                             continue;
                         }
-                        let mut borders = false;
-                        'n: for dz in -1..=1 {
-                            for dy in -1..=1 {
-                                for dx in -1..=1 {
-                                    if let (Some(a), Some(b), Some(c)) = (step(x, dx, 0), step(y, dy, 1), step(z, dz, 2)) {
-                                        if !solid[at(a, b, c)] {
-                                            borders = true;
-                                            break 'n;
-                                        }
-                                    }
-                                }
-                            }
+                        out[i] = if borders_pore(solid, dims, periodic, [x, y, z]) { m.angles_deg[tree.nearest_one::<SquaredEuclidean>(&[x as f64, y as f64, z as f64]).item as usize] } else { mean };
+                    }
+                }
+            }
+        }
+    }
+    Ok(out)
+}
+
+/// Whether the voxel at `c` (x, y, z) of a grid of `dims` (nx, ny, nz) has a pore voxel among its
+/// 26 neighbours (wrapped where periodic).
+fn borders_pore(solid: &[bool], dims: [usize; 3], periodic: [bool; 3], c: [usize; 3]) -> bool {
+    let step = |v: usize, d: i64, ax: usize| -> Option<usize> {
+        let v = v as i64 + d;
+        if v >= 0 && v < dims[ax] as i64 {
+            Some(v as usize)
+        } else if periodic[ax] {
+            Some(v.rem_euclid(dims[ax] as i64) as usize)
+        } else {
+            None
+        }
+    };
+    for dz in -1..=1 {
+        for dy in -1..=1 {
+            for dx in -1..=1 {
+                if let (Some(a), Some(b), Some(z)) = (step(c[0], dx, 0), step(c[1], dy, 1), step(c[2], dz, 2)) {
+                    if !solid[(z * dims[1] + b) * dims[0] + a] {
+                        return true;
+                    }
+                }
+            }
+        }
+    }
+    false
+}
+
+/// Per solid voxel of the grid, the angle an [`AngleMap`] assigns it (see there).
+fn mapped_angles(m: &AngleMap, pore: ArrayView3<bool>, solid: &[bool], labels: Option<&[u32]>, periodic: [bool; 3], seed: u64) -> Result<Vec<f64>> {
+    let (nz, ny, nx) = pore.dim();
+    if m.shape != [nz, ny, nx] {
+        fail!(Parameter, "contact-angle map is {} × {} × {} voxels, the simulated image {nx} × {ny} × {nz}: give a map of the same grid", m.shape[2], m.shape[1], m.shape[0]);
+    }
+    let mut sorted: Vec<f64> = m.values().collect();
+    sorted.sort_by(f64::total_cmp);
+    let mean = sorted.iter().sum::<f64>() / sorted.len() as f64;
+    let mut out = vec![0.0; solid.len()];
+    match labels {
+        Some(l) => {
+            let mut acc: std::collections::HashMap<u32, (f64, usize)> = std::collections::HashMap::new();
+            for (i, &a) in m.angles_deg.iter().enumerate() {
+                if solid[i] && AngleMap::has(a) {
+                    let e = acc.entry(l[i]).or_insert((0.0, 0));
+                    e.0 += a as f64;
+                    e.1 += 1;
+                }
+            }
+            let draw = |k: u64| sorted[((unit_hash(seed, k) * sorted.len() as f64) as usize).min(sorted.len() - 1)];
+            for i in 0..solid.len() {
+                if solid[i] {
+                    out[i] = match acc.get(&l[i]) {
+                        Some(&(s, n)) => s / n as f64,
+                        None => draw(l[i] as u64),
+                    };
+                }
+            }
+        }
+        None => {
+            for z in 0..nz {
+                for y in 0..ny {
+                    for x in 0..nx {
+                        let i = (z * ny + y) * nx + x;
+                        if !solid[i] {
+                            continue;
                         }
-                        out[i] = if borders { m.angles_deg[tree.nearest_one::<SquaredEuclidean>(&[x as f64, y as f64, z as f64]).item as usize] } else { mean };
+                        let a = m.angles_deg[i];
+                        out[i] = if AngleMap::has(a) {
+                            a as f64
+                        } else if borders_pore(solid, [nx, ny, nz], periodic, [x, y, z]) {
+                            fail!(Parameter, "contact-angle map: wall voxel ({x}, {y}, {z}) has no angle ({a}); per voxel every solid voxel next to the pore space needs one (or use per grain)");
+                        } else {
+                            mean
+                        };
                     }
                 }
             }
@@ -842,5 +976,44 @@ mod tests {
         let mut other = angles_deg;
         other[0] = 31.0;
         assert_ne!(a, serde_json::to_string(&MeasuredAngles { points, angles_deg: other }).unwrap());
+    }
+
+    /// A dense angle map: per voxel each wall voxel takes its own value, and one without a value
+    /// is refused; per grain a grain takes its voxels' mean or, with none, draws a mapped value;
+    /// a map of another grid is refused.
+    #[test]
+    fn angle_map_wettability() {
+        let pore = Array3::from_shape_fn((10, 6, 6), |(z, _, _)| (1..9).contains(&z));
+        let phi = |a: f64| phi_s_for_angle(Relaxation::Mrt, a).unwrap() as f32;
+        // The bottom wall: 30° at x < 3, 40° at x ≥ 3; the top wall and the pore without values.
+        let angles = Array3::from_shape_fn((10, 6, 6), |(z, _, x)| if z == 0 { if x < 3 { 30.0 } else { 40.0 } } else { f32::NAN });
+        let map = AngleMap { shape: [10, 6, 6], angles_deg: angles.iter().cloned().collect() };
+        let g = MixedWettability { source: AngleSource::Map(map.clone()), per: WettabilityUnit::Grain, seed: 3 };
+        let (gm, _) = g.phi_s_map(pore.view(), [true, true, false], Relaxation::Mrt).unwrap();
+        assert!(gm[..36].iter().all(|&v| v == phi(35.0)), "the bottom grain takes its voxels' mean");
+        assert!(gm[9 * 36..].iter().all(|&v| v == gm[9 * 36]) && (gm[9 * 36] == phi(30.0) || gm[9 * 36] == phi(40.0)), "the top grain draws a mapped value");
+        let v = MixedWettability { per: WettabilityUnit::Voxel, ..g.clone() };
+        let e = v.phi_s_map(pore.view(), [true, true, false], Relaxation::Mrt).unwrap_err();
+        assert!(e.to_string().contains("wall voxel (0, 0, 9) has no angle"), "{e}");
+        let mut full = angles.clone();
+        full.slice_mut(ndarray::s![9, .., ..]).fill(120.0);
+        let fm = AngleMap { shape: [10, 6, 6], angles_deg: full.iter().cloned().collect() };
+        let v = MixedWettability { source: AngleSource::Map(fm.clone()), per: WettabilityUnit::Voxel, seed: 3 };
+        let (vm, mean) = v.phi_s_map(pore.view(), [true, true, false], Relaxation::Mrt).unwrap();
+        for (i, &p) in pore.iter().enumerate() {
+            if !p {
+                assert_eq!(vm[i], phi(full.as_slice().unwrap()[i] as f64), "voxel {i}");
+            }
+        }
+        assert!((mean - (18.0 * 30.0 + 18.0 * 40.0 + 36.0 * 120.0) / 72.0).abs() < 1e-9, "{mean}");
+        let small = AngleMap { shape: [10, 6, 5], angles_deg: vec![45.0; 300] };
+        let e = MixedWettability { source: AngleSource::Map(small), per: WettabilityUnit::Voxel, seed: 3 }.phi_s_map(pore.view(), [true; 3], Relaxation::Mrt).unwrap_err();
+        assert!(e.to_string().contains("5 × 6 × 10 voxels, the simulated image 6 × 6 × 10"), "{e}");
+        assert!(MixedWettability { source: AngleSource::Map(AngleMap { shape: [10, 6, 6], angles_deg: vec![f32::NAN; 360] }), per: WettabilityUnit::Grain, seed: 3 }.check().is_err());
+        // The summary that keys a checkpoint changes with the values.
+        let a = serde_json::to_string(&fm).unwrap();
+        let mut other = fm.clone();
+        other.angles_deg[0] = 31.0;
+        assert_ne!(a, serde_json::to_string(&other).unwrap());
     }
 }

@@ -6,7 +6,7 @@ use crate::error::{fail, Result};
 use crate::analysis::pore_size::{labels_at_saturation, solid_distance2};
 use ndarray::Array3;
 use rockvox_io::{Legend, Metadata, Phase, Volume, VoxelData, WriteOptions};
-use rockvox_lbm::two_phase::{AngleSource, MeasuredAngles, MixedWettability, TwoPhaseResult, WettabilityUnit};
+use rockvox_lbm::two_phase::{AngleMap, AngleSource, MeasuredAngles, MixedWettability, TwoPhaseResult, WettabilityUnit};
 use rockvox_morphology::drainage::Face;
 use rockvox_morphology::invasion::Invasion;
 
@@ -43,13 +43,37 @@ pub fn read_contact_points(path: &std::path::Path) -> Result<MeasuredAngles> {
     Ok(MeasuredAngles { points, angles_deg })
 }
 
-/// Mixed wettability from a user's settings: a range `"MIN:MAX"` in degrees (drawn uniformly)
-/// or a file of measured points ([`read_contact_points`]), one angle per `per` unit; neither:
-/// `None` (one angle everywhere).
-pub fn mixed_wettability(range: Option<&str>, points: Option<&std::path::Path>, per: WettabilityUnit, seed: u64) -> Result<Option<MixedWettability>> {
-    match (range, points) {
-        (Some(_), Some(_)) => fail!("give a contact-angle range or measured contact points, not both"),
-        (Some(r), None) => {
+/// A dense contact-angle map: a volume (TIFF, raw, NumPy, HDF5) of the simulated image's grid
+/// holding an angle in degrees per voxel, any sample type; values outside 0–180° (255 in a
+/// byte image, NaN) mean none ([`AngleMap`]).
+pub fn read_angle_map(path: &std::path::Path) -> Result<AngleMap> {
+    let v = rockvox_io::read_volume(path, &rockvox_io::ReadOptions::default())?;
+    let [nz, ny, nx] = v.shape();
+    let angles_deg: Vec<f32> = match &v.data {
+        VoxelData::U8(a) => a.iter().map(|&x| x as f32).collect(),
+        VoxelData::U16(a) => a.iter().map(|&x| x as f32).collect(),
+        VoxelData::F32(a) => a.iter().cloned().collect(),
+    };
+    Ok(AngleMap { shape: [nz, ny, nx], angles_deg })
+}
+
+/// Where a mixed-wet solid's angles come from, as a user gives them.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct WettabilityInput<'a> {
+    /// `"MIN:MAX"` degrees, drawn uniformly.
+    pub range: Option<&'a str>,
+    /// Measured points ([`read_contact_points`]).
+    pub points: Option<&'a std::path::Path>,
+    /// A dense per-voxel map ([`read_angle_map`]).
+    pub map: Option<&'a std::path::Path>,
+}
+
+/// Mixed wettability from a user's settings (one of a range, measured points or a map), one
+/// angle per `per` unit; none: `None` (one angle everywhere).
+pub fn mixed_wettability(input: WettabilityInput, per: WettabilityUnit, seed: u64) -> Result<Option<MixedWettability>> {
+    match (input.range, input.points, input.map) {
+        (None, None, None) => Ok(None),
+        (Some(r), None, None) => {
             let Some((lo, hi)) = r.split_once(':') else { fail!("contact-angle range '{r}': write MIN:MAX in degrees, e.g. 8.6:104.2") };
             let num = |v: &str| -> Result<f64> {
                 match v.trim().parse::<f64>() {
@@ -59,8 +83,9 @@ pub fn mixed_wettability(range: Option<&str>, points: Option<&std::path::Path>, 
             };
             Ok(Some(MixedWettability::uniform(num(lo)?, num(hi)?, per, seed)))
         }
-        (None, Some(f)) => Ok(Some(MixedWettability { source: AngleSource::Measured(read_contact_points(f)?), per, seed })),
-        (None, None) => Ok(None),
+        (None, Some(f), None) => Ok(Some(MixedWettability { source: AngleSource::Measured(read_contact_points(f)?), per, seed })),
+        (None, None, Some(f)) => Ok(Some(MixedWettability { source: AngleSource::Map(read_angle_map(f)?), per, seed })),
+        _ => fail!("give one of a contact-angle range, measured contact points or a contact-angle map, not several"),
     }
 }
 

@@ -59,7 +59,7 @@ pub struct ConductivityArgs {
     pub coupling: String,
     /// Friction while the grains grow into each pack, restored before seating (denser packs; as
     /// `rockvox pack --prep-friction`).
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub prep_friction: Option<f64>,
     /// Output folder; a folder holding an earlier run of the same settings is resumed.
     #[arg(short, long)]

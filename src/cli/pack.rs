@@ -32,7 +32,7 @@ pub struct PackArgs {
     /// faces too; each keeps its own where lower), then the materials' own: lower gives a denser
     /// pack (0.12: porosity 0.41 instead of 0.44 for 20/40 ceramic at 2 lb/ft², in half the
     /// steps; docs/dem.md).
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub prep_friction: Option<f64>,
     /// Fracture-face material: rock, steel, sand, ceramic.
     #[arg(long, default_value = "rock")]

@@ -599,6 +599,9 @@ pub(super) fn relperm(a: RelpermArgs) -> Result<()> {
     if run.contact_angle_points.is_some() && subvolumes.is_some() {
         bail!("--contact-angle-points gives angles at voxels of the whole image, not of each slab: drop --subvolumes (or cut the image and its points first)");
     }
+    if run.contact_angle_map.is_some() && subvolumes.is_some() {
+        bail!("--contact-angle-map is a map of the whole image, not of each slab: drop --subvolumes (or cut the image and its map first)");
+    }
     if compare_ct.is_some() && (sw.is_some() || directions.is_some() || subvolumes.is_some()) {
         bail!("--compare-ct runs one point at the image's S_w: drop --sw, --directions and --subvolumes");
     }

@@ -329,6 +329,9 @@ struct TwoPhaseStage {
     /// Mixed wettability from measured angles: a CSV of x, y, z, theta_deg (voxels of this
     /// volume), e.g. `analyze contact-angle`'s contact_points.csv; relative to the scene file.
     contact_angle_points: Option<std::path::PathBuf>,
+    /// Mixed wettability from a map: a volume of this grid with an angle per voxel (degrees;
+    /// above 180 means none); relative to the scene file.
+    contact_angle_map: Option<std::path::PathBuf>,
     /// "grain" (default) or "voxel": the unit that takes one angle.
     #[serde(default = "d_grain")]
     wettability_per: crate::lbm::two_phase::WettabilityUnit,
@@ -363,10 +366,11 @@ fn d_grain() -> crate::lbm::two_phase::WettabilityUnit {
 fn d_seed1() -> u64 {
     1
 }
-/// A stage's mixed wettability, its points file relative to the scene file.
-fn stage_wettability(ctx: &Context, range: Option<&str>, points: Option<&std::path::Path>, per: crate::lbm::two_phase::WettabilityUnit, seed: u64, stage: &str) -> Result<Option<crate::lbm::two_phase::MixedWettability>> {
-    let points = points.map(|p| if p.is_absolute() { p.to_path_buf() } else { ctx.base.join(p) });
-    crate::analysis::two_phase::mixed_wettability(range, points.as_deref(), per, seed).within(|| stage.into())
+/// A stage's mixed wettability, its points file and map (`files`) relative to the scene file.
+fn stage_wettability(ctx: &Context, range: Option<&str>, files: [Option<&std::path::Path>; 2], per: crate::lbm::two_phase::WettabilityUnit, seed: u64, stage: &str) -> Result<Option<crate::lbm::two_phase::MixedWettability>> {
+    let [points, map] = files.map(|f| f.map(|p| if p.is_absolute() { p.to_path_buf() } else { ctx.base.join(p) }));
+    let input = crate::analysis::two_phase::WettabilityInput { range, points: points.as_deref(), map: map.as_deref() };
+    crate::analysis::two_phase::mixed_wettability(input, per, seed).within(|| stage.into())
 }
 fn d_one() -> f64 {
     1.0
@@ -392,7 +396,7 @@ fn two_phase(ctx: &mut Context, p: &toml::Value, report: &mut Report) -> Result<
         tau_w: o.tau_w.unwrap_or(d.tau_w),
         viscosity_ratio: o.viscosity_ratio,
         contact_angle_deg: o.contact_angle,
-        mixed: stage_wettability(ctx, o.contact_angle_range.as_deref(), o.contact_angle_points.as_deref(), o.wettability_per, o.seed, "two-phase")?,
+        mixed: stage_wettability(ctx, o.contact_angle_range.as_deref(), [o.contact_angle_points.as_deref(), o.contact_angle_map.as_deref()], o.wettability_per, o.seed, "two-phase")?,
         force,
         max_steps: o.max_steps.unwrap_or(d.max_steps),
         check_interval: o.check_interval.unwrap_or(d.check_interval),
@@ -1189,6 +1193,9 @@ struct RelpermStage {
     /// Mixed wettability from measured angles: a CSV of x, y, z, theta_deg (voxels of this
     /// volume), e.g. `analyze contact-angle`'s contact_points.csv; relative to the scene file.
     contact_angle_points: Option<std::path::PathBuf>,
+    /// Mixed wettability from a map: a volume of this grid with an angle per voxel (degrees;
+    /// above 180 means none); relative to the scene file.
+    contact_angle_map: Option<std::path::PathBuf>,
     /// "grain" (default) or "voxel": the unit that takes one angle.
     #[serde(default = "d_grain")]
     wettability_per: crate::lbm::two_phase::WettabilityUnit,
@@ -1247,7 +1254,7 @@ fn relperm(ctx: &mut Context, p: &toml::Value, report: &mut Report) -> Result<()
         tau_w: o.tau_w.unwrap_or(d.tau_w),
         viscosity_ratio: o.viscosity_ratio,
         contact_angle_deg: o.contact_angle,
-        mixed: stage_wettability(ctx, o.contact_angle_range.as_deref(), o.contact_angle_points.as_deref(), o.wettability_per, o.seed, "relperm")?,
+        mixed: stage_wettability(ctx, o.contact_angle_range.as_deref(), [o.contact_angle_points.as_deref(), o.contact_angle_map.as_deref()], o.wettability_per, o.seed, "relperm")?,
         force,
         max_steps: o.max_steps.unwrap_or(d.max_steps),
         check_interval: o.check_interval.unwrap_or(d.check_interval),
