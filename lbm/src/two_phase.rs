@@ -366,9 +366,6 @@ fn measured_angles(m: &MeasuredAngles, pore: ArrayView3<bool>, solid: &[bool], l
             fail!(Parameter, "measured contact angle {a}° at ({}, {}, {}): outside the {nx} × {ny} × {nz} grid; the points must be voxel coordinates x, y, z of the simulated image", p[0], p[1], p[2]);
         }
     }
-    let mut sorted = m.angles_deg.clone();
-    sorted.sort_by(f64::total_cmp);
-    let draw = |k: u64| sorted[((unit_hash(seed, k) * sorted.len() as f64) as usize).min(sorted.len() - 1)];
     let mean = m.angles_deg.iter().sum::<f64>() / m.angles_deg.len() as f64;
     let mut out = vec![0.0; solid.len()];
     match labels {
@@ -396,14 +393,7 @@ fn measured_angles(m: &MeasuredAngles, pore: ArrayView3<bool>, solid: &[bool], l
                     e.1 += 1;
                 }
             }
-            for i in 0..solid.len() {
-                if solid[i] {
-                    out[i] = match acc.get(&l[i]) {
-                        Some(&(s, n)) => s / n as f64,
-                        None => draw(l[i] as u64),
-                    };
-                }
-            }
+            grain_angles(&acc, l, solid, m.angles_deg.clone(), seed, &mut out);
         }
         None => {
             use kiddo::{KdTree, SquaredEuclidean};
@@ -425,6 +415,21 @@ fn measured_angles(m: &MeasuredAngles, pore: ArrayView3<bool>, solid: &[bool], l
         }
     }
     Ok(out)
+}
+
+/// Per solid voxel, its grain's mean angle where `sums` holds the grain (sum, count), else a
+/// seeded draw of one of `values` (the measured or mapped angles), written into `out`.
+fn grain_angles(sums: &std::collections::HashMap<u32, (f64, usize)>, labels: &[u32], solid: &[bool], mut values: Vec<f64>, seed: u64, out: &mut [f64]) {
+    values.sort_by(f64::total_cmp);
+    let draw = |k: u64| values[((unit_hash(seed, k) * values.len() as f64) as usize).min(values.len() - 1)];
+    for i in 0..solid.len() {
+        if solid[i] {
+            out[i] = match sums.get(&labels[i]) {
+                Some(&(s, n)) => s / n as f64,
+                None => draw(labels[i] as u64),
+            };
+        }
+    }
 }
 
 /// Whether the voxel at `c` (x, y, z) of a grid of `dims` (nx, ny, nz) has a pore voxel among its
@@ -460,9 +465,8 @@ fn mapped_angles(m: &AngleMap, pore: ArrayView3<bool>, solid: &[bool], labels: O
     if m.shape != [nz, ny, nx] {
         fail!(Parameter, "contact-angle map is {} × {} × {} voxels, the simulated image {nx} × {ny} × {nz}: give a map of the same grid", m.shape[2], m.shape[1], m.shape[0]);
     }
-    let mut sorted: Vec<f64> = m.values().collect();
-    sorted.sort_by(f64::total_cmp);
-    let mean = sorted.iter().sum::<f64>() / sorted.len() as f64;
+    let (sum, count) = m.values().fold((0.0, 0usize), |(s, n), a| (s + a, n + 1));
+    let mean = sum / count as f64;
     let mut out = vec![0.0; solid.len()];
     match labels {
         Some(l) => {
@@ -474,15 +478,7 @@ fn mapped_angles(m: &AngleMap, pore: ArrayView3<bool>, solid: &[bool], labels: O
                     e.1 += 1;
                 }
             }
-            let draw = |k: u64| sorted[((unit_hash(seed, k) * sorted.len() as f64) as usize).min(sorted.len() - 1)];
-            for i in 0..solid.len() {
-                if solid[i] {
-                    out[i] = match acc.get(&l[i]) {
-                        Some(&(s, n)) => s / n as f64,
-                        None => draw(l[i] as u64),
-                    };
-                }
-            }
+            grain_angles(&acc, l, solid, m.values().collect(), seed, &mut out);
         }
         None => {
             for z in 0..nz {
