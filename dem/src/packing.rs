@@ -75,10 +75,30 @@ fn mean_overlap_ratio(sys: &System) -> f64 {
 /// linear contacts, δ̄^{3/2} for Hertz), so the overlap that carries the target is known from the
 /// current state, and each block of 10 steps closes a fifth of the gap, slow enough for the stress
 /// to cross the pack between corrections. The drag quenches the motion growth causes.
-pub fn grow_to_pressure(sys: &mut System, volume: f64, g: &Growth, mut on_block: impl FnMut(f64, f64, f64)) -> Result<GrowthReport> {
+pub fn grow_to_pressure(sys: &mut System, volume: f64, g: &Growth, on_block: impl FnMut(f64, f64, f64)) -> Result<GrowthReport> {
     if !(g.pressure > 0.0) {
         fail!(Parameter, "target pressure {} Pa must be positive", g.pressure);
     }
+    let own: Vec<f64> = sys.materials.iter().map(|m| m.friction).collect();
+    if let Some(mu) = g.friction {
+        if !(mu >= 0.0 && mu.is_finite()) {
+            fail!(Parameter, "preparation friction {mu} must be a finite coefficient ≥ 0");
+        }
+        for m in sys.materials.iter_mut() {
+            m.friction = m.friction.min(mu);
+        }
+    }
+    let out = grow(sys, volume, g, on_block, &own);
+    // The materials' own friction comes back whatever happened (a failed step included).
+    for (m, mu) in sys.materials.iter_mut().zip(&own) {
+        m.friction = *mu;
+    }
+    out
+}
+
+/// [`grow_to_pressure`]'s loop: `own` holds the materials' own friction, restored (then the
+/// pack brought to rest again) once a preparation at `g.friction` is at rest.
+fn grow(sys: &mut System, volume: f64, g: &Growth, mut on_block: impl FnMut(f64, f64, f64), own: &[f64]) -> Result<GrowthReport> {
     sys.refresh()?;
     let exponent = match sys.settings.law {
         crate::contact::Law::Linear => 1.0,
@@ -87,17 +107,7 @@ pub fn grow_to_pressure(sys: &mut System, volume: f64, g: &Growth, mut on_block:
     let start = sys.steps;
     let mut factor = 1.0;
     let keep = 1.0 - g.drag;
-    let own: Vec<f64> = sys.materials.iter().map(|m| m.friction).collect();
-    let mut preparing = false;
-    if let Some(mu) = g.friction {
-        if !(mu >= 0.0 && mu.is_finite()) {
-            fail!(Parameter, "preparation friction {mu} must be a finite coefficient ≥ 0");
-        }
-        for m in sys.materials.iter_mut() {
-            m.friction = m.friction.min(mu);
-        }
-        preparing = true;
-    }
+    let mut preparing = g.friction.is_some();
     let mut p = mean_stress(sys, volume);
     while sys.steps - start < g.max_steps {
         let per_step = if p < 0.1 * g.pressure {
@@ -122,7 +132,7 @@ pub fn grow_to_pressure(sys: &mut System, volume: f64, g: &Growth, mut on_block:
         on_block(factor, p, ufr);
         if (p / g.pressure - 1.0).abs() <= g.tolerance && ufr < g.balance {
             if preparing {
-                for (m, mu) in sys.materials.iter_mut().zip(&own) {
+                for (m, mu) in sys.materials.iter_mut().zip(own) {
                     m.friction = *mu;
                 }
                 preparing = false;
@@ -130,9 +140,6 @@ pub fn grow_to_pressure(sys: &mut System, volume: f64, g: &Growth, mut on_block:
             }
             return Ok(GrowthReport { steps: sys.steps - start, factor, pressure: p, solid_fraction: solid_volume(sys) / volume });
         }
-    }
-    for (m, mu) in sys.materials.iter_mut().zip(&own) {
-        m.friction = *mu;
     }
     Err(Error::NotReached(format!(
         "radius expansion did not reach {:.4e} Pa at rest in {} steps (p = {p:.4e} Pa, unbalanced force ratio {:.2e})",

@@ -57,8 +57,8 @@ pub struct ConductivityArgs {
     /// face) or one-way (they meet the face planes; the neighbours show only in the surface).
     #[arg(long, default_value = "two-way")]
     pub coupling: String,
-    /// Friction while the grains grow into each pack, restored before seating (denser packs; as
-    /// `rockvox pack --prep-friction`).
+    /// Friction while the grains grow into each pack and first seat, then the materials' own
+    /// (denser packs; as `rockvox pack --prep-friction`).
     #[arg(long, allow_negative_numbers = true)]
     pub prep_friction: Option<f64>,
     /// Output folder; a folder holding an earlier run of the same settings is resumed.

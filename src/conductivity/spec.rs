@@ -84,8 +84,8 @@ pub struct SweepSpec {
     /// neighbours' share shows only in the voxelized surface).
     #[serde(default = "d_coupling")]
     pub coupling: String,
-    /// Friction while the grains grow into a pack, restored before seating (denser packs;
-    /// `rockvox pack --prep-friction`).
+    /// Friction while the grains grow into each pack and first seat, then the materials' own
+    /// (denser packs; `rockvox pack --prep-friction`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub prep_friction: Option<f64>,
 }
