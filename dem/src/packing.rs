@@ -79,8 +79,18 @@ pub fn grow_to_pressure(sys: &mut System, volume: f64, g: &Growth, on_block: imp
     if !(g.pressure > 0.0) {
         fail!(Parameter, "target pressure {} Pa must be positive", g.pressure);
     }
-    let own: Vec<f64> = sys.materials.iter().map(|m| m.friction).collect();
-    if let Some(mu) = g.friction {
+    let own = cap_friction(sys, g.friction)?;
+    let out = grow(sys, volume, g, on_block, &own);
+    // The materials' own friction comes back whatever happened (a failed step included).
+    restore_friction(sys, &own);
+    out
+}
+
+/// Cap every material's friction coefficient at a preparation friction `mu` (checked; `None`
+/// changes nothing), returning the materials' own for [`restore_friction`].
+pub(crate) fn cap_friction(sys: &mut System, mu: Option<f64>) -> Result<Vec<f64>> {
+    let own = sys.materials.iter().map(|m| m.friction).collect();
+    if let Some(mu) = mu {
         if !(mu >= 0.0 && mu.is_finite()) {
             fail!(Parameter, "preparation friction {mu} must be a finite coefficient ≥ 0");
         }
@@ -88,12 +98,14 @@ pub fn grow_to_pressure(sys: &mut System, volume: f64, g: &Growth, on_block: imp
             m.friction = m.friction.min(mu);
         }
     }
-    let out = grow(sys, volume, g, on_block, &own);
-    // The materials' own friction comes back whatever happened (a failed step included).
-    for (m, mu) in sys.materials.iter_mut().zip(&own) {
+    Ok(own)
+}
+
+/// Give the materials back the friction coefficients [`cap_friction`] returned.
+pub(crate) fn restore_friction(sys: &mut System, own: &[f64]) {
+    for (m, mu) in sys.materials.iter_mut().zip(own) {
         m.friction = *mu;
     }
-    out
 }
 
 /// [`grow_to_pressure`]'s loop: `own` holds the materials' own friction, restored (then the
@@ -132,9 +144,7 @@ fn grow(sys: &mut System, volume: f64, g: &Growth, mut on_block: impl FnMut(f64,
         on_block(factor, p, ufr);
         if (p / g.pressure - 1.0).abs() <= g.tolerance && ufr < g.balance {
             if preparing {
-                for (m, mu) in sys.materials.iter_mut().zip(own) {
-                    m.friction = *mu;
-                }
+                restore_friction(sys, own);
                 preparing = false;
                 continue;
             }

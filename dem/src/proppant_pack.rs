@@ -143,15 +143,7 @@ pub fn build(spec: &PackSpec, seating: f64, mut progress: impl FnMut(&str, f64))
         sys.add_wall(Wall::axis(1, ly, false, wall_mat))?;
     }
     let cell = Cell { bottom, top, area: lx * ly };
-    let own: Vec<f64> = sys.materials.iter().map(|m| m.friction).collect();
-    if let Some(mu) = spec.prep_friction {
-        if !(mu >= 0.0 && mu.is_finite()) {
-            fail!(Parameter, "preparation friction {mu} must be a finite coefficient ≥ 0");
-        }
-        for m in sys.materials.iter_mut() {
-            m.friction = m.friction.min(mu);
-        }
-    }
+    let own = crate::packing::cap_friction(&mut sys, spec.prep_friction)?;
     // The time step of the full-size grains is longer than the shrunk ones': take the shrunk one.
     sys.refresh()?;
     let dt = sys.dt();
@@ -193,9 +185,7 @@ pub fn build(spec: &PackSpec, seating: f64, mut progress: impl FnMut(&str, f64))
         let prep = Programme { seating, balance: 1e-2, stress_tolerance: 2e-2, ..Programme::default() };
         crate::compaction::compact(&mut sys, &cell, &prep, |r| progress("preparing", (r.stress_top / seating).clamp(0.0, 1.0)), |_, _| {})?;
     }
-    for (m, mu) in sys.materials.iter_mut().zip(&own) {
-        m.friction = *mu;
-    }
+    crate::packing::restore_friction(&mut sys, &own);
     let steps = sys.steps - start;
     Ok(Pack { system: sys, cell, draw, monolayer, steps })
 }

@@ -350,17 +350,7 @@ fn measured_angles(m: &MeasuredAngles, pore: ArrayView3<bool>, solid: &[bool], l
     let (nz, ny, nx) = pore.dim();
     let dims = [nx, ny, nz];
     let at = |x: usize, y: usize, z: usize| (z * ny + y) * nx + x;
-    // Neighbour `c + d` along one axis, wrapped where periodic.
-    let step = |c: usize, d: i64, ax: usize| -> Option<usize> {
-        let v = c as i64 + d;
-        if v >= 0 && v < dims[ax] as i64 {
-            Some(v as usize)
-        } else if periodic[ax] {
-            Some(v.rem_euclid(dims[ax] as i64) as usize)
-        } else {
-            None
-        }
-    };
+    let step = |c: usize, d: i64, ax: usize| axis_step(c, d, dims[ax], periodic[ax]);
     for (p, a) in m.points.iter().zip(&m.angles_deg) {
         if (0..3).any(|ax| !(p[ax] >= -0.5 && p[ax] < dims[ax] as f64 - 0.5)) {
             fail!(Parameter, "measured contact angle {a}° at ({}, {}, {}): outside the {nx} × {ny} × {nz} grid; the points must be voxel coordinates x, y, z of the simulated image", p[0], p[1], p[2]);
@@ -432,19 +422,23 @@ fn grain_angles(sums: &std::collections::HashMap<u32, (f64, usize)>, labels: &[u
     }
 }
 
+/// The coordinate `c + d` along an axis of `n` voxels, wrapped where `periodic`, `None` off a
+/// closed face.
+fn axis_step(c: usize, d: i64, n: usize, periodic: bool) -> Option<usize> {
+    let v = c as i64 + d;
+    if v >= 0 && v < n as i64 {
+        Some(v as usize)
+    } else if periodic {
+        Some(v.rem_euclid(n as i64) as usize)
+    } else {
+        None
+    }
+}
+
 /// Whether the voxel at `c` (x, y, z) of a grid of `dims` (nx, ny, nz) has a pore voxel among its
 /// 26 neighbours (wrapped where periodic).
 fn borders_pore(solid: &[bool], dims: [usize; 3], periodic: [bool; 3], c: [usize; 3]) -> bool {
-    let step = |v: usize, d: i64, ax: usize| -> Option<usize> {
-        let v = v as i64 + d;
-        if v >= 0 && v < dims[ax] as i64 {
-            Some(v as usize)
-        } else if periodic[ax] {
-            Some(v.rem_euclid(dims[ax] as i64) as usize)
-        } else {
-            None
-        }
-    };
+    let step = |v: usize, d: i64, ax: usize| axis_step(v, d, dims[ax], periodic[ax]);
     for dz in -1..=1 {
         for dy in -1..=1 {
             for dx in -1..=1 {
