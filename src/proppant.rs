@@ -6,7 +6,7 @@ use crate::error::{fail, Error, Result};
 use crate::units;
 use rockvox_dem::compaction::{self, Outcome, Programme, Record};
 use rockvox_dem::mesh;
-use rockvox_dem::proppant_pack::{self, Amount, Lateral, PackSpec};
+use rockvox_dem::proppant_pack::{self, Amount, Lateral, PackSpec, Placement};
 use rockvox_dem::size_distribution::{Component, Diameters};
 use rockvox_dem::love_weber::Tensor;
 use rockvox_dem::{Law, Material, System};
@@ -427,6 +427,15 @@ pub fn lateral(s: &str) -> Result<Lateral> {
         "periodic" => Ok(Lateral::Periodic),
         "walls" => Ok(Lateral::Walls),
         o => Err(Error::Invalid(format!("unknown lateral boundary '{o}': periodic or walls"))),
+    }
+}
+
+/// A placement by name (`None`: growth).
+pub fn placement(s: Option<&str>) -> Result<Placement> {
+    match s {
+        None | Some("growth") => Ok(Placement::Growth),
+        Some("deposition") => Ok(Placement::Deposition),
+        Some(o) => Err(Error::Invalid(format!("unknown placement '{o}': growth or deposition"))),
     }
 }
 

@@ -490,6 +490,9 @@ fn pack_compacts_and_writes_records_snapshots_and_plots() {
     assert!(msg.contains("--dist") && msg.contains("ASTM"), "{msg}");
     assert!(!d.path().join("bad").exists());
     fails(d.path(), &["pack", "--count", "10", "--prep-friction", "-0.1", "-o", "bad"], "--prep-friction");
+    fails(d.path(), &["pack", "--count", "10", "--placement", "heap", "-o", "bad"], "--placement");
+    // Periodic sides narrower than four grains: deposition says so and names the way out.
+    fails(d.path(), &["pack", "--count", "100", "--area", "2mmx2mm", "--placement", "deposition", "-o", "bad"], "widen the area or place by growth");
     assert!(!d.path().join("bad").exists());
 }
 
@@ -1012,6 +1015,7 @@ fn seeded_commands_give_the_same_bytes_on_one_and_two_threads() {
         &["generate", "ct", "base.tif", "--snr", "6", "--blur", "1", "--rings", "0.1", "--seed", "9", "-o", "OUT/ct.tif"],
         &["pack", "--dist", "20/40mesh", "--material", "ceramic", "--count", "60", "--area", "2mmx2mm", "--stress", "1000psi", "--seed", "9", "-o", "OUT"],
         &["pack", "--dist", "20/40mesh", "--count", "60", "--area", "2mmx2mm", "--stress", "1000psi", "--prep-friction", "0.12", "--seed", "9", "-o", "OUT"],
+        &["pack", "--dist", "20/40mesh", "--count", "60", "--area", "4mmx4mm", "--stress", "1000psi", "--placement", "deposition", "--seed", "9", "-o", "OUT"],
         &["sim", "color", "pk.tif", "--sw", "0.6", "--contact-angle-range", "20:120", "--wettability-per", "voxel", "--seed", "9", "--max-steps", "200", "--check-interval", "100", "-o", "OUT"],
         &["sim", "fines", "sc.tif", "--diameters", "0.1um:10um", "--count", "2", "--particles", "200", "--seed", "9", "-o", "OUT"],
     ];

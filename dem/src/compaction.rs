@@ -5,7 +5,8 @@
 //! the gap to the target per step, PFC's servo), capped so that the inertial number
 //! I = ε̇ d̄ √(ρ/σ) stays below `inertial_number`: the run is quasi-static by construction, and
 //! each stage ends only when the wall stress is within `stress_tolerance` of the target, the
-//! bottom wall carries the same stress, and the unbalanced-force ratio is below `balance`. A
+//! bottom wall (with lateral walls: it and their friction, [`Cell::carried`]) carries the same
+//! stress, and the unbalanced-force ratio is below `balance`. A
 //! stage's state is therefore an equilibrium, which is why the speed cap changes it little
 //! (docs/dem.md measures it).
 
@@ -129,6 +130,14 @@ impl Cell {
         let bottom = sys.wall_force(self.bottom).dot(&-sys.walls[self.bottom].n());
         (top / self.area, bottom / self.area)
     }
+    /// What the bottom face and the lateral walls carry together, as a stress on the face, Pa:
+    /// in a walled cell the walls' friction holds part of the load (Janssen's arching), so at
+    /// rest this, not the bottom face alone, balances the top. Periodic sides: the bottom's.
+    pub fn carried(&self, sys: &System) -> f64 {
+        let down = -sys.walls[self.bottom].n();
+        let f: f64 = (0..sys.walls.len()).filter(|&w| w != self.top).map(|w| sys.wall_force(w).dot(&down)).sum();
+        f / self.area
+    }
     pub fn porosity(&self, sys: &System) -> f64 {
         1.0 - solid_volume(sys) / (self.area * self.height(sys))
     }
@@ -247,6 +256,7 @@ pub fn compact(
         let mut at_rest = 0;
         loop {
             let (st, sb) = cell.stresses(sys);
+            let carried = if sys.walls.len() > 2 { cell.carried(sys) } else { sb };
             let h = cell.height(sys);
             let v = servo_velocity(sys, cell, prog.gain, inertial_cap, target, dt, d_mean, rho);
             sys.walls[cell.top].velocity = v;
@@ -262,7 +272,7 @@ pub fn compact(
                 couple_faces(sys, cell)?;
             }
             if n.is_multiple_of(20) {
-                let close = (st / target - 1.0).abs() < prog.stress_tolerance && (sb / target - 1.0).abs() < 2.0 * prog.stress_tolerance;
+                let close = (st / target - 1.0).abs() < prog.stress_tolerance && (carried / target - 1.0).abs() < 2.0 * prog.stress_tolerance;
                 if close && sys.unbalanced_force_ratio() < prog.balance {
                     at_rest += 1;
                 } else {

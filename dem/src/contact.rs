@@ -170,7 +170,8 @@ pub fn resolve(law: Law, p: &PairProps, n: &V3, overlap: f64, v_rel: &V3, shear:
     let el = law.normal(p, overlap);
     let vn = v_rel.dot(n);
     // The dashpot: body 1 feels +c v_n n (approach is v_n < 0, pushing body 1 back along −n).
-    let c = 2.0 * beta * (p.mass * el.stiffness).sqrt();
+    // No dashpot (the default): skip the square root; 0 either way.
+    let c = if beta == 0.0 { 0.0 } else { 2.0 * beta * (p.mass * el.stiffness).sqrt() };
     let dash = c * vn;
     let fn_mag = el.force - dash;
     // The stored shear force lies in the tangent plane of the previous step: bring it into this

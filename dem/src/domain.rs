@@ -24,7 +24,7 @@ impl Domain {
         for k in 0..3 {
             if self.periodic[k] {
                 let l = self.hi[k] - self.lo[k];
-                d[k] -= l * (d[k] / l).round();
+                d[k] -= l * nearest_image(d[k] / l);
             }
         }
         d
@@ -44,5 +44,23 @@ impl Domain {
                 }
             }
         }
+    }
+}
+
+/// `q.round()` (half away from zero), without the library call for the near neighbours' |q| < 1.5
+/// that every pair has: the baseline x86-64 build has no rounding instruction, and this runs for
+/// every pair every step.
+#[inline]
+fn nearest_image(q: f64) -> f64 {
+    if q.abs() < 1.5 {
+        if q >= 0.5 {
+            1.0
+        } else if q <= -0.5 {
+            -1.0
+        } else {
+            0.0_f64.copysign(q)
+        }
+    } else {
+        q.round()
     }
 }

@@ -23,6 +23,7 @@
 
 pub mod compaction;
 pub mod contact;
+pub mod deposition;
 pub mod domain;
 pub mod error;
 pub mod half_space;

@@ -7,7 +7,9 @@
 //! one layer of non-overlapping grains on the lower wall (a partial monolayer); anything more is
 //! placed by RSA at 0.77 of its size in a box it fills loosely at full size (solid fraction 0.45), then grown back to its
 //! drawn sizes at a steady rate while the top wall is servo-controlled to the seating stress, so
-//! the pack settles into a dense random state without ever being squeezed by an imposed height.
+//! the pack settles into a dense random state without ever being squeezed by an imposed height
+//! ([`Placement::Growth`]); or it is deposited grain by grain at full size
+//! ([`Placement::Deposition`]), already near its seated density, and only seated.
 //! A preparation friction ([`PackSpec::prep_friction`]) lets the grains slide while they grow and
 //! first seat, for denser packs; the materials' own friction holds from the seating on.
 
@@ -15,6 +17,7 @@ use crate::error::{fail, Result};
 use crate::compaction::{mean_diameter_and_density, servo_velocity, Cell, Programme};
 use crate::contact::Law;
 use crate::material::Material;
+use crate::deposition::deposit;
 use crate::placement::rsa;
 use crate::size_distribution::{self, Component, Draw};
 use crate::system::{Settings, System};
@@ -65,6 +68,29 @@ pub struct PackSpec {
     /// Lower values give denser packs ([`crate::packing::Growth::friction`]).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub prep_friction: Option<f64>,
+    /// Placement of a multilayer pack (a partial monolayer is always laid on the floor).
+    #[serde(default, skip_serializing_if = "Placement::is_growth")]
+    pub placement: Placement,
+}
+
+/// How a pack of more than one layer is placed before it is seated.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Placement {
+    /// Random sequential addition at 0.77 of the drawn sizes in a box the grains fill loosely
+    /// (solid fraction 0.45), then grown back to size against the seating servo: an isotropic
+    /// dense random pack, at the cost of closing the loose fill by a quarter of its height.
+    #[default]
+    Growth,
+    /// Sequential gravity deposition at the drawn sizes ([`crate::deposition`]): a solid fraction
+    /// of about 0.58 before any dynamics, with the fabric of grains settled one by one.
+    Deposition,
+}
+
+impl Placement {
+    pub fn is_growth(&self) -> bool {
+        *self == Placement::Growth
+    }
 }
 
 /// A seated pack.
@@ -117,6 +143,10 @@ pub fn build(spec: &PackSpec, seating: f64, mut progress: impl FnMut(&str, f64))
     let (pos, shrink, h0) = if monolayer {
         let p = rsa(&draw.diameters, [0.0; 3], [lx, ly, dmax], [periodic, periodic, false], Some(0.0), spec.seed, 5000)?;
         (p, 1.0, dmax * 1.000_001)
+    } else if spec.placement == Placement::Deposition {
+        let p = deposit(&draw.diameters, [lx, ly], periodic, spec.seed)?;
+        let top = p.iter().zip(&draw.diameters).map(|(c, d)| c[2] + 0.5 * d).fold(dmax, f64::max);
+        (p, 1.0, top * (1.0 + 1e-6))
     } else {
         let small: Vec<f64> = draw.diameters.iter().map(|d| d * RSA_SHRINK).collect();
         // Tall enough that the grown grains fill it loosely (solid fraction 0.45): growth then

@@ -93,12 +93,30 @@ impl Energy {
     }
 }
 
+/// What a grain's force sum reads of one contact: the force on the first grain and both torques.
+/// The ledger terms live apart ([`Tally`]), so the gather, which visits the slots out of order,
+/// moves 80 bytes a contact instead of 128 (the dense-pack step is bound by these moves).
 #[derive(Clone, Copy, Debug, Default)]
 struct Slot {
+    force: V3,
     ti: V3,
     tj: V3,
-    c: ContactForce,
     touching: bool,
+}
+
+/// A contact's terms for the energy ledger and the wall servos, read in one pass per step.
+#[derive(Clone, Copy, Debug, Default)]
+struct Tally {
+    stiffness: f64,
+    energy: f64,
+    slip_work: f64,
+    damping_work: f64,
+}
+
+impl Tally {
+    fn of(c: &ContactForce) -> Tally {
+        Tally { stiffness: c.stiffness, energy: c.energy, slip_work: c.slip_work, damping_work: c.damping_work }
+    }
 }
 
 /// A DEM system.
@@ -116,9 +134,11 @@ pub struct System {
     list: PairList,
     shear: Vec<V3>,
     slots: Vec<Slot>,
+    tallies: Vec<Tally>,
     /// Per grain and wall (stride `walls.len()`): stored shear force and this step's contact.
     wall_shear: Vec<V3>,
     wall_slots: Vec<Slot>,
+    wall_tallies: Vec<Tally>,
     /// Per wall, from the last force computation: the force the grains exert on it and the sum of
     /// its contacts' normal stiffness (read by servos, stress records and the work ledger).
     wall_totals: Vec<(V3, f64)>,
@@ -136,21 +156,40 @@ pub struct System {
 
 const CHUNK: usize = 1024;
 
-/// Sum `f(i)` over 0..n in fixed chunks: the same bits on any thread count. Small sums run the
-/// same chunks on one thread (waking the pool costs more than the work).
-fn fixed_sum<F: Fn(usize) -> f64 + Sync>(n: usize, f: F) -> f64 {
-    let chunk = |c: usize| (c * CHUNK..((c + 1) * CHUNK).min(n)).map(&f).sum::<f64>();
-    let parts: Vec<f64> = if n < PARALLEL_SUM { (0..n.div_ceil(CHUNK)).map(chunk).collect() } else { (0..n.div_ceil(CHUNK)).into_par_iter().map(chunk).collect() };
-    parts.iter().sum()
+/// `f` of each fixed chunk of 0..n, in order: sums built from these have the same bits on any
+/// thread count. Small ranges run on one thread (waking the pool costs more than the work).
+fn fixed_chunks<T: Send, F: Fn(std::ops::Range<usize>) -> T + Sync>(n: usize, f: F) -> Vec<T> {
+    let chunk = |c: usize| f(c * CHUNK..((c + 1) * CHUNK).min(n));
+    if n < PARALLEL_SUM {
+        (0..n.div_ceil(CHUNK)).map(chunk).collect()
+    } else {
+        (0..n.div_ceil(CHUNK)).into_par_iter().map(chunk).collect()
+    }
 }
 
-fn fixed_sum_v<F: Fn(usize) -> V3 + Sync>(n: usize, f: F) -> V3 {
-    let chunk = |c: usize| (c * CHUNK..((c + 1) * CHUNK).min(n)).map(&f).fold(V3::zeros(), |a, b| a + b);
-    let parts: Vec<V3> = if n < PARALLEL_SUM { (0..n.div_ceil(CHUNK)).map(chunk).collect() } else { (0..n.div_ceil(CHUNK)).into_par_iter().map(chunk).collect() };
-    parts.iter().fold(V3::zeros(), |a, b| a + b)
+/// Sum `f(i)` over 0..n in fixed chunks.
+fn fixed_sum<F: Fn(usize) -> f64 + Sync>(n: usize, f: F) -> f64 {
+    fixed_chunks(n, |r| r.map(&f).sum::<f64>()).iter().sum()
 }
 
 const PARALLEL_SUM: usize = 1 << 16;
+
+/// Every bit zero (a cleared shear spring; −0 is not).
+#[inline]
+fn is_zero(v: &V3) -> bool {
+    v.iter().all(|x| x.to_bits() == 0)
+}
+
+/// The slip work and the dashpot work of a step's contacts, each summed in fixed chunks (one read
+/// of the tallies: each chunk is summed twice while it sits in cache). Without dashpots every
+/// damping term is zero, and so is their sum.
+fn ledger_terms(t: &[Tally], dashpots: bool) -> (f64, f64) {
+    let parts = fixed_chunks(t.len(), |r| {
+        let slip = r.clone().map(|k| t[k].slip_work).sum::<f64>();
+        (slip, if dashpots { r.map(|k| t[k].damping_work).sum::<f64>() } else { 0.0 })
+    });
+    (parts.iter().map(|p| p.0).sum(), parts.iter().map(|p| p.1).sum())
+}
 
 /// Local damping of one generalised force `f` on a body moving at `v`: the damped force and the
 /// power the damping takes out (≥ 0).
@@ -200,8 +239,10 @@ impl System {
             list: PairList::default(),
             shear: Vec::new(),
             slots: Vec::new(),
+            tallies: Vec::new(),
             wall_shear: Vec::new(),
             wall_slots: Vec::new(),
+            wall_tallies: Vec::new(),
             wall_totals: Vec::new(),
             wall_shift: Vec::new(),
             disp: Vec::new(),
@@ -305,6 +346,7 @@ impl System {
         let list = neighbour::build(&self.domain, &self.grains.pos, &self.grains.radius, skin)?;
         let shear = neighbour::carry_state(&self.list.pairs, &self.shear, &list.pairs);
         self.slots = vec![Slot::default(); list.pairs.len()];
+        self.tallies = vec![Tally::default(); list.pairs.len()];
         self.shear = shear;
         self.list = list;
         let n = self.grains.len();
@@ -314,6 +356,7 @@ impl System {
         if self.wall_shear.len() != n * stride {
             self.wall_shear = vec![V3::zeros(); n * stride];
             self.wall_slots = vec![Slot::default(); n * stride];
+            self.wall_tallies = vec![Tally::default(); n * stride];
         }
         self.rebuilds += 1;
         Ok(())
@@ -347,14 +390,19 @@ impl System {
         let table = &table;
         let domain = &self.domain;
         let pairs = &self.list.pairs;
-        (self.slots.par_iter_mut(), self.shear.par_iter_mut(), pairs.par_iter()).into_par_iter().with_min_len(512).for_each(|(slot, shear, p)| {
+        (self.slots.par_iter_mut(), self.tallies.par_iter_mut(), self.shear.par_iter_mut(), pairs.par_iter()).into_par_iter().with_min_len(512).for_each(|(slot, tally, shear, p)| {
             let (i, j) = (p[0] as usize, p[1] as usize);
             let d = domain.delta(&g.pos[i], &g.pos[j]);
             let dist = d.norm();
             let overlap = g.radius[i] + g.radius[j] - dist;
             if overlap <= 0.0 || dist == 0.0 {
-                *shear = V3::zeros();
-                *slot = Slot::default();
+                // Most listed pairs stay apart: rewriting their cleared slots would only cost
+                // memory traffic. (A rebuild clears the slots but carries the shear over.)
+                if slot.touching || !is_zero(shear) {
+                    *shear = V3::zeros();
+                    *slot = Slot::default();
+                    *tally = Tally::default();
+                }
                 return;
             }
             let n = d / dist;
@@ -363,7 +411,8 @@ impl System {
             let v_rel = (g.vel[j] + g.omega[j].cross(&cj)) - (g.vel[i] + g.omega[i].cross(&ci));
             let props = table[g.material[i] as usize * nm + g.material[j] as usize].grains(law, g.radius[i], g.mass[i], g.radius[j], g.mass[j]);
             let c = contact::resolve(law, &props, &n, overlap, &v_rel, shear, beta, dt);
-            *slot = Slot { ti: ci.cross(&c.force), tj: cj.cross(&(-c.force)), c, touching: true };
+            *slot = Slot { force: c.force, ti: ci.cross(&c.force), tj: cj.cross(&(-c.force)), touching: true };
+            *tally = Tally::of(&c);
         });
         // Each grain gathers its pair slots in pair order, then meets the walls.
         let nw = self.walls.len();
@@ -374,20 +423,22 @@ impl System {
         if self.wall_shear.len() != ng * stride {
             self.wall_shear = vec![V3::zeros(); ng * stride];
             self.wall_slots = vec![Slot::default(); ng * stride];
+            self.wall_tallies = vec![Tally::default(); ng * stride];
         }
         let mut wall_shear = std::mem::take(&mut self.wall_shear);
         let mut wall_slots = std::mem::take(&mut self.wall_slots);
+        let mut wall_tallies = std::mem::take(&mut self.wall_tallies);
         let g = &self.grains;
         let walls = &self.walls;
         let slots = &self.slots;
         let shift = if self.wall_shift.len() == ng * stride { &self.wall_shift[..] } else { &[] };
         let (start, entries) = (&self.list.start, &self.list.entries);
         let gravity = V3::new(self.settings.gravity[0], self.settings.gravity[1], self.settings.gravity[2]);
-        (force.par_iter_mut(), torque.par_iter_mut(), wall_shear.par_chunks_mut(stride), wall_slots.par_chunks_mut(stride))
+        (force.par_iter_mut(), torque.par_iter_mut(), wall_shear.par_chunks_mut(stride), wall_slots.par_chunks_mut(stride), wall_tallies.par_chunks_mut(stride))
             .into_par_iter()
             .enumerate()
             .with_min_len(256)
-            .for_each(|(i, (f, t, wsh, wsl))| {
+            .for_each(|(i, (f, t, wsh, wsl, wta))| {
                 let mut fi = g.mass[i] * gravity;
                 let mut ti = V3::zeros();
                 for &e in &entries[start[i] as usize..start[i + 1] as usize] {
@@ -396,10 +447,10 @@ impl System {
                         continue;
                     }
                     if e & 1 == 0 {
-                        fi += s.c.force;
+                        fi += s.force;
                         ti += s.ti;
                     } else {
-                        fi -= s.c.force;
+                        fi -= s.force;
                         ti += s.tj;
                     }
                 }
@@ -408,8 +459,11 @@ impl System {
                     let gap = wall.gap(&g.pos[i]) + shift.get(i * stride + w).copied().unwrap_or(0.0);
                     let overlap = g.radius[i] - gap;
                     if overlap <= 0.0 {
-                        wsh[w] = V3::zeros();
-                        wsl[w] = Slot::default();
+                        if wsl[w].touching || !is_zero(&wsh[w]) {
+                            wsh[w] = V3::zeros();
+                            wsl[w] = Slot::default();
+                            wta[w] = Tally::default();
+                        }
                         continue;
                     }
                     // The contact normal points from the grain to the wall; the contact point is on
@@ -423,7 +477,8 @@ impl System {
                     let tq = ci.cross(&c.force);
                     fi += c.force;
                     ti += tq;
-                    wsl[w] = Slot { ti: tq, tj: V3::zeros(), c, touching: true };
+                    wsl[w] = Slot { force: c.force, ti: tq, tj: V3::zeros(), touching: true };
+                    wta[w] = Tally::of(&c);
                 }
                 *f = fi;
                 *t = ti;
@@ -432,16 +487,19 @@ impl System {
         self.grains.torque = torque;
         self.wall_shear = wall_shear;
         self.wall_slots = wall_slots;
-        let np = self.slots.len();
-        let nws = self.wall_slots.len();
-        let slots = &self.slots;
-        let wsl = &self.wall_slots;
+        self.wall_tallies = wall_tallies;
+        let (wsl, wta) = (&self.wall_slots, &self.wall_tallies);
         let ng = self.grains.len();
-        self.wall_totals = (0..nw)
-            .map(|w| (-fixed_sum_v(ng, |i| wsl[i * nw + w].c.force), fixed_sum(ng, |i| wsl[i * nw + w].c.stiffness)))
-            .collect();
-        self.ledger.friction += fixed_sum(np, |k| slots[k].c.slip_work) + fixed_sum(nws, |k| wsl[k].c.slip_work);
-        self.ledger.dashpot += fixed_sum(np, |k| slots[k].c.damping_work) + fixed_sum(nws, |k| wsl[k].c.damping_work);
+        // Per chunk of grains, each wall's force and stiffness, its terms in grain order.
+        let parts = fixed_chunks(ng, |r| {
+            (0..nw)
+                .map(|w| (r.clone().map(|i| wsl[i * nw + w].force).fold(V3::zeros(), |a, b| a + b), r.clone().map(|i| wta[i * nw + w].stiffness).sum::<f64>()))
+                .collect::<Vec<_>>()
+        });
+        self.wall_totals = (0..nw).map(|w| (-parts.iter().fold(V3::zeros(), |a, p| a + p[w].0), parts.iter().map(|p| p[w].1).sum::<f64>())).collect();
+        let (pairs, walls) = (ledger_terms(&self.tallies, beta > 0.0), ledger_terms(wta, beta > 0.0));
+        self.ledger.friction += pairs.0 + walls.0;
+        self.ledger.dashpot += pairs.1 + walls.1;
     }
 
     /// Advance one step.
@@ -573,7 +631,7 @@ impl System {
         let g = &self.grains;
         let n = g.len();
         let kinetic = fixed_sum(n, |i| 0.5 * g.mass[i] * g.vel[i].norm_squared() + 0.5 * g.inertia[i] * g.omega[i].norm_squared());
-        let elastic = fixed_sum(self.slots.len(), |k| self.slots[k].c.energy) + fixed_sum(self.wall_slots.len(), |k| self.wall_slots[k].c.energy);
+        let elastic = fixed_sum(self.tallies.len(), |k| self.tallies[k].energy) + fixed_sum(self.wall_tallies.len(), |k| self.wall_tallies[k].energy);
         let gv = V3::new(self.settings.gravity[0], self.settings.gravity[1], self.settings.gravity[2]);
         let potential = if gv == V3::zeros() { 0.0 } else { fixed_sum(n, |i| -g.mass[i] * gv.dot(&g.pos[i])) };
         Energy { kinetic, elastic, potential, ..self.ledger }
@@ -590,18 +648,18 @@ impl System {
         if c + cw == 0 {
             return if fnet > 0.0 { f64::INFINITY } else { 0.0 };
         }
-        let fc = fixed_sum(self.slots.len(), |k| self.slots[k].c.force.norm()) + fixed_sum(self.wall_slots.len(), |k| self.wall_slots[k].c.force.norm());
+        let fc = fixed_sum(self.slots.len(), |k| self.slots[k].force.norm()) + fixed_sum(self.wall_slots.len(), |k| self.wall_slots[k].force.norm());
         (fnet / n as f64) / (fc / (c + cw) as f64)
     }
 
     /// Each touching grain–grain contact: (i, j, force on i, contact point) in pair order.
     pub fn contacts(&self) -> impl Iterator<Item = (usize, usize, V3)> + '_ {
-        self.slots.iter().zip(&self.list.pairs).filter(|(s, _)| s.touching).map(|(s, p)| (p[0] as usize, p[1] as usize, s.c.force))
+        self.slots.iter().zip(&self.list.pairs).filter(|(s, _)| s.touching).map(|(s, p)| (p[0] as usize, p[1] as usize, s.force))
     }
 
     /// Each touching grain–wall contact: (grain, wall, force on the grain).
     pub fn wall_contacts(&self) -> impl Iterator<Item = (usize, usize, V3)> + '_ {
         let nw = self.walls.len().max(1);
-        self.wall_slots.iter().enumerate().filter(|(_, s)| s.touching).map(move |(k, s)| (k / nw, k % nw, s.c.force))
+        self.wall_slots.iter().enumerate().filter(|(_, s)| s.touching).map(move |(k, s)| (k / nw, k % nw, s.force))
     }
 }

@@ -1,7 +1,7 @@
 //! Proppant packs: amounts, mixtures, monolayers and compaction records.
 
 use rockvox_dem::compaction::{compact, Programme};
-use rockvox_dem::proppant_pack::{build, draw_grains, full_monolayer_concentration, Amount, Lateral, PackSpec};
+use rockvox_dem::proppant_pack::{build, draw_grains, full_monolayer_concentration, Amount, Lateral, PackSpec, Placement};
 use rockvox_dem::size_distribution::{Component, Diameters};
 use rockvox_dem::{Law, Material};
 
@@ -19,6 +19,7 @@ fn spec(components: Vec<Component>, materials: Vec<Material>, amount: Amount, ar
         law: Law::HertzMindlin,
         seed: 7,
         growth_rate: 2e-5,
+        placement: Default::default(),
         prep_friction: None,
     }
 }
@@ -97,6 +98,51 @@ fn compaction_records_and_speed_independence() {
         assert!((x.porosity - y.porosity).abs() < 5e-3, "porosity {} vs {}", x.porosity, y.porosity);
         assert!((x.closure / y.closure - 1.0).abs() < 0.05, "closure {} vs {}", x.closure, y.closure);
     }
+}
+
+/// A walled cell (as in a conductivity cell): the lateral walls' friction holds part of the load
+/// (Janssen's arching), so a stage comes to rest with the bottom face carrying less than the top
+/// and the two together balancing it. Before the bottom alone had to match, and a 5 mm walled
+/// cell never came to rest. Bounds: the stage criteria (top 0.5 %, carried 1 %), and the walls
+/// visibly loaded (the bottom 2 % or more below the top; 10 % measured at seating).
+#[test]
+fn a_walled_cell_comes_to_rest_with_the_walls_carrying_load() {
+    let mut s = spec(one(Diameters::Uniform { min: 0.425e-3, max: 0.85e-3 }), vec![Material::named("ceramic").unwrap()], Amount::Count(300), 5.0);
+    s.lateral = Lateral::Walls;
+    s.placement = Placement::Deposition;
+    let mut p = build(&s, 100.0 * PSI, |_, _| {}).unwrap();
+    let prog = Programme { seating: 100.0 * PSI, stresses: vec![1000.0 * PSI], ..Programme::default() };
+    let (cell, mut ends) = (p.cell, Vec::new());
+    compact(&mut p.system, &cell, &prog, |_| {}, |sys, r| ends.push((r.stress_top, r.stress_bottom, cell.carried(sys)))).unwrap();
+    for (st, sb, carried) in ends {
+        eprintln!("top {:.1} psi, bottom {:.1} psi, bottom and walls {:.1} psi", st / PSI, sb / PSI, carried / PSI);
+        assert!((carried / st - 1.0).abs() < 0.015, "carried {carried} against top {st}");
+        assert!(sb < 0.98 * st, "the walls carry part of the load: bottom {sb} top {st}");
+    }
+}
+
+/// A deposited pack (drop and roll, [`Placement::Deposition`]) starts near its seated density, so
+/// prepared at 0.12 it seats about as densely as a grown one, in fewer steps. Measured at 5 mm,
+/// seeds 1, 2, 3, 7: deposited 0.4124–0.4198 against grown 0.4071–0.4140 (0.0056 looser on
+/// average; seed 7, here, is the widest gap, 0.013), in 0.34–0.66 of the steps; the 10 mm pack
+/// and the 22.7 mm column of docs/dem.md agree within 0.001. Bounds: 0.015 in porosity (the
+/// widest seed's gap with room for its spread; an unprepared pack is 0.03 looser), and at most
+/// 0.8 of the steps.
+#[test]
+fn a_deposited_pack_seats_as_densely_in_fewer_steps() {
+    let seat = |placement: Placement| {
+        let mut s = spec(one(Diameters::Uniform { min: 0.425e-3, max: 0.85e-3 }), vec![Material::named("ceramic").unwrap()], Amount::Concentration(2.0 * LB_FT2), 5.0);
+        s.prep_friction = Some(0.12);
+        s.placement = placement;
+        let mut p = build(&s, 100.0 * PSI, |_, _| {}).unwrap();
+        let prog = Programme { seating: 100.0 * PSI, ..Programme::default() };
+        let por = compact(&mut p.system, &p.cell, &prog, |_| {}, |_, _| {}).unwrap().stages[0].porosity;
+        (por, p.system.steps)
+    };
+    let (grown, deposited) = (seat(Placement::Growth), seat(Placement::Deposition));
+    eprintln!("prepared at 0.12, seated: grown {:.4} in {} steps, deposited {:.4} in {} steps", grown.0, grown.1, deposited.0, deposited.1);
+    assert!((grown.0 - deposited.0).abs() < 0.015, "grown {:.4} against deposited {:.4}", grown.0, deposited.0);
+    assert!((deposited.1 as f64) < 0.8 * grown.1 as f64, "deposited {} steps against grown {}", deposited.1, grown.1);
 }
 
 /// A preparation friction packs denser: grains that slide while they grow and first seat settle

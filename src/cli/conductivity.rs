@@ -61,6 +61,10 @@ pub struct ConductivityArgs {
     /// (denser packs; as `rockvox pack --prep-friction`).
     #[arg(long, allow_negative_numbers = true)]
     pub prep_friction: Option<f64>,
+    /// Placement of each pack before it is seated: growth or deposition (as `rockvox pack
+    /// --placement`).
+    #[arg(long)]
+    pub placement: Option<String>,
     /// Output folder; a folder holding an earlier run of the same settings is resumed.
     #[arg(short, long)]
     pub output: PathBuf,
@@ -86,6 +90,7 @@ impl ConductivityArgs {
             seed: self.seed,
             coupling: self.coupling.clone(),
             prep_friction: self.prep_friction,
+            placement: self.placement.clone(),
         }
     }
 }

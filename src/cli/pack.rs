@@ -34,6 +34,12 @@ pub struct PackArgs {
     /// steps; docs/dem.md).
     #[arg(long, allow_negative_numbers = true)]
     pub prep_friction: Option<f64>,
+    /// Placement of a multilayer pack before it is seated: growth (random addition at 0.77 of
+    /// the sizes in a loose box, grown back to size under the seating stress) or deposition
+    /// (dropped and rolled into place grain by grain at full size, a solid fraction near 0.58
+    /// before any dynamics: far fewer steps for tall packs; docs/dem.md).
+    #[arg(long, default_value = "growth")]
+    pub placement: String,
     /// Fracture-face material: rock, steel, sand, ceramic.
     #[arg(long, default_value = "rock")]
     pub wall: String,
@@ -103,6 +109,7 @@ impl PackArgs {
             law: proppant::law(&self.law).context("--law")?,
             seed: self.seed,
             growth_rate: 2e-5,
+            placement: proppant::placement(Some(&self.placement)).context("--placement")?,
             prep_friction: self.prep_friction,
         };
         let programme = Programme { seating, stresses, inertial_number: self.inertial_number, ..Programme::default() };

@@ -88,6 +88,9 @@ pub struct SweepSpec {
     /// (denser packs; `rockvox pack --prep-friction`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub prep_friction: Option<f64>,
+    /// `growth` (the default) or `deposition` (`rockvox pack --placement`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub placement: Option<String>,
 }
 
 impl SweepSpec {
@@ -127,6 +130,7 @@ impl SweepSpec {
             law: proppant::law(&self.law).within(|| "law".into())?,
             seed: self.seed,
             growth_rate: 2e-5,
+            placement: proppant::placement(self.placement.as_deref()).within(|| "placement".into())?,
             prep_friction: self.prep_friction,
         };
         let voxel_mm = match &self.resolution {
