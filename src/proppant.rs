@@ -215,6 +215,8 @@ pub fn write_outputs(dir: &Path, job: &PackRun, res: &PackResult) -> Result<serd
         "area_mm": [job.spec.area[0] * 1e3, job.spec.area[1] * 1e3],
         "law": job.spec.law,
         "lateral": job.spec.lateral,
+        "placement": job.spec.placement,
+        "prep_friction": job.spec.prep_friction,
         "seed": job.spec.seed,
         "inertial_number_max": job.programme.inertial_number,
         "seating_psi": psi(job.programme.seating),

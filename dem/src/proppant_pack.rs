@@ -130,7 +130,7 @@ pub fn draw_grains(spec: &PackSpec) -> Result<Draw> {
 
 /// Build and seat a pack at `seating` stress (Pa).
 pub fn build(spec: &PackSpec, seating: f64, mut progress: impl FnMut(&str, f64)) -> Result<Pack> {
-    let draw = draw_grains(spec)?;
+    let mut draw = draw_grains(spec)?;
     if draw.is_empty() {
         fail!(Parameter, "the amount asked for is less than one grain");
     }
@@ -146,7 +146,14 @@ pub fn build(spec: &PackSpec, seating: f64, mut progress: impl FnMut(&str, f64))
     } else if spec.placement == Placement::Deposition {
         let p = deposit(&draw.diameters, [lx, ly], periodic, spec.seed)?;
         let top = p.iter().zip(&draw.diameters).map(|(c, d)| c[2] + 0.5 * d).fold(dmax, f64::max);
-        (p, 1.0, top * (1.0 + 1e-6))
+        // Grains numbered layer by layer, row by row: a grain's contacts are then near it in
+        // memory, which the force pass, reading its neighbours' state, needs once the pack
+        // outgrows the caches (the draw's order is random in space).
+        let cell = |c: &[f64; 3]| [(c[2] / dmax) as u64, (c[1] / dmax) as u64, (c[0] / dmax) as u64];
+        let mut order: Vec<usize> = (0..p.len()).collect();
+        order.sort_by_key(|&k| (cell(&p[k]), k));
+        draw = Draw { diameters: order.iter().map(|&k| draw.diameters[k]).collect(), materials: order.iter().map(|&k| draw.materials[k]).collect() };
+        (order.iter().map(|&k| p[k]).collect(), 1.0, top * (1.0 + 1e-6))
     } else {
         let small: Vec<f64> = draw.diameters.iter().map(|d| d * RSA_SHRINK).collect();
         // Tall enough that the grown grains fill it loosely (solid fraction 0.45): growth then

@@ -123,9 +123,9 @@ fn a_walled_cell_comes_to_rest_with_the_walls_carrying_load() {
 
 /// A deposited pack (drop and roll, [`Placement::Deposition`]) starts near its seated density, so
 /// prepared at 0.12 it seats about as densely as a grown one, in fewer steps. Measured at 5 mm,
-/// seeds 1, 2, 3, 7: deposited 0.4124–0.4198 against grown 0.4071–0.4140 (0.0056 looser on
-/// average; seed 7, here, is the widest gap, 0.013), in 0.34–0.66 of the steps; the 10 mm pack
-/// and the 22.7 mm column of docs/dem.md agree within 0.001. Bounds: 0.015 in porosity (the
+/// seeds 1, 2, 3, 7: deposited 0.4091–0.4198 against grown 0.4071–0.4140 (0.006 looser on
+/// average; seed 7, here, is the widest gap, 0.013), in 0.35–0.49 of the steps; the 10 mm pack
+/// and the 22.7 mm column of docs/dem.md agree within 0.0012. Bounds: 0.015 in porosity (the
 /// widest seed's gap with room for its spread; an unprepared pack is 0.03 looser), and at most
 /// 0.8 of the steps.
 #[test]
