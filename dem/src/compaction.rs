@@ -256,7 +256,7 @@ pub fn compact(
         let mut at_rest = 0;
         loop {
             let (st, sb) = cell.stresses(sys);
-            let carried = if sys.walls.len() > 2 { cell.carried(sys) } else { sb };
+            let carried = cell.carried(sys);
             let h = cell.height(sys);
             let v = servo_velocity(sys, cell, prog.gain, inertial_cap, target, dt, d_mean, rho);
             sys.walls[cell.top].velocity = v;
