@@ -36,7 +36,8 @@
 //! fluids have equal density, so M = μ_n/μ_w = ν_n/ν_w.
 
 use crate::error::{fail, ParseError, Result};
-use crate::collision::{batch_moments, moments, mrt_inverse, mrt_matrix, nonzeros, Batch, Real, LANES};
+use crate::collision::{moments, mrt_inverse, mrt_matrix, nonzeros, Batch, Real, LANES};
+use crate::mrt_moments;
 use crate::d3q19::{E, Q, W};
 use crate::stencil::{Stencil, D3Q7};
 
@@ -160,18 +161,7 @@ pub struct ColorCollision<T> {
     /// Non-zero entries of each row of M (d'Humières) and of M⁻¹ = Mᵀ D⁻¹.
     m_nz: Vec<Vec<(usize, T)>>,
     minv_nz: Vec<Vec<(usize, T)>>,
-    /// The MRT moments whose rate differs from TRT's, for the batch path.
-    ghosts: Vec<Ghost<T>>,
     w7: [T; 7],
-}
-
-/// One moment of d'Humières' set relaxed at its own rate: its row of M (non-zeros), 1/|row|²,
-/// and whether it is odd in e (TRT relaxes it at s⁻) or even (at s⁺).
-struct Ghost<T> {
-    row: Vec<(usize, T)>,
-    inv_norm: T,
-    rate: T,
-    odd: bool,
 }
 
 /// What the momentum collision hands the mass lattices and the monitors.
@@ -192,15 +182,7 @@ impl<T: Real> ColorCollision<T> {
         for q in 0..7 {
             w7[q] = T::c(D3Q7::W[q]);
         }
-        let full = Self::rates(T::one());
-        let ghosts = [1usize, 2, 10, 12, 16, 17, 18]
-            .iter()
-            .map(|&k| {
-                let norm: f64 = m[k].iter().map(|v| v * v).sum();
-                Ghost { row: m_nz[k].clone(), inv_norm: T::c(1.0 / norm), rate: full[k], odd: k >= 16 }
-            })
-            .collect();
-        ColorCollision { params, force: params.force.map(T::c), w: W.map(T::c), m_nz, minv_nz: nonzeros(&minv), w7, ghosts }
+        ColorCollision { params, force: params.force.map(T::c), w: W.map(T::c), m_nz, minv_nz: nonzeros(&minv), w7 }
     }
 
     /// The MRT relaxation rates at relaxation time τ: the stress moments at 1/τ, the heat
@@ -293,98 +275,131 @@ impl<T: Real> ColorCollision<T> {
         NodeMoments { rho, u }
     }
 
-    /// [`ColorCollision::collide`] for [`LANES`] nodes at once (the same arithmetic, each step
-    /// over the lanes so that it vectorizes), writing each lane's ρ and u.
+    /// [`ColorCollision::collide`] for [`LANES`] nodes at once, writing each lane's ρ and u.
+    ///
+    /// The same operator in moment space: one loop over the lanes whose body is straight-line
+    /// code (so it vectorizes across lanes with every intermediate in registers), the moments by
+    /// [`mrt_moments::forward`], their equilibria and Guo forcing terms in closed form
+    /// (`moment_sources`), the change back by [`mrt_moments::transpose`]. TRT
+    /// is the same loop with every even moment at s⁺ and every odd one at s⁻. The test
+    /// `batch_equals_single_node` holds it to the population-space single-node path.
     #[inline(always)]
     pub fn collide_batch(&self, g: &mut Batch<T>, phi: &[T; LANES], c: &[[T; LANES]; 3], rho: &mut [T; LANES], u: &mut [[T; LANES]; 3]) {
         let half = T::c(0.5);
         let f = self.force;
-        let mut n = [[T::zero(); LANES]; 3];
-        let mut ac = [T::zero(); LANES];
-        let mut sv = [T::zero(); LANES];
-        let mut sq = [T::zero(); LANES];
         let alpha = T::c(self.params.alpha);
         let (tw, tn) = (self.params.tau_w, self.params.tau_n);
-        let (nuw, nun) = (T::c((tw - 0.5) / 3.0), T::c((tn - 0.5) / 3.0));
+        // Viscosity mixing as 1/ν (harmonic) or ν (linear) affine in s_n = (1 + φ)/2.
         let harmonic = self.params.mixing == ViscosityMixing::Harmonic;
-        let mut ju = [[T::zero(); LANES]; 3];
-        let (bu, drho) = batch_moments(g, &f, rho, &mut ju);
-        *u = bu;
+        let (nuw, nun) = ((tw - 0.5) / 3.0, (tn - 0.5) / 3.0);
+        let (mix0, mix1) = if harmonic { (T::c(1.0 / nuw), T::c(1.0 / nun - 1.0 / nuw)) } else { (T::c(nuw), T::c(nun - nuw)) };
+        let mrt = self.params.relaxation == Relaxation::Mrt;
+        let inv_norm: [T; Q] = mrt_moments::NORM.map(|v| T::c(1.0 / v));
+        let (eps, one, c3, c8, c2) = (T::c(1e-12), T::one(), T::c(3.0), T::c(8.0), T::c(2.0));
         for l in 0..LANES {
-            let cn = (c[0][l] * c[0][l] + c[1][l] * c[1][l] + c[2][l] * c[2][l]).sqrt();
-            if cn > T::c(1e-12) {
-                let i = T::one() / cn;
-                for a in 0..3 {
-                    n[a][l] = c[a][l] * i;
-                }
-                ac[l] = alpha * cn;
+            let x: [T; Q] = std::array::from_fn(|i| g[i][l]);
+            let m = mrt_moments::forward(&x);
+            let r = one + m[0];
+            let j = [m[3] + half * f[0], m[5] + half * f[1], m[7] + half * f[2]];
+            let inv = one / r;
+            let v = [j[0] * inv, j[1] * inv, j[2] * inv];
+            rho[l] = r;
+            for a in 0..3 {
+                u[a][l] = v[a];
             }
-            let p = phi[l].max(-T::one()).min(T::one());
-            let s = half * (T::one() + p);
-            let nu = if harmonic { T::one() / (s / nun + (T::one() - s) / nuw) } else { s * nun + (T::one() - s) * nuw };
-            let v = T::one() / (T::c(3.0) * nu + half);
-            sv[l] = v;
-            sq[l] = T::c(8.0) * (T::c(2.0) - v) / (T::c(8.0) - v);
-        }
-        let (c3, c45, c15, c9, c94, c23) = (T::c(3.0), T::c(4.5), T::c(1.5), T::c(9.0), T::c(2.25), T::c(2.0 / 3.0));
-        let mut d: Batch<T> = [[T::zero(); LANES]; Q];
-        let mut fi: Batch<T> = [[T::zero(); LANES]; Q];
-        for i in 0..Q {
-            let (ex, ey, ez) = (T::c(E[i][0] as f64), T::c(E[i][1] as f64), T::c(E[i][2] as f64));
-            let ee = ex * ex + ey * ey + ez * ez;
-            let ef = ex * f[0] + ey * f[1] + ez * f[2];
-            let w = self.w[i];
-            for l in 0..LANES {
-                let (x, y, z) = (u[0][l], u[1][l], u[2][l]);
-                let uu = x * x + y * y + z * z;
-                let uf = x * f[0] + y * f[1] + z * f[2];
-                let eu = ex * x + ey * y + ez * z;
-                let en = ex * n[0][l] + ey * n[1][l] + ez * n[2][l];
-                let eq = w * (drho[l] + rho[l] * (c3 * eu + c45 * eu * eu - c15 * uu)) + w * c94 * ac[l] * (en * en - ee + c23);
-                d[i][l] = g[i][l] - eq;
-                fi[i][l] = w * (c3 * ef + c9 * eu * ef - c3 * uf);
+            let cv = [c[0][l], c[1][l], c[2][l]];
+            let cn = (cv[0] * cv[0] + cv[1] * cv[1] + cv[2] * cv[2]).sqrt();
+            let (ic, ac) = if cn > eps { (one / cn, alpha * cn) } else { (T::zero(), T::zero()) };
+            let n = [cv[0] * ic, cv[1] * ic, cv[2] * ic];
+            let p = phi[l].max(-one).min(one);
+            let s = half * (one + p);
+            let mixed = mix0 + s * mix1;
+            let nu = if harmonic { one / mixed } else { mixed };
+            let sv = one / (c3 * nu + half);
+            let sq = c8 * (c2 - sv) / (c8 - sv);
+            let rates = self.moment_rates(mrt, sv, sq);
+            let (eq, src) = Self::moment_sources(m[0], j, v, n, ac, f);
+            let mut dc = [T::zero(); Q];
+            for k in 0..Q {
+                dc[k] = (-rates[k] * (m[k] - eq[k]) + (one - half * rates[k]) * src[k]) * inv_norm[k];
+            }
+            let dg = mrt_moments::transpose(&dc);
+            for i in 0..Q {
+                g[i][l] = x[i] + dg[i];
             }
         }
-        // TRT: the symmetric parts relax at s⁺ = 1/τ, the antisymmetric at s⁻.
-        for l in 0..LANES {
-            g[0][l] = g[0][l] - sv[l] * d[0][l] + (T::one() - half * sv[l]) * fi[0][l];
-        }
-        for p in 0..9 {
-            let (i, o) = (2 * p + 1, 2 * p + 2);
-            for l in 0..LANES {
-                let (dp, dmi) = (half * (d[i][l] + d[o][l]), half * (d[i][l] - d[o][l]));
-                let (xp, xm) = (half * (fi[i][l] + fi[o][l]), half * (fi[i][l] - fi[o][l]));
-                let sym = -sv[l] * dp + (T::one() - half * sv[l]) * xp;
-                let anti = -sq[l] * dmi + (T::one() - half * sq[l]) * xm;
-                g[i][l] = g[i][l] + sym + anti;
-                g[o][l] = g[o][l] + sym - anti;
-            }
-        }
-        if self.params.relaxation == Relaxation::Trt {
-            return;
-        }
-        // MRT as TRT plus the moments whose MRT rate differs from TRT's (d'Humières' energy,
-        // energy square, the fourth-order stress moments and the third-order m₁₆–m₁₈): each
-        // moment k gains (s_TRT − s_k) m_k(d + F/2) along its row of M⁻¹. The single-node path
-        // does the full transform; the test `batch_equals_single_node` holds them equal.
-        for gh in &self.ghosts {
-            let mut m = [T::zero(); LANES];
-            for &(i, mk) in &gh.row {
-                for l in 0..LANES {
-                    m[l] = m[l] + mk * (d[i][l] + half * fi[i][l]);
-                }
-            }
-            let sk = gh.rate;
-            for l in 0..LANES {
-                let st = if gh.odd { sq[l] } else { sv[l] };
-                m[l] = (st - sk) * m[l] * gh.inv_norm;
-            }
-            for &(i, mk) in &gh.row {
-                for l in 0..LANES {
-                    g[i][l] = g[i][l] + mk * m[l];
-                }
-            }
-        }
+    }
+
+    /// Each moment's rate at a node whose stress moments relax at s_ν = `sv` and heat fluxes at
+    /// `sq`: d'Humières' fixed rates for the energy, energy square, fourth-order and third-order
+    /// ghost moments (MRT), or s_ν for every even and `sq` for every odd moment (TRT). The
+    /// conserved moments' rate is 0: their change is the forcing term alone.
+    #[inline(always)]
+    fn moment_rates(&self, mrt: bool, sv: T, sq: T) -> [T; Q] {
+        let z = T::zero();
+        let (se, sp, sm) = if mrt { (T::c(1.19), T::c(1.4), T::c(1.98)) } else { (sv, sv, sq) };
+        [z, se, sp, z, sq, z, sq, z, sq, sv, sp, sv, sp, sv, sv, sv, sm, sm, sm]
+    }
+
+    /// The equilibrium moments (zero-centred: ρ − 1 in place of ρ) and the Guo forcing term's
+    /// moments in d'Humières' basis, for δρ = ρ − 1, j = ρu, u, the unit normal n, α|C| and the
+    /// force F: the moments of the population-space equilibrium and forcing of
+    /// [`ColorCollision::collide`] (test `moment_sources_match_the_populations`).
+    #[inline(always)]
+    fn moment_sources(drho: T, j: [T; 3], u: [T; 3], n: [T; 3], ac: T, f: [T; 3]) -> ([T; Q], [T; Q]) {
+        let (half, two, c3, c55, c11, c19, c38, c23) = (T::c(0.5), T::c(2.0), T::c(3.0), T::c(5.5), T::c(11.0), T::c(19.0), T::c(38.0), T::c(2.0 / 3.0));
+        let z = T::zero();
+        let ruu = j[0] * u[0] + j[1] * u[1] + j[2] * u[2];
+        let h = half * ac;
+        let p_xx = two * j[0] * u[0] - j[1] * u[1] - j[2] * u[2] + h * (two * n[0] * n[0] - n[1] * n[1] - n[2] * n[2]);
+        let p_ww = j[1] * u[1] - j[2] * u[2] + h * (n[1] * n[1] - n[2] * n[2]);
+        let eq = [
+            drho,
+            -c11 * drho + c19 * (ruu - ac),
+            c3 * drho - c55 * (ruu - ac),
+            j[0],
+            -c23 * j[0],
+            j[1],
+            -c23 * j[1],
+            j[2],
+            -c23 * j[2],
+            p_xx,
+            -half * p_xx,
+            p_ww,
+            -half * p_ww,
+            j[0] * u[1] + h * n[0] * n[1],
+            j[1] * u[2] + h * n[1] * n[2],
+            j[0] * u[2] + h * n[0] * n[2],
+            z,
+            z,
+            z,
+        ];
+        let uf = u[0] * f[0] + u[1] * f[1] + u[2] * f[2];
+        let (fx, fy, fz) = (u[0] * f[0], u[1] * f[1], u[2] * f[2]);
+        let f_xx = two * (two * fx - fy - fz);
+        let f_ww = two * (fy - fz);
+        let src = [
+            z,
+            c38 * uf,
+            -c11 * uf,
+            f[0],
+            -c23 * f[0],
+            f[1],
+            -c23 * f[1],
+            f[2],
+            -c23 * f[2],
+            f_xx,
+            -half * f_xx,
+            f_ww,
+            -half * f_ww,
+            u[0] * f[1] + u[1] * f[0],
+            u[1] * f[2] + u[2] * f[1],
+            u[0] * f[2] + u[2] * f[0],
+            z,
+            z,
+            z,
+        ];
+        (eq, src)
     }
 
     /// [`ColorCollision::mass_populations`] for [`LANES`] nodes, lane-parallel: `a[q][l]`,
@@ -498,6 +513,36 @@ mod tests {
         let m13: f64 = (0..Q).map(|i| m[13][i] * d[i]).sum();
         assert!((m1 + 19.0 * p.alpha * cn).abs() < 1e-14, "m1 {m1}");
         assert!((m13 - 0.5 * p.alpha * cn * n[0] * n[1]).abs() < 1e-15);
+    }
+
+    /// The closed-form equilibrium and forcing moments are the moments of the population-space
+    /// terms of the single-node path.
+    #[test]
+    fn moment_sources_match_the_populations() {
+        let m = mrt_matrix();
+        let (drho, u, f) = (0.013, [0.021, -0.034, 0.017], [1e-3, -4e-4, 7e-4]);
+        let r = 1.0 + drho;
+        let j = [r * u[0], r * u[1], r * u[2]];
+        let c = [0.3, -0.2, 0.5];
+        let cn = (0.09f64 + 0.04 + 0.25).sqrt();
+        let n = [c[0] / cn, c[1] / cn, c[2] / cn];
+        let ac = 0.01 * cn;
+        let (eq, src) = ColorCollision::<f64>::moment_sources(drho, j, u, n, ac, f);
+        let uu = u[0] * u[0] + u[1] * u[1] + u[2] * u[2];
+        let uf = u[0] * f[0] + u[1] * f[1] + u[2] * f[2];
+        for k in 0..Q {
+            let (mut e, mut s) = (0.0, 0.0);
+            for i in 0..Q {
+                let ei = [E[i][0] as f64, E[i][1] as f64, E[i][2] as f64];
+                let eu = ei[0] * u[0] + ei[1] * u[1] + ei[2] * u[2];
+                let ef = ei[0] * f[0] + ei[1] * f[1] + ei[2] * f[2];
+                let pop = W[i] * (drho + r * (3.0 * eu + 4.5 * eu * eu - 1.5 * uu)) + interfacial_term(i, ac, n);
+                e += m[k][i] * pop;
+                s += m[k][i] * W[i] * (3.0 * ef + 9.0 * eu * ef - 3.0 * uf);
+            }
+            assert!((eq[k] - e).abs() < 1e-15, "equilibrium moment {k}: {} vs {e}", eq[k]);
+            assert!((src[k] - s).abs() < 1e-15, "forcing moment {k}: {} vs {s}", src[k]);
+        }
     }
 
     /// With no colour gradient the operator is the single-phase MRT.

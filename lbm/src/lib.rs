@@ -59,6 +59,7 @@ pub mod lane_io;
 pub mod lattice_units;
 #[cfg(feature = "mpi")]
 pub mod mpi_communicator;
+pub mod mrt_moments;
 pub mod permeability;
 pub mod scaling_model;
 pub mod slab_input;

@@ -1,0 +1,126 @@
+//! d'Humières' D3Q19 moments (the rows of [`crate::collision::mrt_matrix`]: ρ, e, ε, j_x, q_x,
+//! j_y, q_y, j_z, q_z, 3p_xx, 3π_xx, p_ww, π_ww, p_xy, p_yz, p_xz, m_x, m_y, m_z), transformed by
+//! sums and differences over opposite pairs instead of a 19 × 19 product.
+//!
+//! Even moments (ρ, e, ε and the stresses) see only the pair sums g_i + g_ī and odd ones (the
+//! momentum, heat fluxes and m_x–m_z) only the differences g_i − g_ī, so a forward transform is 18
+//! pair operations and ~60 more; the inverse is M⁻¹ = Mᵀ D⁻¹ (the rows are orthogonal, D their
+//! squared norms [`NORM`]) written out the same way. The test `matches_the_matrix` holds both to
+//! the matrix.
+
+use crate::collision::Real;
+use crate::d3q19::Q;
+
+/// Squared norms of M's rows.
+pub const NORM: [f64; Q] = [19.0, 2394.0, 252.0, 10.0, 40.0, 10.0, 40.0, 10.0, 40.0, 36.0, 72.0, 12.0, 24.0, 4.0, 4.0, 4.0, 8.0, 8.0, 8.0];
+
+/// m = M g for one node's populations (any offset: zero-centred g gives m₀ = ρ − 1).
+#[inline(always)]
+pub fn forward<T: Real>(g: &[T; Q]) -> [T; Q] {
+    let p = |i: usize| (g[i] + g[i + 1], g[i] - g[i + 1]);
+    let ((sx, dx), (sy, dy), (sz, dz)) = (p(1), p(3), p(5));
+    let ((s7, d7), (s9, d9)) = (p(7), p(9));
+    let ((s11, d11), (s13, d13)) = (p(11), p(13));
+    let ((s15, d15), (s17, d17)) = (p(15), p(17));
+    let faces = sx + sy + sz;
+    let (exy, exz, eyz) = (s7 + s9, s11 + s13, s15 + s17);
+    let edges = exy + exz + eyz;
+    let jx = dx + d7 + d9 + d11 + d13;
+    let jy = dy + d7 - d9 + d15 + d17;
+    let jz = dz + d11 - d13 + d15 - d17;
+    let (c5, c2, c4, c8, c11, c12, c30) = (T::c(5.0), T::c(2.0), T::c(4.0), T::c(8.0), T::c(11.0), T::c(12.0), T::c(30.0));
+    let axx = c2 * sx - sy - sz;
+    let exx = exy + exz - c2 * eyz;
+    let aww = sy - sz;
+    let eww = exy - exz;
+    [
+        g[0] + faces + edges,
+        -c30 * g[0] - c11 * faces + c8 * edges,
+        c12 * g[0] - c4 * faces + edges,
+        jx,
+        jx - c5 * dx,
+        jy,
+        jy - c5 * dy,
+        jz,
+        jz - c5 * dz,
+        axx + exx,
+        -c2 * axx + exx,
+        aww + eww,
+        -c2 * aww + eww,
+        s7 - s9,
+        s15 - s17,
+        s11 - s13,
+        d7 + d9 - d11 - d13,
+        d15 + d17 - d7 + d9,
+        d11 - d13 - d15 + d17,
+    ]
+}
+
+/// g = Mᵀ c: with c_k = δm_k / [`NORM`]`[k]` this is the population change M⁻¹ δm.
+#[inline(always)]
+pub fn transpose<T: Real>(c: &[T; Q]) -> [T; Q] {
+    let (c2, c4, c8, c11, c12, c30) = (T::c(2.0), T::c(4.0), T::c(8.0), T::c(11.0), T::c(12.0), T::c(30.0));
+    let face = c[0] - c11 * c[1] - c4 * c[2];
+    let edge = c[0] + c8 * c[1] + c[2];
+    // Faces ±x, ±y, ±z: the even part, then ± the odd part.
+    let fx = face + c2 * c[9] - c4 * c[10];
+    let fy = face - c[9] + c2 * c[10] + c[11] - c2 * c[12];
+    let fz = face - c[9] + c2 * c[10] - c[11] + c2 * c[12];
+    let (ox, oy, oz) = (c[3] - c4 * c[4], c[5] - c4 * c[6], c[7] - c4 * c[8]);
+    // Edges: the plane's even part, its shear stress, and the two odd axis parts.
+    let exy = edge + c[9] + c[10] + c[11] + c[12];
+    let exz = edge + c[9] + c[10] - c[11] - c[12];
+    let eyz = edge - c2 * (c[9] + c[10]);
+    let (xa, ya) = (c[3] + c[4] + c[16], c[5] + c[6] - c[17]);
+    let (xb, zb) = (c[3] + c[4] - c[16], c[7] + c[8] + c[18]);
+    let (yc, zc) = (c[5] + c[6] + c[17], c[7] + c[8] - c[18]);
+    let (pxy, pxz, pyz) = (exy + c[13], exz + c[15], eyz + c[14]);
+    let (mxy, mxz, myz) = (exy - c[13], exz - c[15], eyz - c[14]);
+    [
+        c[0] - c30 * c[1] + c12 * c[2],
+        fx + ox,
+        fx - ox,
+        fy + oy,
+        fy - oy,
+        fz + oz,
+        fz - oz,
+        pxy + xa + ya,
+        pxy - xa - ya,
+        mxy + xa - ya,
+        mxy - xa + ya,
+        pxz + xb + zb,
+        pxz - xb - zb,
+        mxz + xb - zb,
+        mxz - xb + zb,
+        pyz + yc + zc,
+        pyz - yc - zc,
+        myz + yc - zc,
+        myz - yc + zc,
+    ]
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::collision::mrt_matrix;
+
+    #[test]
+    fn matches_the_matrix() {
+        let m = mrt_matrix();
+        for k in 0..Q {
+            let norm: f64 = m[k].iter().map(|v| v * v).sum();
+            assert_eq!(norm, NORM[k], "row {k}");
+        }
+        let g: [f64; Q] = std::array::from_fn(|i| ((i * 7 + 3) % 11) as f64 - 5.0 + 0.1 * i as f64);
+        let got = forward(&g);
+        for k in 0..Q {
+            let want: f64 = (0..Q).map(|i| m[k][i] * g[i]).sum();
+            assert!((got[k] - want).abs() < 1e-12, "moment {k}: {} vs {want}", got[k]);
+        }
+        let got = transpose(&g);
+        for i in 0..Q {
+            let want: f64 = (0..Q).map(|k| m[k][i] * g[k]).sum();
+            assert!((got[i] - want).abs() < 1e-12, "population {i}: {} vs {want}", got[i]);
+        }
+    }
+}
