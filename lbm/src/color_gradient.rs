@@ -283,8 +283,12 @@ impl<T: Real> ColorCollision<T> {
     /// (`moment_sources`), the change back by [`mrt_moments::transpose`]. TRT
     /// is the same loop with every even moment at s⁺ and every odd one at s⁻. The test
     /// `batch_equals_single_node` holds it to the population-space single-node path.
+    ///
+    /// The same loop sets the lanes' mass populations `a[q][l]`, `b[q][l]` from `rho_n`, `rho_w`,
+    /// the velocity and the normal, as [`ColorCollision::mass_populations`] does.
     #[inline(always)]
-    pub fn collide_batch(&self, g: &mut Batch<T>, phi: &[T; LANES], c: &[[T; LANES]; 3], rho: &mut [T; LANES], u: &mut [[T; LANES]; 3]) {
+    #[allow(clippy::too_many_arguments)]
+    pub fn collide_batch(&self, g: &mut Batch<T>, phi: &[T; LANES], c: &[[T; LANES]; 3], rho_n: &[T; LANES], rho_w: &[T; LANES], rho: &mut [T; LANES], u: &mut [[T; LANES]; 3], a: &mut [[T; LANES]; 7], b: &mut [[T; LANES]; 7]) {
         let half = T::c(0.5);
         let f = self.force;
         let alpha = T::c(self.params.alpha);
@@ -296,6 +300,7 @@ impl<T: Real> ColorCollision<T> {
         let mrt = self.params.relaxation == Relaxation::Mrt;
         let inv_norm: [T; Q] = mrt_moments::NORM.map(|v| T::c(1.0 / v));
         let (eps, one, c3, c8, c2) = (T::c(1e-12), T::one(), T::c(3.0), T::c(8.0), T::c(2.0));
+        let (k7, beta, w7) = (T::c(1.0 / D3Q7::CS2), T::c(self.params.beta), self.w7[1]);
         for l in 0..LANES {
             let x: [T; Q] = std::array::from_fn(|i| g[i][l]);
             let m = mrt_moments::forward(&x);
@@ -327,6 +332,22 @@ impl<T: Real> ColorCollision<T> {
             for i in 0..Q {
                 g[i][l] = x[i] + dg[i];
             }
+            let (rn, rw) = (rho_n[l], rho_w[l]);
+            let tot = rn + rw;
+            let seg = if tot > T::zero() { (beta * rn * rw / tot).max(T::zero()) } else { T::zero() };
+            let (mut sa, mut sb) = (T::zero(), T::zero());
+            for q in 1..7 {
+                let (ax, sign) = ((q - 1) / 2, if q % 2 == 1 { one } else { -one });
+                let (eu, en) = (sign * v[ax], sign * n[ax]);
+                let x = w7 * (rn * (one + k7 * eu) + seg * en);
+                let y = w7 * (rw * (one + k7 * eu) - seg * en);
+                a[q][l] = x;
+                b[q][l] = y;
+                sa = sa + x;
+                sb = sb + y;
+            }
+            a[0][l] = rn - sa;
+            b[0][l] = rw - sb;
         }
     }
 
@@ -400,46 +421,6 @@ impl<T: Real> ColorCollision<T> {
             z,
         ];
         (eq, src)
-    }
-
-    /// [`ColorCollision::mass_populations`] for [`LANES`] nodes, lane-parallel: `a[q][l]`,
-    /// `b[q][l]`.
-    #[inline(always)]
-    pub fn mass_populations_batch(&self, rho_n: &[T; LANES], rho_w: &[T; LANES], u: &[[T; LANES]; 3], c: &[[T; LANES]; 3], a: &mut [[T; LANES]; 7], b: &mut [[T; LANES]; 7]) {
-        let k = T::c(1.0 / D3Q7::CS2);
-        let beta = T::c(self.params.beta);
-        let w = self.w7[1];
-        let mut n = [[T::zero(); LANES]; 3];
-        let mut seg = [T::zero(); LANES];
-        for l in 0..LANES {
-            let cn = (c[0][l] * c[0][l] + c[1][l] * c[1][l] + c[2][l] * c[2][l]).sqrt();
-            let inv = if cn > T::c(1e-12) { T::one() / cn } else { T::zero() };
-            for ax in 0..3 {
-                n[ax][l] = c[ax][l] * inv;
-            }
-            let tot = rho_n[l] + rho_w[l];
-            seg[l] = if tot > T::zero() { (beta * rho_n[l] * rho_w[l] / tot).max(T::zero()) } else { T::zero() };
-        }
-        let mut sa = [T::zero(); LANES];
-        let mut sb = [T::zero(); LANES];
-        for q in 1..7 {
-            let ax = (q - 1) / 2;
-            let sign = if q % 2 == 1 { T::one() } else { -T::one() };
-            for l in 0..LANES {
-                let eu = sign * u[ax][l];
-                let en = sign * n[ax][l];
-                let x = w * (rho_n[l] * (T::one() + k * eu) + seg[l] * en);
-                let y = w * (rho_w[l] * (T::one() + k * eu) - seg[l] * en);
-                a[q][l] = x;
-                b[q][l] = y;
-                sa[l] = sa[l] + x;
-                sb[l] = sb[l] + y;
-            }
-        }
-        for l in 0..LANES {
-            a[0][l] = rho_n[l] - sa[l];
-            b[0][l] = rho_w[l] - sb[l];
-        }
     }
 
     /// The two fluids' post-collision D3Q7 populations from their densities, the velocity and the
@@ -592,7 +573,10 @@ mod tests {
             }
             let want = g;
             let (mut rho, mut u) = ([0.0; LANES], [[0.0; LANES]; 3]);
-            op.collide_batch(&mut g, &phi, &c, &mut rho, &mut u);
+            let rn: [f64; LANES] = std::array::from_fn(|l| l as f64 / 15.0);
+            let rw: [f64; LANES] = std::array::from_fn(|l| 1.0 - rn[l]);
+            let (mut a, mut b) = ([[0.0; LANES]; 7], [[0.0; LANES]; 7]);
+            op.collide_batch(&mut g, &phi, &c, &rn, &rw, &mut rho, &mut u, &mut a, &mut b);
             for l in 0..LANES {
                 let mut one = [0.0; Q];
                 for i in 0..Q {
@@ -602,6 +586,11 @@ mod tests {
                 assert!((m.rho - rho[l]).abs() < 1e-15 && (m.u[0] - u[0][l]).abs() < 1e-15);
                 for i in 0..Q {
                     assert!((g[i][l] - one[i]).abs() < 1e-14, "{mixing:?} lane {l} population {i}: {} vs {}", g[i][l], one[i]);
+                }
+                // The mass populations from the batch's own velocity, as the one-node path.
+                let (x, y) = op.mass_populations(rn[l], rw[l], [u[0][l], u[1][l], u[2][l]], [c[0][l], c[1][l], c[2][l]]);
+                for q in 0..7 {
+                    assert!((x[q] - a[q][l]).abs() < 1e-16 && (y[q] - b[q][l]).abs() < 1e-16, "lane {l} mass population {q}");
                 }
             }
         }
@@ -621,31 +610,6 @@ mod tests {
         assert!((1.0 / nu(h.tau(0.5)) - (0.75 / nn + 0.25 / nw)).abs() < 1e-9);
         // Out-of-range phase values (overshoots of the diffuse interface) are clamped.
         assert_eq!(h.tau(1.3), h.tau(1.0));
-    }
-
-    #[test]
-    fn mass_batch_equals_single_node() {
-        let op = ColorCollision::<f64>::new(ColorParams::default());
-        let mut rn = [0.0; LANES];
-        let mut rw = [0.0; LANES];
-        let mut u = [[0.0; LANES]; 3];
-        let mut c = [[0.0; LANES]; 3];
-        for l in 0..LANES {
-            rn[l] = l as f64 / 15.0;
-            rw[l] = 1.0 - rn[l];
-            u[0][l] = 1e-3 * l as f64;
-            u[2][l] = -2e-4;
-            c[1][l] = if l % 3 == 0 { 0.0 } else { 0.3 };
-            c[2][l] = -0.1 * (l % 2) as f64;
-        }
-        let (mut a, mut b) = ([[0.0; LANES]; 7], [[0.0; LANES]; 7]);
-        op.mass_populations_batch(&rn, &rw, &u, &c, &mut a, &mut b);
-        for l in 0..LANES {
-            let (x, y) = op.mass_populations(rn[l], rw[l], [u[0][l], u[1][l], u[2][l]], [c[0][l], c[1][l], c[2][l]]);
-            for q in 0..7 {
-                assert!((x[q] - a[q][l]).abs() < 1e-16 && (y[q] - b[q][l]).abs() < 1e-16, "lane {l} q {q}");
-            }
-        }
     }
 
     #[test]

@@ -639,14 +639,13 @@ unsafe fn collide_chunk<T: Real, IO: LaneIo>(cx: &Ctx<T>, lo: usize, hi: usize, 
         }
         let phi: &[T; LANES] = cx.phi[k..k + LANES].try_into().unwrap();
         let (mut rho, mut u) = ([T::zero(); LANES], [[T::zero(); LANES]; 3]);
-        op.collide_batch(&mut g, phi, &cg, &mut rho, &mut u);
-        for i in 0..Q {
-            store_row::<T, IO>(cx.f.0, st, t, runs, d, odd, i, k, &g[i]);
-        }
         let (mut ma, mut mb) = ([[T::zero(); LANES]; 7], [[T::zero(); LANES]; 7]);
         let rn: &[T; LANES] = cx.rho_n[k..k + LANES].try_into().unwrap();
         let rw: &[T; LANES] = cx.rho_w[k..k + LANES].try_into().unwrap();
-        op.mass_populations_batch(rn, rw, &u, &cg, &mut ma, &mut mb);
+        op.collide_batch(&mut g, phi, &cg, rn, rw, &mut rho, &mut u, &mut ma, &mut mb);
+        for i in 0..Q {
+            store_row::<T, IO>(cx.f.0, st, t, runs, d, odd, i, k, &g[i]);
+        }
         for q in 0..7 {
             store_row::<T, IO>(cx.a.0, st, t, runs, d, odd, q, k, &ma[q]);
             store_row::<T, IO>(cx.b.0, st, t, runs, d, odd, q, k, &mb[q]);
@@ -685,9 +684,8 @@ unsafe fn collide_chunk<T: Real, IO: LaneIo>(cx: &Ctx<T>, lo: usize, hi: usize, 
         };
         let (phi, rn, rw) = (lanes(cx.phi), lanes(cx.rho_n), lanes(cx.rho_w));
         let (mut rho, mut u) = ([T::zero(); LANES], [[T::zero(); LANES]; 3]);
-        op.collide_batch(&mut g, &phi, &cg, &mut rho, &mut u);
         let (mut ma, mut mb) = ([[T::zero(); LANES]; 7], [[T::zero(); LANES]; 7]);
-        op.mass_populations_batch(&rn, &rw, &u, &cg, &mut ma, &mut mb);
+        op.collide_batch(&mut g, &phi, &cg, &rn, &rw, &mut rho, &mut u, &mut ma, &mut mb);
         for l in 0..valid {
             for i in 0..Q {
                 *cx.f.0.add(write_slot(lat, odd, i, k + l)) = g[i][l];
