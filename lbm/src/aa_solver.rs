@@ -58,6 +58,8 @@ pub struct AaSolver<T: Real> {
 impl<T: Real> AaSolver<T> {
     /// A solver at rest (ρ = 1, u = 0).
     pub fn new(lattice: SparseLattice) -> Self {
+        // These kernels read explicit rows only; split rows are the colour model's.
+        assert!(lattice.table.splits.is_empty(), "a lattice with split rows (SparseLattice::into_split_rows) cannot run the single-phase kernels");
         let f = first_touch_zeros(Q * lattice.stride);
         AaSolver { lattice, f, step: 0, curved: None }
     }

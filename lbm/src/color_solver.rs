@@ -157,6 +157,7 @@ impl<T: Real> ColorSolver<T> {
                 T::c(if sw > 0.0 { (s / sw).clamp(-1.0, 1.0) } else { 0.0 })
             })
             .collect();
+        let lattice = lattice.into_split_rows();
         let f = vec![T::zero(); Q * st];
         let mut a = vec![T::zero(); 7 * st];
         let mut b = vec![T::zero(); 7 * st];
@@ -378,14 +379,40 @@ struct Ctx<'a, T: Real> {
     odd: bool,
 }
 
-/// Load the incoming row of direction i of the batch at node k (see [`read_slot`]).
+/// The slots of a batch's rows that are not runs, on an odd step (the even step reads and
+/// writes in place): a split row's expanded once, serving the load of f_opp(j) and the stores
+/// of f_j, a_j and b_j that share its row, an explicit row's copied.
+///
+/// # Safety
+/// `k / LANES` is a full batch of `t` and `d` its descriptors.
+#[inline(always)]
+unsafe fn batch_slots<IO: LaneIo>(t: &Table, st: usize, (runs, splits): (u32, u32), d: *const u32, k: usize) -> [[u32; LANES]; Q - 1] {
+    let mut slots = [[0u32; LANES]; Q - 1];
+    for (r, row) in slots.iter_mut().enumerate() {
+        if runs >> r & 1 != 0 {
+            continue;
+        }
+        let e = *d.add(r) as usize;
+        *row = if splits >> r & 1 != 0 {
+            // Row j's bounce-back lanes: the node's own slot of direction opp(j).
+            IO::split_slots(t.split.get_unchecked(e), (OPP[r + 1] * st + k) as u32)
+        } else {
+            t.explicit.as_ptr().add(e * LANES).cast::<[u32; LANES]>().read()
+        };
+    }
+    slots
+}
+
+/// Load the incoming row of direction i of the batch at node k (see [`read_slot`]) in pass 1,
+/// which only reads `p`: a split row loads whole windows.
 ///
 /// # Safety
 /// `k..k + LANES` are nodes of a full batch of `t`; `p` holds at least as many slots as the
-/// table addresses for direction i.
+/// table addresses for direction i (whole windows of split rows included: every array has all
+/// its directions' strides); no thread writes `p` meanwhile.
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
-unsafe fn load_row<T: Real, IO: LaneIo>(p: *const T, st: usize, t: &Table, runs: u32, d: *const u32, odd: bool, i: usize, k: usize, out: &mut [T; LANES]) {
+unsafe fn load_row<T: Real, IO: LaneIo>(p: *const T, st: usize, t: &Table, (runs, splits): (u32, u32), d: *const u32, odd: bool, i: usize, k: usize, out: &mut [T; LANES]) {
     let src = if i == 0 {
         p.add(k)
     } else if !odd {
@@ -393,7 +420,37 @@ unsafe fn load_row<T: Real, IO: LaneIo>(p: *const T, st: usize, t: &Table, runs:
     } else {
         let r = OPP[i] - 1;
         if runs >> r & 1 == 0 {
-            IO::gather(p, t.explicit.as_ptr().add(*d.add(r) as usize * LANES), out);
+            let e = *d.add(r) as usize;
+            if splits >> r & 1 != 0 {
+                // Row OPP[i]'s bounce-back lanes read the node's own slot of direction i.
+                IO::load_split(p, t.split.get_unchecked(e), p.add(i * st + k), out);
+            } else {
+                IO::gather(p, t.explicit.as_ptr().add(e * LANES), out);
+            }
+            return;
+        }
+        p.add(*d.add(r) as usize)
+    };
+    for l in 0..LANES {
+        out[l] = *src.add(l);
+    }
+}
+
+/// Load row i in pass 2, explicit and split rows by the batch's [`batch_slots`].
+///
+/// # Safety
+/// As [`load_row`], but `p` may be written meanwhile (only the row's own slots are read).
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+unsafe fn load_row_at<T: Real, IO: LaneIo>(p: *const T, st: usize, runs: u32, d: *const u32, slots: &[[u32; LANES]; Q - 1], odd: bool, i: usize, k: usize, out: &mut [T; LANES]) {
+    let src = if i == 0 {
+        p.add(k)
+    } else if !odd {
+        p.add(i * st + k)
+    } else {
+        let r = OPP[i] - 1;
+        if runs >> r & 1 == 0 {
+            IO::gather(p, slots[r].as_ptr(), out);
             return;
         }
         p.add(*d.add(r) as usize)
@@ -406,10 +463,10 @@ unsafe fn load_row<T: Real, IO: LaneIo>(p: *const T, st: usize, t: &Table, runs:
 /// Store the outgoing row of direction i of the batch at node k (see [`write_slot`]).
 ///
 /// # Safety
-/// As [`load_row`], for writing.
+/// As [`load_row_at`], for writing.
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
-unsafe fn store_row<T: Real, IO: LaneIo>(p: *mut T, st: usize, t: &Table, runs: u32, d: *const u32, odd: bool, i: usize, k: usize, v: &[T; LANES]) {
+unsafe fn store_row<T: Real, IO: LaneIo>(p: *mut T, st: usize, runs: u32, d: *const u32, slots: &[[u32; LANES]; Q - 1], odd: bool, i: usize, k: usize, v: &[T; LANES]) {
     let dst = if i == 0 {
         p.add(k)
     } else if !odd {
@@ -417,7 +474,7 @@ unsafe fn store_row<T: Real, IO: LaneIo>(p: *mut T, st: usize, t: &Table, runs: 
     } else {
         let r = i - 1;
         if runs >> r & 1 == 0 {
-            IO::scatter(p, t.explicit.as_ptr().add(*d.add(r) as usize * LANES), v);
+            IO::scatter(p, slots[r].as_ptr(), v);
             return;
         }
         p.add(*d.add(r) as usize)
@@ -440,10 +497,12 @@ unsafe fn densities<T: Real, IO: LaneIo>(lat: &SparseLattice, a: *const T, b: *c
     let (mut ra, mut rb) = ([T::zero(); LANES], [T::zero(); LANES]);
     while k + LANES <= hi {
         let (runs, d) = t.batch(k / LANES);
+        let rows = (runs, t.splits(k / LANES));
         let (mut sn, mut sw) = ([T::zero(); LANES], [T::zero(); LANES]);
         for q in 0..7 {
-            load_row::<T, IO>(a, st, t, runs, d, odd, q, k, &mut ra);
-            load_row::<T, IO>(b, st, t, runs, d, odd, q, k, &mut rb);
+            // Pass 2 writes the mass lattices, this pass only reads them.
+            load_row::<T, IO>(a, st, t, rows, d, odd, q, k, &mut ra);
+            load_row::<T, IO>(b, st, t, rows, d, odd, q, k, &mut rb);
             for l in 0..LANES {
                 sn[l] = sn[l] + ra[l];
                 sw[l] = sw[l] + rb[l];
@@ -572,9 +631,13 @@ unsafe fn prefetch_batch<T: Real>(cx: &Ctx<T>, k: usize) {
             line(a.wrapping_add(k));
             line(b.wrapping_add(k));
             let (runs, d) = t.batch(k / LANES);
+            let splits = t.splits(k / LANES);
             for r in 0..Q - 1 {
                 let (first, last) = if runs >> r & 1 != 0 {
                     (*d.add(r) as usize, *d.add(r) as usize + LANES - 1)
+                } else if splits >> r & 1 != 0 {
+                    let sp = t.split.get_unchecked(*d.add(r) as usize);
+                    (sp.base[0] as usize, sp.base[2] as usize + LANES - 1)
                 } else {
                     let row = t.explicit.as_ptr().add(*d.add(r) as usize * LANES);
                     (*row as usize, *row.add(LANES - 1) as usize)
@@ -612,8 +675,10 @@ unsafe fn collide_chunk<T: Real, IO: LaneIo>(cx: &Ctx<T>, lo: usize, hi: usize, 
             prefetch_batch(cx, k + AHEAD * LANES);
         }
         let (runs, d) = t.batch(k / LANES);
+        let splits = t.splits(k / LANES);
+        let slots = if odd { batch_slots::<IO>(t, st, (runs, splits), d, k) } else { [[0u32; LANES]; Q - 1] };
         for i in 0..Q {
-            load_row::<T, IO>(cx.f.0, st, t, runs, d, odd, i, k, &mut g[i]);
+            load_row_at::<T, IO>(cx.f.0, st, runs, d, &slots, odd, i, k, &mut g[i]);
         }
         // Colour gradient: a run row is all streaming (consecutive neighbours) or all
         // bounce-back; an explicit row is decoded lane by lane.
@@ -631,9 +696,15 @@ unsafe fn collide_chunk<T: Real, IO: LaneIo>(cx: &Ctx<T>, lo: usize, hi: usize, 
                     pn.copy_from_slice(&cx.phis[k..k + LANES]);
                 }
             } else {
-                let row = t.explicit.as_ptr().add(*d.add(r) as usize * LANES);
+                let e = *d.add(r) as usize;
                 let walls: &[T; LANES] = cx.phis[k..k + LANES].try_into().unwrap();
-                IO::gather_offset_or(cx.phi.as_ptr(), row, lo_s as u32, cx.phi.len() as u32, walls, &mut pn);
+                if splits >> r & 1 != 0 {
+                    // A streaming lane's slot j·S + m reads φ[m] (pass 1 wrote φ; this pass only
+                    // reads it), a bounce-back lane the wall's φ_s.
+                    IO::load_split(cx.phi.as_ptr().wrapping_sub(lo_s), t.split.get_unchecked(e), walls.as_ptr(), &mut pn);
+                } else {
+                    IO::gather_offset_or(cx.phi.as_ptr(), t.explicit.as_ptr().add(e * LANES), lo_s as u32, cx.phi.len() as u32, walls, &mut pn);
+                }
             }
             gradient_row(&mut cg, j, &pn);
         }
@@ -644,11 +715,11 @@ unsafe fn collide_chunk<T: Real, IO: LaneIo>(cx: &Ctx<T>, lo: usize, hi: usize, 
         let rw: &[T; LANES] = cx.rho_w[k..k + LANES].try_into().unwrap();
         op.collide_batch(&mut g, phi, &cg, rn, rw, &mut rho, &mut u, &mut ma, &mut mb);
         for i in 0..Q {
-            store_row::<T, IO>(cx.f.0, st, t, runs, d, odd, i, k, &g[i]);
+            store_row::<T, IO>(cx.f.0, st, runs, d, &slots, odd, i, k, &g[i]);
         }
         for q in 0..7 {
-            store_row::<T, IO>(cx.a.0, st, t, runs, d, odd, q, k, &ma[q]);
-            store_row::<T, IO>(cx.b.0, st, t, runs, d, odd, q, k, &mb[q]);
+            store_row::<T, IO>(cx.a.0, st, runs, d, &slots, odd, q, k, &ma[q]);
+            store_row::<T, IO>(cx.b.0, st, runs, d, &slots, odd, q, k, &mb[q]);
         }
         if measure {
             for l in 0..LANES {

@@ -7,6 +7,7 @@
 //! is selected with the instruction set (see [`super::aa_solver::Isa`]).
 
 use super::collision::{Real, LANES};
+use super::sparse_lattice::SplitRow;
 
 /// How an explicit row is moved; `idx` points at its `LANES` slots.
 pub trait LaneIo {
@@ -26,6 +27,18 @@ pub trait LaneIo {
     /// # Safety
     /// `idx` readable for `LANES` entries, `p` for `len` values; `base + len` below 2³¹.
     unsafe fn gather_offset_or<T: Real>(p: *const T, idx: *const u32, base: u32, len: u32, other: &[T; LANES], out: &mut [T; LANES]);
+    /// `out[l] = p[row.base[q] + l]` for the lanes of piece q, `own[l]` for the bounce-back
+    /// lanes: each piece's whole 16-lane window is loaded and its lanes blended in.
+    ///
+    /// # Safety
+    /// `p.wrapping_add(row.base[q])` is readable for 16 values for each of the three pieces and
+    /// `own` for 16, and nothing writes them meanwhile: the lanes not selected are read too.
+    unsafe fn load_split<T: Real>(p: *const T, row: &SplitRow, own: *const T, out: &mut [T; LANES]);
+    /// The row's 16 slots, the bounce-back lanes' from `own` (the slot of lane 0's node there).
+    #[inline(always)]
+    fn split_slots(row: &SplitRow, own: u32) -> [u32; LANES] {
+        row.slots(own)
+    }
 }
 
 /// Plain Rust, lane by lane.
@@ -51,6 +64,13 @@ impl LaneIo for Portable {
             out[l] = if r < len { *p.add(r as usize) } else { other[l] };
         }
     }
+    #[inline(always)]
+    unsafe fn load_split<T: Real>(p: *const T, row: &SplitRow, own: *const T, out: &mut [T; LANES]) {
+        let idx = row.slots(0);
+        for l in 0..LANES {
+            out[l] = if row.bounce >> l & 1 != 0 { *own.add(l) } else { *p.wrapping_add(idx[l] as usize) };
+        }
+    }
 }
 
 /// AVX-512 gathers and scatters with 32-bit signed indices: valid while every slot index is
@@ -61,6 +81,7 @@ pub struct Avx512;
 /// Largest slot count the AVX-512 path addresses.
 pub const AVX512_MAX_SLOTS: usize = i32::MAX as usize;
 
+// SAFETY: as for `Avx2` below; the masked loads of `load_split` read only the pieces' lanes.
 #[cfg(target_arch = "x86_64")]
 impl LaneIo for Avx512 {
     #[inline(always)]
@@ -104,6 +125,26 @@ impl LaneIo for Avx512 {
             _mm512_storeu_pd(o.add(8), _mm512_mask_i32gather_pd::<8>(_mm512_loadu_pd(s.add(8)), (m >> 8) as u8, hi, p as *const f64));
         }
     }
+    #[inline(always)]
+    unsafe fn load_split<T: Real>(p: *const T, row: &SplitRow, own: *const T, out: &mut [T; LANES]) {
+        use std::arch::x86_64::*;
+        if std::mem::size_of::<T>() == 4 {
+            let mut v = _mm512_loadu_ps(own as *const f32);
+            for q in 0..3 {
+                v = _mm512_mask_loadu_ps(v, row.lanes[q], p.wrapping_add(row.base[q] as usize) as *const f32);
+            }
+            _mm512_storeu_ps(out.as_mut_ptr() as *mut f32, v);
+        } else {
+            for h in 0..2 {
+                let mut v = _mm512_loadu_pd((own as *const f64).add(8 * h));
+                for q in 0..3 {
+                    let src = (p.wrapping_add(row.base[q] as usize) as *const f64).wrapping_add(8 * h);
+                    v = _mm512_mask_loadu_pd(v, (row.lanes[q] >> (8 * h)) as u8, src);
+                }
+                _mm512_storeu_pd((out.as_mut_ptr() as *mut f64).add(8 * h), v);
+            }
+        }
+    }
 }
 
 /// AVX2 gathers of f32 (8 lanes per instruction) with 32-bit signed indices, as [`Avx512`].
@@ -118,8 +159,9 @@ pub struct Avx2;
 // `idx` holds 16 readable u32 (two unaligned 256-bit loads), `out` and `other` are 16-lane arrays,
 // and every gathered `p[idx[l]]` is in bounds by the caller's contract; the indices fit a signed
 // 32-bit gather because the solver takes this path only below 2³¹ slots. In `gather_offset_or`
-// the masked-off lanes (bounce-back) are not read at all. The intrinsics need AVX2, which the
-// `*_avx2` kernels that inline these enable and select only after detecting it.
+// the masked-off lanes (bounce-back) are not read at all. `load_split` reads `own` and each
+// piece's whole window, which its contract makes readable and unwritten. The intrinsics need
+// AVX2, which the `*_avx2` kernels that inline these enable and select only after detecting it.
 #[cfg(target_arch = "x86_64")]
 impl LaneIo for Avx2 {
     #[inline(always)]
@@ -156,6 +198,63 @@ impl LaneIo for Avx2 {
             _mm256_storeu_ps(o.add(8 * h), v);
         }
     }
+    #[inline(always)]
+    unsafe fn load_split<T: Real>(p: *const T, row: &SplitRow, own: *const T, out: &mut [T; LANES]) {
+        use std::arch::x86_64::*;
+        // Whole windows and blends: this Zen 2's masked loads measured slower than its gathers.
+        if std::mem::size_of::<T>() == 4 {
+            for h in 0..2 {
+                let mut v = _mm256_loadu_ps((own as *const f32).add(8 * h));
+                for q in 0..3 {
+                    let src = (p.wrapping_add(row.base[q] as usize) as *const f32).wrapping_add(8 * h);
+                    v = _mm256_blendv_ps(v, _mm256_loadu_ps(src), _mm256_castsi256_ps(lanes8(row.lanes[q], h)));
+                }
+                _mm256_storeu_ps((out.as_mut_ptr() as *mut f32).add(8 * h), v);
+            }
+        } else {
+            let bits = _mm256_setr_epi64x(1, 2, 4, 8);
+            for h in 0..4 {
+                let mut v = _mm256_loadu_pd((own as *const f64).add(4 * h));
+                for q in 0..3 {
+                    let m = _mm256_set1_epi64x(((row.lanes[q] >> (4 * h)) & 0xf) as i64);
+                    let m = _mm256_cmpeq_epi64(_mm256_and_si256(m, bits), bits);
+                    let src = (p.wrapping_add(row.base[q] as usize) as *const f64).wrapping_add(4 * h);
+                    v = _mm256_blendv_pd(v, _mm256_loadu_pd(src), _mm256_castsi256_pd(m));
+                }
+                _mm256_storeu_pd((out.as_mut_ptr() as *mut f64).add(4 * h), v);
+            }
+        }
+    }
+    #[inline(always)]
+    fn split_slots(row: &SplitRow, own: u32) -> [u32; LANES] {
+        use std::arch::x86_64::*;
+        let mut idx = [0u32; LANES];
+        // SAFETY: register arithmetic and two stores into `idx`'s 16 entries; AVX2 is enabled
+        // by the kernels that inline this.
+        unsafe {
+            for h in 0..2 {
+                let iota = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
+                let lane = _mm256_add_epi32(iota, _mm256_set1_epi32(8 * h as i32));
+                let mut v = _mm256_add_epi32(lane, _mm256_set1_epi32(own as i32));
+                for q in 0..3 {
+                    let piece = _mm256_add_epi32(lane, _mm256_set1_epi32(row.base[q] as i32));
+                    v = _mm256_blendv_epi8(v, piece, lanes8(row.lanes[q], h));
+                }
+                _mm256_storeu_si256(idx.as_mut_ptr().add(8 * h) as *mut __m256i, v);
+            }
+        }
+        idx
+    }
+}
+
+/// All-ones in the 32-bit lanes of half h (lanes 8h..8h + 8) whose bit is set in `m`.
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+unsafe fn lanes8(m: u16, h: usize) -> std::arch::x86_64::__m256i {
+    use std::arch::x86_64::*;
+    let bits = _mm256_setr_epi32(1, 2, 4, 8, 16, 32, 64, 128);
+    let v = _mm256_set1_epi32(((m >> (8 * h)) & 0xff) as i32);
+    _mm256_cmpeq_epi32(_mm256_and_si256(v, bits), bits)
 }
 
 #[cfg(test)]
@@ -194,6 +293,23 @@ mod tests {
                 let r = idx[l].wrapping_sub(base);
                 assert_eq!(out[l], if r < len { data[r as usize] } else { other[l] }, "lane {l}");
             }
+        }
+    }
+
+    /// A split row's lanes: pieces (one based below lane 0's slot) and bounce-back lanes.
+    #[test]
+    fn split_rows_load_their_lanes() {
+        let data: Vec<f64> = (0..64).map(|v| v as f64).collect();
+        let own: Vec<f64> = (0..LANES).map(|l| -1.0 - l as f64).collect();
+        let row = SplitRow { base: [10, 2, 40], lanes: [0x00f0, 0x0f00, 0x3000], bounce: 0xc00f };
+        let mut out = [0.0; LANES];
+        // SAFETY: the windows 10.., 2.., 40.. end below 56 < 64 values; own holds 16.
+        unsafe { Portable::load_split(data.as_ptr(), &row, own.as_ptr(), &mut out) };
+        let slots = row.slots(1000);
+        for l in 0..LANES {
+            let want = if row.bounce >> l & 1 != 0 { own[l] } else { data[slots[l] as usize] };
+            assert_eq!(out[l], want, "lane {l}");
+            assert_eq!(slots[l] >= 1000, row.bounce >> l & 1 != 0);
         }
     }
 

@@ -15,6 +15,11 @@
 //! of an empty box), kept as its first slot, or an explicit row of 16 slots. So open pore space is
 //! streamed index-free, as a dense layout would, and walls pay for indirection where they are.
 //!
+//! The colour model's lattice goes one step further ([`SparseLattice::into_split_rows`]): an
+//! explicit row that is at most three runs plus bounce-back lanes (94 % of them on a sphere pack)
+//! is kept as those runs' first slots and lane masks ([`SplitRow`], 20 B instead of 64 B), read by
+//! contiguous loads where the array is not being written, else expanded to slots.
+//!
 //! Table bytes per node: 4.75 where every row is a run (descriptors and the run mask), 76.75
 //! where none is (the explicit slots added); plus 19 populations (76 B in f32, 152 B in f64).
 //! Slots are flat u32 indices, which bounds N·19 below 2³² (about 226 M fluid nodes).
@@ -39,11 +44,85 @@ pub fn padded_stride(n: usize) -> usize {
 ///
 /// The fields are private to the crate: the kernels write through these slots without bounds
 /// checks, so only tables built by [`SparseLattice::new`] may exist.
+///
+/// A table converted by [`SparseLattice::into_split_rows`] keeps most explicit rows as
+/// [`SplitRow`]s instead: bit r of `splits[b]` then says that `desc[b·18 + r]` indexes `split`.
 #[derive(Clone, Debug, Default)]
 pub struct Table {
     pub(crate) runs: Vec<u32>,
     pub(crate) desc: Vec<u32>,
     pub(crate) explicit: Vec<u32>,
+    /// Per batch, the rows kept as split rows (empty: none).
+    pub(crate) splits: Vec<u32>,
+    pub(crate) split: Vec<SplitRow>,
+    /// S, for the bounce-back slots of split rows.
+    pub(crate) stride: usize,
+}
+
+/// An explicit row as at most three runs and its bounce-back lanes: the lanes of piece p have
+/// slot `base[p] + l`, the bounce-back lanes the node's own `opp(j)·S + n`. 20 B instead of
+/// 64 B, and read as a few contiguous loads where the array is not written meanwhile
+/// ([`crate::lane_io::LaneIo::load_split`]). On a sphere pack of porosity 0.4, 95 % of the rows that are
+/// not runs are one run with bounce-back lanes (a wall inside the batch, 23 %), two runs (the
+/// batch crosses a gap of its line, 48 %) or three (23 %).
+///
+/// Every piece's 16-lane window `base[p] − j·S ..+ 16` lies inside the node list (unused pieces
+/// repeat piece 0 with no lanes), so a window can be loaded whole.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct SplitRow {
+    pub(crate) base: [u32; 3],
+    pub(crate) lanes: [u16; 3],
+    pub(crate) bounce: u16,
+}
+
+impl SplitRow {
+    /// Row j of the batch starting at node `first` (its 16 slots as the table defines them), if it
+    /// has at most three pieces whose windows lie within `nodes` nodes.
+    fn of(row: &[u32; LANES], j: usize, first: usize, stride: usize, nodes: usize) -> Option<SplitRow> {
+        let mut s = SplitRow::default();
+        let own = (OPP[j] * stride + first) as u32;
+        let mut used = 0;
+        for (l, &slot) in row.iter().enumerate() {
+            if slot == own + l as u32 {
+                s.bounce |= 1 << l;
+                continue;
+            }
+            let base = slot - l as u32;
+            match s.base[..used].iter().position(|&b| b == base) {
+                Some(p) => s.lanes[p] |= 1 << l,
+                None if used < 3 => {
+                    let m0 = base as i64 - (j * stride) as i64;
+                    if m0 < 0 || m0 + LANES as i64 > nodes as i64 {
+                        return None;
+                    }
+                    s.base[used] = base;
+                    s.lanes[used] = 1 << l;
+                    used += 1;
+                }
+                None => return None,
+            }
+        }
+        if used == 0 {
+            return None;
+        }
+        for p in used..3 {
+            s.base[p] = s.base[0];
+        }
+        Some(s)
+    }
+    /// The 16 slots, the bounce-back lanes' from `own` (the slot of lane 0's node there).
+    #[inline(always)]
+    pub(crate) fn slots(&self, own: u32) -> [u32; LANES] {
+        let mut idx: [u32; LANES] = std::array::from_fn(|l| own + l as u32);
+        for p in 0..3 {
+            for (l, v) in idx.iter_mut().enumerate() {
+                if self.lanes[p] >> l & 1 != 0 {
+                    *v = self.base[p] + l as u32;
+                }
+            }
+        }
+        idx
+    }
 }
 
 impl Table {
@@ -55,8 +134,26 @@ impl Table {
         let d = self.desc[b * (Q - 1) + r];
         if self.runs[b] >> r & 1 != 0 {
             d + l as u32
+        } else if self.splits.get(b).is_some_and(|m| m >> r & 1 != 0) {
+            let s = &self.split[d as usize];
+            match (0..3).find(|&p| s.lanes[p] >> l & 1 != 0) {
+                Some(p) => s.base[p] + l as u32,
+                None => (OPP[j] * self.stride + n) as u32,
+            }
         } else {
             self.explicit[d as usize * LANES + l]
+        }
+    }
+    /// Batch b's split-row mask (0 for a table without split rows).
+    ///
+    /// # Safety
+    /// `b` must be below the number of batches.
+    #[inline(always)]
+    pub unsafe fn splits(&self, b: usize) -> u32 {
+        if self.splits.is_empty() {
+            0
+        } else {
+            *self.splits.get_unchecked(b)
         }
     }
     /// Batch b's run mask and the start of its 18 descriptors.
@@ -68,7 +165,7 @@ impl Table {
         (*self.runs.get_unchecked(b), self.desc.as_ptr().add(b * (Q - 1)))
     }
     pub fn bytes(&self) -> usize {
-        4 * (self.runs.len() + self.desc.len() + self.explicit.len())
+        4 * (self.runs.len() + self.desc.len() + self.explicit.len() + self.splits.len()) + std::mem::size_of::<SplitRow>() * self.split.len()
     }
 }
 
@@ -255,8 +352,61 @@ impl SparseLattice {
                 }
             }
         });
-        let table = Table { runs, desc, explicit };
+        let table = Table { runs, desc, explicit, splits: Vec::new(), split: Vec::new(), stride };
         Ok(SparseLattice { shape: [nz, ny, nx], periodic, nodes, owned, interior: owned, table, stride })
+    }
+
+    /// The same lattice with every explicit row of a full batch that has at most three pieces
+    /// kept as a [`SplitRow`] (see [`Table`]): the colour model's table, whose φ and density
+    /// passes read through them by contiguous loads. The single-phase kernels read explicit rows
+    /// only, so their lattices are never converted.
+    pub fn into_split_rows(mut self) -> Self {
+        let t = &self.table;
+        let (n, st, all) = (self.owned, self.stride, self.nodes.len());
+        let nb = t.runs.len();
+        type Kept = (u32, Vec<[u32; LANES]>, Vec<SplitRow>);
+        let per_batch: Vec<Kept> = (0..nb)
+            .into_par_iter()
+            .map(|b| {
+                let (mut mask, mut ex, mut sp) = (0u32, Vec::new(), Vec::new());
+                let full = (b + 1) * LANES <= n;
+                for r in 0..Q - 1 {
+                    if t.runs[b] >> r & 1 != 0 {
+                        continue;
+                    }
+                    let d = t.desc[b * (Q - 1) + r] as usize;
+                    let row: [u32; LANES] = t.explicit[d * LANES..(d + 1) * LANES].try_into().unwrap();
+                    match SplitRow::of(&row, r + 1, b * LANES, st, all).filter(|_| full) {
+                        Some(s) => {
+                            mask |= 1 << r;
+                            sp.push(s);
+                        }
+                        None => ex.push(row),
+                    }
+                }
+                (mask, ex, sp)
+            })
+            .collect();
+        let (mut explicit, mut split, mut splits) = (Vec::new(), Vec::new(), Vec::with_capacity(nb));
+        let mut desc = self.table.desc.clone();
+        for (b, (mask, ex, sp)) in per_batch.into_iter().enumerate() {
+            let (mut e, mut s) = (ex.into_iter(), sp.into_iter());
+            for r in 0..Q - 1 {
+                if self.table.runs[b] >> r & 1 != 0 {
+                    continue;
+                }
+                if mask >> r & 1 != 0 {
+                    desc[b * (Q - 1) + r] = split.len() as u32;
+                    split.push(s.next().unwrap());
+                } else {
+                    desc[b * (Q - 1) + r] = (explicit.len() / LANES) as u32;
+                    explicit.extend_from_slice(&e.next().unwrap());
+                }
+            }
+            splits.push(mask);
+        }
+        self.table = Table { runs: std::mem::take(&mut self.table.runs), desc, explicit, splits, split, stride: st };
+        self
     }
 
     /// The owned (collided) fluid nodes.
@@ -367,5 +517,31 @@ mod tests {
         }
         let f = l.run_fraction();
         assert!(f > 0.05 && f < 0.95, "both kinds of row present: run fraction {f}");
+        // Split rows give the same slots, and take most explicit rows.
+        let before = (l.table.explicit.len() / LANES, l.table.bytes());
+        let l = l.into_split_rows();
+        for k in 0..n {
+            for j in 1..Q {
+                let want = match neighbour_voxel(l.nodes[k] as usize, j, [37, 9, 7], per).filter(|&u| m[u]) {
+                    Some(u) => j * l.stride + node_of[&u],
+                    None => OPP[j] * l.stride + k,
+                };
+                assert_eq!(l.table.slot(j, k) as usize, want, "split table: node {k} direction {j}");
+            }
+        }
+        let (ex, sp) = (l.table.explicit.len() / LANES, l.table.split.len());
+        assert_eq!(ex + sp, before.0);
+        assert!(sp > ex && ex > 0, "split {sp}, explicit {ex}");
+        assert!(l.table.bytes() < before.1);
+        // Every piece's whole window lies inside the node list.
+        for (b, &mask) in l.table.splits.iter().enumerate() {
+            for r in (0..Q - 1).filter(|r| mask >> r & 1 != 0) {
+                let s = l.table.split[l.table.desc[b * (Q - 1) + r] as usize];
+                for p in 0..3 {
+                    let m0 = s.base[p] as usize - (r + 1) * l.stride;
+                    assert!(m0 + LANES <= l.nodes.len());
+                }
+            }
+        }
     }
 }
