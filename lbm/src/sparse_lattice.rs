@@ -62,7 +62,7 @@ pub struct Table {
 /// An explicit row as at most three runs and its bounce-back lanes: the lanes of piece p have
 /// slot `base[p] + l`, the bounce-back lanes the node's own `opp(j)·S + n`. 20 B instead of
 /// 64 B, and read as a few contiguous loads where the array is not written meanwhile
-/// ([`crate::lane_io::LaneIo::load_split`]). On a sphere pack of porosity 0.4, 95 % of the rows that are
+/// ([`crate::lane_io::LaneIo::load_split`]). On a sphere pack of porosity 0.4, 94 % of the rows that are
 /// not runs are one run with bounce-back lanes (a wall inside the batch, 23 %), two runs (the
 /// batch crosses a gap of its line, 48 %) or three (23 %).
 ///
