@@ -506,29 +506,24 @@ mod tests {
         let m = fluid.as_standard_layout();
         let m = m.as_slice().unwrap();
         let node_of: std::collections::HashMap<usize, usize> = l.nodes.iter().enumerate().map(|(k, &v)| (v as usize, k)).collect();
-        for k in 0..n {
-            for j in 1..Q {
-                let want = match neighbour_voxel(l.nodes[k] as usize, j, [37, 9, 7], per).filter(|&u| m[u]) {
-                    Some(u) => j * l.stride + node_of[&u],
-                    None => OPP[j] * l.stride + k,
-                };
-                assert_eq!(l.table.slot(j, k) as usize, want, "node {k} direction {j}");
+        let check = |l: &SparseLattice| {
+            for k in 0..n {
+                for j in 1..Q {
+                    let want = match neighbour_voxel(l.nodes[k] as usize, j, [37, 9, 7], per).filter(|&u| m[u]) {
+                        Some(u) => j * l.stride + node_of[&u],
+                        None => OPP[j] * l.stride + k,
+                    };
+                    assert_eq!(l.table.slot(j, k) as usize, want, "node {k} direction {j}");
+                }
             }
-        }
+        };
+        check(&l);
         let f = l.run_fraction();
         assert!(f > 0.05 && f < 0.95, "both kinds of row present: run fraction {f}");
         // Split rows give the same slots, and take most explicit rows.
         let before = (l.table.explicit.len() / LANES, l.table.bytes());
         let l = l.into_split_rows();
-        for k in 0..n {
-            for j in 1..Q {
-                let want = match neighbour_voxel(l.nodes[k] as usize, j, [37, 9, 7], per).filter(|&u| m[u]) {
-                    Some(u) => j * l.stride + node_of[&u],
-                    None => OPP[j] * l.stride + k,
-                };
-                assert_eq!(l.table.slot(j, k) as usize, want, "split table: node {k} direction {j}");
-            }
-        }
+        check(&l);
         let (ex, sp) = (l.table.explicit.len() / LANES, l.table.split.len());
         assert_eq!(ex + sp, before.0);
         assert!(sp > ex && ex > 0, "split {sp}, explicit {ex}");

@@ -31,8 +31,8 @@ pub struct BenchRelpermArgs {
     #[arg(long, default_value_t = 2e-5)]
     pub force: f64,
     /// Step limit per point: the default fits eight points of a 128³ pack in 30 minutes on two
-    /// cores at the colour model's measured ~11 pore-MLUPS (f32).
-    #[arg(long, default_value_t = 2500)]
+    /// cores at the colour model's measured ~34 pore-MLUPS (f32; 28 minutes measured).
+    #[arg(long, default_value_t = 9000)]
     pub max_steps: u64,
     #[arg(long, default_value_t = 500)]
     pub check_interval: u64,
