@@ -17,6 +17,6 @@ rustup component list --toolchain nightly --installed 2>/dev/null | grep -q '^mi
 export MIRIFLAGS="${MIRIFLAGS:--Zmiri-disable-isolation -Zmiri-tree-borrows}"
 export RAYON_NUM_THREADS=2
 cargo +nightly miri test -p rockvox-lbm --lib --features dense-reference -- \
-  lane_io::tests::portable sparse_lattice:: dense_solver:: color_solver:: \
+  lane_io::tests::portable lane_io::tests::split_rows sparse_lattice:: dense_solver:: color_solver:: \
   collision::tests::batch_equals_single_node color_gradient::tests::batch_equals_single_node \
-  color_gradient::tests::mass_batch_equals_single_node "$@"
+  mrt_moments:: "$@"

@@ -403,15 +403,16 @@ unsafe fn batch_slots<IO: LaneIo>(t: &Table, st: usize, (runs, splits): (u32, u3
     slots
 }
 
-/// Load the incoming row of direction i of the batch at node k (see [`read_slot`]): in place on
-/// even steps and for runs; `other(r, out)` moves an odd step's row r that is not a run.
+/// Load the incoming row of direction i of the batch at node k (see [`read_slot`]) in pass 1,
+/// which only reads `p`: a split row loads whole windows.
 ///
 /// # Safety
 /// `k..k + LANES` are nodes of a full batch of `t`; `p` holds at least as many slots as the
-/// table addresses for direction i; `other` moves only valid slots.
+/// table addresses for direction i (whole windows of split rows included: every array has all
+/// its directions' strides); no thread writes `p` meanwhile.
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
-unsafe fn load_row<T: Real>(p: *const T, st: usize, runs: u32, d: *const u32, odd: bool, i: usize, k: usize, out: &mut [T; LANES], other: impl FnOnce(usize, &mut [T; LANES])) {
+unsafe fn load_row<T: Real, IO: LaneIo>(p: *const T, st: usize, t: &Table, (runs, splits): (u32, u32), d: *const u32, odd: bool, i: usize, k: usize, out: &mut [T; LANES]) {
     let src = if i == 0 {
         p.add(k)
     } else if !odd {
@@ -419,7 +420,13 @@ unsafe fn load_row<T: Real>(p: *const T, st: usize, runs: u32, d: *const u32, od
     } else {
         let r = OPP[i] - 1;
         if runs >> r & 1 == 0 {
-            other(r, out);
+            let e = *d.add(r) as usize;
+            if splits >> r & 1 != 0 {
+                // Row OPP[i]'s bounce-back lanes read the node's own slot of direction i.
+                IO::load_split(p, t.split.get_unchecked(e), p.add(i * st + k), out);
+            } else {
+                IO::gather(p, t.explicit.as_ptr().add(e * LANES), out);
+            }
             return;
         }
         p.add(*d.add(r) as usize)
@@ -429,11 +436,34 @@ unsafe fn load_row<T: Real>(p: *const T, st: usize, runs: u32, d: *const u32, od
     }
 }
 
-/// Store the outgoing row of direction i of the batch at node k (see [`write_slot`]), explicit
-/// and split rows by the batch's [`batch_slots`].
+/// Load row i in pass 2, explicit and split rows by the batch's [`batch_slots`].
 ///
 /// # Safety
-/// As [`load_row`], for writing.
+/// As [`load_row`], but `p` may be written meanwhile (only the row's own slots are read).
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+unsafe fn load_row_at<T: Real, IO: LaneIo>(p: *const T, st: usize, runs: u32, d: *const u32, slots: &[[u32; LANES]; Q - 1], odd: bool, i: usize, k: usize, out: &mut [T; LANES]) {
+    let src = if i == 0 {
+        p.add(k)
+    } else if !odd {
+        p.add(i * st + k)
+    } else {
+        let r = OPP[i] - 1;
+        if runs >> r & 1 == 0 {
+            IO::gather(p, slots[r].as_ptr(), out);
+            return;
+        }
+        p.add(*d.add(r) as usize)
+    };
+    for l in 0..LANES {
+        out[l] = *src.add(l);
+    }
+}
+
+/// Store the outgoing row of direction i of the batch at node k (see [`write_slot`]).
+///
+/// # Safety
+/// As [`load_row_at`], for writing.
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
 unsafe fn store_row<T: Real, IO: LaneIo>(p: *mut T, st: usize, runs: u32, d: *const u32, slots: &[[u32; LANES]; Q - 1], odd: bool, i: usize, k: usize, v: &[T; LANES]) {
@@ -467,23 +497,12 @@ unsafe fn densities<T: Real, IO: LaneIo>(lat: &SparseLattice, a: *const T, b: *c
     let (mut ra, mut rb) = ([T::zero(); LANES], [T::zero(); LANES]);
     while k + LANES <= hi {
         let (runs, d) = t.batch(k / LANES);
-        let splits = t.splits(k / LANES);
+        let rows = (runs, t.splits(k / LANES));
         let (mut sn, mut sw) = ([T::zero(); LANES], [T::zero(); LANES]);
         for q in 0..7 {
-            // Pass 2 writes the mass lattices, this pass only reads them: a split row may load
-            // whole windows. Row OPP[q]'s bounce-back lanes read the node's own slot of q.
-            let other = |p: *const T| {
-                move |r: usize, out: &mut [T; LANES]| {
-                    let e = *d.add(r) as usize;
-                    if splits >> r & 1 != 0 {
-                        IO::load_split(p, t.split.get_unchecked(e), p.add(q * st + k), out);
-                    } else {
-                        IO::gather(p, t.explicit.as_ptr().add(e * LANES), out);
-                    }
-                }
-            };
-            load_row(a, st, runs, d, odd, q, k, &mut ra, other(a));
-            load_row(b, st, runs, d, odd, q, k, &mut rb, other(b));
+            // Pass 2 writes the mass lattices, this pass only reads them.
+            load_row::<T, IO>(a, st, t, rows, d, odd, q, k, &mut ra);
+            load_row::<T, IO>(b, st, t, rows, d, odd, q, k, &mut rb);
             for l in 0..LANES {
                 sn[l] = sn[l] + ra[l];
                 sw[l] = sw[l] + rb[l];
@@ -659,7 +678,7 @@ unsafe fn collide_chunk<T: Real, IO: LaneIo>(cx: &Ctx<T>, lo: usize, hi: usize, 
         let splits = t.splits(k / LANES);
         let slots = if odd { batch_slots::<IO>(t, st, (runs, splits), d, k) } else { [[0u32; LANES]; Q - 1] };
         for i in 0..Q {
-            load_row(cx.f.0, st, runs, d, odd, i, k, &mut g[i], |r, out| IO::gather(cx.f.0, slots[r].as_ptr(), out));
+            load_row_at::<T, IO>(cx.f.0, st, runs, d, &slots, odd, i, k, &mut g[i]);
         }
         // Colour gradient: a run row is all streaming (consecutive neighbours) or all
         // bounce-back; an explicit row is decoded lane by lane.
