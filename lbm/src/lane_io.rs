@@ -66,6 +66,8 @@ impl LaneIo for Portable {
     }
     #[inline(always)]
     unsafe fn load_split<T: Real>(p: *const T, row: &SplitRow, own: *const T, out: &mut [T; LANES]) {
+        // SAFETY (contract): only the bounce-back lanes of `own` and each piece's own lanes of
+        // `p` are read, all readable by the trait's contract.
         let idx = row.slots(0);
         for l in 0..LANES {
             out[l] = if row.bounce >> l & 1 != 0 { *own.add(l) } else { *p.wrapping_add(idx[l] as usize) };
@@ -248,6 +250,9 @@ impl LaneIo for Avx2 {
 }
 
 /// All-ones in the 32-bit lanes of half h (lanes 8h..8h + 8) whose bit is set in `m`.
+///
+/// # Safety
+/// Register arithmetic only; the caller runs with AVX2 enabled (the `Avx2` kernels inline it).
 #[cfg(target_arch = "x86_64")]
 #[inline(always)]
 unsafe fn lanes8(m: u16, h: usize) -> std::arch::x86_64::__m256i {
