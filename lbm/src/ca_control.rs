@@ -10,9 +10,16 @@
 //! of overshooting and undershooting forever.
 //!
 //! **Unreachable targets.** Spurious currents at the interfaces and capillary-held fluid add a
-//! flow that does not scale with the force. When the measured response d ln Ca / d ln F between
-//! two settled states falls under [`MIN_RESPONSE`], or the settled Ca is not positive, the target
-//! is below what the run can resolve: the controller stops, keeps the last force, and says so.
+//! flow that does not scale with the force. The response d ln Ca / d ln F is measured from the
+//! first settled state of the current approach (the updates since the error last changed sign)
+//! to the latest, once the force has moved by at least [`MIN_SPAN`] from it. When it falls under
+//! [`MIN_RESPONSE`] at two updates in a row while Ca is above the target, or the settled Ca is
+//! not positive, the target is below what the run can resolve: the controller stops, keeps the
+//! last force, and says so. (Below the target, more force always moves a connected flow more, so
+//! a weak response there is the fluids rearranging, and the force keeps rising within its bound.)
+//! Both the span and the repeat are there because the fluids rearrange while the force is tuned:
+//! near the target the force steps are small, and a drift of Ca at a fixed force between two
+//! such steps reads as no response at all, though the target is reachable.
 //!
 //! ```
 //! use rockvox_lbm::ca_control::{CaControl, Controller, Decision};
@@ -27,6 +34,10 @@ use serde::Serialize;
 
 /// The response d ln Ca / d ln F under which a target counts as unreachable (a linear flow has 1).
 pub const MIN_RESPONSE: f64 = 0.3;
+
+/// The force ratio over which the response is measured: a drift of Ca at a fixed force is
+/// small against the change a ×1.5 force makes in a flow that responds.
+pub const MIN_SPAN: f64 = 1.5;
 
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, serde::Deserialize)]
 pub struct CaControl {
@@ -80,6 +91,12 @@ pub struct Controller {
     gain: f64,
     /// The last settled (force, Ca) at which the force was changed.
     last: Option<(f64, f64)>,
+    /// The first settled (force, Ca) of the current approach, which the response is measured from.
+    #[serde(default)]
+    anchor: Option<(f64, f64)>,
+    /// Consecutive updates whose response was under [`MIN_RESPONSE`].
+    #[serde(default)]
+    weak: u32,
     pub updates: u32,
     pub unreachable: bool,
 }
@@ -87,7 +104,7 @@ pub struct Controller {
 impl Controller {
     /// Starting at force magnitude `force`.
     pub fn new(control: CaControl, force: f64) -> Self {
-        Controller { control, force, gain: 1.0, last: None, updates: 0, unreachable: false }
+        Controller { control, force, gain: 1.0, last: None, anchor: None, weak: 0, updates: 0, unreachable: false }
     }
 
     /// Given the check's Ca and whether the flow has settled at the current force.
@@ -106,16 +123,27 @@ impl Controller {
             self.unreachable = true;
             return Decision::Unreachable;
         }
-        if let Some((f0, ca0)) = self.last {
-            let response = (ca / ca0).ln() / (self.force / f0).ln();
-            if !(response >= MIN_RESPONSE) {
-                self.unreachable = true;
-                return Decision::Unreachable;
-            }
-            // An overshoot: the error changed sign since the last update.
+        if let Some((_, ca0)) = self.last {
+            // An overshoot: the error changed sign since the last update; a new approach starts.
             if (ca0 - c.target).signum() != (ca - c.target).signum() {
                 self.gain *= 0.5;
+                self.anchor = None;
+                self.weak = 0;
             }
+        }
+        match self.anchor {
+            None => self.anchor = Some((self.force, ca)),
+            Some((f0, ca0)) if (self.force / f0).ln().abs() >= MIN_SPAN.ln() => {
+                let response = (ca / ca0).ln() / (self.force / f0).ln();
+                // Only a flow above the target has a floor: from below, a weak response is the
+                // fluids still rearranging (more force always moves a connected flow more).
+                self.weak = if response >= MIN_RESPONSE || ca < c.target { 0 } else { self.weak + 1 };
+                if self.weak >= 2 {
+                    self.unreachable = true;
+                    return Decision::Unreachable;
+                }
+            }
+            Some(_) => {}
         }
         let factor = (c.target / ca).powf(self.gain).clamp(1.0 / c.max_factor, c.max_factor);
         self.last = Some((self.force, ca));
@@ -170,6 +198,42 @@ mod tests {
         // A flow that goes the wrong way.
         let (d, _) = drive(1e-4, 1e-3, |_| -1e-5);
         assert_eq!(d, Decision::Unreachable);
+    }
+
+    #[test]
+    fn a_drifting_flow_is_not_taken_for_a_floor() {
+        // The flow rearranges while the force is tuned: at a fixed force Ca falls by a third over
+        // the first updates (the non-wetting paths settling, as on a drained sphere pack), each
+        // check passing the settle test. Near the target the force steps are small and the drift
+        // outweighs them; the target is reachable (Ca = 10F at the end) and must be reached.
+        // (The controller before this test took the drift for a floor at its third update.)
+        // The second flow loses more than half its conductance while the force rises (as a
+        // drained 32³ pack did at S_w 0.6 with α 0.01, τ 0.7): Ca falls as the force grows.
+        let plants: [(f64, fn(f64) -> f64, f64); 2] = [
+            (4e-5, |k| 10.0 * (1.0 + 0.5 * (-k / 4.0).exp()), 4.5e-5),
+            (3e-5, |k| 10.0 * (0.45 + 0.55 * (-k / 6.0).exp()), 1e-4),
+        ];
+        for (f0, a, f_end) in plants {
+            let mut c = Controller::new(CaControl { target: 4.5e-4, ..Default::default() }, f0);
+            let mut d = Decision::Wait;
+            for k in 0..80 {
+                // A run keeps asking after it is reached, and tunes again when Ca leaves the band.
+                d = c.update(a(k as f64) * c.force, true);
+                if d == Decision::Unreachable {
+                    break;
+                }
+            }
+            assert_eq!(d, Decision::Reached, "{c:?}");
+            assert!((c.force / f_end - 1.0).abs() < 0.05, "{c:?}");
+        }
+    }
+
+    #[test]
+    fn a_floor_just_under_the_target_is_detected() {
+        // The target 10 % under the floor: each update's force step is small, but the force
+        // keeps falling and Ca does not follow.
+        let (d, c) = drive(4.5e-6, 1e-3, |f| 1e-3 * f + 5e-6);
+        assert_eq!(d, Decision::Unreachable, "{c:?}");
     }
 
     #[test]
