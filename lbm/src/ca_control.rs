@@ -209,7 +209,9 @@ mod tests {
         // (The controller before this test took the drift for a floor at its third update.)
         // The second flow loses more than half its conductance while the force rises (as a
         // drained 32³ pack did at S_w 0.6 with α 0.01, τ 0.7): Ca falls as the force grows.
-        let plants: [(f64, fn(f64) -> f64, f64); 2] = [
+        // (starting force, Ca/F against the update count, the force that reaches the target)
+        type Plant = (f64, fn(f64) -> f64, f64);
+        let plants: [Plant; 2] = [
             (4e-5, |k| 10.0 * (1.0 + 0.5 * (-k / 4.0).exp()), 4.5e-5),
             (3e-5, |k| 10.0 * (0.45 + 0.55 * (-k / 6.0).exp()), 1e-4),
         ];
