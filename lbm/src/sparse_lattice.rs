@@ -87,7 +87,8 @@ impl SplitRow {
                 s.bounce |= 1 << l;
                 continue;
             }
-            let base = slot - l as u32;
+            // A piece whose lane 0 would sit before slot 0 starts its window outside the list.
+            let base = slot.checked_sub(l as u32)?;
             match s.base[..used].iter().position(|&b| b == base) {
                 Some(p) => s.lanes[p] |= 1 << l,
                 None if used < 3 => {
