@@ -103,6 +103,8 @@ pub struct ColorSolver<T: Real> {
     /// The wetting value each node's solid neighbours show.
     phi_solid: Vec<T>,
     step: u64,
+    /// The kernels' instruction set, chosen once for this lattice's slot count.
+    isa: Isa,
 }
 
 impl<T: Real> ColorSolver<T> {
@@ -172,7 +174,8 @@ impl<T: Real> ColorSolver<T> {
         }
         // φ and the densities of the ghost nodes too: the gradient reads them.
         let z = vec![T::zero(); lattice.nodes.len()];
-        Ok(ColorSolver { op: ColorCollision::new(params), f, a, b, phi: z.clone(), rho_n: z.clone(), rho_w: z, phi_solid, lattice, step: 0 })
+        let isa = Isa::detect().for_gather_slots(Q * st);
+        Ok(ColorSolver { op: ColorCollision::new(params), f, a, b, phi: z.clone(), rho_n: z.clone(), rho_w: z, phi_solid, lattice, step: 0, isa })
     }
 
     pub fn lattice(&self) -> &SparseLattice {
@@ -210,7 +213,7 @@ impl<T: Real> ColorSolver<T> {
     pub(crate) fn densities_pass(&mut self) {
         let odd = self.step % 2 == 1;
         let n = self.lattice.len();
-        let isa = Isa::detect().for_gather_slots(Q * self.lattice.stride);
+        let isa = self.isa;
         let nchunks = n.div_ceil(CHUNK);
         // Pass 1: densities and φ from the incoming mass populations.
         {
@@ -233,7 +236,7 @@ impl<T: Real> ColorSolver<T> {
     pub(crate) fn collide_pass(&mut self, measure: bool) -> Option<PhaseSums> {
         let odd = self.step % 2 == 1;
         let n = self.lattice.len();
-        let isa = Isa::detect().for_gather_slots(Q * self.lattice.stride);
+        let isa = self.isa;
         let nchunks = n.div_ceil(CHUNK);
         let ctx = Ctx {
             lat: &self.lattice,
@@ -389,7 +392,8 @@ struct Ctx<'a, T: Real> {
 unsafe fn batch_slots<IO: LaneIo>(t: &Table, st: usize, (runs, splits): (u32, u32), d: *const u32, k: usize) -> [[u32; LANES]; Q - 1] {
     let mut slots = [[0u32; LANES]; Q - 1];
     for (r, row) in slots.iter_mut().enumerate() {
-        if runs >> r & 1 != 0 {
+        // Split rows moved in place need no slots.
+        if runs >> r & 1 != 0 || (IO::SPLIT_IN_PLACE && splits >> r & 1 != 0) {
             continue;
         }
         let e = *d.add(r) as usize;
@@ -436,13 +440,14 @@ unsafe fn load_row<T: Real, IO: LaneIo>(p: *const T, st: usize, t: &Table, (runs
     }
 }
 
-/// Load row i in pass 2, explicit and split rows by the batch's [`batch_slots`].
+/// Load row i in pass 2: explicit rows by the batch's [`batch_slots`], split rows too unless the
+/// instruction set moves them in place ([`LaneIo::SPLIT_IN_PLACE`]).
 ///
 /// # Safety
 /// As [`load_row`], but `p` may be written meanwhile (only the row's own slots are read).
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
-unsafe fn load_row_at<T: Real, IO: LaneIo>(p: *const T, st: usize, runs: u32, d: *const u32, slots: &[[u32; LANES]; Q - 1], odd: bool, i: usize, k: usize, out: &mut [T; LANES]) {
+unsafe fn load_row_at<T: Real, IO: LaneIo>(p: *const T, st: usize, t: &Table, (runs, splits): (u32, u32), d: *const u32, slots: &[[u32; LANES]; Q - 1], odd: bool, i: usize, k: usize, out: &mut [T; LANES]) {
     let src = if i == 0 {
         p.add(k)
     } else if !odd {
@@ -450,7 +455,11 @@ unsafe fn load_row_at<T: Real, IO: LaneIo>(p: *const T, st: usize, runs: u32, d:
     } else {
         let r = OPP[i] - 1;
         if runs >> r & 1 == 0 {
-            IO::gather(p, slots[r].as_ptr(), out);
+            if IO::SPLIT_IN_PLACE && splits >> r & 1 != 0 {
+                IO::load_split_exact(p, t.split.get_unchecked(*d.add(r) as usize), p.add(i * st + k), out);
+            } else {
+                IO::gather(p, slots[r].as_ptr(), out);
+            }
             return;
         }
         p.add(*d.add(r) as usize)
@@ -466,7 +475,7 @@ unsafe fn load_row_at<T: Real, IO: LaneIo>(p: *const T, st: usize, runs: u32, d:
 /// As [`load_row_at`], for writing.
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
-unsafe fn store_row<T: Real, IO: LaneIo>(p: *mut T, st: usize, runs: u32, d: *const u32, slots: &[[u32; LANES]; Q - 1], odd: bool, i: usize, k: usize, v: &[T; LANES]) {
+unsafe fn store_row<T: Real, IO: LaneIo>(p: *mut T, st: usize, t: &Table, (runs, splits): (u32, u32), d: *const u32, slots: &[[u32; LANES]; Q - 1], odd: bool, i: usize, k: usize, v: &[T; LANES]) {
     let dst = if i == 0 {
         p.add(k)
     } else if !odd {
@@ -474,7 +483,12 @@ unsafe fn store_row<T: Real, IO: LaneIo>(p: *mut T, st: usize, runs: u32, d: *co
     } else {
         let r = i - 1;
         if runs >> r & 1 == 0 {
-            IO::scatter(p, slots[r].as_ptr(), v);
+            if IO::SPLIT_IN_PLACE && splits >> r & 1 != 0 {
+                // Row i's bounce-back lanes: the node's own slot of direction opp(i).
+                IO::store_split(p, t.split.get_unchecked(*d.add(r) as usize), p.add(OPP[i] * st + k), v);
+            } else {
+                IO::scatter(p, slots[r].as_ptr(), v);
+            }
             return;
         }
         p.add(*d.add(r) as usize)
@@ -678,7 +692,7 @@ unsafe fn collide_chunk<T: Real, IO: LaneIo>(cx: &Ctx<T>, lo: usize, hi: usize, 
         let splits = t.splits(k / LANES);
         let slots = if odd { batch_slots::<IO>(t, st, (runs, splits), d, k) } else { [[0u32; LANES]; Q - 1] };
         for i in 0..Q {
-            load_row_at::<T, IO>(cx.f.0, st, runs, d, &slots, odd, i, k, &mut g[i]);
+            load_row_at::<T, IO>(cx.f.0, st, t, (runs, splits), d, &slots, odd, i, k, &mut g[i]);
         }
         // Colour gradient: a run row is all streaming (consecutive neighbours) or all
         // bounce-back; an explicit row is decoded lane by lane.
@@ -715,11 +729,11 @@ unsafe fn collide_chunk<T: Real, IO: LaneIo>(cx: &Ctx<T>, lo: usize, hi: usize, 
         let rw: &[T; LANES] = cx.rho_w[k..k + LANES].try_into().unwrap();
         op.collide_batch(&mut g, phi, &cg, rn, rw, &mut rho, &mut u, &mut ma, &mut mb);
         for i in 0..Q {
-            store_row::<T, IO>(cx.f.0, st, runs, d, &slots, odd, i, k, &g[i]);
+            store_row::<T, IO>(cx.f.0, st, t, (runs, splits), d, &slots, odd, i, k, &g[i]);
         }
         for q in 0..7 {
-            store_row::<T, IO>(cx.a.0, st, runs, d, &slots, odd, q, k, &ma[q]);
-            store_row::<T, IO>(cx.b.0, st, runs, d, &slots, odd, q, k, &mb[q]);
+            store_row::<T, IO>(cx.a.0, st, t, (runs, splits), d, &slots, odd, q, k, &ma[q]);
+            store_row::<T, IO>(cx.b.0, st, t, (runs, splits), d, &slots, odd, q, k, &mb[q]);
         }
         if measure {
             for l in 0..LANES {
@@ -845,5 +859,50 @@ mod tests {
         assert!(((n1 - n0) / n0).abs() < 1e-12 && ((w1 - w0) / w0).abs() < 1e-12, "{n0} → {n1}, {w0} → {w1}");
         assert!(sums.is_some());
         assert!(s.fields().phi.iter().all(|v| v.is_finite() && v.abs() <= 1.0 + 1e-6));
+    }
+
+    /// The portable kernels and every instruction set this machine has give the same bits over
+    /// even and odd steps on a pack whose batches hold runs, split rows and explicit rows: the
+    /// vector paths (gathers, masked moves of split rows) move exactly what the lane loop moves.
+    #[test]
+    #[cfg_attr(miri, ignore)]
+    fn every_instruction_set_gives_the_same_bits() {
+        fn run<T: Real>(isa: Isa) -> (Vec<T>, Vec<T>, Vec<T>) {
+            let n = 20;
+            let centres = [[4.0, 5.0, 6.0], [14.0, 12.0, 9.0], [8.0, 15.0, 16.0], [16.0, 3.0, 15.0]];
+            let fluid = Array3::from_shape_fn((n, n, n), |(z, y, x)| {
+                centres.iter().all(|c| (x as f64 - c[0]).powi(2) + (y as f64 - c[1]).powi(2) + (z as f64 - c[2]).powi(2) > 16.0)
+            });
+            let nw = Array3::from_shape_fn((n, n, n), |(z, y, _)| z > 6 && z < 14 && y < 12);
+            let p = ColorParams { force: [2e-5, 1e-5, 0.0], ..Default::default() };
+            let mut s = ColorSolver::<T>::new(fluid.view(), nw.view(), [true; 3], &Wetting::Uniform(0.4), p).unwrap();
+            assert!(!s.lattice.table.split.is_empty(), "the pack has split rows");
+            s.isa = isa;
+            for k in 0..6 {
+                s.step(k % 2 == 1);
+            }
+            (s.f, s.a, s.b)
+        }
+        let detected = Isa::detect();
+        let mut isas = vec![Isa::Generic];
+        #[cfg(target_arch = "x86_64")]
+        {
+            if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma") {
+                isas.push(Isa::Avx2);
+            }
+            if detected == Isa::Avx512 {
+                isas.push(Isa::Avx512);
+            }
+        }
+        let (f32_ref, f64_ref) = (run::<f32>(Isa::Generic), run::<f64>(Isa::Generic));
+        let bits32 = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        let bits64 = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        for &isa in &isas[1..] {
+            let (f, a, b) = run::<f32>(isa);
+            assert!(bits32(&f) == bits32(&f32_ref.0) && bits32(&a) == bits32(&f32_ref.1) && bits32(&b) == bits32(&f32_ref.2), "f32, {isa:?}");
+            let (f, a, b) = run::<f64>(isa);
+            assert!(bits64(&f) == bits64(&f64_ref.0) && bits64(&a) == bits64(&f64_ref.1) && bits64(&b) == bits64(&f64_ref.2), "f64, {isa:?}");
+        }
+        eprintln!("compared {:?} against the portable kernels", &isas[1..]);
     }
 }

@@ -35,9 +35,41 @@ pub trait LaneIo {
     /// `own` for 16, and nothing writes them meanwhile: the lanes not selected are read too.
     unsafe fn load_split<T: Real>(p: *const T, row: &SplitRow, own: *const T, out: &mut [T; LANES]);
     /// The row's 16 slots, the bounce-back lanes' from `own` (the slot of lane 0's node there).
+    ///
+    /// # Safety
+    /// The instruction set of `Self` is enabled (the kernels that inline this enable it).
     #[inline(always)]
-    fn split_slots(row: &SplitRow, own: u32) -> [u32; LANES] {
+    unsafe fn split_slots(row: &SplitRow, own: u32) -> [u32; LANES] {
         row.slots(own)
+    }
+    /// Whether a split row is cheaper moved in place by [`LaneIo::load_split_exact`] and
+    /// [`LaneIo::store_split`] than expanded by [`LaneIo::split_slots`] into a gather and a
+    /// scatter (masked vector loads and stores where the instruction set has them).
+    const SPLIT_IN_PLACE: bool = false;
+    /// As [`LaneIo::load_split`], reading only the row's own slots: the pieces' lanes of `p`
+    /// and the bounce-back lanes of `own`, so the rest of each window may be written meanwhile.
+    ///
+    /// # Safety
+    /// Those slots are readable and nothing writes them meanwhile.
+    #[inline(always)]
+    unsafe fn load_split_exact<T: Real>(p: *const T, row: &SplitRow, own: *const T, out: &mut [T; LANES]) {
+        Portable::load_split(p, row, own, out)
+    }
+    /// `p[row.base[q] + l] = v[l]` for the lanes of piece q, `own[l] = v[l]` for the
+    /// bounce-back lanes; nothing else is written.
+    ///
+    /// # Safety
+    /// Those slots are writable and no other thread reads or writes them meanwhile.
+    #[inline(always)]
+    unsafe fn store_split<T: Real>(p: *mut T, row: &SplitRow, own: *mut T, v: &[T; LANES]) {
+        let idx = row.slots(0);
+        for l in 0..LANES {
+            if row.bounce >> l & 1 != 0 {
+                *own.add(l) = v[l];
+            } else {
+                *p.wrapping_add(idx[l] as usize) = v[l];
+            }
+        }
     }
 }
 
@@ -83,7 +115,9 @@ pub struct Avx512;
 /// Largest slot count the AVX-512 path addresses.
 pub const AVX512_MAX_SLOTS: usize = i32::MAX as usize;
 
-// SAFETY: as for `Avx2` below; the masked loads of `load_split` read only the pieces' lanes.
+// SAFETY: as for `Avx2` below; the masked loads and stores of `load_split`, `load_split_exact` and
+// `store_split` access only their selected lanes (masked-off lanes are neither read, written nor
+// able to fault), which are the row's own slots.
 #[cfg(target_arch = "x86_64")]
 impl LaneIo for Avx512 {
     #[inline(always)]
@@ -144,6 +178,64 @@ impl LaneIo for Avx512 {
                     v = _mm512_mask_loadu_pd(v, (row.lanes[q] >> (8 * h)) as u8, src);
                 }
                 _mm512_storeu_pd((out.as_mut_ptr() as *mut f64).add(8 * h), v);
+            }
+        }
+    }
+    #[inline(always)]
+    unsafe fn split_slots(row: &SplitRow, own: u32) -> [u32; LANES] {
+        use std::arch::x86_64::*;
+        let mut idx = [0u32; LANES];
+        // SAFETY: register arithmetic and one store into `idx`'s 16 entries; AVX-512F is
+        // enabled by the caller's contract.
+        unsafe {
+            let iota = _mm512_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15);
+            let mut v = _mm512_add_epi32(iota, _mm512_set1_epi32(own as i32));
+            for q in 0..3 {
+                v = _mm512_mask_add_epi32(v, row.lanes[q], iota, _mm512_set1_epi32(row.base[q] as i32));
+            }
+            _mm512_storeu_si512(idx.as_mut_ptr() as *mut __m512i, v);
+        }
+        idx
+    }
+    const SPLIT_IN_PLACE: bool = true;
+    #[inline(always)]
+    unsafe fn load_split_exact<T: Real>(p: *const T, row: &SplitRow, own: *const T, out: &mut [T; LANES]) {
+        use std::arch::x86_64::*;
+        // Masked-off lanes are neither read nor able to fault: only the row's own slots are touched.
+        if std::mem::size_of::<T>() == 4 {
+            let mut v = _mm512_maskz_loadu_ps(row.bounce, own as *const f32);
+            for q in 0..3 {
+                v = _mm512_mask_loadu_ps(v, row.lanes[q], p.wrapping_add(row.base[q] as usize) as *const f32);
+            }
+            _mm512_storeu_ps(out.as_mut_ptr() as *mut f32, v);
+        } else {
+            for h in 0..2 {
+                let mut v = _mm512_maskz_loadu_pd((row.bounce >> (8 * h)) as u8, (own as *const f64).wrapping_add(8 * h));
+                for q in 0..3 {
+                    let src = (p.wrapping_add(row.base[q] as usize) as *const f64).wrapping_add(8 * h);
+                    v = _mm512_mask_loadu_pd(v, (row.lanes[q] >> (8 * h)) as u8, src);
+                }
+                _mm512_storeu_pd((out.as_mut_ptr() as *mut f64).add(8 * h), v);
+            }
+        }
+    }
+    #[inline(always)]
+    unsafe fn store_split<T: Real>(p: *mut T, row: &SplitRow, own: *mut T, v: &[T; LANES]) {
+        use std::arch::x86_64::*;
+        if std::mem::size_of::<T>() == 4 {
+            let x = _mm512_loadu_ps(v.as_ptr() as *const f32);
+            _mm512_mask_storeu_ps(own as *mut f32, row.bounce, x);
+            for q in 0..3 {
+                _mm512_mask_storeu_ps(p.wrapping_add(row.base[q] as usize) as *mut f32, row.lanes[q], x);
+            }
+        } else {
+            for h in 0..2 {
+                let x = _mm512_loadu_pd((v.as_ptr() as *const f64).add(8 * h));
+                _mm512_mask_storeu_pd((own as *mut f64).wrapping_add(8 * h), (row.bounce >> (8 * h)) as u8, x);
+                for q in 0..3 {
+                    let dst = (p.wrapping_add(row.base[q] as usize) as *mut f64).wrapping_add(8 * h);
+                    _mm512_mask_storeu_pd(dst, (row.lanes[q] >> (8 * h)) as u8, x);
+                }
             }
         }
     }
@@ -228,11 +320,11 @@ impl LaneIo for Avx2 {
         }
     }
     #[inline(always)]
-    fn split_slots(row: &SplitRow, own: u32) -> [u32; LANES] {
+    unsafe fn split_slots(row: &SplitRow, own: u32) -> [u32; LANES] {
         use std::arch::x86_64::*;
         let mut idx = [0u32; LANES];
         // SAFETY: register arithmetic and two stores into `idx`'s 16 entries; AVX2 is enabled
-        // by the kernels that inline this.
+        // by the caller's contract.
         unsafe {
             for h in 0..2 {
                 let iota = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
@@ -301,6 +393,45 @@ mod tests {
         }
     }
 
+    /// A split row moved by `IO` as the slots of [`SplitRow::slots`] define it: its expansion,
+    /// both loads, and a store that writes the row's 16 slots and nothing else.
+    fn check_split<T: Real, IO: LaneIo>() {
+        let data: Vec<T> = (0..64).map(|v| T::c(v as f64)).collect();
+        let own: Vec<T> = (0..LANES).map(|l| T::c(-1.0 - l as f64)).collect();
+        let rows = [
+            SplitRow { base: [10, 2, 40], lanes: [0x00f0, 0x0f00, 0x3000], bounce: 0xc00f },
+            SplitRow { base: [5, 5, 5], lanes: [0xffff, 0, 0], bounce: 0 },
+            SplitRow { base: [30, 30, 30], lanes: [0x00ff, 0, 0], bounce: 0xff00 },
+        ];
+        for row in &rows {
+            let slots = row.slots(1000);
+            // SAFETY: the caller enables IO's instruction set.
+            assert_eq!(unsafe { IO::split_slots(row, 1000) }, slots);
+            let want: [T; LANES] = std::array::from_fn(|l| if row.bounce >> l & 1 != 0 { own[l] } else { data[slots[l] as usize] });
+            let (mut a, mut b) = ([T::zero(); LANES], [T::zero(); LANES]);
+            // SAFETY: the windows 2.., 5.., 10.., 30.., 40.. end below 56 < 64 values; own holds 16.
+            unsafe {
+                IO::load_split(data.as_ptr(), row, own.as_ptr(), &mut a);
+                IO::load_split_exact(data.as_ptr(), row, own.as_ptr(), &mut b);
+            }
+            assert_eq!(a, want);
+            assert_eq!(b, want);
+            let (mut dst, mut own_dst) = (vec![T::zero(); 64], vec![T::zero(); LANES]);
+            let v: [T; LANES] = std::array::from_fn(|l| T::c(l as f64 + 1.0));
+            // SAFETY: as above, for writing.
+            unsafe { IO::store_split(dst.as_mut_ptr(), row, own_dst.as_mut_ptr(), &v) };
+            for l in 0..LANES {
+                if row.bounce >> l & 1 != 0 {
+                    assert_eq!(own_dst[l], v[l], "bounce lane {l}");
+                } else {
+                    assert_eq!(dst[slots[l] as usize], v[l], "lane {l}");
+                }
+            }
+            let written = dst.iter().chain(&own_dst).filter(|x| **x != T::zero()).count();
+            assert_eq!(written, LANES, "only the row's 16 slots are written");
+        }
+    }
+
     /// A split row's lanes: pieces (one based below lane 0's slot) and bounce-back lanes.
     #[test]
     fn split_rows_load_their_lanes() {
@@ -322,6 +453,8 @@ mod tests {
     fn portable_moves_lanes() {
         check::<f32, Portable>();
         check::<f64, Portable>();
+        check_split::<f32, Portable>();
+        check_split::<f64, Portable>();
     }
 
     #[cfg(target_arch = "x86_64")]
@@ -335,6 +468,8 @@ mod tests {
         unsafe fn run() {
             check::<f32, Avx2>();
             check::<f64, Avx2>();
+            check_split::<f32, Avx2>();
+            check_split::<f64, Avx2>();
         }
         // SAFETY: AVX2 and FMA were detected above.
         unsafe { run() }
@@ -343,16 +478,18 @@ mod tests {
     #[cfg(target_arch = "x86_64")]
     #[test]
     fn avx512_moves_lanes() {
-        if !std::arch::is_x86_feature_detected!("avx512f") {
+        if !(std::arch::is_x86_feature_detected!("avx512f") && std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma")) {
             eprintln!("no AVX-512 here: skipped");
             return;
         }
-        #[target_feature(enable = "avx512f")]
+        #[target_feature(enable = "avx512f,avx2,fma")]
         unsafe fn run() {
             check::<f32, Avx512>();
             check::<f64, Avx512>();
+            check_split::<f32, Avx512>();
+            check_split::<f64, Avx512>();
         }
-        // SAFETY: AVX-512F was detected above.
+        // SAFETY: AVX-512F, AVX2 and FMA were detected above.
         unsafe { run() }
     }
 }
