@@ -939,7 +939,9 @@ fn sim_perm_killed_twenty_times_and_resumed_is_bit_identical() {
         s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
         let at = run_ms * (5 + (s >> 33) % 90) / 100;
         let out = format!("killed{k}");
-        let cp = ["--checkpoint-minutes", "0.00001", "-o", out.as_str()];
+        // A cadence in steps: the clock's (at least 0.6 s) leaves no checkpoint where the whole
+        // run is shorter, as on a fast machine (about 0.5 s).
+        let cp = ["--checkpoint-steps", "100", "-o", out.as_str()];
         let mut child = Command::new(env!("CARGO_BIN_EXE_rockvox")).current_dir(p).args([&args[..], &cp[..]].concat()).stdout(std::process::Stdio::null()).stderr(std::process::Stdio::null()).spawn().unwrap();
         std::thread::sleep(std::time::Duration::from_millis(at));
         let _ = child.kill();

@@ -25,7 +25,7 @@ pub(super) fn sim_perm(
     file: &Path,
     read: &ReadArgs,
     opts: &rockvox::lbm::permeability::PermOptions,
-    checkpoint_minutes: f64,
+    checkpoint_every: (f64, Option<u64>),
     resume: bool,
     refine: &[usize],
     gray: Option<(PathBuf, ndarray::Array3<f32>)>,
@@ -81,7 +81,7 @@ pub(super) fn sim_perm(
     };
     let created = !output.exists();
     std::fs::create_dir_all(output).with_context(|| format!("{}: cannot create the output folder", output.display()))?;
-    let result = world.run(|comm| sim_perm_into(output, file, &meta, input, mask.as_ref(), voxel_m, &axes, cfg, opts, checkpoint_minutes, resume, refine, gray.as_ref().map(|g| &g.1), json, comm));
+    let result = world.run(|comm| sim_perm_into(output, file, &meta, input, mask.as_ref(), voxel_m, &axes, cfg, opts, checkpoint_every, resume, refine, gray.as_ref().map(|g| &g.1), json, comm));
     if result.is_err() && created && world.comm().rank() == 0 {
         // Nothing partial: a folder this run made is removed when the run fails before writing.
         if std::fs::read_dir(output).map(|mut d| d.next().is_none()).unwrap_or(false) {
@@ -102,7 +102,7 @@ pub(super) fn sim_perm_into(
     axes: &[usize],
     mut cfg: rockvox::lbm::permeability::PermeabilityConfig,
     opts: &rockvox::lbm::permeability::PermOptions,
-    checkpoint_minutes: f64,
+    checkpoint_every: (f64, Option<u64>),
     resume: bool,
     refine: &[usize],
     solid: Option<&ndarray::Array3<f32>>,
@@ -111,8 +111,9 @@ pub(super) fn sim_perm_into(
 ) -> Result<()> {
     use rockvox::lbm::geometry::{PartialVolumeWalls, WallDistance};
     use rockvox::lbm::permeability::{permeability_tensor_on, CheckpointConfig};
-    if checkpoint_minutes > 0.0 || resume {
-        cfg.checkpoint = Some(CheckpointConfig { path: output.join("checkpoint"), every_s: checkpoint_minutes.max(0.01) * 60.0, every_steps: None, resume });
+    let (checkpoint_minutes, checkpoint_steps) = checkpoint_every;
+    if checkpoint_minutes > 0.0 || checkpoint_steps.is_some() || resume {
+        cfg.checkpoint = Some(CheckpointConfig { path: output.join("checkpoint"), every_s: checkpoint_minutes.max(0.01) * 60.0, every_steps: checkpoint_steps, resume });
     }
     let want_fields = !opts.fields.is_empty();
     // The per-node flux feeds the pore widths, which need the whole image.
@@ -669,6 +670,10 @@ pub(super) struct PermArgs {
     /// Checkpoint interval in minutes (0: none).
     #[arg(long, default_value_t = 10.0)]
     pub(super) checkpoint_minutes: f64,
+    /// Checkpoint every N steps instead of by the clock: a cadence that does not depend on the
+    /// machine's speed.
+    #[arg(long)]
+    pub(super) checkpoint_steps: Option<u64>,
     /// Continue from the checkpoint in the output folder.
     #[arg(long)]
     pub(super) resume: bool,
@@ -694,10 +699,10 @@ pub(super) struct PermArgs {
 }
 
 pub(super) fn perm(a: PermArgs) -> Result<()> {
-    let PermArgs { file, read, axis, collision, tau, magic, tol, convergence, precision, fidelity, force, mirror, walls, max_steps, fields, checkpoint_minutes, resume, refine, gray, gray_levels, output, json } = a;
+    let PermArgs { file, read, axis, collision, tau, magic, tol, convergence, precision, fidelity, force, mirror, walls, max_steps, fields, checkpoint_minutes, checkpoint_steps, resume, refine, gray, gray_levels, output, json } = a;
     let opts = rockvox::lbm::permeability::PermOptions {
         axis: Some(axis), collision: Some(collision), tau, magic, tol, convergence, precision, fidelity, force, mirror, walls, max_steps, check_interval: None, fields, bounce_back: None,
     };
     let gray = gray_image(gray.as_deref(), gray_levels.as_deref())?;
-    sim_perm(&file, &read, &opts, checkpoint_minutes, resume, &refine, gray, &output, json)
+    sim_perm(&file, &read, &opts, (checkpoint_minutes, checkpoint_steps), resume, &refine, gray, &output, json)
 }
