@@ -18,7 +18,8 @@
 //! The colour model's lattice goes one step further ([`SparseLattice::into_split_rows`]): an
 //! explicit row that is at most three runs plus bounce-back lanes (94 % of them on a sphere pack)
 //! is kept as those runs' first slots and lane masks ([`SplitRow`], 20 B instead of 64 B), read by
-//! contiguous loads where the array is not being written, else expanded to slots.
+//! contiguous loads where the array is not being written; where it is, by masked loads and stores
+//! of the row's own lanes (AVX-512), else expanded to slots for a gather and a scatter.
 //!
 //! Table bytes per node: 4.75 where every row is a run (descriptors and the run mask), 76.75
 //! where none is (the explicit slots added); plus 19 populations (76 B in f32, 152 B in f64).
