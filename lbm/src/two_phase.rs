@@ -637,7 +637,14 @@ pub fn simulate_on(pore: ArrayView3<bool>, nonwetting: ArrayView3<bool>, cfg: &T
 /// whole image). The fields are gathered, on every rank, only when `fields` is set (they are the
 /// whole domain's); a mixed-wet map (`cfg.mixed`) is drawn on the whole pore space, which every
 /// rank then reads.
-pub fn simulate_layers(pore: &dyn PoreLayers, nonwetting: &dyn PoreLayers, cfg: &TwoPhaseConfig, checkpoint: Option<&ColorCheckpoint>, comm: &dyn Communicator, fields: bool, on_check: impl FnMut(&Check)) -> Result<TwoPhaseResult> {
+pub fn simulate_layers(pore: &dyn PoreLayers, nonwetting: &dyn PoreLayers, cfg: &TwoPhaseConfig, checkpoint: Option<&ColorCheckpoint>, comm: &dyn Communicator, fields: bool, mut on_check: impl FnMut(&Check)) -> Result<TwoPhaseResult> {
+    simulate_dyn(pore, nonwetting, cfg, checkpoint, comm, fields, &mut on_check)
+}
+
+/// The body of [`simulate_layers`], not generic: the solver is compiled once, here, instead of
+/// once more in every crate (and for every callback type) that runs a simulation.
+#[inline(never)]
+fn simulate_dyn(pore: &dyn PoreLayers, nonwetting: &dyn PoreLayers, cfg: &TwoPhaseConfig, checkpoint: Option<&ColorCheckpoint>, comm: &dyn Communicator, fields: bool, on_check: &mut dyn FnMut(&Check)) -> Result<TwoPhaseResult> {
     match cfg.precision {
         Precision::F32 => run::<f32>(pore, nonwetting, cfg, checkpoint, comm, fields, on_check),
         Precision::F64 => run::<f64>(pore, nonwetting, cfg, checkpoint, comm, fields, on_check),
