@@ -13,8 +13,10 @@ rustup component list --toolchain nightly --installed 2>/dev/null | grep -q '^mi
 # Isolation off: rayon asks the OS for the CPU count. Two threads, so the parallel writes
 # through the shared pointers really interleave. Tree Borrows, because rayon's crossbeam-epoch
 # fails Stacked Borrows inside its own thread registration (a retag of its `Local` entry, before
-# any rockvox code runs); under Tree Borrows it passes and our code is checked.
-export MIRIFLAGS="${MIRIFLAGS:--Zmiri-disable-isolation -Zmiri-tree-borrows}"
+# any rockvox code runs); under Tree Borrows it passes and our code is checked. Ignoring leaks,
+# because rayon's global pool threads are still running when the test binary returns: Miri
+# reports that as an error after every test has passed.
+export MIRIFLAGS="${MIRIFLAGS:--Zmiri-disable-isolation -Zmiri-tree-borrows -Zmiri-ignore-leaks}"
 export RAYON_NUM_THREADS=2
 cargo +nightly miri test -p rockvox-lbm --lib --features dense-reference -- \
   lane_io::tests::portable lane_io::tests::split_rows sparse_lattice:: dense_solver:: color_solver:: \
