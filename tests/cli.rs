@@ -957,6 +957,8 @@ fn sim_perm_killed_twenty_times_and_resumed_is_bit_identical() {
         assert!(checkpoints(&out).is_empty(), "left behind: {:?}", checkpoints(&out));
     }
     assert!(interrupted >= 5, "only {interrupted} of 20 kills left a checkpoint: the test hardly tested resuming");
+    fails(p, &[&args[..], &["--checkpoint-steps", "0", "-o", "zero"]].concat(), "--checkpoint-steps 0");
+    assert!(!p.join("zero").exists(), "a refused run leaves no folder");
 }
 
 /// Every file under `dir`, by relative path: bytes, with the fields of JSON and CSV files that

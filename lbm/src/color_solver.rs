@@ -883,14 +883,14 @@ mod tests {
             }
             (s.f, s.a, s.b)
         }
-        let detected = Isa::detect();
+        #[cfg_attr(not(target_arch = "x86_64"), allow(unused_mut))]
         let mut isas = vec![Isa::Generic];
         #[cfg(target_arch = "x86_64")]
         {
             if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma") {
                 isas.push(Isa::Avx2);
             }
-            if detected == Isa::Avx512 {
+            if Isa::detect() == Isa::Avx512 {
                 isas.push(Isa::Avx512);
             }
         }

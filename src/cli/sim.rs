@@ -703,6 +703,9 @@ pub(super) fn perm(a: PermArgs) -> Result<()> {
     let opts = rockvox::lbm::permeability::PermOptions {
         axis: Some(axis), collision: Some(collision), tau, magic, tol, convergence, precision, fidelity, force, mirror, walls, max_steps, check_interval: None, fields, bounce_back: None,
     };
+    if checkpoint_steps == Some(0) {
+        bail!("--checkpoint-steps 0: give a step count of 1 or more (or leave it out for --checkpoint-minutes)");
+    }
     let gray = gray_image(gray.as_deref(), gray_levels.as_deref())?;
     sim_perm(&file, &read, &opts, (checkpoint_minutes, checkpoint_steps), resume, &refine, gray, &output, json)
 }
