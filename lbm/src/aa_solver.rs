@@ -604,7 +604,7 @@ isa_variant!(even_avx512, odd_avx512, "avx512f,avx2,fma", super::lane_io::Avx512
 
 impl Isa {
     /// The widest instruction set of this processor (`ROCKVOX_ISA=generic` forces the portable
-    /// kernels), decided once per process: solvers ask on every step.
+    /// kernels, `ROCKVOX_ISA=avx2` the AVX2 ones where AVX-512 is there too), decided once per process: solvers ask on every step.
     pub fn detect() -> Isa {
         static ISA: std::sync::OnceLock<Isa> = std::sync::OnceLock::new();
         *ISA.get_or_init(Self::probe)
@@ -612,8 +612,13 @@ impl Isa {
     fn probe() -> Isa {
         #[cfg(target_arch = "x86_64")]
         {
-            if std::env::var("ROCKVOX_ISA").as_deref() == Ok("generic") {
+            let wanted = std::env::var("ROCKVOX_ISA");
+            if wanted.as_deref() == Ok("generic") {
                 return Isa::Generic;
+            }
+            // AVX2 on an AVX-512 machine: both paths of a kernel change measured on one machine.
+            if wanted.as_deref() == Ok("avx2") && std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma") {
+                return Isa::Avx2;
             }
             if std::arch::is_x86_feature_detected!("avx512f") && std::arch::is_x86_feature_detected!("fma") {
                 return Isa::Avx512;

@@ -382,29 +382,40 @@ struct Ctx<'a, T: Real> {
     odd: bool,
 }
 
-/// The slots of a batch's rows that are not runs, on an odd step (the even step reads and
-/// writes in place): a split row's expanded once, serving the load of f_opp(j) and the stores
-/// of f_j, a_j and b_j that share its row, an explicit row's copied.
+/// Expand a batch's split rows into slots for a gather and a scatter, on an odd step (the even
+/// step reads and writes in place), where the instruction set does not move them in place
+/// ([`LaneIo::SPLIT_IN_PLACE`]): each expanded once, serving the load of f_opp(j) and the stores
+/// of f_j, a_j and b_j that share its row. Explicit rows are read from the table itself, and the
+/// other rows of `slots` keep what an earlier batch left there, unread: one buffer per chunk,
+/// not one zeroed per batch (a 1 152 B memset, whose call also spilled the kernel's registers).
 ///
 /// # Safety
 /// `k / LANES` is a full batch of `t` and `d` its descriptors.
 #[inline(always)]
-unsafe fn batch_slots<IO: LaneIo>(t: &Table, st: usize, (runs, splits): (u32, u32), d: *const u32, k: usize) -> [[u32; LANES]; Q - 1] {
-    let mut slots = [[0u32; LANES]; Q - 1];
-    for (r, row) in slots.iter_mut().enumerate() {
-        // Split rows moved in place need no slots.
-        if runs >> r & 1 != 0 || (IO::SPLIT_IN_PLACE && splits >> r & 1 != 0) {
-            continue;
-        }
-        let e = *d.add(r) as usize;
-        *row = if splits >> r & 1 != 0 {
-            // Row j's bounce-back lanes: the node's own slot of direction opp(j).
-            IO::split_slots(t.split.get_unchecked(e), (OPP[r + 1] * st + k) as u32)
-        } else {
-            t.explicit.as_ptr().add(e * LANES).cast::<[u32; LANES]>().read()
-        };
+unsafe fn expand_split_rows<IO: LaneIo>(slots: &mut [[u32; LANES]; Q - 1], t: &Table, st: usize, splits: u32, d: *const u32, k: usize) {
+    if IO::SPLIT_IN_PLACE {
+        return;
     }
-    slots
+    let mut m = splits;
+    while m != 0 {
+        let r = m.trailing_zeros() as usize;
+        m &= m - 1;
+        // Row j's bounce-back lanes: the node's own slot of direction opp(j).
+        slots[r] = IO::split_slots(t.split.get_unchecked(*d.add(r) as usize), (OPP[r + 1] * st + k) as u32);
+    }
+}
+
+/// The slots of row r of a batch that is neither a run nor a split row moved in place.
+///
+/// # Safety
+/// As [`expand_split_rows`], which filled `slots` for this batch.
+#[inline(always)]
+unsafe fn row_slots<'a, IO: LaneIo>(t: &'a Table, splits: u32, d: *const u32, slots: &'a [[u32; LANES]; Q - 1], r: usize) -> *const u32 {
+    if !IO::SPLIT_IN_PLACE && splits >> r & 1 != 0 {
+        slots[r].as_ptr()
+    } else {
+        t.explicit.as_ptr().add(*d.add(r) as usize * LANES)
+    }
 }
 
 /// Load the incoming row of direction i of the batch at node k (see [`read_slot`]) in pass 1,
@@ -440,8 +451,8 @@ unsafe fn load_row<T: Real, IO: LaneIo>(p: *const T, st: usize, t: &Table, (runs
     }
 }
 
-/// Load row i in pass 2: explicit rows by the batch's [`batch_slots`], split rows too unless the
-/// instruction set moves them in place ([`LaneIo::SPLIT_IN_PLACE`]).
+/// Load row i in pass 2: explicit rows by their slots, split rows too unless the instruction
+/// set moves them in place ([`LaneIo::SPLIT_IN_PLACE`]; else [`expand_split_rows`]).
 ///
 /// # Safety
 /// As [`load_row`], but `p` may be written meanwhile (only the row's own slots are read).
@@ -458,7 +469,7 @@ unsafe fn load_row_at<T: Real, IO: LaneIo>(p: *const T, st: usize, t: &Table, (r
             if IO::SPLIT_IN_PLACE && splits >> r & 1 != 0 {
                 IO::load_split_exact(p, t.split.get_unchecked(*d.add(r) as usize), p.add(i * st + k), out);
             } else {
-                IO::gather(p, slots[r].as_ptr(), out);
+                IO::gather(p, row_slots::<IO>(t, splits, d, slots, r), out);
             }
             return;
         }
@@ -487,7 +498,7 @@ unsafe fn store_row<T: Real, IO: LaneIo>(p: *mut T, st: usize, t: &Table, (runs,
                 // Row i's bounce-back lanes: the node's own slot of direction opp(i).
                 IO::store_split(p, t.split.get_unchecked(*d.add(r) as usize), p.add(OPP[i] * st + k), v);
             } else {
-                IO::scatter(p, slots[r].as_ptr(), v);
+                IO::scatter(p, row_slots::<IO>(t, splits, d, slots, r), v);
             }
             return;
         }
@@ -509,7 +520,11 @@ unsafe fn densities<T: Real, IO: LaneIo>(lat: &SparseLattice, a: *const T, b: *c
     let (st, t) = (lat.stride, &lat.table);
     let mut k = lo;
     let (mut ra, mut rb) = ([T::zero(); LANES], [T::zero(); LANES]);
+    let nb = t.runs.len();
     while k + LANES <= hi {
+        if odd && k / LANES + AHEAD < nb {
+            prefetch_mass_rows(t, st, a, b, k + AHEAD * LANES);
+        }
         let (runs, d) = t.batch(k / LANES);
         let rows = (runs, t.splits(k / LANES));
         let (mut sn, mut sw) = ([T::zero(); LANES], [T::zero(); LANES]);
@@ -540,6 +555,50 @@ unsafe fn densities<T: Real, IO: LaneIo>(lat: &SparseLattice, a: *const T, b: *c
         *rw.add(k) = sw;
         *phi.add(k) = phase(sn, sw);
     }
+}
+
+/// Prefetch the mass populations that pass 1 reads at the batch of node `k` on an odd step:
+/// rows 1–6 through the table (first and last line of each, and the node's own line where a
+/// split row's bounce-back lanes read it), some twenty streams the hardware does not follow.
+///
+/// # Safety
+/// `k / LANES` is a batch of `t`.
+#[inline(always)]
+unsafe fn prefetch_mass_rows<T: Real>(t: &Table, st: usize, a: *const T, b: *const T, k: usize) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        use std::arch::x86_64::{_mm_prefetch, _MM_HINT_T0};
+        // Wrapping arithmetic, as in `prefetch_batch`: a prefetch never faults.
+        let pf = |p: *const T, s: usize| {
+            _mm_prefetch::<_MM_HINT_T0>(p.wrapping_add(s) as *const i8);
+        };
+        let (runs, d) = t.batch(k / LANES);
+        let splits = t.splits(k / LANES);
+        for r in 0..6 {
+            let (first, last) = if runs >> r & 1 != 0 {
+                (*d.add(r) as usize, *d.add(r) as usize + LANES - 1)
+            } else if splits >> r & 1 != 0 {
+                let sp = t.split.get_unchecked(*d.add(r) as usize);
+                let own = OPP[r + 1] * st + k;
+                for p in [a, b] {
+                    pf(p, own);
+                    if std::mem::size_of::<T>() > 4 {
+                        pf(p, own + LANES / 2);
+                    }
+                }
+                (sp.base[0] as usize, sp.base[2] as usize + LANES - 1)
+            } else {
+                let row = t.explicit.as_ptr().add(*d.add(r) as usize * LANES);
+                (*row as usize, *row.add(LANES - 1) as usize)
+            };
+            for p in [a, b] {
+                pf(p, first);
+                pf(p, last);
+            }
+        }
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    let _ = (t, st, a, b, k);
 }
 
 /// Add direction j's term 3 w_j e_j φ(x + e_j) of the colour gradient, for a batch of
@@ -658,11 +717,25 @@ unsafe fn prefetch_batch<T: Real>(cx: &Ctx<T>, k: usize) {
                 };
                 pf(f.wrapping_add(first));
                 pf(f.wrapping_add(last));
+                if E[r + 1][2] == 1 && first >= (r + 1) * st && last < (r + 2) * st {
+                    // The gradient's neighbours one plane ahead: the leading edge of the φ reads.
+                    let m = cx.phi.as_ptr().wrapping_sub((r + 1) * st);
+                    pf(m.wrapping_add(first));
+                    pf(m.wrapping_add(last));
+                }
+                if runs >> r & 1 == 0 {
+                    // A row that is not a run may have bounce-back lanes, which read the node's own slot.
+                    line(f.wrapping_add(OPP[r + 1] * st + k));
+                }
                 if r < 6 {
                     pf(a.wrapping_add(first));
                     pf(a.wrapping_add(last));
                     pf(b.wrapping_add(first));
                     pf(b.wrapping_add(last));
+                    if runs >> r & 1 == 0 {
+                        line(a.wrapping_add(OPP[r + 1] * st + k));
+                        line(b.wrapping_add(OPP[r + 1] * st + k));
+                    }
                 }
             }
         }
@@ -682,6 +755,7 @@ unsafe fn collide_chunk<T: Real, IO: LaneIo>(cx: &Ctx<T>, lo: usize, hi: usize, 
     let (st, t) = (lat.stride, &lat.table);
     let mut s = PhaseSums { finite: true, ..Default::default() };
     let mut g: Batch<T> = [[T::zero(); LANES]; Q];
+    let mut slots = [[0u32; LANES]; Q - 1];
     let mut k = lo;
     let nb = t.runs.len();
     while k + LANES <= hi {
@@ -690,7 +764,9 @@ unsafe fn collide_chunk<T: Real, IO: LaneIo>(cx: &Ctx<T>, lo: usize, hi: usize, 
         }
         let (runs, d) = t.batch(k / LANES);
         let splits = t.splits(k / LANES);
-        let slots = if odd { batch_slots::<IO>(t, st, (runs, splits), d, k) } else { [[0u32; LANES]; Q - 1] };
+        if odd {
+            expand_split_rows::<IO>(&mut slots, t, st, splits, d, k);
+        }
         for i in 0..Q {
             load_row_at::<T, IO>(cx.f.0, st, t, (runs, splits), d, &slots, odd, i, k, &mut g[i]);
         }
