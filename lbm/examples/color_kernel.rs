@@ -64,11 +64,13 @@ fn main() {
     let arg = |i: usize| std::env::args().nth(i);
     let edge: usize = arg(1).map_or(128, |v| v.parse().expect("edge"));
     let steps: u64 = arg(2).map_or(100, |v| v.parse().expect("steps"));
+    assert!(steps >= 2, "STEPS: at least 2 (steps are timed in pairs)");
     let precision = arg(3).unwrap_or_else(|| "f32".into());
     let relaxation: Relaxation = arg(4).map(|v| v.parse().expect("mrt or trt")).unwrap_or_default();
     let fluid = pack(edge);
     match precision.as_str() {
         "f64" => run::<f64>(&fluid, steps, relaxation),
-        _ => run::<f32>(&fluid, steps, relaxation),
+        "f32" => run::<f32>(&fluid, steps, relaxation),
+        other => panic!("precision {other:?}: f32 or f64"),
     }
 }

@@ -604,7 +604,8 @@ isa_variant!(even_avx512, odd_avx512, "avx512f,avx2,fma", super::lane_io::Avx512
 
 impl Isa {
     /// The widest instruction set of this processor (`ROCKVOX_ISA=generic` forces the portable
-    /// kernels, `ROCKVOX_ISA=avx2` the AVX2 ones where AVX-512 is there too), decided once per process: solvers ask on every step.
+    /// kernels, `ROCKVOX_ISA=avx2` the AVX2 ones where AVX-512 is there too), decided once per
+    /// process: solvers ask on every step.
     pub fn detect() -> Isa {
         static ISA: std::sync::OnceLock<Isa> = std::sync::OnceLock::new();
         *ISA.get_or_init(Self::probe)

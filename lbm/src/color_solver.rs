@@ -390,7 +390,8 @@ struct Ctx<'a, T: Real> {
 /// not one zeroed per batch (a 1 152 B memset, whose call also spilled the kernel's registers).
 ///
 /// # Safety
-/// `k / LANES` is a full batch of `t` and `d` its descriptors.
+/// `k / LANES` is a full batch of `t` and `d` its descriptors; the instruction set of `IO` is
+/// enabled (as for [`LaneIo::split_slots`]).
 #[inline(always)]
 unsafe fn expand_split_rows<IO: LaneIo>(slots: &mut [[u32; LANES]; Q - 1], t: &Table, st: usize, splits: u32, d: *const u32, k: usize) {
     if IO::SPLIT_IN_PLACE {
@@ -405,12 +406,16 @@ unsafe fn expand_split_rows<IO: LaneIo>(slots: &mut [[u32; LANES]; Q - 1], t: &T
     }
 }
 
-/// The slots of row r of a batch that is neither a run nor a split row moved in place.
+/// The slots of row r of a batch on an odd step, for a row that is neither a run nor a split
+/// row moved in place.
 ///
 /// # Safety
-/// As [`expand_split_rows`], which filled `slots` for this batch.
+/// As [`expand_split_rows`], which filled `slots` for this batch; row r is not a run (its
+/// descriptor would be a slot, not an index of `t.explicit`), nor a split row when
+/// [`LaneIo::SPLIT_IN_PLACE`].
 #[inline(always)]
-unsafe fn row_slots<'a, IO: LaneIo>(t: &'a Table, splits: u32, d: *const u32, slots: &'a [[u32; LANES]; Q - 1], r: usize) -> *const u32 {
+unsafe fn row_slots<IO: LaneIo>(t: &Table, splits: u32, d: *const u32, slots: &[[u32; LANES]; Q - 1], r: usize) -> *const u32 {
+    debug_assert!(!(IO::SPLIT_IN_PLACE && splits >> r & 1 != 0));
     if !IO::SPLIT_IN_PLACE && splits >> r & 1 != 0 {
         slots[r].as_ptr()
     } else {
@@ -455,7 +460,8 @@ unsafe fn load_row<T: Real, IO: LaneIo>(p: *const T, st: usize, t: &Table, (runs
 /// set moves them in place ([`LaneIo::SPLIT_IN_PLACE`]; else [`expand_split_rows`]).
 ///
 /// # Safety
-/// As [`load_row`], but `p` may be written meanwhile (only the row's own slots are read).
+/// As [`load_row`], but `p` may be written meanwhile (only the row's own slots are read); on an
+/// odd step, [`expand_split_rows`] filled `slots` for this batch.
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
 unsafe fn load_row_at<T: Real, IO: LaneIo>(p: *const T, st: usize, t: &Table, (runs, splits): (u32, u32), d: *const u32, slots: &[[u32; LANES]; Q - 1], odd: bool, i: usize, k: usize, out: &mut [T; LANES]) {
@@ -665,8 +671,10 @@ fn phase<T: Real>(sn: T, sw: T) -> T {
 const AHEAD: usize = 6;
 
 /// Prefetch what pass 2 will touch at the batch of node `k`: its per-node values, and every row
-/// of the three lattices (in place on even steps; through the table's runs and explicit rows on
-/// odd ones, first and last line of each row).
+/// of the three lattices (in place on even steps; on odd ones through the table, the first and
+/// last line of each row, and the node's own line of each row that is not a run, which its
+/// bounce-back lanes read and write), and φ at the neighbours of the directions with e_z = +1,
+/// a plane ahead: the leading edge of the gradient's reads.
 ///
 /// # Safety
 /// `k / LANES` is a batch of the table.

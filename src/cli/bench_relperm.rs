@@ -30,9 +30,10 @@ pub struct BenchRelpermArgs {
     /// Body force along x, lattice units.
     #[arg(long, default_value_t = 2e-5)]
     pub force: f64,
-    /// Step limit per point: the default fits eight points of a 128³ pack in 30 minutes on two
-    /// cores at the colour model's measured ~34 pore-MLUPS (f32; 28 minutes measured).
-    #[arg(long, default_value_t = 9000)]
+    /// Step limit per point: the default lies above the 15 000–31 500 steps in which every point
+    /// of the default 128³ curve is steady (docs/relperm.md), so the benchmark times a steady
+    /// curve (48 minutes on two cores at ~49 pore-MLUPS).
+    #[arg(long, default_value_t = 40000)]
     pub max_steps: u64,
     #[arg(long, default_value_t = 500)]
     pub check_interval: u64,
