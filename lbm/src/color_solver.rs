@@ -402,6 +402,9 @@ unsafe fn expand_split_rows<IO: LaneIo>(slots: &mut [[u32; LANES]; Q - 1], t: &T
         let r = m.trailing_zeros() as usize;
         m &= m - 1;
         // Row j's bounce-back lanes: the node's own slot of direction opp(j).
+        // SAFETY: r < 18 (a bit of the batch's split mask), so `d.add(r)` is one of the batch's
+        // descriptors, and a split row's descriptor indexes `t.split`; the caller's contract
+        // enables IO's instruction set for `split_slots`.
         slots[r] = IO::split_slots(t.split.get_unchecked(*d.add(r) as usize), (OPP[r + 1] * st + k) as u32);
     }
 }
@@ -419,6 +422,8 @@ unsafe fn row_slots<IO: LaneIo>(t: &Table, splits: u32, d: *const u32, slots: &[
     if !IO::SPLIT_IN_PLACE && splits >> r & 1 != 0 {
         slots[r].as_ptr()
     } else {
+        // SAFETY: the row is neither a run nor a split row (the contract), so it is explicit and
+        // its descriptor indexes one of `t.explicit`'s 16-slot rows.
         t.explicit.as_ptr().add(*d.add(r) as usize * LANES)
     }
 }
@@ -475,6 +480,8 @@ unsafe fn load_row_at<T: Real, IO: LaneIo>(p: *const T, st: usize, t: &Table, (r
             if IO::SPLIT_IN_PLACE && splits >> r & 1 != 0 {
                 IO::load_split_exact(p, t.split.get_unchecked(*d.add(r) as usize), p.add(i * st + k), out);
             } else {
+                // SAFETY: row r is not a run (checked above) nor an in-place split row, and
+                // `slots` was filled for this batch (this function's contract).
                 IO::gather(p, row_slots::<IO>(t, splits, d, slots, r), out);
             }
             return;
@@ -504,6 +511,8 @@ unsafe fn store_row<T: Real, IO: LaneIo>(p: *mut T, st: usize, t: &Table, (runs,
                 // Row i's bounce-back lanes: the node's own slot of direction opp(i).
                 IO::store_split(p, t.split.get_unchecked(*d.add(r) as usize), p.add(OPP[i] * st + k), v);
             } else {
+                // SAFETY: as in `load_row_at`: an explicit row, or a split row expanded for
+                // this batch.
                 IO::scatter(p, row_slots::<IO>(t, splits, d, slots, r), v);
             }
             return;
@@ -529,6 +538,7 @@ unsafe fn densities<T: Real, IO: LaneIo>(lat: &SparseLattice, a: *const T, b: *c
     let nb = t.runs.len();
     while k + LANES <= hi {
         if odd && k / LANES + AHEAD < nb {
+            // SAFETY: batch k / LANES + AHEAD exists (checked above).
             prefetch_mass_rows(t, st, a, b, k + AHEAD * LANES);
         }
         let (runs, d) = t.batch(k / LANES);
@@ -563,48 +573,74 @@ unsafe fn densities<T: Real, IO: LaneIo>(lat: &SparseLattice, a: *const T, b: *c
     }
 }
 
+/// Prefetch the line at `p` into L1. The address is formed by wrapping arithmetic and may lie
+/// past an array's end (the last, partial batch): a prefetch never faults.
+#[inline(always)]
+fn prefetch<T>(p: *const T) {
+    #[cfg(target_arch = "x86_64")]
+    // SAFETY: SSE is part of x86_64; a prefetch reads nothing the program sees and never faults,
+    // whatever the address.
+    unsafe {
+        std::arch::x86_64::_mm_prefetch::<{ std::arch::x86_64::_MM_HINT_T0 }>(p as *const i8)
+    };
+    #[cfg(not(target_arch = "x86_64"))]
+    let _ = p;
+}
+
+/// Prefetch 16 lanes from `p`: one line in f32, two in f64.
+#[inline(always)]
+fn prefetch_lanes<T>(p: *const T) {
+    prefetch(p);
+    if std::mem::size_of::<T>() > 4 {
+        prefetch(p.wrapping_add(LANES / 2));
+    }
+}
+
+/// The first and last slot of row r of a batch on an odd step (a run's, a split row's first
+/// and last piece windows, an explicit row's first and last slot): the lines to prefetch.
+///
+/// # Safety
+/// `runs`, `splits` and `d` are a batch's masks and descriptors, r < 18.
+#[inline(always)]
+unsafe fn row_span(t: &Table, runs: u32, splits: u32, d: *const u32, r: usize) -> (usize, usize) {
+    // SAFETY: r < 18 indexes the batch's descriptors; a run row's descriptor is a slot, a split
+    // row's an index of `t.split`, an explicit row's an index of `t.explicit`'s 16-slot rows
+    // (the last, partial batch has explicit rows only).
+    let e = *d.add(r) as usize;
+    if runs >> r & 1 != 0 {
+        (e, e + LANES - 1)
+    } else if splits >> r & 1 != 0 {
+        let sp = t.split.get_unchecked(e);
+        (sp.base[0] as usize, sp.base[2] as usize + LANES - 1)
+    } else {
+        let row = t.explicit.as_ptr().add(e * LANES);
+        (*row as usize, *row.add(LANES - 1) as usize)
+    }
+}
+
 /// Prefetch the mass populations that pass 1 reads at the batch of node `k` on an odd step:
-/// rows 1–6 through the table (first and last line of each, and the node's own line where a
-/// split row's bounce-back lanes read it), some twenty streams the hardware does not follow.
+/// rows 1–6 through the table (first and last line of each, and the node's own line of a row
+/// that is not a run, which its bounce-back lanes read), some twenty streams the hardware does
+/// not follow.
 ///
 /// # Safety
 /// `k / LANES` is a batch of `t`.
 #[inline(always)]
 unsafe fn prefetch_mass_rows<T: Real>(t: &Table, st: usize, a: *const T, b: *const T, k: usize) {
-    #[cfg(target_arch = "x86_64")]
-    {
-        use std::arch::x86_64::{_mm_prefetch, _MM_HINT_T0};
-        // Wrapping arithmetic, as in `prefetch_batch`: a prefetch never faults.
-        let pf = |p: *const T, s: usize| {
-            _mm_prefetch::<_MM_HINT_T0>(p.wrapping_add(s) as *const i8);
-        };
-        let (runs, d) = t.batch(k / LANES);
-        let splits = t.splits(k / LANES);
-        for r in 0..6 {
-            let (first, last) = if runs >> r & 1 != 0 {
-                (*d.add(r) as usize, *d.add(r) as usize + LANES - 1)
-            } else if splits >> r & 1 != 0 {
-                let sp = t.split.get_unchecked(*d.add(r) as usize);
-                let own = OPP[r + 1] * st + k;
-                for p in [a, b] {
-                    pf(p, own);
-                    if std::mem::size_of::<T>() > 4 {
-                        pf(p, own + LANES / 2);
-                    }
-                }
-                (sp.base[0] as usize, sp.base[2] as usize + LANES - 1)
-            } else {
-                let row = t.explicit.as_ptr().add(*d.add(r) as usize * LANES);
-                (*row as usize, *row.add(LANES - 1) as usize)
-            };
-            for p in [a, b] {
-                pf(p, first);
-                pf(p, last);
+    // SAFETY: batch k / LANES exists (the contract).
+    let (runs, d) = t.batch(k / LANES);
+    let splits = t.splits(k / LANES);
+    for r in 0..6 {
+        // SAFETY: the batch's masks and descriptors, r < 18.
+        let (first, last) = row_span(t, runs, splits, d, r);
+        for p in [a, b] {
+            prefetch(p.wrapping_add(first));
+            prefetch(p.wrapping_add(last));
+            if runs >> r & 1 == 0 {
+                prefetch_lanes(p.wrapping_add(OPP[r + 1] * st + k));
             }
         }
     }
-    #[cfg(not(target_arch = "x86_64"))]
-    let _ = (t, st, a, b, k);
 }
 
 /// Add direction j's term 3 w_j e_j φ(x + e_j) of the colour gradient, for a batch of
@@ -680,76 +716,50 @@ const AHEAD: usize = 6;
 /// `k / LANES` is a batch of the table.
 #[inline(always)]
 unsafe fn prefetch_batch<T: Real>(cx: &Ctx<T>, k: usize) {
-    #[cfg(target_arch = "x86_64")]
-    {
-        use std::arch::x86_64::{_mm_prefetch, _MM_HINT_T0};
-        // Addresses by wrapping arithmetic: a prefetch may point past an array's end (the last,
-        // partial batch), which `add` would make undefined; the prefetch itself never faults.
-        let pf = |p: *const T| _mm_prefetch::<_MM_HINT_T0>(p as *const i8);
-        let wide = std::mem::size_of::<T>() > 4;
-        let line = |p: *const T| {
-            pf(p);
-            if wide {
-                pf(p.wrapping_add(LANES / 2));
-            }
-        };
-        line(cx.phi.as_ptr().wrapping_add(k));
-        line(cx.rho_n.as_ptr().wrapping_add(k));
-        line(cx.rho_w.as_ptr().wrapping_add(k));
-        line(cx.phis.as_ptr().wrapping_add(k));
-        let (st, t) = (cx.lat.stride, &cx.lat.table);
-        let (f, a, b) = (cx.f.0 as *const T, cx.a.0 as *const T, cx.b.0 as *const T);
-        if !cx.odd {
-            for i in 0..Q {
-                line(f.wrapping_add(i * st + k));
-            }
-            for q in 0..7 {
-                line(a.wrapping_add(q * st + k));
-                line(b.wrapping_add(q * st + k));
-            }
-        } else {
-            line(f.wrapping_add(k));
-            line(a.wrapping_add(k));
-            line(b.wrapping_add(k));
-            let (runs, d) = t.batch(k / LANES);
-            let splits = t.splits(k / LANES);
-            for r in 0..Q - 1 {
-                let (first, last) = if runs >> r & 1 != 0 {
-                    (*d.add(r) as usize, *d.add(r) as usize + LANES - 1)
-                } else if splits >> r & 1 != 0 {
-                    let sp = t.split.get_unchecked(*d.add(r) as usize);
-                    (sp.base[0] as usize, sp.base[2] as usize + LANES - 1)
-                } else {
-                    let row = t.explicit.as_ptr().add(*d.add(r) as usize * LANES);
-                    (*row as usize, *row.add(LANES - 1) as usize)
-                };
-                pf(f.wrapping_add(first));
-                pf(f.wrapping_add(last));
-                if E[r + 1][2] == 1 && first >= (r + 1) * st && last < (r + 2) * st {
-                    // The gradient's neighbours one plane ahead: the leading edge of the φ reads.
-                    let m = cx.phi.as_ptr().wrapping_sub((r + 1) * st);
-                    pf(m.wrapping_add(first));
-                    pf(m.wrapping_add(last));
-                }
-                if runs >> r & 1 == 0 {
-                    // A row that is not a run may have bounce-back lanes, which read the node's own slot.
-                    line(f.wrapping_add(OPP[r + 1] * st + k));
-                }
-                if r < 6 {
-                    pf(a.wrapping_add(first));
-                    pf(a.wrapping_add(last));
-                    pf(b.wrapping_add(first));
-                    pf(b.wrapping_add(last));
-                    if runs >> r & 1 == 0 {
-                        line(a.wrapping_add(OPP[r + 1] * st + k));
-                        line(b.wrapping_add(OPP[r + 1] * st + k));
-                    }
-                }
-            }
+    // Addresses by wrapping arithmetic: a prefetch may point past an array's end (the last,
+    // partial batch), which `add` would make undefined.
+    let (pf, line) = (prefetch::<T>, prefetch_lanes::<T>);
+    line(cx.phi.as_ptr().wrapping_add(k));
+    line(cx.rho_n.as_ptr().wrapping_add(k));
+    line(cx.rho_w.as_ptr().wrapping_add(k));
+    line(cx.phis.as_ptr().wrapping_add(k));
+    let (st, t) = (cx.lat.stride, &cx.lat.table);
+    let (f, a, b) = (cx.f.0 as *const T, cx.a.0 as *const T, cx.b.0 as *const T);
+    if !cx.odd {
+        for i in 0..Q {
+            line(f.wrapping_add(i * st + k));
+        }
+        for q in 0..7 {
+            line(a.wrapping_add(q * st + k));
+            line(b.wrapping_add(q * st + k));
+        }
+        return;
+    }
+    line(f.wrapping_add(k));
+    line(a.wrapping_add(k));
+    line(b.wrapping_add(k));
+    // SAFETY: batch k / LANES exists (the contract).
+    let (runs, d) = t.batch(k / LANES);
+    let splits = t.splits(k / LANES);
+    for r in 0..Q - 1 {
+        // SAFETY: the batch's masks and descriptors, r < 18.
+        let (first, last) = row_span(t, runs, splits, d, r);
+        pf(f.wrapping_add(first));
+        pf(f.wrapping_add(last));
+        if E[r + 1][2] == 1 && first >= (r + 1) * st && last < (r + 2) * st {
+            // The gradient's neighbours one plane ahead: the leading edge of the φ reads.
+            let m = cx.phi.as_ptr().wrapping_sub((r + 1) * st);
+            pf(m.wrapping_add(first));
+            pf(m.wrapping_add(last));
+        }
+        if runs >> r & 1 == 0 {
+            // A row that is not a run may have bounce-back lanes, which read the node's own slot.
+            line(f.wrapping_add(OPP[r + 1] * st + k));
         }
     }
-    #[cfg(not(target_arch = "x86_64"))]
-    let _ = (cx, k);
+    // The mass lattices' rows 1–6, as pass 1 prefetches them.
+    // SAFETY: batch k / LANES exists (the contract).
+    prefetch_mass_rows(t, st, a, b, k);
 }
 
 /// Pass 2 over nodes `lo..hi`: batches of [`LANES`] nodes, then the partial batch node by node.
@@ -773,6 +783,8 @@ unsafe fn collide_chunk<T: Real, IO: LaneIo>(cx: &Ctx<T>, lo: usize, hi: usize, 
         let (runs, d) = t.batch(k / LANES);
         let splits = t.splits(k / LANES);
         if odd {
+            // SAFETY: a full batch with its descriptors `d`; this kernel is compiled with IO's
+            // instruction set enabled.
             expand_split_rows::<IO>(&mut slots, t, st, splits, d, k);
         }
         for i in 0..Q {
