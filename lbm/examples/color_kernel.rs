@@ -51,13 +51,24 @@ fn run<T: Real>(fluid: &Array3<bool>, steps: u64, relaxation: Relaxation) {
     let mut s = ColorSolver::<T>::new(fluid.view(), nw.view(), [true; 3], &Wetting::Uniform(-0.5), p).expect("colour lattice");
     s.step(false);
     s.step(false);
-    let t = std::time::Instant::now();
-    for _ in 0..steps / 2 * 2 {
+    // Even steps stream in place, odd ones through the table: timed apart.
+    let mut parity = [0.0f64; 2];
+    for k in 0..steps / 2 * 2 {
+        let t = std::time::Instant::now();
         s.step(false);
+        parity[(k % 2) as usize] += t.elapsed().as_secs_f64();
     }
-    let secs = t.elapsed().as_secs_f64();
+    let secs = parity[0] + parity[1];
     let n = s.lattice().len();
-    println!("{} pore nodes, {} steps, {:.3} s, {:.1} pore-MLUPS", n, steps / 2 * 2, secs, n as f64 * (steps / 2 * 2) as f64 / secs / 1e6);
+    println!(
+        "{} pore nodes, {} steps, {:.3} s, {:.1} pore-MLUPS (even steps {:.1}, odd {:.1})",
+        n,
+        steps / 2 * 2,
+        secs,
+        n as f64 * (steps / 2 * 2) as f64 / secs / 1e6,
+        n as f64 * (steps / 2) as f64 / parity[0] / 1e6,
+        n as f64 * (steps / 2) as f64 / parity[1] / 1e6
+    );
 }
 
 fn main() {

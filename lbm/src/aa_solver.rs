@@ -15,6 +15,7 @@ use super::d3q19::{E, OPP, Q};
 use super::interpolated_bounce_back::{self as ibb, CurvedLinks, Link};
 use super::lane_io::{LaneIo, Portable, AVX512_MAX_SLOTS};
 use super::sparse_lattice::{SparseLattice, Table};
+use aligned_vec::{AVec, ConstAlign};
 use rayon::prelude::*;
 use std::ops::Range;
 
@@ -48,7 +49,7 @@ unsafe impl<T> Sync for SharedMut<T> {}
 pub struct AaSolver<T: Real> {
     pub(crate) lattice: SparseLattice,
     /// Zero-centred populations g = f − w, `f[i·S + n]` (S = `lattice.stride`).
-    pub(crate) f: Vec<T>,
+    pub(crate) f: Cells<T>,
     /// Steps done (always even between calls).
     pub(crate) step: u64,
     /// Links with interpolated bounce-back; `None`: every wall halfway.
@@ -202,19 +203,24 @@ impl<T: Real> AaSolver<T> {
     }
 }
 
-/// Zeros written in parallel: the first touch of each page is a write, so the kernel maps a
-/// fresh page once instead of the shared zero page on the first read and a copy (with a TLB
-/// flush on every core) on the first write.
-pub fn first_touch_zeros<T: Real>(n: usize) -> Vec<T> {
-    let mut v: Vec<T> = Vec::with_capacity(n);
-    v.spare_capacity_mut()[..n].par_chunks_mut(1 << 16).for_each(|c| {
-        for x in c {
-            x.write(T::zero());
-        }
-    });
-    // SAFETY: the first n elements were initialised just above, and the capacity is at least n.
-    unsafe { v.set_len(n) };
+/// A per-node or population array aligned to a cache line. A row of a batch (16 lanes) then
+/// starts a line whenever its first slot is a multiple of 16, as in-place rows are (strides are
+/// multiples of 16): one line in f32, two in f64. The allocator's own alignment for large arrays
+/// (16 B past a line, glibc) made every such row straddle two lines.
+pub type Cells<T> = AVec<T, ConstAlign<64>>;
+
+/// `n` zeros, aligned ([`Cells`]). Written, not allocated zeroed: the first touch of each page
+/// is then a write, so the kernel maps a fresh page once instead of the shared zero page on the
+/// first read and a copy (with a TLB flush on every core) on the first write.
+pub fn first_touch_zeros<T: Real>(n: usize) -> Cells<T> {
+    let mut v = Cells::<T>::with_capacity(64, n);
+    v.resize(n, T::zero());
     v
+}
+
+/// `v` copied into a [`Cells`] array.
+pub fn cells_from<T: Copy>(v: &[T]) -> Cells<T> {
+    Cells::from_slice(64, v)
 }
 
 /// ρ and the half-force velocity of the node in slot column `k` (natural layout, stride `st`).

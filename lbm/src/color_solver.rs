@@ -21,7 +21,7 @@
 //! **Reductions** are summed per chunk in chunk order: the same numbers on any thread count.
 
 use crate::error::{fail, Result};
-use crate::aa_solver::{Isa, SharedMut};
+use crate::aa_solver::{cells_from, first_touch_zeros, Cells, Isa, SharedMut};
 use crate::collision::{Batch, Real, LANES};
 use crate::color_gradient::{ColorCollision, ColorParams};
 use crate::d3q19::{E, OPP, Q, W};
@@ -93,15 +93,15 @@ pub struct ColorSolver<T: Real> {
     lattice: SparseLattice,
     op: ColorCollision<T>,
     /// Zero-centred momentum populations (f − w), `f[i·S + n]`.
-    f: Vec<T>,
+    f: Cells<T>,
     /// Non-wetting and wetting D3Q7 populations (not centred: ρ ≈ 0 in the other fluid).
-    a: Vec<T>,
-    b: Vec<T>,
-    phi: Vec<T>,
-    rho_n: Vec<T>,
-    rho_w: Vec<T>,
+    a: Cells<T>,
+    b: Cells<T>,
+    phi: Cells<T>,
+    rho_n: Cells<T>,
+    rho_w: Cells<T>,
     /// The wetting value each node's solid neighbours show.
-    phi_solid: Vec<T>,
+    phi_solid: Cells<T>,
     step: u64,
     /// The kernels' instruction set, chosen once for this lattice's slot count.
     isa: Isa,
@@ -160,9 +160,9 @@ impl<T: Real> ColorSolver<T> {
             })
             .collect();
         let lattice = lattice.into_split_rows();
-        let f = vec![T::zero(); Q * st];
-        let mut a = vec![T::zero(); 7 * st];
-        let mut b = vec![T::zero(); 7 * st];
+        let f = first_touch_zeros(Q * st);
+        let mut a = first_touch_zeros(7 * st);
+        let mut b = first_touch_zeros(7 * st);
         let w7 = <crate::stencil::D3Q7 as crate::stencil::Stencil>::W;
         for k in 0..n {
             let p = phi0[k].clamp(-1.0, 1.0);
@@ -173,9 +173,9 @@ impl<T: Real> ColorSolver<T> {
             }
         }
         // φ and the densities of the ghost nodes too: the gradient reads them.
-        let z = vec![T::zero(); lattice.nodes.len()];
+        let z = first_touch_zeros(lattice.nodes.len());
         let isa = Isa::detect().for_gather_slots(Q * st);
-        Ok(ColorSolver { op: ColorCollision::new(params), f, a, b, phi: z.clone(), rho_n: z.clone(), rho_w: z, phi_solid, lattice, step: 0, isa })
+        Ok(ColorSolver { op: ColorCollision::new(params), f, a, b, phi: z.clone(), rho_n: z.clone(), rho_w: z, phi_solid: cells_from(&phi_solid), lattice, step: 0, isa })
     }
 
     pub fn lattice(&self) -> &SparseLattice {
@@ -946,6 +946,11 @@ mod tests {
         let nw = Array3::from_shape_fn(shape, |(z, _, x)| z >= 3 && x < 3);
         let p = ColorParams { force: [1e-5, 0.0, 0.0], ..Default::default() };
         let mut s = ColorSolver::<f64>::new(fluid.view(), nw.view(), [true, true, false], &Wetting::Uniform(0.3), p).unwrap();
+        // Rows of in-place batches start a cache line (`Cells`).
+        for v in [&s.f, &s.a, &s.b, &s.phi, &s.rho_n, &s.rho_w, &s.phi_solid] {
+            assert_eq!(v.as_ptr() as usize % 64, 0);
+        }
+        assert_eq!(s.lattice.stride % LANES, 0);
         let (n0, w0) = s.masses();
         let mut sums = None;
         for k in 0..if cfg!(miri) { 2 } else { 20 } {
@@ -977,7 +982,7 @@ mod tests {
             for k in 0..6 {
                 s.step(k % 2 == 1);
             }
-            (s.f, s.a, s.b)
+            (s.f.to_vec(), s.a.to_vec(), s.b.to_vec())
         }
         #[cfg_attr(not(target_arch = "x86_64"), allow(unused_mut))]
         let mut isas = vec![Isa::Generic];

@@ -37,7 +37,7 @@ pub struct DenseSolver<T: Real> {
     /// Linear voxel index of each fluid node, increasing (for fields and sums).
     pub(crate) nodes: Vec<u32>,
     /// Zero-centred populations `f[i·S + v]` over all N voxels (S: `padded_stride(N)`).
-    pub(crate) f: Vec<T>,
+    pub(crate) f: super::aa_solver::Cells<T>,
     pub(crate) step: u64,
 }
 

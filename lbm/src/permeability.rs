@@ -501,7 +501,7 @@ fn run_axis<T: Real, C: Collide<T>>(
     let memory_bytes = (bytes_per_node * n as f64).round() as u64;
     d.solver.curved = curved;
     if let Some(g) = start.filter(|st| st.state.axis == axis).and_then(|st| st.state.scaled::<T>(n_local, d.solver.f.len(), st.scale)) {
-        d.solver.f = g;
+        d.solver.f = crate::aa_solver::cells_from(&g);
     }
     let mut fvec = [0.0f64; 3];
     let force_value = cfg.force.expect("force resolved by permeability_tensor");
