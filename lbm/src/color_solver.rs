@@ -21,7 +21,7 @@
 //! **Reductions** are summed per chunk in chunk order: the same numbers on any thread count.
 
 use crate::error::{fail, Result};
-use crate::aa_solver::{cells_from, first_touch_zeros, Cells, Isa, SharedMut};
+use crate::aa_solver::{first_touch_zeros, Cells, Isa, SharedMut};
 use crate::collision::{Batch, Real, LANES};
 use crate::color_gradient::{ColorCollision, ColorParams};
 use crate::d3q19::{E, OPP, Q, W};
@@ -139,26 +139,25 @@ impl<T: Real> ColorSolver<T> {
         }
         let st = lattice.stride;
         let dims = [nx, ny, nz];
-        let phi_solid: Vec<T> = (0..n)
-            .into_par_iter()
-            .map(|k| {
-                let (mut sw, mut s) = (0.0, 0.0);
-                for j in 1..Q {
-                    if lattice.table.slot(j, k) as usize / st != j {
-                        let v = match wetting {
-                            Wetting::Uniform(p) => *p,
-                            Wetting::PerVoxel { phi_s, face } => {
-                                // NaN marks voxels beyond the domain's face (a subdomain's solid ghost layer).
-                                neighbour_voxel(lattice.nodes[k] as usize, j, dims, lattice.periodic).map(|u| phi_s[u]).filter(|v| !v.is_nan()).map_or(*face, |v| v as f64)
-                            }
-                        };
-                        sw += W[j];
-                        s += W[j] * v;
-                    }
+        // Written in place: an aligned copy of a collected Vec would double the array's peak.
+        let mut phi_solid = first_touch_zeros::<T>(n);
+        phi_solid.par_iter_mut().enumerate().for_each(|(k, out)| {
+            let (mut sw, mut s) = (0.0, 0.0);
+            for j in 1..Q {
+                if lattice.table.slot(j, k) as usize / st != j {
+                    let v = match wetting {
+                        Wetting::Uniform(p) => *p,
+                        Wetting::PerVoxel { phi_s, face } => {
+                            // NaN marks voxels beyond the domain's face (a subdomain's solid ghost layer).
+                            neighbour_voxel(lattice.nodes[k] as usize, j, dims, lattice.periodic).map(|u| phi_s[u]).filter(|v| !v.is_nan()).map_or(*face, |v| v as f64)
+                        }
+                    };
+                    sw += W[j];
+                    s += W[j] * v;
                 }
-                T::c(if sw > 0.0 { (s / sw).clamp(-1.0, 1.0) } else { 0.0 })
-            })
-            .collect();
+            }
+            *out = T::c(if sw > 0.0 { (s / sw).clamp(-1.0, 1.0) } else { 0.0 })
+        });
         let lattice = lattice.into_split_rows();
         let f = first_touch_zeros(Q * st);
         let mut a = first_touch_zeros(7 * st);
@@ -175,7 +174,7 @@ impl<T: Real> ColorSolver<T> {
         // φ and the densities of the ghost nodes too: the gradient reads them.
         let z = first_touch_zeros(lattice.nodes.len());
         let isa = Isa::detect().for_gather_slots(Q * st);
-        Ok(ColorSolver { op: ColorCollision::new(params), f, a, b, phi: z.clone(), rho_n: z.clone(), rho_w: z, phi_solid: cells_from(&phi_solid), lattice, step: 0, isa })
+        Ok(ColorSolver { op: ColorCollision::new(params), f, a, b, phi: z.clone(), rho_n: z.clone(), rho_w: z, phi_solid, lattice, step: 0, isa })
     }
 
     pub fn lattice(&self) -> &SparseLattice {
