@@ -218,11 +218,6 @@ pub fn first_touch_zeros<T: Real>(n: usize) -> Cells<T> {
     v
 }
 
-/// `v` copied into a [`Cells`] array.
-pub fn cells_from<T: Copy>(v: &[T]) -> Cells<T> {
-    Cells::from_slice(64, v)
-}
-
 /// ρ and the half-force velocity of the node in slot column `k` (natural layout, stride `st`).
 pub(crate) fn node_fields<T: Real>(f: &[T], st: usize, k: usize, force: [f64; 3]) -> (f32, [f32; 3]) {
     let mut rho = 1.0f64;

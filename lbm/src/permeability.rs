@@ -378,29 +378,30 @@ impl FlowState {
             Populations::F64(v) => v.len() * 8,
         }
     }
-    /// The populations scaled about the mean density, in `T`, when they fit a lattice of
-    /// `nodes` nodes and `len` slots: g_i ← s (g_i − w_i δ̄), δ̄ = Σg/N the mean density
-    /// deviation. Scaling g alone would scale the mass too (interpolated links leak a little of
-    /// it), and the run's k, μ = ρ̄ν, with it: a 3× warm start moved k by 0.75 % on a sphere
-    /// array. This way the new run starts, like a run from rest, at ρ̄ = 1.
-    fn scaled<T: Real>(&self, nodes: usize, len: usize, scale: f64) -> Option<Vec<T>> {
+    /// Write the populations scaled about the mean density into `out`, a fresh solver's
+    /// populations (zeros) of `nodes` nodes, when they fit it; false, and `out` untouched,
+    /// when not. g_i ← s (g_i − w_i δ̄), δ̄ = Σg/N the mean density deviation. Scaling g alone
+    /// would scale the mass too (interpolated links leak a little of it), and the run's k,
+    /// μ = ρ̄ν, with it: a 3× warm start moved k by 0.75 % on a sphere array. This way the new
+    /// run starts, like a run from rest, at ρ̄ = 1.
+    fn scale_into<T: Real>(&self, nodes: usize, scale: f64, out: &mut [T]) -> bool {
+        let len = out.len();
         let g: Vec<f64> = match &self.populations {
             Populations::F32(v) => v.iter().map(|&g| g as f64).collect(),
             Populations::F64(v) => v.clone(),
         };
         if nodes != self.nodes || g.len() != len || nodes == 0 {
-            return None;
+            return false;
         }
         // Slots beyond the nodes (padding) hold zeros and stay so.
         let stride = len / Q;
         let mean = (0..Q).map(|i| g[i * stride..i * stride + nodes].iter().sum::<f64>()).sum::<f64>() / nodes as f64;
-        let mut out = vec![T::zero(); len];
         for i in 0..Q {
             for k in 0..nodes {
                 out[i * stride + k] = T::c(scale * (g[i * stride + k] - W[i] * mean));
             }
         }
-        Some(out)
+        true
     }
 }
 
@@ -500,8 +501,8 @@ fn run_axis<T: Real, C: Collide<T>>(
     let n = d.global_nodes();
     let memory_bytes = (bytes_per_node * n as f64).round() as u64;
     d.solver.curved = curved;
-    if let Some(g) = start.filter(|st| st.state.axis == axis).and_then(|st| st.state.scaled::<T>(n_local, d.solver.f.len(), st.scale)) {
-        d.solver.f = crate::aa_solver::cells_from(&g);
+    if let Some(st) = start.filter(|st| st.state.axis == axis) {
+        st.state.scale_into(n_local, st.scale, &mut d.solver.f);
     }
     let mut fvec = [0.0f64; 3];
     let force_value = cfg.force.expect("force resolved by permeability_tensor");
@@ -1022,5 +1023,35 @@ impl PermOptions {
             c.check_interval = k.max(2);
         }
         Ok(c)
+    }
+}
+
+#[cfg(test)]
+mod warm_start_tests {
+    use super::*;
+
+    /// A saved state is scaled about its mean density into a fresh solver's populations of the
+    /// same lattice (padding left at zero), and refused, untouched, by another lattice.
+    #[test]
+    fn a_state_is_scaled_into_a_lattice_of_its_size_only() {
+        let (nodes, stride) = (3, 4);
+        let g: Vec<f64> = (0..Q * stride).map(|s| if s % stride < nodes { 1e-3 * (s as f64 + 1.0) } else { 0.0 }).collect();
+        let mean = (0..Q).map(|i| g[i * stride..i * stride + nodes].iter().sum::<f64>()).sum::<f64>() / nodes as f64;
+        let state = FlowState { axis: 0, nodes, populations: Populations::F64(g.clone()) };
+        let mut out = vec![0.0f64; Q * stride];
+        assert!(state.scale_into(nodes, 3.0, &mut out));
+        for i in 0..Q {
+            for k in 0..stride {
+                let s = i * stride + k;
+                let want = if k < nodes { 3.0 * (g[s] - W[i] * mean) } else { 0.0 };
+                assert!((out[s] - want).abs() < 1e-15, "slot {s}: {} against {want}", out[s]);
+            }
+        }
+        // The scaled state has the rest density: Σ over the nodes of g is zero.
+        assert!(out.iter().sum::<f64>().abs() < 1e-12);
+        let mut other = vec![0.0f32; Q * (stride + 1)];
+        assert!(!state.scale_into(nodes, 3.0, &mut other) && other.iter().all(|&v| v == 0.0));
+        let mut fewer = vec![0.0f32; Q * stride];
+        assert!(!state.scale_into(nodes - 1, 3.0, &mut fewer) && fewer.iter().all(|&v| v == 0.0));
     }
 }
