@@ -852,8 +852,35 @@ fn output_arg() -> Option<PathBuf> {
     None
 }
 
+/// The arguments, or the reason they are refused as one line (the same shape as every other
+/// error, and exit code 1 from `main`); help and the version print as clap writes them.
+fn parse_args() -> Result<Option<Cli>> {
+    match Cli::try_parse() {
+        Ok(cli) => Ok(Some(cli)),
+        Err(e) if !e.use_stderr() => {
+            e.print()?;
+            Ok(None)
+        }
+        Err(e) if e.kind() == clap::error::ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand => {
+            e.print()?;
+            Err(anyhow!("a command is missing: the list is above"))
+        }
+        Err(e) => {
+            let text = e.to_string();
+            let mut msg = String::new();
+            for l in text.lines().map(str::trim).filter(|l| !l.is_empty() && !l.starts_with("For more information")) {
+                if !msg.is_empty() {
+                    msg.push_str(if msg.ends_with(':') { " " } else { "; " });
+                }
+                msg.push_str(l);
+            }
+            Err(anyhow!("{}; see --help", msg.strip_prefix("error: ").unwrap_or(&msg)))
+        }
+    }
+}
+
 pub fn main() -> Result<()> {
-    let cli = Cli::parse();
+    let Some(cli) = parse_args()? else { return Ok(()) };
     // One run per output at a time; the scene runner locks the folder it resolves itself. Of
     // the ranks of an MPI job, the first writes the outputs and holds the lock.
     let _lock = match (&cli.cmd, output_arg()) {

@@ -23,6 +23,22 @@ fn fails(dir: &Path, args: &[&str], needle: &str) {
     assert!(err.contains(needle), "rockvox {args:?}: '{needle}' not in: {err}");
 }
 
+/// Arguments that clap refuses (an unknown flag, a value of the wrong type, a missing argument)
+/// are errors like every other: one line naming the flag, exit code 1. Help still exits 0.
+#[test]
+fn refused_arguments_are_one_line_with_exit_code_1() {
+    let d = tempfile::tempdir().unwrap();
+    fails(d.path(), &["sim", "color", "x.tif", "--no-such-flag"], "--no-such-flag");
+    fails(d.path(), &["sim", "color", "x.tif", "--max-steps", "many"], "--max-steps");
+    fails(d.path(), &["sim", "color"], "<FILE>");
+    fails(d.path(), &["frobnicate"], "frobnicate");
+    let o = rockvox(d.path(), &["sim"]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("relperm"), "the missing command's list");
+    let help = ok(d.path(), &["sim", "color", "--help"]);
+    assert!(help.contains("--contact-angle"), "{help}");
+}
+
 /// The default scene: a DEM proppant fracture, its conductivity at two stresses.
 #[test]
 fn default_scene_is_a_proppant_fracture_with_its_conductivity() {

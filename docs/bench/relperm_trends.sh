@@ -5,21 +5,24 @@
 # each point runs to the extrapolated steady test (tolerance 1e-3) or 20 000 steps.
 # With BEREA (the 400³ Berea TIFF of ../shared/data, unzipped), the same cases run on its 80³
 # corner instead of the pack, at twice the forces (its pores are smaller, so Ca is lower at a
-# given force).
-# Usage: docs/bench/relperm_trends.sh OUTDIR [ROCKVOX] [BEREA]
+# given force). CROP (default 80) sets the corner's edge and MAX_STEPS (default 20000) each
+# point's step limit, e.g. CROP=100 MAX_STEPS=60000 for the steady corner of docs/relperm.md.
+# Usage: [CROP=N] [MAX_STEPS=N] docs/bench/relperm_trends.sh OUTDIR [ROCKVOX] [BEREA]
 set -euo pipefail
 out=${1:?usage: relperm_trends.sh OUTDIR [ROCKVOX] [BEREA]}
 rv=${2:-target/release/rockvox}
 berea=${3:-}
+crop=${CROP:-80}
+max_steps=${MAX_STEPS:-20000}
 mkdir -p "$out"
 if [ -n "$berea" ]; then
-  "$rv" convert "$berea" "$out/sample.tif" --crop 0:80,0:80,0:80 --labels 0=pore,255=solid
+  "$rv" convert "$berea" "$out/sample.tif" --crop 0:$crop,0:$crop,0:$crop --labels 0=pore,255=solid
   forces=(4e-5 2e-5 8e-5)
 else
   "$rv" generate overlapping-spheres --size 48,48,48 --radius 6 --porosity 0.36 --seed 3 --voxel-size 5um -o "$out/sample.tif"
   forces=(2e-5 1e-5 4e-5)
 fi
-common=(--sw 0.75,0.5,0.3 --viscosity-ratio 1 --max-steps 20000 --tol 1e-3 --precision f32)
+common=(--sw 0.75,0.5,0.3 --viscosity-ratio 1 --max-steps $max_steps --tol 1e-3 --precision f32)
 for theta in 20 45 70; do
   "$rv" sim relperm "$out/sample.tif" "${common[@]}" --contact-angle "$theta" --force "${forces[0]}" --json -o "$out/theta$theta" > "$out/theta$theta.json"
 done
