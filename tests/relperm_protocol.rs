@@ -175,3 +175,37 @@ fn continuation_falls_back_where_it_cannot_reach() {
     assert!((c.points[1].s_w_start - 0.6).abs() < 0.01 && (c.points[2].s_w_start - 0.4).abs() < 0.01, "{:?}", c.points.iter().map(|p| p.s_w_start).collect::<Vec<_>>());
     assert!(c.last_nonwetting.is_some() && c.phase_slices.iter().all(|s| s.is_some()));
 }
+
+/// A curve keeps its one-fluid reference in its progress as soon as it has it, and a resumed
+/// curve takes it from there instead of running it again: with the kept flux doubled, the
+/// resumed curve's first point is the kept one and its second has half the k_r.
+#[test]
+fn a_resumed_curve_takes_its_reference_from_the_progress() {
+    use rockvox::analysis::relperm::{curve_with, CurveCheckpoint, CurveOptions};
+    use rockvox::analysis::two_phase::{initial_states, InitMethod};
+    let (labels, _) = rockvox::generate::porous_media::overlapping_spheres([16, 16, 16], 3.0, 0.45, 4).unwrap();
+    let pore = labels.mapv(|v| v == 0);
+    let targets = [0.7, 0.5];
+    let states: Vec<_> = targets.iter().copied().map(Some).zip(initial_states(&pore, &targets, &InitMethod::Invasion(vec![rockvox_morphology::drainage::Face::XMin]), None).unwrap()).collect();
+    let cfg = TwoPhaseConfig { force: [1e-5, 0.0, 0.0], periodic: [true; 3], max_steps: 200, check_interval: 100, tol: 0.0, precision: rockvox::lbm::permeability::Precision::F32, ..Default::default() };
+    let dir = tempfile::tempdir().unwrap();
+    let cp = |resume| CurveCheckpoint { dir: dir.path().to_path_buf(), tag: String::new(), every_s: f64::INFINITY, resume };
+    let progress = dir.path().join("relperm-progress.json");
+    // No points yet: the progress holds the reference alone.
+    let none = curve_with(&pore, &[], &cfg, &CurveOptions { checkpoint: Some(cp(false)), ..CurveOptions::new(None, 0.03) }, |_, _, _| Ok(())).unwrap();
+    let v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&progress).unwrap()).unwrap();
+    assert_eq!(v["points"].as_array().map(Vec::len), Some(0));
+    assert_eq!(v["reference"]["flux"].as_f64(), Some(none.reference.flux));
+    let full = curve_with(&pore, &states, &cfg, &CurveOptions { checkpoint: Some(cp(false)), ..CurveOptions::new(None, 0.03) }, |_, _, _| Ok(())).unwrap();
+    // Cut the progress back to its first point, with the reference's flux doubled.
+    let mut v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&progress).unwrap()).unwrap();
+    v["points"].as_array_mut().unwrap().truncate(1);
+    v["reference"]["flux"] = serde_json::json!(2.0 * full.reference.flux);
+    std::fs::write(&progress, v.to_string()).unwrap();
+    let resumed = curve_with(&pore, &states, &cfg, &CurveOptions { checkpoint: Some(cp(true)), ..CurveOptions::new(None, 0.03) }, |_, _, _| Ok(())).unwrap();
+    assert_eq!(resumed.reference.flux, 2.0 * full.reference.flux, "the reference was run again");
+    assert_eq!(resumed.points[0].k_rw, full.points[0].k_rw);
+    for (a, b) in [(resumed.points[1].k_rw, full.points[1].k_rw), (resumed.points[1].k_rn, full.points[1].k_rn)] {
+        assert!((a - 0.5 * b).abs() <= 1e-12 * b.abs().max(1e-30), "{a} against half of {b}");
+    }
+}

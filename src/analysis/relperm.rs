@@ -287,10 +287,12 @@ pub fn curve(
     curve_with(pore, states, cfg, &CurveOptions::new(voxel_m, sigma), progress)
 }
 
-/// Where a curve keeps its progress: the finished points (`relperm-progress{tag}.json`), the
+/// Where a curve keeps its progress: the one-fluid reference and the finished points
+/// (`relperm-progress{tag}.json`, written once the reference is done and after each point), the
 /// finished points' fluid distributions for continuation (`relperm-state{tag}-{i}.bin`) and the
 /// running point's checkpoint (`checkpoint-point{tag}-{i}`, every `every_s` seconds) in `dir`.
-/// Resumed, the finished points are taken as they were and the running one continues bit for
+/// Resumed, the reference and the finished points are taken as they were (the reference is not
+/// run again: on a large sample it costs as much as a point) and the running one continues bit for
 /// bit, so a killed curve ends as the uninterrupted one would. The progress is keyed by the
 /// geometry, every state and every setting; another run's is refused.
 #[derive(Clone, Debug)]
@@ -371,6 +373,8 @@ pub fn curve_with(
     // The last finished point's distribution: the start of the next point under continuation,
     // and the curve's `last_nonwetting`.
     let mut last: Option<Array3<bool>> = None;
+    // The one-fluid reference of a resumed curve: on a large sample it costs as much as a point.
+    let mut saved_reference: Option<Reference> = None;
     if let Some(cp) = checkpoint.filter(|c| c.resume && c.progress_path().is_file()) {
         let path = cp.progress_path();
         let v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&path).map_err(|e| Error::file(&path, e))?).map_err(|e| Error::Invalid(format!("{}: unreadable ({e}); remove it or drop --resume", path.display())))?;
@@ -378,6 +382,8 @@ pub fn curve_with(
             return Err(Error::Invalid(format!("{}: the progress of another curve (geometry, states or settings differ); remove it or drop --resume", path.display())));
         }
         points = serde_json::from_value(v["points"].clone()).map_err(|e| Error::Invalid(format!("{}: unreadable points ({e}); remove it or drop --resume", path.display())))?;
+        // Progress written before the reference was kept has none: it is computed again.
+        saved_reference = serde_json::from_value(v["reference"].clone()).ok();
         if opts.continuation == Continuation::Previous && !points.is_empty() {
             let sp = cp.state_path(points.len() - 1);
             let bytes = std::fs::read(&sp).map_err(|e| Error::Invalid(format!("{}: the last point's fluid state is missing ({e}), so the next point cannot continue from it; remove {} or drop --resume", sp.display(), path.display())))?;
@@ -385,7 +391,21 @@ pub fn curve_with(
         }
     }
     let comm = opts.comm;
-    let rf = crate::progress::step("one-fluid reference", || reference_on(pore, cfg, comm))?;
+    let save_progress = |c: &CurveCheckpoint, points: &[PointResult], rf: &Reference| -> Result<()> {
+        rockvox_io::atomic::write_bytes(&c.progress_path(), serde_json::to_string(&serde_json::json!({ "key": key, "points": points, "reference": rf }))?.as_bytes())?;
+        Ok(())
+    };
+    let rf = match saved_reference {
+        Some(r) => r,
+        None => {
+            let r = crate::progress::step("one-fluid reference", || reference_on(pore, cfg, comm))?;
+            // Kept at once, so that a curve killed in its first point resumes without it.
+            if let Some(c) = checkpoint.filter(|_| comm.rank() == 0) {
+                save_progress(c, &points, &r)?;
+            }
+            r
+        }
+    };
     let k_md = opts.voxel_m.map(|d| crate::units::m2_to_md(rf.k_lattice * d * d));
     let mut phase_slices = vec![None; points.len()];
     for (i, p) in points.iter().enumerate() {
@@ -435,7 +455,7 @@ pub fn curve_with(
                 if let Some(m) = last.as_ref().filter(|_| opts.continuation == Continuation::Previous) {
                     rockvox_io::atomic::write_bytes(&c.state_path(i), &pack_bits(m))?;
                 }
-                rockvox_io::atomic::write_bytes(&c.progress_path(), serde_json::to_string(&serde_json::json!({ "key": key, "points": points }))?.as_bytes())?;
+                save_progress(c, &points, &rf)?;
                 if i > 0 {
                     let _ = std::fs::remove_file(c.state_path(i - 1));
                 }
