@@ -385,20 +385,23 @@ impl FlowState {
     /// μ = ρ̄ν, with it: a 3× warm start moved k by 0.75 % on a sphere array. This way the new
     /// run starts, like a run from rest, at ρ̄ = 1.
     fn scale_into<T: Real>(&self, nodes: usize, scale: f64, out: &mut [T]) -> bool {
+        // Read in the saved precision: a widened copy would add a whole state to the peak.
+        match &self.populations {
+            Populations::F32(g) => self.scale_slots(g, |v| v as f64, nodes, scale, out),
+            Populations::F64(g) => self.scale_slots(g, |v| v, nodes, scale, out),
+        }
+    }
+    fn scale_slots<S: Copy, T: Real>(&self, g: &[S], wide: impl Fn(S) -> f64, nodes: usize, scale: f64, out: &mut [T]) -> bool {
         let len = out.len();
-        let g: Vec<f64> = match &self.populations {
-            Populations::F32(v) => v.iter().map(|&g| g as f64).collect(),
-            Populations::F64(v) => v.clone(),
-        };
         if nodes != self.nodes || g.len() != len || nodes == 0 {
             return false;
         }
         // Slots beyond the nodes (padding) hold zeros and stay so.
         let stride = len / Q;
-        let mean = (0..Q).map(|i| g[i * stride..i * stride + nodes].iter().sum::<f64>()).sum::<f64>() / nodes as f64;
+        let mean = (0..Q).map(|i| g[i * stride..i * stride + nodes].iter().map(|&v| wide(v)).sum::<f64>()).sum::<f64>() / nodes as f64;
         for i in 0..Q {
             for k in 0..nodes {
-                out[i * stride + k] = T::c(scale * (g[i * stride + k] - W[i] * mean));
+                out[i * stride + k] = T::c(scale * (wide(g[i * stride + k]) - W[i] * mean));
             }
         }
         true
