@@ -46,7 +46,8 @@ pub fn dense_bytes_per_update(real_bytes: usize) -> f64 {
 #[derive(Debug, Clone, serde::Serialize)]
 pub struct LbmTiming {
     pub case: String,
-    /// "sparse" (node list and neighbour table) or "dense" (index-free box).
+    /// "sparse" (node list and neighbour table, TRT), "sparse MRT" or "dense" (index-free box,
+    /// TRT); the colour model's rows name their operator too.
     pub layout: &'static str,
     pub fluid_nodes: usize,
     pub precision: &'static str,
@@ -63,6 +64,16 @@ pub struct LbmTiming {
 
 /// MLUPS of TRT stepping (no measurement steps) on a fluid mask, periodic.
 pub fn lbm_mlups<T: Real>(case: &str, fluid: &Array3<bool>, steps: u64) -> LbmTiming {
+    lbm_mlups_with(case, fluid, steps, &Trt::<T>::new(1.5, 3.0 / 16.0), "sparse")
+}
+
+/// As [`lbm_mlups`] with MRT (d'Humières' rates at τ 1, the colour model's one-fluid reference
+/// operator).
+pub fn lbm_mlups_mrt<T: Real>(case: &str, fluid: &Array3<bool>, steps: u64) -> LbmTiming {
+    lbm_mlups_with(case, fluid, steps, &crate::lbm::collision::Mrt::<T>::new(1.0), "sparse MRT")
+}
+
+fn lbm_mlups_with<T: Real>(case: &str, fluid: &Array3<bool>, steps: u64, op: &impl crate::lbm::collision::Collide<T>, layout: &'static str) -> LbmTiming {
     let t = Instant::now();
     let lat = SparseLattice::new(fluid.view(), [true; 3]).expect("lattice");
     let build = t.elapsed().as_secs_f64();
@@ -70,12 +81,11 @@ pub fn lbm_mlups<T: Real>(case: &str, fluid: &Array3<bool>, steps: u64) -> LbmTi
     let table_bytes = lat.table().bytes() as f64 / n as f64;
     let runs = lat.run_fraction();
     let mut s = AaSolver::<T>::new(lat);
-    let op = Trt::<T>::new(1.5, 3.0 / 16.0);
     let f = [T::c(1e-6), T::zero(), T::zero()];
     let secs = time_pairs(steps, || {
-        s.step_pair(&op, f, false);
+        s.step_pair(op, f, false);
     });
-    LbmTiming { run_fraction: Some(runs), ..timing::<T>(case, "sparse", n, steps, secs, build, bytes_per_update(std::mem::size_of::<T>(), table_bytes)) }
+    LbmTiming { run_fraction: Some(runs), ..timing::<T>(case, layout, n, steps, secs, build, bytes_per_update(std::mem::size_of::<T>(), table_bytes)) }
 }
 
 /// Seconds for `steps / 2` calls of a step pair, after one untimed pair (first touch, caches).

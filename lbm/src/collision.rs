@@ -18,6 +18,7 @@
 //!   does. Forcing enters in moment space as (I − S/2) M F.
 
 use super::d3q19::{E, Q, W};
+use crate::mrt_moments;
 use num_traits::Float;
 
 /// The floating-point type of the populations.
@@ -344,9 +345,6 @@ pub struct Mrt<T> {
     s: [T; Q],
     fs: [T; Q],
     w: [T; Q],
-    /// The non-zero entries of each row of M and of M⁻¹ (about half are zero), for the batch path.
-    m_nz: Vec<Vec<(usize, T)>>,
-    minv_nz: Vec<Vec<(usize, T)>>,
 }
 
 impl<T: Real> Mrt<T> {
@@ -372,8 +370,6 @@ impl<T: Real> Mrt<T> {
         let sq = 8.0 * (2.0 - sv) / (8.0 - sv);
         let s = [0.0, 1.19, 1.4, 0.0, sq, 0.0, sq, 0.0, sq, sv, 1.4, sv, 1.4, sv, sv, sv, 1.98, 1.98, 1.98];
         Mrt {
-            m_nz: nonzeros(&m),
-            minv_nz: nonzeros(&minv),
             m: m.map(|r| r.map(T::c)),
             minv: minv.map(|r| r.map(T::c)),
             s: s.map(T::c),
@@ -417,45 +413,38 @@ impl<T: Real> Collide<T> for Mrt<T> {
         (rho, ju)
     }
 
-    /// Lane-parallel: the same arithmetic as [`Mrt::collide`] with every step over 16 nodes, and
-    /// the moment transforms over the non-zero entries of M and M⁻¹ only.
+    /// Lane-parallel, in moment space: one loop over the lanes whose body is straight-line code
+    /// (so it vectorizes across lanes with every intermediate in registers), the moments by
+    /// [`mrt_moments::forward`], each relaxed against its closed-form equilibrium with its
+    /// closed-form Guo term ([`mrt_moments::sources`]), the change back by
+    /// [`mrt_moments::transpose`]. The same operator as [`Mrt::collide`] (test
+    /// `batch_equals_single_node`), without its 19 × 19 products through memory, which made this
+    /// MRT cost 3.8× the TRT step (docs/lbm.md).
     #[inline(always)]
     fn collide_batch(&self, g: &mut Batch<T>, force: &[T; 3], rho: &mut [T; LANES], ju: &mut [[T; LANES]; 3]) {
-        let (u, drho) = batch_moments(g, force, rho, ju);
-        let (c3, c45, c15, c9) = (T::c(3.0), T::c(4.5), T::c(1.5), T::c(9.0));
-        let w = &self.w;
-        let mut d: Batch<T> = [[T::zero(); LANES]; Q];
-        let mut fi: Batch<T> = [[T::zero(); LANES]; Q];
-        for i in 0..Q {
-            let (ex, ey, ez) = (T::c(E[i][0] as f64), T::c(E[i][1] as f64), T::c(E[i][2] as f64));
-            let ef = ex * force[0] + ey * force[1] + ez * force[2];
-            for l in 0..LANES {
-                let (x, y, z) = (u[0][l], u[1][l], u[2][l]);
-                let uu = x * x + y * y + z * z;
-                let uf = x * force[0] + y * force[1] + z * force[2];
-                let eu = ex * x + ey * y + ez * z;
-                d[i][l] = g[i][l] - w[i] * (drho[l] + rho[l] * (c3 * eu + c45 * eu * eu - c15 * uu));
-                fi[i][l] = w[i] * (c3 * ef + c9 * eu * ef - c3 * uf);
+        let (one, half, z) = (T::one(), T::c(0.5), T::zero());
+        let f = *force;
+        let inv_norm: [T; Q] = mrt_moments::NORM.map(|v| T::c(1.0 / v));
+        for l in 0..LANES {
+            let x: [T; Q] = std::array::from_fn(|i| g[i][l]);
+            let m = mrt_moments::forward(&x);
+            // m₀ of zero-centred populations is ρ − 1 summed directly (see `batch_moments`).
+            let r = one + m[0];
+            let j = [m[3] + half * f[0], m[5] + half * f[1], m[7] + half * f[2]];
+            let inv = one / r;
+            let v = [j[0] * inv, j[1] * inv, j[2] * inv];
+            rho[l] = r;
+            for a in 0..3 {
+                ju[a][l] = j[a];
             }
-        }
-        let mut dm: Batch<T> = [[T::zero(); LANES]; Q];
-        for k in 0..Q {
-            let (mut a, mut b) = ([T::zero(); LANES], [T::zero(); LANES]);
-            for &(i, mk) in &self.m_nz[k] {
-                for l in 0..LANES {
-                    a[l] = a[l] + mk * d[i][l];
-                    b[l] = b[l] + mk * fi[i][l];
-                }
+            let (eq, src) = mrt_moments::sources(m[0], j, v, [z; 3], z, f);
+            let mut dc = [z; Q];
+            for k in 0..Q {
+                dc[k] = (-self.s[k] * (m[k] - eq[k]) + self.fs[k] * src[k]) * inv_norm[k];
             }
-            for l in 0..LANES {
-                dm[k][l] = -self.s[k] * a[l] + self.fs[k] * b[l];
-            }
-        }
-        for i in 0..Q {
-            for &(k, mi) in &self.minv_nz[i] {
-                for l in 0..LANES {
-                    g[i][l] = g[i][l] + mi * dm[k][l];
-                }
+            let dg = mrt_moments::transpose(&dc);
+            for i in 0..Q {
+                g[i][l] = x[i] + dg[i];
             }
         }
     }

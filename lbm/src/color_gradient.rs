@@ -280,7 +280,7 @@ impl<T: Real> ColorCollision<T> {
     /// The same operator in moment space: one loop over the lanes whose body is straight-line
     /// code (so it vectorizes across lanes with every intermediate in registers), the moments by
     /// [`mrt_moments::forward`], their equilibria and Guo forcing terms in closed form
-    /// (`moment_sources`), the change back by [`mrt_moments::transpose`]. TRT
+    /// (`mrt_moments::sources`), the change back by [`mrt_moments::transpose`]. TRT
     /// is the same loop with every even moment at s⁺ and every odd one at s⁻. The test
     /// `batch_equals_single_node` holds it to the population-space single-node path.
     ///
@@ -323,7 +323,7 @@ impl<T: Real> ColorCollision<T> {
             let sv = one / (c3 * nu + half);
             let sq = c8 * (c2 - sv) / (c8 - sv);
             let rates = self.moment_rates(mrt, sv, sq);
-            let (eq, src) = Self::moment_sources(m[0], j, v, n, ac, f);
+            let (eq, src) = mrt_moments::sources(m[0], j, v, n, ac, f);
             let mut dc = [T::zero(); Q];
             for k in 0..Q {
                 dc[k] = (-rates[k] * (m[k] - eq[k]) + (one - half * rates[k]) * src[k]) * inv_norm[k];
@@ -360,67 +360,6 @@ impl<T: Real> ColorCollision<T> {
         let z = T::zero();
         let (se, sp, sm) = if mrt { (T::c(1.19), T::c(1.4), T::c(1.98)) } else { (sv, sv, sq) };
         [z, se, sp, z, sq, z, sq, z, sq, sv, sp, sv, sp, sv, sv, sv, sm, sm, sm]
-    }
-
-    /// The equilibrium moments (zero-centred: ρ − 1 in place of ρ) and the Guo forcing term's
-    /// moments in d'Humières' basis, for δρ = ρ − 1, j = ρu, u, the unit normal n, α|C| and the
-    /// force F: the moments of the population-space equilibrium and forcing of
-    /// [`ColorCollision::collide`] (test `moment_sources_match_the_populations`).
-    #[inline(always)]
-    fn moment_sources(drho: T, j: [T; 3], u: [T; 3], n: [T; 3], ac: T, f: [T; 3]) -> ([T; Q], [T; Q]) {
-        let (half, two, c3, c55, c11, c19, c38, c23) = (T::c(0.5), T::c(2.0), T::c(3.0), T::c(5.5), T::c(11.0), T::c(19.0), T::c(38.0), T::c(2.0 / 3.0));
-        let z = T::zero();
-        let ruu = j[0] * u[0] + j[1] * u[1] + j[2] * u[2];
-        let h = half * ac;
-        let p_xx = two * j[0] * u[0] - j[1] * u[1] - j[2] * u[2] + h * (two * n[0] * n[0] - n[1] * n[1] - n[2] * n[2]);
-        let p_ww = j[1] * u[1] - j[2] * u[2] + h * (n[1] * n[1] - n[2] * n[2]);
-        let eq = [
-            drho,
-            -c11 * drho + c19 * (ruu - ac),
-            c3 * drho - c55 * (ruu - ac),
-            j[0],
-            -c23 * j[0],
-            j[1],
-            -c23 * j[1],
-            j[2],
-            -c23 * j[2],
-            p_xx,
-            -half * p_xx,
-            p_ww,
-            -half * p_ww,
-            j[0] * u[1] + h * n[0] * n[1],
-            j[1] * u[2] + h * n[1] * n[2],
-            j[0] * u[2] + h * n[0] * n[2],
-            z,
-            z,
-            z,
-        ];
-        let uf = u[0] * f[0] + u[1] * f[1] + u[2] * f[2];
-        let (fx, fy, fz) = (u[0] * f[0], u[1] * f[1], u[2] * f[2]);
-        let f_xx = two * (two * fx - fy - fz);
-        let f_ww = two * (fy - fz);
-        let src = [
-            z,
-            c38 * uf,
-            -c11 * uf,
-            f[0],
-            -c23 * f[0],
-            f[1],
-            -c23 * f[1],
-            f[2],
-            -c23 * f[2],
-            f_xx,
-            -half * f_xx,
-            f_ww,
-            -half * f_ww,
-            u[0] * f[1] + u[1] * f[0],
-            u[1] * f[2] + u[2] * f[1],
-            u[0] * f[2] + u[2] * f[0],
-            z,
-            z,
-            z,
-        ];
-        (eq, src)
     }
 
     /// The two fluids' post-collision D3Q7 populations from their densities, the velocity and the
@@ -508,7 +447,7 @@ mod tests {
         let cn = (0.09f64 + 0.04 + 0.25).sqrt();
         let n = [c[0] / cn, c[1] / cn, c[2] / cn];
         let ac = 0.01 * cn;
-        let (eq, src) = ColorCollision::<f64>::moment_sources(drho, j, u, n, ac, f);
+        let (eq, src) = mrt_moments::sources(drho, j, u, n, ac, f);
         let uu = u[0] * u[0] + u[1] * u[1] + u[2] * u[2];
         let uf = u[0] * f[0] + u[1] * f[1] + u[2] * f[2];
         for k in 0..Q {

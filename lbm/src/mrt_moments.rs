@@ -99,6 +99,68 @@ pub fn transpose<T: Real>(c: &[T; Q]) -> [T; Q] {
     ]
 }
 
+/// The equilibrium moments (zero-centred: ρ − 1 in place of ρ) and the Guo forcing term's
+/// moments in d'Humières' basis, for δρ = ρ − 1, j = ρu, u, the interface's unit normal n, α|C|
+/// and the force F: the moments of the colour model's population-space equilibrium and forcing
+/// (test `moment_sources_match_the_populations` in `color_gradient.rs`). With n = 0 and α|C| = 0
+/// they are the single-phase MRT's.
+#[inline(always)]
+pub fn sources<T: Real>(drho: T, j: [T; 3], u: [T; 3], n: [T; 3], ac: T, f: [T; 3]) -> ([T; Q], [T; Q]) {
+    let (half, two, c3, c55, c11, c19, c38, c23) = (T::c(0.5), T::c(2.0), T::c(3.0), T::c(5.5), T::c(11.0), T::c(19.0), T::c(38.0), T::c(2.0 / 3.0));
+    let z = T::zero();
+    let ruu = j[0] * u[0] + j[1] * u[1] + j[2] * u[2];
+    let h = half * ac;
+    let p_xx = two * j[0] * u[0] - j[1] * u[1] - j[2] * u[2] + h * (two * n[0] * n[0] - n[1] * n[1] - n[2] * n[2]);
+    let p_ww = j[1] * u[1] - j[2] * u[2] + h * (n[1] * n[1] - n[2] * n[2]);
+    let eq = [
+        drho,
+        -c11 * drho + c19 * (ruu - ac),
+        c3 * drho - c55 * (ruu - ac),
+        j[0],
+        -c23 * j[0],
+        j[1],
+        -c23 * j[1],
+        j[2],
+        -c23 * j[2],
+        p_xx,
+        -half * p_xx,
+        p_ww,
+        -half * p_ww,
+        j[0] * u[1] + h * n[0] * n[1],
+        j[1] * u[2] + h * n[1] * n[2],
+        j[0] * u[2] + h * n[0] * n[2],
+        z,
+        z,
+        z,
+    ];
+    let uf = u[0] * f[0] + u[1] * f[1] + u[2] * f[2];
+    let (fx, fy, fz) = (u[0] * f[0], u[1] * f[1], u[2] * f[2]);
+    let f_xx = two * (two * fx - fy - fz);
+    let f_ww = two * (fy - fz);
+    let src = [
+        z,
+        c38 * uf,
+        -c11 * uf,
+        f[0],
+        -c23 * f[0],
+        f[1],
+        -c23 * f[1],
+        f[2],
+        -c23 * f[2],
+        f_xx,
+        -half * f_xx,
+        f_ww,
+        -half * f_ww,
+        u[0] * f[1] + u[1] * f[0],
+        u[1] * f[2] + u[2] * f[1],
+        u[0] * f[2] + u[2] * f[0],
+        z,
+        z,
+        z,
+    ];
+    (eq, src)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -141,6 +141,9 @@ pub(super) fn bench_lbm(box_size: usize, steps: u64, rock: Option<PathBuf>, rock
     let fluid = rockvox::morphology::percolating_mask(mask.view(), 0, rockvox::morphology::Connectivity::Eighteen, [true; 3]);
     rows.push(lbm_mlups::<f32>(&name, &fluid, steps));
     rows.push(lbm_mlups::<f64>(&name, &fluid, steps));
+    // MRT, the colour model's one-fluid reference operator, on the rock only.
+    rows.push(rockvox::bench::lbm_mlups_mrt::<f32>(&name, &fluid, steps));
+    rows.push(rockvox::bench::lbm_mlups_mrt::<f64>(&name, &fluid, steps));
     dense(&mut rows, &name, &fluid, false);
     let mut conv = None;
     if converge {
