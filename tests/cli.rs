@@ -904,6 +904,30 @@ fn analyze_contact_angle_of_a_cap() {
     assert!(!p.join("mapbad").exists());
 }
 
+/// `sim relperm --subvolumes` with a contact-angle map of the whole image: each slab runs at the
+/// angles its own voxels have there (60° in the bottom half, 120° in the top), which each case's
+/// point reports back through the calibration.
+#[test]
+fn sim_relperm_slabs_keep_the_maps_angles() {
+    use rockvox::io::{write_volume, Volume, WriteOptions};
+    let d = tempfile::tempdir().unwrap();
+    let p = d.path();
+    ok(p, &["generate", "random-pack", "--size", "32", "--porosity", "0.6", "--diameters", "uniform:8:12", "--seed", "3", "-o", "pk.tif"]);
+    let map = ndarray::Array3::from_shape_fn((32, 32, 32), |(z, _, _)| if z < 16 { 60u8 } else { 120 });
+    write_volume(&p.join("map.tif"), &Volume::new(rockvox::io::VoxelData::U8(map), Default::default()), &WriteOptions::default()).unwrap();
+    let j: serde_json::Value = serde_json::from_str(&ok(
+        p,
+        &["sim", "relperm", "pk.tif", "--sw", "0.6", "--subvolumes", "2", "--contact-angle-map", "map.tif", "--wettability-per", "voxel", "--max-steps", "200", "--check-interval", "100", "--precision", "f32", "--json", "-o", "slabs"],
+    ))
+    .unwrap();
+    let cases = j["cases"].as_array().unwrap();
+    for (c, want) in cases.iter().zip([60.0, 120.0]) {
+        let theta = c["points"][0]["calibrated_angle_deg"].as_f64().unwrap();
+        assert!((theta - want).abs() < 0.5, "{}: run at {theta}°, its half of the map at {want}°", c["case"]);
+    }
+    assert_eq!(cases.len(), 2);
+}
+
 /// `sim relperm --compare-ct`: an "image" made by the same drainage (`analyze drainage --at-sw`,
 /// from x−, as `--init invasion` along x) gives one point at its S_w that starts from the image's
 /// own distribution, so after a short run the two still overlap closely; the comparison files are

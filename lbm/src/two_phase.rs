@@ -173,6 +173,21 @@ impl AngleMap {
     }
 }
 
+impl AngleMap {
+    /// The part of the map at `range` along `axis` (0 x, 1 y, 2 z): the map of a sub-volume cut
+    /// from its grid.
+    pub fn slab(&self, axis: usize, range: std::ops::Range<usize>) -> Result<AngleMap> {
+        let len = [self.shape[2], self.shape[1], self.shape[0]][axis.min(2)];
+        if axis > 2 || range.start >= range.end || range.end > len {
+            fail!(Parameter, "contact-angle map: slab {}..{} along axis {axis} of a {} × {} × {} grid", range.start, range.end, self.shape[2], self.shape[1], self.shape[0]);
+        }
+        let a = ndarray::ArrayView3::from_shape((self.shape[0], self.shape[1], self.shape[2]), &self.angles_deg).expect("the map's shape");
+        let cut = a.slice_axis(ndarray::Axis(2 - axis), ndarray::Slice::from(range)).as_standard_layout().into_owned();
+        let (nz, ny, nx) = cut.dim();
+        Ok(AngleMap { shape: [nz, ny, nx], angles_deg: cut.into_raw_vec_and_offset().0 })
+    }
+}
+
 impl Serialize for AngleMap {
     fn serialize<S: serde::Serializer>(&self, s: S) -> std::result::Result<S::Ok, S::Error> {
         use serde::ser::SerializeStruct;
@@ -305,10 +320,8 @@ impl MixedWettability {
         }
     }
 
-    /// The wall value φ_s of every voxel of `pore`'s grid (solid voxels get their angle's φ_s by
-    /// the calibration of `relaxation`; pore voxels 0, unused), and the mean angle over the
-    /// solid voxels.
-    pub fn phi_s_map(&self, pore: ArrayView3<bool>, periodic: [bool; 3], relaxation: Relaxation) -> Result<(Vec<f32>, f64)> {
+    /// The angle of every solid voxel of `pore`'s grid (degrees, C order; pore voxels 0).
+    fn angles(&self, pore: ArrayView3<bool>, periodic: [bool; 3]) -> Result<Vec<f64>> {
         self.check()?;
         let solid = pore.mapv(|p| !p);
         let labels = match self.per {
@@ -323,17 +336,49 @@ impl MixedWettability {
             Some(l) => l[i] as u64,
             None => i as u64,
         };
-        let angles: Vec<f64> = match &self.source {
+        Ok(match &self.source {
             AngleSource::Uniform { min_deg, max_deg } => {
                 (0..sm.len()).map(|i| if sm[i] { min_deg + (max_deg - min_deg) * unit_hash(self.seed, key(i)) } else { 0.0 }).collect()
             }
             AngleSource::Measured(m) => measured_angles(m, pore, sm, lm, periodic, self.seed)?,
             AngleSource::Map(m) => mapped_angles(m, pore, sm, lm, periodic, self.seed)?,
-        };
+        })
+    }
+
+    /// The angles this wettability gives `pore`'s grid, as a map of that grid: each solid voxel
+    /// its angle, pore voxels none. Cut by [`AngleMap::slab`] and taken per voxel, it gives a
+    /// sub-volume the angles its voxels have in the whole image (a grain cut by the slab keeps
+    /// its whole grain's angle, a draw is not drawn again).
+    ///
+    /// ```
+    /// use rockvox_lbm::two_phase::{AngleSource, MixedWettability, WettabilityUnit};
+    /// let pore = ndarray::Array3::from_shape_fn((8, 6, 6), |(z, y, x)| (x + y + z) % 3 != 0);
+    /// let m = MixedWettability::uniform(20.0, 100.0, WettabilityUnit::Grain, 7);
+    /// let whole = m.angle_map(pore.view(), [true; 3]).unwrap();
+    /// let top = MixedWettability { source: AngleSource::Map(whole.slab(2, 4..8).unwrap()), per: WettabilityUnit::Voxel, seed: 7 };
+    /// let slab = pore.slice(ndarray::s![4..8, .., ..]).to_owned();
+    /// let (phi_s, mean_deg) = top.phi_s_map(slab.view(), [true; 3], Default::default()).unwrap();
+    /// assert_eq!(phi_s.len(), slab.len());
+    /// assert!((20.0..=100.0).contains(&mean_deg));
+    /// ```
+    pub fn angle_map(&self, pore: ArrayView3<bool>, periodic: [bool; 3]) -> Result<AngleMap> {
+        let angles = self.angles(pore, periodic)?;
+        let (nz, ny, nx) = pore.dim();
+        let pore = pore.as_standard_layout();
+        let pm = pore.as_slice().unwrap();
+        Ok(AngleMap { shape: [nz, ny, nx], angles_deg: angles.iter().zip(pm).map(|(&a, &p)| if p { f32::NAN } else { a as f32 }).collect() })
+    }
+
+    /// The wall value φ_s of every voxel of `pore`'s grid (solid voxels get their angle's φ_s by
+    /// the calibration of `relaxation`; pore voxels 0, unused), and the mean angle over the
+    /// solid voxels.
+    pub fn phi_s_map(&self, pore: ArrayView3<bool>, periodic: [bool; 3], relaxation: Relaxation) -> Result<(Vec<f32>, f64)> {
+        let angles = self.angles(pore, periodic)?;
+        let pore = pore.as_standard_layout();
         let (mut sum, mut count) = (0.0, 0usize);
-        let mut map = vec![0f32; sm.len()];
-        for (i, &is_solid) in sm.iter().enumerate() {
-            if is_solid {
+        let mut map = vec![0f32; angles.len()];
+        for (i, &is_pore) in pore.as_slice().unwrap().iter().enumerate() {
+            if !is_pore {
                 sum += angles[i];
                 count += 1;
                 map[i] = phi_s_for_angle(relaxation, angles[i])? as f32;
@@ -1012,5 +1057,38 @@ mod tests {
         let mut other = fm.clone();
         other.angles_deg[0] = 31.0;
         assert_ne!(a, serde_json::to_string(&other).unwrap());
+    }
+
+    /// A slab cut from the whole image's angle map and taken per voxel has the whole image's
+    /// φ_s at every solid voxel: for a draw per grain (grains cut by the slab keep their whole
+    /// grain's angle) and per voxel, and for measured points per grain. A slab off the grid is
+    /// refused.
+    #[test]
+    fn slabs_keep_the_whole_images_angles() {
+        // Columns of solid along z (grains that every z-slab cuts) and a floor.
+        let pore = Array3::from_shape_fn((12, 8, 8), |(z, y, x)| z > 0 && !((x == 2 || x == 5) && y % 4 == 1));
+        let periodic = [true; 3];
+        let points = vec![[2.0, 1.0, 3.0], [5.0, 5.0, 9.0], [4.0, 4.0, 0.0]];
+        let sources = [
+            MixedWettability::uniform(10.0, 110.0, WettabilityUnit::Grain, 5),
+            MixedWettability::uniform(10.0, 110.0, WettabilityUnit::Voxel, 5),
+            MixedWettability { source: AngleSource::Measured(MeasuredAngles { points, angles_deg: vec![20.0, 70.0, 130.0] }), per: WettabilityUnit::Grain, seed: 5 },
+        ];
+        for m in sources {
+            let (whole, _) = m.phi_s_map(pore.view(), periodic, Relaxation::Mrt).unwrap();
+            let whole = Array3::from_shape_vec((12, 8, 8), whole).unwrap();
+            let map = m.angle_map(pore.view(), periodic).unwrap();
+            for (a, b) in [(0, 4), (4, 8), (8, 12)] {
+                let cut = MixedWettability { source: AngleSource::Map(map.slab(2, a..b).unwrap()), per: WettabilityUnit::Voxel, seed: m.seed };
+                let slab = pore.slice(ndarray::s![a..b, .., ..]).to_owned();
+                let (got, _) = cut.phi_s_map(slab.view(), periodic, Relaxation::Mrt).unwrap();
+                let want = whole.slice(ndarray::s![a..b, .., ..]);
+                for ((g, w), p) in got.iter().zip(want.iter()).zip(slab.iter()) {
+                    assert!(*p || (g - w).abs() < 1e-6, "{:?} slab z {a}..{b}: φ_s {g} against the whole image's {w}", m.source);
+                }
+            }
+        }
+        let map = MixedWettability::uniform(10.0, 110.0, WettabilityUnit::Voxel, 1).angle_map(pore.view(), periodic).unwrap();
+        assert!(map.slab(2, 10..13).is_err() && map.slab(0, 3..3).is_err() && map.slab(3, 0..1).is_err());
     }
 }

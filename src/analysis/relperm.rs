@@ -43,6 +43,10 @@ pub struct PointResult {
     /// The effective pore diameter 4σ/P_c (voxels; Young–Laplace for a tube at θ = 0), to set
     /// beside the pore-size distribution (seed Fig. 2.12); `None` where P_c ≤ 0.
     pub effective_diameter_voxels: Option<f64>,
+    /// The contact angle the run's wall value gives back through the calibration (with mixed
+    /// wettability: that of the mean angle), degrees; `None` in progress saved before it was kept.
+    #[serde(default)]
+    pub calibrated_angle_deg: Option<f64>,
     /// Capillary number μ_n u_t / σ at the last check.
     pub ca: f64,
     /// The body force at the last check (lattice units, along the axis): the controller's, or
@@ -181,6 +185,7 @@ fn run_point(
         sigma_lattice: r.sigma,
         p_c_pa: None,
         effective_diameter_voxels: (c.p_c > 0.0).then(|| 4.0 * r.sigma / c.p_c),
+        calibrated_angle_deg: Some(r.calibrated_angle_deg),
         ca: c.ca,
         force_lattice: force,
         ca_target: cfg.ca_control.map(|c| c.target),
@@ -567,22 +572,40 @@ pub fn parse_directions(s: &str) -> Result<Vec<Direction>> {
         .collect()
 }
 
+/// The index ranges of `n` equal slabs of `len` voxels (the last takes the remainder).
+fn slab_ranges(len: usize, n: usize, axis: usize) -> Result<Vec<std::ops::Range<usize>>> {
+    if n == 0 || len / n.max(1) < 4 {
+        return Err(Error::Invalid(format!("{n} sub-volumes along {} of {len} voxels: each needs at least 4 voxels", ["x", "y", "z"][axis])));
+    }
+    Ok((0..n).map(|i| i * len / n..if i + 1 == n { len } else { (i + 1) * len / n }).collect())
+}
+
 /// `pore` cut into `n` equal slabs along `axis` (the last takes the remainder), each named by
 /// its index range, e.g. "z 0:33"; for three along z these are the bottom, middle and top thirds.
 pub fn subvolumes(pore: &Array3<bool>, n: usize, axis: usize) -> Result<Vec<(String, Array3<bool>)>> {
     use ndarray::Axis;
     let len = [pore.dim().2, pore.dim().1, pore.dim().0][axis];
-    if n == 0 || len / n.max(1) < 4 {
-        return Err(Error::Invalid(format!("{n} sub-volumes along {} of {len} voxels: each needs at least 4 voxels", ["x", "y", "z"][axis])));
-    }
-    let ax = Axis(2 - axis);
-    Ok((0..n)
-        .map(|i| {
-            let (a, b) = (i * len / n, if i + 1 == n { len } else { (i + 1) * len / n });
-            let v = pore.slice_axis(ax, ndarray::Slice::from(a..b)).to_owned();
-            (format!("{} {a}:{b}", ["x", "y", "z"][axis]), v)
+    Ok(slab_ranges(len, n, axis)?
+        .into_iter()
+        .map(|r| {
+            let name = format!("{} {}:{}", ["x", "y", "z"][axis], r.start, r.end);
+            (name, pore.slice_axis(Axis(2 - axis), ndarray::Slice::from(r)).to_owned())
         })
         .collect())
+}
+
+/// The wettability of each slab of [`subvolumes`]`(pore, n, axis)`: the angles `mixed` gives the
+/// whole image (periodic as `periodic`), cut to the slab and taken per voxel, so that a slab's
+/// walls keep the angles they have in the whole image (a grain the cut splits keeps its whole
+/// grain's angle; measured points off the slab still count as they do for the whole image).
+pub fn subvolume_wettability(mixed: &rockvox_lbm::two_phase::MixedWettability, pore: &Array3<bool>, periodic: [bool; 3], n: usize, axis: usize) -> Result<Vec<rockvox_lbm::two_phase::MixedWettability>> {
+    use rockvox_lbm::two_phase::{AngleSource, MixedWettability, WettabilityUnit};
+    let whole = mixed.angle_map(pore.view(), periodic)?;
+    let len = [pore.dim().2, pore.dim().1, pore.dim().0][axis];
+    slab_ranges(len, n, axis)?
+        .into_iter()
+        .map(|r| Ok(MixedWettability { source: AngleSource::Map(whole.slab(axis, r)?), per: WettabilityUnit::Voxel, seed: mixed.seed }))
+        .collect()
 }
 
 /// Targets from "A:B:STEP" (inclusive, to within a hundredth of a step) or "A,B,C".

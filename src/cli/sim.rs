@@ -264,11 +264,17 @@ fn sim_relperm(
         Some((n, axis)) => subvolumes(&pore, n, axis)?,
         None => vec![(String::new(), pore.clone())],
     };
+    // Mixed wettability on slabs: each slab keeps the angles of the whole image's walls.
+    let slab_mixed = match (sub, &cfg.mixed) {
+        (Some((n, axis)), Some(m)) => Some(rockvox::analysis::relperm::subvolume_wettability(m, &pore, cfg.periodic, n, axis).with_context(|| file.display().to_string())?),
+        _ => None,
+    };
     type Case = (String, ndarray::Array3<bool>, rockvox::lbm::two_phase::TwoPhaseConfig, Vec<(Option<f64>, InitialState)>);
     let mut cases: Vec<Case> = Vec::new();
-    for (pname, p) in &pieces {
+    for (i, (pname, p)) in pieces.iter().enumerate() {
         for d in dirs {
-            let c = rockvox::lbm::two_phase::TwoPhaseConfig { force: d.force(fmag), ..cfg.clone() };
+            let mixed = slab_mixed.as_ref().map_or_else(|| cfg.mixed.clone(), |s| Some(s[i].clone()));
+            let c = rockvox::lbm::two_phase::TwoPhaseConfig { force: d.force(fmag), mixed, ..cfg.clone() };
             let init = match run.init {
                 InitArg::Invasion => InitMethod::Invasion(vec![d.inlet()]),
                 InitArg::Opening => InitMethod::Opening,
@@ -597,12 +603,6 @@ pub(super) fn relperm(a: RelpermArgs) -> Result<()> {
         Some(s) => Some(rockvox::analysis::relperm::parse_targets(s).map_err(|e| anyhow!("--sw {e}"))?),
         None => None,
     };
-    if run.contact_angle_points.is_some() && subvolumes.is_some() {
-        bail!("--contact-angle-points gives angles at voxels of the whole image, not of each slab: drop --subvolumes (or cut the image and its points first)");
-    }
-    if run.contact_angle_map.is_some() && subvolumes.is_some() {
-        bail!("--contact-angle-map is a map of the whole image, not of each slab: drop --subvolumes (or cut the image and its map first)");
-    }
     if compare_ct.is_some() && (sw.is_some() || directions.is_some() || subvolumes.is_some()) {
         bail!("--compare-ct runs one point at the image's S_w: drop --sw, --directions and --subvolumes");
     }
