@@ -389,6 +389,8 @@ fn sim_relperm_runs_points() {
     assert_eq!(h.iter().map(|r| r[0].as_f64().unwrap()).collect::<Vec<_>>(), [200.0, 400.0, 600.0]);
     fails(p, &["sim", "relperm", "pk.tif", "--sw", "0.2:1.4:0.2", "-o", "bad"], "S_w 1.2 must lie between 0 and 1");
     fails(p, &["sim", "relperm", "pk.tif", "--ca=0", "-o", "bad"], "must be positive");
+    // A run that fails in its reference leaves no output folder behind.
+    fails(p, &["sim", "relperm", "pk.tif", "--sw", "0.6", "--force", "0.5", "-o", "bad"], "lower the body force");
     assert!(!p.join("bad").exists());
     // With a target Ca the points carry the controller's force and status.
     let j: serde_json::Value = serde_json::from_str(&ok(p, &["sim", "relperm", "pk.tif", "--sw", "0.5", "--ca", "1e-3", "--max-steps", "600", "--check-interval", "200", "--json", "-o", "rc"])).unwrap();

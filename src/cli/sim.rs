@@ -620,7 +620,14 @@ pub(super) fn relperm(a: RelpermArgs) -> Result<()> {
         bail!("--subvolumes needs --sw: the fluid labels of the whole volume are not a state of each slab");
     }
     let cp = (checkpoint_minutes > 0.0 || resume).then_some((checkpoint_minutes.max(0.0) * 60.0, resume));
-    super::ranks::World::get()?.run(|comm| sim_relperm(&file, &read, targets, &run, &cfg, &dirs, sub, cp, continuation, compare, sigma, &output, json, comm))
+    let created = !output.exists();
+    super::ranks::World::get()?.run(|comm| sim_relperm(&file, &read, targets, &run, &cfg, &dirs, sub, cp, continuation, compare, sigma, &output, json, comm)).inspect_err(|_| {
+        // Nothing partial: a folder this run made for its progress goes when the run fails
+        // before saving any (saved progress stays, to resume from).
+        if created && std::fs::read_dir(&output).map(|mut d| d.next().is_none()).unwrap_or(false) {
+            let _ = std::fs::remove_dir(&output);
+        }
+    })
 }
 
 /// `rockvox sim perm`.
