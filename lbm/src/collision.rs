@@ -422,27 +422,16 @@ impl<T: Real> Collide<T> for Mrt<T> {
     /// MRT cost 3.8× the TRT step (docs/lbm.md).
     #[inline(always)]
     fn collide_batch(&self, g: &mut Batch<T>, force: &[T; 3], rho: &mut [T; LANES], ju: &mut [[T; LANES]; 3]) {
-        let (one, half, z) = (T::one(), T::c(0.5), T::zero());
-        let f = *force;
-        let inv_norm: [T; Q] = mrt_moments::NORM.map(|v| T::c(1.0 / v));
+        let z = T::zero();
         for l in 0..LANES {
             let x: [T; Q] = std::array::from_fn(|i| g[i][l]);
-            let m = mrt_moments::forward(&x);
-            // m₀ of zero-centred populations is ρ − 1 summed directly (see `batch_moments`).
-            let r = one + m[0];
-            let j = [m[3] + half * f[0], m[5] + half * f[1], m[7] + half * f[2]];
-            let inv = one / r;
-            let v = [j[0] * inv, j[1] * inv, j[2] * inv];
+            let (m, r, j, v) = mrt_moments::hydrodynamics(&x, *force);
             rho[l] = r;
             for a in 0..3 {
                 ju[a][l] = j[a];
             }
-            let (eq, src) = mrt_moments::sources(m[0], j, v, [z; 3], z, f);
-            let mut dc = [z; Q];
-            for k in 0..Q {
-                dc[k] = (-self.s[k] * (m[k] - eq[k]) + self.fs[k] * src[k]) * inv_norm[k];
-            }
-            let dg = mrt_moments::transpose(&dc);
+            let (eq, src) = mrt_moments::sources(m[0], j, v, [z; 3], z, *force);
+            let dg = mrt_moments::relax(&m, &eq, &src, &self.s, &self.fs);
             for i in 0..Q {
                 g[i][l] = x[i] + dg[i];
             }

@@ -298,16 +298,11 @@ impl<T: Real> ColorCollision<T> {
         let (nuw, nun) = ((tw - 0.5) / 3.0, (tn - 0.5) / 3.0);
         let (mix0, mix1) = if harmonic { (T::c(1.0 / nuw), T::c(1.0 / nun - 1.0 / nuw)) } else { (T::c(nuw), T::c(nun - nuw)) };
         let mrt = self.params.relaxation == Relaxation::Mrt;
-        let inv_norm: [T; Q] = mrt_moments::NORM.map(|v| T::c(1.0 / v));
         let (eps, one, c3, c8, c2) = (T::c(1e-12), T::one(), T::c(3.0), T::c(8.0), T::c(2.0));
         let (k7, beta, w7) = (T::c(1.0 / D3Q7::CS2), T::c(self.params.beta), self.w7[1]);
         for l in 0..LANES {
             let x: [T; Q] = std::array::from_fn(|i| g[i][l]);
-            let m = mrt_moments::forward(&x);
-            let r = one + m[0];
-            let j = [m[3] + half * f[0], m[5] + half * f[1], m[7] + half * f[2]];
-            let inv = one / r;
-            let v = [j[0] * inv, j[1] * inv, j[2] * inv];
+            let (m, r, j, v) = mrt_moments::hydrodynamics(&x, f);
             rho[l] = r;
             for a in 0..3 {
                 u[a][l] = v[a];
@@ -324,11 +319,8 @@ impl<T: Real> ColorCollision<T> {
             let sq = c8 * (c2 - sv) / (c8 - sv);
             let rates = self.moment_rates(mrt, sv, sq);
             let (eq, src) = mrt_moments::sources(m[0], j, v, n, ac, f);
-            let mut dc = [T::zero(); Q];
-            for k in 0..Q {
-                dc[k] = (-rates[k] * (m[k] - eq[k]) + (one - half * rates[k]) * src[k]) * inv_norm[k];
-            }
-            let dg = mrt_moments::transpose(&dc);
+            let fs: [T; Q] = std::array::from_fn(|k| one - half * rates[k]);
+            let dg = mrt_moments::relax(&m, &eq, &src, &rates, &fs);
             for i in 0..Q {
                 g[i][l] = x[i] + dg[i];
             }

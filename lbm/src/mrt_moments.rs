@@ -99,6 +99,31 @@ pub fn transpose<T: Real>(c: &[T; Q]) -> [T; Q] {
     ]
 }
 
+/// A node's moments m = M g of zero-centred populations `g`, with ρ = 1 + m₀ (ρ − 1 summed
+/// directly, which keeps the density signal of a creeping flow in f32), the half-force momentum
+/// j = ρu + F/2 and the velocity u = j/ρ.
+#[inline(always)]
+pub fn hydrodynamics<T: Real>(g: &[T; Q], f: [T; 3]) -> ([T; Q], T, [T; 3], [T; 3]) {
+    let half = T::c(0.5);
+    let m = forward(g);
+    let r = T::one() + m[0];
+    let j = [m[3] + half * f[0], m[5] + half * f[1], m[7] + half * f[2]];
+    let inv = T::one() / r;
+    (m, r, j, [j[0] * inv, j[1] * inv, j[2] * inv])
+}
+
+/// The population change of a collision in moment space: each moment relaxed at `rates[k]`
+/// towards `eq[k]` and given its forcing term `src[k]` weighted by `fs[k]` (1 − s_k/2 for Guo
+/// forcing), transformed back by M⁻¹ = Mᵀ D⁻¹.
+#[inline(always)]
+pub fn relax<T: Real>(m: &[T; Q], eq: &[T; Q], src: &[T; Q], rates: &[T; Q], fs: &[T; Q]) -> [T; Q] {
+    let mut dc = [T::zero(); Q];
+    for k in 0..Q {
+        dc[k] = (-rates[k] * (m[k] - eq[k]) + fs[k] * src[k]) * T::c(1.0 / NORM[k]);
+    }
+    transpose(&dc)
+}
+
 /// The equilibrium moments (zero-centred: ρ − 1 in place of ρ) and the Guo forcing term's
 /// moments in d'Humières' basis, for δρ = ρ − 1, j = ρu, u, the interface's unit normal n, α|C|
 /// and the force F: the moments of the colour model's population-space equilibrium and forcing
