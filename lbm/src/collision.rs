@@ -104,39 +104,7 @@ pub trait Collide<T: Real>: Sync {
     }
 }
 
-/// Lane-parallel ρ, ρu, u and ρ − 1 of a batch.
-///
-/// ρ − 1 is summed from the zero-centred populations directly, never as (1 + Σg) − 1: in f32
-/// the latter rounds it to 6·10⁻⁸, which is the size of the density signal of a creeping flow at
-/// small τ (the force scales with ν²). That rounding relaxed the symmetric part towards a wrong
-/// equilibrium, leaked mass at 10⁻⁶ and biased k by 2 % (c = 0.125 sphere array, r = 16, τ 0.7).
-#[inline(always)]
-pub(crate) fn batch_moments<T: Real>(g: &Batch<T>, force: &[T; 3], rho: &mut [T; LANES], ju: &mut [[T; LANES]; 3]) -> ([[T; LANES]; 3], [T; LANES]) {
-    let half = T::c(0.5);
-    let mut u = [[T::zero(); LANES]; 3];
-    let mut drho = [T::zero(); LANES];
-    for l in 0..LANES {
-        let mut d = T::zero();
-        for i in 0..Q {
-            d = d + g[i][l];
-        }
-        drho[l] = d;
-        let r = T::one() + d;
-        let jx = g[1][l] - g[2][l] + g[7][l] - g[8][l] + g[9][l] - g[10][l] + g[11][l] - g[12][l] + g[13][l] - g[14][l];
-        let jy = g[3][l] - g[4][l] + g[7][l] - g[8][l] - g[9][l] + g[10][l] + g[15][l] - g[16][l] + g[17][l] - g[18][l];
-        let jz = g[5][l] - g[6][l] + g[11][l] - g[12][l] - g[13][l] + g[14][l] + g[15][l] - g[16][l] - g[17][l] + g[18][l];
-        let j = [jx + half * force[0], jy + half * force[1], jz + half * force[2]];
-        let inv = T::one() / r;
-        rho[l] = r;
-        for a in 0..3 {
-            ju[a][l] = j[a];
-            u[a][l] = j[a] * inv;
-        }
-    }
-    (u, drho)
-}
-
-/// ρ, ρ − 1 (summed directly, see [`batch_moments`]), ρu (half-force) and u, with the sums
+/// ρ, ρ − 1 (summed directly, see [`mrt_moments::hydrodynamics`]), ρu (half-force) and u, with the sums
 /// written out (the compiler will not unroll a loop over the stencil table reliably, and this is
 /// the hot path).
 #[inline(always)]
@@ -242,45 +210,26 @@ impl<T: Real> Collide<T> for Trt<T> {
         (rho, ju)
     }
 
+    /// Lane-parallel, in moment space as [`Mrt::collide_batch`]: TRT is the MRT whose even
+    /// moments all relax at 1/τ and odd ones at 1/τ⁻, so it is the same straight-line loop with
+    /// other rates (test `batch_equals_single_node` holds it to the pair-wise one-node path).
     #[inline(always)]
     fn collide_batch(&self, g: &mut Batch<T>, force: &[T; 3], rho: &mut [T; LANES], ju: &mut [[T; LANES]; 3]) {
-        let (u, drho) = batch_moments(g, force, rho, ju);
-        let (c3, c45, c15, c9, half) = (T::c(3.0), T::c(4.5), T::c(1.5), T::c(9.0), T::c(0.5));
-        let df = pair_dots(force);
-        let mut uu = [T::zero(); LANES];
-        let mut uf = [T::zero(); LANES];
+        let (z, inv_norm) = (T::zero(), mrt_moments::inverse_norms::<T>());
+        let odd = |k: usize| matches!(k, 3..=8 | 16..=18);
+        let s: [T; Q] = std::array::from_fn(|k| if odd(k) { self.wm } else { self.wp });
+        let fs: [T; Q] = std::array::from_fn(|k| if odd(k) { self.fm } else { self.fp });
         for l in 0..LANES {
-            uu[l] = u[0][l] * u[0][l] + u[1][l] * u[1][l] + u[2][l] * u[2][l];
-            uf[l] = u[0][l] * force[0] + u[1][l] * force[1] + u[2][l] * force[2];
-            let geq0 = self.w[0] * (drho[l] - rho[l] * c15 * uu[l]);
-            g[0][l] = g[0][l] - self.wp * (g[0][l] - geq0) - self.fp * self.w[0] * c3 * uf[l];
-        }
-        for p in 0..9 {
-            let (i, o) = (2 * p + 1, 2 * p + 2);
-            let wi = self.w[i];
-            let f_m = wi * c3 * df[p];
-            for l in 0..LANES {
-                let (x, y, z) = (u[0][l], u[1][l], u[2][l]);
-                let eu = match p {
-                    0 => x,
-                    1 => y,
-                    2 => z,
-                    3 => x + y,
-                    4 => x - y,
-                    5 => x + z,
-                    6 => x - z,
-                    7 => y + z,
-                    _ => y - z,
-                };
-                let eq_p = wi * (drho[l] + rho[l] * (c45 * eu * eu - c15 * uu[l]));
-                let eq_m = wi * rho[l] * c3 * eu;
-                let f_p = wi * (c9 * eu * df[p] - c3 * uf[l]);
-                let gp = half * (g[i][l] + g[o][l]);
-                let gm = half * (g[i][l] - g[o][l]);
-                let dp = -self.wp * (gp - eq_p) + self.fp * f_p;
-                let dm = -self.wm * (gm - eq_m) + self.fm * f_m;
-                g[i][l] = g[i][l] + dp + dm;
-                g[o][l] = g[o][l] + dp - dm;
+            let x: [T; Q] = std::array::from_fn(|i| g[i][l]);
+            let (m, r, j, v) = mrt_moments::hydrodynamics(&x, *force);
+            rho[l] = r;
+            for a in 0..3 {
+                ju[a][l] = j[a];
+            }
+            let (eq, src) = mrt_moments::sources(m[0], j, v, [z; 3], z, *force);
+            let dg = mrt_moments::relax(&m, &eq, &src, &s, &fs, &inv_norm);
+            for i in 0..Q {
+                g[i][l] = x[i] + dg[i];
             }
         }
     }
@@ -422,7 +371,7 @@ impl<T: Real> Collide<T> for Mrt<T> {
     /// MRT cost 3.8× the TRT step (docs/lbm.md).
     #[inline(always)]
     fn collide_batch(&self, g: &mut Batch<T>, force: &[T; 3], rho: &mut [T; LANES], ju: &mut [[T; LANES]; 3]) {
-        let z = T::zero();
+        let (z, inv_norm) = (T::zero(), mrt_moments::inverse_norms::<T>());
         for l in 0..LANES {
             let x: [T; Q] = std::array::from_fn(|i| g[i][l]);
             let (m, r, j, v) = mrt_moments::hydrodynamics(&x, *force);
@@ -431,7 +380,7 @@ impl<T: Real> Collide<T> for Mrt<T> {
                 ju[a][l] = j[a];
             }
             let (eq, src) = mrt_moments::sources(m[0], j, v, [z; 3], z, *force);
-            let dg = mrt_moments::relax(&m, &eq, &src, &self.s, &self.fs);
+            let dg = mrt_moments::relax(&m, &eq, &src, &self.s, &self.fs, &inv_norm);
             for i in 0..Q {
                 g[i][l] = x[i] + dg[i];
             }

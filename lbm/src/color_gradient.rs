@@ -298,6 +298,7 @@ impl<T: Real> ColorCollision<T> {
         let (nuw, nun) = ((tw - 0.5) / 3.0, (tn - 0.5) / 3.0);
         let (mix0, mix1) = if harmonic { (T::c(1.0 / nuw), T::c(1.0 / nun - 1.0 / nuw)) } else { (T::c(nuw), T::c(nun - nuw)) };
         let mrt = self.params.relaxation == Relaxation::Mrt;
+        let inv_norm = mrt_moments::inverse_norms::<T>();
         let (eps, one, c3, c8, c2) = (T::c(1e-12), T::one(), T::c(3.0), T::c(8.0), T::c(2.0));
         let (k7, beta, w7) = (T::c(1.0 / D3Q7::CS2), T::c(self.params.beta), self.w7[1]);
         for l in 0..LANES {
@@ -320,7 +321,7 @@ impl<T: Real> ColorCollision<T> {
             let rates = self.moment_rates(mrt, sv, sq);
             let (eq, src) = mrt_moments::sources(m[0], j, v, n, ac, f);
             let fs: [T; Q] = std::array::from_fn(|k| one - half * rates[k]);
-            let dg = mrt_moments::relax(&m, &eq, &src, &rates, &fs);
+            let dg = mrt_moments::relax(&m, &eq, &src, &rates, &fs, &inv_norm);
             for i in 0..Q {
                 g[i][l] = x[i] + dg[i];
             }

@@ -99,9 +99,13 @@ pub fn transpose<T: Real>(c: &[T; Q]) -> [T; Q] {
     ]
 }
 
-/// A node's moments m = M g of zero-centred populations `g`, with ρ = 1 + m₀ (ρ − 1 summed
-/// directly, which keeps the density signal of a creeping flow in f32), the half-force momentum
-/// j = ρu + F/2 and the velocity u = j/ρ.
+/// A node's moments m = M g of zero-centred populations `g`, with ρ = 1 + m₀, the half-force
+/// momentum j = ρu + F/2 and the velocity u = j/ρ.
+///
+/// ρ − 1 = m₀ is summed from the zero-centred populations directly, never as (1 + Σg) − 1: in f32
+/// the latter rounds it to 6·10⁻⁸, which is the size of the density signal of a creeping flow at
+/// small τ (the force scales with ν²). That rounding relaxed the symmetric part towards a wrong
+/// equilibrium, leaked mass at 10⁻⁶ and biased k by 2 % (c = 0.125 sphere array, r = 16, τ 0.7).
 #[inline(always)]
 pub fn hydrodynamics<T: Real>(g: &[T; Q], f: [T; 3]) -> ([T; Q], T, [T; 3], [T; 3]) {
     let half = T::c(0.5);
@@ -112,14 +116,22 @@ pub fn hydrodynamics<T: Real>(g: &[T; Q], f: [T; 3]) -> ([T; Q], T, [T; 3], [T; 
     (m, r, j, [j[0] * inv, j[1] * inv, j[2] * inv])
 }
 
+/// 1/[`NORM`] in the population type, for [`relax`]. Form it once, outside a loop over nodes:
+/// formed inside the lane loop of a batch, its divisions stayed there and cost the colour step
+/// 2.5× (measured).
+#[inline(always)]
+pub fn inverse_norms<T: Real>() -> [T; Q] {
+    NORM.map(|v| T::c(1.0 / v))
+}
+
 /// The population change of a collision in moment space: each moment relaxed at `rates[k]`
 /// towards `eq[k]` and given its forcing term `src[k]` weighted by `fs[k]` (1 − s_k/2 for Guo
-/// forcing), transformed back by M⁻¹ = Mᵀ D⁻¹.
+/// forcing), transformed back by M⁻¹ = Mᵀ D⁻¹ (`inv_norm` from [`inverse_norms`]).
 #[inline(always)]
-pub fn relax<T: Real>(m: &[T; Q], eq: &[T; Q], src: &[T; Q], rates: &[T; Q], fs: &[T; Q]) -> [T; Q] {
+pub fn relax<T: Real>(m: &[T; Q], eq: &[T; Q], src: &[T; Q], rates: &[T; Q], fs: &[T; Q], inv_norm: &[T; Q]) -> [T; Q] {
     let mut dc = [T::zero(); Q];
     for k in 0..Q {
-        dc[k] = (-rates[k] * (m[k] - eq[k]) + fs[k] * src[k]) * T::c(1.0 / NORM[k]);
+        dc[k] = (-rates[k] * (m[k] - eq[k]) + fs[k] * src[k]) * inv_norm[k];
     }
     transpose(&dc)
 }

@@ -88,7 +88,7 @@ pub const DEFAULT_TAU: f64 = 1.5;
 /// Check intervals over which the change of the Darcy velocity is averaged before it is compared
 /// with the tolerance. A single interval can sit at a turning point of a wandering velocity: a
 /// 160³ Berea crop at τ 0.55 stopped at step 1 400, 0.03 % off the end value. Most of that wander
-/// (10⁻⁴ in f32) came from rounding ρ − 1, which `collision::batch_moments` avoids; weakly
+/// (10⁻⁴ in f32) came from rounding ρ − 1, which `mrt_moments::hydrodynamics` avoids; weakly
 /// damped sound waves at small τ remain, and the mean over ten intervals is the rate of a smooth
 /// approach with such oscillation averaged out.
 pub const CHECK_WINDOW: usize = 10;
