@@ -215,22 +215,31 @@ impl<T: Real> Collide<T> for Trt<T> {
     /// other rates (test `batch_equals_single_node` holds it to the pair-wise one-node path).
     #[inline(always)]
     fn collide_batch(&self, g: &mut Batch<T>, force: &[T; 3], rho: &mut [T; LANES], ju: &mut [[T; LANES]; 3]) {
-        let (z, inv_norm) = (T::zero(), mrt_moments::inverse_norms::<T>());
         let odd = |k: usize| matches!(k, 3..=8 | 16..=18);
         let s: [T; Q] = std::array::from_fn(|k| if odd(k) { self.wm } else { self.wp });
         let fs: [T; Q] = std::array::from_fn(|k| if odd(k) { self.fm } else { self.fp });
-        for l in 0..LANES {
-            let x: [T; Q] = std::array::from_fn(|i| g[i][l]);
-            let (m, r, j, v) = mrt_moments::hydrodynamics(&x, *force);
-            rho[l] = r;
-            for a in 0..3 {
-                ju[a][l] = j[a];
-            }
-            let (eq, src) = mrt_moments::sources(m[0], j, v, [z; 3], z, *force);
-            let dg = mrt_moments::relax(&m, &eq, &src, &s, &fs, &inv_norm);
-            for i in 0..Q {
-                g[i][l] = x[i] + dg[i];
-            }
+        moment_space_batch(g, force, rho, ju, &s, &fs);
+    }
+}
+
+/// A batch collided in moment space: one loop over the lanes whose body is straight-line code
+/// (so it vectorizes across lanes with every intermediate in registers), each moment k relaxed at
+/// `s[k]` towards its closed-form equilibrium with its Guo term weighted by `fs[k]`
+/// ([`mrt_moments`]), writing each lane's ρ and half-force ρu.
+#[inline(always)]
+fn moment_space_batch<T: Real>(g: &mut Batch<T>, force: &[T; 3], rho: &mut [T; LANES], ju: &mut [[T; LANES]; 3], s: &[T; Q], fs: &[T; Q]) {
+    let (z, inv_norm) = (T::zero(), mrt_moments::inverse_norms::<T>());
+    for l in 0..LANES {
+        let x: [T; Q] = std::array::from_fn(|i| g[i][l]);
+        let (m, r, j, v) = mrt_moments::hydrodynamics(&x, *force);
+        rho[l] = r;
+        for a in 0..3 {
+            ju[a][l] = j[a];
+        }
+        let (eq, src) = mrt_moments::sources(m[0], j, v, [z; 3], z, *force);
+        let dg = mrt_moments::relax(&m, &eq, &src, s, fs, &inv_norm);
+        for i in 0..Q {
+            g[i][l] = x[i] + dg[i];
         }
     }
 }
@@ -362,29 +371,12 @@ impl<T: Real> Collide<T> for Mrt<T> {
         (rho, ju)
     }
 
-    /// Lane-parallel, in moment space: one loop over the lanes whose body is straight-line code
-    /// (so it vectorizes across lanes with every intermediate in registers), the moments by
-    /// [`mrt_moments::forward`], each relaxed against its closed-form equilibrium with its
-    /// closed-form Guo term ([`mrt_moments::sources`]), the change back by
-    /// [`mrt_moments::transpose`]. The same operator as [`Mrt::collide`] (test
-    /// `batch_equals_single_node`), without its 19 × 19 products through memory, which made this
-    /// MRT cost 3.8× the TRT step (docs/lbm.md).
+    /// Lane-parallel, in moment space (`moment_space_batch`): the same operator as
+    /// [`Mrt::collide`] (test `batch_equals_single_node`), without its 19 × 19 products through
+    /// memory, which made this MRT cost 3.8× the TRT step (docs/lbm.md).
     #[inline(always)]
     fn collide_batch(&self, g: &mut Batch<T>, force: &[T; 3], rho: &mut [T; LANES], ju: &mut [[T; LANES]; 3]) {
-        let (z, inv_norm) = (T::zero(), mrt_moments::inverse_norms::<T>());
-        for l in 0..LANES {
-            let x: [T; Q] = std::array::from_fn(|i| g[i][l]);
-            let (m, r, j, v) = mrt_moments::hydrodynamics(&x, *force);
-            rho[l] = r;
-            for a in 0..3 {
-                ju[a][l] = j[a];
-            }
-            let (eq, src) = mrt_moments::sources(m[0], j, v, [z; 3], z, *force);
-            let dg = mrt_moments::relax(&m, &eq, &src, &self.s, &self.fs, &inv_norm);
-            for i in 0..Q {
-                g[i][l] = x[i] + dg[i];
-            }
-        }
+        moment_space_batch(g, force, rho, ju, &self.s, &self.fs);
     }
 }
 
