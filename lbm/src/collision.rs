@@ -169,6 +169,9 @@ pub struct Trt<T> {
     fp: T,
     fm: T,
     w: [T; Q],
+    /// The same rates per moment for the moment-space batch (odd moments at 1/τ⁻).
+    s: [T; Q],
+    fs: [T; Q],
 }
 
 impl<T: Real> Trt<T> {
@@ -177,7 +180,10 @@ impl<T: Real> Trt<T> {
     }
     /// Relaxation times of the symmetric (τ, the viscosity) and antisymmetric (τ⁻) parts.
     pub fn with_times(tau: f64, tau_m: f64) -> Self {
-        Trt { wp: T::c(1.0 / tau), wm: T::c(1.0 / tau_m), fp: T::c(1.0 - 0.5 / tau), fm: T::c(1.0 - 0.5 / tau_m), w: W.map(T::c) }
+        let (wp, wm, fp, fm) = (T::c(1.0 / tau), T::c(1.0 / tau_m), T::c(1.0 - 0.5 / tau), T::c(1.0 - 0.5 / tau_m));
+        let s = mrt_moments::ODD.map(|o| if o { wm } else { wp });
+        let fs = mrt_moments::ODD.map(|o| if o { fm } else { fp });
+        Trt { wp, wm, fp, fm, w: W.map(T::c), s, fs }
     }
 }
 
@@ -215,10 +221,7 @@ impl<T: Real> Collide<T> for Trt<T> {
     /// other rates (test `batch_equals_single_node` holds it to the pair-wise one-node path).
     #[inline(always)]
     fn collide_batch(&self, g: &mut Batch<T>, force: &[T; 3], rho: &mut [T; LANES], ju: &mut [[T; LANES]; 3]) {
-        let odd = |k: usize| matches!(k, 3..=8 | 16..=18);
-        let s: [T; Q] = std::array::from_fn(|k| if odd(k) { self.wm } else { self.wp });
-        let fs: [T; Q] = std::array::from_fn(|k| if odd(k) { self.fm } else { self.fp });
-        moment_space_batch(g, force, rho, ju, &s, &fs);
+        moment_space_batch(g, force, rho, ju, &self.s, &self.fs);
     }
 }
 
@@ -312,9 +315,8 @@ impl<T: Real> Mrt<T> {
         let mut m = Self::new(tau);
         let sp = 1.0 / tau;
         let sm = 1.0 / (0.5 + magic / (tau - 0.5));
-        let odd = [3usize, 4, 5, 6, 7, 8, 16, 17, 18];
         for k in 0..Q {
-            let v = if odd.contains(&k) { sm } else { sp };
+            let v = if mrt_moments::ODD[k] { sm } else { sp };
             m.s[k] = T::c(v);
             m.fs[k] = T::c(1.0 - v / 2.0);
         }

@@ -99,6 +99,10 @@ pub fn transpose<T: Real>(c: &[T; Q]) -> [T; Q] {
     ]
 }
 
+/// Which moments are odd in the velocities (j, q and m_x–m_z): TRT relaxes them at 1/τ⁻ and
+/// every other at 1/τ.
+pub const ODD: [bool; Q] = [false, false, false, true, true, true, true, true, true, false, false, false, false, false, false, false, true, true, true];
+
 /// A node's moments m = M g of zero-centred populations `g`, with ρ = 1 + m₀, the half-force
 /// momentum j = ρu + F/2 and the velocity u = j/ρ.
 ///
