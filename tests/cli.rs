@@ -766,8 +766,9 @@ fn sim_perm_refine_extrapolates_the_resolution_error() {
 }
 
 /// A relative-permeability curve killed (SIGKILL) at several moments and resumed ends with the
-/// uninterrupted curve's points, bit for bit (finished points kept, the running one resumed from
-/// its checkpoint), and its progress files are gone once the curve is written. With continuation
+/// uninterrupted curve's points, bit for bit (finished points kept, the running one or the running
+/// one-fluid reference resumed from its checkpoint), and its progress files are gone once the
+/// curve is written. With continuation
 /// the second point starts from the first's last state (here by imbibition, S_w 0.4 → 0.7), so a
 /// resumed curve must also find that state on disk.
 #[test]
@@ -788,12 +789,14 @@ fn sim_relperm_killed_and_resumed_is_bit_identical() {
         let full = physics(&ok(p, &[&args[..], &["-o", &format!("full-{continuation}")]].concat()));
         assert_eq!(full[1]["initial_state"].as_str().unwrap().starts_with("continued"), continuation == "previous", "{}", full[1]["initial_state"]);
         let saved = |out: &str| -> Vec<String> {
-            std::fs::read_dir(p.join(out)).map(|r| r.map(|e| e.unwrap().file_name().to_string_lossy().into_owned()).filter(|n| n.starts_with("relperm-") || n.starts_with("checkpoint-point")).collect()).unwrap_or_default()
+            std::fs::read_dir(p.join(out)).map(|r| r.map(|e| e.unwrap().file_name().to_string_lossy().into_owned()).filter(|n| n.starts_with("relperm-") || n.starts_with("checkpoint-")).collect()).unwrap_or_default()
         };
         let mut interrupted = 0;
+        let mut in_reference = 0;
         // Kill the first run when its first point has a checkpoint, the second once the first point
-        // is finished (its progress on disk), the third at a fixed moment.
-        for k in 0..3 {
+        // is finished (its progress on disk), the third at a fixed moment, the fourth while the
+        // one-fluid reference has a checkpoint.
+        for k in 0..4 {
             let out = format!("killed-{continuation}-{k}");
             let cp = ["--checkpoint-minutes", "0.00001", "-o", out.as_str()];
             let mut child = Command::new(env!("CARGO_BIN_EXE_rockvox")).current_dir(p).args([&args[..], &cp[..]].concat()).stdout(std::process::Stdio::null()).stderr(std::process::Stdio::null()).spawn().unwrap();
@@ -803,7 +806,8 @@ fn sim_relperm_killed_and_resumed_is_bit_identical() {
                 let due = match k {
                     0 => s.iter().any(|n| n.starts_with("checkpoint-point")),
                     1 => s.iter().any(|n| n.starts_with("relperm-progress")),
-                    _ => t.elapsed().as_millis() > 1500,
+                    2 => t.elapsed().as_millis() > 1500,
+                    _ => s.iter().any(|n| n.starts_with("checkpoint-reference")),
                 };
                 if due || t.elapsed().as_secs() > 60 || child.try_wait().unwrap().is_some() {
                     break;
@@ -815,11 +819,19 @@ fn sim_relperm_killed_and_resumed_is_bit_identical() {
             let _ = child.wait();
             assert!(!p.join(&out).join("relperm.json").exists() || p.join(&out).join("points.csv").exists(), "no half-written result");
             interrupted += usize::from(!saved(&out).is_empty());
-            let resumed = physics(&ok(p, &[&args[..], &cp[..], &["--resume"]].concat()));
+            let killed_in_reference = k == 3 && saved(&out).iter().any(|n| n.starts_with("checkpoint-reference"));
+            in_reference += usize::from(killed_in_reference);
+            let text = ok(p, &[&args[..], &cp[..], &["--resume"]].concat());
+            if killed_in_reference {
+                let j: serde_json::Value = serde_json::from_str(&text).unwrap();
+                assert!(j["reference"]["resumed_from"].as_u64() > Some(0), "the reference ran again from rest: {}", j["reference"]);
+            }
+            let resumed = physics(&text);
             assert_eq!(resumed, full, "killed after {after_ms} ms and resumed");
             assert!(saved(&out).is_empty(), "left behind: {:?}", saved(&out));
         }
         assert!(interrupted > 0, "no kill landed while a checkpoint was on disk: the test did not test resuming");
+        assert!(in_reference > 0, "the kill meant for the reference landed after it: the test did not test resuming it");
     }
 }
 

@@ -80,6 +80,9 @@ pub struct Reference {
     pub k_lattice: f64,
     pub steps: u64,
     pub converged: bool,
+    /// The step its checkpoint was resumed at (0: run from rest).
+    #[serde(default)]
+    pub resumed_from: u64,
 }
 
 fn axis_of(cfg: &TwoPhaseConfig) -> Result<usize> {
@@ -101,6 +104,14 @@ pub fn reference(pore: &Array3<bool>, cfg: &TwoPhaseConfig) -> Result<Reference>
 
 /// [`reference()`] with the lattice cut among the ranks of `comm`.
 pub fn reference_on(pore: &Array3<bool>, cfg: &TwoPhaseConfig, comm: &dyn rockvox_lbm::communicator::Communicator) -> Result<Reference> {
+    reference_with(pore, cfg, comm, None)
+}
+
+/// [`reference_on`] with a checkpoint of its run: on a large sample the reference runs as long as
+/// a point (tens of minutes to hours on the whole Berea 400³), so a curve killed in it resumes it
+/// bit for bit instead of starting it again. The single-phase solver appends the driven axis to
+/// the path (`checkpoint-reference-z`).
+pub fn reference_with(pore: &Array3<bool>, cfg: &TwoPhaseConfig, comm: &dyn rockvox_lbm::communicator::Communicator, checkpoint: Option<rockvox_lbm::permeability::CheckpointConfig>) -> Result<Reference> {
     use rockvox_lbm::collision::Operator;
     use rockvox_lbm::permeability::{permeability_tensor_on, PermeabilityConfig};
     let a = axis_of(cfg)?;
@@ -116,13 +127,13 @@ pub fn reference_on(pore: &Array3<bool>, cfg: &TwoPhaseConfig, comm: &dyn rockvo
         (0..nz as isize).contains(&z) && (0..ny as isize).contains(&y) && (0..nx as isize).contains(&x) && pore[[z as usize, y as usize, x as usize]]
     });
     // Stokes flow is odd in the force: the run at |F| gives k for either sign.
-    let pc = PermeabilityConfig { operator: Operator::Mrt { tau: cfg.tau_w }, precision: cfg.precision, tol: 1e-6, force: Some(cfg.force[a].abs()), ..Default::default() };
+    let pc = PermeabilityConfig { operator: Operator::Mrt { tau: cfg.tau_w }, precision: cfg.precision, tol: 1e-6, force: Some(cfg.force[a].abs()), checkpoint, ..Default::default() };
     let (r, _) = permeability_tensor_on(&padded, None, &[a], None, &pc, false, comm).within(|| "single-fluid reference".into())?;
     let run = &r.axes[0];
     let nu_w = (cfg.tau_w - 0.5) / 3.0;
     // k per voxel of the given box, not of the padded one.
     let k_lattice = run.k_column[a] * padded.len() as f64 / pore.len() as f64;
-    Ok(Reference { flux: k_lattice * cfg.force[a] / nu_w, force: cfg.force[a], k_lattice, steps: run.steps, converged: run.converged })
+    Ok(Reference { flux: k_lattice * cfg.force[a] / nu_w, force: cfg.force[a], k_lattice, steps: run.steps, converged: run.converged, resumed_from: run.resumed_from })
 }
 
 /// One point from the non-wetting start `nonwetting`, against `reference`.
@@ -294,11 +305,12 @@ pub fn curve(
 
 /// Where a curve keeps its progress: the one-fluid reference and the finished points
 /// (`relperm-progress{tag}.json`, written once the reference is done and after each point), the
-/// finished points' fluid distributions for continuation (`relperm-state{tag}-{i}.bin`) and the
-/// running point's checkpoint (`checkpoint-point{tag}-{i}`, every `every_s` seconds) in `dir`.
-/// Resumed, the reference and the finished points are taken as they were (the reference is not
-/// run again: on a large sample it costs as much as a point) and the running one continues bit for
-/// bit, so a killed curve ends as the uninterrupted one would. The progress is keyed by the
+/// finished points' fluid distributions for continuation (`relperm-state{tag}-{i}.bin`), and the
+/// running reference's or point's checkpoint (`checkpoint-reference{tag}-{axis}`,
+/// `checkpoint-point{tag}-{i}`, every `every_s` seconds) in `dir`. Resumed, a finished reference
+/// and the finished points are taken as they were (the reference is not run again: on a large
+/// sample it costs as much as a point) and a running reference or point continues bit for bit, so
+/// a killed curve ends as the uninterrupted one would. The progress is keyed by the
 /// geometry, every state and every setting; another run's is refused.
 #[derive(Clone, Debug)]
 pub struct CurveCheckpoint {
@@ -318,9 +330,14 @@ impl CurveCheckpoint {
     fn point_path(&self, i: usize) -> std::path::PathBuf {
         self.dir.join(format!("checkpoint-point{}-{i}", self.tag))
     }
+    /// The one-fluid reference's checkpoint, as the single-phase solver names it for `axis`.
+    fn reference_path(&self, axis: usize) -> std::path::PathBuf {
+        self.dir.join(format!("checkpoint-reference{}-{}", self.tag, ["x", "y", "z"][axis]))
+    }
     /// Remove what the curve left (after it has finished and its results are written).
     pub fn clear(&self, points: usize) {
         let _ = std::fs::remove_file(self.progress_path());
+        (0..3).for_each(|a| rockvox_lbm::checkpoint::remove_all(&self.reference_path(a)));
         for i in 0..points {
             let _ = std::fs::remove_file(self.state_path(i));
             let _ = std::fs::remove_file(self.point_path(i));
@@ -403,10 +420,16 @@ pub fn curve_with(
     let rf = match saved_reference {
         Some(r) => r,
         None => {
-            let r = crate::progress::step("one-fluid reference", || reference_on(pore, cfg, comm))?;
-            // Kept at once, so that a curve killed in its first point resumes without it.
-            if let Some(c) = checkpoint.filter(|_| comm.rank() == 0) {
-                save_progress(c, &points, &r)?;
+            let a = axis_of(cfg)?;
+            let rcp = checkpoint.map(|c| rockvox_lbm::permeability::CheckpointConfig { path: c.dir.join(format!("checkpoint-reference{}", c.tag)), every_s: c.every_s, every_steps: None, resume: c.resume });
+            let r = crate::progress::step("one-fluid reference", || reference_with(pore, cfg, comm, rcp))?;
+            // Kept at once, so that a curve killed in its first point resumes without it; then
+            // each rank removes its own reference checkpoint.
+            if let Some(c) = checkpoint {
+                if comm.rank() == 0 {
+                    save_progress(c, &points, &r)?;
+                }
+                rockvox_lbm::checkpoint::remove_ranked(&rockvox_lbm::checkpoint::rank_path(&c.reference_path(a), comm.rank(), comm.size()));
             }
             r
         }
