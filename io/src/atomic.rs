@@ -13,6 +13,28 @@ pub fn temp_path_for(target: &Path) -> PathBuf {
     target.with_file_name(tmp)
 }
 
+/// Remove the temporaries [`temp_path_for`] made for `target` that a process no longer alive
+/// left (a SIGKILL mid-write skips every cleanup): `.NAME.partial-PID` beside `target`, PID not
+/// running. A live process's temporary is kept, whoever it is. Where the system cannot say which
+/// processes run (no `/proc`), nothing is removed.
+pub fn remove_stale_temporaries(target: &Path) {
+    if !Path::new("/proc/self").exists() {
+        return;
+    }
+    let Some(name) = target.file_name().map(|s| s.to_string_lossy().into_owned()) else { return };
+    let prefix = format!(".{name}.partial-");
+    let dir = target.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(Path::new("."));
+    let Ok(entries) = std::fs::read_dir(dir) else { return };
+    for e in entries.flatten() {
+        let file = e.file_name().to_string_lossy().into_owned();
+        let Some(pid) = file.strip_prefix(&prefix).and_then(|p| p.parse::<u32>().ok()) else { continue };
+        if pid != std::process::id() && !Path::new(&format!("/proc/{pid}")).exists() {
+            let p = e.path();
+            let _ = if p.is_dir() { std::fs::remove_dir_all(&p) } else { std::fs::remove_file(&p) };
+        }
+    }
+}
+
 /// Run `f` on a temporary path, then rename it to `target`; on failure the temporary is removed.
 /// For libraries that open files by path themselves (HDF5).
 pub fn with_temp_path<T>(target: &Path, f: impl FnOnce(&Path) -> Result<T>) -> Result<T> {
@@ -156,6 +178,7 @@ impl OutputDir {
         if target.exists() && !target.is_dir() {
             return Err(Error::new(target, "exists and is not a folder; choose a folder path for the output"));
         }
+        remove_stale_temporaries(target);
         let staging = temp_path_for(target);
         let _ = std::fs::remove_dir_all(&staging);
         std::fs::create_dir_all(&staging).map_err(|e| Error::io(target, e))?;
@@ -214,6 +237,30 @@ mod tests {
         assert!(OutputLock::acquire(&out).unwrap().is_some());
         // No parent folder: nothing to guard.
         assert!(OutputLock::acquire(&d.path().join("missing/out")).unwrap().is_none());
+    }
+
+    /// A staging folder left by a killed run (its process gone) is removed when the output is
+    /// staged again; a live process's is kept.
+    #[cfg(target_os = "linux")]
+    #[test]
+    fn a_dead_runs_staging_folder_goes_and_a_live_ones_stays() {
+        let d = tempfile::tempdir().unwrap();
+        let out = d.path().join("out");
+        // Above any pid_max (at most 2²²), so no process has it.
+        let dead = d.path().join(".out.partial-4000000000");
+        let live = d.path().join(format!(".out.partial-{}", std::os::unix::process::parent_id()));
+        for p in [&dead, &live] {
+            std::fs::create_dir_all(p).unwrap();
+            std::fs::write(p.join("big.raw"), b"partial").unwrap();
+        }
+        std::fs::write(d.path().join(".out.partial-x"), b"not a pid").unwrap();
+        let staged = OutputDir::create(&out).unwrap();
+        assert!(!dead.exists(), "a dead run's staging folder stayed");
+        assert!(live.join("big.raw").exists(), "a live process's staging folder went");
+        assert!(d.path().join(".out.partial-x").exists());
+        staged.write("a.txt", b"a").unwrap();
+        staged.commit().unwrap();
+        assert!(out.join("a.txt").exists());
     }
 
     /// `out`, `out/.` and `out/sub/..` name one output and share its lock.

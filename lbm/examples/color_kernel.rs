@@ -1,10 +1,12 @@
 //! Times the colour-gradient kernel alone, for kernel A/B comparisons that need only this crate
 //! built (`rockvox bench color` is the benchmark of record, docs/benchmarks.md).
 //!
-//! `cargo run --release -p rockvox-lbm --example color_kernel [EDGE] [STEPS] [f32|f64] [mrt|trt]`
+//! `cargo run --release -p rockvox-lbm --example color_kernel [EDGE] [STEPS] [f32|f64] [mrt|trt] [pack|box]`
 //!
 //! The medium is overlapping spheres of radius 6 at porosity ≈ 0.4 (`bench color`'s pack, by a
-//! simpler seeded placement), fully periodic; the timed steps follow one untimed pair.
+//! simpler seeded placement), or with `box` an empty box, whose table rows are nearly all runs
+//! (the kernel without the cost of a porous geometry's table); fully periodic; the timed steps
+//! follow one untimed pair.
 use ndarray::Array3;
 use rockvox_lbm::collision::Real;
 use rockvox_lbm::color_gradient::{ColorParams, Relaxation};
@@ -78,7 +80,11 @@ fn main() {
     assert!(steps >= 2, "STEPS: at least 2 (steps are timed in pairs)");
     let precision = arg(3).unwrap_or_else(|| "f32".into());
     let relaxation: Relaxation = arg(4).map(|v| v.parse().expect("mrt or trt")).unwrap_or_default();
-    let fluid = pack(edge);
+    let fluid = match arg(5).as_deref() {
+        None | Some("pack") => pack(edge),
+        Some("box") => Array3::from_elem((edge, edge, edge), true),
+        Some(other) => panic!("medium {other:?}: pack or box"),
+    };
     match precision.as_str() {
         "f64" => run::<f64>(&fluid, steps, relaxation),
         "f32" => run::<f32>(&fluid, steps, relaxation),

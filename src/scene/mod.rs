@@ -236,6 +236,7 @@ pub fn run_scene(scene: &Scene, base: &Path, out: Option<&Path>) -> Result<(Repo
     let parent = folder.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
     std::fs::create_dir_all(parent).map_err(|e| Error::Io(rockvox_io::Error::new(parent, format!("cannot create the output's parent folder: {e}"))))?;
     let _lock = rockvox_io::atomic::OutputLock::acquire(&folder)?;
+    rockvox_io::atomic::remove_stale_temporaries(&folder);
     let tmp = parent.join(format!(".{}.partial-{}", folder.file_name().unwrap_or_default().to_string_lossy(), std::process::id()));
     let _ = std::fs::remove_dir_all(&tmp);
     std::fs::create_dir_all(&tmp).map_err(|e| Error::Io(rockvox_io::Error::new(&tmp, format!("cannot create: {e}"))))?;
