@@ -214,8 +214,37 @@ pub type Cells<T> = AVec<T, ConstAlign<64>>;
 /// first read and a copy (with a TLB flush on every core) on the first write.
 pub fn first_touch_zeros<T: Real>(n: usize) -> Cells<T> {
     let mut v = Cells::<T>::with_capacity(64, n);
+    huge_pages(v.as_ptr() as usize, n * std::mem::size_of::<T>());
     v.resize(n, T::zero());
     v
+}
+
+/// Ask the kernel to back `len` bytes at `addr` with transparent huge pages (2 MiB on x86-64),
+/// before their first touch. Where THP is in `madvise` mode (the common default) large
+/// anonymous arrays otherwise get 4 KiB pages, and the odd step's table-driven accesses, spread
+/// over some forty arrays and bands, miss the TLB. Advisory: where it is refused or THP is off,
+/// nothing changes.
+fn huge_pages(addr: usize, len: usize) {
+    const HUGE: usize = 2 << 20;
+    if len < 2 * HUGE {
+        return;
+    }
+    #[cfg(target_os = "linux")]
+    {
+        // The whole pages inside the array: madvise needs a page-aligned start.
+        let start = addr.next_multiple_of(4096);
+        let end = addr + len;
+        if end > start {
+            // SAFETY: madvise with MADV_HUGEPAGE changes no memory contents and no mapping the
+            // program sees; the range lies within this allocation (whole pages from its first
+            // page boundary to its end's page), which is still owned and not yet touched.
+            unsafe {
+                libc::madvise(start as *mut libc::c_void, (end - start) / 4096 * 4096, libc::MADV_HUGEPAGE);
+            }
+        }
+    }
+    #[cfg(not(target_os = "linux"))]
+    let _ = (addr, len);
 }
 
 /// ρ and the half-force velocity of the node in slot column `k` (natural layout, stride `st`).
