@@ -332,8 +332,9 @@ impl<T: Real> ColorCollision<T> {
             for q in 1..7 {
                 let (ax, sign) = ((q - 1) / 2, if q % 2 == 1 { one } else { -one });
                 let (eu, en) = (sign * v[ax], sign * n[ax]);
-                let x = w7 * (rn * (one + k7 * eu) + seg * en);
-                let y = w7 * (rw * (one + k7 * eu) - seg * en);
+                let adv = k7.mul_add(eu, one);
+                let x = w7 * rn.mul_add(adv, seg * en);
+                let y = w7 * rw.mul_add(adv, -(seg * en));
                 a[q][l] = x;
                 b[q][l] = y;
                 sa = sa + x;
@@ -376,8 +377,10 @@ impl<T: Real> ColorCollision<T> {
             let eu = sign * u[ax];
             let en = sign * n[ax];
             let w = self.w7[q];
-            a[q] = w * (rho_n * (T::one() + k * eu) + seg * en);
-            b[q] = w * (rho_w * (T::one() + k * eu) - seg * en);
+            // Fused as the batch path fuses them (`collide_batch`), for the same bits.
+            let adv = k.mul_add(eu, T::one());
+            a[q] = w * rho_n.mul_add(adv, seg * en);
+            b[q] = w * rho_w.mul_add(adv, -(seg * en));
             sa = sa + a[q];
             sb = sb + b[q];
         }

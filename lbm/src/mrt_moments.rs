@@ -29,24 +29,24 @@ pub fn forward<T: Real>(g: &[T; Q]) -> [T; Q] {
     let jy = dy + d7 - d9 + d15 + d17;
     let jz = dz + d11 - d13 + d15 - d17;
     let (c5, c2, c4, c8, c11, c12, c30) = (T::c(5.0), T::c(2.0), T::c(4.0), T::c(8.0), T::c(11.0), T::c(12.0), T::c(30.0));
-    let axx = c2 * sx - sy - sz;
-    let exx = exy + exz - c2 * eyz;
+    let axx = c2.mul_add(sx, -(sy + sz));
+    let exx = (-c2).mul_add(eyz, exy + exz);
     let aww = sy - sz;
     let eww = exy - exz;
     [
         g[0] + faces + edges,
-        -c30 * g[0] - c11 * faces + c8 * edges,
-        c12 * g[0] - c4 * faces + edges,
+        c8.mul_add(edges, (-c11).mul_add(faces, -c30 * g[0])),
+        (-c4).mul_add(faces, c12.mul_add(g[0], edges)),
         jx,
-        jx - c5 * dx,
+        (-c5).mul_add(dx, jx),
         jy,
-        jy - c5 * dy,
+        (-c5).mul_add(dy, jy),
         jz,
-        jz - c5 * dz,
+        (-c5).mul_add(dz, jz),
         axx + exx,
-        -c2 * axx + exx,
+        (-c2).mul_add(axx, exx),
         aww + eww,
-        -c2 * aww + eww,
+        (-c2).mul_add(aww, eww),
         s7 - s9,
         s15 - s17,
         s11 - s13,
@@ -60,24 +60,26 @@ pub fn forward<T: Real>(g: &[T; Q]) -> [T; Q] {
 #[inline(always)]
 pub fn transpose<T: Real>(c: &[T; Q]) -> [T; Q] {
     let (c2, c4, c8, c11, c12, c30) = (T::c(2.0), T::c(4.0), T::c(8.0), T::c(11.0), T::c(12.0), T::c(30.0));
-    let face = c[0] - c11 * c[1] - c4 * c[2];
-    let edge = c[0] + c8 * c[1] + c[2];
+    let face = (-c4).mul_add(c[2], (-c11).mul_add(c[1], c[0]));
+    let edge = c8.mul_add(c[1], c[0] + c[2]);
     // Faces ±x, ±y, ±z: the even part, then ± the odd part.
-    let fx = face + c2 * c[9] - c4 * c[10];
-    let fy = face - c[9] + c2 * c[10] + c[11] - c2 * c[12];
-    let fz = face - c[9] + c2 * c[10] - c[11] + c2 * c[12];
-    let (ox, oy, oz) = (c[3] - c4 * c[4], c[5] - c4 * c[6], c[7] - c4 * c[8]);
+    let fx = (-c4).mul_add(c[10], c2.mul_add(c[9], face));
+    let yz = c2.mul_add(c[10], face - c[9]);
+    let w = (-c2).mul_add(c[12], c[11]);
+    let (fy, fz) = (yz + w, yz - w);
+    let (ox, oy, oz) = ((-c4).mul_add(c[4], c[3]), (-c4).mul_add(c[6], c[5]), (-c4).mul_add(c[8], c[7]));
     // Edges: the plane's even part, its shear stress, and the two odd axis parts.
-    let exy = edge + c[9] + c[10] + c[11] + c[12];
-    let exz = edge + c[9] + c[10] - c[11] - c[12];
-    let eyz = edge - c2 * (c[9] + c[10]);
+    let (s910, s1112) = (c[9] + c[10], c[11] + c[12]);
+    let exy = edge + s910 + s1112;
+    let exz = edge + s910 - s1112;
+    let eyz = (-c2).mul_add(s910, edge);
     let (xa, ya) = (c[3] + c[4] + c[16], c[5] + c[6] - c[17]);
     let (xb, zb) = (c[3] + c[4] - c[16], c[7] + c[8] + c[18]);
     let (yc, zc) = (c[5] + c[6] + c[17], c[7] + c[8] - c[18]);
     let (pxy, pxz, pyz) = (exy + c[13], exz + c[15], eyz + c[14]);
     let (mxy, mxz, myz) = (exy - c[13], exz - c[15], eyz - c[14]);
     [
-        c[0] - c30 * c[1] + c12 * c[2],
+        c12.mul_add(c[2], (-c30).mul_add(c[1], c[0])),
         fx + ox,
         fx - ox,
         fy + oy,
@@ -135,7 +137,7 @@ pub fn inverse_norms<T: Real>() -> [T; Q] {
 pub fn relax<T: Real>(m: &[T; Q], eq: &[T; Q], src: &[T; Q], rates: &[T; Q], fs: &[T; Q], inv_norm: &[T; Q]) -> [T; Q] {
     let mut dc = [T::zero(); Q];
     for k in 0..Q {
-        dc[k] = (-rates[k] * (m[k] - eq[k]) + fs[k] * src[k]) * inv_norm[k];
+        dc[k] = (-rates[k]).mul_add(m[k] - eq[k], fs[k] * src[k]) * inv_norm[k];
     }
     transpose(&dc)
 }
