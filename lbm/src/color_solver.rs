@@ -648,18 +648,13 @@ unsafe fn prefetch_mass_rows<T: Real>(t: &Table, st: usize, a: *const T, b: *con
 fn gradient_row<T: Real>(cg: &mut [[T; LANES]; 3], j: usize, pn: &[T; LANES]) {
     let w = T::c(3.0) * T::c(W[j]);
     for ax in 0..3 {
-        match E[j][ax] {
-            1 => {
-                for l in 0..LANES {
-                    cg[ax][l] = cg[ax][l] + w * pn[l];
-                }
-            }
-            -1 => {
-                for l in 0..LANES {
-                    cg[ax][l] = cg[ax][l] - w * pn[l];
-                }
-            }
-            _ => {}
+        let we = match E[j][ax] {
+            1 => w,
+            -1 => -w,
+            _ => continue,
+        };
+        for l in 0..LANES {
+            cg[ax][l] = we.mul_add(pn[l], cg[ax][l]);
         }
     }
 }
