@@ -32,7 +32,8 @@ pub struct BenchRelpermArgs {
     pub force: f64,
     /// Step limit per point: the default lies above the 15 000–31 500 steps in which every point
     /// of the default 128³ curve is steady (docs/relperm.md), so the benchmark times a steady
-    /// curve (48 minutes on two cores at ~49 pore-MLUPS).
+    /// curve (29 minutes on two cores at ~81 pore-MLUPS in a quiet hour, 48 at ~49 in a noisy
+    /// one).
     #[arg(long, default_value_t = 40000)]
     pub max_steps: u64,
     #[arg(long, default_value_t = 500)]
