@@ -330,7 +330,11 @@ impl CurveCheckpoint {
     fn point_path(&self, i: usize) -> std::path::PathBuf {
         self.dir.join(format!("checkpoint-point{}-{i}", self.tag))
     }
-    /// The one-fluid reference's checkpoint, as the single-phase solver names it for `axis`.
+    /// The one-fluid reference's checkpoint path given to the single-phase solver.
+    fn reference_base(&self) -> std::path::PathBuf {
+        self.dir.join(format!("checkpoint-reference{}", self.tag))
+    }
+    /// That checkpoint's file, as the single-phase solver names it for `axis`.
     fn reference_path(&self, axis: usize) -> std::path::PathBuf {
         self.dir.join(format!("checkpoint-reference{}-{}", self.tag, ["x", "y", "z"][axis]))
     }
@@ -421,7 +425,7 @@ pub fn curve_with(
         Some(r) => r,
         None => {
             let a = axis_of(cfg)?;
-            let rcp = checkpoint.map(|c| rockvox_lbm::permeability::CheckpointConfig { path: c.dir.join(format!("checkpoint-reference{}", c.tag)), every_s: c.every_s, every_steps: None, resume: c.resume });
+            let rcp = checkpoint.map(|c| rockvox_lbm::permeability::CheckpointConfig { path: c.reference_base(), every_s: c.every_s, every_steps: None, resume: c.resume });
             let r = crate::progress::step("one-fluid reference", || reference_with(pore, cfg, comm, rcp))?;
             // Kept at once, so that a curve killed in its first point resumes without it; then
             // each rank removes its own reference checkpoint.
