@@ -178,10 +178,12 @@ fn continuation_falls_back_where_it_cannot_reach() {
 
 /// A curve keeps its one-fluid reference in its progress as soon as it has it, and a resumed
 /// curve takes it from there instead of running it again: with the kept flux doubled, the
-/// resumed curve's first point is the kept one and its second has half the k_r.
+/// resumed curve's first point is the kept one and its second has half the k_r. While it runs
+/// it reports the reference and every check (k_r as the point's history has them), and keeps
+/// its finished points as CSV beside the progress.
 #[test]
 fn a_resumed_curve_takes_its_reference_from_the_progress() {
-    use rockvox::analysis::relperm::{curve_with, CurveCheckpoint, CurveOptions};
+    use rockvox::analysis::relperm::{curve_with, CurveCheckpoint, CurveEvent, CurveOptions};
     use rockvox::analysis::two_phase::{initial_states, InitMethod};
     let (labels, _) = rockvox::generate::porous_media::overlapping_spheres([16, 16, 16], 3.0, 0.45, 4).unwrap();
     let pore = labels.mapv(|v| v == 0);
@@ -196,13 +198,42 @@ fn a_resumed_curve_takes_its_reference_from_the_progress() {
     let v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&progress).unwrap()).unwrap();
     assert_eq!(v["points"].as_array().map(Vec::len), Some(0));
     assert_eq!(v["reference"]["flux"].as_f64(), Some(none.reference.flux));
-    let full = curve_with(&pore, &states, &cfg, &CurveOptions { checkpoint: Some(cp(false)), ..CurveOptions::new(None, 0.03) }, |_, _, _| Ok(())).unwrap();
+    // The running curve reports its reference once and every check of each point, in order.
+    let events = std::cell::RefCell::new(Vec::new());
+    let log = |e: &CurveEvent| {
+        events.borrow_mut().push(match e {
+            CurveEvent::Reference { from_progress, .. } => (0, u64::from(*from_progress), f64::NAN),
+            CurveEvent::Check { point, of, check, k_rw, .. } => {
+                assert_eq!(*of, 2);
+                (*point, check.step, *k_rw)
+            }
+        })
+    };
+    let full = curve_with(&pore, &states, &cfg, &CurveOptions { checkpoint: Some(cp(false)), on_event: Some(&log), ..CurveOptions::new(None, 0.03) }, |_, _, _| Ok(())).unwrap();
+    let ev = events.borrow().clone();
+    let of_point = |i: usize| ev.iter().filter(|e| e.0 == i).map(|e| (e.1, e.2)).collect::<Vec<_>>();
+    assert_eq!(ev[0].0, 0, "the reference comes first: {ev:?}");
+    assert_eq!(ev.iter().filter(|e| e.0 == 0).map(|e| e.1).collect::<Vec<_>>(), vec![0], "one reference, run now: {ev:?}");
+    for (i, p) in full.points.iter().enumerate() {
+        // The events' k_r are the history's (the measured fluxes at each check).
+        let got: Vec<(u64, f64)> = of_point(i + 1);
+        let want: Vec<(u64, f64)> = p.history.iter().map(|h| (h[0] as u64, h[2])).collect();
+        assert_eq!(got, want, "point {}", i + 1);
+    }
+    // The finished points as CSV beside the progress, for reading while the curve runs.
+    let csv = std::fs::read_to_string(dir.path().join("relperm-progress.csv")).unwrap();
+    assert_eq!(csv, rockvox::analysis::relperm::Curve::csv(&full.points));
+    assert_eq!(csv.lines().count(), 3);
     // Cut the progress back to its first point, with the reference's flux doubled.
     let mut v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&progress).unwrap()).unwrap();
     v["points"].as_array_mut().unwrap().truncate(1);
     v["reference"]["flux"] = serde_json::json!(2.0 * full.reference.flux);
     std::fs::write(&progress, v.to_string()).unwrap();
-    let resumed = curve_with(&pore, &states, &cfg, &CurveOptions { checkpoint: Some(cp(true)), ..CurveOptions::new(None, 0.03) }, |_, _, _| Ok(())).unwrap();
+    events.borrow_mut().clear();
+    let resumed = curve_with(&pore, &states, &cfg, &CurveOptions { checkpoint: Some(cp(true)), on_event: Some(&log), ..CurveOptions::new(None, 0.03) }, |_, _, _| Ok(())).unwrap();
+    let ev = events.borrow().clone();
+    assert_eq!((ev[0].0, ev[0].1), (0, 1), "the resumed curve's reference is the kept one: {ev:?}");
+    assert!(ev.iter().skip(1).all(|e| e.0 == 2), "only the second point runs again: {ev:?}");
     assert_eq!(resumed.reference.flux, 2.0 * full.reference.flux, "the reference was run again");
     assert_eq!(resumed.points[0].k_rw, full.points[0].k_rw);
     for (a, b) in [(resumed.points[1].k_rw, full.points[1].k_rw), (resumed.points[1].k_rn, full.points[1].k_rn)] {

@@ -183,8 +183,10 @@ fn run_point(
         let reached = cfg.ca_control.is_some_and(|cc| (c.ca / cc.target - 1.0).abs() < cc.tolerance);
         if ctl.unreachable { "unreachable" } else if reached { "reached" } else { "not reached" }.to_string()
     });
-    let q1_at = |f: f64| reference.flux * if f != 0.0 { f } else { cfg.force[a] } / reference.force;
-    let history = r.checks.iter().map(|c| [c.step as f64, c.s_w, c.q_w[a] / q1_at(c.force[a]), cfg.viscosity_ratio * c.q_n[a] / q1_at(c.force[a])]).collect();
+    let history = r.checks.iter().map(|c| {
+        let (k_rw, k_rn) = check_kr(c, cfg, reference, a);
+        [c.step as f64, c.s_w, k_rw, k_rn]
+    }).collect();
     let p = PointResult {
         target_s_w,
         s_w_start,
@@ -208,6 +210,13 @@ fn run_point(
         history,
     };
     Ok((p, r))
+}
+
+/// k_rw and k_rn from one check's measured fluxes along axis `a` (not extrapolated), against
+/// the reference's flux at the force of the interval that ended there.
+fn check_kr(c: &Check, cfg: &TwoPhaseConfig, reference: &Reference, a: usize) -> (f64, f64) {
+    let q1 = reference.flux * if c.force[a] != 0.0 { c.force[a] } else { cfg.force[a] } / reference.force;
+    (c.q_w[a] / q1, cfg.viscosity_ratio * c.q_n[a] / q1)
 }
 
 /// Sets `p_c_pa` from the physical interfacial tension `sigma` (N/m) and voxel size `dx` (m):
@@ -264,6 +273,17 @@ impl std::str::FromStr for Continuation {
 /// grown or shrunk that far starts from its own state.
 const CONTINUATION_REACH: f64 = 0.01;
 
+/// What a running curve reports between its finished points (which go to `progress`), so a
+/// caller can show a run of hours as it goes.
+#[derive(Clone, Copy, Debug)]
+pub enum CurveEvent<'a> {
+    /// The one-fluid reference is known: run now, or taken from a resumed curve's progress
+    /// (`from_progress`).
+    Reference { reference: &'a Reference, from_progress: bool },
+    /// A check of point `point` (1-based) of `of`, with k_r from its measured fluxes.
+    Check { point: usize, of: usize, check: &'a Check, k_rw: f64, k_rn: f64 },
+}
+
 /// How a curve runs, besides the model's settings.
 #[derive(Clone)]
 pub struct CurveOptions<'a> {
@@ -280,11 +300,13 @@ pub struct CurveOptions<'a> {
     /// The ranks the lattice is cut among ([`rockvox_lbm::communicator`]); every rank runs the
     /// curve with the same arguments, and only the first writes the progress files.
     pub comm: &'a dyn rockvox_lbm::communicator::Communicator,
+    /// Called with each [`CurveEvent`] (none: not reported).
+    pub on_event: Option<&'a dyn Fn(&CurveEvent)>,
 }
 
 impl CurveOptions<'_> {
     pub fn new(voxel_m: Option<f64>, sigma: f64) -> Self {
-        Self { voxel_m, sigma, checkpoint: None, continuation: Continuation::Fresh, dist2: None, thickness: None, comm: &rockvox_lbm::communicator::Solo }
+        Self { voxel_m, sigma, checkpoint: None, continuation: Continuation::Fresh, dist2: None, thickness: None, comm: &rockvox_lbm::communicator::Solo, on_event: None }
     }
 }
 
@@ -304,7 +326,8 @@ pub fn curve(
 }
 
 /// Where a curve keeps its progress: the one-fluid reference and the finished points
-/// (`relperm-progress{tag}.json`, written once the reference is done and after each point), the
+/// (`relperm-progress{tag}.json`, written once the reference is done and after each point, and
+/// the finished points as CSV beside it, `relperm-progress{tag}.csv`, to read while it runs), the
 /// finished points' fluid distributions for continuation (`relperm-state{tag}-{i}.bin`), and the
 /// running reference's or point's checkpoint (`checkpoint-reference{tag}-{axis}`,
 /// `checkpoint-point{tag}-{i}`, every `every_s` seconds) in `dir`. Resumed, a finished reference
@@ -324,6 +347,9 @@ impl CurveCheckpoint {
     fn progress_path(&self) -> std::path::PathBuf {
         self.dir.join(format!("relperm-progress{}.json", self.tag))
     }
+    fn progress_csv_path(&self) -> std::path::PathBuf {
+        self.dir.join(format!("relperm-progress{}.csv", self.tag))
+    }
     fn state_path(&self, i: usize) -> std::path::PathBuf {
         self.dir.join(format!("relperm-state{}-{i}.bin", self.tag))
     }
@@ -341,6 +367,7 @@ impl CurveCheckpoint {
     /// Remove what the curve left (after it has finished and its results are written).
     pub fn clear(&self, points: usize) {
         let _ = std::fs::remove_file(self.progress_path());
+        let _ = std::fs::remove_file(self.progress_csv_path());
         (0..3).for_each(|a| rockvox_lbm::checkpoint::remove_all(&self.reference_path(a)));
         for i in 0..points {
             let _ = std::fs::remove_file(self.state_path(i));
@@ -418,9 +445,17 @@ pub fn curve_with(
     }
     let comm = opts.comm;
     let save_progress = |c: &CurveCheckpoint, points: &[PointResult], rf: &Reference| -> Result<()> {
+        // The CSV first: the JSON is what a resumed curve reads, so it names no point the CSV lacks.
+        rockvox_io::atomic::write_bytes(&c.progress_csv_path(), Curve::csv(points).as_bytes())?;
         rockvox_io::atomic::write_bytes(&c.progress_path(), serde_json::to_string(&serde_json::json!({ "key": key, "points": points, "reference": rf }))?.as_bytes())?;
         Ok(())
     };
+    let report = |e: CurveEvent| {
+        if let Some(f) = opts.on_event {
+            f(&e);
+        }
+    };
+    let from_progress = saved_reference.is_some();
     let rf = match saved_reference {
         Some(r) => r,
         None => {
@@ -438,6 +473,7 @@ pub fn curve_with(
             r
         }
     };
+    report(CurveEvent::Reference { reference: &rf, from_progress });
     let k_md = opts.voxel_m.map(|d| crate::units::m2_to_md(rf.k_lattice * d * d));
     let mut phase_slices = vec![None; points.len()];
     for (i, p) in points.iter().enumerate() {
@@ -471,7 +507,11 @@ pub fn curve_with(
             Some(c) => (&c.nonwetting, c.method.as_str()),
             None => (&st.nonwetting, st.method.as_str()),
         };
-        let (mut p, r) = run_point(pore, nw, cfg, &rf, *t, method, ccp.as_ref(), comm, |_| {})?;
+        let a = axis_of(cfg)?;
+        let (mut p, r) = run_point(pore, nw, cfg, &rf, *t, method, ccp.as_ref(), comm, |c| {
+            let (k_rw, k_rn) = check_kr(c, cfg, &rf, a);
+            report(CurveEvent::Check { point: i + 1, of: states.len(), check: c, k_rw, k_rn });
+        })?;
         if let Some(dx) = opts.voxel_m {
             with_physical_pc(&mut p, opts.sigma, dx);
         }

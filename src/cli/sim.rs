@@ -288,7 +288,11 @@ fn sim_relperm(
         }
     }
     let first = comm.rank() == 0;
-    let tty = std::io::IsTerminal::is_terminal(&std::io::stderr()) && first;
+    // A curve runs for minutes to hours, so the first rank says how it goes on stderr (stdout
+    // keeps the results): the reference and each point as they come, and the running point's
+    // checks every few seconds on a terminal, every few minutes in a log.
+    let tty = std::io::IsTerminal::is_terminal(&std::io::stderr());
+    let check_every_s = if tty { 10.0 } else { 300.0 };
     // The other ranks stage their (identical) files in a folder of their own, never committed.
     let scratch = std::env::temp_dir().join(format!("rockvox-rank{}-{}", comm.rank(), std::process::id()));
     let dir = rockvox::io::atomic::OutputDir::create(if first { output } else { &scratch })?;
@@ -309,21 +313,41 @@ fn sim_relperm(
         };
         let mut done = Vec::new();
         let file_name = if many { format!("points_{}.csv", name.replace([' ', ',', ':'], "_").replace('−', "-").replace('+', "p")) } else { "points.csv".into() };
-        let opts = CurveOptions { checkpoint: cp.clone(), continuation, comm, ..CurveOptions::new(voxel_m, sigma) };
+        let label = if name.is_empty() { String::new() } else { format!("{name} ") };
+        let last_said = std::cell::Cell::new(std::time::Instant::now());
+        let say = |e: &rockvox::analysis::relperm::CurveEvent| {
+            use rockvox::analysis::relperm::CurveEvent;
+            if !first {
+                return;
+            }
+            match e {
+                CurveEvent::Reference { reference: r, from_progress } => {
+                    let md = voxel_m.map(|d| format!(" = {:.1} mD", rockvox::units::m2_to_md(r.k_lattice * d * d))).unwrap_or_default();
+                    let how = if *from_progress { ", kept from the progress".to_string() } else if r.resumed_from > 0 { format!(", resumed at step {}", r.resumed_from) } else { String::new() };
+                    eprintln!("{label}one-fluid reference: k = {:.4e} voxel²{md} ({} steps{how}, {:.0} s into the run)", r.k_lattice, r.steps, t0.elapsed().as_secs_f64());
+                    last_said.set(std::time::Instant::now());
+                }
+                CurveEvent::Check { point, of, check: c, k_rw, k_rn } => {
+                    if last_said.get().elapsed().as_secs_f64() >= check_every_s {
+                        eprintln!("{label}point {point}/{of}: step {}, S_w {:.4}, k_rw {:.4}, k_rn {:.4}, Ca {:.2e} (measured, not yet steady)", c.step, c.s_w, k_rw, k_rn, c.ca);
+                        last_said.set(std::time::Instant::now());
+                    }
+                }
+            }
+        };
+        let opts = CurveOptions { checkpoint: cp.clone(), continuation, comm, on_event: Some(&say), ..CurveOptions::new(voxel_m, sigma) };
         let cv = curve_with(p, states, c, &opts, |i, n, q| {
             done.push(q.clone());
             rockvox::io::atomic::write_bytes(&dir.path(&file_name), Curve::csv(&done).as_bytes())?;
             finished += 1;
-            if tty {
+            if first {
                 let left = t0.elapsed().as_secs_f64() / finished as f64 * (total - finished) as f64;
-                eprintln!("{name} point {i}/{n}: S_w {:.4} k_rw {:.4} k_rn {:.4} ({} steps{}), ETA {:.0} s", q.s_w, q.k_rw, q.k_rn, q.steps, if q.converged { "" } else { ", NOT steady" }, left);
+                eprintln!("{label}point {i}/{n}: S_w {:.4} k_rw {:.4} k_rn {:.4} ({} steps, {:.0} s{}), ETA {:.0} s", q.s_w, q.k_rw, q.k_rn, q.steps, q.seconds, if q.converged { "" } else { ", NOT steady" }, left);
+                last_said.set(std::time::Instant::now());
             }
             Ok(())
         })
         .with_context(|| format!("{}{}", file.display(), if many { format!(" ({name})") } else { String::new() }))?;
-        if tty {
-            eprintln!("{name} reference: k = {:.4e} voxel²{} ({} steps)", cv.reference.k_lattice, cv.k_md.map(|k| format!(" = {k:.1} mD")).unwrap_or_default(), cv.reference.steps);
-        }
         checkpoints.extend(cp.map(|c| (c, states.len())));
         // Each point's phases and convergence, named after the case where there are several.
         let case = if many { format!("{}_", file_name.trim_start_matches("points_").trim_end_matches(".csv")) } else { String::new() };
