@@ -606,7 +606,8 @@ pub(super) struct RelpermArgs {
     #[arg(long)]
     pub(super) compare_ct_labels: Option<String>,
     /// Save the running point's state this often (minutes; 0: never); finished points are
-    /// kept as they finish. Both live in the output folder until the curve is written.
+    /// kept as they finish (relperm-progress.csv, to read while the curve runs). Both live in
+    /// the output folder until the curve is written.
     #[arg(long, default_value_t = 10.0)]
     pub(super) checkpoint_minutes: f64,
     /// Continue a killed curve from the progress in the output folder (finished points kept,
