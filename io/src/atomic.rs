@@ -13,6 +13,20 @@ pub fn temp_path_for(target: &Path) -> PathBuf {
     target.with_file_name(tmp)
 }
 
+/// `target` as a path with a last name, which the staging folder beside it needs: `.` or a path
+/// ending in `..` becomes the folder it names (so `-o .` writes into the current folder); the
+/// root has no folder beside it and is refused.
+pub fn named_folder(target: &Path) -> Result<PathBuf> {
+    if target.file_name().is_some() {
+        return Ok(target.to_path_buf());
+    }
+    match std::fs::canonicalize(target) {
+        Ok(p) if p.file_name().is_some() => Ok(p),
+        Ok(_) => Err(Error::new(target, "is the root folder, which rockvox does not write into; name an output folder below it (e.g. -o out)")),
+        Err(e) => Err(Error::new(target, format!("cannot resolve the output folder ({e}); name it (e.g. -o out)"))),
+    }
+}
+
 /// Remove the temporaries [`temp_path_for`] made for `target` that a process no longer alive
 /// left (a SIGKILL mid-write skips every cleanup): `.NAME.partial-PID` beside `target`, PID not
 /// running. A live process's temporary is kept, whoever it is. Where the system cannot say which
@@ -38,6 +52,9 @@ pub fn remove_stale_temporaries(target: &Path) {
 /// Run `f` on a temporary path, then rename it to `target`; on failure the temporary is removed.
 /// For libraries that open files by path themselves (HDF5).
 pub fn with_temp_path<T>(target: &Path, f: impl FnOnce(&Path) -> Result<T>) -> Result<T> {
+    if target.is_dir() {
+        return Err(Error::new(target, "is a folder; give this output a file name (e.g. out.csv)"));
+    }
     if let Some(dir) = target.parent().filter(|d| !d.as_os_str().is_empty()) {
         if !dir.is_dir() {
             return Err(Error::new(target, format!("output folder {} does not exist", dir.display())));
@@ -175,6 +192,7 @@ pub struct OutputDir {
 
 impl OutputDir {
     pub fn create(target: &Path) -> Result<OutputDir> {
+        let target = &named_folder(target)?;
         if target.exists() && !target.is_dir() {
             return Err(Error::new(target, "exists and is not a folder; choose a folder path for the output"));
         }
@@ -261,6 +279,27 @@ mod tests {
         staged.write("a.txt", b"a").unwrap();
         staged.commit().unwrap();
         assert!(out.join("a.txt").exists());
+    }
+
+    /// An output folder spelled with `..` (or `.`) is staged beside the folder it names and
+    /// committed into it; the root is refused, and a file output named by a folder is refused
+    /// with the fix instead of the system's "device or resource busy".
+    #[test]
+    fn a_folder_spelled_with_dots_is_the_folder_it_names() {
+        let d = tempfile::tempdir().unwrap();
+        let out = d.path().join("out");
+        std::fs::create_dir_all(out.join("sub")).unwrap();
+        let staged = OutputDir::create(&out.join("sub/..")).unwrap();
+        assert!(staged.path("a.txt").starts_with(d.path()) && staged.path("a.txt").to_string_lossy().contains(".out.partial-"), "{}", staged.path("a.txt").display());
+        staged.write("a.txt", b"a").unwrap();
+        staged.commit().unwrap();
+        assert_eq!(std::fs::read(out.join("a.txt")).unwrap(), b"a");
+        assert!(std::fs::read_dir(d.path()).unwrap().all(|e| !e.unwrap().file_name().to_string_lossy().contains("partial")));
+        let e = named_folder(Path::new("/")).unwrap_err().to_string();
+        assert!(e.contains("root folder") && e.contains("-o out"), "{e}");
+        let e = write_bytes(&out, b"x").unwrap_err().to_string();
+        assert!(e.contains("is a folder") && e.contains("file name"), "{e}");
+        assert!(out.join("sub").is_dir());
     }
 
     /// `out`, `out/.` and `out/sub/..` name one output and share its lock.

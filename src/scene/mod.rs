@@ -232,12 +232,13 @@ fn check_output_folder(folder: &Path) -> Result<()> {
 /// Returns the report and the folder it was written to.
 pub fn run_scene(scene: &Scene, base: &Path, out: Option<&Path>) -> Result<(Report, PathBuf)> {
     let folder = out.map(Path::to_path_buf).or_else(|| scene.output.folder.clone()).unwrap_or_else(|| PathBuf::from("rockvox-out"));
+    let folder = rockvox_io::atomic::named_folder(&folder)?;
     check_output_folder(&folder)?;
     let parent = folder.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
     std::fs::create_dir_all(parent).map_err(|e| Error::Io(rockvox_io::Error::new(parent, format!("cannot create the output's parent folder: {e}"))))?;
     let _lock = rockvox_io::atomic::OutputLock::acquire(&folder)?;
     rockvox_io::atomic::remove_stale_temporaries(&folder);
-    let tmp = parent.join(format!(".{}.partial-{}", folder.file_name().unwrap_or_default().to_string_lossy(), std::process::id()));
+    let tmp = rockvox_io::atomic::temp_path_for(&folder);
     let _ = std::fs::remove_dir_all(&tmp);
     std::fs::create_dir_all(&tmp).map_err(|e| Error::Io(rockvox_io::Error::new(&tmp, format!("cannot create: {e}"))))?;
     let result = (|| -> Result<Report> {
