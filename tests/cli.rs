@@ -201,6 +201,16 @@ fn scene_errors() {
     write("ibb.toml", "[input]\npath = \"slit.tif\"\n[stages.permeability]\nbounce_back = \"interpolated\"\n");
     fails(p, &["run", "ibb.toml", "-o", "o4"], "use \"halfway\"");
     assert!(!p.join("o4").exists());
+    // A scene replaces its output folder whole, so never the folder it is run in (here a
+    // finished output, which `-o .` would otherwise have wiped with the user's files in it),
+    // nor one that holds the scene: both are refused and kept.
+    std::fs::write(p.join("o3/notes.txt"), "mine").unwrap();
+    fails(&p.join("o3"), &["run", "../file.toml", "-o", "."], "is or holds the current folder");
+    std::fs::create_dir(p.join("sc")).unwrap();
+    std::fs::write(p.join("sc/s.toml"), "[input]\npath = \"../slit.tif\"\n[stages.porosity]\n").unwrap();
+    std::fs::write(p.join("sc/report.json"), "{}").unwrap();
+    fails(&p.join("o3"), &["run", "../sc/s.toml", "-o", "../sc"], "is or holds the scene's folder");
+    assert!(p.join("o3/notes.txt").exists() && p.join("o3/report.json").exists() && p.join("sc/s.toml").exists());
 }
 
 #[test]
@@ -805,7 +815,7 @@ fn sim_relperm_killed_and_resumed_is_bit_identical() {
                 let s = saved(&out);
                 let due = match k {
                     0 => s.iter().any(|n| n.starts_with("checkpoint-point")),
-                    1 => s.iter().any(|n| n.starts_with("relperm-progress")),
+                    1 => s.iter().any(|n| n == "relperm-progress.json"),
                     2 => t.elapsed().as_millis() > 1500,
                     _ => s.iter().any(|n| n.starts_with("checkpoint-reference")),
                 };

@@ -202,7 +202,7 @@ fn a_resumed_curve_takes_its_reference_from_the_progress() {
     let events = std::cell::RefCell::new(Vec::new());
     let log = |e: &CurveEvent| {
         events.borrow_mut().push(match e {
-            CurveEvent::Reference { from_progress, .. } => (0, u64::from(*from_progress), f64::NAN),
+            CurveEvent::Reference { from_progress, kept_points, .. } => (0, u64::from(*from_progress), *kept_points as f64),
             CurveEvent::Check { point, of, check, k_rw, .. } => {
                 assert_eq!(*of, 2);
                 (*point, check.step, *k_rw)
@@ -223,7 +223,6 @@ fn a_resumed_curve_takes_its_reference_from_the_progress() {
     // The finished points as CSV beside the progress, for reading while the curve runs.
     let csv = std::fs::read_to_string(dir.path().join("relperm-progress.csv")).unwrap();
     assert_eq!(csv, rockvox::analysis::relperm::Curve::csv(&full.points));
-    assert_eq!(csv.lines().count(), 3);
     // Cut the progress back to its first point, with the reference's flux doubled.
     let mut v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&progress).unwrap()).unwrap();
     v["points"].as_array_mut().unwrap().truncate(1);
@@ -232,8 +231,11 @@ fn a_resumed_curve_takes_its_reference_from_the_progress() {
     events.borrow_mut().clear();
     let resumed = curve_with(&pore, &states, &cfg, &CurveOptions { checkpoint: Some(cp(true)), on_event: Some(&log), ..CurveOptions::new(None, 0.03) }, |_, _, _| Ok(())).unwrap();
     let ev = events.borrow().clone();
-    assert_eq!((ev[0].0, ev[0].1), (0, 1), "the resumed curve's reference is the kept one: {ev:?}");
+    assert_eq!((ev[0].0, ev[0].1, ev[0].2), (0, 1, 1.0), "the resumed curve's reference is the kept one, with one kept point: {ev:?}");
+    let again: Vec<(u64, f64)> = ev.iter().skip(1).map(|e| (e.1, e.2)).collect();
     assert!(ev.iter().skip(1).all(|e| e.0 == 2), "only the second point runs again: {ev:?}");
+    assert_eq!(again, resumed.points[1].history.iter().map(|h| (h[0] as u64, h[2])).collect::<Vec<_>>());
+    assert!(!again.is_empty());
     assert_eq!(resumed.reference.flux, 2.0 * full.reference.flux, "the reference was run again");
     assert_eq!(resumed.points[0].k_rw, full.points[0].k_rw);
     for (a, b) in [(resumed.points[1].k_rw, full.points[1].k_rw), (resumed.points[1].k_rn, full.points[1].k_rn)] {

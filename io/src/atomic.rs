@@ -137,19 +137,9 @@ impl OutputLock {
     /// parent folder, and a path whose last part names no entry (`.`, `..`, `out/..`) is first
     /// resolved to the folder it means.
     pub fn acquire(target: &Path) -> Result<Option<OutputLock>> {
-        let resolved;
-        let target = if target.file_name().is_some() {
-            target
-        } else {
-            match std::fs::canonicalize(target) {
-                Ok(p) if p.file_name().is_some() => {
-                    resolved = p;
-                    resolved.as_path()
-                }
-                // The root, or a folder that does not exist: nothing can be locked beside it.
-                _ => return Ok(None),
-            }
-        };
+        // The root, or a folder that does not exist: nothing can be locked beside it.
+        let Ok(resolved) = named_folder(target) else { return Ok(None) };
+        let target = resolved.as_path();
         let parent = target.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(Path::new("."));
         if !parent.is_dir() {
             return Ok(None);

@@ -176,7 +176,7 @@ fn run_point(
     let c = r.checks.last().ok_or_else(|| Error::Invalid("no check".to_string()))?;
     // The reference's flux at this point's force (Stokes flow is linear in the force).
     let force = if c.force[a] != 0.0 { c.force[a] } else { cfg.force[a] };
-    let q1 = reference.flux * force / reference.force;
+    let q1 = reference_flux(c, cfg, reference, a);
     // The extrapolated fluxes are along the force, whose sign the controller keeps.
     let sign = cfg.force[a].signum();
     let ca_status = r.ca_control.as_ref().map(|ctl| {
@@ -215,8 +215,14 @@ fn run_point(
 /// k_rw and k_rn from one check's measured fluxes along axis `a` (not extrapolated), against
 /// the reference's flux at the force of the interval that ended there.
 fn check_kr(c: &Check, cfg: &TwoPhaseConfig, reference: &Reference, a: usize) -> (f64, f64) {
-    let q1 = reference.flux * if c.force[a] != 0.0 { c.force[a] } else { cfg.force[a] } / reference.force;
+    let q1 = reference_flux(c, cfg, reference, a);
     (c.q_w[a] / q1, cfg.viscosity_ratio * c.q_n[a] / q1)
+}
+
+/// The one-fluid flux at the force of the interval that ended at check `c` (Stokes flow is
+/// linear in the force; a check saved before the force was kept ran at the configured one).
+fn reference_flux(c: &Check, cfg: &TwoPhaseConfig, reference: &Reference, a: usize) -> f64 {
+    reference.flux * if c.force[a] != 0.0 { c.force[a] } else { cfg.force[a] } / reference.force
 }
 
 /// Sets `p_c_pa` from the physical interfacial tension `sigma` (N/m) and voxel size `dx` (m):
@@ -278,8 +284,9 @@ const CONTINUATION_REACH: f64 = 0.01;
 #[derive(Clone, Copy, Debug)]
 pub enum CurveEvent<'a> {
     /// The one-fluid reference is known: run now, or taken from a resumed curve's progress
-    /// (`from_progress`).
-    Reference { reference: &'a Reference, from_progress: bool },
+    /// (`from_progress`), which also kept the first `kept_points` points (reported to
+    /// `progress` next, as they were).
+    Reference { reference: &'a Reference, from_progress: bool, kept_points: usize },
     /// A check of point `point` (1-based) of `of`, with k_r from its measured fluxes.
     Check { point: usize, of: usize, check: &'a Check, k_rw: f64, k_rn: f64 },
 }
@@ -443,6 +450,10 @@ pub fn curve_with(
             last = Some(unpack_bits(&bytes, pore.dim()).ok_or_else(|| Error::Invalid(format!("{}: not this geometry's fluid state; remove it and {} or drop --resume", sp.display(), path.display())))?);
         }
     }
+    if let Some(c) = checkpoint.filter(|c| !c.resume && opts.comm.rank() == 0) {
+        // Another run's finished points must not read as this one's until it has its own.
+        let _ = std::fs::remove_file(c.progress_csv_path());
+    }
     let comm = opts.comm;
     let save_progress = |c: &CurveCheckpoint, points: &[PointResult], rf: &Reference| -> Result<()> {
         // The CSV first: the JSON is what a resumed curve reads, so it names no point the CSV lacks.
@@ -473,7 +484,7 @@ pub fn curve_with(
             r
         }
     };
-    report(CurveEvent::Reference { reference: &rf, from_progress });
+    report(CurveEvent::Reference { reference: &rf, from_progress, kept_points: points.len() });
     let k_md = opts.voxel_m.map(|d| crate::units::m2_to_md(rf.k_lattice * d * d));
     let mut phase_slices = vec![None; points.len()];
     for (i, p) in points.iter().enumerate() {

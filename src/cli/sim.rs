@@ -301,7 +301,8 @@ fn sim_relperm(
     let total: usize = cases.iter().map(|c| c.3.len()).sum();
     let many = cases.len() > 1;
     let mut curves: Vec<(String, Curve)> = Vec::new();
-    let mut finished = 0usize;
+    // Points run by this process (kept ones take no time), for the ETA.
+    let (mut finished, mut run_here) = (0usize, 0usize);
     let mut checkpoints = Vec::new();
     for (k, (name, p, c, states)) in cases.iter().enumerate() {
         let cp = match checkpoint {
@@ -315,13 +316,16 @@ fn sim_relperm(
         let file_name = if many { format!("points_{}.csv", name.replace([' ', ',', ':'], "_").replace('−', "-").replace('+', "p")) } else { "points.csv".into() };
         let label = if name.is_empty() { String::new() } else { format!("{name} ") };
         let last_said = std::cell::Cell::new(std::time::Instant::now());
+        // The points a resumed curve kept from its progress, reported again before it runs on.
+        let kept = std::cell::Cell::new(0usize);
         let say = |e: &rockvox::analysis::relperm::CurveEvent| {
             use rockvox::analysis::relperm::CurveEvent;
             if !first {
                 return;
             }
             match e {
-                CurveEvent::Reference { reference: r, from_progress } => {
+                CurveEvent::Reference { reference: r, from_progress, kept_points } => {
+                    kept.set(*kept_points);
                     let md = voxel_m.map(|d| format!(" = {:.1} mD", rockvox::units::m2_to_md(r.k_lattice * d * d))).unwrap_or_default();
                     let how = if *from_progress { ", kept from the progress".to_string() } else if r.resumed_from > 0 { format!(", resumed at step {}", r.resumed_from) } else { String::new() };
                     eprintln!("{label}one-fluid reference: k = {:.4e} voxel²{md} ({} steps{how}, {:.0} s into the run)", r.k_lattice, r.steps, t0.elapsed().as_secs_f64());
@@ -340,9 +344,15 @@ fn sim_relperm(
             done.push(q.clone());
             rockvox::io::atomic::write_bytes(&dir.path(&file_name), Curve::csv(&done).as_bytes())?;
             finished += 1;
+            let was_kept = i <= kept.get();
+            run_here += usize::from(!was_kept);
             if first {
-                let left = t0.elapsed().as_secs_f64() / finished as f64 * (total - finished) as f64;
-                eprintln!("{label}point {i}/{n}: S_w {:.4} k_rw {:.4} k_rn {:.4} ({} steps, {:.0} s{}), ETA {:.0} s", q.s_w, q.k_rw, q.k_rn, q.steps, q.seconds, if q.converged { "" } else { ", NOT steady" }, left);
+                let eta = if was_kept {
+                    " (kept from the progress)".to_string()
+                } else {
+                    format!(", ETA {:.0} s", t0.elapsed().as_secs_f64() / run_here as f64 * (total - finished) as f64)
+                };
+                eprintln!("{label}point {i}/{n}: S_w {:.4} k_rw {:.4} k_rn {:.4} ({} steps, {:.0} s{}){eta}", q.s_w, q.k_rw, q.k_rn, q.steps, q.seconds, if q.converged { "" } else { ", NOT steady" });
                 last_said.set(std::time::Instant::now());
             }
             Ok(())

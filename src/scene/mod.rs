@@ -234,6 +234,15 @@ pub fn run_scene(scene: &Scene, base: &Path, out: Option<&Path>) -> Result<(Repo
     let folder = out.map(Path::to_path_buf).or_else(|| scene.output.folder.clone()).unwrap_or_else(|| PathBuf::from("rockvox-out"));
     let folder = rockvox_io::atomic::named_folder(&folder)?;
     check_output_folder(&folder)?;
+    // A scene replaces its output folder whole: never one that holds the user's working folder
+    // or the scene itself.
+    if let Ok(f) = std::fs::canonicalize(&folder) {
+        for (what, p) in [("the current folder", std::env::current_dir().ok()), ("the scene's folder", std::fs::canonicalize(base).ok())] {
+            if p.is_some_and(|p| p.starts_with(&f)) {
+                fail!("{}: is or holds {what}, and a scene replaces its output folder whole; name a new folder (e.g. -o out)", folder.display());
+            }
+        }
+    }
     let parent = folder.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
     std::fs::create_dir_all(parent).map_err(|e| Error::Io(rockvox_io::Error::new(parent, format!("cannot create the output's parent folder: {e}"))))?;
     let _lock = rockvox_io::atomic::OutputLock::acquire(&folder)?;
