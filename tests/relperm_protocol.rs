@@ -179,7 +179,8 @@ fn continuation_falls_back_where_it_cannot_reach() {
 /// A curve keeps its one-fluid reference in its progress as soon as it has it, and a resumed
 /// curve takes it from there instead of running it again: with the kept flux doubled, the
 /// resumed curve's first point is the kept one and its second has half the k_r. While it runs
-/// it reports the reference and every check (k_r as the point's history has them), and keeps
+/// it reports the reference's checks, the reference, and every check of a point (k_r as the
+/// point's history has them), and keeps
 /// its finished points as CSV beside the progress.
 #[test]
 fn a_resumed_curve_takes_its_reference_from_the_progress() {
@@ -200,9 +201,14 @@ fn a_resumed_curve_takes_its_reference_from_the_progress() {
     assert_eq!(v["reference"]["flux"].as_f64(), Some(none.reference.flux));
     // The running curve reports its reference once and every check of each point, in order.
     let events = std::cell::RefCell::new(Vec::new());
+    let reference_checks = std::cell::RefCell::new(Vec::new());
     let log = |e: &CurveEvent| {
         events.borrow_mut().push(match e {
             CurveEvent::Reference { from_progress, kept_points, .. } => (0, u64::from(*from_progress), *kept_points as f64),
+            CurveEvent::ReferenceCheck { step, residual } => {
+                reference_checks.borrow_mut().push((*step, *residual));
+                return;
+            }
             CurveEvent::Check { point, of, check, k_rw, .. } => {
                 assert_eq!(*of, 2);
                 (*point, check.step, *k_rw)
@@ -211,6 +217,11 @@ fn a_resumed_curve_takes_its_reference_from_the_progress() {
     };
     let full = curve_with(&pore, &states, &cfg, &CurveOptions { checkpoint: Some(cp(false)), on_event: Some(&log), ..CurveOptions::new(None, 0.03) }, |_, _, _| Ok(())).unwrap();
     let ev = events.borrow().clone();
+    // The reference's checks come before it is known, every check interval, until its test holds.
+    let rc = reference_checks.borrow().clone();
+    assert!(rc.len() >= 2 && rc.windows(2).all(|w| w[1].0 > w[0].0), "{rc:?}");
+    assert_eq!(rc.last().unwrap().0, full.reference.steps);
+    assert!(rc.last().unwrap().1 < rockvox::analysis::relperm::REFERENCE_TOL, "{rc:?}");
     let of_point = |i: usize| ev.iter().filter(|e| e.0 == i).map(|e| (e.1, e.2)).collect::<Vec<_>>();
     assert_eq!(ev[0].0, 0, "the reference comes first: {ev:?}");
     assert_eq!(ev.iter().filter(|e| e.0 == 0).map(|e| e.1).collect::<Vec<_>>(), vec![0], "one reference, run now: {ev:?}");
@@ -229,9 +240,11 @@ fn a_resumed_curve_takes_its_reference_from_the_progress() {
     v["reference"]["flux"] = serde_json::json!(2.0 * full.reference.flux);
     std::fs::write(&progress, v.to_string()).unwrap();
     events.borrow_mut().clear();
+    reference_checks.borrow_mut().clear();
     let resumed = curve_with(&pore, &states, &cfg, &CurveOptions { checkpoint: Some(cp(true)), on_event: Some(&log), ..CurveOptions::new(None, 0.03) }, |_, _, _| Ok(())).unwrap();
     let ev = events.borrow().clone();
     assert_eq!((ev[0].0, ev[0].1, ev[0].2), (0, 1, 1.0), "the resumed curve's reference is the kept one, with one kept point: {ev:?}");
+    assert!(reference_checks.borrow().is_empty(), "the kept reference ran again");
     let again: Vec<(u64, f64)> = ev.iter().skip(1).map(|e| (e.1, e.2)).collect();
     assert!(ev.iter().skip(1).all(|e| e.0 == 2), "only the second point runs again: {ev:?}");
     assert_eq!(again, resumed.points[1].history.iter().map(|h| (h[0] as u64, h[2])).collect::<Vec<_>>());

@@ -473,6 +473,16 @@ fn checkpoint_key<T: Real>(s: &AaSolver<T>, sub: &Subdomain, axis: usize, cfg: &
     Ok(h.finish("perm"))
 }
 
+/// Where a running axis is, at each convergence check ([`permeability_tensor_reporting`]).
+#[derive(Clone, Copy, Debug)]
+pub struct CheckProgress {
+    pub axis: usize,
+    pub step: u64,
+    /// The change per check interval the tolerance is applied to: the smaller of the measured
+    /// velocity's and, where valid, the extrapolated limit's (infinite before the first window).
+    pub residual: f64,
+}
+
 /// The fluid nodes of a run (the global grid `(nz, ny, nx)` and each node's voxel there) with
 /// their density and velocity.
 type NodeFields = ([usize; 3], Vec<u32>, Vec<f32>, Vec<[f32; 3]>);
@@ -492,6 +502,7 @@ fn run_axis<T: Real, C: Collide<T>>(
     want_fields: bool,
     start: Option<Start>,
     keep_state: bool,
+    on_check: &dyn Fn(&CheckProgress),
 ) -> Result<(AxisRun, Option<NodeFields>, Option<FlowState>)> {
     let n_local = lattice.len();
     let links_here = curved.as_ref().map_or(0, |c| c.len());
@@ -585,6 +596,7 @@ fn run_axis<T: Real, C: Collide<T>>(
         // whenever one is valid at the stop.
         let ext = if cfg.convergence == Convergence::Extrapolated { extrapolated_residual(&history) } else { None };
         let ext_ok = ext.is_some_and(|(_, r)| r < cfg.tol);
+        on_check(&CheckProgress { axis, step: s.solver.step, residual: ext.map_or(residual, |(_, r)| r.min(residual)) });
         if plain_ok || ext_ok {
             if let Some((e, r)) = ext {
                 limit = Some(e);
@@ -752,7 +764,23 @@ pub fn permeability_tensor_on(
     want_fields: bool,
     comm: &dyn Communicator,
 ) -> Result<(PermeabilityResult, Option<Fields>)> {
-    tensor(pore, walls, axes, voxel_m, cfg, want_fields, None, false, comm).map(|(r, f, _)| (r, f))
+    tensor(pore, walls, axes, voxel_m, cfg, want_fields, None, false, comm, &|_| {}).map(|(r, f, _)| (r, f))
+}
+
+/// [`permeability_tensor_on`], calling `on_check` at every convergence check of every axis (on
+/// every rank), so that a caller can show a run of hours as it goes.
+#[allow(clippy::too_many_arguments)]
+pub fn permeability_tensor_reporting(
+    pore: &dyn PoreLayers,
+    walls: Option<&dyn WallDistance>,
+    axes: &[usize],
+    voxel_m: Option<f64>,
+    cfg: &PermeabilityConfig,
+    want_fields: bool,
+    comm: &dyn Communicator,
+    on_check: &dyn Fn(&CheckProgress),
+) -> Result<(PermeabilityResult, Option<Fields>)> {
+    tensor(pore, walls, axes, voxel_m, cfg, want_fields, None, false, comm, on_check).map(|(r, f, _)| (r, f))
 }
 
 /// Per-node values into a dense `(nz, ny, nx)` grid at their voxels (solid = `fill`).
@@ -778,7 +806,7 @@ pub fn permeability_run(
     cfg: &PermeabilityConfig,
     start: Option<Start>,
 ) -> Result<(PermeabilityResult, FlowState)> {
-    let (r, _, s) = tensor(pore, walls, &[axis], voxel_m, cfg, false, start, true, &Solo)?;
+    let (r, _, s) = tensor(pore, walls, &[axis], voxel_m, cfg, false, start, true, &Solo, &|_| {})?;
     Ok((r, s.expect("state kept")))
 }
 
@@ -793,6 +821,7 @@ fn tensor(
     start: Option<Start>,
     keep_state: bool,
     comm: &dyn Communicator,
+    on_check: &dyn Fn(&CheckProgress),
 ) -> Result<(PermeabilityResult, Option<Fields>, Option<FlowState>)> {
     if let Some(&a) = axes.iter().find(|&&a| a > 2) {
         fail!(Parameter, "axis {a}: the flow axis is 0 (x), 1 (y) or 2 (z)");
@@ -868,12 +897,12 @@ fn tensor(
         let last = want_fields && idx + 1 == axes.len();
         let tv = dz * dy * dx;
         let (mut run, f, st) = match (cfg.precision, cfg.operator) {
-            (Precision::F32, Operator::Trt { tau, magic }) => run_axis::<f32, _>(&Trt::new(tau, magic), part, comm, curved, axis, cfg, nu, tv, dh, phi, last, start, keep_state)?,
-            (Precision::F64, Operator::Trt { tau, magic }) => run_axis::<f64, _>(&Trt::new(tau, magic), part, comm, curved, axis, cfg, nu, tv, dh, phi, last, start, keep_state)?,
-            (Precision::F32, Operator::Bgk { tau }) => run_axis::<f32, _>(&Bgk::new(tau), part, comm, curved, axis, cfg, nu, tv, dh, phi, last, start, keep_state)?,
-            (Precision::F64, Operator::Bgk { tau }) => run_axis::<f64, _>(&Bgk::new(tau), part, comm, curved, axis, cfg, nu, tv, dh, phi, last, start, keep_state)?,
-            (Precision::F32, Operator::Mrt { tau }) => run_axis::<f32, _>(&Mrt::new(tau), part, comm, curved, axis, cfg, nu, tv, dh, phi, last, start, keep_state)?,
-            (Precision::F64, Operator::Mrt { tau }) => run_axis::<f64, _>(&Mrt::new(tau), part, comm, curved, axis, cfg, nu, tv, dh, phi, last, start, keep_state)?,
+            (Precision::F32, Operator::Trt { tau, magic }) => run_axis::<f32, _>(&Trt::new(tau, magic), part, comm, curved, axis, cfg, nu, tv, dh, phi, last, start, keep_state, on_check)?,
+            (Precision::F64, Operator::Trt { tau, magic }) => run_axis::<f64, _>(&Trt::new(tau, magic), part, comm, curved, axis, cfg, nu, tv, dh, phi, last, start, keep_state, on_check)?,
+            (Precision::F32, Operator::Bgk { tau }) => run_axis::<f32, _>(&Bgk::new(tau), part, comm, curved, axis, cfg, nu, tv, dh, phi, last, start, keep_state, on_check)?,
+            (Precision::F64, Operator::Bgk { tau }) => run_axis::<f64, _>(&Bgk::new(tau), part, comm, curved, axis, cfg, nu, tv, dh, phi, last, start, keep_state, on_check)?,
+            (Precision::F32, Operator::Mrt { tau }) => run_axis::<f32, _>(&Mrt::new(tau), part, comm, curved, axis, cfg, nu, tv, dh, phi, last, start, keep_state, on_check)?,
+            (Precision::F64, Operator::Mrt { tau }) => run_axis::<f64, _>(&Mrt::new(tau), part, comm, curved, axis, cfg, nu, tv, dh, phi, last, start, keep_state, on_check)?,
         };
         state = st.or(state);
         run.k = permeability(run.k_column[axis], voxel_m);

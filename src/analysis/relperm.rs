@@ -104,16 +104,22 @@ pub fn reference(pore: &Array3<bool>, cfg: &TwoPhaseConfig) -> Result<Reference>
 
 /// [`reference()`] with the lattice cut among the ranks of `comm`.
 pub fn reference_on(pore: &Array3<bool>, cfg: &TwoPhaseConfig, comm: &dyn rockvox_lbm::communicator::Communicator) -> Result<Reference> {
-    reference_with(pore, cfg, comm, None)
+    reference_with(pore, cfg, comm, None, &|_| {})
 }
 
 /// [`reference_on`] with a checkpoint of its run: on a large sample the reference runs as long as
 /// a point (tens of minutes to hours on the whole Berea 400³), so a curve killed in it resumes it
 /// bit for bit instead of starting it again. The single-phase solver appends the driven axis to
-/// the path (`checkpoint-reference-z`).
-pub fn reference_with(pore: &Array3<bool>, cfg: &TwoPhaseConfig, comm: &dyn rockvox_lbm::communicator::Communicator, checkpoint: Option<rockvox_lbm::permeability::CheckpointConfig>) -> Result<Reference> {
+/// the path (`checkpoint-reference-z`). `on_check` sees each of its convergence checks.
+pub fn reference_with(
+    pore: &Array3<bool>,
+    cfg: &TwoPhaseConfig,
+    comm: &dyn rockvox_lbm::communicator::Communicator,
+    checkpoint: Option<rockvox_lbm::permeability::CheckpointConfig>,
+    on_check: &dyn Fn(&rockvox_lbm::permeability::CheckProgress),
+) -> Result<Reference> {
     use rockvox_lbm::collision::Operator;
-    use rockvox_lbm::permeability::{permeability_tensor_on, PermeabilityConfig};
+    use rockvox_lbm::permeability::{permeability_tensor_reporting, PermeabilityConfig};
     let a = axis_of(cfg)?;
     if !cfg.periodic[a] {
         return Err(Error::Invalid(format!("relative permeability drives the fluids along {}, which must be periodic", ["x", "y", "z"][a])));
@@ -127,14 +133,18 @@ pub fn reference_with(pore: &Array3<bool>, cfg: &TwoPhaseConfig, comm: &dyn rock
         (0..nz as isize).contains(&z) && (0..ny as isize).contains(&y) && (0..nx as isize).contains(&x) && pore[[z as usize, y as usize, x as usize]]
     });
     // Stokes flow is odd in the force: the run at |F| gives k for either sign.
-    let pc = PermeabilityConfig { operator: Operator::Mrt { tau: cfg.tau_w }, precision: cfg.precision, tol: 1e-6, force: Some(cfg.force[a].abs()), checkpoint, ..Default::default() };
-    let (r, _) = permeability_tensor_on(&padded, None, &[a], None, &pc, false, comm).within(|| "single-fluid reference".into())?;
+    let pc = PermeabilityConfig { operator: Operator::Mrt { tau: cfg.tau_w }, precision: cfg.precision, tol: REFERENCE_TOL, force: Some(cfg.force[a].abs()), checkpoint, ..Default::default() };
+    let (r, _) = permeability_tensor_reporting(&padded, None, &[a], None, &pc, false, comm, on_check).within(|| "single-fluid reference".into())?;
     let run = &r.axes[0];
     let nu_w = (cfg.tau_w - 0.5) / 3.0;
     // k per voxel of the given box, not of the padded one.
     let k_lattice = run.k_column[a] * padded.len() as f64 / pore.len() as f64;
     Ok(Reference { flux: k_lattice * cfg.force[a] / nu_w, force: cfg.force[a], k_lattice, steps: run.steps, converged: run.converged, resumed_from: run.resumed_from })
 }
+
+/// The one-fluid reference's tolerance on the change of its Darcy velocity per check: a
+/// hundredth of a point's default (docs/relperm.md).
+pub const REFERENCE_TOL: f64 = 1e-6;
 
 /// One point from the non-wetting start `nonwetting`, against `reference`.
 pub fn point(pore: &Array3<bool>, nonwetting: &Array3<bool>, cfg: &TwoPhaseConfig, reference: &Reference, target_s_w: Option<f64>, initial_state: &str, on_check: impl FnMut(&Check)) -> Result<PointResult> {
@@ -287,6 +297,9 @@ pub enum CurveEvent<'a> {
     /// (`from_progress`), which also kept the first `kept_points` points (reported to
     /// `progress` next, as they were).
     Reference { reference: &'a Reference, from_progress: bool, kept_points: usize },
+    /// A convergence check of the running one-fluid reference: `residual` is the change per
+    /// check its tolerance ([`REFERENCE_TOL`]) is applied to.
+    ReferenceCheck { step: u64, residual: f64 },
     /// A check of point `point` (1-based) of `of`, with k_r from its measured fluxes.
     Check { point: usize, of: usize, check: &'a Check, k_rw: f64, k_rn: f64 },
 }
@@ -472,7 +485,7 @@ pub fn curve_with(
         None => {
             let a = axis_of(cfg)?;
             let rcp = checkpoint.map(|c| rockvox_lbm::permeability::CheckpointConfig { path: c.reference_base(), every_s: c.every_s, every_steps: None, resume: c.resume });
-            let r = crate::progress::step("one-fluid reference", || reference_with(pore, cfg, comm, rcp))?;
+            let r = crate::progress::step("one-fluid reference", || reference_with(pore, cfg, comm, rcp, &|c| report(CurveEvent::ReferenceCheck { step: c.step, residual: c.residual })))?;
             // Kept at once, so that a curve killed in its first point resumes without it; then
             // each rank removes its own reference checkpoint.
             if let Some(c) = checkpoint {

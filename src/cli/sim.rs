@@ -331,6 +331,12 @@ fn sim_relperm(
                     eprintln!("{label}one-fluid reference: k = {:.4e} voxel²{md} ({} steps{how}, {:.0} s into the run)", r.k_lattice, r.steps, t0.elapsed().as_secs_f64());
                     last_said.set(std::time::Instant::now());
                 }
+                CurveEvent::ReferenceCheck { step, residual } => {
+                    if last_said.get().elapsed().as_secs_f64() >= check_every_s {
+                        eprintln!("{label}one-fluid reference: step {step}, change per check {residual:.2e} (steady below {:.0e})", rockvox::analysis::relperm::REFERENCE_TOL);
+                        last_said.set(std::time::Instant::now());
+                    }
+                }
                 CurveEvent::Check { point, of, check: c, k_rw, k_rn } => {
                     if last_said.get().elapsed().as_secs_f64() >= check_every_s {
                         eprintln!("{label}point {point}/{of}: step {}, S_w {:.4}, k_rw {:.4}, k_rn {:.4}, Ca {:.2e} (measured, not yet steady)", c.step, c.s_w, k_rw, k_rn, c.ca);
