@@ -378,7 +378,14 @@ fn sim_relperm_runs_points() {
     let d = tempfile::tempdir().unwrap();
     let p = d.path();
     ok(p, &["generate", "random-pack", "--size", "32", "--porosity", "0.6", "--diameters", "uniform:8:12", "--seed", "3", "-o", "pk.tif"]);
-    let j: serde_json::Value = serde_json::from_str(&ok(p, &["sim", "relperm", "pk.tif", "--voxel-size", "5um", "--sw", "0.4,0.7", "--max-steps", "600", "--check-interval", "200", "--json", "-o", "rp"])).unwrap();
+    let o = rockvox(p, &["sim", "relperm", "pk.tif", "--voxel-size", "5um", "--sw", "0.4,0.7", "--max-steps", "600", "--check-interval", "200", "--json", "-o", "rp"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let j: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    // How the run went, on stderr even when it is not a terminal (stdout keeps the JSON).
+    let said = String::from_utf8_lossy(&o.stderr);
+    let lines: Vec<&str> = said.lines().collect();
+    assert!(lines.len() == 3 && lines[0].contains("one-fluid reference: k =") && lines[0].contains("mD"), "{said}");
+    assert!(lines[1].contains("point 1/2: S_w 0.39") && lines[1].contains("ETA") && lines[2].contains("point 2/2: S_w 0.69"), "{said}");
     let pts = j["points"].as_array().unwrap();
     assert_eq!(pts.len(), 2);
     for (q, t) in pts.iter().zip([0.4, 0.7]) {

@@ -110,7 +110,7 @@ pub(super) fn sim_perm_into(
     comm: &dyn rockvox::lbm::communicator::Communicator,
 ) -> Result<()> {
     use rockvox::lbm::geometry::{PartialVolumeWalls, WallDistance};
-    use rockvox::lbm::permeability::{permeability_tensor_on, CheckpointConfig};
+    use rockvox::lbm::permeability::{permeability_tensor_reporting, CheckpointConfig};
     let (checkpoint_minutes, checkpoint_steps) = checkpoint_every;
     if checkpoint_minutes > 0.0 || checkpoint_steps.is_some() || resume {
         cfg.checkpoint = Some(CheckpointConfig { path: output.join("checkpoint"), every_s: checkpoint_minutes.max(0.01) * 60.0, every_steps: checkpoint_steps, resume });
@@ -122,7 +122,17 @@ pub(super) fn sim_perm_into(
     // halfway bounce-back with the image wrapping too.
     let periodic = [true; 3];
     let pv = solid.map(|s| PartialVolumeWalls::new(s.view(), periodic));
-    let (res, fields) = rockvox::progress::step("simulating flow", || permeability_tensor_on(input, pv.as_ref().map(|w| w as &dyn WallDistance), axes, voxel_m, &cfg, want_fields, comm))?;
+    // A terminal shows a spinner; a log gets the latest check every few minutes, from the first
+    // rank.
+    let log = !std::io::IsTerminal::is_terminal(&std::io::stderr()) && comm.rank() == 0;
+    let last_said = std::cell::Cell::new(std::time::Instant::now());
+    let say = |c: &rockvox::lbm::permeability::CheckProgress| {
+        if log && last_said.get().elapsed().as_secs_f64() >= 300.0 {
+            eprintln!("flow along {}: step {}, change per check {:.2e} (converged below {:.0e})", ["x", "y", "z"][c.axis], c.step, c.residual, cfg.tol);
+            last_said.set(std::time::Instant::now());
+        }
+    };
+    let (res, fields) = rockvox::progress::step("simulating flow", || permeability_tensor_reporting(input, pv.as_ref().map(|w| w as &dyn WallDistance), axes, voxel_m, &cfg, want_fields, comm, &say))?;
     // Every rank has the result; the first writes it (each keeps only its own checkpoints).
     if comm.rank() != 0 {
         for a in ["x", "y", "z"] {
@@ -331,8 +341,9 @@ fn sim_relperm(
                     eprintln!("{label}one-fluid reference: k = {:.4e} voxel²{md} ({} steps{how}, {:.0} s into the run)", r.k_lattice, r.steps, t0.elapsed().as_secs_f64());
                     last_said.set(std::time::Instant::now());
                 }
+                // A terminal shows the reference's spinner instead.
                 CurveEvent::ReferenceCheck { step, residual } => {
-                    if last_said.get().elapsed().as_secs_f64() >= check_every_s {
+                    if !tty && last_said.get().elapsed().as_secs_f64() >= check_every_s {
                         eprintln!("{label}one-fluid reference: step {step}, change per check {residual:.2e} (steady below {:.0e})", rockvox::analysis::relperm::REFERENCE_TOL);
                         last_said.set(std::time::Instant::now());
                     }
