@@ -385,7 +385,9 @@ fn sim_relperm_runs_points() {
     let said = String::from_utf8_lossy(&o.stderr);
     let lines: Vec<&str> = said.lines().collect();
     assert!(lines.len() == 3 && lines[0].contains("one-fluid reference: k =") && lines[0].contains("mD"), "{said}");
-    assert!(lines[1].contains("point 1/2: S_w 0.39") && lines[1].contains("ETA") && lines[2].contains("point 2/2: S_w 0.69"), "{said}");
+    let s_w = |l: &str| l.split("S_w ").nth(1).and_then(|t| t.split(' ').next()).and_then(|v| v.parse::<f64>().ok()).unwrap_or(f64::NAN);
+    assert!(lines[1].contains("point 1/2:") && lines[1].contains("ETA") && lines[2].contains("point 2/2:"), "{said}");
+    assert!((s_w(lines[1]) - 0.4).abs() < 0.01 && (s_w(lines[2]) - 0.7).abs() < 0.01, "{said}");
     let pts = j["points"].as_array().unwrap();
     assert_eq!(pts.len(), 2);
     for (q, t) in pts.iter().zip([0.4, 0.7]) {

@@ -480,7 +480,19 @@ pub struct CheckProgress {
     pub step: u64,
     /// The change per check interval the tolerance is applied to: the smaller of the measured
     /// velocity's and, where valid, the extrapolated limit's (infinite before the first window).
+    /// The run's `residual` in its result is the one that stopped it, or the measured velocity's
+    /// where it ran to `max_steps`.
     pub residual: f64,
+}
+
+/// A [`CheckProgress::residual`] for a progress line: "change per check 1.23e-5", or that the
+/// first window of checks is not full yet.
+pub fn residual_words(residual: f64) -> String {
+    if residual.is_finite() {
+        format!("change per check {residual:.2e}")
+    } else {
+        format!("fewer than {} checks so far", CHECK_WINDOW + 1)
+    }
 }
 
 /// The fluid nodes of a run (the global grid `(nz, ny, nx)` and each node's voxel there) with

@@ -128,7 +128,7 @@ pub(super) fn sim_perm_into(
     let last_said = std::cell::Cell::new(std::time::Instant::now());
     let say = |c: &rockvox::lbm::permeability::CheckProgress| {
         if log && last_said.get().elapsed().as_secs_f64() >= 300.0 {
-            eprintln!("flow along {}: step {}, change per check {:.2e} (converged below {:.0e})", ["x", "y", "z"][c.axis], c.step, c.residual, cfg.tol);
+            eprintln!("flow along {}: step {}, {} (converged below {:e})", ["x", "y", "z"][c.axis], c.step, rockvox::lbm::permeability::residual_words(c.residual), cfg.tol);
             last_said.set(std::time::Instant::now());
         }
     };
@@ -344,7 +344,7 @@ fn sim_relperm(
                 // A terminal shows the reference's spinner instead.
                 CurveEvent::ReferenceCheck { step, residual } => {
                     if !tty && last_said.get().elapsed().as_secs_f64() >= check_every_s {
-                        eprintln!("{label}one-fluid reference: step {step}, change per check {residual:.2e} (steady below {:.0e})", rockvox::analysis::relperm::REFERENCE_TOL);
+                        eprintln!("{label}one-fluid reference: step {step}, {} (steady below {:e})", rockvox::lbm::permeability::residual_words(*residual), rockvox::analysis::relperm::REFERENCE_TOL);
                         last_said.set(std::time::Instant::now());
                     }
                 }
