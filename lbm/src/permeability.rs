@@ -776,7 +776,7 @@ pub fn permeability_tensor_on(
     want_fields: bool,
     comm: &dyn Communicator,
 ) -> Result<(PermeabilityResult, Option<Fields>)> {
-    tensor(pore, walls, axes, voxel_m, cfg, want_fields, None, false, comm, &|_| {}).map(|(r, f, _)| (r, f))
+    permeability_tensor_reporting(pore, walls, axes, voxel_m, cfg, want_fields, comm, &|_| {})
 }
 
 /// [`permeability_tensor_on`], calling `on_check` at every convergence check of every axis (on
