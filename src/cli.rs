@@ -438,6 +438,16 @@ struct TwoPhaseArgs {
     /// largest pores anywhere, integer radii: coarse).
     #[arg(long, value_enum, default_value = "invasion")]
     init: InitArg,
+    /// With --init invasion: wetting fluid cut off from the outlet face (across the sample from
+    /// the inlet) stays, as in a core flood, so the drainage ends at an irreducible S_wi; with
+    /// --reverse the non-wetting fluid is trapped likewise (its residual S_nr).
+    #[arg(long)]
+    trapping: bool,
+    /// With --init invasion: the imbibition states instead, the displacement reversed (a primary
+    /// drainage from the inlet to its end, then the wetting fluid back in through the same face,
+    /// thinnest places first), for the imbibition branch of k_r and P_c.
+    #[arg(long)]
+    reverse: bool,
     /// Contact angle through the wetting fluid, degrees (0 water-wet … 180 oil-wet).
     #[arg(long, default_value_t = 45.0)]
     contact_angle: f64,
@@ -542,11 +552,19 @@ impl TwoPhaseArgs {
             ..Default::default()
         };
         cfg.check().map_err(|e| anyhow!("{e}"))?;
-        let init = match self.init {
-            InitArg::Invasion => rockvox::analysis::two_phase::InitMethod::Invasion(vec![rockvox::morphology::drainage::Face::min_of_axis(a)]),
-            InitArg::Opening => rockvox::analysis::two_phase::InitMethod::Opening,
-        };
+        let init = self.init_method(rockvox::morphology::drainage::Face::min_of_axis(a))?;
         Ok((cfg, init))
+    }
+
+    /// How a target S_w's state is made, the invasion entering at `inlet`.
+    fn init_method(&self, inlet: rockvox::morphology::drainage::Face) -> Result<rockvox::analysis::two_phase::InitMethod> {
+        use rockvox::analysis::two_phase::InitMethod;
+        Ok(match self.init {
+            InitArg::Invasion if self.reverse => InitMethod::imbibition(inlet, self.trapping),
+            InitArg::Invasion => InitMethod::drainage(inlet, self.trapping),
+            InitArg::Opening if self.trapping || self.reverse => bail!("--trapping and --reverse follow an invasion from a face: use them with --init invasion (the default), not opening"),
+            InitArg::Opening => InitMethod::Opening,
+        })
     }
 }
 

@@ -433,6 +433,20 @@ fn sim_relperm_runs_points() {
     assert!(p.join("rd/relperm_cases.png").is_file() && p.join("rd/points_z_0_16__px.csv").is_file());
     assert!(p.join("rd/z_0_16__px_point1_phases.png").is_file() && p.join("rd/z_0_16__px_convergence.png").is_file());
     fails(p, &["sim", "relperm", "pk.tif", "--subvolumes", "2", "-o", "bad"], "--subvolumes needs --sw");
+    // The imbibition branch with trapping, points in the order written: each state from the
+    // imbibition after a primary drainage, both trapping toward x+; a target beyond the
+    // trapped residual is refused before any simulation, with the range it reaches.
+    let j: serde_json::Value = serde_json::from_str(&ok(p, &["sim", "relperm", "pk.tif", "--sw", "0.6:0.4:0.2", "--reverse", "--trapping", "--max-steps", "200", "--check-interval", "200", "--json", "-o", "ri"])).unwrap();
+    let pts = j["points"].as_array().unwrap();
+    assert_eq!(pts.len(), 2);
+    for (q, t) in pts.iter().zip([0.6, 0.4]) {
+        assert!((q["s_w_start"].as_f64().unwrap() - t).abs() < 0.02, "{q}");
+        let how = q["initial_state"].as_str().unwrap();
+        assert!(how.contains("imbibition from [XMin] after a primary drainage, trapping toward [XMax]"), "{how}");
+    }
+    fails(p, &["sim", "relperm", "pk.tif", "--sw", "0.999", "--reverse", "--trapping", "-o", "bad"], "or drop the trapping");
+    fails(p, &["sim", "relperm", "pk.tif", "--sw", "0.5", "--init", "opening", "--trapping", "-o", "bad"], "use them with --init invasion");
+    assert!(!p.join("bad").exists());
     fails(p, &["sim", "relperm", "pk.tif", "--sw", "0.5", "--directions", "up", "-o", "bad"], "--directions");
 }
 

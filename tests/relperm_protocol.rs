@@ -137,7 +137,7 @@ fn continued_state_places_only_the_change_of_saturation() {
     use rockvox::analysis::two_phase::{continued_state, initial_states, InitMethod};
     let (labels, _) = rockvox::generate::porous_media::overlapping_spheres([40, 40, 40], 5.0, 0.4, 7).unwrap();
     let pore = labels.mapv(|v| v == 0);
-    let start = initial_states(&pore, &[0.7], &InitMethod::Invasion(vec![rockvox_morphology::drainage::Face::XMin]), None).unwrap().remove(0);
+    let start = initial_states(&pore, &[0.7], &InitMethod::drainage(rockvox_morphology::drainage::Face::XMin, false), None).unwrap().remove(0);
     let n = pore.iter().filter(|&&p| p).count() as f64;
     let s_w = |m: &Array3<bool>| 1.0 - m.iter().zip(pore.iter()).filter(|(&w, &p)| w && p).count() as f64 / n;
     for target in [0.5, 0.85, 0.7] {
@@ -167,7 +167,7 @@ fn continuation_falls_back_where_it_cannot_reach() {
     let (labels, _) = rockvox::generate::porous_media::overlapping_spheres([20, 20, 20], 3.0, 0.45, 2).unwrap();
     let pore = labels.mapv(|v| v == 0);
     let targets = [1.0, 0.6, 0.4];
-    let states: Vec<_> = targets.iter().copied().map(Some).zip(initial_states(&pore, &targets, &InitMethod::Invasion(vec![rockvox_morphology::drainage::Face::XMin]), None).unwrap()).collect();
+    let states: Vec<_> = targets.iter().copied().map(Some).zip(initial_states(&pore, &targets, &InitMethod::drainage(rockvox_morphology::drainage::Face::XMin, false), None).unwrap()).collect();
     let cfg = TwoPhaseConfig { force: [1e-5, 0.0, 0.0], periodic: [true; 3], max_steps: 200, check_interval: 100, tol: 0.0, precision: rockvox::lbm::permeability::Precision::F32, ..Default::default() };
     let c = curve_with(&pore, &states, &cfg, &CurveOptions { continuation: Continuation::Previous, ..CurveOptions::new(None, 0.03) }, |_, _, _| Ok(())).unwrap();
     let how: Vec<&str> = c.points.iter().map(|p| p.initial_state.as_str()).collect();
@@ -189,7 +189,7 @@ fn a_resumed_curve_takes_its_reference_from_the_progress() {
     let (labels, _) = rockvox::generate::porous_media::overlapping_spheres([16, 16, 16], 3.0, 0.45, 4).unwrap();
     let pore = labels.mapv(|v| v == 0);
     let targets = [0.7, 0.5];
-    let states: Vec<_> = targets.iter().copied().map(Some).zip(initial_states(&pore, &targets, &InitMethod::Invasion(vec![rockvox_morphology::drainage::Face::XMin]), None).unwrap()).collect();
+    let states: Vec<_> = targets.iter().copied().map(Some).zip(initial_states(&pore, &targets, &InitMethod::drainage(rockvox_morphology::drainage::Face::XMin, false), None).unwrap()).collect();
     let cfg = TwoPhaseConfig { force: [1e-5, 0.0, 0.0], periodic: [true; 3], max_steps: 200, check_interval: 100, tol: 0.0, precision: rockvox::lbm::permeability::Precision::F32, ..Default::default() };
     let dir = tempfile::tempdir().unwrap();
     let cp = |resume| CurveCheckpoint { dir: dir.path().to_path_buf(), tag: String::new(), every_s: f64::INFINITY, resume };

@@ -62,6 +62,17 @@ impl Face {
     pub fn min_of_axis(axis: usize) -> Face {
         [Face::XMin, Face::YMin, Face::ZMin][axis]
     }
+    /// The face across the sample from this one: a flow entering here leaves there.
+    pub fn opposite(self) -> Face {
+        match self {
+            Face::XMin => Face::XMax,
+            Face::XMax => Face::XMin,
+            Face::YMin => Face::YMax,
+            Face::YMax => Face::YMin,
+            Face::ZMin => Face::ZMax,
+            Face::ZMax => Face::ZMin,
+        }
+    }
     pub fn contains(self, z: usize, y: usize, x: usize, dims: (usize, usize, usize)) -> bool {
         let (nz, ny, nx) = dims;
         match self {

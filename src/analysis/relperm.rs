@@ -708,11 +708,13 @@ pub fn parse_targets(s: &str) -> Result<Vec<f64>> {
             fail!("'{s}': write FROM:TO:STEP, e.g. 0.2:0.9:0.1, or a list 0.3,0.5,0.7");
         }
         let (a, b, d) = (num(p[0])?, num(p[1])?, num(p[2])?);
-        if !(d > 0.0) || b < a {
-            fail!("'{s}': needs FROM ≤ TO and STEP > 0");
+        if !(d > 0.0) {
+            fail!("'{s}': needs STEP > 0 (FROM above TO runs the points downward)");
         }
-        let n = ((b - a) / d + 0.01).floor() as usize;
-        (0..=n).map(|i| ((a + i as f64 * d) * 1e9).round() / 1e9).collect()
+        // Points in the order written: 0.9:0.2:0.1 runs from 0.9 down to 0.2.
+        let sign = if b < a { -1.0 } else { 1.0 };
+        let n = ((b - a).abs() / d + 0.01).floor() as usize;
+        (0..=n).map(|i| ((a + sign * i as f64 * d) * 1e9).round() / 1e9).collect()
     } else {
         s.split(',').map(num).collect::<Result<_, _>>()?
     };
@@ -756,6 +758,7 @@ mod tests {
         assert_eq!(super::parse_targets("0.2:0.9:0.1").unwrap(), vec![0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9]);
         assert_eq!(super::parse_targets("0.3,0.6").unwrap(), vec![0.3, 0.6]);
         assert!(super::parse_targets("0.2:1.2:0.5").unwrap_err().to_string().contains("1.2"));
-        assert!(super::parse_targets("0.9:0.2:0.1").is_err());
+        assert_eq!(super::parse_targets("0.9:0.2:0.1").unwrap(), vec![0.9, 0.8, 0.7, 0.6, 0.5, 0.4, 0.3, 0.2]);
+        assert!(super::parse_targets("0.9:0.2:-0.1").is_err());
     }
 }

@@ -104,13 +104,38 @@ pub struct InitialState {
 /// How a target saturation's state is made.
 #[derive(Clone, Debug, PartialEq)]
 pub enum InitMethod {
-    /// Drainage as an invasion sequence from these faces (no trapping): the state closest to the
-    /// target, to within one step (on a real rock, within 0.005 of any S_w).
-    Invasion(Vec<Face>),
+    /// Drainage as an invasion sequence from the `inlets` faces: the state closest to the
+    /// target, to within one step (on a real rock, within 0.005 of any S_w). Wetting fluid cut
+    /// off from every `outlets` face stays where it is (trapping; no outlets: none), so the
+    /// drainage ends at an irreducible S_wi.
+    Invasion { inlets: Vec<Face>, outlets: Vec<Face> },
+    /// Imbibition (the displacement reversed): a primary drainage from the `inlets` to its end,
+    /// then the wetting fluid back in through the same faces, thinnest places first, as in the
+    /// capillary cycle's second branch ([`crate::analysis::pore_size::capillary_cycle`]).
+    /// Fluid cut off from every `outlets` face is trapped in both: the non-wetting fluid left
+    /// behind sets the imbibition's residual S_nr.
+    Imbibition { inlets: Vec<Face>, outlets: Vec<Face> },
     /// The non-wetting fluid in the largest pores anywhere: an opening with integer radii (one
     /// state per radius, so far from a target between two radii).
     Opening,
 }
+
+impl InitMethod {
+    /// Drainage from `inlet`, trapping through the face across from it when `trapping`.
+    pub fn drainage(inlet: Face, trapping: bool) -> Self {
+        InitMethod::Invasion { inlets: vec![inlet], outlets: if trapping { vec![inlet.opposite()] } else { Vec::new() } }
+    }
+    /// Imbibition after a primary drainage from `inlet`, trapping through the face across from
+    /// it when `trapping`.
+    pub fn imbibition(inlet: Face, trapping: bool) -> Self {
+        InitMethod::Imbibition { inlets: vec![inlet], outlets: if trapping { vec![inlet.opposite()] } else { Vec::new() } }
+    }
+}
+
+/// How far an invasion state's S_w may lie from its target before the target counts as out of
+/// the sequence's reach (a trapped residual, or pores no ball enters): a step of a sequence
+/// on a real rock moves S_w by less than 0.005.
+pub const STATE_REACH_TOL: f64 = 0.02;
 
 /// The initial state at `target_sw` made by `method`, or, with no target, the volume's own
 /// wetting (2) and non-wetting (3) labels. `dist2` is the squared distance to solid where the
@@ -122,7 +147,10 @@ pub fn initial_state(vol: &Volume, pore: &Array3<bool>, target_sw: Option<f64>, 
     }
 }
 
-/// The states at several targets from one drainage (one sequence, or one opening), in order.
+/// The states at several targets from one drainage or imbibition (one sequence, or one
+/// opening), in order. A target an invasion cannot reach (below a drainage's trapped S_wi,
+/// above an imbibition's 1 − S_nr: more than [`STATE_REACH_TOL`] from the nearest state) is an
+/// error that names the range it reaches.
 pub fn initial_states(pore: &Array3<bool>, targets: &[f64], method: &InitMethod, dist2: Option<&Array3<f32>>) -> Result<Vec<InitialState>> {
     if !pore.iter().any(|&p| p) {
         fail!("no pore voxel: a two-phase run needs pore space");
@@ -138,23 +166,49 @@ pub fn initial_states(pore: &Array3<bool>, targets: &[f64], method: &InitMethod,
             &own
         }
     };
-    Ok(match method {
-        InitMethod::Invasion(inlets) => {
-            let seq = rockvox_morphology::invasion::drainage_sequence(pore.view(), d2, inlets, None);
-            let what = format!("drainage as an invasion sequence from {inlets:?}");
-            targets.iter().map(|&sw| state_from_sequence(&seq, sw, &what)).collect()
+    let from_sequence = |seq: &Invasion, what: String, fix: &str| -> Result<Vec<InitialState>> {
+        let (a, b) = (seq.s_w(0), seq.s_w(seq.steps()));
+        let (lo, hi) = (a.min(b), a.max(b));
+        let mut out = Vec::with_capacity(targets.len());
+        for &sw in targets {
+            let st = state_from_sequence(seq, sw, &what);
+            if (st.s_w - sw).abs() > STATE_REACH_TOL {
+                fail!("--sw {sw}: the {what} reaches S_w {lo:.3} to {hi:.3} only; {fix}");
+            }
+            out.push(st);
+        }
+        Ok(out)
+    };
+    match method {
+        InitMethod::Invasion { inlets, outlets } => {
+            let mut seq = rockvox_morphology::invasion::drainage_sequence(pore.view(), d2, inlets, None);
+            seq.trap(outlets);
+            let what = if outlets.is_empty() { format!("drainage as an invasion sequence from {inlets:?}") } else { format!("drainage as an invasion sequence from {inlets:?}, trapping toward {outlets:?}") };
+            let fix = if outlets.is_empty() { "no ball of the pore space reaches the rest: give targets within the range" } else { "the rest is wetting fluid trapped behind the front: give targets within the range, or drop the trapping" };
+            from_sequence(&seq, what, fix)
+        }
+        InitMethod::Imbibition { inlets, outlets } => {
+            let mut primary = rockvox_morphology::invasion::drainage_sequence(pore.view(), d2, inlets, None);
+            primary.trap(outlets);
+            let wet = primary.defending_at_end();
+            let lt = crate::analysis::pore_size::thickness(pore, d2, rockvox_morphology::thickness::Radii::Exact);
+            let mut seq = rockvox_morphology::invasion::imbibition_sequence(pore.view(), &lt, inlets, Some(wet.view()));
+            seq.trap(outlets);
+            let what = if outlets.is_empty() { format!("imbibition from {inlets:?} after a primary drainage") } else { format!("imbibition from {inlets:?} after a primary drainage, trapping toward {outlets:?}") };
+            let fix = if outlets.is_empty() { "give targets within the range" } else { "beyond it the fluids are trapped (S_wi of the drainage, S_nr of the imbibition): give targets within the range, or drop the trapping" };
+            from_sequence(&seq, what, fix)
         }
         InitMethod::Opening => {
             let inv = rockvox_morphology::drainage::drainage(pore.view(), d2, &[]);
-            targets
+            Ok(targets
                 .iter()
                 .map(|&sw| {
                     let (l, got) = labels_at_saturation(pore, &inv, sw);
                     InitialState { nonwetting: l.mapv(|v| v == 3), s_w: got, method: format!("morphological drainage (opening, integer radii) to S_w = {got:.4}, target {sw}") }
                 })
-                .collect()
+                .collect())
         }
-    })
+    }
 }
 
 /// The volume's own fluid labels as the initial state.
@@ -375,4 +429,73 @@ pub fn compare_slice_png(pore: &Array3<bool>, ct: &Array3<bool>, sim: &Array3<bo
         }
     }
     Ok(rockvox_io::png_slice::png_bytes(&out))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A 9×9 pore body entered from x−, leaving through a 5×5 throat at x+, and a 3×3 bypass
+    /// from the x− face to the throat: imbibition takes the bypass, the throat (which cuts the
+    /// body off from x+), then the body.
+    fn bypassed_body() -> (Array3<bool>, Array3<bool>) {
+        let body = Array3::from_shape_fn((13, 24, 40), |(z, y, x)| (2..11).contains(&z) && (2..11).contains(&y) && x < 28);
+        let pore = Array3::from_shape_fn((13, 24, 40), |(z, y, x)| {
+            let throat = (4..9).contains(&z) && (4..9).contains(&y) && x >= 28;
+            let bypass = (5..8).contains(&z) && (17..20).contains(&y) && x < 37;
+            let connector = (5..8).contains(&z) && (7..18).contains(&y) && (34..37).contains(&x);
+            body[[z, y, x]] || throat || bypass || connector
+        });
+        (pore, body)
+    }
+
+    fn s_w(pore: &Array3<bool>, nw: &Array3<bool>) -> f64 {
+        let n = pore.iter().filter(|&&p| p).count();
+        1.0 - nw.iter().filter(|&&v| v).count() as f64 / n as f64
+    }
+
+    /// Imbibition from x−: the bypass and the throat fill before the body (thinnest first), so
+    /// with trapping the body's non-wetting fluid is cut off from the outlet and stays: S_w tops
+    /// out at 1 − S_nr, and a target above that is refused with the range. Without trapping the
+    /// wetting fluid takes the body too. (The drainage before it, with trapping, leaves the bypass
+    /// and the body's corners wetting, cut off once the throat is drained.)
+    #[test]
+    fn imbibition_with_trapping_leaves_the_bypassed_body_non_wetting() {
+        let (pore, body) = bypassed_body();
+        let n = pore.iter().filter(|&&p| p).count() as f64;
+        let share = body.iter().filter(|&&b| b).count() as f64 / n;
+        let inlet = Face::XMin;
+        let free = initial_states(&pore, &[1.0], &InitMethod::imbibition(inlet, false), None).unwrap().remove(0);
+        assert!(free.s_w > 0.999 && !free.nonwetting[[6, 6, 14]], "{}", free.s_w);
+        let drained = initial_states(&pore, &[0.35], &InitMethod::drainage(inlet, true), None).unwrap().remove(0);
+        assert!((drained.s_w - 0.35).abs() < STATE_REACH_TOL && drained.nonwetting[[6, 6, 14]], "{}", drained.s_w);
+        let e = initial_states(&pore, &[0.3, 0.95], &InitMethod::imbibition(inlet, true), None).unwrap_err().to_string();
+        assert!(e.contains("--sw 0.95") && e.contains("trapped") && e.contains("drop the trapping"), "{e}");
+        let hi: f64 = e.split(" to ").nth(1).unwrap().split(' ').next().unwrap().parse().unwrap();
+        // The body less its thin corners stays non-wetting.
+        assert!(hi < 1.0 - 0.8 * share, "imbibition reached S_w {hi}; the body is {share:.3} of the pore space");
+        let last = initial_states(&pore, &[hi], &InitMethod::imbibition(inlet, true), None).unwrap().remove(0);
+        assert!(last.nonwetting[[6, 6, 14]] && !last.nonwetting[[6, 6, 38]] && !last.nonwetting[[6, 18, 20]]);
+        assert!((last.s_w - s_w(&pore, &last.nonwetting)).abs() < 1e-12);
+        assert!(last.method.contains("trapping toward [XMax]"), "{}", last.method);
+    }
+
+    /// A closed pocket off a channel keeps its wetting fluid under drainage with trapping: S_wi
+    /// is at least the pocket's share and a drier target is refused; without an outlet the pocket
+    /// drains.
+    #[test]
+    fn drainage_with_trapping_keeps_a_dead_end_pocket_wetting() {
+        let pore = Array3::from_shape_fn((20, 27, 40), |(z, y, x)| ((5..15).contains(&z) && (5..15).contains(&y)) || ((9..12).contains(&z) && (15..26).contains(&y) && (19..22).contains(&x)));
+        let n = pore.iter().filter(|&&p| p).count() as f64;
+        let pocket = 3.0 * 11.0 * 3.0 / n;
+        let seq = rockvox_morphology::invasion::drainage_sequence(pore.view(), &solid_distance2(&pore), &[Face::XMin], None);
+        let end = seq.s_w(seq.steps());
+        let free = initial_states(&pore, &[end], &InitMethod::drainage(Face::XMin, false), None).unwrap().remove(0);
+        assert!(free.nonwetting[[10, 24, 20]], "without trapping the pocket drains");
+        let e = initial_states(&pore, &[end], &InitMethod::drainage(Face::XMin, true), None).unwrap_err().to_string();
+        let lo: f64 = e.split("reaches S_w ").nth(1).unwrap().split(' ').next().unwrap().parse().unwrap();
+        assert!(lo >= pocket, "S_wi {lo} below the pocket's share {pocket:.3}: {e}");
+        let at = initial_states(&pore, &[lo], &InitMethod::drainage(Face::XMin, true), None).unwrap().remove(0);
+        assert!(!at.nonwetting[[10, 24, 20]] && at.nonwetting[[10, 10, 39]]);
+    }
 }

@@ -94,7 +94,7 @@ pub fn bench_relperm(a: BenchRelpermArgs) -> Result<()> {
         let nodes = pore.iter().filter(|&&p| p).count();
         let phi = nodes as f64 / pore.len() as f64;
         let t0 = std::time::Instant::now();
-        let states: Vec<_> = targets.iter().copied().map(Some).zip(initial_states(&pore, &targets, &InitMethod::Invasion(vec![rockvox::morphology::drainage::Face::XMin]), None)?).collect();
+        let states: Vec<_> = targets.iter().copied().map(Some).zip(initial_states(&pore, &targets, &InitMethod::drainage(rockvox::morphology::drainage::Face::XMin, false), None)?).collect();
         let opts = CurveOptions { continuation: a.continuation, ..CurveOptions::new(None, 0.03) };
         let tty = std::io::IsTerminal::is_terminal(&std::io::stderr());
         let c = curve_with(&pore, &states, &cfg, &opts, |i, k, p| {

@@ -254,7 +254,7 @@ fn sim_relperm(
     comm: &dyn rockvox::lbm::communicator::Communicator,
 ) -> Result<()> {
     use rockvox::analysis::relperm::{curve_with, subvolumes, Curve, CurveCheckpoint, CurveOptions};
-    use rockvox::analysis::two_phase::{initial_states, labelled_state, InitMethod, InitialState};
+    use rockvox::analysis::two_phase::{initial_states, labelled_state, InitialState};
     cfg.check().map_err(|e| anyhow!("{e}"))?;
     let vol = read.read(file)?;
     let pore = rockvox::metrics::pore_mask(&vol).with_context(|| file.display().to_string())?;
@@ -285,10 +285,7 @@ fn sim_relperm(
         for d in dirs {
             let mixed = slab_mixed.as_ref().map_or_else(|| cfg.mixed.clone(), |s| Some(s[i].clone()));
             let c = rockvox::lbm::two_phase::TwoPhaseConfig { force: d.force(fmag), mixed, ..cfg.clone() };
-            let init = match run.init {
-                InitArg::Invasion => InitMethod::Invasion(vec![d.inlet()]),
-                InitArg::Opening => InitMethod::Opening,
-            };
+            let init = run.init_method(d.inlet())?;
             let states: Vec<(Option<f64>, InitialState)> = match &targets {
                 None => vec![(None, labelled_state(&vol, p).with_context(|| file.display().to_string())?)],
                 Some(ts) => ts.iter().copied().map(Some).zip(initial_states(p, ts, &init, None)?).collect(),
@@ -599,7 +596,8 @@ pub(super) struct RelpermArgs {
     pub(super) file: PathBuf,
     #[command(flatten)]
     pub(super) read: ReadArgs,
-    /// Target wetting saturations: FROM:TO:STEP (e.g. 0.2:0.9:0.1) or a list; default: one
+    /// Target wetting saturations, run in the order written: FROM:TO:STEP (e.g. 0.2:0.9:0.1,
+    /// or 0.9:0.2:0.1 downward) or a list; default: one
     /// point from the volume's fluid labels (2 wetting, 3 non-wetting).
     #[arg(long)]
     pub(super) sw: Option<String>,

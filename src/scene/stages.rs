@@ -419,7 +419,7 @@ fn two_phase(ctx: &mut Context, p: &toml::Value, report: &mut Report) -> Result<
                 }
                 k => {
                     let method = match k {
-                        "invasion" => crate::analysis::two_phase::InitMethod::Invasion(vec![rockvox_morphology::drainage::Face::min_of_axis(a)]),
+                        "invasion" => crate::analysis::two_phase::InitMethod::drainage(rockvox_morphology::drainage::Face::min_of_axis(a), false),
                         "opening" => crate::analysis::two_phase::InitMethod::Opening,
                         v => fail!("two-phase: init '{v}': use sequence, invasion or opening"),
                     };
@@ -1274,7 +1274,7 @@ fn relperm(ctx: &mut Context, p: &toml::Value, report: &mut Report) -> Result<()
             targets.iter().map(|&t| (Some(t), crate::analysis::two_phase::state_from_sequence(seq, t, what))).collect()
         }
         "invasion" => {
-            let method = crate::analysis::two_phase::InitMethod::Invasion(vec![rockvox_morphology::drainage::Face::min_of_axis(a)]);
+            let method = crate::analysis::two_phase::InitMethod::drainage(rockvox_morphology::drainage::Face::min_of_axis(a), false);
             ctx.solid_distance2()?;
             let st = crate::analysis::two_phase::initial_states(ctx.pore_mask.as_ref().unwrap(), &targets, &method, ctx.solid_distance2.as_ref())?;
             targets.iter().copied().map(Some).zip(st).collect()
