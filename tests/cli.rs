@@ -445,6 +445,14 @@ fn sim_relperm_runs_points() {
         assert!(how.contains("imbibition from [XMin] after a primary drainage, trapping toward [XMax]"), "{how}");
     }
     fails(p, &["sim", "relperm", "pk.tif", "--sw", "0.999", "--reverse", "--trapping", "-o", "bad"], "or drop the trapping");
+    // Mirrored along the flow: twice the voxels, so another reference k, and the points'
+    // states made on the mirrored sample.
+    let jm: serde_json::Value = serde_json::from_str(&ok(p, &["sim", "relperm", "pk.tif", "--sw", "0.6", "--mirror", "--max-steps", "200", "--check-interval", "200", "--json", "-o", "rm"])).unwrap();
+    assert_eq!(jm["mirrored"], true);
+    let (km, k) = (jm["reference"]["k_lattice"].as_f64().unwrap(), j["reference"]["k_lattice"].as_f64().unwrap());
+    assert!(km > 0.0 && (km / k - 1.0).abs() > 1e-3, "mirrored k {km} against {k}");
+    assert!((jm["points"][0]["s_w_start"].as_f64().unwrap() - 0.6).abs() < 0.02);
+    fails(p, &["sim", "relperm", "pk.tif", "--mirror", "--compare-ct", "pk.tif", "-o", "bad"], "--mirror");
     fails(p, &["sim", "relperm", "pk.tif", "--sw", "0.5", "--init", "opening", "--trapping", "-o", "bad"], "use them with --init invasion");
     assert!(!p.join("bad").exists());
     fails(p, &["sim", "relperm", "pk.tif", "--sw", "0.5", "--directions", "up", "-o", "bad"], "--directions");

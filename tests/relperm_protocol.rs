@@ -255,3 +255,27 @@ fn a_resumed_curve_takes_its_reference_from_the_progress() {
         assert!((a - 0.5 * b).abs() <= 1e-12 * b.abs().max(1e-30), "{a} against half of {b}");
     }
 }
+
+/// `mirrored` puts a sample's mirror image after it. A sample that is its own mirror image,
+/// mirrored again, is two periods of itself along the flow: the same periodic flow, so the
+/// same reference k (measured equal to 10⁻¹⁵; the bound is the steady test's 10⁻⁶ scale). Mirroring a sample
+/// whose faces differ changes it, and its k.
+#[test]
+fn a_mirrored_sample_is_periodic_along_the_flow() {
+    use rockvox::analysis::relperm::mirrored;
+    let centres = [(3.0, 4.0, 2.0), (9.0, 11.0, 7.5), (5.0, 12.0, 11.0), (12.0, 3.0, 13.0)];
+    let q = Array3::from_shape_fn((16, 16, 16), |(z, y, x)| centres.iter().all(|&(cz, cy, cx)| (z as f64 - cz).powi(2) + (y as f64 - cy).powi(2) + (x as f64 - cx).powi(2) > 16.0));
+    let s = mirrored(&q, 0);
+    assert_eq!(s.dim(), (16, 16, 32));
+    assert_eq!(s.slice(ndarray::s![.., .., 16..;-1]), q);
+    let twice = mirrored(&s, 0);
+    assert_eq!(twice.slice(ndarray::s![.., .., ..32]), s);
+    assert_eq!(twice.slice(ndarray::s![.., .., 32..]), s);
+    let cfg = TwoPhaseConfig { force: [1e-5, 0.0, 0.0], ..Default::default() };
+    let (kq, ks, kt) = (reference(&q, &cfg).unwrap(), reference(&s, &cfg).unwrap(), reference(&twice, &cfg).unwrap());
+    assert!(kq.converged && ks.converged && kt.converged);
+    let rel = (kt.k_lattice / ks.k_lattice - 1.0).abs();
+    eprintln!("k: sample {:.6e}, mirrored {:.6e}, mirrored twice {:.6e} ({rel:.1e})", kq.k_lattice, ks.k_lattice, kt.k_lattice);
+    assert!(rel < 1e-4, "two periods of a periodic sample: k {} against {}", kt.k_lattice, ks.k_lattice);
+    assert!((ks.k_lattice / kq.k_lattice - 1.0).abs() > 1e-3, "mirroring left k unchanged: {} against {}", ks.k_lattice, kq.k_lattice);
+}

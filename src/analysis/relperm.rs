@@ -685,6 +685,33 @@ pub fn subvolumes(pore: &Array3<bool>, n: usize, axis: usize) -> Result<Vec<(Str
         .collect())
 }
 
+/// `a` followed by its mirror image along `axis` (0 x, 1 y, 2 z; twice as long there): a sample
+/// whose two faces across the flow differ becomes periodic along it with no jump at the seam.
+///
+/// ```
+/// let a = ndarray::Array3::from_shape_fn((1, 1, 3), |(_, _, x)| x);
+/// let m = rockvox::analysis::relperm::mirrored(&a, 0);
+/// assert_eq!(m.iter().copied().collect::<Vec<_>>(), [0, 1, 2, 2, 1, 0]);
+/// ```
+pub fn mirrored<T: Clone>(a: &Array3<T>, axis: usize) -> Array3<T> {
+    let ax = ndarray::Axis(2 - axis);
+    let back = a.slice_axis(ax, ndarray::Slice::new(0, None, -1));
+    ndarray::concatenate(ax, &[a.view(), back]).expect("the two halves share every other axis")
+}
+
+/// The wettability of [`mirrored`]`(pore, axis)`: the angles `mixed` gives `pore`'s walls
+/// (periodic as `periodic`), per voxel, mirrored with it, so each wall keeps its angle in both
+/// halves.
+pub fn mirrored_wettability(mixed: &rockvox_lbm::two_phase::MixedWettability, pore: &Array3<bool>, periodic: [bool; 3], axis: usize) -> Result<rockvox_lbm::two_phase::MixedWettability> {
+    use rockvox_lbm::two_phase::{AngleMap, AngleSource, MixedWettability, WettabilityUnit};
+    let whole = mixed.angle_map(pore.view(), periodic)?;
+    let [nz, ny, nx] = whole.shape;
+    let grid = Array3::from_shape_vec((nz, ny, nx), whole.angles_deg).expect("an angle map holds one value per voxel");
+    let m = mirrored(&grid, axis);
+    let (mz, my, mx) = m.dim();
+    Ok(MixedWettability { source: AngleSource::Map(AngleMap { shape: [mz, my, mx], angles_deg: m.iter().copied().collect() }), per: WettabilityUnit::Voxel, seed: mixed.seed })
+}
+
 /// The wettability of each slab of [`subvolumes`]`(pore, n, axis)`: the angles `mixed` gives the
 /// whole image (periodic as `periodic`), cut to the slab and taken per voxel, so that a slab's
 /// walls keep the angles they have in the whole image (a grain the cut splits keeps its whole

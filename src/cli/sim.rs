@@ -244,6 +244,7 @@ fn sim_relperm(
     run: &TwoPhaseArgs,
     cfg: &rockvox::lbm::two_phase::TwoPhaseConfig,
     dirs: &[rockvox::analysis::relperm::Direction],
+    mirror: bool,
     sub: Option<(usize, usize)>,
     checkpoint: Option<(f64, bool)>,
     continuation: rockvox::analysis::relperm::Continuation,
@@ -281,17 +282,33 @@ fn sim_relperm(
     };
     type Case = (String, ndarray::Array3<bool>, rockvox::lbm::two_phase::TwoPhaseConfig, Vec<(Option<f64>, InitialState)>);
     let mut cases: Vec<Case> = Vec::new();
-    for (i, (pname, p)) in pieces.iter().enumerate() {
+    for (i, (pname, piece)) in pieces.iter().enumerate() {
         for d in dirs {
-            let mixed = slab_mixed.as_ref().map_or_else(|| cfg.mixed.clone(), |s| Some(s[i].clone()));
+            let mut mixed = slab_mixed.as_ref().map_or_else(|| cfg.mixed.clone(), |s| Some(s[i].clone()));
+            // Mirrored: the sample and its mirror image along the flow, walls keeping their angles.
+            let p = if mirror {
+                if let Some(m) = &mixed {
+                    mixed = Some(rockvox::analysis::relperm::mirrored_wettability(m, piece, cfg.periodic, d.axis).with_context(|| file.display().to_string())?);
+                }
+                rockvox::analysis::relperm::mirrored(piece, d.axis)
+            } else {
+                piece.clone()
+            };
             let c = rockvox::lbm::two_phase::TwoPhaseConfig { force: d.force(fmag), mixed, ..cfg.clone() };
             let init = run.init_method(d.inlet())?;
             let states: Vec<(Option<f64>, InitialState)> = match &targets {
-                None => vec![(None, labelled_state(&vol, p).with_context(|| file.display().to_string())?)],
-                Some(ts) => ts.iter().copied().map(Some).zip(initial_states(p, ts, &init, None)?).collect(),
+                None => {
+                    let mut st = labelled_state(&vol, piece).with_context(|| file.display().to_string())?;
+                    if mirror {
+                        st.nonwetting = rockvox::analysis::relperm::mirrored(&st.nonwetting, d.axis);
+                        st.method = format!("{}, mirrored along {}", st.method, ["x", "y", "z"][d.axis]);
+                    }
+                    vec![(None, st)]
+                }
+                Some(ts) => ts.iter().copied().map(Some).zip(initial_states(&p, ts, &init, None)?).collect(),
             };
             let name = if pname.is_empty() { d.name() } else { format!("{pname}, {}", d.name()) };
-            cases.push((name, p.clone(), c, states));
+            cases.push((name, p, c, states));
         }
     }
     let first = comm.rank() == 0;
@@ -414,7 +431,7 @@ fn sim_relperm(
         rockvox::io::atomic::write_bytes(&dir.path("relperm_cases.png"), &rockvox::plots::lines_png(&refs, "relative permeability by direction and sub-volume", "S_w", "k_r"))?;
     }
     let cases_json: Vec<serde_json::Value> = curves.iter().map(|(n, cv)| serde_json::json!({ "case": n, "reference": cv.reference, "k_md": cv.k_md, "points": cv.points, "corey": cv.corey })).collect();
-    let doc = serde_json::json!({ "input": file.display().to_string(), "config": cfg, "reference": c.reference, "k_md": c.k_md, "points": c.points, "corey": c.corey, "cases": cases_json, "compare_ct": comparison });
+    let doc = serde_json::json!({ "input": file.display().to_string(), "mirrored": mirror, "config": cfg, "reference": c.reference, "k_md": c.k_md, "points": c.points, "corey": c.corey, "cases": cases_json, "compare_ct": comparison });
     rockvox::io::atomic::write_bytes(&dir.path("relperm.json"), serde_json::to_string_pretty(&doc)?.as_bytes())?;
     if !first {
         return Ok(());
@@ -610,6 +627,11 @@ pub(super) struct RelpermArgs {
     /// drainage enters from the face the flow comes in through. Default: +--axis.
     #[arg(long)]
     pub(super) directions: Option<String>,
+    /// Run each curve on the sample followed by its mirror image along the flow axis (twice
+    /// the voxels): periodic along the flow without a jump where the two faces meet. The
+    /// states are made on the mirrored sample, so the invasion enters through the first half.
+    #[arg(long)]
+    pub(super) mirror: bool,
     /// Also cut the sample into N slabs along --subvolume-axis (3: bottom, middle and top
     /// thirds) and run a curve on each.
     #[arg(long)]
@@ -646,15 +668,15 @@ pub(super) struct RelpermArgs {
 }
 
 pub(super) fn relperm(a: RelpermArgs) -> Result<()> {
-    let RelpermArgs { file, read, sw, run, sigma, directions, subvolumes, subvolume_axis, continuation, compare_ct, compare_ct_labels, checkpoint_minutes, resume, output, json } = a;
+    let RelpermArgs { file, read, sw, run, sigma, directions, mirror, subvolumes, subvolume_axis, continuation, compare_ct, compare_ct_labels, checkpoint_minutes, resume, output, json } = a;
     // The initial-state method stays in `run`: each point of the curve builds its own state.
     let (cfg, _) = run.resolve()?;
     let targets = match &sw {
         Some(s) => Some(rockvox::analysis::relperm::parse_targets(s).map_err(|e| anyhow!("--sw {e}"))?),
         None => None,
     };
-    if compare_ct.is_some() && (sw.is_some() || directions.is_some() || subvolumes.is_some()) {
-        bail!("--compare-ct runs one point at the image's S_w: drop --sw, --directions and --subvolumes");
+    if compare_ct.is_some() && (sw.is_some() || directions.is_some() || subvolumes.is_some() || mirror) {
+        bail!("--compare-ct runs one point at the image's S_w, on its grid: drop --sw, --directions, --subvolumes and --mirror");
     }
     let compare = compare_ct.as_deref().map(|ct| (ct, compare_ct_labels.as_deref()));
     let sigma = rockvox::units::parse_tension(&sigma).map_err(|e| anyhow!("--sigma: {e}"))?;
@@ -671,7 +693,7 @@ pub(super) fn relperm(a: RelpermArgs) -> Result<()> {
     }
     let cp = (checkpoint_minutes > 0.0 || resume).then_some((checkpoint_minutes.max(0.0) * 60.0, resume));
     let created = !output.exists();
-    super::ranks::World::get()?.run(|comm| sim_relperm(&file, &read, targets, &run, &cfg, &dirs, sub, cp, continuation, compare, sigma, &output, json, comm)).inspect_err(|_| {
+    super::ranks::World::get()?.run(|comm| sim_relperm(&file, &read, targets, &run, &cfg, &dirs, mirror, sub, cp, continuation, compare, sigma, &output, json, comm)).inspect_err(|_| {
         // Nothing partial: a folder this run made for its progress goes when the run fails
         // before saving any (saved progress stays, to resume from).
         if created && std::fs::read_dir(&output).map(|mut d| d.next().is_none()).unwrap_or(false) {
