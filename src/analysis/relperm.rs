@@ -249,6 +249,10 @@ pub struct Curve {
     pub k_md: Option<f64>,
     pub points: Vec<PointResult>,
     pub corey: Option<crate::analysis::fits::RelpermFit>,
+    /// The LET fit (ten parameters, fitted from 6 points on; `None` below that or where it
+    /// fails to converge).
+    #[serde(rename = "let")]
+    pub let_fit: Option<crate::analysis::fits::RelpermFit>,
     /// Each point's phases on the middle z slice at its last check (PNG: grey solid, blue
     /// wetting, red non-wetting); `None` for a point taken from a resumed curve's progress.
     #[serde(skip)]
@@ -561,8 +565,37 @@ pub fn curve_with(
         progress(i + 1, states.len(), points.last().unwrap())?;
     }
     let pts: Vec<crate::analysis::fits::RelpermPoint> = points.iter().map(|p| crate::analysis::fits::RelpermPoint { s_w: p.s_w, k_rw: p.k_rw, k_rn: p.k_rn }).collect();
-    let corey = if pts.len() >= 4 { crate::analysis::fits::fit_relperm(crate::analysis::fits::Model::Corey, &pts, &[]).ok() } else { None };
-    Ok(Curve { reference: rf, k_md, points, corey, phase_slices, last_nonwetting: last })
+    let (corey, let_fit) = fits_of(&pts);
+    Ok(Curve { reference: rf, k_md, points, corey, let_fit, phase_slices, last_nonwetting: last })
+}
+
+/// The Corey fit from 4 points (6 parameters) and the LET fit from 6 (10 parameters, two
+/// residuals a point), each `None` with fewer points or where it fails.
+pub fn fits_of(pts: &[crate::analysis::fits::RelpermPoint]) -> (Option<crate::analysis::fits::RelpermFit>, Option<crate::analysis::fits::RelpermFit>) {
+    use crate::analysis::fits::{fit_relperm, Model};
+    let corey = if pts.len() >= 4 { fit_relperm(Model::Corey, pts, &[]).ok() } else { None };
+    let let_fit = if pts.len() >= 6 { fit_relperm(Model::Let, pts, &[]).ok().filter(|f| f.fit.converged) } else { None };
+    (corey, let_fit)
+}
+
+/// The fits of several curves side by side, a table per model like the seed's Tables 6.3/6.4:
+/// CSV with a row per (case, model) and each parameter's value and standard error
+/// (`model,case,s_wir,s_wir_se,…`, the Corey rows first). Empty where no curve has a fit.
+pub fn fits_csv(curves: &[(&str, &Curve)]) -> String {
+    use crate::analysis::fits::{corey, let_model};
+    let mut out = String::new();
+    for (model, names) in [("corey", &corey::NAMES[..]), ("let", &let_model::NAMES[..])] {
+        let rows: Vec<(&str, &crate::analysis::fits::RelpermFit)> = curves.iter().filter_map(|(n, c)| Some((*n, if model == "corey" { c.corey.as_ref()? } else { c.let_fit.as_ref()? }))).collect();
+        if rows.is_empty() {
+            continue;
+        }
+        out.push_str(&format!("model,case,{},rms_residual\n", names.iter().map(|n| format!("{n},{n}_se")).collect::<Vec<_>>().join(",")));
+        for (case, f) in rows {
+            let v: Vec<String> = names.iter().map(|n| format!("{},{}", f.value(n), f.std_error(n))).collect();
+            out.push_str(&format!("{model},\"{case}\",{},{}\n", v.join(","), f.fit.rms_residual));
+        }
+    }
+    out
 }
 
 impl Curve {
@@ -580,17 +613,29 @@ impl Curve {
         csv
     }
 
-    /// k_rw and k_rn against S_w with the Corey fit where there is one (linear and log k_r).
+    /// k_rw and k_rn against S_w with the Corey (solid) and LET (dashed) fits where there are
+    /// some (linear and log k_r).
     pub fn figure(&self) -> Vec<u8> {
         let pts: Vec<(f64, f64, f64)> = self.points.iter().map(|p| (p.s_w, p.k_rw, p.k_rn)).collect();
-        let curve: Vec<(f64, f64, f64)> = match &self.corey {
-            Some(f) => {
-                let (lo, hi) = (f.fit.params[0], 1.0 - f.fit.params[1]);
-                (0..=200).map(|i| lo + (hi - lo) * i as f64 / 200.0).map(|s| { let (w, n) = f.eval(s); (s, w, n) }).collect()
-            }
-            None => Vec::new(),
+        let fits: Vec<(&str, Vec<(f64, f64, f64)>)> = [("Corey", &self.corey), ("LET", &self.let_fit)].into_iter().filter_map(|(n, f)| Some((n, f.as_ref()?.sampled(200)))).collect();
+        let title = match fits.len() {
+            0 => "relative permeability".to_string(),
+            _ => format!("relative permeability, {} fit", fits.iter().map(|f| f.0).collect::<Vec<_>>().join(" and ")),
         };
-        crate::plots::relperm_png(&pts, &curve, if self.corey.is_some() { "relative permeability, Corey fit" } else { "relative permeability" })
+        crate::plots::relperm_png(&pts, &fits, &title)
+    }
+
+    /// P_c against S_w (PNG): in kPa where the voxel size is known, else in lattice units; the
+    /// points in order of S_w. `None` with no point.
+    pub fn pc_figure(&self) -> Option<Vec<u8>> {
+        if self.points.is_empty() {
+            return None;
+        }
+        let physical = self.points.iter().all(|p| p.p_c_pa.is_some());
+        let mut pts: Vec<(f64, f64)> = self.points.iter().map(|p| (p.s_w, if physical { p.p_c_pa.unwrap_or(f64::NAN) / 1e3 } else { p.p_c_lattice })).filter(|v| v.1.is_finite()).collect();
+        pts.sort_by(|a, b| a.0.total_cmp(&b.0));
+        let unit = if physical { "P_c (kPa)" } else { "P_c (lattice units)" };
+        Some(crate::plots::lines_png(&[("P_c: bulk non-wetting less bulk wetting pressure", pts)], "capillary pressure against saturation", "S_w", unit))
     }
 
     /// Each point's k_rw and k_rn at every check against the step (PNG): how each converged.
@@ -753,6 +798,53 @@ pub fn parse_targets(s: &str) -> Result<Vec<f64>> {
 
 #[cfg(test)]
 mod tests {
+    /// A curve of eight points on a known LET curve gets both fits (Corey from 4 points, LET
+    /// from 6), `fits_csv` lists each with its parameters and errors, and the P_c figure is
+    /// drawn in kPa when every point has it; three points get no fit.
+    #[test]
+    fn a_curve_reports_corey_and_let_fits_and_its_capillary_pressure() {
+        use super::*;
+        let truth = [0.15, 0.1, 0.4, 2.5, 1.5, 1.2, 0.9, 2.0, 2.0, 1.0];
+        let point = |i: usize| -> PointResult {
+            let s_w = 0.2 + 0.09 * i as f64;
+            let (k_rw, k_rn) = crate::analysis::fits::let_model::eval(&truth, s_w);
+            serde_json::from_value(serde_json::json!({
+                "s_w_start": s_w, "s_w": s_w, "k_rw": k_rw, "k_rn": k_rn, "p_c_lattice": 1e-3 * (1.0 - s_w), "sigma_lattice": 5e-3,
+                "p_c_pa": 4e3 * (1.0 - s_w), "ca": 1e-3, "force_lattice": 2e-5, "steps": 1000, "converged": true, "seconds": 1.0,
+                "initial_state": "test", "history": []
+            }))
+            .unwrap()
+        };
+        let curve = |n: usize| {
+            let points: Vec<PointResult> = (0..n).rev().map(point).collect();
+            let pts: Vec<crate::analysis::fits::RelpermPoint> = points.iter().map(|p| crate::analysis::fits::RelpermPoint { s_w: p.s_w, k_rw: p.k_rw, k_rn: p.k_rn }).collect();
+            let (corey, let_fit) = fits_of(&pts);
+            let reference = Reference { flux: 1.0, force: 2e-5, k_lattice: 1.0, steps: 1, converged: true, resumed_from: 0 };
+            Curve { reference, k_md: None, points, corey, let_fit, phase_slices: Vec::new(), last_nonwetting: None }
+        };
+        let c = curve(8);
+        let f = c.let_fit.as_ref().expect("LET from 8 points");
+        for s_w in [0.25, 0.5, 0.75] {
+            let (w, n) = f.eval(s_w);
+            let (tw, tn) = crate::analysis::fits::let_model::eval(&truth, s_w);
+            assert!((w - tw).abs() < 1e-4 && (n - tn).abs() < 1e-4, "S_w {s_w}: LET fit {w}, {n} against {tw}, {tn}");
+        }
+        assert!(c.corey.is_some());
+        let csv = fits_csv(&[("+x", &c), ("−x", &c)]);
+        let lines: Vec<&str> = csv.lines().collect();
+        assert_eq!(lines.len(), 6, "{csv}");
+        assert!(lines[0].starts_with("model,case,s_wir,s_wir_se,s_orw,s_orw_se,k_rw0") && lines[1].starts_with("corey,\"+x\","), "{csv}");
+        assert!(lines[3].contains("l_w,l_w_se") && lines[5].starts_with("let,\"−x\","), "{csv}");
+        assert_eq!(lines[4].split(',').count(), 2 + 2 * 10 + 1);
+        let png = c.pc_figure().unwrap();
+        assert_eq!(&png[1..4], b"PNG");
+        assert!(c.figure().len() > 1000);
+        let few = curve(3);
+        assert!(few.corey.is_none() && few.let_fit.is_none() && fits_csv(&[("", &few)]).is_empty());
+        let five = curve(5);
+        assert!(five.corey.is_some() && five.let_fit.is_none());
+    }
+
     #[test]
     fn the_wider_share_counts_pore_volume_above_each_diameter() {
         // Radii 1, 1, 3 (diameters 2, 2, 6) and one solid voxel.

@@ -16,13 +16,8 @@ pub(super) fn analyze_fit(model: rockvox::analysis::fits::Model, a: &FitArgs) ->
     let fit = fit_relperm(model, &pts, &fixed_ref).with_context(|| a.points.display().to_string())?;
     if let Some(p) = &a.plot {
         // The fitted curves over the mobile range [S_wir, 1 − S_orw].
-        let (lo, hi) = (fit.fit.params[0], 1.0 - fit.fit.params[1]);
-        let curve: Vec<(f64, f64, f64)> = (0..=200).map(|i| {
-            let s = lo + (hi - lo) * i as f64 / 200.0;
-            let (w, n) = fit.eval(s);
-            (s, w, n)
-        }).collect();
-        let png = rockvox::plots::relperm_png(&pts.iter().map(|p| (p.s_w, p.k_rw, p.k_rn)).collect::<Vec<_>>(), &curve, &format!("{model:?} fit"));
+        let name = format!("{model:?}");
+        let png = rockvox::plots::relperm_png(&pts.iter().map(|p| (p.s_w, p.k_rw, p.k_rn)).collect::<Vec<_>>(), &[(name.as_str(), fit.sampled(200))], &format!("{model:?} fit"));
         rockvox::io::atomic::write_bytes(p, &png)?;
     }
     if a.json {

@@ -398,6 +398,9 @@ fn sim_relperm(
             }
         }
         rockvox::io::atomic::write_bytes(&dir.path(&format!("{case}convergence.png")), &cv.convergence_figure())?;
+        if let Some(png) = cv.pc_figure() {
+            rockvox::io::atomic::write_bytes(&dir.path(&format!("{case}capillary_pressure.png")), &png)?;
+        }
         curves.push((name.clone(), cv));
     }
     let (_, c) = &curves[0];
@@ -417,8 +420,13 @@ fn sim_relperm(
         }
         None => None,
     };
-    if !many && c.corey.is_some() {
+    if !many && (c.corey.is_some() || c.let_fit.is_some()) {
         rockvox::io::atomic::write_bytes(&dir.path("relperm.png"), &c.figure())?;
+    }
+    // The fits of every case side by side (the seed's Tables 6.3/6.4).
+    let fits = rockvox::analysis::relperm::fits_csv(&curves.iter().map(|(n, cv)| (n.as_str(), cv)).collect::<Vec<_>>());
+    if !fits.is_empty() {
+        rockvox::io::atomic::write_bytes(&dir.path("fits.csv"), fits.as_bytes())?;
     }
     if many {
         // The curves overlaid: k_rw and k_rn of each case against S_w.
@@ -430,8 +438,8 @@ fn sim_relperm(
         let refs: Vec<(&str, Vec<(f64, f64)>)> = series.iter().map(|(n, v)| (n.as_str(), v.clone())).collect();
         rockvox::io::atomic::write_bytes(&dir.path("relperm_cases.png"), &rockvox::plots::lines_png(&refs, "relative permeability by direction and sub-volume", "S_w", "k_r"))?;
     }
-    let cases_json: Vec<serde_json::Value> = curves.iter().map(|(n, cv)| serde_json::json!({ "case": n, "reference": cv.reference, "k_md": cv.k_md, "points": cv.points, "corey": cv.corey })).collect();
-    let doc = serde_json::json!({ "input": file.display().to_string(), "mirrored": mirror, "config": cfg, "reference": c.reference, "k_md": c.k_md, "points": c.points, "corey": c.corey, "cases": cases_json, "compare_ct": comparison });
+    let cases_json: Vec<serde_json::Value> = curves.iter().map(|(n, cv)| serde_json::json!({ "case": n, "reference": cv.reference, "k_md": cv.k_md, "points": cv.points, "corey": cv.corey, "let": cv.let_fit })).collect();
+    let doc = serde_json::json!({ "input": file.display().to_string(), "mirrored": mirror, "config": cfg, "reference": c.reference, "k_md": c.k_md, "points": c.points, "corey": c.corey, "let": c.let_fit, "cases": cases_json, "compare_ct": comparison });
     rockvox::io::atomic::write_bytes(&dir.path("relperm.json"), serde_json::to_string_pretty(&doc)?.as_bytes())?;
     if !first {
         return Ok(());
@@ -452,6 +460,14 @@ fn sim_relperm(
                     if many { format!("{name} | ") } else { String::new() }, p.s_w, p.k_rw, p.k_rn, p.p_c_lattice, p.p_c_pa.map(|v| format!("{:.3}", v / 1e3)).unwrap_or("—".into()), p.ca,
                     p.ca_status.as_ref().map(|s| format!(" ({s})")).unwrap_or_default(), p.steps, p.converged
                 );
+            }
+        }
+        for (name, cv) in &curves {
+            for (model, f) in [("Corey", &cv.corey), ("LET", &cv.let_fit)] {
+                if let Some(f) = f {
+                    let v: Vec<String> = f.names.iter().enumerate().map(|(i, n)| format!("{n} {:.4} ± {:.4}", f.fit.params[i], f.fit.std_errors[i])).collect();
+                    println!("{}{model}: {}", if many { format!("{name}, ") } else { String::new() }, v.join(", "));
+                }
             }
         }
         if let Some(m) = &comparison {

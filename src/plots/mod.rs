@@ -228,13 +228,14 @@ pub fn centres_of_upper_edges(edges: &[f64]) -> Vec<f64> {
 
 /// Relative-permeability points with fitted curves: linear k_r on the left, log k_r on the
 /// right. `points`: (S_w, k_rw, k_rn); `curves`: (S_w, k_rw, k_rn) of the fit.
-pub fn relperm_png(points: &[(f64, f64, f64)], curves: &[(f64, f64, f64)], title: &str) -> Vec<u8> {
+pub fn relperm_png(points: &[(f64, f64, f64)], fits: &[(&str, Vec<(f64, f64, f64)>)], title: &str) -> Vec<u8> {
     png((1000, 400), |root| {
         root.fill(&WHITE).ok();
         let panels = root.split_evenly((1, 2));
+        let fitted = || fits.iter().flat_map(|(_, c)| c.iter());
         for (k, area) in panels.iter().enumerate() {
             let log = k == 1;
-            let kmax = points.iter().flat_map(|p| [p.1, p.2]).chain(curves.iter().flat_map(|c| [c.1, c.2])).fold(0.0, f64::max).max(1e-6) * 1.05;
+            let kmax = points.iter().flat_map(|p| [p.1, p.2]).chain(fitted().flat_map(|c| [c.1, c.2])).fold(0.0, f64::max).max(1e-6) * 1.05;
             let kmin = points.iter().flat_map(|p| [p.1, p.2]).filter(|v| *v > 0.0).fold(kmax, f64::min).max(kmax * 1e-4) / 2.0;
             let cap = format!("{title} ({})", if log { "log scale" } else { "linear" });
             // The log panel plots log10 k_r on a linear axis, labelled with k_r itself.
@@ -247,9 +248,17 @@ pub fn relperm_png(points: &[(f64, f64, f64)], curves: &[(f64, f64, f64)], title
                 let col = Palette99::pick(i).to_rgba();
                 let val = |t: &(f64, f64, f64)| if *pick == 0 { t.1 } else { t.2 };
                 let pos = |v: f64| !log || v > 0.0;
-                c.draw_series(LineSeries::new(curves.iter().filter(|t| pos(val(t))).map(|t| (t.0, y(val(t)))), col.stroke_width(2)))
-                    .map(|l| l.label(format!("{name} fit")).legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], col)))
-                    .ok();
+                // One line style per fit: solid, then dashed.
+                for (j, (fit, curve)) in fits.iter().enumerate() {
+                    let at: Vec<(f64, f64)> = curve.iter().filter(|t| pos(val(t))).map(|t| (t.0, y(val(t)))).collect();
+                    let label = format!("{name} {fit}");
+                    let drawn = if j == 0 {
+                        c.draw_series(LineSeries::new(at, col.stroke_width(2)))
+                    } else {
+                        c.draw_series(DashedLineSeries::new(at, 8, 5, col.stroke_width(2)))
+                    };
+                    drawn.map(|l| l.label(label).legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], col))).ok();
+                }
                 c.draw_series(points.iter().filter(|t| pos(val(t))).map(|t| Circle::new((t.0, y(val(t))), 4, col.filled()))).ok();
             }
             c.configure_series_labels().background_style(WHITE.mix(0.8)).border_style(BLACK).draw().ok();

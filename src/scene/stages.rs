@@ -1311,14 +1311,19 @@ fn relperm(ctx: &mut Context, p: &toml::Value, report: &mut Report) -> Result<()
         ]);
     }
     s.tables.push(t);
-    if let Some(f) = &c.corey {
-        let mut t = Table::new(&["Corey parameter", "value", "standard error"]);
-        for (i, n) in f.names.iter().enumerate() {
-            t.row(vec![n.to_string(), format!("{:.4}", f.fit.params[i]), format!("{:.4}", f.fit.std_errors[i])]);
+    for (model, fit) in [("Corey", &c.corey), ("LET", &c.let_fit)] {
+        if let Some(f) = fit {
+            let mut t = Table::new(&[&format!("{model} parameter"), "value", "standard error"]);
+            for (i, n) in f.names.iter().enumerate() {
+                t.row(vec![n.to_string(), format!("{:.4}", f.fit.params[i]), format!("{:.4}", f.fit.std_errors[i])]);
+            }
+            s.tables.push(t);
         }
-        s.tables.push(t);
     }
-    s.figures.push(Figure::Png { caption: "k_rw and k_rn against S_w".into(), png: c.figure() });
+    s.figures.push(Figure::Png { caption: "k_rw and k_rn against S_w, with the Corey (solid) and LET (dashed) fits where there are enough points (4 and 6)".into(), png: c.figure() });
+    if let Some(png) = c.pc_figure() {
+        s.figures.push(Figure::Png { caption: "capillary pressure against S_w: the mean pressure of the bulk non-wetting fluid less the bulk wetting fluid's (voxels away from the interface), at each point's last check".into(), png });
+    }
     // 4σ/P_c against the pore sizes (seed Fig. 2.12).
     let pts: Vec<(f64, f64)> = c.points.iter().filter_map(|q| Some((q.effective_diameter_voxels? * scale, 1.0 - q.s_w))).collect();
     if !pts.is_empty() {

@@ -60,6 +60,18 @@ impl RelpermFit {
     pub fn eval(&self, s_w: f64) -> (f64, f64) {
         eval(self.model, &self.fit.params, s_w)
     }
+    /// (S_w, k_rw, k_rn) at `n + 1` saturations across the mobile range [S_wir, 1 − S_orw]:
+    /// the fitted curves to draw.
+    pub fn sampled(&self, n: usize) -> Vec<(f64, f64, f64)> {
+        let (lo, hi) = (self.value("s_wir"), 1.0 - self.value("s_orw"));
+        (0..=n)
+            .map(|i| {
+                let s = lo + (hi - lo) * i as f64 / n.max(1) as f64;
+                let (w, r) = self.eval(s);
+                (s, w, r)
+            })
+            .collect()
+    }
 }
 
 /// S_w* = (S_w − S_wir)/(1 − S_wir − S_orw), in [0, 1].
