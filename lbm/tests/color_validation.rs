@@ -155,6 +155,67 @@ fn laplace_law() {
     assert!((s3 - reference).abs() / reference < 0.035, "sphere σ/α {s3} vs {reference}");
 }
 
+/// σ is linear in α (issue §1): at α 0.0025, 0.005 and 0.01 the cylinders R 12, 16 and 24 give
+/// Δp on a line in 1/R (the fit's residuals below 1 % of Δp), and the slopes σ/α agree within
+/// the issue's 2 % (measured 1.0237, 1.0241, 1.0244: within 0.07 %). The slope sits 2.4 % above
+/// the per-drop σ/α of R 24 (1.00) with an intercept of −1.1 % of Δp at R 12: over this range
+/// the line absorbs the diffuse interface's ≈ 0.24/R share of each drop.
+#[test]
+fn surface_tension_is_linear_in_alpha() {
+    let mut per_alpha = Vec::new();
+    for alpha in [0.0025, 0.005, 0.01] {
+        let p = ColorParams { alpha, beta: 0.95, ..Default::default() };
+        let pts: Vec<(f64, f64)> = [12.0, 16.0, 24.0]
+            .iter()
+            .map(|&r| {
+                let (rm, dp) = static_drop::<f64>((3.0 * r) as usize + 12, 2, r, p, 1000);
+                (1.0 / rm, dp)
+            })
+            .collect();
+        // Least-squares line Δp = a + σ (1/R).
+        let n = pts.len() as f64;
+        let (mx, my) = (pts.iter().map(|p| p.0).sum::<f64>() / n, pts.iter().map(|p| p.1).sum::<f64>() / n);
+        let slope = pts.iter().map(|p| (p.0 - mx) * (p.1 - my)).sum::<f64>() / pts.iter().map(|p| (p.0 - mx).powi(2)).sum::<f64>();
+        let a = my - slope * mx;
+        for &(x, y) in &pts {
+            assert!((a + slope * x - y).abs() < 0.01 * y, "α {alpha}, R {:.2}: Δp {y:e} off the line {a:e} + {slope:e}/R", 1.0 / x);
+        }
+        eprintln!("α {alpha}: σ/α {:.4} (intercept {:.2e} of Δp at R 12)", slope / alpha, a / pts[0].1);
+        per_alpha.push(slope / alpha);
+    }
+    let mean = per_alpha.iter().sum::<f64>() / per_alpha.len() as f64;
+    for s in &per_alpha {
+        assert!((s / mean - 1.0).abs() < 0.02, "σ/α {per_alpha:?} not one constant");
+    }
+    assert!((mean - rockvox_lbm::color_gradient::SIGMA_PER_ALPHA).abs() < 0.03, "σ/α {mean} against the calibrated {}", rockvox_lbm::color_gradient::SIGMA_PER_ALPHA);
+}
+
+/// Spurious currents at rest (issue §2.5): a static cylinder, R 12 in a 48² box, 4 000 steps,
+/// f64. max |u| scales with α and is bounded: docs/color.md measures 0.032α at M 1 and 0.11α at
+/// M 0.1; the bounds are 0.05α and 0.16α (half as much again), and four times α must give
+/// three to five times the current.
+#[test]
+fn spurious_currents_are_bounded() {
+    let max_u = |alpha: f64, m: f64| -> f64 {
+        let (n, r) = (48usize, 12.0);
+        let c = n as f64 / 2.0;
+        let fluid = Array3::from_elem((2, n, n), true);
+        let nw = Array3::from_shape_fn((2, n, n), |(_, y, x)| ((x as f64 + 0.5 - c).powi(2) + (y as f64 + 0.5 - c).powi(2)).sqrt() < r);
+        let p = ColorParams { alpha, beta: 0.95, ..ColorParams::default().with_viscosity_ratio(1.0, m) };
+        let mut s = ColorSolver::<f64>::new(fluid.view(), nw.view(), [true; 3], &Wetting::Uniform(0.0), p).unwrap();
+        for _ in 0..4000 {
+            s.step(false);
+        }
+        s.fields().velocity.iter().map(|u| (u[0] as f64).hypot(u[1] as f64).hypot(u[2] as f64)).fold(0.0, f64::max)
+    };
+    let (lo, hi) = (max_u(0.005, 1.0), max_u(0.02, 1.0));
+    let slow = max_u(0.005, 0.1);
+    eprintln!("max |u|: α 0.005 {lo:.3e} ({:.3}α), α 0.02 {hi:.3e} ({:.3}α), M 0.1 {slow:.3e} ({:.3}α)", lo / 0.005, hi / 0.02, slow / 0.005);
+    assert!(lo > 0.0 && lo < 0.05 * 0.005 && hi < 0.05 * 0.02, "M 1: {lo:e}, {hi:e}");
+    assert!((3.0..5.0).contains(&(hi / lo)), "α ×4 gave the current ×{}", hi / lo);
+    assert!(slow < 0.16 * 0.005 && slow > lo, "M 0.1: {slow:e} against M 1's {lo:e}");
+}
+
 /// A small walled box with a solid block, a non-wetting drop and a driving force.
 fn mixed_box() -> (Array3<bool>, Array3<bool>) {
     let shape = (8, 8, 10);
