@@ -797,12 +797,8 @@ fn run<T: Real>(pore: &dyn PoreLayers, nonwetting: &dyn PoreLayers, cfg: &TwoPha
         let max_u = sums.max_u2.sqrt();
         if !sums.finite || max_u > 0.3 {
             let what = if sums.finite { format!("max |u| = {max_u:.3}, lattice units") } else { "the velocity is no longer finite".to_string() };
-            fail!(Diverged, 
-                "diverged by step {} ({what}): lower the force (now {fmag:.2e}), raise tau_w (now {}) or lower alpha (now {})",
-                s.solver.steps(),
-                cfg.tau_w,
-                cfg.alpha
-            );
+            let force = control.as_ref().map_or(fmag, |c| c.force);
+            fail!(Diverged, "diverged by step {} ({what}): {}", s.solver.steps(), divergence_advice(force, cfg));
         }
         let f = s.solver.fields();
         let (mut pw, mut nw, mut pn, mut nn) = (0.0, 0usize, 0.0, 0usize);
@@ -931,6 +927,30 @@ fn gathered_fields<T: Real>(s: &DecomposedColor<T>, (nz, ny, nx): (usize, usize,
 
 /// The Aitken limits of both phase fluxes along `dir` from the last two checks of `before` and
 /// `c`; `None` unless both are valid and the force did not change over the three.
+/// What to change after a divergence, the likeliest cause first, from the stability limits
+/// measured in docs/color.md: a force above ~3·10⁻³ (the flow itself passes |u| 0.3 by 10⁻²);
+/// the less viscous fluid's τ near 1/2 (τ_n = 0.5 + M (τ_w − 0.5): τ_w 0.51 at M 0.1 breaks);
+/// a strong interface in a nearly inviscid fluid, α/(τ − 1/2) above ~3 (α 0.05 at τ 0.505
+/// breaks, α 0.005 at τ 0.505 holds).
+fn divergence_advice(force: f64, cfg: &TwoPhaseConfig) -> String {
+    let tau_n = 0.5 + cfg.viscosity_ratio * (cfg.tau_w - 0.5);
+    let tau_min = cfg.tau_w.min(tau_n);
+    let lower_force = format!("lower the force (now {force:.2e})");
+    let raise_tau = format!("raise tau_w (now {}; the less viscous fluid relaxes at τ {tau_min:.4} with viscosity ratio {})", cfg.tau_w, cfg.viscosity_ratio);
+    let lower_alpha = format!("lower alpha (now {})", cfg.alpha);
+    let strong = cfg.alpha / (tau_min - 0.5) > 3.0;
+    let ordered = if force > 3e-3 {
+        [lower_force, raise_tau, lower_alpha]
+    } else if tau_min < 0.52 && !(strong && cfg.alpha > 0.02) {
+        [raise_tau, lower_alpha, lower_force]
+    } else if strong || cfg.alpha > 0.05 {
+        [lower_alpha, raise_tau, lower_force]
+    } else {
+        [lower_force, raise_tau, lower_alpha]
+    };
+    format!("most likely {}; otherwise {} or {}", ordered[0], ordered[1], ordered[2])
+}
+
 fn limits(before: &[Check], c: &Check, dir: &[f64; 3]) -> Option<ExtrapolatedFlux> {
     let [.., a, b] = before else { return None };
     if a.force != c.force || b.force != c.force {

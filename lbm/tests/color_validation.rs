@@ -345,20 +345,32 @@ fn f32_laplace_and_slit() {
     }
 }
 
-/// A run driven far past stability stops within one check interval with a message naming what
-/// to change (issue §3), instead of running on with NaN.
+/// A run past stability stops at the first check after its last sound one (within one check
+/// interval, issue §3) instead of running on with NaN, and its message puts the likeliest change
+/// first: the force for a flow driven too hard (0.2), τ_w for a nearly inviscid fluid (τ_w 0.505
+/// at M 0.1: τ_n 0.5005), α for a strong interface (0.09 at τ 0.51), as docs/color.md's limits.
 #[test]
 fn divergence_is_caught_and_named() {
     use rockvox_lbm::two_phase::{simulate, TwoPhaseConfig};
     let (fluid, nw) = mixed_box();
-    let cfg = TwoPhaseConfig { force: [0.2, 0.0, 0.0], periodic: [true, true, false], max_steps: 20_000, check_interval: 50, tol: 0.0, ..Default::default() };
-    let e = simulate(fluid.view(), nw.view(), &cfg, |_| {}).unwrap_err();
-    assert!(matches!(e, rockvox_lbm::Error::Diverged(_)), "{e:?}");
-    let e = e.to_string();
-    eprintln!("{e}");
-    assert!(e.contains("lower the force") && e.contains("tau_w") && e.contains("alpha"), "{e}");
-    let step: u64 = e.split("step ").nth(1).unwrap().split(' ').next().unwrap().parse().unwrap();
-    assert!(step <= 200, "caught at step {step}");
+    let base = TwoPhaseConfig { force: [1e-5, 0.0, 0.0], periodic: [true, true, false], max_steps: 20_000, check_interval: 50, tol: 0.0, ..Default::default() };
+    // (settings, the advice that must come first)
+    let cases = [
+        (TwoPhaseConfig { force: [0.2, 0.0, 0.0], ..base.clone() }, "most likely lower the force"),
+        (TwoPhaseConfig { tau_w: 0.505, viscosity_ratio: 0.1, ..base.clone() }, "most likely raise tau_w"),
+        (TwoPhaseConfig { alpha: 0.09, tau_w: 0.51, ..base.clone() }, "most likely lower alpha"),
+    ];
+    for (cfg, first) in cases {
+        let last_good = std::cell::Cell::new(0u64);
+        let e = simulate(fluid.view(), nw.view(), &cfg, |c| last_good.set(c.step)).unwrap_err();
+        assert!(matches!(e, rockvox_lbm::Error::Diverged(_)), "{e:?}");
+        let e = e.to_string();
+        eprintln!("{e}");
+        assert!(e.contains(first) && e.contains("force") && e.contains("tau_w") && e.contains("alpha"), "{e}");
+        // Caught at the first check after the last one that was still finite and slow.
+        let step: u64 = e.split("step ").nth(1).unwrap().split(' ').next().unwrap().parse().unwrap();
+        assert_eq!(step, last_good.get() + cfg.check_interval, "{e}");
+    }
 }
 
 /// TRT (`--collision trt`): sessile drops follow its own calibration within 2° (as MRT's test),
