@@ -25,11 +25,14 @@ pub const WALL_BAND: f64 = 2.5;
 
 /// (φ_s, θ in degrees) with the default α = 0.005, β = 0.95, τ = 1: the large-drop limit of
 /// sessile drops of radius 12 and 20, θ∞ = (20 θ₂₀ − 12 θ₁₂)/8, since the measured angle grows
-/// as θ∞ + [`FINITE_SIZE_SHIFT`]/R (docs/color.md has both series). The end points are the
-/// complete-wetting limits, where no drop stays to be measured: between them and ±0.8 the table
+/// as θ∞ + [`FINITE_SIZE_SHIFT`]/R (docs/color.md has both series). At ±0.9 the R 12 caps are
+/// too flat (6.5 nodes high) or nearly detached to extrapolate from, so those rows are the R 20
+/// drop less the shift, θ₂₀ − 50/20, good to a few degrees. The end points are the
+/// complete-wetting limits, where no drop stays to be measured: between them and ±0.9 the table
 /// interpolates without a measurement.
 pub const CALIBRATION: &[(f64, f64)] = &[
     (-1.0, 0.0),
+    (-0.9, 29.7),
     (-0.8, 40.1),
     (-0.6, 53.6),
     (-0.4, 65.5),
@@ -39,6 +42,7 @@ pub const CALIBRATION: &[(f64, f64)] = &[
     (0.4, 114.4),
     (0.6, 128.6),
     (0.8, 144.1),
+    (0.9, 160.2),
     (1.0, 180.0),
 ];
 
@@ -46,6 +50,7 @@ pub const CALIBRATION: &[(f64, f64)] = &[
 /// within 0.4° of MRT's from φ_s −0.4 up, 1.2° and 3° more wetting at −0.6 and −0.8.
 pub const CALIBRATION_TRT: &[(f64, f64)] = &[
     (-1.0, 0.0),
+    (-0.9, 24.6),
     (-0.8, 37.1),
     (-0.6, 52.4),
     (-0.4, 65.7),
@@ -55,6 +60,7 @@ pub const CALIBRATION_TRT: &[(f64, f64)] = &[
     (0.4, 114.8),
     (0.6, 128.8),
     (0.8, 144.4),
+    (0.9, 165.1),
     (1.0, 180.0),
 ];
 
