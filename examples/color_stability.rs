@@ -2,7 +2,9 @@
 //! a time around the defaults on a sphere pack, in f32 and f64, and static drops at rest across
 //! α and M.
 //!
-//! `cargo run --release --example color_stability [extremes]`
+//! `cargo run --release --example color_stability [extremes|map]`: `map` crosses M 0.1/1/10 with
+//! force 10⁻⁶…10⁻³ (Ca ~10⁻⁵…10⁻²) and θ 0°/90°/180°, then α 0.001/0.05 and β 0.3/1.0 at the
+//! corners of M and force, each in f32 and f64.
 use ndarray::Array3;
 use rockvox::generate::GeneratorSpec;
 use rockvox::io::VoxelSize;
@@ -18,6 +20,23 @@ fn main() {
     let base = TwoPhaseConfig { force: [1e-5, 0.0, 0.0], max_steps: 3000, check_interval: 250, tol: 0.0, contact_angle_deg: 45.0, ..Default::default() };
     let mut cases: Vec<(String, TwoPhaseConfig)> = Vec::new();
     let extremes = std::env::args().nth(1).as_deref() == Some("extremes");
+    let map = std::env::args().nth(1).as_deref() == Some("map");
+    if map {
+        for m in [0.1, 1.0, 10.0] {
+            for f in [1e-6, 1e-5, 1e-4, 1e-3] {
+                for t in [0.0, 90.0, 180.0] {
+                    cases.push((format!("M {m}, force {f:e}, θ {t}°"), TwoPhaseConfig { viscosity_ratio: m, force: [f, 0.0, 0.0], contact_angle_deg: t, ..base.clone() }));
+                }
+            }
+        }
+        for m in [0.1, 10.0] {
+            for f in [1e-6, 1e-3] {
+                for (a, b) in [(0.001, 0.95), (0.05, 0.95), (0.005, 0.3), (0.005, 1.0)] {
+                    cases.push((format!("M {m}, force {f:e}, α {a}, β {b}"), TwoPhaseConfig { viscosity_ratio: m, force: [f, 0.0, 0.0], alpha: a, beta: b, ..base.clone() }));
+                }
+            }
+        }
+    }
     if extremes {
         for f in [3e-3, 1e-2, 3e-2, 1e-1] {
             cases.push((format!("force {f:e}"), TwoPhaseConfig { force: [f, 0.0, 0.0], ..base.clone() }));
@@ -29,22 +48,23 @@ fn main() {
         cases.push(("α 0.05, θ 0°".into(), TwoPhaseConfig { alpha: 0.05, contact_angle_deg: 0.0, ..base.clone() }));
         cases.push(("α 0.05, τ_w 0.55, M 0.1".into(), TwoPhaseConfig { alpha: 0.05, tau_w: 0.55, viscosity_ratio: 0.1, ..base.clone() }));
     }
-    for m in if extremes { vec![] } else { vec![0.1, 0.3, 1.0, 3.0, 10.0] } {
+    let one_at_a_time = !(extremes || map);
+    for m in if !one_at_a_time { vec![] } else { vec![0.1, 0.3, 1.0, 3.0, 10.0] } {
         cases.push((format!("M {m}"), TwoPhaseConfig { viscosity_ratio: m, ..base.clone() }));
     }
-    for f in if extremes { vec![] } else { vec![1e-6, 1e-5, 1e-4, 1e-3] } {
+    for f in if !one_at_a_time { vec![] } else { vec![1e-6, 1e-5, 1e-4, 1e-3] } {
         cases.push((format!("force {f:e}"), TwoPhaseConfig { force: [f, 0.0, 0.0], ..base.clone() }));
     }
-    for t in if extremes { vec![] } else { vec![0.0, 45.0, 90.0, 135.0, 180.0] } {
+    for t in if !one_at_a_time { vec![] } else { vec![0.0, 45.0, 90.0, 135.0, 180.0] } {
         cases.push((format!("θ {t}°"), TwoPhaseConfig { contact_angle_deg: t, ..base.clone() }));
     }
-    for a in if extremes { vec![] } else { vec![0.001, 0.005, 0.02, 0.05] } {
+    for a in if !one_at_a_time { vec![] } else { vec![0.001, 0.005, 0.02, 0.05] } {
         cases.push((format!("α {a}"), TwoPhaseConfig { alpha: a, ..base.clone() }));
     }
-    for b in if extremes { vec![] } else { vec![0.3, 0.7, 0.95, 1.0] } {
+    for b in if !one_at_a_time { vec![] } else { vec![0.3, 0.7, 0.95, 1.0] } {
         cases.push((format!("β {b}"), TwoPhaseConfig { beta: b, ..base.clone() }));
     }
-    for t in if extremes { vec![] } else { vec![0.52, 0.55, 0.6] } {
+    for t in if !one_at_a_time { vec![] } else { vec![0.52, 0.55, 0.6] } {
         cases.push((format!("τ_w {t}"), TwoPhaseConfig { tau_w: t, ..base.clone() }));
     }
     println!("| case | precision | outcome | max |u| | Ca | S_w drift | seconds |");
@@ -63,7 +83,7 @@ fn main() {
             }
         }
     }
-    if extremes {
+    if !one_at_a_time {
         return;
     }
     // Spurious currents: a static 2D drop (R 12) at rest, max |u| after 4000 steps.

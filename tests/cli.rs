@@ -1117,6 +1117,7 @@ fn seeded_commands_give_the_same_bytes_on_one_and_two_threads() {
         &["pack", "--dist", "20/40mesh", "--count", "60", "--area", "4mmx4mm", "--stress", "1000psi", "--placement", "deposition", "--seed", "9", "-o", "OUT"],
         &["sim", "color", "pk.tif", "--sw", "0.6", "--contact-angle-range", "20:120", "--wettability-per", "voxel", "--seed", "9", "--max-steps", "200", "--check-interval", "100", "-o", "OUT"],
         &["sim", "fines", "sc.tif", "--diameters", "0.1um:10um", "--count", "2", "--particles", "200", "--seed", "9", "-o", "OUT"],
+        &["sim", "relperm", "pk.tif", "--sw", "0.7,0.5", "--contact-angle-range", "30:120", "--seed", "9", "--max-steps", "200", "--check-interval", "100", "--checkpoint-minutes", "0", "-o", "OUT"],
     ];
     for (i, args) in cases.iter().enumerate() {
         let mut first = None;
