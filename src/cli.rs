@@ -448,9 +448,11 @@ struct TwoPhaseArgs {
     /// thinnest places first), for the imbibition branch of k_r and P_c.
     #[arg(long)]
     reverse: bool,
-    /// Contact angle through the wetting fluid, degrees (0 water-wet … 180 oil-wet).
-    #[arg(long, default_value_t = 45.0)]
-    contact_angle: f64,
+    /// Contact angle through the wetting fluid, degrees (0 water-wet … 180 oil-wet); or, where
+    /// the wettability is mixed, MIN:MAX (as --contact-angle-range), a CSV of measured points
+    /// (as --contact-angle-points) or an angle map volume (as --contact-angle-map).
+    #[arg(long, default_value = "45")]
+    contact_angle: String,
     /// Mixed wettability: angles drawn uniformly from MIN:MAX degrees (e.g. 8.6:104.2) instead
     /// of --contact-angle, per --wettability-per unit.
     #[arg(long)]
@@ -520,13 +522,23 @@ impl TwoPhaseArgs {
         let a = rockvox::units::parse_axis(&self.axis).map_err(|e| anyhow!("--axis: {e}"))?;
         let mut force = [0.0; 3];
         force[a] = self.force;
-        let input = rockvox::analysis::two_phase::WettabilityInput {
-            range: self.contact_angle_range.as_deref(),
-            points: self.contact_angle_points.as_deref(),
-            map: self.contact_angle_map.as_deref(),
+        // --contact-angle takes one angle, or what the three mixed-wettability flags take.
+        let (angle, given) = parse_contact_angle(&self.contact_angle)?;
+        let explicit = self.contact_angle_range.is_some() || self.contact_angle_points.is_some() || self.contact_angle_map.is_some();
+        if given.is_some() && explicit {
+            bail!("--contact-angle {}: a mixed wettability is given twice; keep it in --contact-angle or in --contact-angle-range/-points/-map, not both", self.contact_angle);
+        }
+        let (range, points, map) = match &given {
+            Some(MixedAngle::Range(r)) => (Some(r.as_str()), None, None),
+            Some(MixedAngle::Points(p)) => (None, Some(p.as_path()), None),
+            Some(MixedAngle::Map(p)) => (None, None, Some(p.as_path())),
+            None => (self.contact_angle_range.as_deref(), self.contact_angle_points.as_deref(), self.contact_angle_map.as_deref()),
         };
+        let input = rockvox::analysis::two_phase::WettabilityInput { range, points, map };
         let mixed = rockvox::analysis::two_phase::mixed_wettability(input, self.wettability_per, self.seed).map_err(|e| {
-            if self.contact_angle_map.is_some() {
+            if given.is_some() {
+                anyhow!("--contact-angle {e}")
+            } else if self.contact_angle_map.is_some() {
                 anyhow!("--contact-angle-map {e}")
             } else if self.contact_angle_points.is_some() {
                 anyhow!("--contact-angle-points {e}")
@@ -539,7 +551,7 @@ impl TwoPhaseArgs {
             beta: self.beta,
             tau_w: self.tau_w,
             viscosity_ratio: self.viscosity_ratio,
-            contact_angle_deg: self.contact_angle,
+            contact_angle_deg: angle,
             mixed,
             relaxation: self.collision,
             force,
@@ -566,6 +578,31 @@ impl TwoPhaseArgs {
             InitArg::Opening => InitMethod::Opening,
         })
     }
+}
+
+/// A mixed wettability given through `--contact-angle`.
+enum MixedAngle {
+    Range(String),
+    Points(PathBuf),
+    Map(PathBuf),
+}
+
+/// `--contact-angle`: an angle in degrees (the one angle, or the default of a mixed run), or
+/// MIN:MAX, a CSV of measured points, or an angle-map volume.
+fn parse_contact_angle(v: &str) -> Result<(f64, Option<MixedAngle>)> {
+    if let Ok(a) = v.trim().trim_end_matches("deg").parse::<f64>() {
+        return Ok((a, None));
+    }
+    let default = 45.0;
+    if v.contains(':') && !std::path::Path::new(v).exists() {
+        return Ok((default, Some(MixedAngle::Range(v.to_string()))));
+    }
+    let p = PathBuf::from(v);
+    if !p.is_file() {
+        bail!("--contact-angle {v}: not an angle in degrees, a MIN:MAX range, or a file (a CSV of measured points or an angle map); e.g. 45, 8.6:104.2 or contact_points.csv");
+    }
+    let csv = p.extension().is_some_and(|e| e.eq_ignore_ascii_case("csv"));
+    Ok((default, Some(if csv { MixedAngle::Points(p) } else { MixedAngle::Map(p) })))
 }
 
 #[derive(Args, Clone)]

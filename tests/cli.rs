@@ -957,6 +957,22 @@ fn analyze_contact_angle_of_a_cap() {
     let b = map_run("holes.tif", "voxel", "mapbad");
     fails(p, &b.iter().map(|s| s.as_str()).collect::<Vec<_>>(), "wall voxel (5, 0, 7) has no angle");
     assert!(!p.join("mapbad").exists());
+    // --contact-angle takes a map, a points CSV or a range where it takes one angle: the same
+    // runs as the dedicated flags.
+    let short = |angle: &str, out: &str| -> serde_json::Value {
+        serde_json::from_str(&ok(p, &["sim", "color", "cap.tif", "--contact-angle", angle, "--wettability-per", "voxel", "--max-steps", "40", "--check-interval", "20", "--precision", "f32", "--json", "-o", out])).unwrap()
+    };
+    let angle = |v: &serde_json::Value| v["two_phase"]["calibrated_angle_deg"].as_f64().unwrap();
+    let by_map = map_run("map.tif", "voxel", "map-again");
+    let by_map: serde_json::Value = serde_json::from_str(&ok(p, &by_map.iter().map(|s| s.as_str()).collect::<Vec<_>>())).unwrap();
+    assert_eq!(angle(&short("map.tif", "ca-map")), angle(&by_map));
+    let by_pts: serde_json::Value = serde_json::from_str(&ok(p, &["sim", "color", "cap.tif", "--contact-angle-points", "ca/contact_points.csv", "--wettability-per", "voxel", "--max-steps", "40", "--check-interval", "20", "--precision", "f32", "--json", "-o", "pts-v"])).unwrap();
+    assert_eq!(angle(&short("ca/contact_points.csv", "ca-pts")), angle(&by_pts));
+    let by_range: serde_json::Value = serde_json::from_str(&ok(p, &["sim", "color", "cap.tif", "--contact-angle-range", "40:140", "--wettability-per", "voxel", "--max-steps", "40", "--check-interval", "20", "--precision", "f32", "--json", "-o", "rng-v"])).unwrap();
+    assert_eq!(angle(&short("40:140", "ca-rng")), angle(&by_range));
+    fails(p, &["sim", "color", "cap.tif", "--contact-angle", "40:140", "--contact-angle-range", "40:140", "-o", "bad"], "given twice");
+    fails(p, &["sim", "color", "cap.tif", "--contact-angle", "steep", "-o", "bad"], "not an angle in degrees, a MIN:MAX range, or a file");
+    assert!(!p.join("bad").exists());
 }
 
 /// `sim relperm --subvolumes` with a contact-angle map of the whole image: each slab runs at the
