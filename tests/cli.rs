@@ -1228,3 +1228,33 @@ fn full_disk_and_read_only_folders_fail_cleanly() {
         assert!(left.lines().all(|l| l.is_empty() || l.ends_with(':')), "{args:?} left: {left}");
     }
 }
+
+/// The scene's `relperm` stage with `directions` and `subvolumes`: a curve per (slab,
+/// direction) beside the stage's own, in the report (a section with the curves overlaid and
+/// their points) and its JSON, and `relperm_cases.csv` with a row per case and point.
+#[test]
+fn scene_relperm_by_direction_and_subvolume() {
+    let d = tempfile::tempdir().unwrap();
+    let p = d.path();
+    ok(p, &["generate", "random-pack", "--size", "32", "--porosity", "0.6", "--diameters", "uniform:8:12", "--seed", "3", "-o", "pk.tif"]);
+    std::fs::write(
+        p.join("s.toml"),
+        "[input]\npath = \"pk.tif\"\nvoxel_size = \"5um\"\n[output]\nfolder = \"out\"\n[stages.relperm]\nsw = \"0.6\"\ndirections = \"+x,-x\"\nsubvolumes = 2\nmax_steps = 200\ncheck_interval = 100\nprecision = \"f32\"\n",
+    )
+    .unwrap();
+    ok(p, &["run", "s.toml"]);
+    let r: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(p.join("out/report.json")).unwrap()).unwrap();
+    let cases = r["stages"]["relperm"]["cases"].as_array().unwrap_or_else(|| panic!("{}", r["stages"]["relperm"]));
+    let names: Vec<&str> = cases.iter().map(|c| c["case"].as_str().unwrap()).collect();
+    assert_eq!(names, ["z 0:16, +x", "z 0:16, −x", "z 16:32, +x", "z 16:32, −x"]);
+    for c in cases {
+        let q = &c["curve"]["points"][0];
+        assert!(c["curve"]["reference"]["k_lattice"].as_f64().unwrap() > 0.0 && (q["s_w_start"].as_f64().unwrap() - 0.6).abs() < 0.02, "{c}");
+    }
+    assert!(cases[1]["curve"]["points"][0]["force_lattice"].as_f64().unwrap() < 0.0);
+    let csv = std::fs::read_to_string(p.join("out/relperm_cases.csv")).unwrap();
+    assert_eq!(csv.lines().count(), 1 + 4, "{csv}");
+    assert!(csv.starts_with("case,") && csv.lines().nth(2).unwrap().starts_with("\"z 0:16, −x\","), "{csv}");
+    let html = std::fs::read_to_string(p.join("out/report.html")).unwrap();
+    assert!(html.contains("Relative permeability by direction and sub-volume"));
+}

@@ -1230,6 +1230,17 @@ struct RelpermStage {
     /// point's steady distribution).
     #[serde(default)]
     continuation: crate::analysis::relperm::Continuation,
+    /// More curves beside the stage's own: "all" (±x, ±y, ±z) or a list such as "+x,-x", each
+    /// drained from the face its flow enters by.
+    directions: Option<String>,
+    /// And on N slabs along `subvolume_axis` (3: bottom, middle and top thirds), for each
+    /// direction (default: the stage's axis).
+    subvolumes: Option<usize>,
+    #[serde(default = "d_z")]
+    subvolume_axis: String,
+}
+fn d_z() -> String {
+    "z".into()
 }
 fn d_extrapolated() -> crate::lbm::permeability::Convergence {
     crate::lbm::permeability::Convergence::Extrapolated
@@ -1341,6 +1352,97 @@ fn relperm(ctx: &mut Context, p: &toml::Value, report: &mut Report) -> Result<()
     rockvox_io::atomic::write_bytes(&ctx.out.join("relperm.csv"), Curve::csv(&c.points).as_bytes())?;
     s.paragraphs.push("The points are in relperm.csv.".into());
     report.sections.push(s);
-    report.json.insert("relperm".into(), serde_json::json!({ "config": cfg, "curve": c }));
+    let cases = if o.directions.is_some() || o.subvolumes.is_some() { relperm_cases(ctx, &o, &cfg, &targets, voxel_m, sigma, &c, report)? } else { serde_json::Value::Null };
+    report.json.insert("relperm".into(), serde_json::json!({ "config": cfg, "curve": c, "cases": cases }));
     Ok(())
+}
+
+/// The `relperm` stage's curves by direction and sub-volume (seed chapter 6), beside its own
+/// curve `main`: each case drained from the face its flow enters by, with its own reference;
+/// a section with the curves overlaid, their points and their fits side by side
+/// (`relperm_cases.csv`, `relperm_fits.csv`). Returns the cases for the report's JSON.
+#[allow(clippy::too_many_arguments)]
+fn relperm_cases(ctx: &mut Context, o: &RelpermStage, cfg: &crate::lbm::two_phase::TwoPhaseConfig, targets: &[f64], voxel_m: Option<f64>, sigma: f64, main: &crate::analysis::relperm::Curve, report: &mut Report) -> Result<serde_json::Value> {
+    use crate::analysis::relperm::{curve_with, fits_csv, parse_directions, subvolume_wettability, subvolumes, Curve, CurveOptions, Direction};
+    let a = crate::units::parse_axis(&o.axis).within(|| "relperm".into())?;
+    let dirs = match &o.directions {
+        Some(d) => parse_directions(d).within(|| "relperm: directions".into())?,
+        None => vec![Direction { axis: a, positive: true }],
+    };
+    let pore = ctx.pore_mask.clone().expect("the stage made the pore mask");
+    let pieces: Vec<(String, ndarray::Array3<bool>)> = match o.subvolumes {
+        Some(n) => subvolumes(&pore, n, crate::units::parse_axis(&o.subvolume_axis).within(|| "relperm: subvolume_axis".into())?).within(|| "relperm: subvolumes".into())?,
+        None => vec![(String::new(), pore.clone())],
+    };
+    let slab_mixed = match (o.subvolumes, &cfg.mixed) {
+        (Some(n), Some(m)) => Some(subvolume_wettability(m, &pore, cfg.periodic, n, crate::units::parse_axis(&o.subvolume_axis).within(|| "relperm: subvolume_axis".into())?).within(|| "relperm: subvolumes".into())?),
+        _ => None,
+    };
+    let fmag = cfg.force.iter().map(|f| f * f).sum::<f64>().sqrt();
+    let mut curves: Vec<(String, Curve)> = Vec::new();
+    for (i, (pname, piece)) in pieces.iter().enumerate() {
+        for d in &dirs {
+            let name = if pname.is_empty() { d.name() } else { format!("{pname}, {}", d.name()) };
+            let mixed = slab_mixed.as_ref().map_or_else(|| cfg.mixed.clone(), |s| Some(s[i].clone()));
+            let c = crate::lbm::two_phase::TwoPhaseConfig { force: d.force(fmag), mixed, ..cfg.clone() };
+            let method = crate::analysis::two_phase::InitMethod::drainage(d.inlet(), false);
+            let st = crate::analysis::two_phase::initial_states(piece, targets, &method, None).within(|| format!("relperm ({name})"))?;
+            let states: Vec<(Option<f64>, crate::analysis::two_phase::InitialState)> = targets.iter().copied().map(Some).zip(st).collect();
+            let cv = curve_with(piece, &states, &c, &CurveOptions::new(voxel_m, sigma), |_, _, _| Ok(())).within(|| format!("relperm ({name})"))?;
+            curves.push((name, cv));
+        }
+    }
+    let mut s = Section::new("Relative permeability by direction and sub-volume");
+    s.paragraphs.push(format!(
+        "{} curves beside the one above, each on its {} with the body force along its direction and each state drained from the face its flow enters by (a drainage invasion sequence), each with its own one-fluid reference. Where the sample is heterogeneous the directions and slabs differ in their states and their flow.",
+        curves.len(),
+        if o.subvolumes.is_some() { "slab" } else { "whole sample" }
+    ));
+    let mut t = Table::new(&["case", "k (voxel²)", "k (mD)", "S_w", "k_rw", "k_rn", "steady"]);
+    for (name, cv) in &curves {
+        for q in &cv.points {
+            t.row(vec![name.clone(), format!("{:.4e}", cv.reference.k_lattice), cv.k_md.map(|k| format!("{k:.1}")).unwrap_or("—".into()), format!("{:.4}", q.s_w), format!("{:.4}", q.k_rw), format!("{:.4}", q.k_rn), if q.converged { "yes" } else { "no" }.into()]);
+        }
+    }
+    s.tables.push(t);
+    for (model, names) in [("Corey", &crate::analysis::fits::corey::NAMES[..]), ("LET", &crate::analysis::fits::let_model::NAMES[..])] {
+        let rows: Vec<(&str, &crate::analysis::fits::RelpermFit)> = curves.iter().filter_map(|(n, c)| Some((n.as_str(), if model == "Corey" { c.corey.as_ref()? } else { c.let_fit.as_ref()? }))).collect();
+        if rows.is_empty() {
+            continue;
+        }
+        let head: Vec<String> = std::iter::once(format!("{model}: case")).chain(names.iter().map(|n| n.to_string())).collect();
+        let mut t = Table::new(&head.iter().map(|h| h.as_str()).collect::<Vec<_>>());
+        for (case, f) in rows {
+            t.row(std::iter::once(case.to_string()).chain(names.iter().map(|n| format!("{:.3} ± {:.3}", f.value(n), f.std_error(n)))).collect());
+        }
+        s.tables.push(t);
+    }
+    let mut series = vec![(format!("k_rw {}", "above"), main.points.iter().map(|q| (q.s_w, q.k_rw)).collect::<Vec<_>>()), (format!("k_rn {}", "above"), main.points.iter().map(|q| (q.s_w, q.k_rn)).collect::<Vec<_>>())];
+    for (name, cv) in &curves {
+        series.push((format!("k_rw {name}"), cv.points.iter().map(|q| (q.s_w, q.k_rw)).collect()));
+        series.push((format!("k_rn {name}"), cv.points.iter().map(|q| (q.s_w, q.k_rn)).collect()));
+    }
+    let refs: Vec<(&str, Vec<(f64, f64)>)> = series.iter().map(|(n, v)| (n.as_str(), v.clone())).collect();
+    s.figures.push(Figure::Png { caption: "k_rw and k_rn of every case overlaid, with the stage's own curve (\"above\")".into(), png: crate::plots::lines_png(&refs, "relative permeability by direction and sub-volume", "S_w", "k_r") });
+    let mut csv = String::new();
+    for (name, cv) in &curves {
+        let body = Curve::csv(&cv.points);
+        let mut lines = body.lines();
+        if csv.is_empty() {
+            csv.push_str(&format!("case,{}\n", lines.next().unwrap_or("")));
+        } else {
+            lines.next();
+        }
+        for l in lines {
+            csv.push_str(&format!("\"{name}\",{l}\n"));
+        }
+    }
+    rockvox_io::atomic::write_bytes(&ctx.out.join("relperm_cases.csv"), csv.as_bytes())?;
+    let fits = fits_csv(&curves.iter().map(|(n, c)| (n.as_str(), c)).collect::<Vec<_>>());
+    if !fits.is_empty() {
+        rockvox_io::atomic::write_bytes(&ctx.out.join("relperm_fits.csv"), fits.as_bytes())?;
+    }
+    s.paragraphs.push(format!("The cases' points are in relperm_cases.csv{}.", if fits.is_empty() { "" } else { ", their fits in relperm_fits.csv" }));
+    report.sections.push(s);
+    Ok(serde_json::Value::Array(curves.iter().map(|(n, c)| serde_json::json!({ "case": n, "curve": c })).collect()))
 }
