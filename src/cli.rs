@@ -590,19 +590,25 @@ enum MixedAngle {
 /// `--contact-angle`: an angle in degrees (the one angle, or the default of a mixed run), or
 /// MIN:MAX, a CSV of measured points, or an angle-map volume.
 fn parse_contact_angle(v: &str) -> Result<(f64, Option<MixedAngle>)> {
-    if let Ok(a) = v.trim().trim_end_matches("deg").parse::<f64>() {
+    let degrees = |t: &str| t.trim().trim_end_matches("deg").trim().parse::<f64>().ok();
+    if let Some(a) = degrees(v) {
+        if !a.is_finite() {
+            bail!("--contact-angle {v}: give an angle in degrees between 0 and 180");
+        }
         return Ok((a, None));
     }
     let default = 45.0;
-    if v.contains(':') && !std::path::Path::new(v).exists() {
-        return Ok((default, Some(MixedAngle::Range(v.to_string()))));
-    }
     let p = PathBuf::from(v);
-    if !p.is_file() {
-        bail!("--contact-angle {v}: not an angle in degrees, a MIN:MAX range, or a file (a CSV of measured points or an angle map); e.g. 45, 8.6:104.2 or contact_points.csv");
+    if p.is_file() {
+        let csv = p.extension().is_some_and(|e| e.eq_ignore_ascii_case("csv"));
+        return Ok((default, Some(if csv { MixedAngle::Points(p) } else { MixedAngle::Map(p) })));
     }
-    let csv = p.extension().is_some_and(|e| e.eq_ignore_ascii_case("csv"));
-    Ok((default, Some(if csv { MixedAngle::Points(p) } else { MixedAngle::Map(p) })))
+    if let Some((lo, hi)) = v.split_once(':') {
+        if let (Some(lo), Some(hi)) = (degrees(lo), degrees(hi)) {
+            return Ok((default, Some(MixedAngle::Range(format!("{lo}:{hi}")))));
+        }
+    }
+    bail!("--contact-angle {v}: not an angle in degrees, a MIN:MAX range, or a file that exists (a CSV of measured points, or an angle map); e.g. 45, 8.6:104.2 or contact_points.csv")
 }
 
 #[derive(Args, Clone)]
@@ -954,6 +960,9 @@ pub fn main() -> Result<()> {
             SimCmd::Fines(args) => fines::fines(args),
             SimCmd::Perm(a) => sim::perm(a),            SimCmd::Relperm(a) => sim::relperm(a),            SimCmd::Color { file, read, sw, run, fields, checkpoint_minutes, resume, output, json } => {
                 let (cfg, init) = run.resolve()?;
+                if sw.is_none() && (run.trapping || run.reverse) {
+                    bail!("--trapping and --reverse shape the state of --sw, and without --sw the volume's own fluid labels are the state: add --sw, or drop them");
+                }
                 let cp = (checkpoint_minutes > 0.0 || resume).then(|| rockvox::lbm::two_phase::ColorCheckpoint { path: output.join("checkpoint-color"), every_steps: None, every_s: checkpoint_minutes.max(0.01) * 60.0, resume });
                 sim_color(&file, &read, sw, &init, &cfg, cp.as_ref(), &fields, &output, json)
             }

@@ -453,6 +453,11 @@ fn sim_relperm_runs_points() {
     assert!(km > 0.0 && (km / k - 1.0).abs() > 1e-3, "mirrored k {km} against {k}");
     assert!((jm["points"][0]["s_w_start"].as_f64().unwrap() - 0.6).abs() < 0.02);
     fails(p, &["sim", "relperm", "pk.tif", "--mirror", "--compare-ct", "pk.tif", "-o", "bad"], "--mirror");
+    fails(p, &["sim", "relperm", "pk.tif", "--sw", "0.6", "--mirror", "--directions", "+x,-x", "-o", "bad"], "give the same curve");
+    fails(p, &["sim", "relperm", "pk.tif", "--trapping", "-o", "bad"], "add --sw, or drop them");
+    fails(p, &["sim", "color", "pk.tif", "--reverse", "-o", "bad"], "add --sw, or drop them");
+    fails(p, &["sim", "color", "pk.tif", "--sw", "0.5", "--contact-angle", "maps/none.tif", "-o", "bad"], "a file that exists");
+    fails(p, &["sim", "color", "pk.tif", "--sw", "0.5", "--contact-angle", "NaN", "-o", "bad"], "between 0 and 180");
     fails(p, &["sim", "relperm", "pk.tif", "--sw", "0.5", "--init", "opening", "--trapping", "-o", "bad"], "use them with --init invasion");
     assert!(!p.join("bad").exists());
     fails(p, &["sim", "relperm", "pk.tif", "--sw", "0.5", "--directions", "up", "-o", "bad"], "--directions");
@@ -1257,4 +1262,16 @@ fn scene_relperm_by_direction_and_subvolume() {
     assert!(csv.starts_with("case,") && csv.lines().nth(2).unwrap().starts_with("\"z 0:16, −x\","), "{csv}");
     let html = std::fs::read_to_string(p.join("out/report.html")).unwrap();
     assert!(html.contains("Relative permeability by direction and sub-volume"));
+    // Without slabs, +x is the stage's own curve (not run again); bad options fail before any
+    // curve runs, and leave no output.
+    let scene = |dirs: &str, out: &str| format!("[input]\npath = \"pk.tif\"\nvoxel_size = \"5um\"\n[output]\nfolder = \"{out}\"\n[stages.relperm]\nsw = \"0.6\"\ndirections = \"{dirs}\"\nmax_steps = 200\ncheck_interval = 100\nprecision = \"f32\"\n");
+    std::fs::write(p.join("d.toml"), scene("+x,-x", "out2")).unwrap();
+    ok(p, &["run", "d.toml"]);
+    let r: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(p.join("out2/report.json")).unwrap()).unwrap();
+    let rp = &r["stages"]["relperm"];
+    assert_eq!(rp["cases"][0]["curve"]["points"], rp["curve"]["points"]);
+    assert_eq!(rp["cases"].as_array().unwrap().len(), 2);
+    std::fs::write(p.join("bad.toml"), scene("up", "out3")).unwrap();
+    fails(p, &["run", "bad.toml"], "directions");
+    assert!(!p.join("out3").exists());
 }

@@ -925,8 +925,6 @@ fn gathered_fields<T: Real>(s: &DecomposedColor<T>, (nz, ny, nx): (usize, usize,
     Ok(TwoPhaseFields { phi: dense(f32::NAN, &phi), pressure: dense(f32::NAN, &pressure), velocity })
 }
 
-/// The Aitken limits of both phase fluxes along `dir` from the last two checks of `before` and
-/// `c`; `None` unless both are valid and the force did not change over the three.
 /// What to change after a divergence, the likeliest cause first, from the stability limits
 /// measured in docs/color.md: a force above ~3·10⁻³ (the flow itself passes |u| 0.3 by 10⁻²);
 /// the less viscous fluid's τ near 1/2 (τ_n = 0.5 + M (τ_w − 0.5): τ_w 0.51 at M 0.1 breaks);
@@ -951,6 +949,8 @@ fn divergence_advice(force: f64, cfg: &TwoPhaseConfig) -> String {
     format!("most likely {}; otherwise {} or {}", ordered[0], ordered[1], ordered[2])
 }
 
+/// The Aitken limits of both phase fluxes along `dir` from the last two checks of `before` and
+/// `c`; `None` unless both are valid and the force did not change over the three.
 fn limits(before: &[Check], c: &Check, dir: &[f64; 3]) -> Option<ExtrapolatedFlux> {
     let [.., a, b] = before else { return None };
     if a.force != c.force || b.force != c.force {

@@ -578,22 +578,23 @@ pub fn fits_of(pts: &[crate::analysis::fits::RelpermPoint]) -> (Option<crate::an
     (corey, let_fit)
 }
 
-/// The fits of several curves side by side, a table per model like the seed's Tables 6.3/6.4:
-/// CSV with a row per (case, model) and each parameter's value and standard error
-/// (`model,case,s_wir,s_wir_se,…`, the Corey rows first). Empty where no curve has a fit.
-pub fn fits_csv(curves: &[(&str, &Curve)]) -> String {
-    use crate::analysis::fits::{corey, let_model};
-    let mut out = String::new();
-    for (model, names) in [("corey", &corey::NAMES[..]), ("let", &let_model::NAMES[..])] {
-        let rows: Vec<(&str, &crate::analysis::fits::RelpermFit)> = curves.iter().filter_map(|(n, c)| Some((*n, if model == "corey" { c.corey.as_ref()? } else { c.let_fit.as_ref()? }))).collect();
-        if rows.is_empty() {
-            continue;
-        }
-        out.push_str(&format!("model,case,{},rms_residual\n", names.iter().map(|n| format!("{n},{n}_se")).collect::<Vec<_>>().join(",")));
-        for (case, f) in rows {
-            let v: Vec<String> = names.iter().map(|n| format!("{},{}", f.value(n), f.std_error(n))).collect();
-            out.push_str(&format!("{model},\"{case}\",{},{}\n", v.join(","), f.fit.rms_residual));
-        }
+/// The `model` fits of several curves side by side, like the seed's Tables 6.3/6.4: CSV with a
+/// row per case and each parameter's value and standard error (`case,s_wir,s_wir_se,…,
+/// rms_residual`). Empty where no curve has that fit.
+pub fn fits_csv(curves: &[(&str, &Curve)], model: crate::analysis::fits::Model) -> String {
+    use crate::analysis::fits::{corey, let_model, Model};
+    let names: &[&str] = match model {
+        Model::Corey => &corey::NAMES,
+        Model::Let => &let_model::NAMES,
+    };
+    let rows: Vec<(&str, &crate::analysis::fits::RelpermFit)> = curves.iter().filter_map(|(n, c)| Some((*n, if model == Model::Corey { c.corey.as_ref()? } else { c.let_fit.as_ref()? }))).collect();
+    if rows.is_empty() {
+        return String::new();
+    }
+    let mut out = format!("case,{},rms_residual\n", names.iter().map(|n| format!("{n},{n}_se")).collect::<Vec<_>>().join(","));
+    for (case, f) in rows {
+        let v: Vec<String> = names.iter().map(|n| format!("{},{}", f.value(n), f.std_error(n))).collect();
+        out.push_str(&format!("\"{case}\",{},{}\n", v.join(","), f.fit.rms_residual));
     }
     out
 }
@@ -741,7 +742,9 @@ pub fn subvolumes(pore: &Array3<bool>, n: usize, axis: usize) -> Result<Vec<(Str
 pub fn mirrored<T: Clone>(a: &Array3<T>, axis: usize) -> Array3<T> {
     let ax = ndarray::Axis(2 - axis);
     let back = a.slice_axis(ax, ndarray::Slice::new(0, None, -1));
-    ndarray::concatenate(ax, &[a.view(), back]).expect("the two halves share every other axis")
+    let m = ndarray::concatenate(ax, &[a.view(), back]).expect("the two halves share every other axis");
+    // Standard (z, y, x) order, as every other volume (concatenate may not keep it).
+    if m.is_standard_layout() { m } else { m.as_standard_layout().into_owned() }
 }
 
 /// The wettability of [`mirrored`]`(pore, axis)`: the angles `mixed` gives `pore`'s walls
@@ -830,17 +833,24 @@ mod tests {
             assert!((w - tw).abs() < 1e-4 && (n - tn).abs() < 1e-4, "S_w {s_w}: LET fit {w}, {n} against {tw}, {tn}");
         }
         assert!(c.corey.is_some());
-        let csv = fits_csv(&[("+x", &c), ("−x", &c)]);
+        use crate::analysis::fits::Model;
+        let csv = fits_csv(&[("+x", &c), ("−x", &c)], Model::Corey);
         let lines: Vec<&str> = csv.lines().collect();
-        assert_eq!(lines.len(), 6, "{csv}");
-        assert!(lines[0].starts_with("model,case,s_wir,s_wir_se,s_orw,s_orw_se,k_rw0") && lines[1].starts_with("corey,\"+x\","), "{csv}");
-        assert!(lines[3].contains("l_w,l_w_se") && lines[5].starts_with("let,\"−x\","), "{csv}");
-        assert_eq!(lines[4].split(',').count(), 2 + 2 * 10 + 1);
+        assert_eq!(lines.len(), 3, "{csv}");
+        assert!(lines[0].starts_with("case,s_wir,s_wir_se,s_orw,s_orw_se,k_rw0") && lines[1].starts_with("\"+x\","), "{csv}");
+        assert_eq!(lines[1].split(',').count(), 1 + 2 * 6 + 1);
+        let csv = fits_csv(&[("+x", &c), ("−x", &c)], Model::Let);
+        let lines: Vec<&str> = csv.lines().collect();
+        assert!(lines.len() == 3 && lines[0].contains("l_w,l_w_se") && lines[2].starts_with("\"−x\","), "{csv}");
+        assert_eq!(lines[2].split(',').count(), 1 + 2 * 10 + 1);
+        // The value columns are the fit's.
+        let v: f64 = lines[1].split(',').nth(1 + 2 * 3).unwrap().parse().unwrap();
+        assert_eq!(v, f.value("l_w"));
         let png = c.pc_figure().unwrap();
         assert_eq!(&png[1..4], b"PNG");
-        assert!(c.figure().len() > 1000);
+        assert_eq!(&c.figure()[1..4], b"PNG");
         let few = curve(3);
-        assert!(few.corey.is_none() && few.let_fit.is_none() && fits_csv(&[("", &few)]).is_empty());
+        assert!(few.corey.is_none() && few.let_fit.is_none() && fits_csv(&[("", &few)], Model::Corey).is_empty());
         let five = curve(5);
         assert!(five.corey.is_some() && five.let_fit.is_none());
     }

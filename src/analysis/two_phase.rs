@@ -173,6 +173,9 @@ pub fn initial_states(pore: &Array3<bool>, targets: &[f64], method: &InitMethod,
         for &sw in targets {
             let st = state_from_sequence(seq, sw, &what);
             if (st.s_w - sw).abs() > STATE_REACH_TOL {
+                if (lo..=hi).contains(&sw) {
+                    fail!("--sw {sw}: the nearest state of the {what} is S_w {:.3} (one of its steps jumps over the target, as on a small sample); give a target nearer a state, or a larger sample", st.s_w);
+                }
                 fail!("--sw {sw}: the {what} reaches S_w {lo:.3} to {hi:.3} only; {fix}");
             }
             out.push(st);

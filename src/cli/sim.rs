@@ -423,10 +423,13 @@ fn sim_relperm(
     if !many && (c.corey.is_some() || c.let_fit.is_some()) {
         rockvox::io::atomic::write_bytes(&dir.path("relperm.png"), &c.figure())?;
     }
-    // The fits of every case side by side (the seed's Tables 6.3/6.4).
-    let fits = rockvox::analysis::relperm::fits_csv(&curves.iter().map(|(n, cv)| (n.as_str(), cv)).collect::<Vec<_>>());
-    if !fits.is_empty() {
-        rockvox::io::atomic::write_bytes(&dir.path("fits.csv"), fits.as_bytes())?;
+    // The fits of every case side by side (the seed's Tables 6.3/6.4), a table per model.
+    let named: Vec<(&str, &rockvox::analysis::relperm::Curve)> = curves.iter().map(|(n, cv)| (n.as_str(), cv)).collect();
+    for (model, file) in [(rockvox::analysis::fits::Model::Corey, "corey_fits.csv"), (rockvox::analysis::fits::Model::Let, "let_fits.csv")] {
+        let fits = rockvox::analysis::relperm::fits_csv(&named, model);
+        if !fits.is_empty() {
+            rockvox::io::atomic::write_bytes(&dir.path(file), fits.as_bytes())?;
+        }
     }
     if many {
         // The curves overlaid: k_rw and k_rn of each case against S_w.
@@ -645,7 +648,8 @@ pub(super) struct RelpermArgs {
     pub(super) directions: Option<String>,
     /// Run each curve on the sample followed by its mirror image along the flow axis (twice
     /// the voxels): periodic along the flow without a jump where the two faces meet. The
-    /// states are made on the mirrored sample, so the invasion enters through the first half.
+    /// states are made on the mirrored sample, which is symmetric along the flow, so +x and −x
+    /// are one curve there.
     #[arg(long)]
     pub(super) mirror: bool,
     /// Also cut the sample into N slabs along --subvolume-axis (3: bottom, middle and top
@@ -706,6 +710,15 @@ pub(super) fn relperm(a: RelpermArgs) -> Result<()> {
     };
     if sub.is_some() && targets.is_none() {
         bail!("--subvolumes needs --sw: the fluid labels of the whole volume are not a state of each slab");
+    }
+    if targets.is_none() && (run.trapping || run.reverse) {
+        bail!("--trapping and --reverse shape the states of --sw targets, and without --sw the volume's own fluid labels are the state: add --sw, or drop them");
+    }
+    // A mirrored sample is symmetric along its flow axis, so +a and −a are one problem.
+    if mirror {
+        if let Some(a) = (0..3).find(|&a| dirs.iter().filter(|d| d.axis == a).count() > 1) {
+            bail!("--mirror makes the sample symmetric along the flow: +{0} and -{0} give the same curve; give one of them in --directions", ["x", "y", "z"][a]);
+        }
     }
     let cp = (checkpoint_minutes > 0.0 || resume).then_some((checkpoint_minutes.max(0.0) * 60.0, resume));
     let created = !output.exists();

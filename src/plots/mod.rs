@@ -227,7 +227,8 @@ pub fn centres_of_upper_edges(edges: &[f64]) -> Vec<f64> {
 }
 
 /// Relative-permeability points with fitted curves: linear k_r on the left, log k_r on the
-/// right. `points`: (S_w, k_rw, k_rn); `curves`: (S_w, k_rw, k_rn) of the fit.
+/// right. `points`: (S_w, k_rw, k_rn); `fits`: each fit's name and its (S_w, k_rw, k_rn), the
+/// first drawn solid and the others dashed.
 pub fn relperm_png(points: &[(f64, f64, f64)], fits: &[(&str, Vec<(f64, f64, f64)>)], title: &str) -> Vec<u8> {
     png((1000, 400), |root| {
         root.fill(&WHITE).ok();
@@ -257,7 +258,16 @@ pub fn relperm_png(points: &[(f64, f64, f64)], fits: &[(&str, Vec<(f64, f64, f64
                     } else {
                         c.draw_series(DashedLineSeries::new(at, 8, 5, col.stroke_width(2)))
                     };
-                    drawn.map(|l| l.label(label).legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], col))).ok();
+                    // The legend shows the line's style: a gap in the dashed ones.
+                    drawn
+                        .map(|l| {
+                            l.label(label).legend(move |(x, y)| {
+                                let pts = if j == 0 { vec![(x, y), (x + 20, y)] } else { vec![(x, y), (x + 8, y)] };
+                                let tail = if j == 0 { vec![] } else { vec![(x + 13, y), (x + 20, y)] };
+                                EmptyElement::at((x, y)) + PathElement::new(pts, col) + PathElement::new(tail, col)
+                            })
+                        })
+                        .ok();
                 }
                 c.draw_series(points.iter().filter(|t| pos(val(t))).map(|t| Circle::new((t.0, y(val(t))), 4, col.filled()))).ok();
             }

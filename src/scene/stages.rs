@@ -1282,7 +1282,17 @@ fn relperm(ctx: &mut Context, p: &toml::Value, report: &mut Report) -> Result<()
     let states: Vec<(Option<f64>, crate::analysis::two_phase::InitialState)> = match kind.as_str() {
         "sequence" => {
             let Some((what, seq)) = &ctx.invasion else { fail!("relperm: init = \"sequence\" needs an earlier drainage, imbibition or cycle stage") };
-            targets.iter().map(|&t| (Some(t), crate::analysis::two_phase::state_from_sequence(seq, t, what))).collect()
+            let mut st = Vec::new();
+            for &t in &targets {
+                let state = crate::analysis::two_phase::state_from_sequence(seq, t, what);
+                // A trapped sequence cannot reach every S_w: say so rather than repeat a state.
+                if (state.s_w - t).abs() > crate::analysis::two_phase::STATE_REACH_TOL {
+                    let (lo, hi) = (seq.s_w(0).min(seq.s_w(seq.steps())), seq.s_w(0).max(seq.s_w(seq.steps())));
+                    fail!("relperm: sw {t}: the {what} reaches S_w {lo:.3} to {hi:.3} only (nearest state {:.3}); give targets within it", state.s_w);
+                }
+                st.push((Some(t), state));
+            }
+            st
         }
         "invasion" => {
             let method = crate::analysis::two_phase::InitMethod::drainage(rockvox_morphology::drainage::Face::min_of_axis(a), false);
@@ -1293,6 +1303,8 @@ fn relperm(ctx: &mut Context, p: &toml::Value, report: &mut Report) -> Result<()
         v => fail!("relperm: init '{v}': use sequence or invasion"),
     };
     let voxel_m = crate::flow_output::voxel_metres(&ctx.volume.meta)?;
+    // The cases by direction and slab are checked and their states made before any curve runs.
+    let cases = if o.directions.is_some() || o.subvolumes.is_some() { relperm_case_states(ctx, &o, &cfg, &targets)? } else { Vec::new() };
     let c = if o.continuation == Continuation::Fresh {
         curve_with(ctx.pore_mask.as_ref().unwrap(), &states, &cfg, &CurveOptions::new(voxel_m, sigma), |_, _, _| Ok(()))
     } else {
@@ -1352,45 +1364,70 @@ fn relperm(ctx: &mut Context, p: &toml::Value, report: &mut Report) -> Result<()
     rockvox_io::atomic::write_bytes(&ctx.out.join("relperm.csv"), Curve::csv(&c.points).as_bytes())?;
     s.paragraphs.push("The points are in relperm.csv.".into());
     report.sections.push(s);
-    let cases = if o.directions.is_some() || o.subvolumes.is_some() { relperm_cases(ctx, &o, &cfg, &targets, voxel_m, sigma, &c, report)? } else { serde_json::Value::Null };
+    let cases = if cases.is_empty() { serde_json::Value::Null } else { relperm_cases(ctx, &o, cases, voxel_m, sigma, &c, report)? };
     report.json.insert("relperm".into(), serde_json::json!({ "config": cfg, "curve": c, "cases": cases }));
     Ok(())
 }
 
-/// The `relperm` stage's curves by direction and sub-volume (seed chapter 6), beside its own
-/// curve `main`: each case drained from the face its flow enters by, with its own reference;
-/// a section with the curves overlaid, their points and their fits side by side
-/// (`relperm_cases.csv`, `relperm_fits.csv`). Returns the cases for the report's JSON.
-#[allow(clippy::too_many_arguments)]
-fn relperm_cases(ctx: &mut Context, o: &RelpermStage, cfg: &crate::lbm::two_phase::TwoPhaseConfig, targets: &[f64], voxel_m: Option<f64>, sigma: f64, main: &crate::analysis::relperm::Curve, report: &mut Report) -> Result<serde_json::Value> {
-    use crate::analysis::relperm::{curve_with, fits_csv, parse_directions, subvolume_wettability, subvolumes, Curve, CurveOptions, Direction};
+/// One case of the `relperm` stage by direction and slab: its name, its pore space (None: the
+/// whole sample driven along the stage's own axis, whose curve is the stage's own), its
+/// settings and its states.
+type RelpermCase = (String, Option<ndarray::Array3<bool>>, crate::lbm::two_phase::TwoPhaseConfig, Vec<(Option<f64>, crate::analysis::two_phase::InitialState)>);
+
+/// The `relperm` stage's cases by direction and sub-volume (seed chapter 6): each slab and
+/// direction with its settings and its states, drained from the face its flow enters by; bad
+/// options and unreachable targets fail here, before any curve runs.
+fn relperm_case_states(ctx: &mut Context, o: &RelpermStage, cfg: &crate::lbm::two_phase::TwoPhaseConfig, targets: &[f64]) -> Result<Vec<RelpermCase>> {
+    use crate::analysis::relperm::{parse_directions, subvolume_wettability, subvolumes, Direction};
     let a = crate::units::parse_axis(&o.axis).within(|| "relperm".into())?;
     let dirs = match &o.directions {
         Some(d) => parse_directions(d).within(|| "relperm: directions".into())?,
         None => vec![Direction { axis: a, positive: true }],
     };
     let pore = ctx.pore_mask.clone().expect("the stage made the pore mask");
+    let sub_axis = crate::units::parse_axis(&o.subvolume_axis).within(|| "relperm: subvolume_axis".into())?;
     let pieces: Vec<(String, ndarray::Array3<bool>)> = match o.subvolumes {
-        Some(n) => subvolumes(&pore, n, crate::units::parse_axis(&o.subvolume_axis).within(|| "relperm: subvolume_axis".into())?).within(|| "relperm: subvolumes".into())?,
+        Some(n) => subvolumes(&pore, n, sub_axis).within(|| "relperm: subvolumes".into())?,
         None => vec![(String::new(), pore.clone())],
     };
     let slab_mixed = match (o.subvolumes, &cfg.mixed) {
-        (Some(n), Some(m)) => Some(subvolume_wettability(m, &pore, cfg.periodic, n, crate::units::parse_axis(&o.subvolume_axis).within(|| "relperm: subvolume_axis".into())?).within(|| "relperm: subvolumes".into())?),
+        (Some(n), Some(m)) => Some(subvolume_wettability(m, &pore, cfg.periodic, n, sub_axis).within(|| "relperm: subvolumes".into())?),
         _ => None,
     };
     let fmag = cfg.force.iter().map(|f| f * f).sum::<f64>().sqrt();
-    let mut curves: Vec<(String, Curve)> = Vec::new();
+    let mut cases = Vec::new();
     for (i, (pname, piece)) in pieces.iter().enumerate() {
         for d in &dirs {
             let name = if pname.is_empty() { d.name() } else { format!("{pname}, {}", d.name()) };
+            // The whole sample along the stage's own axis from its own states is the stage's curve.
+            let own = o.subvolumes.is_none() && d.axis == a && d.positive && o.init.as_deref().unwrap_or(if ctx.invasion.is_some() { "sequence" } else { "invasion" }) == "invasion";
             let mixed = slab_mixed.as_ref().map_or_else(|| cfg.mixed.clone(), |s| Some(s[i].clone()));
             let c = crate::lbm::two_phase::TwoPhaseConfig { force: d.force(fmag), mixed, ..cfg.clone() };
+            if own {
+                cases.push((name, None, c, Vec::new()));
+                continue;
+            }
             let method = crate::analysis::two_phase::InitMethod::drainage(d.inlet(), false);
             let st = crate::analysis::two_phase::initial_states(piece, targets, &method, None).within(|| format!("relperm ({name})"))?;
-            let states: Vec<(Option<f64>, crate::analysis::two_phase::InitialState)> = targets.iter().copied().map(Some).zip(st).collect();
-            let cv = curve_with(piece, &states, &c, &CurveOptions::new(voxel_m, sigma), |_, _, _| Ok(())).within(|| format!("relperm ({name})"))?;
-            curves.push((name, cv));
+            cases.push((name, Some(piece.clone()), c, targets.iter().copied().map(Some).zip(st).collect()));
         }
+    }
+    Ok(cases)
+}
+
+/// The `relperm` stage's curves by direction and sub-volume beside its own curve `main`, each
+/// with its own reference and the stage's continuation: a section with the curves overlaid,
+/// their points and their fits side by side (`relperm_cases.csv`, `relperm_corey_fits.csv`,
+/// `relperm_let_fits.csv`). Returns the cases for the report's JSON.
+fn relperm_cases(ctx: &mut Context, o: &RelpermStage, cases: Vec<RelpermCase>, voxel_m: Option<f64>, sigma: f64, main: &crate::analysis::relperm::Curve, report: &mut Report) -> Result<serde_json::Value> {
+    use crate::analysis::relperm::{curve_with, fits_csv, Curve, CurveOptions};
+    let mut curves: Vec<(String, Curve)> = Vec::new();
+    for (name, piece, c, states) in cases {
+        let cv = match piece {
+            None => main.clone(),
+            Some(piece) => curve_with(&piece, &states, &c, &CurveOptions { continuation: o.continuation, ..CurveOptions::new(voxel_m, sigma) }, |_, _, _| Ok(())).within(|| format!("relperm ({name})"))?,
+        };
+        curves.push((name, cv));
     }
     let mut s = Section::new("Relative permeability by direction and sub-volume");
     s.paragraphs.push(format!(
@@ -1438,11 +1475,16 @@ fn relperm_cases(ctx: &mut Context, o: &RelpermStage, cfg: &crate::lbm::two_phas
         }
     }
     rockvox_io::atomic::write_bytes(&ctx.out.join("relperm_cases.csv"), csv.as_bytes())?;
-    let fits = fits_csv(&curves.iter().map(|(n, c)| (n.as_str(), c)).collect::<Vec<_>>());
-    if !fits.is_empty() {
-        rockvox_io::atomic::write_bytes(&ctx.out.join("relperm_fits.csv"), fits.as_bytes())?;
+    let named: Vec<(&str, &Curve)> = curves.iter().map(|(n, c)| (n.as_str(), c)).collect();
+    let mut written = Vec::new();
+    for (model, file) in [(crate::analysis::fits::Model::Corey, "relperm_corey_fits.csv"), (crate::analysis::fits::Model::Let, "relperm_let_fits.csv")] {
+        let fits = fits_csv(&named, model);
+        if !fits.is_empty() {
+            rockvox_io::atomic::write_bytes(&ctx.out.join(file), fits.as_bytes())?;
+            written.push(file);
+        }
     }
-    s.paragraphs.push(format!("The cases' points are in relperm_cases.csv{}.", if fits.is_empty() { "" } else { ", their fits in relperm_fits.csv" }));
+    s.paragraphs.push(format!("The cases' points are in relperm_cases.csv{}.", if written.is_empty() { String::new() } else { format!(", their fits in {}", written.join(" and ")) }));
     report.sections.push(s);
     Ok(serde_json::Value::Array(curves.iter().map(|(n, c)| serde_json::json!({ "case": n, "curve": c })).collect()))
 }
