@@ -618,7 +618,7 @@ impl Curve {
     /// some (linear and log k_r).
     pub fn figure(&self) -> Vec<u8> {
         let pts: Vec<(f64, f64, f64)> = self.points.iter().map(|p| (p.s_w, p.k_rw, p.k_rn)).collect();
-        let fits: Vec<(&str, Vec<(f64, f64, f64)>)> = [("Corey", &self.corey), ("LET", &self.let_fit)].into_iter().filter_map(|(n, f)| Some((n, f.as_ref()?.sampled(200)))).collect();
+        let fits: Vec<crate::plots::NamedKr> = [("Corey", &self.corey), ("LET", &self.let_fit)].into_iter().filter_map(|(n, f)| Some((n, f.as_ref()?.sampled(200)))).collect();
         let title = match fits.len() {
             0 => "relative permeability".to_string(),
             _ => format!("relative permeability, {} fit", fits.iter().map(|f| f.0).collect::<Vec<_>>().join(" and ")),

@@ -226,10 +226,13 @@ pub fn centres_of_upper_edges(edges: &[f64]) -> Vec<f64> {
     edges.iter().map(|e| e - w / 2.0).collect()
 }
 
+/// A named series of (S_w, k_rw, k_rn): a fitted curve to draw.
+pub type NamedKr<'a> = (&'a str, Vec<(f64, f64, f64)>);
+
 /// Relative-permeability points with fitted curves: linear k_r on the left, log k_r on the
 /// right. `points`: (S_w, k_rw, k_rn); `fits`: each fit's name and its (S_w, k_rw, k_rn), the
 /// first drawn solid and the others dashed.
-pub fn relperm_png(points: &[(f64, f64, f64)], fits: &[(&str, Vec<(f64, f64, f64)>)], title: &str) -> Vec<u8> {
+pub fn relperm_png(points: &[(f64, f64, f64)], fits: &[NamedKr], title: &str) -> Vec<u8> {
     png((1000, 400), |root| {
         root.fill(&WHITE).ok();
         let panels = root.split_evenly((1, 2));
