@@ -279,3 +279,30 @@ fn a_mirrored_sample_is_periodic_along_the_flow() {
     assert!(rel < 1e-4, "two periods of a periodic sample: k {} against {}", kt.k_lattice, ks.k_lattice);
     assert!((ks.k_lattice / kq.k_lattice - 1.0).abs() > 1e-3, "mirroring left k unchanged: {} against {}", ks.k_lattice, kq.k_lattice);
 }
+
+/// A resume refused because its progress belongs to another curve says what changed: the
+/// settings by name, the initial states, or the geometry.
+#[test]
+fn a_refused_resume_names_what_changed() {
+    use rockvox::analysis::relperm::{curve_with, CurveCheckpoint, CurveOptions};
+    use rockvox::analysis::two_phase::{initial_states, InitMethod};
+    use rockvox_morphology::drainage::Face;
+    let (labels, _) = rockvox::generate::porous_media::overlapping_spheres([16, 16, 16], 3.0, 0.45, 4).unwrap();
+    let pore = labels.mapv(|v| v == 0);
+    let states = |trapping: bool| -> Vec<_> { [0.6].iter().copied().map(Some).zip(initial_states(&pore, &[0.6], &InitMethod::drainage(Face::XMin, trapping), None).unwrap()).collect() };
+    let cfg = TwoPhaseConfig { force: [1e-5, 0.0, 0.0], periodic: [true; 3], max_steps: 100, check_interval: 100, tol: 0.0, precision: rockvox::lbm::permeability::Precision::F32, ..Default::default() };
+    let dir = tempfile::tempdir().unwrap();
+    let cp = |resume| CurveCheckpoint { dir: dir.path().to_path_buf(), tag: String::new(), every_s: f64::INFINITY, resume };
+    let run = |pore: &Array3<bool>, states: &[_], cfg: &TwoPhaseConfig, resume: bool| curve_with(pore, states, cfg, &CurveOptions { checkpoint: Some(cp(resume)), ..CurveOptions::new(None, 0.03) }, |_, _, _| Ok(()));
+    run(&pore, &states(false), &cfg, false).unwrap();
+    // The same curve resumes from its progress.
+    assert!(run(&pore, &states(false), &cfg, true).is_ok());
+    let e = run(&pore, &states(false), &TwoPhaseConfig { tol: 1e-3, alpha: 0.004, ..cfg.clone() }, true).unwrap_err().to_string();
+    assert!(e.contains("the settings") && e.contains("tol") && e.contains("alpha") && !e.contains("geometry") && !e.contains("initial states"), "{e}");
+    let other: Vec<_> = [0.5].iter().copied().map(Some).zip(initial_states(&pore, &[0.5], &InitMethod::drainage(Face::XMin, false), None).unwrap()).collect();
+    let e = run(&pore, &other, &cfg, true).unwrap_err().to_string();
+    assert!(e.contains("the initial states") && !e.contains("the settings"), "{e}");
+    let mirrored = rockvox::analysis::relperm::mirrored(&pore, 0);
+    let e = run(&mirrored, &[], &cfg, true).unwrap_err().to_string();
+    assert!(e.contains("the geometry") && e.contains("remove it or drop --resume"), "{e}");
+}

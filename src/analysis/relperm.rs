@@ -414,16 +414,26 @@ fn unpack_bits(bytes: &[u8], dim: (usize, usize, usize)) -> Option<Array3<bool>>
     }))
 }
 
-/// The progress key: what decides a curve's points.
-fn curve_key(pore: &Array3<bool>, states: &[(Option<f64>, crate::analysis::two_phase::InitialState)], cfg: &TwoPhaseConfig, opts: &CurveOptions) -> String {
+/// The progress key: what decides a curve's points; and its parts (the geometry's and the
+/// states' own hashes, the settings), kept beside it so a refused resume can say what changed.
+fn curve_key(pore: &Array3<bool>, states: &[(Option<f64>, crate::analysis::two_phase::InitialState)], cfg: &TwoPhaseConfig, opts: &CurveOptions) -> (String, serde_json::Value) {
     let mut h = rockvox_lbm::checkpoint::RunKey::new();
+    let (mut hg, mut hs) = (rockvox_lbm::checkpoint::RunKey::new(), rockvox_lbm::checkpoint::RunKey::new());
     for d in pore.shape() {
         h.u64(*d as u64);
+        hg.u64(*d as u64);
     }
-    pore.iter().for_each(|&p| h.byte(p as u8));
+    pore.iter().for_each(|&p| {
+        h.byte(p as u8);
+        hg.byte(p as u8);
+    });
     for (t, st) in states {
         h.f64(t.unwrap_or(-1.0));
-        st.nonwetting.iter().for_each(|&p| h.byte(p as u8));
+        hs.f64(t.unwrap_or(-1.0));
+        st.nonwetting.iter().for_each(|&p| {
+            h.byte(p as u8);
+            hs.byte(p as u8);
+        });
     }
     // Fresh curves keep the key they had before continuation existed.
     let mut what = serde_json::json!({ "config": cfg, "voxel_m": opts.voxel_m, "sigma": opts.sigma });
@@ -431,7 +441,38 @@ fn curve_key(pore: &Array3<bool>, states: &[(Option<f64>, crate::analysis::two_p
         what["continuation"] = serde_json::json!(opts.continuation);
     }
     h.json(&what);
-    h.finish("relperm")
+    let parts = serde_json::json!({ "geometry": hg.finish("geometry"), "states": hs.finish("states"), "settings": what });
+    (h.finish("relperm"), parts)
+}
+
+/// What differs between a saved curve's key parts and this run's, in words ("the geometry",
+/// "the initial states", the settings by name); empty where the saved progress has no parts.
+fn key_difference(saved: &serde_json::Value, now: &serde_json::Value) -> String {
+    if !saved.is_object() {
+        return String::new();
+    }
+    let mut what = Vec::new();
+    if saved["geometry"] != now["geometry"] {
+        what.push("the geometry (another sample, slab or --mirror)".to_string());
+    }
+    if saved["states"] != now["states"] {
+        what.push("the initial states (targets, --init, --trapping, --reverse or the inlet)".to_string());
+    }
+    let (a, b) = (&saved["settings"], &now["settings"]);
+    let mut keys: Vec<String> = Vec::new();
+    if let (Some(ca), Some(cb)) = (a["config"].as_object(), b["config"].as_object()) {
+        keys.extend(cb.keys().filter(|k| ca.get(*k) != cb.get(*k)).cloned());
+        keys.extend(ca.keys().filter(|k| !cb.contains_key(*k)).cloned());
+    }
+    for k in ["voxel_m", "sigma", "continuation"] {
+        if a.get(k) != b.get(k) {
+            keys.push(k.to_string());
+        }
+    }
+    if !keys.is_empty() {
+        what.push(format!("the settings {}", keys.join(", ")));
+    }
+    what.join(", ")
 }
 
 /// [`curve`] with options: progress kept in a checkpoint (see [`CurveCheckpoint`]) and
@@ -444,7 +485,7 @@ pub fn curve_with(
     mut progress: impl FnMut(usize, usize, &PointResult) -> Result<()>,
 ) -> Result<Curve> {
     cfg.check()?;
-    let key = curve_key(pore, states, cfg, opts);
+    let (key, key_parts) = curve_key(pore, states, cfg, opts);
     let checkpoint = opts.checkpoint.as_ref();
     let mut points: Vec<PointResult> = Vec::new();
     // The last finished point's distribution: the start of the next point under continuation,
@@ -456,7 +497,9 @@ pub fn curve_with(
         let path = cp.progress_path();
         let v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&path).map_err(|e| Error::file(&path, e))?).map_err(|e| Error::Invalid(format!("{}: unreadable ({e}); remove it or drop --resume", path.display())))?;
         if v["key"].as_str() != Some(key.as_str()) {
-            return Err(Error::Invalid(format!("{}: the progress of another curve (geometry, states or settings differ); remove it or drop --resume", path.display())));
+            let diff = key_difference(&v["key_parts"], &key_parts);
+            let diff = if diff.is_empty() { "geometry, states or settings differ".to_string() } else { format!("{diff} differ") };
+            return Err(Error::Invalid(format!("{}: the progress of another curve ({diff}); remove it or drop --resume", path.display())));
         }
         points = serde_json::from_value(v["points"].clone()).map_err(|e| Error::Invalid(format!("{}: unreadable points ({e}); remove it or drop --resume", path.display())))?;
         // Progress written before the reference was kept has none: it is computed again.
@@ -475,7 +518,7 @@ pub fn curve_with(
     let save_progress = |c: &CurveCheckpoint, points: &[PointResult], rf: &Reference| -> Result<()> {
         // The CSV first: the JSON is what a resumed curve reads, so it names no point the CSV lacks.
         rockvox_io::atomic::write_bytes(&c.progress_csv_path(), Curve::csv(points).as_bytes())?;
-        rockvox_io::atomic::write_bytes(&c.progress_path(), serde_json::to_string(&serde_json::json!({ "key": key, "points": points, "reference": rf }))?.as_bytes())?;
+        rockvox_io::atomic::write_bytes(&c.progress_path(), serde_json::to_string(&serde_json::json!({ "key": key, "key_parts": key_parts, "points": points, "reference": rf }))?.as_bytes())?;
         Ok(())
     };
     let report = |e: CurveEvent| {
