@@ -1006,8 +1006,9 @@ fn sim_relperm_slabs_keep_the_maps_angles() {
 
 /// `sim relperm --compare-ct`: an "image" made by the same drainage (`analyze drainage --at-sw`,
 /// from x−, as `--init invasion` along x) gives one point at its S_w that starts from the image's
-/// own distribution, so after a short run the two still overlap closely; the comparison files are
-/// written, and a mismatched image or an --sw beside it is refused.
+/// own distribution, so after a short run the two still overlap closely; an image made by
+/// imbibition overlaps it far less, and closely again from the imbibition states; the comparison
+/// files are written, and a mismatched image or an --sw beside it is refused.
 #[test]
 fn sim_relperm_compares_with_an_image() {
     let d = tempfile::tempdir().unwrap();
@@ -1023,6 +1024,17 @@ fn sim_relperm_compares_with_an_image() {
     for f in ["compare_ct.json", "compare_ct.png", "compare_ct_occupancy.png"] {
         assert!(p.join("cmp").join(f).is_file(), "{f}");
     }
+    // The comparison tells distributions apart: an image made by imbibition at the same S_w
+    // overlaps the drainage start far less (measured Dice 0.61 against 0.90 non-wetting), and
+    // as well again once the point starts from the imbibition states (--reverse: 0.90).
+    ok(p, &["analyze", "imbibition", "pk.tif", "--at-sw", "0.6", "--labels-out", "im3.tif"]);
+    let dice = |extra: &[&str], out: &str| -> f64 {
+        let j: serde_json::Value = serde_json::from_str(&ok(p, &[&["sim", "relperm", "pk.tif", "--compare-ct", "im3.tif", "--max-steps", "300", "--check-interval", "100", "--json", "-o", out][..], extra].concat())).unwrap();
+        j["compare_ct"]["dice_nonwetting"].as_f64().unwrap()
+    };
+    let (crossed, matched) = (dice(&[], "cmp-im"), dice(&["--reverse"], "cmp-im-rev"));
+    let same = c["dice_nonwetting"].as_f64().unwrap();
+    assert!(crossed < same - 0.15 && crossed < matched - 0.15 && matched > 0.8, "Dice: drainage image {same}, imbibition image {crossed}, from imbibition states {matched}");
     ok(p, &["generate", "random-pack", "--size", "24", "--porosity", "0.6", "--diameters", "uniform:8:12", "-o", "small.tif"]);
     fails(p, &["sim", "relperm", "small.tif", "--compare-ct", "ct3.tif", "-o", "bad"], "must be the same sample");
     fails(p, &["sim", "relperm", "pk.tif", "--compare-ct", "ct3.tif", "--sw", "0.5", "-o", "bad"], "drop --sw");

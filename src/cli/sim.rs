@@ -711,7 +711,7 @@ pub(super) fn relperm(a: RelpermArgs) -> Result<()> {
     if sub.is_some() && targets.is_none() {
         bail!("--subvolumes needs --sw: the fluid labels of the whole volume are not a state of each slab");
     }
-    if targets.is_none() && (run.trapping || run.reverse) {
+    if targets.is_none() && compare_ct.is_none() && (run.trapping || run.reverse) {
         bail!("--trapping and --reverse shape the states of --sw targets, and without --sw the volume's own fluid labels are the state: add --sw, or drop them");
     }
     // A mirrored sample is symmetric along its flow axis, so +a and −a are one problem.
