@@ -1287,3 +1287,24 @@ fn scene_relperm_by_direction_and_subvolume() {
     fails(p, &["run", "bad.toml"], "directions");
     assert!(!p.join("out3").exists());
 }
+
+/// A flow solve that cannot fit the memory available is refused before its populations are
+/// allocated: one line naming the file, the node count and the bytes, exit 1, no output. The
+/// limit stands in for a small machine (`ROCKVOX_MEMORY_LIMIT`).
+#[test]
+fn flow_solves_too_large_for_memory_are_refused() {
+    let d = tempfile::tempdir().unwrap();
+    let p = d.path();
+    ok(p, &["generate", "random-pack", "--size", "32", "--porosity", "0.6", "--diameters", "uniform:8:12", "--seed", "3", "-o", "pk.tif"]);
+    for (args, what) in [
+        (&["sim", "perm", "pk.tif", "-o", "out"][..], "the flow solve's populations"),
+        (&["sim", "color", "pk.tif", "--sw", "0.5", "-o", "out"][..], "the colour model's populations"),
+        (&["sim", "relperm", "pk.tif", "--sw", "0.5", "-o", "out"][..], "the flow solve's populations"),
+    ] {
+        let o = Command::new(env!("CARGO_BIN_EXE_rockvox")).current_dir(p).env("ROCKVOX_MEMORY_LIMIT", "1000000").args(args).output().unwrap();
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(1), "{args:?}: {err}");
+        assert!(err.trim_end().lines().count() == 1 && err.contains("pk.tif") && err.contains(what) && err.contains("pore nodes") && err.contains("of memory is available"), "{args:?}: {err}");
+        assert!(!p.join("out").exists(), "{args:?} left its output folder");
+    }
+}

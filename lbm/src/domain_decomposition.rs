@@ -422,6 +422,9 @@ impl<'c, T: Real> DecomposedSolver<'c, T> {
         } else {
             all_gather_f64(comm, &[lattice.len() as f64])?.iter().map(|c| c[0] as usize).sum()
         };
+        // The populations, allocated next: refused with the sizes rather than aborted.
+        let need = lattice.len() as u64 * (crate::d3q19::Q * std::mem::size_of::<T>()) as u64;
+        rockvox_io::memory::ensure_fits(need, &format!("the flow solve's populations for {} pore nodes ({} B each; {}MPI ranks on other machines share them)", lattice.len(), crate::d3q19::Q * std::mem::size_of::<T>(), if std::mem::size_of::<T>() == 8 { "f32 halves them, " } else { "" }))?;
         Ok(DecomposedSolver { solver: AaSolver::new(lattice), sub, comm, global_nodes, buf: HaloBuffers::default() })
     }
 
@@ -549,6 +552,10 @@ impl<'c, T: Real> DecomposedColor<'c, T> {
                 Wetting::PerVoxel { phi_s: (0..n).map(|v| global(v).map_or(f32::NAN, |g| phi_s[g])).collect(), face: *face }
             }
         };
+        // Three lattices and four per-node arrays, allocated next: refused with the sizes rather
+        // than aborted.
+        let per_node = (crate::d3q19::Q + 14 + 4) * std::mem::size_of::<T>();
+        rockvox_io::memory::ensure_fits(lattice.len() as u64 * per_node as u64, &format!("the colour model's populations for {} pore nodes ({per_node} B each; {}MPI ranks on other machines share them)", lattice.len(), if std::mem::size_of::<T>() == 8 { "--precision f32 halves them, " } else { "" }))?;
         let solver = ColorSolver::with_phase(lattice, &phi0, &local_wetting, params)?;
         let n = solver.lattice().len();
         let global_nodes = if comm.size() == 1 { n } else { all_gather_f64(comm, &[n as f64])?.iter().map(|v| v[0] as usize).sum() };

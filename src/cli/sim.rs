@@ -132,7 +132,7 @@ pub(super) fn sim_perm_into(
             last_said.set(std::time::Instant::now());
         }
     };
-    let (res, fields) = rockvox::progress::step("simulating flow", || permeability_tensor_reporting(input, pv.as_ref().map(|w| w as &dyn WallDistance), axes, voxel_m, &cfg, want_fields, comm, &say))?;
+    let (res, fields) = rockvox::progress::step("simulating flow", || permeability_tensor_reporting(input, pv.as_ref().map(|w| w as &dyn WallDistance), axes, voxel_m, &cfg, want_fields, comm, &say)).with_context(|| file.display().to_string())?;
     // Every rank has the result; the first writes it (each keeps only its own checkpoints).
     if comm.rank() != 0 {
         for a in ["x", "y", "z"] {
