@@ -568,6 +568,14 @@ impl TwoPhaseArgs {
         Ok((cfg, init))
     }
 
+    /// `--trapping` and `--reverse` shape the states of targets: refused where there is none.
+    fn needs_targets(&self, has_targets: bool) -> Result<()> {
+        if !has_targets && (self.trapping || self.reverse) {
+            bail!("--trapping and --reverse shape the states of --sw targets, and without --sw the volume's own fluid labels are the state: add --sw, or drop them");
+        }
+        Ok(())
+    }
+
     /// How a target S_w's state is made, the invasion entering at `inlet`.
     fn init_method(&self, inlet: rockvox::morphology::drainage::Face) -> Result<rockvox::analysis::two_phase::InitMethod> {
         use rockvox::analysis::two_phase::InitMethod;
@@ -960,9 +968,7 @@ pub fn main() -> Result<()> {
             SimCmd::Fines(args) => fines::fines(args),
             SimCmd::Perm(a) => sim::perm(a),            SimCmd::Relperm(a) => sim::relperm(a),            SimCmd::Color { file, read, sw, run, fields, checkpoint_minutes, resume, output, json } => {
                 let (cfg, init) = run.resolve()?;
-                if sw.is_none() && (run.trapping || run.reverse) {
-                    bail!("--trapping and --reverse shape the state of --sw, and without --sw the volume's own fluid labels are the state: add --sw, or drop them");
-                }
+                run.needs_targets(sw.is_some())?;
                 let cp = (checkpoint_minutes > 0.0 || resume).then(|| rockvox::lbm::two_phase::ColorCheckpoint { path: output.join("checkpoint-color"), every_steps: None, every_s: checkpoint_minutes.max(0.01) * 60.0, resume });
                 sim_color(&file, &read, sw, &init, &cfg, cp.as_ref(), &fields, &output, json)
             }

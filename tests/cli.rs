@@ -15,6 +15,12 @@ fn ok(dir: &Path, args: &[&str]) -> String {
 }
 
 /// Fails with one line naming `needle`, exit code 1.
+/// The 32³ random pack (φ 0.6, grains 8–12 voxels, seed 3) that the two-phase tests share, as
+/// `pk.tif` in `dir`.
+fn pack32(dir: &Path) {
+    ok(dir, &["generate", "random-pack", "--size", "32", "--porosity", "0.6", "--diameters", "uniform:8:12", "--seed", "3", "-o", "pk.tif"]);
+}
+
 fn fails(dir: &Path, args: &[&str], needle: &str) {
     let o = rockvox(dir, args);
     let err = String::from_utf8_lossy(&o.stderr);
@@ -377,7 +383,7 @@ fn analyze_corey_and_let_fit_points() {
 fn sim_relperm_runs_points() {
     let d = tempfile::tempdir().unwrap();
     let p = d.path();
-    ok(p, &["generate", "random-pack", "--size", "32", "--porosity", "0.6", "--diameters", "uniform:8:12", "--seed", "3", "-o", "pk.tif"]);
+    pack32(p);
     let o = rockvox(p, &["sim", "relperm", "pk.tif", "--voxel-size", "5um", "--sw", "0.4,0.7", "--max-steps", "600", "--check-interval", "200", "--json", "-o", "rp"]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let j: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
@@ -821,7 +827,7 @@ fn sim_perm_refine_extrapolates_the_resolution_error() {
 fn sim_relperm_killed_and_resumed_is_bit_identical() {
     let d = tempfile::tempdir().unwrap();
     let p = d.path();
-    ok(p, &["generate", "random-pack", "--size", "32", "--porosity", "0.6", "--diameters", "uniform:8:12", "--seed", "3", "-o", "pk.tif"]);
+    pack32(p);
     for continuation in ["fresh", "previous"] {
         let args = ["sim", "relperm", "pk.tif", "--sw", "0.4,0.7", "--max-steps", "600", "--check-interval", "100", "--precision", "f32", "--continuation", continuation, "--json"];
         let physics = |s: &str| -> Vec<serde_json::Value> {
@@ -988,7 +994,7 @@ fn sim_relperm_slabs_keep_the_maps_angles() {
     use rockvox::io::{write_volume, Volume, WriteOptions};
     let d = tempfile::tempdir().unwrap();
     let p = d.path();
-    ok(p, &["generate", "random-pack", "--size", "32", "--porosity", "0.6", "--diameters", "uniform:8:12", "--seed", "3", "-o", "pk.tif"]);
+    pack32(p);
     let map = ndarray::Array3::from_shape_fn((32, 32, 32), |(z, _, _)| if z < 16 { 60u8 } else { 120 });
     write_volume(&p.join("map.tif"), &Volume::new(rockvox::io::VoxelData::U8(map), Default::default()), &WriteOptions::default()).unwrap();
     let j: serde_json::Value = serde_json::from_str(&ok(
@@ -1013,7 +1019,7 @@ fn sim_relperm_slabs_keep_the_maps_angles() {
 fn sim_relperm_compares_with_an_image() {
     let d = tempfile::tempdir().unwrap();
     let p = d.path();
-    ok(p, &["generate", "random-pack", "--size", "32", "--porosity", "0.6", "--diameters", "uniform:8:12", "--seed", "3", "-o", "pk.tif"]);
+    pack32(p);
     ok(p, &["analyze", "drainage", "pk.tif", "--at-sw", "0.6", "--labels-out", "ct3.tif"]);
     let j: serde_json::Value = serde_json::from_str(&ok(p, &["sim", "relperm", "pk.tif", "--compare-ct", "ct3.tif", "--max-steps", "300", "--check-interval", "100", "--json", "-o", "cmp"])).unwrap();
     let c = &j["compare_ct"];
@@ -1253,7 +1259,7 @@ fn full_disk_and_read_only_folders_fail_cleanly() {
 fn scene_relperm_by_direction_and_subvolume() {
     let d = tempfile::tempdir().unwrap();
     let p = d.path();
-    ok(p, &["generate", "random-pack", "--size", "32", "--porosity", "0.6", "--diameters", "uniform:8:12", "--seed", "3", "-o", "pk.tif"]);
+    pack32(p);
     std::fs::write(
         p.join("s.toml"),
         "[input]\npath = \"pk.tif\"\nvoxel_size = \"5um\"\n[output]\nfolder = \"out\"\n[stages.relperm]\nsw = \"0.6\"\ndirections = \"+x,-x\"\nsubvolumes = 2\nmax_steps = 200\ncheck_interval = 100\nprecision = \"f32\"\n",
@@ -1295,7 +1301,7 @@ fn scene_relperm_by_direction_and_subvolume() {
 fn flow_solves_too_large_for_memory_are_refused() {
     let d = tempfile::tempdir().unwrap();
     let p = d.path();
-    ok(p, &["generate", "random-pack", "--size", "32", "--porosity", "0.6", "--diameters", "uniform:8:12", "--seed", "3", "-o", "pk.tif"]);
+    pack32(p);
     for (args, what) in [
         (&["sim", "perm", "pk.tif", "-o", "out"][..], "the flow solve's populations"),
         (&["sim", "color", "pk.tif", "--sw", "0.5", "-o", "out"][..], "the colour model's populations"),

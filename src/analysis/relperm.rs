@@ -630,7 +630,7 @@ pub fn fits_csv(curves: &[(&str, &Curve)], model: crate::analysis::fits::Model) 
         Model::Corey => &corey::NAMES,
         Model::Let => &let_model::NAMES,
     };
-    let rows: Vec<(&str, &crate::analysis::fits::RelpermFit)> = curves.iter().filter_map(|(n, c)| Some((*n, if model == Model::Corey { c.corey.as_ref()? } else { c.let_fit.as_ref()? }))).collect();
+    let rows: Vec<(&str, &crate::analysis::fits::RelpermFit)> = curves.iter().filter_map(|(n, c)| Some((*n, c.fit(model)?))).collect();
     if rows.is_empty() {
         return String::new();
     }
@@ -643,6 +643,14 @@ pub fn fits_csv(curves: &[(&str, &Curve)], model: crate::analysis::fits::Model) 
 }
 
 impl Curve {
+    /// The curve's fit by `model`, where it has one.
+    pub fn fit(&self, model: crate::analysis::fits::Model) -> Option<&crate::analysis::fits::RelpermFit> {
+        match model {
+            crate::analysis::fits::Model::Corey => self.corey.as_ref(),
+            crate::analysis::fits::Model::Let => self.let_fit.as_ref(),
+        }
+    }
+
     /// The points as CSV, one row each.
     pub fn csv(points: &[PointResult]) -> String {
         let mut csv = String::from("target_s_w,s_w_start,s_w,k_rw,k_rn,p_c_lattice,p_c_pa,effective_diameter_voxels,ca,force_lattice,ca_status,steps,converged,seconds\n");
@@ -661,7 +669,8 @@ impl Curve {
     /// some (linear and log k_r).
     pub fn figure(&self) -> Vec<u8> {
         let pts: Vec<(f64, f64, f64)> = self.points.iter().map(|p| (p.s_w, p.k_rw, p.k_rn)).collect();
-        let fits: Vec<crate::plots::NamedKr> = [("Corey", &self.corey), ("LET", &self.let_fit)].into_iter().filter_map(|(n, f)| Some((n, f.as_ref()?.sampled(200)))).collect();
+        use crate::analysis::fits::Model;
+        let fits: Vec<crate::plots::NamedKr> = [("Corey", Model::Corey), ("LET", Model::Let)].into_iter().filter_map(|(n, m)| Some((n, self.fit(m)?.sampled(200)))).collect();
         let title = match fits.len() {
             0 => "relative permeability".to_string(),
             _ => format!("relative permeability, {} fit", fits.iter().map(|f| f.0).collect::<Vec<_>>().join(" and ")),

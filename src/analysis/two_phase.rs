@@ -166,40 +166,24 @@ pub fn initial_states(pore: &Array3<bool>, targets: &[f64], method: &InitMethod,
             &own
         }
     };
-    let from_sequence = |seq: &Invasion, what: String, fix: &str| -> Result<Vec<InitialState>> {
-        let (a, b) = (seq.s_w(0), seq.s_w(seq.steps()));
-        let (lo, hi) = (a.min(b), a.max(b));
-        let mut out = Vec::with_capacity(targets.len());
-        for &sw in targets {
-            let st = state_from_sequence(seq, sw, &what);
-            if (st.s_w - sw).abs() > STATE_REACH_TOL {
-                if (lo..=hi).contains(&sw) {
-                    fail!("--sw {sw}: the nearest state of the {what} is S_w {:.3} (one of its steps jumps over the target, as on a small sample); give a target nearer a state, or a larger sample", st.s_w);
-                }
-                fail!("--sw {sw}: the {what} reaches S_w {lo:.3} to {hi:.3} only; {fix}");
-            }
-            out.push(st);
-        }
-        Ok(out)
-    };
+    use crate::analysis::pore_size::{invasion_drainage, invasion_imbibition, InvasionOptions};
+    // The capillary commands' own branches (`analyze drainage|cycle`), so a state here is the
+    // state they write at the same S_w.
+    let branch = |inlets: &[Face], outlets: &[Face]| InvasionOptions { inlets: inlets.to_vec(), outlets: outlets.to_vec(), points: 2, ..InvasionOptions::default() };
     match method {
         InitMethod::Invasion { inlets, outlets } => {
-            let mut seq = rockvox_morphology::invasion::drainage_sequence(pore.view(), d2, inlets, None);
-            seq.trap(outlets);
+            let seq = invasion_drainage(pore, d2, None, &branch(inlets, outlets))?.sequence;
             let what = if outlets.is_empty() { format!("drainage as an invasion sequence from {inlets:?}") } else { format!("drainage as an invasion sequence from {inlets:?}, trapping toward {outlets:?}") };
             let fix = if outlets.is_empty() { "no ball of the pore space reaches the rest: give targets within the range" } else { "the rest is wetting fluid trapped behind the front: give targets within the range, or drop the trapping" };
-            from_sequence(&seq, what, fix)
+            states_from_sequence(&seq, targets, &what, "--sw", fix)
         }
         InitMethod::Imbibition { inlets, outlets } => {
-            let mut primary = rockvox_morphology::invasion::drainage_sequence(pore.view(), d2, inlets, None);
-            primary.trap(outlets);
-            let wet = primary.defending_at_end();
+            let wet = invasion_drainage(pore, d2, None, &branch(inlets, outlets))?.sequence.defending_at_end();
             let lt = crate::analysis::pore_size::thickness(pore, d2, rockvox_morphology::thickness::Radii::Exact);
-            let mut seq = rockvox_morphology::invasion::imbibition_sequence(pore.view(), &lt, inlets, Some(wet.view()));
-            seq.trap(outlets);
+            let seq = invasion_imbibition(pore, &lt, Some(&wet), &branch(inlets, outlets))?.sequence;
             let what = if outlets.is_empty() { format!("imbibition from {inlets:?} after a primary drainage") } else { format!("imbibition from {inlets:?} after a primary drainage, trapping toward {outlets:?}") };
             let fix = if outlets.is_empty() { "give targets within the range" } else { "beyond it the fluids are trapped (S_wi of the drainage, S_nr of the imbibition): give targets within the range, or drop the trapping" };
-            from_sequence(&seq, what, fix)
+            states_from_sequence(&seq, targets, &what, "--sw", fix)
         }
         InitMethod::Opening => {
             let inv = rockvox_morphology::drainage::drainage(pore.view(), d2, &[]);
@@ -228,6 +212,27 @@ pub fn labelled_state(vol: &Volume, pore: &Array3<bool>) -> Result<InitialState>
     let nw = ndarray::Zip::from(a).and(pore).map_collect(|&v, &p| p && v == code);
     let s_w = 1.0 - nw.iter().filter(|&&v| v).count() as f64 / n as f64;
     Ok(InitialState { nonwetting: nw, s_w, method: format!("the volume's fluid labels (S_w = {s_w:.4})") })
+}
+
+/// The states of an invasion sequence closest to each of `targets`, refusing a target more than
+/// [`STATE_REACH_TOL`] from every state: beyond the sequence's range (a trapped residual, pores
+/// no ball enters), named with the range and `fix`, or jumped over by one of its steps. `key`
+/// names the setting in the message (`--sw`, or a scene's `sw`); `what` names the sequence.
+pub fn states_from_sequence(seq: &Invasion, targets: &[f64], what: &str, key: &str, fix: &str) -> Result<Vec<InitialState>> {
+    let (a, b) = (seq.s_w(0), seq.s_w(seq.steps()));
+    let (lo, hi) = (a.min(b), a.max(b));
+    let mut out = Vec::with_capacity(targets.len());
+    for &sw in targets {
+        let st = state_from_sequence(seq, sw, what);
+        if (st.s_w - sw).abs() > STATE_REACH_TOL {
+            if (lo..=hi).contains(&sw) {
+                fail!("{key} {sw}: the nearest state of the {what} is S_w {:.3} (one of its steps jumps over the target, as on a small sample); give a target nearer a state, or a larger sample", st.s_w);
+            }
+            fail!("{key} {sw}: the {what} reaches S_w {lo:.3} to {hi:.3} only; {fix}");
+        }
+        out.push(st);
+    }
+    Ok(out)
 }
 
 /// The state of an invasion sequence (drainage, imbibition or a branch of the cycle) closest to

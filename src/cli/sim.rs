@@ -466,8 +466,8 @@ fn sim_relperm(
             }
         }
         for (name, cv) in &curves {
-            for (model, f) in [("Corey", &cv.corey), ("LET", &cv.let_fit)] {
-                if let Some(f) = f {
+            for (model, m) in [("Corey", rockvox::analysis::fits::Model::Corey), ("LET", rockvox::analysis::fits::Model::Let)] {
+                if let Some(f) = cv.fit(m) {
                     let v: Vec<String> = f.names.iter().enumerate().map(|(i, n)| format!("{n} {:.4} ± {:.4}", f.fit.params[i], f.fit.std_errors[i])).collect();
                     println!("{}{model}: {}", if many { format!("{name}, ") } else { String::new() }, v.join(", "));
                 }
@@ -711,9 +711,7 @@ pub(super) fn relperm(a: RelpermArgs) -> Result<()> {
     if sub.is_some() && targets.is_none() {
         bail!("--subvolumes needs --sw: the fluid labels of the whole volume are not a state of each slab");
     }
-    if targets.is_none() && compare_ct.is_none() && (run.trapping || run.reverse) {
-        bail!("--trapping and --reverse shape the states of --sw targets, and without --sw the volume's own fluid labels are the state: add --sw, or drop them");
-    }
+    run.needs_targets(targets.is_some() || compare_ct.is_some())?;
     // A mirrored sample is symmetric along its flow axis, so +a and −a are one problem.
     if mirror {
         if let Some(a) = (0..3).find(|&a| dirs.iter().filter(|d| d.axis == a).count() > 1) {

@@ -1282,17 +1282,8 @@ fn relperm(ctx: &mut Context, p: &toml::Value, report: &mut Report) -> Result<()
     let states: Vec<(Option<f64>, crate::analysis::two_phase::InitialState)> = match kind.as_str() {
         "sequence" => {
             let Some((what, seq)) = &ctx.invasion else { fail!("relperm: init = \"sequence\" needs an earlier drainage, imbibition or cycle stage") };
-            let mut st = Vec::new();
-            for &t in &targets {
-                let state = crate::analysis::two_phase::state_from_sequence(seq, t, what);
-                // A trapped sequence cannot reach every S_w: say so rather than repeat a state.
-                if (state.s_w - t).abs() > crate::analysis::two_phase::STATE_REACH_TOL {
-                    let (lo, hi) = (seq.s_w(0).min(seq.s_w(seq.steps())), seq.s_w(0).max(seq.s_w(seq.steps())));
-                    fail!("relperm: sw {t}: the {what} reaches S_w {lo:.3} to {hi:.3} only (nearest state {:.3}); give targets within it", state.s_w);
-                }
-                st.push((Some(t), state));
-            }
-            st
+            let st = crate::analysis::two_phase::states_from_sequence(seq, &targets, what, "relperm: sw", "give targets within it")?;
+            targets.iter().copied().map(Some).zip(st).collect()
         }
         "invasion" => {
             let method = crate::analysis::two_phase::InitMethod::drainage(rockvox_morphology::drainage::Face::min_of_axis(a), false);
@@ -1304,7 +1295,7 @@ fn relperm(ctx: &mut Context, p: &toml::Value, report: &mut Report) -> Result<()
     };
     let voxel_m = crate::flow_output::voxel_metres(&ctx.volume.meta)?;
     // The cases by direction and slab are checked and their states made before any curve runs.
-    let cases = if o.directions.is_some() || o.subvolumes.is_some() { relperm_case_states(ctx, &o, &cfg, &targets)? } else { Vec::new() };
+    let cases = if o.directions.is_some() || o.subvolumes.is_some() { relperm_case_states(ctx, &o, &kind, &cfg, &targets)? } else { Vec::new() };
     let c = if o.continuation == Continuation::Fresh {
         curve_with(ctx.pore_mask.as_ref().unwrap(), &states, &cfg, &CurveOptions::new(voxel_m, sigma), |_, _, _| Ok(()))
     } else {
@@ -1334,8 +1325,8 @@ fn relperm(ctx: &mut Context, p: &toml::Value, report: &mut Report) -> Result<()
         ]);
     }
     s.tables.push(t);
-    for (model, fit) in [("Corey", &c.corey), ("LET", &c.let_fit)] {
-        if let Some(f) = fit {
+    for (model, m) in [("Corey", crate::analysis::fits::Model::Corey), ("LET", crate::analysis::fits::Model::Let)] {
+        if let Some(f) = c.fit(m) {
             let mut t = Table::new(&[&format!("{model} parameter"), "value", "standard error"]);
             for (i, n) in f.names.iter().enumerate() {
                 t.row(vec![n.to_string(), format!("{:.4}", f.fit.params[i]), format!("{:.4}", f.fit.std_errors[i])]);
@@ -1377,7 +1368,7 @@ type RelpermCase = (String, Option<ndarray::Array3<bool>>, crate::lbm::two_phase
 /// The `relperm` stage's cases by direction and sub-volume (seed chapter 6): each slab and
 /// direction with its settings and its states, drained from the face its flow enters by; bad
 /// options and unreachable targets fail here, before any curve runs.
-fn relperm_case_states(ctx: &mut Context, o: &RelpermStage, cfg: &crate::lbm::two_phase::TwoPhaseConfig, targets: &[f64]) -> Result<Vec<RelpermCase>> {
+fn relperm_case_states(ctx: &mut Context, o: &RelpermStage, kind: &str, cfg: &crate::lbm::two_phase::TwoPhaseConfig, targets: &[f64]) -> Result<Vec<RelpermCase>> {
     use crate::analysis::relperm::{parse_directions, subvolume_wettability, subvolumes, Direction};
     let a = crate::units::parse_axis(&o.axis).within(|| "relperm".into())?;
     let dirs = match &o.directions {
@@ -1400,7 +1391,7 @@ fn relperm_case_states(ctx: &mut Context, o: &RelpermStage, cfg: &crate::lbm::tw
         for d in &dirs {
             let name = if pname.is_empty() { d.name() } else { format!("{pname}, {}", d.name()) };
             // The whole sample along the stage's own axis from its own states is the stage's curve.
-            let own = o.subvolumes.is_none() && d.axis == a && d.positive && o.init.as_deref().unwrap_or(if ctx.invasion.is_some() { "sequence" } else { "invasion" }) == "invasion";
+            let own = o.subvolumes.is_none() && d.axis == a && d.positive && kind == "invasion";
             let mixed = slab_mixed.as_ref().map_or_else(|| cfg.mixed.clone(), |s| Some(s[i].clone()));
             let c = crate::lbm::two_phase::TwoPhaseConfig { force: d.force(fmag), mixed, ..cfg.clone() };
             if own {
@@ -1442,8 +1433,8 @@ fn relperm_cases(ctx: &mut Context, o: &RelpermStage, cases: Vec<RelpermCase>, v
         }
     }
     s.tables.push(t);
-    for (model, names) in [("Corey", &crate::analysis::fits::corey::NAMES[..]), ("LET", &crate::analysis::fits::let_model::NAMES[..])] {
-        let rows: Vec<(&str, &crate::analysis::fits::RelpermFit)> = curves.iter().filter_map(|(n, c)| Some((n.as_str(), if model == "Corey" { c.corey.as_ref()? } else { c.let_fit.as_ref()? }))).collect();
+    for (model, m, names) in [("Corey", crate::analysis::fits::Model::Corey, &crate::analysis::fits::corey::NAMES[..]), ("LET", crate::analysis::fits::Model::Let, &crate::analysis::fits::let_model::NAMES[..])] {
+        let rows: Vec<(&str, &crate::analysis::fits::RelpermFit)> = curves.iter().filter_map(|(n, c)| Some((n.as_str(), c.fit(m)?))).collect();
         if rows.is_empty() {
             continue;
         }
